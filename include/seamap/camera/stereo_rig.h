@@ -1,0 +1,48 @@
+// A calibrated stereo pair, its OpenCV FileStorage YAML form, and rectification.
+#pragma once
+
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "seamap/camera/camera.h"
+#include "seamap/geometry/rigid3.h"
+
+namespace seamap {
+
+struct StereoRig {
+  PinholeCamera left;
+  PinholeCamera right;
+  // Takes a point from the left camera frame into the right one (OpenCV R, T; metres).
+  Rigid3 right_from_left;
+
+  double BaselineM() const { return right_from_left.translation.norm(); }
+};
+
+// Reads calib/stereo.yaml (keys image_width, image_height, K1, D1, K2, D2, R, T;
+// optionally image_width_right/image_height_right). Throws InputError naming
+// the file and the missing or malformed key.
+StereoRig ReadStereoRigYaml(const std::string& path);
+// Writes the same keys (cv::FileStorage YAML), atomically.
+void WriteStereoRigYaml(const StereoRig& rig, const std::string& path);
+// The same keys, read from / written to an open FileStorage (`path` for messages).
+StereoRig ReadStereoRigKeys(const cv::FileStorage& storage, const std::string& path);
+void WriteStereoRigKeys(const StereoRig& rig, cv::FileStorage* storage);
+
+// Rectified geometry of a rig (cv::stereoRectify, zero disparity at infinity).
+struct StereoRectification {
+  cv::Mat R1, R2, P1, P2, Q;  // as cv::stereoRectify returns them
+  PinholeCamera rectified;     // shared intrinsics of both rectified images, no distortion
+  double baseline_m = 0.0;     // positive
+  // left_rectified_from_left: rotation applied to the left camera frame.
+  Rigid3 rect_left_from_left;
+};
+
+// alpha as in cv::stereoRectify: 0 = only valid pixels, 1 = all source pixels.
+StereoRectification ComputeRectification(const StereoRig& rig, double alpha = 0.0);
+
+// Remaps a raw pair into the rectified geometry (bilinear).
+void RectifyPair(const StereoRig& rig, const StereoRectification& rectification, const cv::Mat& left,
+                 const cv::Mat& right, cv::Mat* left_rectified, cv::Mat* right_rectified);
+
+}  // namespace seamap

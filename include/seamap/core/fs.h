@@ -1,0 +1,60 @@
+// Atomic outputs: everything is written under a temporary name in the final
+// folder and renamed into place on Commit(), so that a failure never leaves a
+// half-written file or folder behind.
+#pragma once
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace seamap {
+
+namespace fs = std::filesystem;
+
+// One output file. Write to stream() (or to temp_path() with another library),
+// then Commit(). Without Commit() the temporary is removed.
+class AtomicFile {
+ public:
+  explicit AtomicFile(fs::path final_path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+
+  std::ofstream& stream();
+  const fs::path& temp_path() const { return temp_; }
+  const fs::path& final_path() const { return final_; }
+  // Flushes, checks the stream and renames; throws IoError on failure.
+  void Commit();
+
+ private:
+  fs::path final_;
+  fs::path temp_;
+  std::ofstream out_;
+  bool committed_ = false;
+};
+
+// One output folder, filled under a temporary name and swapped into place
+// (replacing an older version) on Commit().
+class StagingDir {
+ public:
+  explicit StagingDir(fs::path final_dir);
+  ~StagingDir();
+  StagingDir(const StagingDir&) = delete;
+  StagingDir& operator=(const StagingDir&) = delete;
+
+  const fs::path& path() const { return temp_; }
+  void Commit();
+
+ private:
+  fs::path final_;
+  fs::path temp_;
+  bool committed_ = false;
+};
+
+// Writes `content` to `path` atomically.
+void WriteFileAtomic(const fs::path& path, const std::string& content);
+
+// Reads a whole text file; throws IoError.
+std::string ReadTextFile(const fs::path& path);
+
+}  // namespace seamap

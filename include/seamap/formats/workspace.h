@@ -1,0 +1,69 @@
+// THE place that builds paths. A run's output folder OUT holds final
+// deliverables in OUT/products/ and stage work files in OUT/work/<stage>/;
+// every file name that passes between stages is spelled here once.
+#pragma once
+
+#include <string>
+
+#include "seamap/core/fs.h"
+
+namespace seamap {
+
+// Files of `seamap ingest` (in OUT/work/ingest, or in a staging copy of it).
+struct IngestFiles {
+  fs::path dir;
+  fs::path MissionInfo() const { return dir / "mission_info.yaml"; }  // formats/mission_info.h
+  fs::path Rig() const { return dir / "rig.yaml"; }                   // formats/rig.h
+  fs::path Images() const { return dir / "images.csv"; }              // formats/image_list.h
+  fs::path PosePriors() const { return dir / "pose_priors.csv"; }     // formats/pose_priors.h
+  fs::path Manifest() const { return dir / "manifest.json"; }         // formats/manifest.h
+};
+
+// Final deliverables (OUT/products).
+struct ProductFiles {
+  fs::path dir;
+  fs::path TrajectoryCsv() const { return dir / "trajectory.csv"; }          // formats/trajectory.h
+  fs::path TrajectoryGeojson() const { return dir / "trajectory.geojson"; }  // formats/trajectory.h
+};
+
+// Ground truth written by `seamap simulate` (DIR/gt).
+struct GroundTruthFiles {
+  fs::path dir;
+  fs::path Trajectory() const { return dir / "trajectory.csv"; }  // trajectory format, exact poses
+  fs::path Dem() const { return dir / "dem.tif"; }                // true DEM, UTM GeoTIFF
+  fs::path Info() const { return dir / "simulation.yaml"; }       // preset, seed, drift statistics
+};
+
+// A mission folder in the documented input format (../docs/mission-format.md):
+// where the simulator writes each part. Readers follow the paths in mission.yaml.
+struct MissionFiles {
+  fs::path dir;
+  fs::path Description() const { return dir / "mission.yaml"; }
+  fs::path Calibration() const { return dir / "calib" / "stereo.yaml"; }
+  fs::path Nav() const { return dir / "nav" / "nav.csv"; }
+  fs::path Fixes() const { return dir / "nav" / "usbl.csv"; }
+  fs::path RawDir() const { return dir / "nav" / "raw"; }
+  fs::path ImagesDir() const { return dir / "images"; }
+  fs::path ImageIndex() const { return dir / "images" / "index.csv"; }
+};
+
+class Workspace {
+ public:
+  explicit Workspace(fs::path root);
+
+  const fs::path& root() const { return root_; }
+  fs::path WorkDir() const { return root_ / "work"; }
+  fs::path ProductsDir() const { return root_ / "products"; }
+  fs::path StageDir(const std::string& stage) const { return WorkDir() / stage; }
+
+  IngestFiles Ingest() const { return {StageDir("ingest")}; }
+  ProductFiles Products() const { return {ProductsDir()}; }
+
+  // Creates OUT, OUT/work and OUT/products; throws IoError.
+  void CreateDirectories() const;
+
+ private:
+  fs::path root_;
+};
+
+}  // namespace seamap

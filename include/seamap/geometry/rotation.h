@@ -1,0 +1,27 @@
+// Euler-angle conventions used by navigation systems and by the ACFR format.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+namespace seamap {
+
+// Vehicle attitude, body to NED: R = Rz(heading) * Ry(pitch) * Rx(roll) (ZYX).
+Eigen::Matrix3d RotationFromRollPitchHeading(double roll_rad, double pitch_rad, double heading_rad);
+Eigen::Matrix3d RotationFromRollPitchHeading(const Eigen::Vector3d& rpy_rad);
+
+// Inverse of RotationFromRollPitchHeading: (roll, pitch, heading) with roll and
+// heading in (-pi, pi], pitch in [-pi/2, pi/2]. At pitch = +-pi/2 (gimbal lock)
+// roll is set to 0 and heading absorbs the rest.
+Eigen::Vector3d RollPitchHeadingFromRotation(const Eigen::Matrix3d& rotation);
+
+// ACFR stereo_pose_est.data angles: rotations about X, then the new Y, then the
+// new Z that align the NED axes with the camera axes: R = Rx(a) * Ry(b) * Rz(c)
+// (world_from_camera).
+Eigen::Matrix3d RotationFromXyzEuler(const Eigen::Vector3d& xyz_rad);
+Eigen::Vector3d XyzEulerFromRotation(const Eigen::Matrix3d& rotation);
+
+// Wraps an angle to (-pi, pi].
+double WrapAngle(double angle_rad);
+
+}  // namespace seamap

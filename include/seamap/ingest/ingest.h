@@ -1,0 +1,56 @@
+// `seamap ingest`: reads a survey (mission folder, ACFR stereo_pose_est.data
+// folder or KITTI odometry sequence), validates it, and writes the pose priors,
+// image list, rig and origin/CRS to OUT/work/ingest plus the prior trajectory
+// product to OUT/products.
+#pragma once
+
+#include <limits>
+#include <string>
+
+#include "seamap/formats/mission_info.h"
+#include "seamap/formats/workspace.h"
+
+namespace seamap {
+
+struct IngestOptions {
+  // Mission folder, ACFR folder or KITTI sequence folder (detected from contents).
+  std::string mission;
+  // Use the USBL/GPS fixes to correct dead reckoning (false: pure DR priors).
+  bool use_fixes = true;
+  // Check that every image exists, is readable and has the calibrated size.
+  bool check_images = true;
+  // Horizontal DR error growth per metre travelled (1-sigma, dimensionless,
+  // [0, 1]); NaN = from the mission's navigation.sigma.heading_rad.
+  double drift_per_m = std::numeric_limits<double>::quiet_NaN();
+  // 1-sigma horizontal error of the navigation solution's start (m, >= 0).
+  double initial_sigma_h_m = 1.0;
+  // ACFR layout only: 1-sigma of the imported SLAM poses (m, rad; > 0).
+  double acfr_sigma_h_m = 1.0;
+  double acfr_sigma_depth_m = 0.1;
+  double acfr_sigma_angle_rad = 0.01;
+
+  bool Check(std::string* why) const;
+};
+
+struct IngestSummary {
+  MissionSource source = MissionSource::kMission;
+  int num_pairs = 0;
+  int num_fixes_used = 0;
+  double distance_m = 0.0;         // dead-reckoned path length over the image span
+  double mean_sigma_h_m = 0.0;     // mean horizontal 1-sigma of the priors
+  double max_sigma_h_m = 0.0;
+  double wall_time_s = 0.0;
+};
+
+// Throws InputError/IoError on bad input; on error nothing is left in OUT.
+IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace);
+
+}  // namespace seamap
+
+namespace CLI {
+class App;
+}
+namespace seamap {
+// Registers `seamap ingest` on the main command line.
+void AddIngestCommand(CLI::App* app);
+}  // namespace seamap

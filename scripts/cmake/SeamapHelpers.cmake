@@ -1,0 +1,38 @@
+# One-line helpers for seamap targets (see ../shared/docs/style.md, "Build").
+
+set(SEAMAP_WARNINGS -Wall -Wextra -Wno-unused-parameter)
+
+# seamap_add_library(NAME SRCS <files> [DEPS <targets>] [PRIVATE_DEPS <targets>])
+function(seamap_add_library name)
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SRCS})
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  target_compile_options(${name} PRIVATE ${SEAMAP_WARNINGS})
+endfunction()
+
+# seamap_add_stage(NAME SRCS <files> COMMAND <command.cc> [PRIVATE_DEPS <targets>])
+# Builds seamap_<name> (the stage library, over seamap_core only) and
+# seamap_<name>_command (its `seamap <name>` subcommand, CLI11).
+function(seamap_add_stage name)
+  cmake_parse_arguments(ARG "" "COMMAND" "SRCS;PRIVATE_DEPS" ${ARGN})
+  seamap_add_library(seamap_${name} SRCS ${ARG_SRCS} DEPS seamap_core PRIVATE_DEPS ${ARG_PRIVATE_DEPS})
+  seamap_add_library(seamap_${name}_command SRCS ${ARG_COMMAND}
+                     DEPS seamap_${name} PRIVATE_DEPS CLI11::CLI11)
+  set_property(GLOBAL APPEND PROPERTY SEAMAP_STAGE_COMMANDS seamap_${name}_command)
+endfunction()
+
+# seamap_add_test(NAME SRCS <files> DEPS <targets> LABELS <labels> [TIMEOUT s])
+function(seamap_add_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SRCS;DEPS;LABELS" ${ARGN})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  add_executable(${name} ${ARG_SRCS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} seamap_test_support GTest::gtest_main)
+  target_compile_options(${name} PRIVATE ${SEAMAP_WARNINGS})
+  gtest_discover_tests(${name}
+    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+    ENVIRONMENT "SEAMAP_BIN=$<TARGET_FILE:seamap>;SEAMAP_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+    DISCOVERY_TIMEOUT 60)
+endfunction()

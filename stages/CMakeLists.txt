@@ -1,0 +1,41 @@
+seamap_add_library(seamap_core
+  SRCS
+    core/acfr.cc
+    core/camera.cc
+    core/csv.cc
+    core/error.cc
+    core/fs.cc
+    core/geodesy.cc
+    core/image_list.cc
+    core/logging.cc
+    core/manifest.cc
+    core/mission.cc
+    core/mission_info.cc
+    core/navigation.cc
+    core/pose_priors.cc
+    core/progress.cc
+    core/raster.cc
+    core/rig_file.cc
+    core/rigid3.cc
+    core/rotation.cc
+    core/stereo_rig.cc
+    core/trajectory.cc
+    core/triangulation.cc
+    core/version.cc
+    core/workspace.cc
+  DEPS
+    Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
+    nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
+  PRIVATE_DEPS
+    yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES})
+target_include_directories(seamap_core PRIVATE ${GeographicLib_INCLUDE_DIRS})
+target_compile_definitions(seamap_core PRIVATE SEAMAP_VERSION="${PROJECT_VERSION}")
+
+add_subdirectory(simulate)
+add_subdirectory(ingest)
+add_subdirectory(evaluate)
+
+add_executable(seamap cli/main.cc)
+get_property(stage_commands GLOBAL PROPERTY SEAMAP_STAGE_COMMANDS)
+target_link_libraries(seamap PRIVATE ${stage_commands} CLI11::CLI11)
+target_compile_options(seamap PRIVATE ${SEAMAP_WARNINGS})

@@ -1,0 +1,47 @@
+// The `seamap` executable: one subcommand per stage. Exceptions from the
+// stages are caught here, and only here, and turned into exit codes.
+#include <cstdio>
+
+#include <CLI/CLI.hpp>
+
+#include "seamap/core/error.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/version.h"
+#include "seamap/evaluate/evaluate.h"
+#include "seamap/ingest/ingest.h"
+#include "seamap/simulate/simulate.h"
+
+int main(int argc, char** argv) {
+  seamap::InitLogging(0);
+  CLI::App app("seamap: offline post-mission reconstruction from stereo imagery and navigation", "seamap");
+  app.set_version_flag("--version", seamap::SeamapVersion());
+  app.require_subcommand(1);
+  app.fallthrough();
+  int verbosity = 0;
+  bool quiet = false;
+  app.add_flag_function(
+      "-v,--verbose", [&](int64_t n) { verbosity = static_cast<int>(n); seamap::InitLogging(verbosity, quiet); },
+      "More detail in the log (-vv: trace)");
+  app.add_flag_function(
+      "-q,--quiet", [&](int64_t) { quiet = true; seamap::InitLogging(verbosity, quiet); }, "Warnings and errors only");
+
+  seamap::AddSimulateCommand(&app);
+  seamap::AddIngestCommand(&app);
+  seamap::AddEvaluateCommand(&app);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const seamap::OptionError& e) {
+    spdlog::error("invalid option: {}", e.what());
+    return 2;
+  } catch (const seamap::Error& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    spdlog::error("unexpected failure: {}", e.what());
+    return 1;
+  }
+  return 0;
+}

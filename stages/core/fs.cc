@@ -1,0 +1,96 @@
+#include "seamap/core/fs.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <sstream>
+
+#include "seamap/core/error.h"
+
+namespace seamap {
+namespace {
+fs::path TempSibling(const fs::path& final_path) {
+  static std::atomic<int> counter{0};
+  return final_path.parent_path() /
+         ("." + final_path.filename().string() + ".partial-" + std::to_string(getpid()) + "-" +
+          std::to_string(counter++));
+}
+}  // namespace
+
+AtomicFile::AtomicFile(fs::path final_path) : final_(std::move(final_path)), temp_(TempSibling(final_)) {}
+
+AtomicFile::~AtomicFile() {
+  if (!committed_) {
+    if (out_.is_open()) out_.close();
+    std::error_code ec;
+    fs::remove(temp_, ec);
+  }
+}
+
+std::ofstream& AtomicFile::stream() {
+  if (!out_.is_open()) {
+    out_.open(temp_, std::ios::out | std::ios::trunc | std::ios::binary);
+    if (!out_) throw IoError(final_.string(), "cannot open for writing (as " + temp_.string() + ")");
+  }
+  return out_;
+}
+
+void AtomicFile::Commit() {
+  if (out_.is_open()) {
+    out_.flush();
+    if (!out_) throw IoError(final_.string(), "write failed");
+    out_.close();
+  }
+  std::error_code ec;
+  fs::rename(temp_, final_, ec);
+  if (ec) throw IoError(final_.string(), "cannot rename into place: " + ec.message());
+  committed_ = true;
+}
+
+StagingDir::StagingDir(fs::path final_dir) : final_(std::move(final_dir)), temp_(TempSibling(final_)) {
+  std::error_code ec;
+  fs::create_directories(temp_, ec);
+  if (ec) throw IoError(temp_.string(), "cannot create folder: " + ec.message());
+}
+
+StagingDir::~StagingDir() {
+  if (!committed_) {
+    std::error_code ec;
+    fs::remove_all(temp_, ec);
+  }
+}
+
+void StagingDir::Commit() {
+  std::error_code ec;
+  if (fs::exists(final_)) {
+    const fs::path old = TempSibling(final_);
+    fs::rename(final_, old, ec);
+    if (ec) throw IoError(final_.string(), "cannot move the previous version aside: " + ec.message());
+    fs::rename(temp_, final_, ec);
+    if (ec) {
+      fs::rename(old, final_);
+      throw IoError(final_.string(), "cannot rename into place: " + ec.message());
+    }
+    fs::remove_all(old, ec);
+  } else {
+    fs::rename(temp_, final_, ec);
+    if (ec) throw IoError(final_.string(), "cannot rename into place: " + ec.message());
+  }
+  committed_ = true;
+}
+
+void WriteFileAtomic(const fs::path& path, const std::string& content) {
+  AtomicFile file(path);
+  file.stream() << content;
+  file.Commit();
+}
+
+std::string ReadTextFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path.string(), "cannot open for reading");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace seamap

@@ -1,0 +1,72 @@
+#include "seamap/formats/manifest.h"
+
+#include <chrono>
+#include <fstream>
+
+#include "seamap/core/error.h"
+#include "seamap/core/version.h"
+
+namespace seamap {
+namespace {
+constexpr uintmax_t kHashLimitBytes = 16u << 20;
+
+std::string Fnv1a64(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path.string(), "cannot open for hashing");
+  uint64_t h = 1469598103934665603ull;
+  char buf[1 << 16];
+  while (in) {
+    in.read(buf, sizeof(buf));
+    for (std::streamsize i = 0; i < in.gcount(); ++i) {
+      h ^= static_cast<unsigned char>(buf[i]);
+      h *= 1099511628211ull;
+    }
+  }
+  char out[17];
+  std::snprintf(out, sizeof(out), "%016llx", static_cast<unsigned long long>(h));
+  return out;
+}
+
+nlohmann::json Describe(const fs::path& path) {
+  nlohmann::json j = {{"path", path.string()}};
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) {
+    uintmax_t bytes = 0, files = 0;
+    for (const auto& e : fs::recursive_directory_iterator(path)) {
+      if (e.is_regular_file()) {
+        bytes += e.file_size();
+        ++files;
+      }
+    }
+    j["files"] = files;
+    j["bytes"] = bytes;
+  } else if (fs::is_regular_file(path, ec)) {
+    const uintmax_t size = fs::file_size(path);
+    j["bytes"] = size;
+    const auto mtime = fs::last_write_time(path).time_since_epoch();
+    j["mtime_ns"] = std::chrono::duration_cast<std::chrono::nanoseconds>(mtime).count();
+    if (size <= kHashLimitBytes) j["fnv1a64"] = Fnv1a64(path);
+  } else {
+    j["missing"] = true;
+  }
+  return j;
+}
+}  // namespace
+
+void WriteStageManifest(const StageManifest& m, const fs::path& path) {
+  nlohmann::json j;
+  j["seamap_format"] = "manifest";
+  j["format_version"] = StageManifest::kFormatVersion;
+  j["stage"] = m.stage;
+  j["seamap_version"] = SeamapVersion();
+  j["inputs"] = nlohmann::json::array();
+  for (const auto& p : m.inputs) j["inputs"].push_back(Describe(p));
+  j["outputs"] = nlohmann::json::array();
+  for (const auto& p : m.outputs) j["outputs"].push_back(p.string());
+  j["options"] = m.options;
+  j["summary"] = m.summary;
+  j["wall_time_s"] = m.wall_time_s;
+  WriteFileAtomic(path, j.dump(2) + "\n");
+}
+
+}  // namespace seamap

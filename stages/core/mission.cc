@@ -1,0 +1,277 @@
+#include "seamap/formats/mission.h"
+
+#include <cmath>
+#include <set>
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include "seamap/core/csv.h"
+#include "seamap/core/error.h"
+#include "seamap/geometry/rotation.h"
+
+namespace seamap {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Reads mission.yaml keys with errors that name the file, the line and the key path.
+class YamlDoc {
+ public:
+  explicit YamlDoc(const fs::path& path) : path_(path.string()) {
+    try {
+      root_ = YAML::LoadFile(path_);
+    } catch (const YAML::BadFile&) {
+      throw IoError(path_, "cannot open for reading");
+    } catch (const YAML::Exception& e) {
+      throw InputError(path_, e.mark.line + 1, "invalid YAML: " + e.msg);
+    }
+    if (!root_.IsMap()) throw InputError(path_, 1, "expected a YAML mapping at the top level");
+  }
+  const YAML::Node& root() const { return root_; }
+
+  YAML::Node Require(const YAML::Node& parent, const std::string& key, const std::string& key_path) const {
+    const YAML::Node n = parent[key];
+    if (!n) throw InputError(path_, parent.Mark().line + 1, "missing required key '" + key_path + "'");
+    return n;
+  }
+  double Number(const YAML::Node& n, const std::string& key_path) const {
+    try {
+      const double v = n.as<double>();
+      if (!std::isfinite(v)) throw YAML::Exception(n.Mark(), "not finite");
+      return v;
+    } catch (const YAML::Exception&) {
+      throw InputError(path_, n.Mark().line + 1, "key '" + key_path + "': expected a finite number");
+    }
+  }
+  std::string String(const YAML::Node& n, const std::string& key_path) const {
+    if (!n.IsScalar() || n.as<std::string>().empty()) {
+      throw InputError(path_, n.Mark().line + 1, "key '" + key_path + "': expected a non-empty string");
+    }
+    return n.as<std::string>();
+  }
+  Eigen::Vector3d Vector3(const YAML::Node& n, const std::string& key_path) const {
+    if (!n.IsSequence() || n.size() != 3) {
+      throw InputError(path_, n.Mark().line + 1, "key '" + key_path + "': expected a list of 3 numbers");
+    }
+    return {Number(n[0], key_path + "[0]"), Number(n[1], key_path + "[1]"), Number(n[2], key_path + "[2]")};
+  }
+  [[noreturn]] void Fail(const YAML::Node& n, const std::string& what) const {
+    throw InputError(path_, n.Mark().line + 1, what);
+  }
+
+ private:
+  std::string path_;
+  YAML::Node root_;
+};
+
+void CheckIncreasing(const CsvReader& csv, double previous, double t, bool first) {
+  if (!first && t == previous) csv.Fail(fmt::format("duplicate time_s {:.6f} (times must be strictly increasing)", t));
+  if (!first && t < previous) {
+    csv.Fail(fmt::format("time_s {:.6f} is before the previous record's {:.6f} (times must be strictly increasing)", t,
+                         previous));
+  }
+}
+
+void CheckLatLon(const CsvReader& csv, double lat, double lon) {
+  if (lat < -90 || lat > 90) csv.Fail(fmt::format("latitude_deg {} outside [-90, 90]", lat));
+  if (lon < -180 || lon > 360) csv.Fail(fmt::format("longitude_deg {} outside [-180, 360]", lon));
+}
+
+}  // namespace
+
+Rigid3 MissionDescription::VehicleFromCamera() const {
+  return Rigid3(RotationFromRollPitchHeading(camera_rpy_rad), camera_xyz_m);
+}
+
+MissionDescription ReadMissionYaml(const fs::path& path) {
+  const YamlDoc doc(path);
+  const YAML::Node& root = doc.root();
+  const fs::path base = fs::absolute(path).parent_path();
+  MissionDescription m;
+  const YAML::Node version = doc.Require(root, "format_version", "format_version");
+  if (doc.Number(version, "format_version") != MissionDescription::kFormatVersion) {
+    doc.Fail(version, fmt::format("format_version {}: this seamap reads mission format version {}",
+                                  version.as<std::string>(), MissionDescription::kFormatVersion));
+  }
+  m.name = root["name"] ? doc.String(root["name"], "name") : path.parent_path().filename().string();
+  const YAML::Node origin = doc.Require(root, "origin", "origin");
+  m.origin.latitude_deg = doc.Number(doc.Require(origin, "latitude_deg", "origin.latitude_deg"), "origin.latitude_deg");
+  m.origin.longitude_deg =
+      doc.Number(doc.Require(origin, "longitude_deg", "origin.longitude_deg"), "origin.longitude_deg");
+  if (std::abs(m.origin.latitude_deg) > 90) doc.Fail(origin, "origin.latitude_deg: expected a value in [-90, 90]");
+  if (m.origin.longitude_deg < -180 || m.origin.longitude_deg > 360) {
+    doc.Fail(origin, "origin.longitude_deg: expected a value in [-180, 360]");
+  }
+  const YAML::Node camera = doc.Require(root, "camera", "camera");
+  m.calibration = base / doc.String(doc.Require(camera, "calibration", "camera.calibration"), "camera.calibration");
+  m.index = base / doc.String(doc.Require(camera, "index", "camera.index"), "camera.index");
+  if (const YAML::Node mount = camera["vehicle_T_camera"]) {
+    m.camera_xyz_m = doc.Vector3(doc.Require(mount, "xyz_m", "camera.vehicle_T_camera.xyz_m"), "camera.vehicle_T_camera.xyz_m");
+    m.camera_rpy_rad =
+        doc.Vector3(doc.Require(mount, "rpy_rad", "camera.vehicle_T_camera.rpy_rad"), "camera.vehicle_T_camera.rpy_rad");
+  } else {
+    doc.Fail(camera, "missing required key 'camera.vehicle_T_camera' (pose of the left camera in the vehicle frame)");
+  }
+  const YAML::Node nav = doc.Require(root, "navigation", "navigation");
+  m.nav_solution = base / doc.String(doc.Require(nav, "solution", "navigation.solution"), "navigation.solution");
+  if (nav["fixes"]) m.fixes = base / doc.String(nav["fixes"], "navigation.fixes");
+  if (const YAML::Node sigma = nav["sigma"]) {
+    auto read = [&](const char* key, double* value) {
+      if (sigma[key]) {
+        *value = doc.Number(sigma[key], std::string("navigation.sigma.") + key);
+        if (!(*value > 0)) doc.Fail(sigma[key], std::string("navigation.sigma.") + key + ": expected a positive value");
+      }
+    };
+    read("velocity_mps", &m.sigma.velocity_mps);
+    read("heading_rad", &m.sigma.heading_rad);
+    read("roll_pitch_rad", &m.sigma.roll_pitch_rad);
+    read("depth_m", &m.sigma.depth_m);
+  }
+  return m;
+}
+
+void WriteMissionYaml(const MissionDescription& m, const fs::path& path) {
+  const fs::path base = fs::absolute(path).parent_path();
+  auto rel = [&](const fs::path& p) { return fs::relative(p, base).generic_string(); };
+  YAML::Emitter out;
+  out.SetDoublePrecision(12);
+  out << YAML::BeginMap;
+  out << YAML::Key << "format_version" << YAML::Value << MissionDescription::kFormatVersion;
+  out << YAML::Key << "name" << YAML::Value << m.name;
+  out << YAML::Key << "origin" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "latitude_deg"
+      << YAML::Value << m.origin.latitude_deg << YAML::Key << "longitude_deg" << YAML::Value << m.origin.longitude_deg
+      << YAML::EndMap;
+  out << YAML::Key << "camera" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "calibration" << YAML::Value << rel(m.calibration);
+  out << YAML::Key << "index" << YAML::Value << rel(m.index);
+  out << YAML::Key << "vehicle_T_camera" << YAML::Value << YAML::Flow << YAML::BeginMap;
+  out << YAML::Key << "xyz_m" << YAML::Value << YAML::Flow
+      << std::vector<double>{m.camera_xyz_m.x(), m.camera_xyz_m.y(), m.camera_xyz_m.z()};
+  out << YAML::Key << "rpy_rad" << YAML::Value << YAML::Flow
+      << std::vector<double>{m.camera_rpy_rad.x(), m.camera_rpy_rad.y(), m.camera_rpy_rad.z()};
+  out << YAML::EndMap << YAML::EndMap;
+  out << YAML::Key << "navigation" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "solution" << YAML::Value << rel(m.nav_solution);
+  if (m.fixes) out << YAML::Key << "fixes" << YAML::Value << rel(*m.fixes);
+  out << YAML::Key << "sigma" << YAML::Value << YAML::Flow << YAML::BeginMap;
+  out << YAML::Key << "velocity_mps" << YAML::Value << m.sigma.velocity_mps;
+  out << YAML::Key << "heading_rad" << YAML::Value << m.sigma.heading_rad;
+  out << YAML::Key << "roll_pitch_rad" << YAML::Value << m.sigma.roll_pitch_rad;
+  out << YAML::Key << "depth_m" << YAML::Value << m.sigma.depth_m;
+  out << YAML::EndMap << YAML::EndMap << YAML::EndMap;
+  WriteFileAtomic(path, std::string(out.c_str()) + "\n");
+}
+
+std::vector<NavRecord> ReadNavCsv(const fs::path& path) {
+  CsvReader csv(path.string());
+  const int ct = csv.RequireColumn("time_s"), clat = csv.RequireColumn("latitude_deg"),
+            clon = csv.RequireColumn("longitude_deg"), cd = csv.RequireColumn("depth_m"),
+            cr = csv.RequireColumn("roll_rad"), cp = csv.RequireColumn("pitch_rad"),
+            ch = csv.RequireColumn("heading_rad");
+  const int ca = csv.Column("altitude_m"), cvx = csv.Column("vx_mps"), cvy = csv.Column("vy_mps"),
+            cvz = csv.Column("vz_mps");
+  std::vector<NavRecord> out;
+  while (csv.Next()) {
+    NavRecord r;
+    r.time_s = csv.Double(ct);
+    CheckIncreasing(csv, out.empty() ? 0 : out.back().time_s, r.time_s, out.empty());
+    r.latitude_deg = csv.Double(clat);
+    r.longitude_deg = csv.Double(clon);
+    CheckLatLon(csv, r.latitude_deg, r.longitude_deg);
+    r.depth_m = csv.Double(cd);
+    r.rpy_rad = {csv.Double(cr), csv.Double(cp), csv.Double(ch)};
+    if (std::abs(r.rpy_rad.x()) > 2 * M_PI || std::abs(r.rpy_rad.y()) > M_PI_2 + 1e-9 || std::abs(r.rpy_rad.z()) > 4 * M_PI) {
+      csv.Fail(fmt::format("attitude ({}, {}, {}) rad out of range: expected radians with |pitch| <= pi/2 "
+                           "(degrees given by mistake?)",
+                           r.rpy_rad.x(), r.rpy_rad.y(), r.rpy_rad.z()));
+    }
+    r.altitude_m = ca >= 0 ? csv.OptionalDouble(ca).value_or(kNaN) : kNaN;
+    if (cvx >= 0 && cvy >= 0 && cvz >= 0) {
+      const auto vx = csv.OptionalDouble(cvx), vy = csv.OptionalDouble(cvy), vz = csv.OptionalDouble(cvz);
+      if (vx && vy && vz) r.velocity_body_mps = Eigen::Vector3d(*vx, *vy, *vz);
+    }
+    out.push_back(r);
+  }
+  if (out.size() < 2) throw InputError(path.string(), csv.line(), "expected at least 2 navigation records");
+  return out;
+}
+
+void WriteNavCsv(const std::vector<NavRecord>& records, const fs::path& path) {
+  AtomicFile out(path);
+  auto& s = out.stream();
+  s << "time_s,latitude_deg,longitude_deg,depth_m,altitude_m,roll_rad,pitch_rad,heading_rad,vx_mps,vy_mps,vz_mps\n";
+  for (const NavRecord& r : records) {
+    s << FormatFixed(r.time_s, 6) << ',' << FormatFixed(r.latitude_deg, 10) << ',' << FormatFixed(r.longitude_deg, 10)
+      << ',' << FormatFixed(r.depth_m, 4) << ',' << FormatFixed(r.altitude_m, 4) << ',' << FormatFixed(r.rpy_rad.x(), 6)
+      << ',' << FormatFixed(r.rpy_rad.y(), 6) << ',' << FormatFixed(r.rpy_rad.z(), 6);
+    for (int k = 0; k < 3; ++k) s << ',' << (r.velocity_body_mps ? FormatFixed((*r.velocity_body_mps)[k], 4) : "");
+    s << '\n';
+  }
+  out.Commit();
+}
+
+std::vector<FixRecord> ReadFixesCsv(const fs::path& path) {
+  CsvReader csv(path.string());
+  const int ct = csv.RequireColumn("time_s"), clat = csv.RequireColumn("latitude_deg"),
+            clon = csv.RequireColumn("longitude_deg"), cs = csv.RequireColumn("sigma_h_m");
+  const int cd = csv.Column("depth_m");
+  std::vector<FixRecord> out;
+  while (csv.Next()) {
+    FixRecord f;
+    f.time_s = csv.Double(ct);
+    CheckIncreasing(csv, out.empty() ? 0 : out.back().time_s, f.time_s, out.empty());
+    f.latitude_deg = csv.Double(clat);
+    f.longitude_deg = csv.Double(clon);
+    CheckLatLon(csv, f.latitude_deg, f.longitude_deg);
+    f.depth_m = cd >= 0 ? csv.OptionalDouble(cd).value_or(kNaN) : kNaN;
+    f.sigma_h_m = csv.Double(cs);
+    if (!(f.sigma_h_m > 0)) csv.Fail(fmt::format("sigma_h_m {}: expected a positive 1-sigma in metres", f.sigma_h_m));
+    out.push_back(f);
+  }
+  return out;
+}
+
+void WriteFixesCsv(const std::vector<FixRecord>& fixes, const fs::path& path) {
+  AtomicFile out(path);
+  auto& s = out.stream();
+  s << "time_s,latitude_deg,longitude_deg,depth_m,sigma_h_m\n";
+  for (const FixRecord& f : fixes) {
+    s << FormatFixed(f.time_s, 6) << ',' << FormatFixed(f.latitude_deg, 10) << ',' << FormatFixed(f.longitude_deg, 10)
+      << ',' << FormatFixed(f.depth_m, 3) << ',' << FormatFixed(f.sigma_h_m, 3) << '\n';
+  }
+  out.Commit();
+}
+
+std::vector<IndexRecord> ReadImageIndex(const fs::path& path) {
+  CsvReader csv(path.string());
+  const int ct = csv.RequireColumn("time_s"), cl = csv.RequireColumn("left"), cr = csv.RequireColumn("right");
+  std::vector<IndexRecord> out;
+  std::set<std::string> names;
+  while (csv.Next()) {
+    IndexRecord r;
+    r.time_s = csv.Double(ct);
+    CheckIncreasing(csv, out.empty() ? 0 : out.back().time_s, r.time_s, out.empty());
+    r.left = csv.String(cl);
+    r.right = csv.String(cr);
+    r.line = csv.line();
+    if (r.left.empty() || r.right.empty()) csv.Fail("expected left and right image file names");
+    if (r.left == r.right) csv.Fail("left and right name the same file '" + r.left + "'");
+    for (const std::string& n : {r.left, r.right}) {
+      if (!names.insert(n).second) csv.Fail("image '" + n + "' is listed twice");
+    }
+    out.push_back(r);
+  }
+  if (out.empty()) throw InputError(path.string(), csv.line(), "expected at least one image pair");
+  return out;
+}
+
+void WriteImageIndex(const std::vector<IndexRecord>& records, const fs::path& path) {
+  AtomicFile out(path);
+  auto& s = out.stream();
+  s << "time_s,left,right\n";
+  for (const IndexRecord& r : records) s << FormatFixed(r.time_s, 6) << ',' << r.left << ',' << r.right << '\n';
+  out.Commit();
+}
+
+}  // namespace seamap

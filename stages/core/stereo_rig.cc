@@ -1,0 +1,171 @@
+#include "seamap/camera/stereo_rig.h"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "seamap/core/error.h"
+#include "seamap/core/fs.h"
+
+namespace seamap {
+namespace {
+
+cv::Mat ReadMatrix(const cv::FileStorage& fs, const std::string& path, const std::string& key, int rows, int cols) {
+  const cv::FileNode node = fs[key];
+  if (node.empty()) throw InputError(path, 0, "missing key '" + key + "' (expected an opencv-matrix)");
+  cv::Mat m;
+  try {
+    node >> m;
+  } catch (const cv::Exception& e) {
+    throw InputError(path, 0, "key '" + key + "': expected an opencv-matrix (" + e.msg + ")");
+  }
+  if (m.empty()) throw InputError(path, 0, "key '" + key + "': expected an opencv-matrix, found an empty value");
+  m.convertTo(m, CV_64F);
+  if (cols < 0) {
+    // Distortion: 4, 5 (or more, higher terms must then be zero) coefficients in one row or column.
+    m = m.reshape(1, 1);
+    if (m.cols < 4) throw InputError(path, 0, "key '" + key + "': expected 4 or 5 distortion coefficients");
+    for (int i = 5; i < m.cols; ++i) {
+      if (m.at<double>(0, i) != 0.0) {
+        throw InputError(path, 0, "key '" + key + "': only the k1 k2 p1 p2 k3 model is supported");
+      }
+    }
+  } else if (m.rows * m.cols == rows * cols) {
+    m = m.reshape(1, rows);
+  } else {
+    throw InputError(path, 0, "key '" + key + "': expected a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                                  " matrix, found " + std::to_string(m.rows) + "x" + std::to_string(m.cols));
+  }
+  for (int r = 0; r < m.rows; ++r) {
+    for (int c = 0; c < m.cols; ++c) {
+      if (!std::isfinite(m.at<double>(r, c))) throw InputError(path, 0, "key '" + key + "': non-finite value");
+    }
+  }
+  return m;
+}
+
+int ReadInt(const cv::FileStorage& fs, const std::string& path, const std::string& key) {
+  const cv::FileNode node = fs[key];
+  if (node.empty() || !(node.isInt() || node.isReal())) {
+    throw InputError(path, 0, "missing or non-numeric key '" + key + "' (expected a positive integer)");
+  }
+  const int v = static_cast<int>(node);
+  if (v <= 0) throw InputError(path, 0, "key '" + key + "': expected a positive integer, found " + std::to_string(v));
+  return v;
+}
+
+PinholeCamera MakeCamera(const cv::Mat& K, const cv::Mat& D, int width, int height, const std::string& path,
+                         const std::string& key) {
+  PinholeCamera c;
+  c.width = width;
+  c.height = height;
+  c.fx = K.at<double>(0, 0);
+  c.fy = K.at<double>(1, 1);
+  c.cx = K.at<double>(0, 2);
+  c.cy = K.at<double>(1, 2);
+  if (!(c.fx > 0 && c.fy > 0)) throw InputError(path, 0, "key '" + key + "': focal lengths must be positive");
+  if (K.at<double>(2, 2) != 1.0 || K.at<double>(1, 0) != 0.0 || K.at<double>(2, 0) != 0.0 || K.at<double>(2, 1) != 0.0) {
+    throw InputError(path, 0, "key '" + key + "': expected a camera matrix [fx s cx; 0 fy cy; 0 0 1]");
+  }
+  for (int i = 0; i < std::min(5, D.cols); ++i) c.distortion[i] = D.at<double>(0, i);
+  return c;
+}
+
+
+}  // namespace
+
+StereoRig ReadStereoRigYaml(const std::string& path) {
+  if (!fs::exists(path)) throw IoError(path, "calibration file does not exist");
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ)) throw IoError(path, "cannot open as OpenCV FileStorage");
+  } catch (const cv::Exception& e) {
+    throw InputError(path, 0, "not a readable OpenCV FileStorage file: " + e.msg);
+  }
+  return ReadStereoRigKeys(fs, path);
+}
+
+StereoRig ReadStereoRigKeys(const cv::FileStorage& fs, const std::string& path) {
+  const int width = ReadInt(fs, path, "image_width");
+  const int height = ReadInt(fs, path, "image_height");
+  int width_r = width, height_r = height;
+  if (!fs["image_width_right"].empty()) width_r = ReadInt(fs, path, "image_width_right");
+  if (!fs["image_height_right"].empty()) height_r = ReadInt(fs, path, "image_height_right");
+  StereoRig rig;
+  rig.left = MakeCamera(ReadMatrix(fs, path, "K1", 3, 3), ReadMatrix(fs, path, "D1", 1, -1), width, height, path, "K1");
+  rig.right =
+      MakeCamera(ReadMatrix(fs, path, "K2", 3, 3), ReadMatrix(fs, path, "D2", 1, -1), width_r, height_r, path, "K2");
+  const cv::Mat R = ReadMatrix(fs, path, "R", 3, 3);
+  const cv::Mat T = ReadMatrix(fs, path, "T", 3, 1);
+  Eigen::Matrix3d r;
+  Eigen::Vector3d t;
+  cv::cv2eigen(R, r);
+  cv::cv2eigen(T, t);
+  if ((r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-6 || r.determinant() < 0) {
+    throw InputError(path, 0, "key 'R': expected a rotation matrix (orthonormal, det +1)");
+  }
+  if (t.norm() <= 0.0) throw InputError(path, 0, "key 'T': the baseline must be non-zero (metres)");
+  rig.right_from_left = Rigid3(r, t);
+  return rig;
+}
+
+void WriteStereoRigYaml(const StereoRig& rig, const std::string& path) {
+  AtomicFile out(path);
+  {
+    cv::FileStorage fs(out.temp_path().string(), cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened()) throw IoError(path, "cannot open for writing");
+    WriteStereoRigKeys(rig, &fs);
+  }
+  out.Commit();
+}
+
+void WriteStereoRigKeys(const StereoRig& rig, cv::FileStorage* storage) {
+  cv::FileStorage& fs = *storage;
+  {
+    fs << "image_width" << rig.left.width << "image_height" << rig.left.height;
+    if (rig.right.width != rig.left.width || rig.right.height != rig.left.height) {
+      fs << "image_width_right" << rig.right.width << "image_height_right" << rig.right.height;
+    }
+    cv::Mat R, T;
+    cv::eigen2cv(rig.right_from_left.RotationMatrix(), R);
+    cv::eigen2cv(rig.right_from_left.translation, T);
+    fs << "K1" << CameraMatrixCv(rig.left) << "D1" << DistortionCv(rig.left) << "K2" << CameraMatrixCv(rig.right) << "D2" << DistortionCv(rig.right);
+    fs << "R" << R << "T" << T;
+  }
+}
+
+StereoRectification ComputeRectification(const StereoRig& rig, double alpha) {
+  StereoRectification r;
+  cv::Mat R, T;
+  cv::eigen2cv(rig.right_from_left.RotationMatrix(), R);
+  cv::eigen2cv(rig.right_from_left.translation, T);
+  const cv::Size size(rig.left.width, rig.left.height);
+  cv::stereoRectify(CameraMatrixCv(rig.left), DistortionCv(rig.left), CameraMatrixCv(rig.right), DistortionCv(rig.right), size, R, T, r.R1, r.R2, r.P1, r.P2,
+                    r.Q, cv::CALIB_ZERO_DISPARITY, alpha, size);
+  r.rectified.width = size.width;
+  r.rectified.height = size.height;
+  r.rectified.fx = r.P1.at<double>(0, 0);
+  r.rectified.fy = r.P1.at<double>(1, 1);
+  r.rectified.cx = r.P1.at<double>(0, 2);
+  r.rectified.cy = r.P1.at<double>(1, 2);
+  // P2 = [f 0 cx -f*b; ...] for a horizontal rig (b = baseline along x).
+  const double tx = r.P2.at<double>(0, 3) / r.P2.at<double>(0, 0);
+  const double ty = r.P2.at<double>(1, 3) / r.P2.at<double>(1, 1);
+  r.baseline_m = std::hypot(tx, ty);
+  Eigen::Matrix3d r1;
+  cv::cv2eigen(r.R1, r1);
+  r.rect_left_from_left = Rigid3(r1, Eigen::Vector3d::Zero());
+  return r;
+}
+
+void RectifyPair(const StereoRig& rig, const StereoRectification& rect, const cv::Mat& left, const cv::Mat& right,
+                 cv::Mat* left_rectified, cv::Mat* right_rectified) {
+  const cv::Size size(rect.rectified.width, rect.rectified.height);
+  cv::Mat map1x, map1y, map2x, map2y;
+  cv::initUndistortRectifyMap(CameraMatrixCv(rig.left), DistortionCv(rig.left), rect.R1, rect.P1, size, CV_32FC1, map1x, map1y);
+  cv::initUndistortRectifyMap(CameraMatrixCv(rig.right), DistortionCv(rig.right), rect.R2, rect.P2, size, CV_32FC1, map2x, map2y);
+  cv::remap(left, *left_rectified, map1x, map1y, cv::INTER_LINEAR);
+  cv::remap(right, *right_rectified, map2x, map2y, cv::INTER_LINEAR);
+}
+
+}  // namespace seamap

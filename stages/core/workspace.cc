@@ -1,0 +1,17 @@
+#include "seamap/formats/workspace.h"
+
+#include "seamap/core/error.h"
+
+namespace seamap {
+
+Workspace::Workspace(fs::path root) : root_(fs::absolute(std::move(root)).lexically_normal()) {}
+
+void Workspace::CreateDirectories() const {
+  for (const fs::path& dir : {root_, WorkDir(), ProductsDir()}) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw IoError(dir.string(), "cannot create folder: " + ec.message());
+  }
+}
+
+}  // namespace seamap

@@ -1,0 +1,3 @@
+seamap_add_stage(evaluate
+  SRCS evaluate.cc
+  COMMAND command.cc)

@@ -1,0 +1,25 @@
+#include <iostream>
+
+#include "seamap/core/command.h"
+#include "seamap/core/fs.h"
+#include "seamap/evaluate/evaluate.h"
+
+namespace seamap {
+
+void AddEvaluateCommand(CLI::App* app) {
+  auto options = std::make_shared<EvaluateOptions>();
+  auto output = std::make_shared<std::string>();
+  CLI::App* sub = app->add_subcommand("evaluate", "Compare the products with ground truth; print metrics as JSON");
+  sub->add_option("--gt", options->gt, "Ground-truth folder (the simulator's DIR/gt)")->required();
+  sub->add_option("--products", options->products, "Products folder (OUT/products)")->required();
+  sub->add_option("--segment", options->segment_m, "Relative error per this distance travelled (m)")->capture_default_str();
+  sub->add_option("--output", *output, "Also write the JSON to this file");
+  sub->callback([options, output] {
+    CheckOptionsOrThrow(*options);
+    const std::string text = RunEvaluate(*options).dump(2);
+    std::cout << text << std::endl;
+    if (!output->empty()) WriteFileAtomic(*output, text + "\n");
+  });
+}
+
+}  // namespace seamap

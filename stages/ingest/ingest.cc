@@ -1,0 +1,137 @@
+#include "seamap/ingest/ingest.h"
+
+#include <cmath>
+
+#include "seamap/core/error.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/timer.h"
+#include "seamap/formats/manifest.h"
+#include "seamap/formats/trajectory.h"
+#include "sources.h"
+
+namespace seamap {
+
+bool IngestOptions::Check(std::string* why) const {
+  if (mission.empty()) return *why = "MISSION: a mission, ACFR or KITTI folder is required", false;
+  if (!std::isnan(drift_per_m) && !(drift_per_m >= 0 && drift_per_m <= 1)) {
+    return *why = "drift_per_m: expected a value in [0, 1] (1-sigma metres of error per metre travelled)", false;
+  }
+  if (!(initial_sigma_h_m >= 0)) return *why = "initial_sigma_h_m: expected >= 0 metres", false;
+  if (!(acfr_sigma_h_m > 0 && acfr_sigma_depth_m > 0 && acfr_sigma_angle_rad > 0)) {
+    return *why = "acfr_sigma_*: expected positive standard deviations", false;
+  }
+  return true;
+}
+
+namespace {
+
+std::vector<TrajectoryRow> TrajectoryFromPriors(const ingest::Survey& survey) {
+  std::vector<TrajectoryRow> rows;
+  std::unique_ptr<LocalNedFrame> frame;
+  if (survey.info.georeferenced) frame = std::make_unique<LocalNedFrame>(survey.info.origin);
+  for (size_t i = 0; i < survey.pairs.size(); ++i) {
+    const PosePrior& p = survey.priors[i];
+    TrajectoryRow row;
+    row.time_s = p.time_s;
+    row.left = fs::path(survey.pairs[i].left).filename().string();
+    if (p.has_prior) {
+      row.has_vehicle = true;
+      row.position_ned_m = p.position_ned_m;
+      row.rpy_rad = p.rpy_rad;
+      row.has_camera = true;
+      row.world_from_camera = p.WorldFromVehicle() * survey.rig.vehicle_from_camera;
+      row.sigma = p.covariance.diagonal().cwiseSqrt();
+      if (frame) {
+        const GeodeticPoint g = frame->ToGeodetic(p.position_ned_m);
+        row.has_geodetic = true;
+        row.latitude_deg = g.latitude_deg;
+        row.longitude_deg = g.longitude_deg;
+      }
+    } else if (i == 0) {
+      // Camera-only survey: the world frame is the first left camera.
+      row.has_camera = true;
+      row.world_from_camera = Rigid3::Identity();
+      row.sigma.setZero();
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+}  // namespace
+
+IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace) {
+  std::string why;
+  if (!options.Check(&why)) throw OptionError(why);
+  LogStageHeading("ingest");
+  Timer timer;
+  const fs::path folder = fs::absolute(options.mission).lexically_normal();
+  const MissionSource source = ingest::DetectSource(folder);
+  spdlog::info("{}: {} layout", folder.string(), MissionSourceName(source));
+  ingest::Survey survey = source == MissionSource::kMission ? ingest::LoadMission(folder, options)
+                          : source == MissionSource::kAcfr  ? ingest::LoadAcfr(folder, options)
+                                                            : ingest::LoadKitti(folder, options);
+  if (options.check_images) {
+    ingest::CheckImages(survey);
+  } else {
+    spdlog::warn("image checks skipped (--no-check-images)");
+  }
+
+  IngestSummary summary;
+  summary.source = source;
+  summary.num_pairs = static_cast<int>(survey.pairs.size());
+  summary.num_fixes_used = survey.num_fixes_used;
+  summary.distance_m = survey.distance_m;
+  for (const PosePrior& p : survey.priors) {
+    if (!p.has_prior) continue;
+    const double s = std::sqrt(p.covariance(0, 0));
+    summary.mean_sigma_h_m += s / survey.priors.size();
+    summary.max_sigma_h_m = std::max(summary.max_sigma_h_m, s);
+  }
+  const std::vector<TrajectoryRow> trajectory = TrajectoryFromPriors(survey);
+
+  // Everything is validated: write under temporary names, then move into place.
+  workspace.CreateDirectories();
+  StagingDir staging(workspace.Ingest().dir);
+  const IngestFiles files{staging.path()};
+  WriteMissionInfo(survey.info, files.MissionInfo().string());
+  WriteRigFile(survey.rig, files.Rig().string());
+  WriteImageList(survey.pairs, files.Images().string());
+  WritePosePriors(survey.priors, files.PosePriors().string());
+  const fs::path staged_csv = staging.path() / "trajectory.csv.product";
+  const fs::path staged_geojson = staging.path() / "trajectory.geojson.product";
+  WriteTrajectoryCsv(trajectory, staged_csv.string());
+  WriteTrajectoryGeojson(trajectory, survey.info.name, staged_geojson.string());
+
+  summary.wall_time_s = timer.ElapsedSeconds();
+  StageManifest manifest;
+  manifest.stage = "ingest";
+  manifest.inputs = survey.inputs;
+  const ProductFiles products = workspace.Products();
+  manifest.outputs = {workspace.Ingest().MissionInfo(), workspace.Ingest().Rig(), workspace.Ingest().Images(),
+                      workspace.Ingest().PosePriors(), products.TrajectoryCsv(), products.TrajectoryGeojson()};
+  manifest.options = {{"mission", folder.string()},        {"use_fixes", options.use_fixes},
+                      {"check_images", options.check_images}, {"initial_sigma_h_m", options.initial_sigma_h_m},
+                      {"acfr_sigma_h_m", options.acfr_sigma_h_m}, {"acfr_sigma_depth_m", options.acfr_sigma_depth_m},
+                      {"acfr_sigma_angle_rad", options.acfr_sigma_angle_rad}};
+  manifest.options["drift_per_m"] = std::isnan(options.drift_per_m) ? nlohmann::json(nullptr) : nlohmann::json(options.drift_per_m);
+  manifest.summary = {{"source", MissionSourceName(source)},      {"pairs", summary.num_pairs},
+                      {"fixes_used", survey.num_fixes_used},     {"fixes_rejected", survey.num_fixes_rejected},
+                      {"distance_m", summary.distance_m},        {"mean_sigma_h_m", summary.mean_sigma_h_m},
+                      {"max_sigma_h_m", summary.max_sigma_h_m},  {"pose_priors_format_version", kPosePriorsFormatVersion},
+                      {"trajectory_format_version", kTrajectoryFormatVersion}};
+  manifest.wall_time_s = summary.wall_time_s;
+  WriteStageManifest(manifest, files.Manifest());
+  staging.Commit();
+  const IngestFiles committed = workspace.Ingest();
+  fs::rename(committed.dir / staged_csv.filename(), products.TrajectoryCsv());
+  fs::rename(committed.dir / staged_geojson.filename(), products.TrajectoryGeojson());
+
+  spdlog::info("{} pairs, {:.1f} m dead-reckoned, {} fixes used ({} rejected); prior sigma_h mean {:.2f} m, max {:.2f} m",
+               summary.num_pairs, summary.distance_m, survey.num_fixes_used, survey.num_fixes_rejected,
+               summary.mean_sigma_h_m, summary.max_sigma_h_m);
+  spdlog::info("wrote {} and {}", committed.dir.string(), products.TrajectoryCsv().string());
+  return summary;
+}
+
+}  // namespace seamap

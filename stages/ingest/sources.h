@@ -1,0 +1,39 @@
+// Readers of the three survey layouts `seamap ingest` accepts, each producing
+// the same in-memory survey (validated, nothing written).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "seamap/formats/image_list.h"
+#include "seamap/formats/mission_info.h"
+#include "seamap/formats/pose_priors.h"
+#include "seamap/formats/rig.h"
+#include "seamap/ingest/ingest.h"
+
+namespace seamap::ingest {
+
+struct Survey {
+  MissionInfo info;
+  RigFile rig;
+  std::vector<ImagePair> pairs;
+  std::vector<PosePrior> priors;  // one per pair
+  std::vector<long> pair_lines;   // line of each pair in `pair_source` (0 when not from a file)
+  std::string pair_source;        // the file that listed the pairs (for messages)
+  std::vector<fs::path> inputs;   // for the manifest
+  int num_fixes_used = 0;
+  int num_fixes_rejected = 0;
+  double distance_m = 0.0;
+};
+
+// Which layout a folder holds; throws InputError when it is none of them.
+MissionSource DetectSource(const fs::path& folder);
+
+Survey LoadMission(const fs::path& folder, const IngestOptions& options);
+Survey LoadAcfr(const fs::path& folder, const IngestOptions& options);
+Survey LoadKitti(const fs::path& folder, const IngestOptions& options);
+
+// Every image exists, opens (header only) and has the calibrated size.
+void CheckImages(const Survey& survey);
+
+}  // namespace seamap::ingest

@@ -1,0 +1,51 @@
+// Deterministic lattice value noise for the simulator's terrain and albedo:
+// the same (seed, coordinates) always give the same value, on any thread.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+namespace seamap::sim {
+
+inline uint64_t SplitMix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// Uniform in [-1, 1] at integer lattice point (ix, iy) of noise channel `channel`.
+inline double LatticeValue(uint64_t seed, int64_t ix, int64_t iy, uint64_t channel) {
+  const uint64_t h = SplitMix64(seed ^ SplitMix64(static_cast<uint64_t>(ix) * 0x632BE59BD9B4E019ull ^
+                                                  SplitMix64(static_cast<uint64_t>(iy) + (channel << 40))));
+  return static_cast<double>(h >> 11) * (2.0 / 9007199254740992.0) - 1.0;
+}
+
+// Smooth (quintic-faded) value noise in [-1, 1] with unit lattice spacing.
+inline double ValueNoise(uint64_t seed, double x, double y, uint64_t channel) {
+  const double fx = std::floor(x), fy = std::floor(y);
+  const int64_t ix = static_cast<int64_t>(fx), iy = static_cast<int64_t>(fy);
+  const double tx = x - fx, ty = y - fy;
+  const double ux = tx * tx * tx * (tx * (tx * 6 - 15) + 10), uy = ty * ty * ty * (ty * (ty * 6 - 15) + 10);
+  const double v00 = LatticeValue(seed, ix, iy, channel), v10 = LatticeValue(seed, ix + 1, iy, channel);
+  const double v01 = LatticeValue(seed, ix, iy + 1, channel), v11 = LatticeValue(seed, ix + 1, iy + 1, channel);
+  return (1 - uy) * ((1 - ux) * v00 + ux * v10) + uy * ((1 - ux) * v01 + ux * v11);
+}
+
+// Fractal sum of `octaves` octaves from wavelength `wavelength_m` down, each
+// half the previous wavelength with amplitude multiplied by `gain`. Octaves are
+// rotated against each other so that no lattice direction shows.
+inline double Fbm(uint64_t seed, double x, double y, double wavelength_m, int octaves, double gain, uint64_t channel) {
+  double sum = 0.0, amplitude = 1.0, norm = 0.0, w = wavelength_m;
+  for (int o = 0; o < octaves; ++o) {
+    const double a = 0.5 + 1.1 * o;  // per-octave rotation
+    const double c = std::cos(a), s = std::sin(a);
+    sum += amplitude * ValueNoise(seed, (c * x - s * y) / w + 17.3 * o, (s * x + c * y) / w - 5.1 * o, channel + o);
+    norm += amplitude;
+    amplitude *= gain;
+    w *= 0.5;
+  }
+  return sum / norm;
+}
+
+}  // namespace seamap::sim

@@ -1,0 +1,316 @@
+#include "seamap/simulate/simulate.h"
+
+#include <atomic>
+#include <cmath>
+#include <functional>
+
+#include <fmt/format.h>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "noise.h"
+#include "render.h"
+#include "seamap/core/csv.h"
+#include "seamap/core/error.h"
+#include "seamap/core/fs.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/progress.h"
+#include "seamap/core/timer.h"
+#include "seamap/formats/acfr.h"
+#include "seamap/formats/mission.h"
+#include "seamap/formats/trajectory.h"
+#include "seamap/formats/workspace.h"
+#include "seamap/geo/raster.h"
+#include "seamap/geometry/rotation.h"
+#include "survey.h"
+
+namespace seamap {
+namespace {
+
+constexpr double kStartTimeS = 1714521600.0;  // 2024-05-01T00:00:00Z
+const GeodeticPoint kOrigin{-43.0723, 147.9455, 0.0};
+constexpr double kDemCellM = 0.02;
+
+StereoRig MakeRig(const sim::SurveyPreset& p) {
+  StereoRig rig;
+  PinholeCamera c;
+  c.width = p.width;
+  c.height = p.height;
+  c.fx = p.focal_px;
+  c.fy = p.focal_px * 1.001;
+  c.cx = 0.5 * p.width - 0.5 + 0.004 * p.width;
+  c.cy = 0.5 * p.height - 0.5 - 0.003 * p.height;
+  c.distortion = {-0.06, 0.012, 0.0004, -0.0003, 0.0};
+  rig.left = c;
+  c.fx *= 0.998;
+  c.fy *= 0.998;
+  c.cx -= 0.006 * p.width;
+  c.cy += 0.004 * p.height;
+  c.distortion = {-0.055, 0.010, -0.0002, 0.0003, 0.0};
+  rig.right = c;
+  // Right camera 0.10 m along the left camera's x axis, slightly toed in.
+  const Eigen::Matrix3d r = (Eigen::AngleAxisd(0.004, Eigen::Vector3d::UnitX()) *
+                             Eigen::AngleAxisd(-0.006, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(0.002, Eigen::Vector3d::UnitZ()))
+                                .toRotationMatrix();
+  const Eigen::Vector3d right_centre_in_left(0.10, 0.0008, -0.0005);
+  rig.right_from_left = Rigid3(r, -(r * right_centre_in_left));
+  return rig;
+}
+
+TrajectoryRow MakeRow(double time_s, const std::string& left, const LocalNedFrame& frame, const Eigen::Vector3d& ned,
+                      const Eigen::Vector3d& rpy, const Rigid3& vehicle_from_camera) {
+  TrajectoryRow row;
+  row.time_s = time_s;
+  row.left = left;
+  const GeodeticPoint g = frame.ToGeodetic(ned);
+  row.has_geodetic = true;
+  row.latitude_deg = g.latitude_deg;
+  row.longitude_deg = g.longitude_deg;
+  row.has_vehicle = true;
+  row.position_ned_m = ned;
+  row.rpy_rad = rpy;
+  row.has_camera = true;
+  row.world_from_camera = Rigid3(RotationFromRollPitchHeading(rpy), ned) * vehicle_from_camera;
+  return row;
+}
+
+void WriteRawCsv(const fs::path& path, const std::string& header, const std::vector<NavRecord>& records,
+                 const std::function<std::string(const NavRecord&)>& fields) {
+  AtomicFile out(path);
+  out.stream() << header << '\n';
+  for (const NavRecord& r : records) out.stream() << FormatFixed(r.time_s, 6) << ',' << fields(r) << '\n';
+  out.Commit();
+}
+
+}  // namespace
+
+bool SimulateOptions::Check(std::string* why) const {
+  if (out.empty()) return *why = "--out: an output folder is required", false;
+  if (preset != "tiny" && preset != "small" && preset != "medium") {
+    return *why = "--preset '" + preset + "': expected tiny, small or medium", false;
+  }
+  if (threads < 0) return *why = "--threads: expected 0 (all cores) or a positive count", false;
+  return true;
+}
+
+SimulateSummary RunSimulate(const SimulateOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) throw OptionError(why);
+  LogStageHeading("simulate");
+  Timer timer;
+  const sim::SurveyPreset preset = sim::GetPreset(options.preset);
+  if (options.threads > 0) cv::setNumThreads(options.threads);
+
+  double lead_in_m = 0;
+  const sim::SurveyPath path(sim::LawnmowerWaypoints(preset, &lead_in_m), 0.5 * preset.line_spacing_m);
+  // Terrain: the path's bounding box plus a margin wider than any footprint.
+  Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+  for (double s = 0; s <= path.Length(); s += 0.1) {
+    Eigen::Vector2d p, d;
+    path.At(s, &p, &d);
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double margin = 3.0;
+  sim::TerrainSpec spec;
+  spec.north_min_m = lo.x() - margin;
+  spec.north_max_m = hi.x() + margin;
+  spec.east_min_m = lo.y() - margin;
+  spec.east_max_m = hi.y() + margin;
+  spec.seed = options.seed;
+  const sim::Terrain terrain(spec);
+  spdlog::info("terrain {:.1f} x {:.1f} m, depth {:.2f}..{:.2f} m (relief {:.2f} m), max slope {:.2f}",
+               spec.north_max_m - spec.north_min_m, spec.east_max_m - spec.east_min_m, terrain.MinDepth(),
+               terrain.MaxDepth(), terrain.MaxDepth() - terrain.MinDepth(), terrain.MaxSlope());
+
+  const sim::TrueTrajectory truth(path, terrain, preset, kStartTimeS);
+  const sim::NavSimulation nav = sim::SimulateNavigation(truth, terrain, options.seed);
+  const StereoRig rig = MakeRig(preset);
+  const Eigen::Vector3d camera_xyz(0.5, 0.0, 0.2), camera_rpy(0.0, 0.0, M_PI / 2);
+  const Rigid3 vehicle_from_camera(RotationFromRollPitchHeading(camera_rpy), camera_xyz);
+  const Eigen::Vector3d strobe_in_vehicle(0.5, 0.0, 0.25);
+  const LocalNedFrame frame(kOrigin);
+
+  // Image times: from the start of line 0 to the end, off the navigation clock.
+  std::vector<double> image_times;
+  for (double t = kStartTimeS + lead_in_m / preset.speed_mps + 0.037; t < truth.EndTime() - 0.5;
+       t += preset.image_period_s) {
+    image_times.push_back(t);
+  }
+
+  StagingDir staging(options.out);
+  const MissionFiles mission{staging.path()};
+  const GroundTruthFiles gt{staging.path() / "gt"};
+  for (const fs::path& d : {mission.ImagesDir(), mission.Calibration().parent_path(), mission.RawDir(), gt.dir}) {
+    fs::create_directories(d);
+  }
+
+  // Images and ground truth poses.
+  std::vector<IndexRecord> index(image_times.size());
+  std::vector<TrajectoryRow> gt_rows(image_times.size());
+  std::vector<Rigid3> world_from_left(image_times.size());
+  for (size_t i = 0; i < image_times.size(); ++i) {
+    const double t = image_times[i];
+    index[i] = {t, fmt::format("pair{:05d}_left.png", i), fmt::format("pair{:05d}_right.png", i)};
+    const sim::TruePose pose = truth.At(t);
+    gt_rows[i] = MakeRow(t, index[i].left, frame, pose.position_ned_m, pose.rpy_rad, vehicle_from_camera);
+    world_from_left[i] = gt_rows[i].world_from_camera;
+  }
+  if (options.render_images) {
+    const sim::RenderSettings settings;
+    const sim::Renderer left_renderer(terrain, rig.left, settings), right_renderer(terrain, rig.right, settings);
+    Progress progress("render pairs", static_cast<int64_t>(image_times.size()));
+    std::atomic<int> failed_pair{-1};
+    cv::parallel_for_(cv::Range(0, static_cast<int>(image_times.size())), [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end && failed_pair < 0; ++i) {
+        const sim::TruePose pose = truth.At(image_times[i]);
+        const Eigen::Vector3d light = Rigid3(RotationFromRollPitchHeading(pose.rpy_rad), pose.position_ned_m) * strobe_in_vehicle;
+        const Rigid3 world_from_right = world_from_left[i] * rig.right_from_left.Inverse();
+        const uint64_t noise = sim::SplitMix64(options.seed * 1000003ull + i);
+        const cv::Mat left = left_renderer.Render(world_from_left[i], light, noise);
+        const cv::Mat right = right_renderer.Render(world_from_right, light, noise ^ 0xabcdefull);
+        if (!cv::imwrite((mission.ImagesDir() / index[i].left).string(), left) ||
+            !cv::imwrite((mission.ImagesDir() / index[i].right).string(), right)) {
+          failed_pair = i;  // exceptions must not cross the OpenCV thread pool
+        }
+        progress.Tick();
+      }
+    }, static_cast<double>(image_times.size()));
+    if (failed_pair >= 0) {
+      throw IoError(mission.ImagesDir().string(), "cannot write image pair " + std::to_string(failed_pair.load()));
+    }
+  }
+
+  // Navigation logs.
+  std::vector<NavRecord> nav_csv;
+  for (size_t k = 0; k < nav.dr.size(); ++k) {
+    const NavSample& s = nav.dr[k];
+    NavRecord r;
+    r.time_s = s.time_s;
+    const GeodeticPoint g = frame.ToGeodetic(Eigen::Vector3d(s.position_ned_m.x(), s.position_ned_m.y(), 0.0));
+    r.latitude_deg = g.latitude_deg;
+    r.longitude_deg = g.longitude_deg;
+    r.depth_m = s.position_ned_m.z();
+    r.altitude_m = s.altitude_m;
+    r.rpy_rad = s.rpy_rad;
+    r.velocity_body_mps = nav.raw_dvl[k].velocity_body_mps;
+    nav_csv.push_back(r);
+  }
+  std::vector<FixRecord> fixes;
+  for (size_t k = 0; k < nav.usbl_ned.size(); ++k) {
+    const GeodeticPoint g = frame.ToGeodetic(Eigen::Vector3d(nav.usbl_ned[k].x(), nav.usbl_ned[k].y(), 0.0));
+    fixes.push_back({nav.usbl_time_s[k], g.latitude_deg, g.longitude_deg, nav.usbl_ned[k].z(), nav.usbl_sigma_m});
+  }
+  WriteNavCsv(nav_csv, mission.Nav());
+  WriteFixesCsv(fixes, mission.Fixes());
+  WriteRawCsv(mission.RawDir() / "dvl.csv", "time_s,vx_mps,vy_mps,vz_mps,altitude_m", nav.raw_dvl, [](const NavRecord& r) {
+    const Eigen::Vector3d& v = *r.velocity_body_mps;
+    return FormatFixed(v.x(), 4) + "," + FormatFixed(v.y(), 4) + "," + FormatFixed(v.z(), 4) + "," + FormatFixed(r.altitude_m, 4);
+  });
+  WriteRawCsv(mission.RawDir() / "attitude.csv", "time_s,roll_rad,pitch_rad,heading_rad", nav.raw_attitude,
+              [](const NavRecord& r) {
+                return FormatFixed(r.rpy_rad.x(), 6) + "," + FormatFixed(r.rpy_rad.y(), 6) + "," + FormatFixed(r.rpy_rad.z(), 6);
+              });
+  WriteRawCsv(mission.RawDir() / "depth.csv", "time_s,depth_m", nav.raw_depth,
+              [](const NavRecord& r) { return FormatFixed(r.depth_m, 4); });
+  WriteImageIndex(index, mission.ImageIndex());
+  WriteStereoRigYaml(rig, mission.Calibration().string());
+
+  MissionDescription description;
+  description.name = fmt::format("seamap-sim-{}-seed{}", preset.name, options.seed);
+  description.origin = kOrigin;
+  description.calibration = mission.Calibration();
+  description.index = mission.ImageIndex();
+  description.camera_xyz_m = camera_xyz;
+  description.camera_rpy_rad = camera_rpy;
+  description.nav_solution = mission.Nav();
+  description.fixes = mission.Fixes();
+  description.sigma = nav.sigma;
+  WriteMissionYaml(description, mission.Description());
+
+  // The same survey in the ACFR layout (dead-reckoned camera poses).
+  AcfrStereoPoseFile acfr;
+  acfr.origin = kOrigin;
+  for (size_t i = 0; i < image_times.size(); ++i) {
+    const NavSample s = InterpolateNav(nav.dr, image_times[i]);
+    const Rigid3 cam = s.WorldFromVehicle() * vehicle_from_camera;
+    AcfrStereoPose p;
+    p.id = static_cast<long>(i);
+    p.time_s = image_times[i];
+    const GeodeticPoint g = frame.ToGeodetic(cam.translation);
+    p.latitude_deg = g.latitude_deg;
+    p.longitude_deg = g.longitude_deg;
+    p.position_ned_m = cam.translation;
+    p.xyz_euler_rad = XyzEulerFromRotation(cam.RotationMatrix());
+    p.left = index[i].left;
+    p.right = index[i].right;
+    p.altitude_m = s.altitude_m;
+    p.bounding_radius_m = 0.5 * std::hypot(preset.width, preset.height) / preset.focal_px * s.altitude_m;
+    acfr.poses.push_back(p);
+  }
+  WriteAcfrStereoPoses(acfr, (staging.path() / "stereo_pose_est.data").string());
+
+  // Ground truth: exact poses and the true DEM in the origin's UTM zone.
+  WriteTrajectoryCsv(gt_rows, gt.Trajectory().string());
+  const UtmZone zone = UtmZoneOf(kOrigin.latitude_deg, kOrigin.longitude_deg);
+  Eigen::Vector2d utm_lo(1e18, 1e18), utm_hi(-1e18, -1e18);
+  for (double n : {spec.north_min_m, spec.north_max_m}) {
+    for (double e : {spec.east_min_m, spec.east_max_m}) {
+      const GeodeticPoint g = frame.ToGeodetic(Eigen::Vector3d(n, e, 0));
+      const Eigen::Vector2d u = GeodeticToUtm(g.latitude_deg, g.longitude_deg, zone);
+      utm_lo = utm_lo.cwiseMin(u);
+      utm_hi = utm_hi.cwiseMax(u);
+    }
+  }
+  GeoRaster dem;
+  dem.cell_size_m = kDemCellM;
+  dem.x0 = std::floor(utm_lo.x() / kDemCellM) * kDemCellM;
+  dem.y0 = std::ceil(utm_hi.y() / kDemCellM) * kDemCellM;
+  dem.epsg = zone.Epsg();
+  const int cols = static_cast<int>(std::ceil((utm_hi.x() - dem.x0) / kDemCellM));
+  const int rows = static_cast<int>(std::ceil((dem.y0 - utm_lo.y()) / kDemCellM));
+  dem.bands = {cv::Mat(rows, cols, CV_32F)};
+  dem.band_names = {"elevation_m"};
+  cv::parallel_for_(cv::Range(0, rows), [&](const cv::Range& range) {
+    for (int r = range.start; r < range.end; ++r) {
+      for (int c = 0; c < cols; ++c) {
+        const Eigen::Vector2d ll = UtmToGeodetic(Eigen::Vector2d(dem.CellX(c), dem.CellY(r)), zone);
+        const Eigen::Vector3d ned = frame.ToNed({ll.x(), ll.y(), 0.0});
+        dem.bands[0].at<float>(r, c) = static_cast<float>(-terrain.Depth(ned.x(), ned.y()));
+      }
+    }
+  });
+  WriteGeoTiff(dem, gt.Dem().string());
+
+  SimulateSummary summary;
+  summary.num_pairs = static_cast<int>(image_times.size());
+  summary.path_length_m = path.Length();
+  summary.final_drift_m = nav.final_drift_m;
+  summary.max_drift_m = nav.max_drift_m;
+  summary.drift_fraction = nav.final_drift_m / path.Length();
+  summary.num_fixes = static_cast<int>(fixes.size());
+  summary.relief_m = terrain.MaxDepth() - terrain.MinDepth();
+
+  YAML::Emitter info;
+  info << YAML::BeginMap << YAML::Key << "preset" << YAML::Value << preset.name << YAML::Key << "seed" << YAML::Value
+       << options.seed << YAML::Key << "pairs" << YAML::Value << summary.num_pairs << YAML::Key << "path_length_m"
+       << YAML::Value << summary.path_length_m << YAML::Key << "dr_final_drift_m" << YAML::Value << summary.final_drift_m
+       << YAML::Key << "dr_max_drift_m" << YAML::Value << summary.max_drift_m << YAML::Key << "dr_drift_fraction"
+       << YAML::Value << summary.drift_fraction << YAML::Key << "usbl_fixes" << YAML::Value << summary.num_fixes
+       << YAML::Key << "usbl_sigma_h_m" << YAML::Value << nav.usbl_sigma_m << YAML::Key << "seafloor_relief_m"
+       << YAML::Value << summary.relief_m << YAML::Key << "seafloor_depth_range_m" << YAML::Value << YAML::Flow
+       << std::vector<double>{terrain.MinDepth(), terrain.MaxDepth()} << YAML::Key << "dem_epsg" << YAML::Value
+       << zone.Epsg() << YAML::EndMap;
+  WriteFileAtomic(gt.Info(), std::string(info.c_str()) + "\n");
+  staging.Commit();
+
+  summary.wall_time_s = timer.ElapsedSeconds();
+  spdlog::info("{} pairs over {:.1f} m, DR drift {:.2f} m ({:.2f} % of distance), {} USBL fixes, {:.1f} s",
+               summary.num_pairs, summary.path_length_m, summary.final_drift_m, 100 * summary.drift_fraction,
+               summary.num_fixes, summary.wall_time_s);
+  return summary;
+}
+
+}  // namespace seamap

@@ -1,0 +1,42 @@
+#include "support/test_support.h"
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+
+namespace seamap::testing {
+
+fs::path DataDir() {
+  if (const char* d = std::getenv("SEAMAP_DATA")) return d;
+  const char* src = std::getenv("SEAMAP_SOURCE_DIR");
+  return fs::path(src ? src : ".") / ".." / "shared" / "data";
+}
+
+std::string SeamapBinary() {
+  const char* bin = std::getenv("SEAMAP_BIN");
+  return bin ? bin : "seamap";
+}
+
+fs::path FreshDir(const std::string& name) {
+  const fs::path dir = fs::current_path() / "test_tmp" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+int Run(const std::string& command, std::string* output) {
+  std::string text;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (!pipe) return -1;
+  std::array<char, 4096> buf;
+  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) text.append(buf.data(), n);
+  const int status = pclose(pipe);
+  if (output) *output = text;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+fs::path TinySurvey() { return fs::current_path() / "test_data" / "tiny"; }
+
+}  // namespace seamap::testing

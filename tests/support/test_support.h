@@ -1,0 +1,21 @@
+// Test helpers: the seamap binary, shared data, temporary folders, running commands.
+#pragma once
+
+#include <string>
+
+#include "seamap/core/fs.h"
+
+namespace seamap::testing {
+
+// $SEAMAP_DATA, else ../shared/data beside the source tree.
+fs::path DataDir();
+// The built seamap executable ($SEAMAP_BIN).
+std::string SeamapBinary();
+// A fresh, empty folder under the build tree's test area, named after the test.
+fs::path FreshDir(const std::string& name);
+// Runs a shell command; returns its exit code and captures stdout+stderr.
+int Run(const std::string& command, std::string* output = nullptr);
+// The tiny simulated survey shared by stage tests (made by the ctest fixture).
+fs::path TinySurvey();
+
+}  // namespace seamap::testing
