@@ -1,4 +1,27 @@
-# Shared test helpers: paths of the built seamap, the source tree and shared data.
+# Shared test helpers: paths of the built seamap, the source tree, shared data
+# and the tiny simulated survey that the `tiny` fixture makes once per ctest run.
+set(SEAMAP_TINY_DIR ${PROJECT_BINARY_DIR}/tests/test_data/tiny)
 add_library(seamap_test_support STATIC support/test_support.cc)
 target_include_directories(seamap_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(seamap_test_support PUBLIC seamap_core GTest::gtest)
+target_compile_definitions(seamap_test_support PRIVATE
+  SEAMAP_BIN_PATH="$<TARGET_FILE:seamap>"
+  SEAMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  SEAMAP_TINY_DIR="${SEAMAP_TINY_DIR}")
+
+add_test(NAME fixture.simulate_tiny
+         COMMAND seamap -q simulate --preset tiny --seed 7 --out ${SEAMAP_TINY_DIR})
+set_tests_properties(fixture.simulate_tiny PROPERTIES FIXTURES_SETUP tiny LABELS "stage" TIMEOUT 300)
+
+seamap_add_test(core_test LABEL unit
+  SRCS core/camera_test.cc core/csv_test.cc core/formats_test.cc core/geodesy_test.cc core/navigation_test.cc
+       core/progress_test.cc core/raster_test.cc core/transform_test.cc core/triangulation_test.cc
+  DEPS seamap_core)
+seamap_add_test(mission_format_test LABEL unit SRCS core/mission_format_test.cc DEPS seamap_core)
+seamap_add_test(ingest_test LABEL stage FIXTURES tiny SRCS ingest/ingest_test.cc DEPS seamap_ingest)
+seamap_add_test(ingest_realdata_test LABEL realdata SRCS ingest/ingest_realdata_test.cc DEPS seamap_ingest)
+seamap_add_test(simulate_test LABEL stage FIXTURES tiny SRCS simulate/simulate_test.cc DEPS seamap_simulate)
+seamap_add_test(evaluate_test LABEL unit SRCS evaluate/evaluate_test.cc DEPS seamap_evaluate)
+seamap_add_test(tiny_pipeline_test LABEL integration FIXTURES tiny SRCS integration/tiny_pipeline_test.cc DEPS seamap_core yaml-cpp)
+target_include_directories(simulate_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/simulate)
+target_link_libraries(simulate_test PRIVATE yaml-cpp)

@@ -22,17 +22,21 @@ function(seamap_add_stage name)
   set_property(GLOBAL APPEND PROPERTY SEAMAP_STAGE_COMMANDS seamap_${name}_command)
 endfunction()
 
-# seamap_add_test(NAME SRCS <files> DEPS <targets> LABELS <labels> [TIMEOUT s])
+# seamap_add_test(NAME SRCS <files> DEPS <targets> LABEL <label> [FIXTURES <fixtures>] [TIMEOUT s])
+# One label per test executable (unit, stage, integration, realdata).
 function(seamap_add_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SRCS;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TIMEOUT;LABEL" "SRCS;DEPS;FIXTURES" ${ARGN})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
   add_executable(${name} ${ARG_SRCS})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} seamap_test_support GTest::gtest_main)
   target_compile_options(${name} PRIVATE ${SEAMAP_WARNINGS})
-  gtest_discover_tests(${name}
-    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
-    ENVIRONMENT "SEAMAP_BIN=$<TARGET_FILE:seamap>;SEAMAP_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
-    DISCOVERY_TIMEOUT 60)
+  add_dependencies(${name} seamap)
+  set(props LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT})
+  if(ARG_FIXTURES)
+    list(APPEND props FIXTURES_REQUIRED ${ARG_FIXTURES})
+  endif()
+  gtest_discover_tests(${name} PROPERTIES ${props} DISCOVERY_TIMEOUT 60
+                       WORKING_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
 endfunction()

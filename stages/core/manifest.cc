@@ -13,7 +13,7 @@ constexpr uintmax_t kHashLimitBytes = 16u << 20;
 std::string Fnv1a64(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError(path.string(), "cannot open for hashing");
-  uint64_t h = 1469598103934665603ull;
+  uint64_t h = 14695981039346656037ull;
   char buf[1 << 16];
   while (in) {
     in.read(buf, sizeof(buf));

@@ -42,7 +42,7 @@ std::vector<TrajectoryRow> TrajectoryFromPriors(const ingest::Survey& survey) {
       row.world_from_camera = p.WorldFromVehicle() * survey.rig.vehicle_from_camera;
       row.sigma = p.covariance.diagonal().cwiseSqrt();
       if (frame) {
-        const GeodeticPoint g = frame->ToGeodetic(p.position_ned_m);
+        const GeodeticPoint g = frame->ToGeodetic({p.position_ned_m.x(), p.position_ned_m.y(), 0.0});
         row.has_geodetic = true;
         row.latitude_deg = g.latitude_deg;
         row.longitude_deg = g.longitude_deg;

@@ -64,7 +64,7 @@ TrajectoryRow MakeRow(double time_s, const std::string& left, const LocalNedFram
   TrajectoryRow row;
   row.time_s = time_s;
   row.left = left;
-  const GeodeticPoint g = frame.ToGeodetic(ned);
+  const GeodeticPoint g = frame.ToGeodetic({ned.x(), ned.y(), 0.0});
   row.has_geodetic = true;
   row.latitude_deg = g.latitude_deg;
   row.longitude_deg = g.longitude_deg;
@@ -239,7 +239,7 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
     AcfrStereoPose p;
     p.id = static_cast<long>(i);
     p.time_s = image_times[i];
-    const GeodeticPoint g = frame.ToGeodetic(cam.translation);
+    const GeodeticPoint g = frame.ToGeodetic({cam.translation.x(), cam.translation.y(), 0.0});
     p.latitude_deg = g.latitude_deg;
     p.longitude_deg = g.longitude_deg;
     p.position_ned_m = cam.translation;

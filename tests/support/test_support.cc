@@ -10,14 +10,10 @@ namespace seamap::testing {
 
 fs::path DataDir() {
   if (const char* d = std::getenv("SEAMAP_DATA")) return d;
-  const char* src = std::getenv("SEAMAP_SOURCE_DIR");
-  return fs::path(src ? src : ".") / ".." / "shared" / "data";
+  return (fs::path(SEAMAP_SOURCE_DIR) / ".." / "shared" / "data").lexically_normal();
 }
 
-std::string SeamapBinary() {
-  const char* bin = std::getenv("SEAMAP_BIN");
-  return bin ? bin : "seamap";
-}
+std::string SeamapBinary() { return SEAMAP_BIN_PATH; }
 
 fs::path FreshDir(const std::string& name) {
   const fs::path dir = fs::current_path() / "test_tmp" / name;
@@ -26,7 +22,7 @@ fs::path FreshDir(const std::string& name) {
   return dir;
 }
 
-int Run(const std::string& command, std::string* output) {
+int RunCommand(const std::string& command, std::string* output) {
   std::string text;
   FILE* pipe = popen((command + " 2>&1").c_str(), "r");
   if (!pipe) return -1;
@@ -37,6 +33,8 @@ int Run(const std::string& command, std::string* output) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-fs::path TinySurvey() { return fs::current_path() / "test_data" / "tiny"; }
+fs::path TinySurvey() { return SEAMAP_TINY_DIR; }
+
+fs::path SourceDir() { return SEAMAP_SOURCE_DIR; }
 
 }  // namespace seamap::testing

@@ -7,14 +7,16 @@
 
 namespace seamap::testing {
 
+// The source tree.
+fs::path SourceDir();
 // $SEAMAP_DATA, else ../shared/data beside the source tree.
 fs::path DataDir();
-// The built seamap executable ($SEAMAP_BIN).
+// The built seamap executable.
 std::string SeamapBinary();
 // A fresh, empty folder under the build tree's test area, named after the test.
 fs::path FreshDir(const std::string& name);
 // Runs a shell command; returns its exit code and captures stdout+stderr.
-int Run(const std::string& command, std::string* output = nullptr);
+int RunCommand(const std::string& command, std::string* output = nullptr);
 // The tiny simulated survey shared by stage tests (made by the ctest fixture).
 fs::path TinySurvey();
 

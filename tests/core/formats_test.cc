@@ -1,0 +1,183 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "seamap/core/error.h"
+#include "seamap/formats/acfr.h"
+#include "seamap/formats/image_list.h"
+#include "seamap/formats/manifest.h"
+#include "seamap/formats/mission_info.h"
+#include "seamap/formats/pose_priors.h"
+#include "seamap/formats/rig.h"
+#include "seamap/formats/trajectory.h"
+#include "seamap/formats/workspace.h"
+#include "seamap/geometry/rotation.h"
+#include "support/test_support.h"
+
+namespace seamap {
+namespace {
+
+TEST(Workspace, LaysOutProductsAndWork) {
+  const Workspace ws("/tmp/x/../run");
+  EXPECT_EQ(ws.root(), fs::path("/tmp/run"));
+  EXPECT_EQ(ws.Products().TrajectoryCsv(), fs::path("/tmp/run/products/trajectory.csv"));
+  EXPECT_EQ(ws.Ingest().PosePriors(), fs::path("/tmp/run/work/ingest/pose_priors.csv"));
+}
+
+TEST(Formats, ImageListRoundTripAndMagic) {
+  const fs::path dir = testing::FreshDir("Formats.ImageList");
+  const std::vector<ImagePair> pairs = {{0, 1.5, "/a/l0.png", "/a/r0.png"}, {1, 2.5, "/a/l1.png", "/a/r1.png"}};
+  WriteImageList(pairs, (dir / "images.csv").string());
+  const auto back = ReadImageList((dir / "images.csv").string());
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[1].right, "/a/r1.png");
+  EXPECT_DOUBLE_EQ(back[1].time_s, 2.5);
+  std::ofstream(dir / "bad.csv") << "index,time_s,left,right\n0,1,a,b\n";
+  EXPECT_THROW(ReadImageList((dir / "bad.csv").string()), FormatError);
+  std::ofstream(dir / "v2.csv") << "# seamap images v2\nindex,time_s,left,right\n";
+  EXPECT_THROW(ReadImageList((dir / "v2.csv").string()), FormatError);
+}
+
+TEST(Formats, PosePriorsRoundTrip) {
+  const fs::path dir = testing::FreshDir("Formats.PosePriors");
+  PosePrior p;
+  p.index = 0;
+  p.time_s = 1714521603.037;
+  p.position_ned_m = {1.25, -3.5, 28.125};
+  p.rpy_rad = {0.01, -0.02, 2.9};
+  p.altitude_m = 2.05;
+  Matrix6d a = Matrix6d::Random();
+  p.covariance = a * a.transpose();
+  PosePrior q = p;
+  q.index = 1;
+  q.has_prior = false;
+  q.altitude_m = std::nan("");
+  WritePosePriors({p, q}, (dir / "pose_priors.csv").string());
+  const auto back = ReadPosePriors((dir / "pose_priors.csv").string());
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_DOUBLE_EQ(back[0].time_s, p.time_s);
+  EXPECT_TRUE(back[0].position_ned_m.isApprox(p.position_ned_m, 1e-15));
+  EXPECT_TRUE(back[0].covariance.isApprox(p.covariance, 1e-15));
+  EXPECT_FALSE(back[1].has_prior);
+  EXPECT_TRUE(std::isnan(back[1].altitude_m));
+}
+
+TEST(Formats, TrajectoryCsvAndGeojson) {
+  const fs::path dir = testing::FreshDir("Formats.Trajectory");
+  TrajectoryRow r;
+  r.time_s = 100.25;
+  r.left = "l.png";
+  r.has_geodetic = true;
+  r.latitude_deg = -43.07;
+  r.longitude_deg = 147.94;
+  r.has_vehicle = true;
+  r.position_ned_m = {1, 2, 30};
+  r.rpy_rad = {0.1, 0.2, 0.3};
+  r.has_camera = true;
+  r.world_from_camera = Rigid3(RotationFromRollPitchHeading(0.1, 0.2, 0.3), Eigen::Vector3d(1.5, 2.5, 30.2));
+  r.sigma << 1, 1, 0.02, 0.002, 0.002, 0.01;
+  TrajectoryRow camera_only;
+  camera_only.time_s = 101;
+  camera_only.left = "m.png";
+  WriteTrajectoryCsv({r, camera_only}, (dir / "t.csv").string());
+  const auto back = ReadTrajectoryCsv((dir / "t.csv").string());
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_NEAR(back[0].latitude_deg, -43.07, 1e-10);
+  EXPECT_TRUE(back[0].world_from_camera.translation.isApprox(r.world_from_camera.translation, 1e-9));
+  EXPECT_LT(RotationAngleBetween(back[0].world_from_camera.rotation, r.world_from_camera.rotation), 1e-9);
+  EXPECT_NEAR(back[0].sigma[5], 0.01, 1e-12);
+  EXPECT_FALSE(back[1].has_camera);
+  EXPECT_FALSE(back[1].has_geodetic);
+  EXPECT_TRUE(std::isnan(back[1].sigma[0]));
+
+  WriteTrajectoryGeojson({r, camera_only}, "demo", (dir / "t.geojson").string());
+  const auto j = nlohmann::json::parse(ReadTextFile(dir / "t.geojson"));
+  EXPECT_EQ(j["type"], "FeatureCollection");
+  ASSERT_EQ(j["features"].size(), 2u);  // the track + one point (the camera-only row has no position)
+  EXPECT_EQ(j["features"][0]["geometry"]["type"], "LineString");
+  EXPECT_DOUBLE_EQ(j["features"][1]["geometry"]["coordinates"][0], 147.94);  // GeoJSON: lon, lat, elevation
+  EXPECT_DOUBLE_EQ(j["features"][1]["geometry"]["coordinates"][2], -30.0);
+}
+
+TEST(Formats, MissionInfoAndRigRoundTrip) {
+  const fs::path dir = testing::FreshDir("Formats.MissionInfo");
+  MissionInfo info;
+  info.name = "m";
+  info.source = MissionSource::kAcfr;
+  info.input_path = "/data/m";
+  info.origin = {37.54, 137.9383333333300072, 0.0};
+  info.utm = UtmZoneOf(37.54, 137.93);
+  WriteMissionInfo(info, (dir / "mission_info.yaml").string());
+  const MissionInfo back = ReadMissionInfo((dir / "mission_info.yaml").string());
+  EXPECT_EQ(back.source, MissionSource::kAcfr);
+  EXPECT_DOUBLE_EQ(back.origin.longitude_deg, info.origin.longitude_deg);
+  EXPECT_EQ(back.utm.Epsg(), 32653);
+  std::ofstream(dir / "bad.yaml") << "seamap_format: mission_info\nformat_version: 9\n";
+  EXPECT_THROW(ReadMissionInfo((dir / "bad.yaml").string()), FormatError);
+
+  RigFile rig;
+  rig.stereo.left.width = rig.stereo.right.width = 320;
+  rig.stereo.left.height = rig.stereo.right.height = 240;
+  rig.stereo.left.fx = rig.stereo.left.fy = rig.stereo.right.fx = rig.stereo.right.fy = 300;
+  rig.stereo.right_from_left = Rigid3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-0.1, 0, 0));
+  rig.vehicle_from_camera = Rigid3(RotationFromRollPitchHeading(0, 0, M_PI / 2), Eigen::Vector3d(0.5, 0, 0.2));
+  WriteRigFile(rig, (dir / "rig.yaml").string());
+  const RigFile rb = ReadRigFile((dir / "rig.yaml").string());
+  EXPECT_TRUE(rb.vehicle_from_camera.translation.isApprox(rig.vehicle_from_camera.translation));
+  EXPECT_LT(RotationAngleBetween(rb.vehicle_from_camera.rotation, rig.vehicle_from_camera.rotation), 1e-12);
+  EXPECT_NEAR(rb.stereo.BaselineM(), 0.1, 1e-12);
+}
+
+TEST(Formats, ManifestDescribesInputs) {
+  const fs::path dir = testing::FreshDir("Formats.Manifest");
+  std::ofstream(dir / "in.txt") << "hello";
+  StageManifest m;
+  m.stage = "demo";
+  m.inputs = {dir / "in.txt", dir, dir / "absent"};
+  m.options = {{"k", 1}};
+  WriteStageManifest(m, dir / "manifest.json");
+  const auto j = nlohmann::json::parse(ReadTextFile(dir / "manifest.json"));
+  EXPECT_EQ(j["stage"], "demo");
+  EXPECT_EQ(j["inputs"][0]["bytes"], 5);
+  EXPECT_EQ(j["inputs"][0]["fnv1a64"], "a430d84680aabd0b");  // FNV-1a 64 of "hello"
+  EXPECT_TRUE(j["inputs"][2]["missing"].get<bool>());
+  EXPECT_EQ(j["options"]["k"], 1);
+}
+
+TEST(Formats, AcfrRoundTrip) {
+  const fs::path dir = testing::FreshDir("Formats.Acfr");
+  AcfrStereoPoseFile f;
+  f.origin = {-43.0723, 147.9455, 0};
+  AcfrStereoPose p;
+  p.id = 8;
+  p.time_s = 1442534994.584;
+  p.latitude_deg = -43.07;
+  p.longitude_deg = 147.95;
+  p.position_ned_m = {-1.5, 2.25, 30.125};
+  p.xyz_euler_rad = {-0.12, -0.0077, -3.131};
+  p.left = "l.png";
+  p.right = "r.png";
+  p.altitude_m = 2.0;
+  p.bounding_radius_m = 1.2;
+  p.crossover = true;
+  f.poses = {p};
+  WriteAcfrStereoPoses(f, (dir / "stereo_pose_est.data").string());
+  const AcfrStereoPoseFile back = ReadAcfrStereoPoses((dir / "stereo_pose_est.data").string());
+  ASSERT_EQ(back.poses.size(), 1u);
+  EXPECT_EQ(back.poses[0].id, 8);
+  EXPECT_TRUE(back.poses[0].xyz_euler_rad.isApprox(p.xyz_euler_rad, 1e-12));
+  EXPECT_TRUE(back.poses[0].crossover);
+  EXPECT_DOUBLE_EQ(back.origin.latitude_deg, -43.0723);
+  std::ofstream(dir / "short.data") << "ORIGIN_LATITUDE 1\nORIGIN_LONGITUDE 2\n1 2 3\n";
+  try {
+    ReadAcfrStereoPoses((dir / "short.data").string());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("short.data:3: expected 15"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace seamap

@@ -1,0 +1,115 @@
+// Every error path of the mission input format names the file, the line and
+// what was expected.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "seamap/core/error.h"
+#include "seamap/formats/mission.h"
+#include "support/test_support.h"
+
+namespace seamap {
+namespace {
+
+fs::path Write(const fs::path& dir, const std::string& name, const std::string& text) {
+  std::ofstream(dir / name) << text;
+  return dir / name;
+}
+
+template <typename F>
+void ExpectError(F f, const fs::path& file, long line, const std::string& fragment) {
+  try {
+    f();
+    FAIL() << "no error; expected '" << fragment << "'";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    const std::string where = line > 0 ? file.string() + ":" + std::to_string(line) + ":" : file.string() + ":";
+    EXPECT_NE(what.find(where), std::string::npos) << what << " (expected at " << where << ")";
+    EXPECT_NE(what.find(fragment), std::string::npos) << what;
+  }
+}
+
+const char* kNavHeader = "time_s,latitude_deg,longitude_deg,depth_m,altitude_m,roll_rad,pitch_rad,heading_rad\n";
+
+TEST(MissionFormat, NavCsvErrors) {
+  const fs::path d = testing::FreshDir("MissionFormat.Nav");
+  const std::string ok1 = "10.0,-43.0,147.9,30,2,0,0,0\n", ok2 = "10.1,-43.0,147.9,30,2,0,0,0\n";
+  ExpectError([&] { ReadNavCsv(Write(d, "a.csv", std::string(kNavHeader) + ok2 + ok1)); }, d / "a.csv", 3,
+              "is before the previous record");
+  ExpectError([&] { ReadNavCsv(Write(d, "b.csv", std::string(kNavHeader) + ok1 + ok1)); }, d / "b.csv", 3,
+              "duplicate time_s");
+  ExpectError([&] { ReadNavCsv(Write(d, "c.csv", std::string(kNavHeader) + ok1 + "10.1,-43.0,147.9,nan,2,0,0,0\n")); },
+              d / "c.csv", 3, "column 'depth_m': expected a finite number");
+  ExpectError([&] { ReadNavCsv(Write(d, "d.csv", std::string(kNavHeader) + ok1 + "10.1,-43.0,147.9,30,2,0,0,inf\n")); },
+              d / "d.csv", 3, "column 'heading_rad': expected a finite number");
+  ExpectError([&] { ReadNavCsv(Write(d, "e.csv", "time_s,latitude_deg,longitude_deg,depth_m\n" + ok1)); }, d / "e.csv",
+              1, "missing required column 'roll_rad'");
+  ExpectError([&] { ReadNavCsv(Write(d, "f.csv", std::string(kNavHeader) + ok1 + "10.1,-43.0,147.9,30,2,0,0,95\n")); },
+              d / "f.csv", 3, "degrees given by mistake");
+  ExpectError([&] { ReadNavCsv(Write(d, "g.csv", std::string(kNavHeader) + ok1 + "10.1,-93.0,147.9,30,2,0,0,0\n")); },
+              d / "g.csv", 3, "latitude_deg -93 outside");
+  ExpectError([&] { ReadNavCsv(Write(d, "h.csv", std::string(kNavHeader) + ok1)); }, d / "h.csv", 2,
+              "at least 2 navigation records");
+  ExpectError([&] { ReadNavCsv(Write(d, "i.csv", std::string(kNavHeader) + ok1 + "10.1,-43.0,147.9\n")); }, d / "i.csv",
+              3, "expected 8 fields");
+  const auto nav = ReadNavCsv(Write(d, "ok.csv", std::string(kNavHeader) + ok1 + ok2));
+  EXPECT_EQ(nav.size(), 2u);
+  EXPECT_FALSE(nav[0].velocity_body_mps.has_value());
+}
+
+TEST(MissionFormat, IndexAndFixesErrors) {
+  const fs::path d = testing::FreshDir("MissionFormat.Index");
+  ExpectError([&] { ReadImageIndex(Write(d, "a.csv", "time_s,left,right\n1,l1.png,r1.png\n1,l2.png,r2.png\n")); },
+              d / "a.csv", 3, "duplicate time_s");
+  ExpectError([&] { ReadImageIndex(Write(d, "b.csv", "time_s,left,right\n1,l1.png,r1.png\n2,l1.png,r2.png\n")); },
+              d / "b.csv", 3, "'l1.png' is listed twice");
+  ExpectError([&] { ReadImageIndex(Write(d, "c.csv", "time_s,left\n1,l1.png\n")); }, d / "c.csv", 1,
+              "missing required column 'right'");
+  ExpectError([&] { ReadImageIndex(Write(d, "e.csv", "time_s,left,right\n")); }, d / "e.csv", 1,
+              "at least one image pair");
+  ExpectError([&] { ReadFixesCsv(Write(d, "f.csv", "time_s,latitude_deg,longitude_deg,sigma_h_m\n1,-43,147,0\n")); },
+              d / "f.csv", 2, "sigma_h_m 0: expected a positive");
+  const auto fixes = ReadFixesCsv(Write(d, "g.csv", "time_s,latitude_deg,longitude_deg,depth_m,sigma_h_m\n1,-43,147,,1.5\n"));
+  ASSERT_EQ(fixes.size(), 1u);
+  EXPECT_TRUE(std::isnan(fixes[0].depth_m));
+}
+
+TEST(MissionFormat, MissionYamlErrorsAndRoundTrip) {
+  const fs::path d = testing::FreshDir("MissionFormat.Yaml");
+  const std::string good =
+      "format_version: 1\nname: m\norigin: {latitude_deg: -43.0723, longitude_deg: 147.9455}\n"
+      "camera:\n  calibration: calib/stereo.yaml\n  index: images/index.csv\n"
+      "  vehicle_T_camera: {xyz_m: [0.6, 0.0, 0.3], rpy_rad: [0.0, 0.0, 1.5707963]}\n"
+      "navigation:\n  solution: nav/nav.csv\n  fixes: nav/usbl.csv\n"
+      "  sigma: {velocity_mps: 0.01, heading_rad: 0.005, roll_pitch_rad: 0.002, depth_m: 0.02}\n";
+  const MissionDescription m = ReadMissionYaml(Write(d, "mission.yaml", good));
+  EXPECT_EQ(m.calibration, d / "calib/stereo.yaml");
+  EXPECT_DOUBLE_EQ(m.camera_rpy_rad.z(), 1.5707963);
+  ASSERT_TRUE(m.fixes.has_value());
+  EXPECT_DOUBLE_EQ(m.sigma.heading_rad, 0.005);
+  WriteMissionYaml(m, d / "copy.yaml");
+  const MissionDescription back = ReadMissionYaml(d / "copy.yaml");
+  EXPECT_EQ(back.index, m.index);
+  EXPECT_TRUE(back.camera_xyz_m.isApprox(m.camera_xyz_m));
+
+  auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string s = good;
+    s.replace(s.find(from), from.size(), to);
+    return s;
+  };
+  ExpectError([&] { ReadMissionYaml(Write(d, "v.yaml", replaced("format_version: 1", "format_version: 2"))); },
+              d / "v.yaml", 1, "this seamap reads mission format version 1");
+  ExpectError([&] { ReadMissionYaml(Write(d, "o.yaml", replaced("latitude_deg: -43.0723", "latitude_deg: abc"))); },
+              d / "o.yaml", 3, "key 'origin.latitude_deg': expected a finite number");
+  ExpectError([&] { ReadMissionYaml(Write(d, "c.yaml", replaced("  index: images/index.csv\n", ""))); }, d / "c.yaml",
+              5, "missing required key 'camera.index'");
+  ExpectError([&] { ReadMissionYaml(Write(d, "x.yaml", replaced("[0.6, 0.0, 0.3]", "[0.6, 0.0]"))); }, d / "x.yaml", 7,
+              "camera.vehicle_T_camera.xyz_m': expected a list of 3 numbers");
+  ExpectError([&] { ReadMissionYaml(Write(d, "s.yaml", replaced("depth_m: 0.02", "depth_m: -1"))); }, d / "s.yaml", 11,
+              "navigation.sigma.depth_m: expected a positive value");
+  ExpectError([&] { ReadMissionYaml(Write(d, "y.yaml", "format_version: [1\n")); }, d / "y.yaml", 0, "invalid YAML");
+  EXPECT_THROW(ReadMissionYaml(d / "absent.yaml"), IoError);
+}
+
+}  // namespace
+}  // namespace seamap

@@ -1,0 +1,252 @@
+// `seamap ingest` on the tiny simulated survey: priors against the navigation
+// and ground truth, every validation error path, and atomic output.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "seamap/core/error.h"
+#include "seamap/formats/image_list.h"
+#include "seamap/formats/mission_info.h"
+#include "seamap/formats/pose_priors.h"
+#include "seamap/formats/rig.h"
+#include "seamap/formats/trajectory.h"
+#include "seamap/ingest/ingest.h"
+#include "support/test_support.h"
+
+namespace seamap {
+namespace {
+
+using testing::FreshDir;
+using testing::TinySurvey;
+
+// A private copy of the tiny mission (images linked, the rest copied) to break.
+fs::path CopyMission(const std::string& name) {
+  const fs::path dir = FreshDir(name) / "mission";
+  fs::create_directories(dir / "images");
+  fs::copy(TinySurvey() / "calib", dir / "calib", fs::copy_options::recursive);
+  fs::copy(TinySurvey() / "nav", dir / "nav", fs::copy_options::recursive);
+  fs::copy(TinySurvey() / "mission.yaml", dir / "mission.yaml");
+  for (const auto& e : fs::directory_iterator(TinySurvey() / "images")) {
+    if (e.path().extension() == ".png") {
+      fs::create_symlink(e.path(), dir / "images" / e.path().filename());
+    } else {
+      fs::copy(e.path(), dir / "images" / e.path().filename());
+    }
+  }
+  return dir;
+}
+
+std::vector<std::string> Lines(const fs::path& p) {
+  std::ifstream in(p);
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  return lines;
+}
+
+void WriteLines(const fs::path& p, const std::vector<std::string>& lines) {
+  std::ofstream out(p);
+  for (const auto& l : lines) out << l << '\n';
+}
+
+// The line with comma-separated field `index` replaced by `value`.
+std::string SetField(const std::string& line, size_t index, const std::string& value) {
+  std::vector<std::string> fields;
+  std::stringstream ss(line);
+  for (std::string f; std::getline(ss, f, ',');) fields.push_back(f);
+  fields.at(index) = value;
+  std::string out;
+  for (size_t i = 0; i < fields.size(); ++i) out += (i ? "," : "") + fields[i];
+  return out;
+}
+
+IngestSummary Ingest(const fs::path& mission, const fs::path& out, bool use_fixes = true) {
+  IngestOptions o;
+  o.mission = mission.string();
+  o.use_fixes = use_fixes;
+  return RunIngest(o, Workspace(out));
+}
+
+// Ingest must fail naming `file` (and `line` when > 0) with `fragment`, and leave OUT absent.
+void ExpectRejected(const fs::path& mission, const fs::path& file, long line, const std::string& fragment) {
+  const fs::path out = mission.parent_path() / "out";
+  try {
+    Ingest(mission, out);
+    FAIL() << "ingest accepted a broken mission; expected: " << fragment;
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(line > 0 ? file.string() + ":" + std::to_string(line) + ":" : file.string()),
+              std::string::npos)
+        << what;
+    EXPECT_NE(what.find(fragment), std::string::npos) << what;
+  }
+  EXPECT_FALSE(fs::exists(out)) << "partial output left behind";
+}
+
+TEST(Ingest, TinyMissionPriorsFollowNavigationAndStayHonest) {
+  const fs::path out = FreshDir("Ingest.Tiny") / "out";
+  const IngestSummary s = Ingest(TinySurvey(), out, /*use_fixes=*/false);
+  const Workspace ws(out);
+  const auto pairs = ReadImageList(ws.Ingest().Images().string());
+  const auto priors = ReadPosePriors(ws.Ingest().PosePriors().string());
+  const auto truth = ReadTrajectoryCsv((TinySurvey() / "gt" / "trajectory.csv").string());
+  ASSERT_EQ(s.num_pairs, static_cast<int>(truth.size()));
+  ASSERT_EQ(priors.size(), truth.size());
+  ASSERT_EQ(pairs.size(), truth.size());
+  EXPECT_TRUE(fs::exists(pairs[3].left));
+  const MissionInfo info = ReadMissionInfo(ws.Ingest().MissionInfo().string());
+  EXPECT_EQ(info.utm.Epsg(), 32755);
+  EXPECT_TRUE(info.georeferenced);
+  const RigFile rig = ReadRigFile(ws.Ingest().Rig().string());
+  EXPECT_NEAR(rig.stereo.BaselineM(), 0.1, 0.002);
+  EXPECT_NEAR(rig.vehicle_from_camera.translation.x(), 0.5, 1e-12);
+
+  double previous_sigma = 0;
+  for (size_t i = 0; i < priors.size(); ++i) {
+    EXPECT_DOUBLE_EQ(priors[i].time_s, truth[i].time_s);
+    // Depth, roll and pitch stay tight and accurate; heading within its sigma.
+    EXPECT_NEAR(priors[i].position_ned_m.z(), truth[i].position_ned_m.z(), 0.06);
+    EXPECT_NEAR(priors[i].rpy_rad.x(), truth[i].rpy_rad.x(), 0.006);
+    EXPECT_NEAR(std::sqrt(priors[i].covariance(2, 2)), 0.02, 1e-12);
+    // Without fixes the horizontal sigma only grows with distance travelled.
+    const double sigma = std::sqrt(priors[i].covariance(0, 0));
+    EXPECT_GE(sigma, previous_sigma - 1e-12);
+    previous_sigma = sigma;
+    const double error = (priors[i].position_ned_m - truth[i].position_ned_m).head<2>().norm();
+    EXPECT_LT(error, 3.0 * sigma) << "pair " << i;
+  }
+  // Products: one trajectory row per pair, camera pose = vehicle pose * mount.
+  const auto product = ReadTrajectoryCsv(ws.Products().TrajectoryCsv().string());
+  ASSERT_EQ(product.size(), priors.size());
+  const Rigid3 expected = priors[5].WorldFromVehicle() * rig.vehicle_from_camera;
+  EXPECT_LT((product[5].world_from_camera.translation - expected.translation).norm(), 1e-5);
+  EXPECT_TRUE(product[5].has_geodetic);
+  EXPECT_TRUE(fs::exists(ws.Products().TrajectoryGeojson()));
+  EXPECT_TRUE(fs::exists(ws.Ingest().Manifest()));
+}
+
+TEST(Ingest, FixesShrinkTheHorizontalSigma) {
+  const fs::path out = FreshDir("Ingest.Fixes") / "out";
+  const IngestSummary s = Ingest(TinySurvey(), out);
+  EXPECT_GT(s.num_fixes_used, 0);
+  const auto priors = ReadPosePriors(Workspace(out).Ingest().PosePriors().string());
+  int drops = 0;
+  for (size_t i = 1; i < priors.size(); ++i) drops += priors[i].covariance(0, 0) < priors[i - 1].covariance(0, 0);
+  EXPECT_GE(drops, 1);
+}
+
+TEST(Ingest, RerunReplacesAndFailureKeepsThePreviousOutput) {
+  const fs::path mission = CopyMission("Ingest.Rerun");
+  const fs::path out = mission.parent_path() / "out";
+  Ingest(mission, out);
+  const std::string before = ReadTextFile(Workspace(out).Ingest().PosePriors());
+  Ingest(mission, out);  // a rerun replaces cleanly
+  EXPECT_EQ(ReadTextFile(Workspace(out).Ingest().PosePriors()), before);
+  fs::remove(mission / "images" / "pair00003_right.png");
+  EXPECT_THROW(Ingest(mission, out), InputError);
+  EXPECT_EQ(ReadTextFile(Workspace(out).Ingest().PosePriors()), before);
+  for (const auto& e : fs::directory_iterator(Workspace(out).WorkDir())) {
+    EXPECT_EQ(e.path().filename().string().find(".partial"), std::string::npos) << e.path();
+  }
+}
+
+TEST(Ingest, RejectsMissingUnreadableAndWrongSizeImages) {
+  {
+    const fs::path m = CopyMission("Ingest.MissingImage");
+    fs::remove(m / "images" / "pair00004_left.png");
+    // index.csv: header on line 1, pair 4 on line 6.
+    ExpectRejected(m, m / "images" / "pair00004_left.png", 0, "image missing (listed at " + (m / "images" / "index.csv").string() + ":6)");
+  }
+  {
+    const fs::path m = CopyMission("Ingest.Unreadable");
+    fs::remove(m / "images" / "pair00002_right.png");
+    std::ofstream(m / "images" / "pair00002_right.png") << "not an image";
+    ExpectRejected(m, m / "images" / "pair00002_right.png", 0, "unreadable image");
+  }
+  {
+    const fs::path m = CopyMission("Ingest.WrongSize");
+    fs::remove(m / "images" / "pair00001_left.png");
+    cv::imwrite((m / "images" / "pair00001_left.png").string(), cv::Mat(100, 120, CV_8UC1, cv::Scalar(9)));
+    ExpectRejected(m, m / "images" / "pair00001_left.png", 0, "image is 120x100, the calibration expects 320x240");
+  }
+  {
+    // Calibration for another camera: every image then has the wrong size.
+    const fs::path m = CopyMission("Ingest.CalibrationMismatch");
+    auto lines = Lines(m / "calib" / "stereo.yaml");
+    for (auto& l : lines) {
+      if (l.rfind("image_width:", 0) == 0) l = "image_width: 640";
+    }
+    WriteLines(m / "calib" / "stereo.yaml", lines);
+    ExpectRejected(m, m / "images" / "pair00000_left.png", 0, "the calibration expects 640x240");
+  }
+}
+
+TEST(Ingest, RejectsBadNavigationAndTimes) {
+  {
+    const fs::path m = CopyMission("Ingest.NonMonotonic");
+    auto lines = Lines(m / "nav" / "nav.csv");
+    std::swap(lines[10], lines[11]);
+    WriteLines(m / "nav" / "nav.csv", lines);
+    ExpectRejected(m, m / "nav" / "nav.csv", 12, "is before the previous record");
+  }
+  {
+    const fs::path m = CopyMission("Ingest.NaN");
+    auto lines = Lines(m / "nav" / "nav.csv");
+    lines[20] = SetField(lines[20], 1, "nan");
+    WriteLines(m / "nav" / "nav.csv", lines);
+    ExpectRejected(m, m / "nav" / "nav.csv", 21, "latitude_deg': expected a finite number");
+  }
+  {
+    const fs::path m = CopyMission("Ingest.MissingColumn");
+    auto lines = Lines(m / "nav" / "nav.csv");
+    lines[0].replace(lines[0].find("pitch_rad"), 9, "pitch_deg");
+    WriteLines(m / "nav" / "nav.csv", lines);
+    ExpectRejected(m, m / "nav" / "nav.csv", 1, "missing required column 'pitch_rad'");
+  }
+  {
+    const fs::path m = CopyMission("Ingest.OutsideSpan");
+    auto lines = Lines(m / "images" / "index.csv");
+    const std::string last = lines.back();
+    lines.push_back("1914521600.000000,extra_l.png,extra_r.png");
+    WriteLines(m / "images" / "index.csv", lines);
+    ExpectRejected(m, m / "images" / "index.csv", static_cast<long>(lines.size()), "is outside the navigation span");
+  }
+  {
+    const fs::path m = CopyMission("Ingest.DuplicateTime");
+    auto lines = Lines(m / "images" / "index.csv");
+    lines[3] = lines[2].substr(0, lines[2].find(',')) + ",x_l.png,x_r.png";
+    WriteLines(m / "images" / "index.csv", lines);
+    ExpectRejected(m, m / "images" / "index.csv", 4, "duplicate time_s");
+  }
+  {
+    const fs::path m = CopyMission("Ingest.NotAMission");
+    fs::remove(m / "mission.yaml");
+    ExpectRejected(m, m, 0, "expected mission.yaml");
+  }
+}
+
+TEST(Ingest, AcfrLayoutOfTheSameSurveyGivesTheSameCameraPoses) {
+  const fs::path dir = FreshDir("Ingest.Acfr");
+  const fs::path acfr = dir / "acfr";
+  fs::create_directories(acfr / "calib");
+  fs::copy(TinySurvey() / "stereo_pose_est.data", acfr / "stereo_pose_est.data");
+  fs::copy(TinySurvey() / "calib" / "stereo.yaml", acfr / "calib" / "stereo.yaml");
+  fs::create_directory_symlink(TinySurvey() / "images", acfr / "images");
+  IngestOptions o;
+  o.mission = acfr.string();
+  const IngestSummary s = RunIngest(o, Workspace(dir / "out_acfr"));
+  EXPECT_EQ(s.source, MissionSource::kAcfr);
+  Ingest(TinySurvey(), dir / "out_mission", /*use_fixes=*/false);
+  const auto a = ReadTrajectoryCsv(Workspace(dir / "out_acfr").Products().TrajectoryCsv().string());
+  const auto b = ReadTrajectoryCsv(Workspace(dir / "out_mission").Products().TrajectoryCsv().string());
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_LT((a[i].world_from_camera.translation - b[i].world_from_camera.translation).norm(), 1e-3) << i;
+    EXPECT_LT(RotationAngleBetween(a[i].world_from_camera.rotation, b[i].world_from_camera.rotation), 1e-5) << i;
+  }
+}
+
+}  // namespace
+}  // namespace seamap

@@ -1,0 +1,170 @@
+// The survey simulator: exact ray casting, ground truth that reprojects
+// consistently into both cameras, the promised drift, determinism.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "render.h"
+#include "seamap/camera/stereo_rig.h"
+#include "seamap/core/csv.h"
+#include "seamap/formats/mission.h"
+#include "seamap/formats/trajectory.h"
+#include "seamap/geo/geodesy.h"
+#include "seamap/geo/raster.h"
+#include "seamap/simulate/simulate.h"
+#include "support/test_support.h"
+#include "terrain.h"
+
+namespace seamap {
+namespace {
+
+using testing::TinySurvey;
+
+TEST(Simulate, RayCastHitsTheFirstSurfacePointToATenthOfAMillimetre) {
+  sim::TerrainSpec spec;
+  spec.north_min_m = -3;
+  spec.north_max_m = 3;
+  spec.east_min_m = -3;
+  spec.east_max_m = 3;
+  spec.seed = 11;
+  const sim::Terrain terrain(spec);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(-0.6, 0.6);
+  int hits = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::Vector3d origin(u(rng), u(rng), terrain.MinDepth() - 2.0);
+    const Eigen::Vector3d dir = Eigen::Vector3d(u(rng), u(rng), 1.0).normalized();
+    Eigen::Vector3d hit;
+    if (!sim::IntersectTerrain(terrain, origin, dir, &hit)) continue;
+    ++hits;
+    EXPECT_NEAR(terrain.Depth(hit.x(), hit.y()), hit.z(), 1e-4);
+    // Everything before the hit along the ray is water (above the seafloor).
+    const double s_hit = (hit - origin).norm();
+    for (double s = 0.0; s < s_hit - 1e-3; s += 0.002) {
+      const Eigen::Vector3d p = origin + s * dir;
+      ASSERT_LT(p.z(), terrain.Depth(p.x(), p.y()) + 1e-9) << "ray " << i << " passed through the seafloor";
+    }
+  }
+  EXPECT_GT(hits, 1900);
+  EXPECT_GT(terrain.MaxDepth() - terrain.MinDepth(), 0.3);
+}
+
+// Normalised cross-correlation of two equally sized patches.
+double Ncc(const cv::Mat& a, const cv::Mat& b) {
+  cv::Mat r;
+  cv::matchTemplate(a, b, r, cv::TM_CCOEFF_NORMED);
+  return r.at<float>(0, 0);
+}
+
+TEST(Simulate, GroundTruthDemPointsReprojectConsistentlyInBothCameras) {
+  const MissionDescription mission = ReadMissionYaml(TinySurvey() / "mission.yaml");
+  const StereoRig rig = ReadStereoRigYaml(mission.calibration.string());
+  const auto truth = ReadTrajectoryCsv((TinySurvey() / "gt" / "trajectory.csv").string());
+  const GeoRaster dem = ReadGeoTiff((TinySurvey() / "gt" / "dem.tif").string());
+  const auto index = ReadImageIndex(mission.index);
+  ASSERT_EQ(dem.epsg, 32755);
+  const UtmZone zone{55, false};
+  const LocalNedFrame frame(mission.origin);
+  std::vector<double> matched, shifted;
+  for (size_t i = 0; i < truth.size(); i += 5) {
+    cv::Mat left, right;
+    cv::cvtColor(cv::imread((mission.index.parent_path() / index[i].left).string()), left, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(cv::imread((mission.index.parent_path() / index[i].right).string()), right, cv::COLOR_BGR2GRAY);
+    const Rigid3 left_from_world = truth[i].world_from_camera.Inverse();
+    const Rigid3 right_from_world = rig.right_from_left * left_from_world;
+    const Eigen::Vector3d c = truth[i].world_from_camera.translation;
+    for (double dn = -0.5; dn <= 0.5; dn += 0.1) {
+      for (double de = -0.5; de <= 0.5; de += 0.1) {
+        // The true seafloor under this point, from the ground-truth DEM.
+        const GeodeticPoint g = frame.ToGeodetic({c.x() + dn, c.y() + de, 0.0});
+        const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, zone);
+        const double elevation = dem.Sample(0, en.x(), en.y());
+        ASSERT_FALSE(std::isnan(elevation));
+        const Eigen::Vector3d point(c.x() + dn, c.y() + de, -elevation);
+        const Eigen::Vector2d pl = rig.left.Project(left_from_world * point);
+        const Eigen::Vector2d pr = rig.right.Project(right_from_world * point);
+        const int h = 5;
+        if (!rig.left.InImage(pl, h + 2) || !rig.right.InImage(pr, h + 8)) continue;
+        cv::Mat a, b, b_off;
+        cv::getRectSubPix(left, cv::Size(2 * h + 1, 2 * h + 1), cv::Point2f(pl.x(), pl.y()), a, CV_32F);
+        cv::getRectSubPix(right, cv::Size(2 * h + 1, 2 * h + 1), cv::Point2f(pr.x(), pr.y()), b, CV_32F);
+        cv::getRectSubPix(right, cv::Size(2 * h + 1, 2 * h + 1), cv::Point2f(pr.x() + 4, pr.y()), b_off, CV_32F);
+        matched.push_back(Ncc(a, b));
+        shifted.push_back(Ncc(a, b_off));
+      }
+    }
+  }
+  ASSERT_GT(matched.size(), 200u);
+  std::sort(matched.begin(), matched.end());
+  std::sort(shifted.begin(), shifted.end());
+  const double median = matched[matched.size() / 2], median_shifted = shifted[shifted.size() / 2];
+  EXPECT_GT(median, 0.9) << "true correspondences do not look alike";
+  EXPECT_LT(median_shifted, median - 0.2) << "a 4 px error is not distinguishable: the test has no power";
+}
+
+TEST(Simulate, NavigationDriftsOneToTwoPercentAndFixesAreSparse) {
+  const YAML::Node info = YAML::LoadFile((TinySurvey() / "gt" / "simulation.yaml").string());
+  EXPECT_GE(info["pairs"].as<int>(), 25);
+  EXPECT_LE(info["pairs"].as<int>(), 40);
+  const double relief = info["seafloor_relief_m"].as<double>();
+  EXPECT_GE(relief, 0.5);
+  EXPECT_LE(relief, 2.0);
+  const auto fixes = ReadFixesCsv(TinySurvey() / "nav" / "usbl.csv");
+  ASSERT_GE(fixes.size(), 1u);
+  for (size_t k = 1; k < fixes.size(); ++k) {
+    EXPECT_GE(fixes[k].time_s - fixes[k - 1].time_s, 10.0 - 1e-6);
+    EXPECT_LE(fixes[k].time_s - fixes[k - 1].time_s, 20.0 + 0.1 + 1e-6);
+  }
+  // Drift over a longer survey, several seeds (navigation only: fast).
+  for (uint64_t seed : {1, 2, 3}) {
+    SimulateOptions o;
+    o.out = (testing::FreshDir("Simulate.Drift") / "m").string();
+    o.preset = "small";
+    o.seed = seed;
+    o.render_images = false;
+    const SimulateSummary s = RunSimulate(o);
+    EXPECT_GE(s.num_pairs, 150);
+    EXPECT_LE(s.num_pairs, 250);
+    EXPECT_GE(s.drift_fraction, 0.005) << "seed " << seed;
+    EXPECT_LE(s.drift_fraction, 0.025) << "seed " << seed;
+  }
+}
+
+TEST(Simulate, SameSeedSameSurvey) {
+  const fs::path dir = testing::FreshDir("Simulate.Determinism");
+  SimulateOptions o;
+  o.preset = "tiny";
+  o.render_images = false;
+  o.out = (dir / "a").string();
+  RunSimulate(o);
+  o.out = (dir / "b").string();
+  RunSimulate(o);
+  o.out = (dir / "c").string();
+  o.seed = 99;
+  RunSimulate(o);
+  EXPECT_EQ(ReadTextFile(dir / "a" / "nav" / "nav.csv"), ReadTextFile(dir / "b" / "nav" / "nav.csv"));
+  EXPECT_EQ(ReadTextFile(dir / "a" / "gt" / "trajectory.csv"), ReadTextFile(dir / "b" / "gt" / "trajectory.csv"));
+  EXPECT_NE(ReadTextFile(dir / "a" / "nav" / "nav.csv"), ReadTextFile(dir / "c" / "nav" / "nav.csv"));
+}
+
+TEST(Simulate, OptionsCheck) {
+  SimulateOptions o;
+  std::string why;
+  EXPECT_FALSE(o.Check(&why));  // no --out
+  o.out = "x";
+  EXPECT_TRUE(o.Check(&why));
+  o.preset = "huge";
+  EXPECT_FALSE(o.Check(&why));
+  EXPECT_NE(why.find("tiny, small or medium"), std::string::npos);
+  o.preset = "tiny";
+  o.threads = -1;
+  EXPECT_FALSE(o.Check(&why));
+}
+
+}  // namespace
+}  // namespace seamap
