@@ -139,7 +139,9 @@ Eigen::Vector3d Terrain::Albedo(double n, double e) const {
   Eigen::Vector3d colour = (1 - silt) * Eigen::Vector3d(0.80, 0.72, 0.55) + silt * Eigen::Vector3d(0.50, 0.46, 0.38);
   const double algae = SmoothStep(0.25, 0.45, Fbm(seed, n, e, 2.5, 4, 0.55, 110));
   colour = (1 - 0.7 * algae) * colour + 0.7 * algae * Eigen::Vector3d(0.25, 0.42, 0.18);
-  double lum = 0.62 + 0.38 * Fbm(seed, n, e, 1.5, 9, 0.68, 120);
+  // Luminance texture at every scale from metres down to the pixel footprint
+  // (~3 mm at 2 m): what stereo matching and feature tracking lock onto.
+  double lum = 0.62 + 0.30 * Fbm(seed, n, e, 1.5, 5, 0.6, 120) + 0.22 * Fbm(seed, n, e, 0.09, 5, 0.8, 125);
   const double pebbles = SmoothStep(0.35, 0.6, Fbm(seed, n, e, 0.06, 2, 0.4, 130));
   lum *= 1.0 - 0.5 * pebbles;
   const double shells = SmoothStep(0.45, 0.65, Fbm(seed, n, e, 0.045, 2, 0.4, 140));

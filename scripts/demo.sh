@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# The demo: installs what is missing, builds Release, simulates the small demo
+# survey (once), runs every stage that exists and prints where the products are.
+# Usage: scripts/demo.sh [DEMO_DIR]   (default: demo/ in the repository)
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+demo="${1:-$root/demo}"
+preset="${SEAMAP_DEMO_PRESET:-small}"
+seed="${SEAMAP_DEMO_SEED:-1}"
+
+"$root/scripts/install-deps.sh"
+"$root/scripts/build.sh"
+seamap="${BUILD_DIR:-$root/build}/stages/seamap"
+
+mission="$demo/mission"
+info="$mission/gt/simulation.yaml"
+# Simulate only when the survey is missing, was made with another preset/seed,
+# or is older than the seamap binary.
+if [ -f "$info" ] && grep -q "^preset: $preset$" "$info" && grep -q "^seed: $seed$" "$info" \
+   && [ "$info" -nt "$seamap" ]; then
+  echo "seamap demo: reusing the simulated $preset survey in $mission"
+else
+  "$seamap" simulate --preset "$preset" --seed "$seed" --out "$mission"
+fi
+
+out="$demo/out"
+"$seamap" ingest "$mission" --out "$out"
+"$seamap" -q evaluate --gt "$mission/gt" --products "$out/products" --output "$out/products/evaluation.json" >/dev/null
+
+cat <<MSG
+
+seamap demo done.
+  mission (input, simulated):   $mission
+  ground truth:                 $mission/gt   (trajectory.csv, dem.tif: true DEM, EPSG from gt/simulation.yaml)
+  products:                     $out/products
+    trajectory.csv              one row per image pair (vehicle and left-camera pose, sigmas)
+    trajectory.geojson          WGS84 track and points: drag into QGIS, or open in any GeoJSON viewer
+    evaluation.json             trajectory error against ground truth
+  stage work files:             $out/work/ingest
+
+Open the true DEM in QGIS:      qgis $mission/gt/dem.tif $out/products/trajectory.geojson
+Trajectory error (JSON):        cat $out/products/evaluation.json
+MSG
