@@ -8,8 +8,6 @@ PACKAGES=(
   libeigen3-dev         # linear algebra, transforms
   libceres-dev          # nonlinear least squares (SuiteSparse CHOLMOD underneath)
   libopencv-dev         # images, calibration I/O, rectification
-  libpcl-dev            # point-cloud filtering, search, surface reconstruction
-  libopenmesh-dev       # mesh data structure, decimation, I/O
   libgeographiclib-dev  # geodesy: WGS84 <-> local NED <-> UTM
   libgdal-dev gdal-bin  # GeoTIFF, vector products, CRS
   libyaml-cpp-dev       # mission.yaml and run configs
@@ -18,6 +16,8 @@ PACKAGES=(
   libspdlog-dev         # logging
   libgtest-dev          # tests
 )
+# Only what the code links today: PCL (libpcl-dev) and OpenMesh
+# (libopenmesh-dev) join with the dense-cloud and mesh stages that use them.
 
 missing=()
 for p in "${PACKAGES[@]}"; do

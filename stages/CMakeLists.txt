@@ -24,7 +24,7 @@ seamap_add_library(seamap_core
     core/version.cc
     core/workspace.cc
   DEPS
-    Eigen3::Eigen opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
+    Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
     nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
   PRIVATE_DEPS
     yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES})

@@ -19,6 +19,7 @@ seamap_add_test(core_test LABEL unit
   DEPS seamap_core)
 seamap_add_test(mission_format_test LABEL unit SRCS core/mission_format_test.cc DEPS seamap_core)
 seamap_add_test(ingest_test LABEL stage FIXTURES tiny SRCS ingest/ingest_test.cc DEPS seamap_ingest)
+seamap_add_test(ingest_layouts_test LABEL unit SRCS ingest/layouts_test.cc DEPS seamap_ingest)
 seamap_add_test(ingest_realdata_test LABEL realdata SRCS ingest/ingest_realdata_test.cc DEPS seamap_ingest)
 seamap_add_test(simulate_test LABEL stage FIXTURES tiny SRCS simulate/simulate_test.cc DEPS seamap_simulate)
 seamap_add_test(evaluate_test LABEL unit SRCS evaluate/evaluate_test.cc DEPS seamap_evaluate)

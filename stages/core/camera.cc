@@ -2,6 +2,8 @@
 
 #include <opencv2/calib3d.hpp>
 
+#include "seamap/camera/projection.h"
+
 namespace seamap {
 namespace {
 const cv::TermCriteria kUndistortCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-14);
@@ -29,14 +31,9 @@ bool PinholeCamera::HasDistortion() const {
 }
 
 Eigen::Vector2d PinholeCamera::Distort(const Eigen::Vector2d& n) const {
-  // OpenCV's model (cv::projectPoints): radial k1 k2 k3, tangential p1 p2.
-  const double k1 = distortion[0], k2 = distortion[1], p1 = distortion[2], p2 = distortion[3], k3 = distortion[4];
-  const double x = n.x(), y = n.y();
-  const double r2 = x * x + y * y;
-  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-  const double xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-  const double yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-  return {fx * xd + cx, fy * yd + cy};
+  Eigen::Vector2d px;
+  DistortAndScale(fx, fy, cx, cy, distortion, n.x(), n.y(), &px.x(), &px.y());
+  return px;
 }
 
 Eigen::Vector2d PinholeCamera::Project(const Eigen::Vector3d& p) const {

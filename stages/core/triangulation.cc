@@ -1,6 +1,12 @@
 #include "seamap/camera/triangulation.h"
 
+#include <memory>
+
+#include <Eigen/LU>
 #include <Eigen/SVD>
+#include <ceres/ceres.h>
+
+#include "seamap/camera/reprojection_cost.h"
 
 namespace seamap {
 
@@ -47,24 +53,38 @@ TriangulatedPoint TriangulateTwoView(const PinholeCamera& left, const PinholeCam
                                      const Rigid3& right_from_left, const Eigen::Vector2d& left_px,
                                      const Eigen::Vector2d& right_px, double sigma_px) {
   TriangulatedPoint out;
-  auto solve = [&](const Eigen::Vector4d& px, Eigen::Vector3d* p) {
-    return Dlt(left.Undistort(px.head<2>()), right.Undistort(px.tail<2>()), right_from_left, p);
-  };
-  Eigen::Vector4d px;
-  px << left_px, right_px;
-  if (!solve(px, &out.point)) return out;
-  // Covariance: central differences of the solution in the four pixel coordinates.
-  Eigen::Matrix<double, 3, 4> J;
-  const double h = 1e-3;
-  for (int i = 0; i < 4; ++i) {
-    Eigen::Vector4d plus = px, minus = px;
-    plus(i) += h;
-    minus(i) -= h;
-    Eigen::Vector3d p_plus, p_minus;
-    if (!solve(plus, &p_plus) || !solve(minus, &p_minus)) return out;
-    J.col(i) = (p_plus - p_minus) / (2.0 * h);
+  Eigen::Vector3d x;
+  if (!Dlt(left.Undistort(left_px), right.Undistort(right_px), right_from_left, &x)) return out;
+  std::unique_ptr<ceres::CostFunction> costs[2] = {
+      std::unique_ptr<ceres::CostFunction>(ReprojectionCost::Create(left, Rigid3::Identity(), left_px)),
+      std::unique_ptr<ceres::CostFunction>(ReprojectionCost::Create(right, right_from_left, right_px))};
+  ceres::Problem::Options problem_options;
+  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  for (auto& c : costs) problem.AddResidualBlock(c.get(), nullptr, x.data());
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = 20;
+  options.function_tolerance = 1e-14;
+  options.parameter_tolerance = 1e-14;
+  options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  if (!summary.IsSolutionUsable()) return out;
+  // Information J^T J of the two reprojections at the optimum.
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+  for (auto& c : costs) {
+    double residual[2];
+    Eigen::Matrix<double, 2, 3, Eigen::RowMajor> J;
+    double* jacobians[1] = {J.data()};
+    const double* parameters[1] = {x.data()};
+    if (!c->Evaluate(parameters, residual, jacobians)) return out;  // behind the camera
+    information += J.transpose() * J;
   }
-  out.covariance = sigma_px * sigma_px * J * J.transpose();
+  Eigen::FullPivLU<Eigen::Matrix3d> lu(information);
+  if (!lu.isInvertible()) return out;
+  out.point = x;
+  out.covariance = sigma_px * sigma_px * lu.inverse();
   out.valid = true;
   return out;
 }

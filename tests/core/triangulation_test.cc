@@ -2,6 +2,9 @@
 
 #include <random>
 
+#include <ceres/gradient_checker.h>
+
+#include "seamap/camera/reprojection_cost.h"
 #include "seamap/camera/triangulation.h"
 
 namespace seamap {
@@ -75,6 +78,21 @@ TEST(Triangulation, TwoViewWithDistortionMatchesMonteCarlo) {
       },
       5000, &mean);
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(std::sqrt(mc(i, i)) / std::sqrt(t.covariance(i, i)), 1.0, 0.06) << i;
+}
+
+TEST(Triangulation, ReprojectionCostJacobianMatchesNumericDifferentiation) {
+  PinholeCamera c = Rectified();
+  c.distortion = {-0.08, 0.02, 0.001, -0.0005, 0.003};
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  std::unique_ptr<ceres::CostFunction> cost(
+      ReprojectionCost::Create(c, Rigid3(r, Eigen::Vector3d(0.1, -0.2, 0.3)), Eigen::Vector2d(300, 200)));
+  ceres::NumericDiffOptions numeric;
+  const std::vector<const ceres::Manifold*>* manifolds = nullptr;
+  ceres::GradientChecker checker(cost.get(), manifolds, numeric);
+  const Eigen::Vector3d point(0.4, -0.3, 2.2);
+  const double* parameters[1] = {point.data()};
+  ceres::GradientChecker::ProbeResults results;
+  EXPECT_TRUE(checker.Probe(parameters, 1e-7, &results)) << results.error_log;
 }
 
 }  // namespace

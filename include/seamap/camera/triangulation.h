@@ -20,9 +20,11 @@ struct TriangulatedPoint {
 TriangulatedPoint TriangulateRectified(const PinholeCamera& camera, double baseline_m, const Eigen::Vector2d& left_px,
                                        double right_u_px, double sigma_px);
 
-// General two-view case: undistorted pixels seen by two cameras with
-// `right_from_left`; linear (DLT) triangulation, covariance from the Jacobian
-// of the DLT solution with respect to the four pixel coordinates.
+// General two-view case: raw (distorted) pixels seen by two calibrated
+// cameras with `right_from_left`. Maximum-likelihood triangulation: a linear
+// (DLT) start refined in Ceres on the reprojection error in both images;
+// covariance sigma_px^2 (J^T J)^-1 at the optimum. Invalid when the point is
+// behind either camera or the geometry is degenerate.
 TriangulatedPoint TriangulateTwoView(const PinholeCamera& left, const PinholeCamera& right,
                                      const Rigid3& right_from_left, const Eigen::Vector2d& left_px,
                                      const Eigen::Vector2d& right_px, double sigma_px);
