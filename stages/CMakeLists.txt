@@ -23,6 +23,7 @@ seamap_add_library(seamap_core
     core/triangulation.cc
     core/version.cc
     core/workspace.cc
+    core/yaml_file.cc
   DEPS
     Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
     nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads

@@ -141,6 +141,10 @@ StereoRig ReadAcfrCalib(const std::string& path) {
     cam.cx = p[4];
     cam.fy = p[6];
     cam.cy = p[7];
+    if (p[3] != 0.0 || p[5] != 0.0 || p[8] != 0.0 || p[9] != 0.0 || p[10] != 1.0) {
+      throw InputError(path, v_line[1 + c * kPerCamera], "camera " + std::to_string(c) +
+                                                            ": expected K = [fx 0 cx; 0 fy cy; 0 0 1] (no skew)");
+    }
     if (!(cam.width > 0 && cam.height > 0 && cam.fx > 0 && cam.fy > 0)) {
       throw InputError(path, v_line[1 + c * kPerCamera], "camera " + std::to_string(c) + ": bad size or focal length");
     }
@@ -151,7 +155,7 @@ StereoRig ReadAcfrCalib(const std::string& path) {
   if (!R[0].isIdentity(1e-9) || !T[0].isZero(1e-12)) {
     throw InputError(path, v_line[1], "camera 0 must be the reference (identity R, zero T)");
   }
-  if ((R[1].transpose() * R[1] - Eigen::Matrix3d::Identity()).norm() > 1e-4) {
+  if ((R[1].transpose() * R[1] - Eigen::Matrix3d::Identity()).norm() > 1e-4 || R[1].determinant() < 0) {
     throw InputError(path, v_line[1 + kPerCamera], "camera 1: R is not a rotation matrix");
   }
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(R[1], Eigen::ComputeFullU | Eigen::ComputeFullV);

@@ -10,6 +10,7 @@
 namespace seamap {
 namespace {
 fs::path TempSibling(const fs::path& final_path) {
+  SEAMAP_CHECK(!final_path.filename().empty());
   static std::atomic<int> counter{0};
   return final_path.parent_path() /
          ("." + final_path.filename().string() + ".partial-" + std::to_string(getpid()) + "-" +
@@ -17,7 +18,13 @@ fs::path TempSibling(const fs::path& final_path) {
 }
 }  // namespace
 
-AtomicFile::AtomicFile(fs::path final_path) : final_(std::move(final_path)), temp_(TempSibling(final_)) {}
+fs::path NormalizedPath(const fs::path& path) {
+  fs::path p = fs::absolute(path).lexically_normal();
+  if (p.filename().empty() && p.has_parent_path() && p != p.root_path()) p = p.parent_path();
+  return p;
+}
+
+AtomicFile::AtomicFile(fs::path final_path) : final_(NormalizedPath(final_path)), temp_(TempSibling(final_)) {}
 
 AtomicFile::~AtomicFile() {
   if (!committed_) {
@@ -47,7 +54,7 @@ void AtomicFile::Commit() {
   committed_ = true;
 }
 
-StagingDir::StagingDir(fs::path final_dir) : final_(std::move(final_dir)), temp_(TempSibling(final_)) {
+StagingDir::StagingDir(fs::path final_dir) : final_(NormalizedPath(final_dir)), temp_(TempSibling(final_)) {
   std::error_code ec;
   fs::create_directories(temp_, ec);
   if (ec) throw IoError(temp_.string(), "cannot create folder: " + ec.message());
@@ -68,8 +75,10 @@ void StagingDir::Commit() {
     if (ec) throw IoError(final_.string(), "cannot move the previous version aside: " + ec.message());
     fs::rename(temp_, final_, ec);
     if (ec) {
-      fs::rename(old, final_);
-      throw IoError(final_.string(), "cannot rename into place: " + ec.message());
+      std::error_code restore;
+      fs::rename(old, final_, restore);
+      throw IoError(final_.string(), "cannot rename into place: " + ec.message() +
+                                         (restore ? "; the previous version is at " + old.string() : ""));
     }
     fs::remove_all(old, ec);
   } else {

@@ -10,6 +10,11 @@ void WriteImageList(const std::vector<ImagePair>& pairs, const std::string& path
   AtomicFile out(path);
   auto& s = out.stream();
   s << CsvMagic("images", kImageListFormatVersion) << "\nindex,time_s,left,right\n";
+  for (const ImagePair& p : pairs) {
+    for (const std::string& f : {p.left, p.right}) {
+      if (f.find(',') != std::string::npos) throw IoError(path, "cannot list an image path with a comma: " + f);
+    }
+  }
   for (const ImagePair& p : pairs) s << p.index << ',' << FormatFixed(p.time_s, 6) << ',' << p.left << ',' << p.right << '\n';
   out.Commit();
 }

@@ -1,6 +1,7 @@
 #include "seamap/formats/mission.h"
 
 #include <cmath>
+#include <limits>
 #include <set>
 
 #include <fmt/format.h>
@@ -9,6 +10,7 @@
 #include "seamap/core/csv.h"
 #include "seamap/core/error.h"
 #include "seamap/geometry/rotation.h"
+#include "yaml_file.h"
 
 namespace seamap {
 namespace {
@@ -18,19 +20,16 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Reads mission.yaml keys with errors that name the file, the line and the key path.
 class YamlDoc {
  public:
-  explicit YamlDoc(const fs::path& path) : path_(path.string()) {
-    try {
-      root_ = YAML::LoadFile(path_);
-    } catch (const YAML::BadFile&) {
-      throw IoError(path_, "cannot open for reading");
-    } catch (const YAML::Exception& e) {
-      throw InputError(path_, e.mark.line + 1, "invalid YAML: " + e.msg);
-    }
+  explicit YamlDoc(const fs::path& path) : path_(path.string()), root_(internal::LoadYamlFile(path_)) {
     if (!root_.IsMap()) throw InputError(path_, 1, "expected a YAML mapping at the top level");
   }
   const YAML::Node& root() const { return root_; }
 
   YAML::Node Require(const YAML::Node& parent, const std::string& key, const std::string& key_path) const {
+    if (!parent.IsMap()) {
+      const std::string where = key_path.find('.') == std::string::npos ? "the top level" : "'" + key_path.substr(0, key_path.rfind('.')) + "'";
+      throw InputError(path_, parent.Mark().line + 1, "expected a mapping at " + where + " (for key '" + key_path + "')");
+    }
     const YAML::Node n = parent[key];
     if (!n) throw InputError(path_, parent.Mark().line + 1, "missing required key '" + key_path + "'");
     return n;

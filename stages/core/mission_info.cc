@@ -4,6 +4,7 @@
 
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
+#include "yaml_file.h"
 
 namespace seamap {
 
@@ -43,14 +44,7 @@ void WriteMissionInfo(const MissionInfo& info, const std::string& path) {
 }
 
 MissionInfo ReadMissionInfo(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw IoError(path, "cannot open for reading");
-  } catch (const YAML::Exception& e) {
-    throw InputError(path, e.mark.line + 1, "invalid YAML: " + e.msg);
-  }
+  const YAML::Node root = internal::LoadYamlFile(path);
   if (!root["seamap_format"] || root["seamap_format"].as<std::string>("") != "mission_info") {
     throw FormatError(path, "not a seamap mission_info file (key seamap_format: mission_info expected)");
   }

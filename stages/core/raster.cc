@@ -36,6 +36,7 @@ void WriteGeoTiff(const GeoRaster& raster, const std::string& path) {
   GDALDriver* cog = GetGDALDriverManager()->GetDriverByName("COG");
   if (!mem || !cog) throw IoError(path, "GDAL lacks the MEM or COG driver");
   GDALDataset* ds = mem->Create("", w, h, n, GDT_Float32, nullptr);
+  if (!ds) throw IoError(path, std::string("GDAL cannot allocate the raster: ") + CPLGetLastErrorMsg());
   double gt[6] = {raster.x0, raster.cell_size_m, 0.0, raster.y0, 0.0, -raster.cell_size_m};
   ds->SetGeoTransform(gt);
   OGRSpatialReference srs;

@@ -1,6 +1,7 @@
 #include "seamap/geometry/rotation.h"
 
 #include <cmath>
+#include <algorithm>
 
 namespace seamap {
 

@@ -65,8 +65,9 @@ PinholeCamera MakeCamera(const cv::Mat& K, const cv::Mat& D, int width, int heig
   c.cy = K.at<double>(1, 2);
   if (!(c.fx > 0 && c.fy > 0)) throw InputError(path, 0, "key '" + key + "': focal lengths must be positive");
   if (K.at<double>(2, 2) != 1.0 || K.at<double>(1, 0) != 0.0 || K.at<double>(2, 0) != 0.0 || K.at<double>(2, 1) != 0.0) {
-    throw InputError(path, 0, "key '" + key + "': expected a camera matrix [fx s cx; 0 fy cy; 0 0 1]");
+    throw InputError(path, 0, "key '" + key + "': expected a camera matrix [fx 0 cx; 0 fy cy; 0 0 1]");
   }
+  if (K.at<double>(0, 1) != 0.0) throw InputError(path, 0, "key '" + key + "': a non-zero skew is not supported");
   for (int i = 0; i < std::min(5, D.cols); ++i) c.distortion[i] = D.at<double>(0, i);
   return c;
 }
@@ -139,6 +140,11 @@ StereoRectification ComputeRectification(const StereoRig& rig, double alpha) {
   cv::Mat R, T;
   cv::eigen2cv(rig.right_from_left.RotationMatrix(), R);
   cv::eigen2cv(rig.right_from_left.translation, T);
+  if (rig.left.width != rig.right.width || rig.left.height != rig.right.height) {
+    throw Error("stereo rectification needs both cameras at the same image size (left " +
+                std::to_string(rig.left.width) + "x" + std::to_string(rig.left.height) + ", right " +
+                std::to_string(rig.right.width) + "x" + std::to_string(rig.right.height) + ")");
+  }
   const cv::Size size(rig.left.width, rig.left.height);
   cv::stereoRectify(CameraMatrixCv(rig.left), DistortionCv(rig.left), CameraMatrixCv(rig.right), DistortionCv(rig.right), size, R, T, r.R1, r.R2, r.P1, r.P2,
                     r.Q, cv::CALIB_ZERO_DISPARITY, alpha, size);

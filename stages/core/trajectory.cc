@@ -24,6 +24,7 @@ void WriteTrajectoryCsv(const std::vector<TrajectoryRow>& rows, const std::strin
   for (size_t i = 0; i < kColumns.size(); ++i) s << (i ? "," : "") << kColumns[i];
   s << '\n';
   for (const TrajectoryRow& r : rows) {
+    if (r.left.find(',') != std::string::npos) throw IoError(path, "cannot write an image name with a comma: " + r.left);
     s << FormatFixed(r.time_s, 6) << ',' << r.left << ',';
     s << (r.has_geodetic ? FormatFixed(r.latitude_deg, 10) : "") << ','
       << (r.has_geodetic ? FormatFixed(r.longitude_deg, 10) : "");

@@ -4,7 +4,7 @@
 
 namespace seamap {
 
-Workspace::Workspace(fs::path root) : root_(fs::absolute(std::move(root)).lexically_normal()) {}
+Workspace::Workspace(fs::path root) : root_(NormalizedPath(root)) {}
 
 void Workspace::CreateDirectories() const {
   for (const fs::path& dir : {root_, WorkDir(), ProductsDir()}) {

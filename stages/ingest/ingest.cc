@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "seamap/core/error.h"
+#include "seamap/core/fs.h"
 #include "seamap/core/logging.h"
 #include "seamap/core/timer.h"
 #include "seamap/formats/manifest.h"
@@ -65,7 +66,7 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   if (!options.Check(&why)) throw OptionError(why);
   LogStageHeading("ingest");
   Timer timer;
-  const fs::path folder = fs::absolute(options.mission).lexically_normal();
+  const fs::path folder = NormalizedPath(options.mission);
   const MissionSource source = ingest::DetectSource(folder);
   spdlog::info("{}: {} layout", folder.string(), MissionSourceName(source));
   ingest::Survey survey = source == MissionSource::kMission ? ingest::LoadMission(folder, options)
@@ -98,16 +99,15 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   WriteRigFile(survey.rig, files.Rig().string());
   WriteImageList(survey.pairs, files.Images().string());
   WritePosePriors(survey.priors, files.PosePriors().string());
-  const fs::path staged_csv = staging.path() / "trajectory.csv.product";
-  const fs::path staged_geojson = staging.path() / "trajectory.geojson.product";
-  WriteTrajectoryCsv(trajectory, staged_csv.string());
-  WriteTrajectoryGeojson(trajectory, survey.info.name, staged_geojson.string());
+  const ProductFiles products = workspace.Products();
+  AtomicFile product_csv(products.TrajectoryCsv()), product_geojson(products.TrajectoryGeojson());
+  WriteTrajectoryCsv(trajectory, product_csv.temp_path().string());
+  WriteTrajectoryGeojson(trajectory, survey.info.name, product_geojson.temp_path().string());
 
   summary.wall_time_s = timer.ElapsedSeconds();
   StageManifest manifest;
   manifest.stage = "ingest";
   manifest.inputs = survey.inputs;
-  const ProductFiles products = workspace.Products();
   manifest.outputs = {workspace.Ingest().MissionInfo(), workspace.Ingest().Rig(), workspace.Ingest().Images(),
                       workspace.Ingest().PosePriors(), products.TrajectoryCsv(), products.TrajectoryGeojson()};
   manifest.options = {{"mission", folder.string()},        {"use_fixes", options.use_fixes},
@@ -123,9 +123,9 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   manifest.wall_time_s = summary.wall_time_s;
   WriteStageManifest(manifest, files.Manifest());
   staging.Commit();
+  product_csv.Commit();
+  product_geojson.Commit();
   const IngestFiles committed = workspace.Ingest();
-  fs::rename(committed.dir / staged_csv.filename(), products.TrajectoryCsv());
-  fs::rename(committed.dir / staged_geojson.filename(), products.TrajectoryGeojson());
 
   spdlog::info("{} pairs, {:.1f} m dead-reckoned, {} fixes used ({} rejected); prior sigma_h mean {:.2f} m, max {:.2f} m",
                summary.num_pairs, summary.distance_m, survey.num_fixes_used, survey.num_fixes_rejected,

@@ -1,5 +1,6 @@
 // The documented mission folder: mission.yaml, nav.csv, usbl.csv, index.csv.
 #include <cmath>
+#include <algorithm>
 
 #include <fmt/format.h>
 
@@ -25,7 +26,11 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
   survey.info.input_path = fs::absolute(folder).lexically_normal().string();
   survey.info.georeferenced = true;
   survey.info.origin = m.origin;
-  survey.info.utm = UtmZoneOf(m.origin.latitude_deg, m.origin.longitude_deg);
+  try {
+    survey.info.utm = UtmZoneOf(m.origin.latitude_deg, m.origin.longitude_deg);
+  } catch (const Error& e) {
+    throw InputError(yaml.string(), 0, std::string("origin: ") + e.what());
+  }
   survey.rig.stereo = ReadStereoRigYaml(m.calibration.string());
   survey.rig.vehicle_from_camera = m.VehicleFromCamera();
   survey.inputs = {yaml, m.calibration, m.nav_solution, m.index};

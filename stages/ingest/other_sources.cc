@@ -52,7 +52,11 @@ Survey LoadAcfr(const fs::path& folder, const IngestOptions& options) {
   survey.info.input_path = fs::absolute(folder).lexically_normal().string();
   survey.info.georeferenced = true;
   survey.info.origin = file.origin;
-  survey.info.utm = UtmZoneOf(file.origin.latitude_deg, file.origin.longitude_deg);
+  try {
+    survey.info.utm = UtmZoneOf(file.origin.latitude_deg, file.origin.longitude_deg);
+  } catch (const Error& e) {
+    throw InputError(data.string(), 0, std::string("ORIGIN_LATITUDE/ORIGIN_LONGITUDE: ") + e.what());
+  }
   // Calibration: calib/stereo.yaml, stereo.yaml or a single libsnapper .calib.
   fs::path calib;
   for (const fs::path& p : {folder / "calib" / "stereo.yaml", folder / "stereo.yaml"}) {

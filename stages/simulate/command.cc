@@ -6,7 +6,7 @@ namespace seamap {
 void AddSimulateCommand(CLI::App* app) {
   auto options = std::make_shared<SimulateOptions>();
   CLI::App* sub = app->add_subcommand("simulate", "Simulate a seafloor stereo survey: a mission folder plus ground truth (gt/)");
-  sub->add_option("--out", options->out, "Mission folder to write (replaced if it exists)")->required();
+  sub->add_option("--out", options->out, "Mission folder to write (an earlier simulated survey there is replaced)")->required();
   sub->add_option("--preset", options->preset, "tiny (~30 pairs) | small (~200) | medium (~1000)")
       ->capture_default_str();
   sub->add_option("--seed", options->seed, "Random seed; the same seed gives the same survey")->capture_default_str();

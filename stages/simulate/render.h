@@ -23,7 +23,9 @@ struct RenderSettings {
 };
 
 // First intersection (ray parameter > 0) of origin + s * direction with the
-// terrain, to 1e-5 m; false if the ray leaves the terrain grid.
+// terrain: the returned point is at most 1e-5 m above the surface (vertically).
+// False if the ray leaves the terrain grid or has not converged in 2000 steps
+// (grazing rays; such pixels render black).
 bool IntersectTerrain(const Terrain& terrain, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
                       Eigen::Vector3d* hit);
 

@@ -100,6 +100,11 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   if (!options.Check(&why)) throw OptionError(why);
   LogStageHeading("simulate");
   Timer timer;
+  const fs::path out = NormalizedPath(options.out);
+  if (fs::exists(out) && !fs::is_empty(out) && !fs::exists(GroundTruthFiles{out / "gt"}.Info())) {
+    throw IoError(out.string(), "exists and is not a simulated survey (no gt/simulation.yaml): refusing to replace it");
+  }
+
   const sim::SurveyPreset preset = sim::GetPreset(options.preset);
   if (options.threads > 0) cv::setNumThreads(options.threads);
 
@@ -128,7 +133,7 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   const sim::TrueTrajectory truth(path, terrain, preset, kStartTimeS);
   const sim::NavSimulation nav = sim::SimulateNavigation(truth, terrain, options.seed);
   const StereoRig rig = MakeRig(preset);
-  const Eigen::Vector3d camera_xyz(0.5, 0.0, 0.2), camera_rpy(0.0, 0.0, M_PI / 2);
+  const Eigen::Vector3d camera_xyz(0.5, 0.0, 0.2), camera_rpy(0.0, 0.0, -M_PI / 2);
   const Rigid3 vehicle_from_camera(RotationFromRollPitchHeading(camera_rpy), camera_xyz);
   const Eigen::Vector3d strobe_in_vehicle(0.5, 0.0, 0.25);
   const LocalNedFrame frame(kOrigin);
@@ -140,7 +145,7 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
     image_times.push_back(t);
   }
 
-  StagingDir staging(options.out);
+  StagingDir staging(out);
   const MissionFiles mission{staging.path()};
   const GroundTruthFiles gt{staging.path() / "gt"};
   for (const fs::path& d : {mission.ImagesDir(), mission.Calibration().parent_path(), mission.RawDir(), gt.dir}) {
@@ -195,7 +200,7 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
     r.depth_m = s.position_ned_m.z();
     r.altitude_m = s.altitude_m;
     r.rpy_rad = s.rpy_rad;
-    r.velocity_body_mps = nav.raw_dvl[k].velocity_body_mps;
+    r.velocity_body_mps = nav.raw[k].velocity_body_mps;
     nav_csv.push_back(r);
   }
   std::vector<FixRecord> fixes;
@@ -205,15 +210,15 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   }
   WriteNavCsv(nav_csv, mission.Nav());
   WriteFixesCsv(fixes, mission.Fixes());
-  WriteRawCsv(mission.RawDir() / "dvl.csv", "time_s,vx_mps,vy_mps,vz_mps,altitude_m", nav.raw_dvl, [](const NavRecord& r) {
+  WriteRawCsv(mission.RawDir() / "dvl.csv", "time_s,vx_mps,vy_mps,vz_mps,altitude_m", nav.raw, [](const NavRecord& r) {
     const Eigen::Vector3d& v = *r.velocity_body_mps;
     return FormatFixed(v.x(), 4) + "," + FormatFixed(v.y(), 4) + "," + FormatFixed(v.z(), 4) + "," + FormatFixed(r.altitude_m, 4);
   });
-  WriteRawCsv(mission.RawDir() / "attitude.csv", "time_s,roll_rad,pitch_rad,heading_rad", nav.raw_attitude,
+  WriteRawCsv(mission.RawDir() / "attitude.csv", "time_s,roll_rad,pitch_rad,heading_rad", nav.raw,
               [](const NavRecord& r) {
                 return FormatFixed(r.rpy_rad.x(), 6) + "," + FormatFixed(r.rpy_rad.y(), 6) + "," + FormatFixed(r.rpy_rad.z(), 6);
               });
-  WriteRawCsv(mission.RawDir() / "depth.csv", "time_s,depth_m", nav.raw_depth,
+  WriteRawCsv(mission.RawDir() / "depth.csv", "time_s,depth_m", nav.raw,
               [](const NavRecord& r) { return FormatFixed(r.depth_m, 4); });
   WriteImageIndex(index, mission.ImageIndex());
   WriteStereoRigYaml(rig, mission.Calibration().string());

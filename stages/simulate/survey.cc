@@ -25,7 +25,7 @@ SurveyPreset GetPreset(const std::string& name) {
     p.cross_lines = 1;
   } else if (name == "medium") {
     p.lines = 10;
-    p.line_length_m = 38.0;
+    p.line_length_m = 42.0;
     p.cross_lines = 2;
   } else {
     throw OptionError("unknown preset '" + name + "' (expected tiny, small or medium)");
@@ -197,7 +197,7 @@ NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& ter
     if (k > 0) {
       // Integrate the previous step's measured velocity (rectangle rule, as a DVL-aided DR does).
       const NavSample& prev = nav.dr.back();
-      const Eigen::Vector3d v_world = RotationFromRollPitchHeading(prev.rpy_rad) * nav.raw_dvl.back().velocity_body_mps.value();
+      const Eigen::Vector3d v_world = RotationFromRollPitchHeading(prev.rpy_rad) * nav.raw.back().velocity_body_mps.value();
       dr.head<2>() += v_world.head<2>() * dt;
     }
     dr.z() = depth_meas;
@@ -208,19 +208,13 @@ NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& ter
     s.altitude_m = altitude_meas;
     nav.dr.push_back(s);
 
-    NavRecord dvl;
-    dvl.time_s = t;
-    dvl.velocity_body_mps = v_meas;
-    dvl.altitude_m = altitude_meas;
-    nav.raw_dvl.push_back(dvl);
-    NavRecord att;
-    att.time_s = t;
-    att.rpy_rad = rpy_meas;
-    nav.raw_attitude.push_back(att);
-    NavRecord dep;
-    dep.time_s = t;
-    dep.depth_m = depth_meas;
-    nav.raw_depth.push_back(dep);
+    NavRecord raw;
+    raw.time_s = t;
+    raw.velocity_body_mps = v_meas;
+    raw.altitude_m = altitude_meas;
+    raw.rpy_rad = rpy_meas;
+    raw.depth_m = depth_meas;
+    nav.raw.push_back(raw);
 
     const double drift = ((dr - pose.position_ned_m).head<2>() - initial_error).norm();
     nav.max_drift_m = std::max(nav.max_drift_m, drift);

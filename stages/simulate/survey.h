@@ -80,10 +80,8 @@ class TrueTrajectory {
 // and a compass with a slowly varying bias, accurate depth/roll/pitch, sparse
 // USBL fixes; plus the raw sensor streams.
 struct NavSimulation {
-  std::vector<NavSample> dr;          // dead-reckoned solution in local NED (10 Hz)
-  std::vector<NavRecord> raw_dvl;     // time, velocity_body, altitude
-  std::vector<NavRecord> raw_attitude;
-  std::vector<NavRecord> raw_depth;
+  std::vector<NavSample> dr;   // dead-reckoned solution in local NED (10 Hz)
+  std::vector<NavRecord> raw;  // the sensors at the same instants: DVL velocity and range, attitude, depth
   std::vector<Eigen::Vector3d> usbl_ned;  // fix positions (NED, noisy)
   std::vector<double> usbl_time_s;
   double usbl_sigma_m = 1.5;

@@ -1,7 +1,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
 
 #include "seamap/core/csv.h"
 #include "seamap/core/error.h"
@@ -10,27 +9,13 @@
 namespace seamap {
 namespace {
 
-fs::path Write(const fs::path& dir, const std::string& name, const std::string& text) {
-  std::ofstream(dir / name) << text;
-  return dir / name;
-}
-
-// Expects `f` to throw InputError whose message names `file` and `line` and contains `fragment`.
-template <typename F>
-void ExpectInputError(F f, const fs::path& file, long line, const std::string& fragment) {
-  try {
-    f();
-    FAIL() << "no error for " << file;
-  } catch (const InputError& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find(file.string() + ":" + std::to_string(line) + ":"), std::string::npos) << what;
-    EXPECT_NE(what.find(fragment), std::string::npos) << what;
-  }
-}
+using testing::At;
+using testing::ExpectErrorAt;
+using testing::WriteText;
 
 TEST(Csv, ReadsColumnsByNameWithPreamble) {
   const fs::path dir = testing::FreshDir("Csv.Reads");
-  const fs::path p = Write(dir, "a.csv", "# seamap demo v1\n\nb, a ,c\n1, 2.5,x\n\n3,-4e-3,\n");
+  const fs::path p = WriteText(dir, "a.csv", "# seamap demo v1\n\nb, a ,c\n1, 2.5,x\n\n3,-4e-3,\n");
   CsvReader csv(p.string());
   ASSERT_EQ(csv.preamble().size(), 1u);
   EXPECT_NO_THROW(CheckCsvMagic(csv, "demo", 1));
@@ -51,21 +36,21 @@ TEST(Csv, ReadsColumnsByNameWithPreamble) {
 
 TEST(Csv, ErrorsNameFileLineAndColumn) {
   const fs::path dir = testing::FreshDir("Csv.Errors");
-  const fs::path p = Write(dir, "b.csv", "t,v\n1,2\n2,abc\n3,nan\n4\n");
+  const fs::path p = WriteText(dir, "b.csv", "t,v\n1,2\n2,abc\n3,nan\n4\n");
   CsvReader csv(p.string());
   const int v = csv.RequireColumn("v");
-  ExpectInputError([&] { csv.RequireColumn("missing"); }, p, 1, "missing required column 'missing'");
+  ExpectErrorAt([&] { csv.RequireColumn("missing"); }, At(p, 1), "missing required column 'missing'");
   ASSERT_TRUE(csv.Next());
   ASSERT_TRUE(csv.Next());
-  ExpectInputError([&] { csv.Double(v); }, p, 3, "column 'v': expected a number, found 'abc'");
+  ExpectErrorAt([&] { csv.Double(v); }, At(p, 3), "column 'v': expected a number, found 'abc'");
   ASSERT_TRUE(csv.Next());
-  ExpectInputError([&] { csv.Double(v); }, p, 4, "expected a finite number");
-  ExpectInputError([&] { csv.Next(); }, p, 5, "expected 2 fields");
-  const fs::path empty = Write(dir, "empty.csv", "\n\n");
+  ExpectErrorAt([&] { csv.Double(v); }, At(p, 4), "expected a finite number");
+  ExpectErrorAt([&] { csv.Next(); }, At(p, 5), "expected 2 fields");
+  const fs::path empty = WriteText(dir, "empty.csv", "\n\n");
   EXPECT_THROW(CsvReader(empty.string()), InputError);
   EXPECT_THROW(CsvReader((dir / "absent.csv").string()), IoError);
-  const fs::path dup = Write(dir, "dup.csv", "a,a\n");
-  ExpectInputError([&] { CsvReader r(dup.string()); }, dup, 1, "duplicate column 'a'");
+  const fs::path dup = WriteText(dir, "dup.csv", "a,a\n");
+  ExpectErrorAt([&] { CsvReader r(dup.string()); }, At(dup, 1), "duplicate column 'a'");
 }
 
 TEST(Csv, NumberFormatting) {

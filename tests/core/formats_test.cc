@@ -181,3 +181,36 @@ TEST(Formats, AcfrRoundTrip) {
 
 }  // namespace
 }  // namespace seamap
+
+namespace seamap {
+namespace {
+
+TEST(AtomicOutputs, TrailingSeparatorsAndFailuresLeaveNoTrace) {
+  const fs::path dir = testing::FreshDir("AtomicOutputs");
+  {
+    StagingDir staging(dir.string() + "/stage/");
+    WriteFileAtomic(staging.path() / "a.txt", "a");
+    staging.Commit();
+  }
+  EXPECT_EQ(ReadTextFile(dir / "stage" / "a.txt"), "a");
+  {
+    StagingDir staging(dir / "stage");  // replaces the earlier version
+    WriteFileAtomic(staging.path() / "b.txt", "b");
+    staging.Commit();
+  }
+  EXPECT_FALSE(fs::exists(dir / "stage" / "a.txt"));
+  EXPECT_TRUE(fs::exists(dir / "stage" / "b.txt"));
+  {
+    StagingDir abandoned(dir / "never");
+    AtomicFile file(dir / "never.txt");
+    file.stream() << "x";
+  }
+  int entries = 0;
+  for (const auto& e : fs::directory_iterator(dir)) entries += e.path().filename() != "stage";
+  EXPECT_EQ(entries, 0) << "an uncommitted output left files behind";
+  EXPECT_EQ(NormalizedPath("/tmp/a/../b/"), fs::path("/tmp/b"));
+  EXPECT_EQ(Workspace("/tmp/run/").Products().TrajectoryCsv(), fs::path("/tmp/run/products/trajectory.csv"));
+}
+
+}  // namespace
+}  // namespace seamap

@@ -2,7 +2,6 @@
 // what was expected.
 #include <gtest/gtest.h>
 
-#include <fstream>
 
 #include "seamap/core/error.h"
 #include "seamap/formats/mission.h"
@@ -11,22 +10,16 @@
 namespace seamap {
 namespace {
 
+using testing::At;
+using testing::ExpectErrorAt;
+
 fs::path Write(const fs::path& dir, const std::string& name, const std::string& text) {
-  std::ofstream(dir / name) << text;
-  return dir / name;
+  return testing::WriteText(dir, name, text);
 }
 
-template <typename F>
-void ExpectError(F f, const fs::path& file, long line, const std::string& fragment) {
-  try {
-    f();
-    FAIL() << "no error; expected '" << fragment << "'";
-  } catch (const InputError& e) {
-    const std::string what = e.what();
-    const std::string where = line > 0 ? file.string() + ":" + std::to_string(line) + ":" : file.string() + ":";
-    EXPECT_NE(what.find(where), std::string::npos) << what << " (expected at " << where << ")";
-    EXPECT_NE(what.find(fragment), std::string::npos) << what;
-  }
+// Line 0: the message names the file without a line.
+void ExpectError(const std::function<void()>& f, const fs::path& file, long line, const std::string& fragment) {
+  ExpectErrorAt(f, line > 0 ? At(file, line) : file.string() + ":", fragment);
 }
 
 const char* kNavHeader = "time_s,latitude_deg,longitude_deg,depth_m,altitude_m,roll_rad,pitch_rad,heading_rad\n";

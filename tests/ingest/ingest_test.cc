@@ -72,16 +72,7 @@ IngestSummary Ingest(const fs::path& mission, const fs::path& out, bool use_fixe
 // Ingest must fail naming `file` (and `line` when > 0) with `fragment`, and leave OUT absent.
 void ExpectRejected(const fs::path& mission, const fs::path& file, long line, const std::string& fragment) {
   const fs::path out = mission.parent_path() / "out";
-  try {
-    Ingest(mission, out);
-    FAIL() << "ingest accepted a broken mission; expected: " << fragment;
-  } catch (const Error& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find(line > 0 ? file.string() + ":" + std::to_string(line) + ":" : file.string()),
-              std::string::npos)
-        << what;
-    EXPECT_NE(what.find(fragment), std::string::npos) << what;
-  }
+  testing::ExpectErrorAt([&] { Ingest(mission, out); }, line > 0 ? testing::At(file, line) : file.string(), fragment);
   EXPECT_FALSE(fs::exists(out)) << "partial output left behind";
 }
 

@@ -15,16 +15,7 @@
 namespace seamap {
 namespace {
 
-void ExpectFails(const std::function<void()>& f, const std::string& where, const std::string& fragment) {
-  try {
-    f();
-    FAIL() << "accepted; expected '" << fragment << "'";
-  } catch (const Error& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find(where), std::string::npos) << what;
-    EXPECT_NE(what.find(fragment), std::string::npos) << what;
-  }
-}
+using testing::ExpectErrorAt;
 
 IngestSummary Ingest(const fs::path& folder, bool check_images = true) {
   IngestOptions o;
@@ -57,32 +48,32 @@ TEST(KittiLayout, ReadsAndRejectsMalformedParts) {
   {
     const fs::path d = MakeKitti("Kitti.NoCalib");
     fs::remove(d / "calib.txt");
-    ExpectFails([&] { Ingest(d); }, d.string(), "expected calib.txt");
+    ExpectErrorAt([&] { Ingest(d); }, d.string(), "expected calib.txt");
   }
   {
     const fs::path d = MakeKitti("Kitti.BadP");
     std::ofstream(d / "calib.txt") << "P0: 50 0 32 0 0 50 16 0 0 0 1 0\nP1: 50 0 32 -25 0 50 16 0 0 0 1\n";
-    ExpectFails([&] { Ingest(d); }, (d / "calib.txt").string() + ":2:", "expected a 3x4 projection matrix");
+    ExpectErrorAt([&] { Ingest(d); }, (d / "calib.txt").string() + ":2:", "expected a 3x4 projection matrix");
   }
   {
     const fs::path d = MakeKitti("Kitti.NoRight");
     fs::remove(d / "image_1" / "000001.png");
-    ExpectFails([&] { Ingest(d); }, (d / "image_1" / "000001.png").string(), "missing right image");
+    ExpectErrorAt([&] { Ingest(d); }, (d / "image_1" / "000001.png").string(), "missing right image");
   }
   {
     const fs::path d = MakeKitti("Kitti.ShortTimes");
     std::ofstream(d / "times.txt") << "0.0\n0.1\n";
-    ExpectFails([&] { Ingest(d); }, (d / "times.txt").string(), "2 times for 3 images");
+    ExpectErrorAt([&] { Ingest(d); }, (d / "times.txt").string(), "2 times for 3 images");
   }
   {
     const fs::path d = MakeKitti("Kitti.BackwardTimes");
     std::ofstream(d / "times.txt") << "0.0\n0.2\n0.1\n";
-    ExpectFails([&] { Ingest(d); }, (d / "times.txt").string() + ":3:", "strictly increasing");
+    ExpectErrorAt([&] { Ingest(d); }, (d / "times.txt").string() + ":3:", "strictly increasing");
   }
   {
     const fs::path d = MakeKitti("Kitti.WrongSize");
     cv::imwrite((d / "image_1" / "000002.png").string(), cv::Mat(30, 64, CV_8UC1, cv::Scalar(1)));
-    ExpectFails([&] { Ingest(d); }, (d / "image_1" / "000002.png").string(), "image is 64x30");
+    ExpectErrorAt([&] { Ingest(d); }, (d / "image_1" / "000002.png").string(), "image is 64x30");
   }
 }
 
@@ -111,36 +102,36 @@ TEST(AcfrLayout, ReadsAndRejectsMalformedParts) {
   }
   {
     const fs::path d = MakeAcfr("Acfr.Images", kPose1 + kPose2);
-    ExpectFails([&] { Ingest(d); }, (d / "l1.png").string(), "image missing (listed at " + (d / "stereo_pose_est.data").string() + ":6)");
+    ExpectErrorAt([&] { Ingest(d); }, (d / "l1.png").string(), "image missing (listed at " + (d / "stereo_pose_est.data").string() + ":6)");
   }
   {
     const fs::path d = MakeAcfr("Acfr.BadNumber", kPose1 + "9 \t101.5 \t37.5 \t137.9 \tx \t2.5 \t900.1 \t-0.1 \t0.0 \t-3.1 \tl2.png \tr2.png \t5.0 \t2.0 \t1\n");
-    ExpectFails([&] { Ingest(d, false); }, (d / "stereo_pose_est.data").string() + ":7:", "field X (north): expected a finite number, found 'x'");
+    ExpectErrorAt([&] { Ingest(d, false); }, (d / "stereo_pose_est.data").string() + ":7:", "field X (north): expected a finite number, found 'x'");
   }
   {
     const fs::path d = MakeAcfr("Acfr.Backwards", kPose2 + kPose1);
-    ExpectFails([&] { Ingest(d, false); }, (d / "stereo_pose_est.data").string() + ":7:", "is not after the previous pose");
+    ExpectErrorAt([&] { Ingest(d, false); }, (d / "stereo_pose_est.data").string() + ":7:", "is not after the previous pose");
   }
   {
     const fs::path d = MakeAcfr("Acfr.Flag", "8 \t100.5 \t37.5 \t137.9 \t-1.0 \t2.0 \t900.0 \t-0.1 \t0.0 \t-3.1 \tl1.png \tr1.png \t5.0 \t2.0 \t7\n");
-    ExpectFails([&] { Ingest(d, false); }, (d / "stereo_pose_est.data").string() + ":6:", "cross-over flag: expected 0 or 1");
+    ExpectErrorAt([&] { Ingest(d, false); }, (d / "stereo_pose_est.data").string() + ":6:", "cross-over flag: expected 0 or 1");
   }
   {
     const fs::path d = testing::FreshDir("Acfr.NoOrigin") / "acfr";
     fs::create_directories(d);
     std::ofstream(d / "stereo_pose_est.data") << "% header\n" << kPose1;
-    ExpectFails([&] { ReadAcfrStereoPoses((d / "stereo_pose_est.data").string()); },
+    ExpectErrorAt([&] { ReadAcfrStereoPoses((d / "stereo_pose_est.data").string()); },
                 (d / "stereo_pose_est.data").string() + ":2:", "pose line before ORIGIN_LATITUDE");
   }
   {
     const fs::path d = MakeAcfr("Acfr.ShortCalib", kPose1);
     std::ofstream(d / "rig.calib") << "2\n64 32 50 0 32 0 50 16 0 0 1\n";
-    ExpectFails([&] { Ingest(d, false); }, (d / "rig.calib").string(), "expected 2 cameras of 27 values");
+    ExpectErrorAt([&] { Ingest(d, false); }, (d / "rig.calib").string(), "expected 2 cameras of 27 values");
   }
   {
     const fs::path d = MakeAcfr("Acfr.NoCalib", kPose1);
     fs::remove(d / "rig.calib");
-    ExpectFails([&] { Ingest(d, false); }, d.string(), "expected calib/stereo.yaml, stereo.yaml or exactly one .calib");
+    ExpectErrorAt([&] { Ingest(d, false); }, d.string(), "expected calib/stereo.yaml, stereo.yaml or exactly one .calib");
   }
   // Nothing was written by any of the failures.
   EXPECT_FALSE(fs::exists(testing::FreshDir("Acfr.Probe").parent_path() / "Acfr.BadNumber" / "out"));

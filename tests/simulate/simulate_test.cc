@@ -152,6 +152,16 @@ TEST(Simulate, SameSeedSameSurvey) {
   EXPECT_NE(ReadTextFile(dir / "a" / "nav" / "nav.csv"), ReadTextFile(dir / "c" / "nav" / "nav.csv"));
 }
 
+TEST(Simulate, RefusesToReplaceAFolderItDidNotMake) {
+  const fs::path dir = testing::FreshDir("Simulate.Refuse");
+  testing::WriteText(dir, "precious.txt", "user data");
+  SimulateOptions o;
+  o.preset = "tiny";
+  o.out = dir.string() + "/";
+  testing::ExpectErrorAt([&] { RunSimulate(o); }, dir.string(), "is not a simulated survey");
+  EXPECT_EQ(ReadTextFile(dir / "precious.txt"), "user data");
+}
+
 TEST(Simulate, OptionsCheck) {
   SimulateOptions o;
   std::string why;

@@ -5,6 +5,11 @@
 #include <array>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "seamap/core/error.h"
 
 namespace seamap::testing {
 
@@ -36,5 +41,23 @@ int RunCommand(const std::string& command, std::string* output) {
 fs::path TinySurvey() { return SEAMAP_TINY_DIR; }
 
 fs::path SourceDir() { return SEAMAP_SOURCE_DIR; }
+
+fs::path WriteText(const fs::path& dir, const std::string& name, const std::string& text) {
+  std::ofstream(dir / name) << text;
+  return dir / name;
+}
+
+void ExpectErrorAt(const std::function<void()>& f, const std::string& where, const std::string& fragment) {
+  try {
+    f();
+    ADD_FAILURE() << "no error; expected '" << fragment << "' at " << where;
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(where), std::string::npos) << what << "\n(expected at " << where << ")";
+    EXPECT_NE(what.find(fragment), std::string::npos) << what;
+  }
+}
+
+std::string At(const fs::path& file, long line) { return file.string() + ":" + std::to_string(line) + ":"; }
 
 }  // namespace seamap::testing

@@ -1,6 +1,7 @@
 // Test helpers: the seamap binary, shared data, temporary folders, running commands.
 #pragma once
 
+#include <functional>
 #include <string>
 
 #include "seamap/core/fs.h"
@@ -19,5 +20,13 @@ fs::path FreshDir(const std::string& name);
 int RunCommand(const std::string& command, std::string* output = nullptr);
 // The tiny simulated survey shared by stage tests (made by the ctest fixture).
 fs::path TinySurvey();
+
+// Writes `text` to dir/name and returns the path.
+fs::path WriteText(const fs::path& dir, const std::string& name, const std::string& text);
+// Expects `f` to throw a seamap::Error whose message contains `where` (the
+// file, and ":LINE:" when a line is expected) and `fragment`.
+void ExpectErrorAt(const std::function<void()>& f, const std::string& where, const std::string& fragment);
+// "FILE:LINE:" as error messages print it.
+std::string At(const fs::path& file, long line);
 
 }  // namespace seamap::testing

@@ -24,7 +24,7 @@ struct PinholeCamera {
   // Distorted pixel of normalised undistorted coordinates (x/z, y/z).
   Eigen::Vector2d Distort(const Eigen::Vector2d& normalized) const;
   // Normalised undistorted coordinates of a pixel (OpenCV's iterative
-  // undistortion, run to 1e-12 convergence).
+  // undistortion, run to 1e-14 convergence).
   Eigen::Vector2d Undistort(const Eigen::Vector2d& pixel) const;
   // Undistorts many pixels at once (faster than one by one).
   std::vector<Eigen::Vector2d> UndistortMany(const std::vector<Eigen::Vector2d>& pixels) const;

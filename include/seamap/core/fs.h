@@ -51,6 +51,9 @@ class StagingDir {
   bool committed_ = false;
 };
 
+// Absolute, lexically normal, without a trailing separator ("out/" -> "/abs/out").
+fs::path NormalizedPath(const fs::path& path);
+
 // Writes `content` to `path` atomically.
 void WriteFileAtomic(const fs::path& path, const std::string& content);
 

@@ -18,7 +18,7 @@ struct EvaluateOptions {
 // Trajectory metrics (camera positions; world = local NED):
 // {"trajectory": {"pairs", "ate": {"rms_m", "max_m"}, "ate_aligned": {...},
 //  "rpe": {"segment_m", "count", "translation_rms_m", "translation_pct", "rotation_deg_per_m"},
-//  "nees": {...}}}.
+//  "horizontal_consistency": {"count", "mean_nees_per_dof", "fraction_within_2sigma"}}}.
 nlohmann::json RunEvaluate(const EvaluateOptions& options);
 
 }  // namespace seamap

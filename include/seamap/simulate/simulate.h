@@ -8,7 +8,8 @@
 namespace seamap {
 
 struct SimulateOptions {
-  std::string out;             // mission folder to create (must not exist or be empty)
+  std::string out;             // mission folder to create; an earlier simulated survey there is replaced
+                               // (any other non-empty folder is refused)
   std::string preset = "small";  // tiny (~30 pairs) | small (~200) | medium (~1000)
   uint64_t seed = 1;           // same seed -> same files
   int threads = 0;             // render threads; 0 = all cores
