@@ -16,8 +16,10 @@ inline uint64_t SplitMix64(uint64_t x) {
 
 // Uniform in [-1, 1] at integer lattice point (ix, iy) of noise channel `channel`.
 inline double LatticeValue(uint64_t seed, int64_t ix, int64_t iy, uint64_t channel) {
-  const uint64_t h = SplitMix64(seed ^ SplitMix64(static_cast<uint64_t>(ix) * 0x632BE59BD9B4E019ull ^
-                                                  SplitMix64(static_cast<uint64_t>(iy) + (channel << 40))));
+  // Odd multipliers decorrelate the coordinates; one finaliser mixes the bits.
+  const uint64_t h = SplitMix64(seed ^ (static_cast<uint64_t>(ix) * 0x632BE59BD9B4E019ull) ^
+                                (static_cast<uint64_t>(iy) * 0x9E6C63D0676A9A99ull) ^
+                                (channel * 0xD6E8FEB86659FD93ull));
   return static_cast<double>(h >> 11) * (2.0 / 9007199254740992.0) - 1.0;
 }
 
@@ -35,11 +37,22 @@ inline double ValueNoise(uint64_t seed, double x, double y, uint64_t channel) {
 // Fractal sum of `octaves` octaves from wavelength `wavelength_m` down, each
 // half the previous wavelength with amplitude multiplied by `gain`. Octaves are
 // rotated against each other so that no lattice direction shows.
+struct OctaveRotations {
+  static constexpr int kMax = 16;
+  double cos_a[kMax], sin_a[kMax];
+  OctaveRotations() {
+    for (int o = 0; o < kMax; ++o) {
+      cos_a[o] = std::cos(0.5 + 1.1 * o);
+      sin_a[o] = std::sin(0.5 + 1.1 * o);
+    }
+  }
+};
+
 inline double Fbm(uint64_t seed, double x, double y, double wavelength_m, int octaves, double gain, uint64_t channel) {
+  static const OctaveRotations rot;
   double sum = 0.0, amplitude = 1.0, norm = 0.0, w = wavelength_m;
-  for (int o = 0; o < octaves; ++o) {
-    const double a = 0.5 + 1.1 * o;  // per-octave rotation
-    const double c = std::cos(a), s = std::sin(a);
+  for (int o = 0; o < octaves && o < OctaveRotations::kMax; ++o) {
+    const double c = rot.cos_a[o], s = rot.sin_a[o];
     sum += amplitude * ValueNoise(seed, (c * x - s * y) / w + 17.3 * o, (s * x + c * y) / w - 5.1 * o, channel + o);
     norm += amplitude;
     amplitude *= gain;
