@@ -164,12 +164,17 @@ NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& ter
   // Compass error: an uncompensated deviation that depends on the heading (so
   // that it does not cancel on the reciprocal lines of a lawnmower), a
   // constant offset and a slow drift.
-  const double deviation = 0.012 + 0.008 * u01(rng), deviation_phase = 2 * M_PI * u01(rng);
+  // The phase keeps the deviation's north-south difference large (|cos| > 0.87),
+  // as it is for a compass calibrated on another heading.
+  const double deviation = 0.012 + 0.008 * u01(rng);
+  const double deviation_phase = (u01(rng) < 0.5 ? 0.0 : M_PI) + (u01(rng) - 0.5);
   const double bias0 = 0.004 * (2 * u01(rng) - 1);
   const double bias1 = 0.003, bias_period = 400.0, bias_phase = 2 * M_PI * u01(rng);
   const double attitude_noise = 0.001, depth_noise = 0.01, altitude_noise = 0.02;
   nav.sigma.velocity_mps = dvl_noise;
-  nav.sigma.heading_rad = std::hypot(deviation + std::abs(bias0) + bias1, compass_noise);
+  // The amplitude of the slowly varying heading error: on a lawnmower the
+  // deviation drifts the position by about this much per metre travelled.
+  nav.sigma.heading_rad = std::sqrt(deviation * deviation + bias0 * bias0 + bias1 * bias1 + compass_noise * compass_noise);
   nav.sigma.roll_pitch_rad = 0.002;
   nav.sigma.depth_m = 0.02;
 

@@ -36,7 +36,7 @@ Terrain::Terrain(const TerrainSpec& spec) : spec_(spec) {
       double* row = depth_.ptr<double>(r);
       for (int c = 0; c < cols; ++c) {
         const double e = spec.east_min_m + c * spec.cell_m;
-        const double large = 1.1 * Fbm(seed, n, e, 14.0, 3, 0.45, 1);
+        const double large = 0.95 * Fbm(seed, n, e, 14.0, 3, 0.45, 1);
         const double ridge_noise = Fbm(seed, n, e, 6.0, 2, 0.5, 10);
         const double ridges = 0.45 * std::pow(1.0 - std::abs(ridge_noise), 3.0);
         const double medium = 0.10 * Fbm(seed, n, e, 1.2, 3, 0.5, 20);

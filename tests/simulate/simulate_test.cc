@@ -130,8 +130,8 @@ TEST(Simulate, NavigationDriftsOneToTwoPercentAndFixesAreSparse) {
     const SimulateSummary s = RunSimulate(o);
     EXPECT_GE(s.num_pairs, 150);
     EXPECT_LE(s.num_pairs, 250);
-    EXPECT_GE(s.drift_fraction, 0.005) << "seed " << seed;
-    EXPECT_LE(s.drift_fraction, 0.025) << "seed " << seed;
+    EXPECT_GE(s.drift_fraction, 0.008) << "seed " << seed;
+    EXPECT_LE(s.drift_fraction, 0.022) << "seed " << seed;
   }
 }
 
