@@ -21,16 +21,7 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
   const fs::path yaml = folder / "mission.yaml";
   const MissionDescription m = ReadMissionYaml(yaml);
   Survey survey;
-  survey.info.name = m.name;
-  survey.info.source = MissionSource::kMission;
-  survey.info.input_path = fs::absolute(folder).lexically_normal().string();
-  survey.info.georeferenced = true;
-  survey.info.origin = m.origin;
-  try {
-    survey.info.utm = UtmZoneOf(m.origin.latitude_deg, m.origin.longitude_deg);
-  } catch (const Error& e) {
-    throw InputError(yaml.string(), 0, std::string("origin: ") + e.what());
-  }
+  survey.info = GeoreferencedInfo(m.name, MissionSource::kMission, folder, m.origin, yaml);
   survey.rig.stereo = ReadStereoRigYaml(m.calibration.string());
   survey.rig.vehicle_from_camera = m.VehicleFromCamera();
   survey.inputs = {yaml, m.calibration, m.nav_solution, m.index};

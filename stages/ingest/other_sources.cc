@@ -33,6 +33,22 @@ std::vector<fs::path> FilesWithExtension(const fs::path& dir, const std::string&
 
 }  // namespace
 
+MissionInfo GeoreferencedInfo(const std::string& name, MissionSource source, const fs::path& folder,
+                              const GeodeticPoint& origin, const fs::path& origin_file) {
+  MissionInfo info;
+  info.name = name;
+  info.source = source;
+  info.input_path = folder.string();
+  info.georeferenced = true;
+  info.origin = origin;
+  try {
+    info.utm = UtmZoneOf(origin.latitude_deg, origin.longitude_deg);
+  } catch (const Error& e) {
+    throw InputError(origin_file.string(), 0, std::string("origin: ") + e.what());
+  }
+  return info;
+}
+
 MissionSource DetectSource(const fs::path& folder) {
   if (!fs::is_directory(folder)) throw InputError(folder.string(), 0, "not a folder (expected a mission, ACFR or KITTI folder)");
   if (fs::exists(folder / "mission.yaml")) return MissionSource::kMission;
@@ -47,16 +63,7 @@ Survey LoadAcfr(const fs::path& folder, const IngestOptions& options) {
   const fs::path data = folder / "stereo_pose_est.data";
   const AcfrStereoPoseFile file = ReadAcfrStereoPoses(data.string());
   Survey survey;
-  survey.info.name = folder.filename().string();
-  survey.info.source = MissionSource::kAcfr;
-  survey.info.input_path = fs::absolute(folder).lexically_normal().string();
-  survey.info.georeferenced = true;
-  survey.info.origin = file.origin;
-  try {
-    survey.info.utm = UtmZoneOf(file.origin.latitude_deg, file.origin.longitude_deg);
-  } catch (const Error& e) {
-    throw InputError(data.string(), 0, std::string("ORIGIN_LATITUDE/ORIGIN_LONGITUDE: ") + e.what());
-  }
+  survey.info = GeoreferencedInfo(folder.filename().string(), MissionSource::kAcfr, folder, file.origin, data);
   // Calibration: calib/stereo.yaml, stereo.yaml or a single libsnapper .calib.
   fs::path calib;
   for (const fs::path& p : {folder / "calib" / "stereo.yaml", folder / "stereo.yaml"}) {
@@ -107,7 +114,7 @@ Survey LoadKitti(const fs::path& folder, const IngestOptions& options) {
   Survey survey;
   survey.info.name = folder.filename().string();
   survey.info.source = MissionSource::kKitti;
-  survey.info.input_path = fs::absolute(folder).lexically_normal().string();
+  survey.info.input_path = folder.string();
   survey.info.georeferenced = false;
   // P0 and P1 from calib.txt ("P0: ..." lines) or the unlabelled calib_P0_P1.txt.
   fs::path calib = folder / "calib.txt";

@@ -26,6 +26,11 @@ struct Survey {
   double distance_m = 0.0;
 };
 
+// Mission info of a georeferenced survey at `origin`; a origin outside UTM's
+// range throws InputError naming `origin_file`.
+MissionInfo GeoreferencedInfo(const std::string& name, MissionSource source, const fs::path& folder,
+                              const GeodeticPoint& origin, const fs::path& origin_file);
+
 // Which layout a folder holds; throws InputError when it is none of them.
 MissionSource DetectSource(const fs::path& folder);
 

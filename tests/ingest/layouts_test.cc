@@ -133,6 +133,11 @@ TEST(AcfrLayout, ReadsAndRejectsMalformedParts) {
     fs::remove(d / "rig.calib");
     ExpectErrorAt([&] { Ingest(d, false); }, d.string(), "expected calib/stereo.yaml, stereo.yaml or exactly one .calib");
   }
+  {
+    const fs::path d = MakeAcfr("Acfr.Polar", kPose1);
+    std::ofstream(d / "stereo_pose_est.data") << "ORIGIN_LATITUDE 85.0\nORIGIN_LONGITUDE 10.0\n" << kPose1;
+    ExpectErrorAt([&] { Ingest(d, false); }, (d / "stereo_pose_est.data").string(), "outside UTM's range");
+  }
   // Nothing was written by any of the failures.
   EXPECT_FALSE(fs::exists(testing::FreshDir("Acfr.Probe").parent_path() / "Acfr.BadNumber" / "out"));
 }
