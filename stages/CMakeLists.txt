@@ -12,6 +12,7 @@ seamap_add_library(seamap_core
     core/mission.cc
     core/mission_info.cc
     core/navigation.cc
+    core/options.cc
     core/pose_priors.cc
     core/progress.cc
     core/raster.cc
@@ -31,6 +32,9 @@ seamap_add_library(seamap_core
     yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES})
 target_include_directories(seamap_core PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_compile_definitions(seamap_core PRIVATE SEAMAP_VERSION="${PROJECT_VERSION}")
+
+# Shared subcommand helpers (CLI11), linked by every stage's command library.
+seamap_add_library(seamap_command SRCS core/command.cc DEPS seamap_core CLI11::CLI11)
 
 add_subdirectory(simulate)
 add_subdirectory(ingest)

@@ -18,7 +18,7 @@ function(seamap_add_stage name)
   cmake_parse_arguments(ARG "" "COMMAND" "SRCS;PRIVATE_DEPS" ${ARGN})
   seamap_add_library(seamap_${name} SRCS ${ARG_SRCS} DEPS seamap_core PRIVATE_DEPS ${ARG_PRIVATE_DEPS})
   seamap_add_library(seamap_${name}_command SRCS ${ARG_COMMAND}
-                     DEPS seamap_${name} PRIVATE_DEPS CLI11::CLI11)
+                     DEPS seamap_${name} seamap_command)
   set_property(GLOBAL APPEND PROPERTY SEAMAP_STAGE_COMMANDS seamap_${name}_command)
 endfunction()
 

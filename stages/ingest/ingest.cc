@@ -24,6 +24,19 @@ bool IngestOptions::Check(std::string* why) const {
   return true;
 }
 
+void IngestOptions::Bind(OptionTable* t) {
+  t->Add("use_fixes", &use_fixes, "use USBL/GPS fixes to correct dead reckoning (bool)");
+  t->Add("check_images", &check_images, "open every image to check it exists, reads and has the calibrated size (bool)");
+  t->Add("drift_per_m", &drift_per_m,
+         "horizontal DR error growth, 1-sigma metres per metre travelled, [0, 1]; null = the mission's "
+         "navigation.sigma.heading_rad",
+         /*nullable=*/true);
+  t->Add("initial_sigma_h_m", &initial_sigma_h_m, "1-sigma horizontal error of the navigation start (m, >= 0)");
+  t->Add("acfr_sigma_h_m", &acfr_sigma_h_m, "ACFR layout: 1-sigma of the imported positions (m, > 0)");
+  t->Add("acfr_sigma_depth_m", &acfr_sigma_depth_m, "ACFR layout: 1-sigma of the imported depths (m, > 0)");
+  t->Add("acfr_sigma_angle_rad", &acfr_sigma_angle_rad, "ACFR layout: 1-sigma of the imported angles (rad, > 0)");
+}
+
 namespace {
 
 std::vector<TrajectoryRow> TrajectoryFromPriors(const ingest::Survey& survey) {
@@ -110,11 +123,11 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   manifest.inputs = survey.inputs;
   manifest.outputs = {workspace.Ingest().MissionInfo(), workspace.Ingest().Rig(), workspace.Ingest().Images(),
                       workspace.Ingest().PosePriors(), products.TrajectoryCsv(), products.TrajectoryGeojson()};
-  manifest.options = {{"mission", folder.string()},        {"use_fixes", options.use_fixes},
-                      {"check_images", options.check_images}, {"initial_sigma_h_m", options.initial_sigma_h_m},
-                      {"acfr_sigma_h_m", options.acfr_sigma_h_m}, {"acfr_sigma_depth_m", options.acfr_sigma_depth_m},
-                      {"acfr_sigma_angle_rad", options.acfr_sigma_angle_rad}};
-  manifest.options["drift_per_m"] = std::isnan(options.drift_per_m) ? nlohmann::json(nullptr) : nlohmann::json(options.drift_per_m);
+  IngestOptions effective = options;
+  OptionTable table("ingest");
+  effective.Bind(&table);
+  manifest.options = table.Values();
+  manifest.options["mission"] = folder.string();
   manifest.summary = {{"source", MissionSourceName(source)},      {"pairs", summary.num_pairs},
                       {"fixes_used", survey.num_fixes_used},     {"fixes_rejected", survey.num_fixes_rejected},
                       {"distance_m", summary.distance_m},        {"mean_sigma_h_m", summary.mean_sigma_h_m},

@@ -98,7 +98,7 @@ TEST(AcfrLayout, ReadsAndRejectsMalformedParts) {
     const IngestSummary s = Ingest(d, /*check_images=*/false);
     EXPECT_EQ(s.num_pairs, 2);
     const auto priors = ReadPosePriors((d.parent_path() / "out/work/ingest/pose_priors.csv").string());
-    EXPECT_NEAR(std::sqrt(priors[0].covariance(0, 0)), 1.0, 1e-12);  // --acfr-sigma-h default
+    EXPECT_NEAR(std::sqrt(priors[0].covariance(0, 0)), 1.0, 1e-12);  // acfr_sigma_h_m default
   }
   {
     const fs::path d = MakeAcfr("Acfr.Images", kPose1 + kPose2);

@@ -2,11 +2,14 @@
 // command.cc files: CLI11 is heavy to compile).
 #pragma once
 
+#include <map>
+#include <memory>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
 #include "seamap/core/error.h"
+#include "seamap/core/options.h"
 
 namespace seamap {
 
@@ -16,5 +19,24 @@ void CheckOptionsOrThrow(const Options& options) {
   std::string why;
   if (!options.Check(&why)) throw OptionError(why);
 }
+
+// Command-line options generated from an option table: `--config FILE` (the
+// table's section of a run config) and `--KEY VALUE` per key (underscores
+// become dashes). Precedence: defaults < config file < flags.
+class TableFlags {
+ public:
+  TableFlags(CLI::App* command, const OptionTable& table);
+  // Applies the config file, then the flags given; call in the callback.
+  void Apply() const;
+  // Sets `key` as if its flag had been given (for convenience flags like --no-fixes).
+  void Force(const std::string& key, const std::string& value) { forced_[key] = value; }
+
+ private:
+  const OptionTable& table_;
+  std::string config_;
+  std::shared_ptr<std::map<std::string, std::string>> given_ = std::make_shared<std::map<std::string, std::string>>();
+  std::map<std::string, std::string> forced_;
+  std::map<std::string, CLI::Option*> flags_;
+};
 
 }  // namespace seamap

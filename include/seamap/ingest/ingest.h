@@ -7,6 +7,7 @@
 #include <limits>
 #include <string>
 
+#include "seamap/core/options.h"
 #include "seamap/formats/mission_info.h"
 #include "seamap/formats/workspace.h"
 
@@ -30,6 +31,8 @@ struct IngestOptions {
   double acfr_sigma_angle_rad = 0.01;
 
   bool Check(std::string* why) const;
+  // The run-config keys of these options (section "ingest"; MISSION is not one).
+  void Bind(OptionTable* table);
 };
 
 struct IngestSummary {
