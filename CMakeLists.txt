@@ -24,6 +24,13 @@ find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
 
 add_subdirectory(stages)
+add_subdirectory(pipeline)
+
+# The seamap executable: every stage's subcommand plus `seamap run`.
+add_executable(seamap stages/cli/main.cc)
+get_property(stage_commands GLOBAL PROPERTY SEAMAP_STAGE_COMMANDS)
+target_link_libraries(seamap PRIVATE ${stage_commands} seamap_pipeline_command CLI11::CLI11)
+target_compile_options(seamap PRIVATE ${SEAMAP_WARNINGS})
 
 if(SEAMAP_BUILD_TESTS)
   enable_testing()

@@ -7,7 +7,7 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 "$root/scripts/install-deps.sh"
 "$root/scripts/build.sh" >/dev/null
-seamap="${BUILD_DIR:-$root/build}/stages/seamap"
+seamap="${BUILD_DIR:-$root/build}/seamap"
 work="${1:-$root/build/bench}"
 data="${SEAMAP_DATA:-$root/../shared/data}"
 mkdir -p "$work"

@@ -10,7 +10,7 @@ seed="${SEAMAP_DEMO_SEED:-1}"
 
 "$root/scripts/install-deps.sh"
 "$root/scripts/build.sh"
-seamap="${BUILD_DIR:-$root/build}/stages/seamap"
+seamap="${BUILD_DIR:-$root/build}/seamap"
 
 mission="$demo/mission"
 info="$mission/gt/simulation.yaml"

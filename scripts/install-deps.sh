@@ -15,6 +15,7 @@ PACKAGES=(
   nlohmann-json3-dev    # manifests, GeoJSON, metrics
   libspdlog-dev         # logging
   libgtest-dev          # tests
+  snakemake             # the workflow engine behind `seamap run`
 )
 # Only what the code links today: PCL (libpcl-dev) and OpenMesh
 # (libopenmesh-dev) join with the dense-cloud and mesh stages that use them.

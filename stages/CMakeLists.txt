@@ -39,8 +39,3 @@ seamap_add_library(seamap_command SRCS core/command.cc DEPS seamap_core CLI11::C
 add_subdirectory(simulate)
 add_subdirectory(ingest)
 add_subdirectory(evaluate)
-
-add_executable(seamap cli/main.cc)
-get_property(stage_commands GLOBAL PROPERTY SEAMAP_STAGE_COMMANDS)
-target_link_libraries(seamap PRIVATE ${stage_commands} CLI11::CLI11)
-target_compile_options(seamap PRIVATE ${SEAMAP_WARNINGS})

@@ -9,6 +9,7 @@
 #include "seamap/core/version.h"
 #include "seamap/evaluate/evaluate.h"
 #include "seamap/ingest/ingest.h"
+#include "seamap/pipeline/run.h"
 #include "seamap/simulate/simulate.h"
 
 int main(int argc, char** argv) {
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
   seamap::AddSimulateCommand(&app);
   seamap::AddIngestCommand(&app);
   seamap::AddEvaluateCommand(&app);
+  seamap::AddRunCommand(&app);
 
   try {
     app.parse(argc, argv);

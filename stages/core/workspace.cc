@@ -6,6 +6,12 @@ namespace seamap {
 
 Workspace::Workspace(fs::path root) : root_(NormalizedPath(root)) {}
 
+std::vector<fs::path> Workspace::IngestOutputs() const {
+  const IngestFiles i = Ingest();
+  const ProductFiles p = Products();
+  return {i.MissionInfo(), i.Rig(), i.Images(), i.PosePriors(), i.Manifest(), p.TrajectoryCsv(), p.TrajectoryGeojson()};
+}
+
 void Workspace::CreateDirectories() const {
   for (const fs::path& dir : {root_, WorkDir(), ProductsDir()}) {
     std::error_code ec;

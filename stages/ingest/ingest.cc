@@ -72,13 +72,9 @@ std::vector<TrajectoryRow> TrajectoryFromPriors(const ingest::Survey& survey) {
   return rows;
 }
 
-}  // namespace
-
-IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace) {
+ingest::Survey LoadAndValidate(const IngestOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw OptionError(why);
-  LogStageHeading("ingest");
-  Timer timer;
   const fs::path folder = NormalizedPath(options.mission);
   const MissionSource source = ingest::DetectSource(folder);
   spdlog::info("{}: {} layout", folder.string(), MissionSourceName(source));
@@ -88,8 +84,23 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   if (options.check_images) {
     ingest::CheckImages(survey);
   } else {
-    spdlog::warn("image checks skipped (--no-check-images)");
+    spdlog::warn("image checks skipped (check_images: false)");
   }
+  return survey;
+}
+
+}  // namespace
+
+int CheckIngestInput(const IngestOptions& options) {
+  return static_cast<int>(LoadAndValidate(options).pairs.size());
+}
+
+IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace) {
+  LogStageHeading("ingest");
+  Timer timer;
+  ingest::Survey survey = LoadAndValidate(options);
+  const fs::path folder = NormalizedPath(options.mission);
+  const MissionSource source = survey.info.source;
 
   IngestSummary summary;
   summary.source = source;
@@ -121,8 +132,7 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   StageManifest manifest;
   manifest.stage = "ingest";
   manifest.inputs = survey.inputs;
-  manifest.outputs = {workspace.Ingest().MissionInfo(), workspace.Ingest().Rig(), workspace.Ingest().Images(),
-                      workspace.Ingest().PosePriors(), products.TrajectoryCsv(), products.TrajectoryGeojson()};
+  manifest.outputs = workspace.IngestOutputs();
   IngestOptions effective = options;
   OptionTable table("ingest");
   effective.Bind(&table);

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "seamap/core/fs.h"
 
@@ -58,6 +59,9 @@ class Workspace {
 
   IngestFiles Ingest() const { return {StageDir("ingest")}; }
   ProductFiles Products() const { return {ProductsDir()}; }
+
+  // Every file `seamap ingest` writes (its work files and products).
+  std::vector<fs::path> IngestOutputs() const;
 
   // Creates OUT, OUT/work and OUT/products; throws IoError.
   void CreateDirectories() const;

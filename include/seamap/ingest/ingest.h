@@ -48,6 +48,10 @@ struct IngestSummary {
 // Throws InputError/IoError on bad input; on error nothing is left in OUT.
 IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace);
 
+// Reads and validates the survey exactly as RunIngest does, writes nothing
+// (for `seamap run` to stop before starting any job). Returns the pair count.
+int CheckIngestInput(const IngestOptions& options);
+
 }  // namespace seamap
 
 namespace CLI {

@@ -1,0 +1,81 @@
+// `seamap run`: the one command a user types. Validates the run configuration
+// (defaults < --config file < --set overrides; unknown keys are errors), checks
+// the mission, writes the effective configuration to OUT and drives the
+// Snakemake workflow in pipeline/ so that only what changed reruns.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "seamap/core/options.h"
+#include "seamap/ingest/ingest.h"
+
+namespace seamap {
+
+// Per-rule resources for the cluster profile (and threads locally).
+struct ResourceOptions {
+  int ingest_cores = 1;       // cores of the ingest job, >= 1
+  int ingest_mem_mb = 2000;   // memory of the ingest job (MB), >= 100
+  int ingest_time_min = 30;   // wall-time limit of the ingest job (minutes), >= 1
+
+  bool Check(std::string* why) const;
+  void Bind(OptionTable* table);
+};
+
+// Job submission behaviour of the workflow.
+struct ClusterOptions {
+  int retries = 2;          // resubmissions of a failed job before the run fails, [0, 10]
+  int latency_wait_s = 10;  // seconds to wait for outputs on a shared file system, [0, 600]
+  int max_jobs = 50;        // jobs submitted at once, >= 1
+
+  bool Check(std::string* why) const;
+  void Bind(OptionTable* table);
+};
+
+// Every configurable option of a run, by section.
+struct RunConfig {
+  IngestOptions ingest;
+  ResourceOptions resources;
+  ClusterOptions cluster;
+
+  // Applies a YAML file (may be empty: defaults only) and `key.path=value`
+  // overrides; throws OptionError/InputError naming the key path (and file:line).
+  void Load(const std::string& config_file, const std::vector<std::string>& overrides);
+  // {"ingest": {...}, "resources": {...}, "cluster": {...}}.
+  nlohmann::json Values();
+  bool Check(std::string* why) const;
+};
+
+struct RunOptions {
+  std::string mission;                 // mission, ACFR or KITTI folder
+  std::string out;                     // output folder OUT
+  std::string config;                  // run configuration file (optional)
+  std::vector<std::string> overrides;  // "section.key=value"
+  int cores = 0;                       // 0 = all cores of this machine
+  std::string profile = "local";       // local | slurm
+  std::string until;                   // stop after this stage (empty: all)
+  bool dry_run = false;                // show what would run, run nothing
+
+  bool Check(std::string* why) const;
+};
+
+// Returns the workflow's exit code (0 when every job succeeded). Throws
+// OptionError for bad options, seamap::Error for an invalid mission (before
+// anything is started).
+int RunPipeline(const RunOptions& options);
+
+// The stage files the workflow declares, relative to OUT:
+// {"ingest": {"outputs": [...]}} (from formats/workspace.h).
+nlohmann::json StageFiles();
+
+}  // namespace seamap
+
+namespace CLI {
+class App;
+}
+namespace seamap {
+// Registers `seamap run` and the helper `seamap stage-files`.
+void AddRunCommand(CLI::App* app);
+}  // namespace seamap

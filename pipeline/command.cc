@@ -1,0 +1,30 @@
+#include <iostream>
+
+#include "seamap/core/command.h"
+#include "seamap/pipeline/run.h"
+
+namespace seamap {
+
+void AddRunCommand(CLI::App* app) {
+  auto options = std::make_shared<RunOptions>();
+  CLI::App* sub = app->add_subcommand(
+      "run", "Run the whole pipeline on a survey (Snakemake): only what changed since the last run is redone");
+  sub->add_option("MISSION", options->mission, "Mission folder, ACFR folder or KITTI sequence")->required();
+  sub->add_option("--out", options->out, "Output folder OUT (products in OUT/products)")->required();
+  sub->add_option("--config", options->config, "Run configuration (YAML; see configs/default.yaml)");
+  sub->add_option("--set", options->overrides, "Override one option: section.key=value (repeatable)");
+  sub->add_option("--cores", options->cores, "Cores to use (0 = all)")->capture_default_str();
+  sub->add_option("--profile", options->profile, "local | slurm")->capture_default_str();
+  sub->add_option("--until", options->until, "Stop after this stage");
+  sub->add_flag("--dry-run", options->dry_run, "Show what would run; run nothing");
+  sub->callback([options] {
+    const int code = RunPipeline(*options);
+    if (code != 0) throw Error("seamap run: the workflow failed");
+  });
+
+  CLI::App* files = app->add_subcommand("stage-files", "Print the files each stage writes (JSON; used by the workflow)");
+  files->group("");  // internal: hidden from the help list
+  files->callback([] { std::cout << StageFiles().dump() << std::endl; });
+}
+
+}  // namespace seamap

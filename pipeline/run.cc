@@ -1,0 +1,247 @@
+#include "seamap/pipeline/run.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <regex>
+#include <thread>
+
+#include <yaml-cpp/yaml.h>
+
+#include "seamap/core/error.h"
+#include "seamap/core/fs.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/version.h"
+#include "seamap/formats/workspace.h"
+
+namespace seamap {
+
+bool ResourceOptions::Check(std::string* why) const {
+  if (ingest_cores < 1) return *why = "resources.ingest_cores: expected >= 1", false;
+  if (ingest_mem_mb < 100) return *why = "resources.ingest_mem_mb: expected >= 100 (MB)", false;
+  if (ingest_time_min < 1) return *why = "resources.ingest_time_min: expected >= 1 (minutes)", false;
+  return true;
+}
+
+void ResourceOptions::Bind(OptionTable* t) {
+  t->Add("ingest_cores", &ingest_cores, "cores of the ingest job (>= 1)");
+  t->Add("ingest_mem_mb", &ingest_mem_mb, "memory of the ingest job (MB, >= 100)");
+  t->Add("ingest_time_min", &ingest_time_min, "wall-time limit of the ingest job (minutes, >= 1)");
+}
+
+bool ClusterOptions::Check(std::string* why) const {
+  if (retries < 0 || retries > 10) return *why = "cluster.retries: expected 0..10", false;
+  if (latency_wait_s < 0 || latency_wait_s > 600) return *why = "cluster.latency_wait_s: expected 0..600 (s)", false;
+  if (max_jobs < 1) return *why = "cluster.max_jobs: expected >= 1", false;
+  return true;
+}
+
+void ClusterOptions::Bind(OptionTable* t) {
+  t->Add("retries", &retries, "resubmissions of a failed job before the run fails, [0, 10]");
+  t->Add("latency_wait_s", &latency_wait_s, "seconds to wait for outputs on a shared file system, [0, 600]");
+  t->Add("max_jobs", &max_jobs, "jobs submitted at once (>= 1)");
+}
+
+namespace {
+
+struct Tables {
+  OptionTable ingest{"ingest"}, resources{"resources"}, cluster{"cluster"};
+  explicit Tables(RunConfig* c) {
+    c->ingest.Bind(&ingest);
+    c->resources.Bind(&resources);
+    c->cluster.Bind(&cluster);
+  }
+  const OptionTable* Find(const std::string& section) const {
+    for (const OptionTable* t : {&ingest, &resources, &cluster}) {
+      if (t->section() == section) return t;
+    }
+    return nullptr;
+  }
+};
+
+void EmitYaml(const nlohmann::json& j, YAML::Emitter* out) {
+  if (j.is_object()) {
+    *out << YAML::BeginMap;
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      *out << YAML::Key << it.key() << YAML::Value;
+      EmitYaml(*it, out);
+    }
+    *out << YAML::EndMap;
+  } else if (j.is_boolean()) {
+    *out << j.get<bool>();
+  } else if (j.is_number_integer()) {
+    *out << j.get<long>();
+  } else if (j.is_number()) {
+    *out << j.get<double>();
+  } else if (j.is_null()) {
+    *out << YAML::Null;
+  } else {
+    *out << j.get<std::string>();
+  }
+}
+
+std::string SelfPath() {
+  char buf[4096];
+  const ssize_t n = readlink("/proc/self/exe", buf, sizeof(buf) - 1);
+  if (n <= 0) throw IoError("/proc/self/exe", "cannot find the seamap executable");
+  return std::string(buf, n);
+}
+
+fs::path PipelineDir() {
+  if (const char* d = std::getenv("SEAMAP_PIPELINE_DIR")) return d;
+  return SEAMAP_PIPELINE_DIR;
+}
+
+std::string Quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+}  // namespace
+
+void RunConfig::Load(const std::string& config_file, const std::vector<std::string>& overrides) {
+  Tables tables(this);
+  if (!config_file.empty()) {
+    const YAML::Node root = YAML::LoadFile(config_file);
+    if (root && !root.IsNull()) {
+      if (!root.IsMap()) throw InputError(config_file, 1, "expected a mapping of sections (ingest, resources, cluster)");
+      for (const auto& kv : root) {
+        const std::string section = kv.first.as<std::string>();
+        if (!tables.Find(section)) {
+          throw OptionError(config_file + ":" + std::to_string(kv.first.Mark().line + 1) + ": unknown section '" +
+                            section + "' (known: ingest, resources, cluster)");
+        }
+      }
+    }
+    for (const OptionTable* t : {&tables.ingest, &tables.resources, &tables.cluster}) t->ApplyYamlFile(config_file);
+  }
+  for (const std::string& o : overrides) {
+    const size_t eq = o.find('='), dot = o.find('.');
+    if (eq == std::string::npos || dot == std::string::npos || dot > eq) {
+      throw OptionError("--set '" + o + "': expected section.key=value");
+    }
+    const std::string section = o.substr(0, dot), key = o.substr(dot + 1, eq - dot - 1);
+    const OptionTable* t = tables.Find(section);
+    if (!t) throw OptionError("--set '" + o + "': unknown section '" + section + "' (known: ingest, resources, cluster)");
+    t->Set(key, o.substr(eq + 1), "--set");
+  }
+}
+
+nlohmann::json RunConfig::Values() {
+  Tables tables(this);
+  return {{"ingest", tables.ingest.Values()},
+          {"resources", tables.resources.Values()},
+          {"cluster", tables.cluster.Values()}};
+}
+
+bool RunConfig::Check(std::string* why) const {
+  IngestOptions ingest_check = ingest;
+  ingest_check.mission = "-";  // the mission is checked separately
+  if (!ingest_check.Check(why)) return *why = "ingest." + *why, false;
+  return resources.Check(why) && cluster.Check(why);
+}
+
+bool RunOptions::Check(std::string* why) const {
+  if (mission.empty()) return *why = "MISSION: a mission, ACFR or KITTI folder is required", false;
+  if (out.empty()) return *why = "--out: an output folder is required", false;
+  if (cores < 0) return *why = "--cores: expected 0 (all) or a positive count", false;
+  if (profile != "local" && profile != "slurm") return *why = "--profile '" + profile + "': expected local or slurm", false;
+  if (!until.empty() && until != "ingest") return *why = "--until '" + until + "': expected a stage (ingest)", false;
+  return true;
+}
+
+nlohmann::json StageFiles() {
+  // Relative to OUT (the workflow runs with --directory OUT).
+  const Workspace relative(".");
+  nlohmann::json outputs = nlohmann::json::array();
+  for (const fs::path& p : relative.IngestOutputs()) outputs.push_back(fs::relative(p, relative.root()).string());
+  return {{"ingest", {{"outputs", outputs}}}};
+}
+
+int RunPipeline(const RunOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) throw OptionError(why);
+  RunConfig config;
+  config.Load(options.config, options.overrides);
+  if (!config.Check(&why)) throw OptionError(why);
+
+  // Validate the survey before anything runs or is submitted.
+  IngestOptions ingest = config.ingest;
+  ingest.mission = NormalizedPath(options.mission).string();
+  const int pairs = CheckIngestInput(ingest);
+
+  const Workspace workspace(options.out);
+  workspace.CreateDirectories();
+  nlohmann::json effective = config.Values();
+  effective["run"] = {{"mission", ingest.mission},
+                      {"seamap", SelfPath()},
+                      {"seamap_version", SeamapVersion()},
+                      {"profile", options.profile}};
+  YAML::Emitter yaml;
+  yaml.SetDoublePrecision(17);
+  EmitYaml(effective, &yaml);
+  const fs::path config_path = workspace.root() / "run_config.yaml";
+  WriteFileAtomic(config_path, "# seamap run: the effective configuration of this output folder\n" +
+                                   std::string(yaml.c_str()) + "\n");
+
+  const fs::path pipeline = PipelineDir();
+  const int cores = options.cores > 0 ? options.cores : static_cast<int>(std::thread::hardware_concurrency());
+  std::string cmd = "snakemake --snakefile " + Quote((pipeline / "Snakefile").string()) + " --directory " +
+                    Quote(workspace.root().string()) + " --configfile " + Quote(config_path.string()) +
+                    " --profile " + Quote((pipeline / "profiles" / options.profile).string()) + " --cores " +
+                    std::to_string(cores) + " --latency-wait " + std::to_string(config.cluster.latency_wait_s);
+  if (options.profile == "slurm") {
+    cmd += " --jobs " + std::to_string(config.cluster.max_jobs) + " --retries " + std::to_string(config.cluster.retries);
+  }
+  if (!options.until.empty()) cmd += " --until " + options.until;
+  if (options.dry_run) cmd += " --dry-run";
+  spdlog::info("seamap run: {} ({} pairs) -> {}, profile {}, {} cores{}", ingest.mission, pairs,
+               workspace.root().string(), options.profile, cores, options.dry_run ? " (dry run)" : "");
+  spdlog::debug("{}", cmd);
+
+  // Stream the workflow: stage log lines pass through; Snakemake's own lines
+  // become short progress reports (stages done/total, running job, failures).
+  FILE* pipe = popen((cmd + " 2>&1").c_str(), "r");
+  if (!pipe) throw IoError("snakemake", "cannot start (is Debian's snakemake installed?)");
+  const std::regex steps(R"((\d+) of (\d+) steps \((\d+)%\) done)");
+  const std::regex rule(R"(^(local)?rule (\w+):)");
+  const std::regex error_rule(R"(^Error in rule (\w+):)");
+  const std::regex log_line(R"(^\s+log: (\S+))");
+  const std::regex stage_line(R"(^\[\d\d:\d\d:\d\d )");
+  std::string failed_rule;
+  char buf[8192];
+  while (fgets(buf, sizeof(buf), pipe)) {
+    std::string line(buf);
+    if (!line.empty() && line.back() == '\n') line.pop_back();
+    std::smatch m;
+    if (std::regex_search(line, m, steps)) {
+      spdlog::info("seamap run: {}/{} jobs done", m[1].str(), m[2].str());
+    } else if (std::regex_search(line, m, rule)) {
+      if (m[2] != "all") spdlog::info("seamap run: {} {}", options.dry_run ? "would run" : "running", m[2].str());
+    } else if (std::regex_search(line, m, error_rule)) {
+      failed_rule = m[1];
+      spdlog::error("seamap run: job '{}' failed", failed_rule);
+    } else if (!failed_rule.empty() && std::regex_search(line, m, log_line)) {
+      spdlog::error("seamap run: its log: {}", (workspace.root() / m[1].str()).string());
+    } else if (line.find("Nothing to be done") != std::string::npos) {
+      spdlog::info("seamap run: everything is up to date, nothing to run");
+    } else if (std::regex_search(line, stage_line) || line.find("Error") != std::string::npos ||
+               line.find("error") != std::string::npos || spdlog::get_level() <= spdlog::level::debug) {
+      std::fprintf(stderr, "%s\n", line.c_str());  // a stage's own log line, or a workflow error
+    }
+  }
+  const int status = pclose(pipe);
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+  if (code != 0) {
+    spdlog::error("seamap run: the workflow failed (exit {}){}; completed jobs are kept, rerun the same command to "
+                  "continue",
+                  code, failed_rule.empty() ? "" : " in job '" + failed_rule + "'");
+  } else if (!options.dry_run) {
+    spdlog::info("seamap run: products in {}", workspace.ProductsDir().string());
+  }
+  return code;
+}
+
+}  // namespace seamap

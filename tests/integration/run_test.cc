@@ -1,0 +1,126 @@
+// `seamap run` on the tiny survey: the workflow reruns exactly what changed,
+// validates its configuration with key paths, and stops before running
+// anything when the mission is invalid.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <thread>
+
+#include "seamap/pipeline/run.h"
+#include "support/test_support.h"
+
+namespace seamap {
+namespace {
+
+using testing::RunCommand;
+using testing::SeamapBinary;
+using testing::TinySurvey;
+
+fs::file_time_type Mtime(const fs::path& p) { return fs::last_write_time(p); }
+
+int SeamapRun(const fs::path& mission, const fs::path& out, const std::string& extra, std::string* log) {
+  return RunCommand(SeamapBinary() + " run " + mission.string() + " --out " + out.string() + " --cores 2 " + extra, log);
+}
+
+TEST(SeamapRun, RerunsExactlyWhatChanged) {
+  const fs::path dir = testing::FreshDir("SeamapRun.Reruns");
+  const fs::path out = dir / "out";
+  std::string log;
+  ASSERT_EQ(SeamapRun(TinySurvey(), out, "", &log), 0) << log;
+  EXPECT_NE(log.find("running ingest"), std::string::npos) << log;
+  EXPECT_NE(log.find("== ingest =="), std::string::npos) << "the stage's own log lines are shown";
+  const fs::path manifest = Workspace(out).Ingest().Manifest();
+  const fs::path product = Workspace(out).Products().TrajectoryCsv();
+  // The workflow's product equals a direct `seamap ingest`.
+  ASSERT_EQ(RunCommand(SeamapBinary() + " -q ingest " + TinySurvey().string() + " --out " + (dir / "direct").string(), &log), 0);
+  EXPECT_EQ(ReadTextFile(product), ReadTextFile(Workspace(dir / "direct").Products().TrajectoryCsv()));
+  EXPECT_TRUE(fs::exists(out / "run_config.yaml"));
+
+  // No change: nothing runs.
+  const auto first = Mtime(manifest);
+  ASSERT_EQ(SeamapRun(TinySurvey(), out, "", &log), 0) << log;
+  EXPECT_NE(log.find("nothing to run"), std::string::npos) << log;
+  EXPECT_EQ(log.find("running ingest"), std::string::npos) << log;
+  EXPECT_EQ(Mtime(manifest), first);
+
+  // A changed option of the stage reruns it.
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_EQ(SeamapRun(TinySurvey(), out, "--set ingest.use_fixes=false", &log), 0) << log;
+  EXPECT_NE(log.find("running ingest"), std::string::npos) << log;
+  EXPECT_NE(Mtime(manifest), first);
+  EXPECT_NE(ReadTextFile(product), ReadTextFile(Workspace(dir / "direct").Products().TrajectoryCsv()));
+  // A config file with the same value is the same configuration: nothing reruns.
+  testing::WriteText(dir, "run.yaml", "ingest:\n  use_fixes: false\n");
+  ASSERT_EQ(SeamapRun(TinySurvey(), out, "--config " + (dir / "run.yaml").string(), &log), 0) << log;
+  EXPECT_NE(log.find("nothing to run"), std::string::npos) << log;
+}
+
+TEST(SeamapRun, ChangedInputFileRerunsIngest) {
+  const fs::path dir = testing::FreshDir("SeamapRun.Input");
+  const fs::path mission = dir / "mission";
+  fs::copy(TinySurvey(), mission, fs::copy_options::recursive);
+  const fs::path out = dir / "out";
+  std::string log;
+  ASSERT_EQ(SeamapRun(mission, out, "", &log), 0) << log;
+  ASSERT_EQ(SeamapRun(mission, out, "--dry-run", &log), 0) << log;
+  EXPECT_NE(log.find("nothing to run"), std::string::npos) << log;
+  // Snakemake 7.21 compares the content of small inputs: a touch alone is no
+  // change, an edited file is.
+  fs::last_write_time(mission / "nav" / "usbl.csv", fs::file_time_type::clock::now() + std::chrono::seconds(5));
+  ASSERT_EQ(SeamapRun(mission, out, "--dry-run", &log), 0) << log;
+  EXPECT_NE(log.find("nothing to run"), std::string::npos) << log;
+  std::string fixes = ReadTextFile(mission / "nav" / "usbl.csv");
+  fixes.replace(fixes.rfind("1.500"), 5, "1.600");
+  testing::WriteText(mission / "nav", "usbl.csv", fixes);
+  ASSERT_EQ(SeamapRun(mission, out, "--dry-run", &log), 0) << log;
+  EXPECT_NE(log.find("would run ingest"), std::string::npos) << log;
+  ASSERT_EQ(SeamapRun(mission, out, "", &log), 0) << log;
+  EXPECT_NE(log.find("running ingest"), std::string::npos) << log;
+}
+
+TEST(SeamapRun, RejectsUnknownKeysAndBadValuesWithTheirPath) {
+  const fs::path dir = testing::FreshDir("SeamapRun.Config");
+  std::string log;
+  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "--set ingest.use_fix=false", &log), 2) << log;
+  EXPECT_NE(log.find("unknown key 'ingest.use_fix'"), std::string::npos) << log;
+  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "--set ingest.use_fixes=maybe", &log), 2) << log;
+  EXPECT_NE(log.find("'ingest.use_fixes': expected true or false"), std::string::npos) << log;
+  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "--set resources.ingest_cores=0", &log), 2) << log;
+  EXPECT_NE(log.find("resources.ingest_cores"), std::string::npos) << log;
+  const fs::path config = testing::WriteText(dir, "bad.yaml", "ingest:\n  use_fixes: true\n  drift: 0.1\n");
+  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "--config " + config.string(), &log), 2) << log;
+  EXPECT_NE(log.find(config.string() + ":3: unknown key 'ingest.drift'"), std::string::npos) << log;
+  const fs::path section = testing::WriteText(dir, "section.yaml", "ingset:\n  use_fixes: true\n");
+  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "--config " + section.string(), &log), 2) << log;
+  EXPECT_NE(log.find("unknown section 'ingset'"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(dir / "out")) << "nothing may be written for a bad configuration";
+}
+
+TEST(SeamapRun, InvalidMissionStopsBeforeAnyJob) {
+  const fs::path dir = testing::FreshDir("SeamapRun.BadMission");
+  const fs::path mission = dir / "mission";
+  fs::copy(TinySurvey(), mission, fs::copy_options::recursive);
+  fs::remove(mission / "images" / "pair00002_left.png");
+  std::string log;
+  EXPECT_EQ(SeamapRun(mission, dir / "out", "", &log), 1) << log;
+  EXPECT_NE(log.find((mission / "images" / "pair00002_left.png").string() + ": image missing"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(dir / "out")) << "the workflow must not start";
+}
+
+TEST(SeamapRun, DefaultConfigDocumentsEveryOptionWithItsDefault) {
+  RunConfig defaults;
+  const nlohmann::json expected = defaults.Values();
+  RunConfig loaded;
+  loaded.Load((testing::SourceDir() / "configs" / "default.yaml").string(), {});
+  EXPECT_EQ(loaded.Values(), expected);
+  // Every key is present in the file (Load would accept a subset).
+  const std::string text = ReadTextFile(testing::SourceDir() / "configs" / "default.yaml");
+  for (const auto& [section, keys] : expected.items()) {
+    for (const auto& [key, value] : keys.items()) {
+      EXPECT_NE(text.find("  " + key + ":"), std::string::npos) << section << "." << key << " is not documented";
+    }
+  }
+}
+
+}  // namespace
+}  // namespace seamap
