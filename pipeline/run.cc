@@ -190,15 +190,22 @@ int RunPipeline(const RunOptions& options) {
   const int cores = options.cores > 0 ? options.cores : static_cast<int>(std::thread::hardware_concurrency());
   std::string cmd = "snakemake --snakefile " + Quote((pipeline / "Snakefile").string()) + " --directory " +
                     Quote(workspace.root().string()) + " --configfile " + Quote(config_path.string()) +
-                    " --profile " + Quote((pipeline / "profiles" / options.profile).string()) + " --cores " +
-                    std::to_string(cores) + " --latency-wait " + std::to_string(config.cluster.latency_wait_s);
+                    " --profile " + Quote((pipeline / "profiles" / options.profile).string()) + " --latency-wait " +
+                    std::to_string(config.cluster.latency_wait_s) + " --retries " +
+                    std::to_string(config.cluster.retries);
   if (options.profile == "slurm") {
-    cmd += " --jobs " + std::to_string(config.cluster.max_jobs) + " --retries " + std::to_string(config.cluster.retries);
+    fs::create_directories(workspace.root() / "logs" / "slurm");
+    cmd += " --jobs " + std::to_string(config.cluster.max_jobs);
+  } else {
+    cmd += " --cores " + std::to_string(cores);
   }
   if (!options.until.empty()) cmd += " --until " + options.until;
   if (options.dry_run) cmd += " --dry-run";
-  spdlog::info("seamap run: {} ({} pairs) -> {}, profile {}, {} cores{}", ingest.mission, pairs,
-               workspace.root().string(), options.profile, cores, options.dry_run ? " (dry run)" : "");
+  spdlog::info("seamap run: {} ({} pairs) -> {}, profile {}{}{}", ingest.mission, pairs, workspace.root().string(),
+               options.profile,
+               options.profile == "local" ? ", " + std::to_string(cores) + " cores"
+                                          : ", up to " + std::to_string(config.cluster.max_jobs) + " jobs",
+               options.dry_run ? " (dry run)" : "");
   spdlog::debug("{}", cmd);
 
   // Stream the workflow: stage log lines pass through; Snakemake's own lines
@@ -210,6 +217,7 @@ int RunPipeline(const RunOptions& options) {
   const std::regex error_rule(R"(^Error in rule (\w+):)");
   const std::regex log_line(R"(^\s+log: (\S+))");
   const std::regex stage_line(R"(^\[\d\d:\d\d:\d\d )");
+  const std::regex cluster_job(R"(cluster_jobid: (\d+))");
   std::string failed_rule;
   char buf[8192];
   while (fgets(buf, sizeof(buf), pipe)) {
@@ -225,6 +233,9 @@ int RunPipeline(const RunOptions& options) {
       spdlog::error("seamap run: job '{}' failed", failed_rule);
     } else if (!failed_rule.empty() && std::regex_search(line, m, log_line)) {
       spdlog::error("seamap run: its log: {}", (workspace.root() / m[1].str()).string());
+    } else if (!failed_rule.empty() && std::regex_search(line, m, cluster_job)) {
+      spdlog::error("seamap run: its Slurm log: {}",
+                    (workspace.root() / "logs" / "slurm" / (failed_rule + "-" + m[1].str() + ".out")).string());
     } else if (line.find("Nothing to be done") != std::string::npos) {
       spdlog::info("seamap run: everything is up to date, nothing to run");
     } else if (std::regex_search(line, stage_line) || line.find("Error") != std::string::npos ||

@@ -27,3 +27,10 @@ seamap_add_test(tiny_pipeline_test LABEL integration FIXTURES tiny SRCS integrat
 target_include_directories(simulate_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/simulate)
 target_link_libraries(simulate_test PRIVATE yaml-cpp)
 seamap_add_test(run_test LABEL integration FIXTURES tiny SRCS integration/run_test.cc DEPS seamap_pipeline TIMEOUT 600)
+
+# A real single-node Slurm cluster (slurm-wlm + munge from install-deps.sh).
+add_test(NAME slurm.tiny_survey_matches_local_run
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh $<TARGET_FILE:seamap> ${SEAMAP_TINY_DIR}
+                 ${PROJECT_BINARY_DIR}/tests/test_tmp/slurm)
+set_tests_properties(slurm.tiny_survey_matches_local_run PROPERTIES
+  FIXTURES_REQUIRED tiny LABELS "integration" TIMEOUT 600 RUN_SERIAL TRUE)
