@@ -148,16 +148,22 @@ bool RunOptions::Check(std::string* why) const {
   if (out.empty()) return *why = "--out: an output folder is required", false;
   if (cores < 0) return *why = "--cores: expected 0 (all) or a positive count", false;
   if (profile != "local" && profile != "slurm") return *why = "--profile '" + profile + "': expected local or slurm", false;
-  if (!until.empty() && until != "ingest") return *why = "--until '" + until + "': expected a stage (ingest)", false;
+  if (!until.empty() && until != "ingest" && until != "report") {
+    return *why = "--until '" + until + "': expected a stage (ingest, report)", false;
+  }
   return true;
 }
 
 nlohmann::json StageFiles() {
   // Relative to OUT (the workflow runs with --directory OUT).
   const Workspace relative(".");
-  nlohmann::json outputs = nlohmann::json::array();
-  for (const fs::path& p : relative.IngestOutputs()) outputs.push_back(fs::relative(p, relative.root()).string());
-  return {{"ingest", {{"outputs", outputs}}}};
+  auto list = [&](const std::vector<fs::path>& paths) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const fs::path& p : paths) out.push_back(fs::relative(p, relative.root()).string());
+    return out;
+  };
+  return {{"ingest", {{"outputs", list(relative.IngestOutputs())}}},
+          {"report", {{"outputs", list(relative.ReportOutputs())}}}};
 }
 
 int RunPipeline(const RunOptions& options) {

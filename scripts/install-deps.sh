@@ -17,6 +17,7 @@ PACKAGES=(
   libgtest-dev          # tests
   snakemake             # the workflow engine behind `seamap run`
   slurm-wlm munge       # the test suite's single-node Slurm cluster (tests/slurm)
+  chromium              # the test suite renders the QA report headless
 )
 # Only what the code links today: PCL (libpcl-dev) and OpenMesh
 # (libopenmesh-dev) join with the dense-cloud and mesh stages that use them.

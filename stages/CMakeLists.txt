@@ -4,6 +4,7 @@ seamap_add_library(seamap_core
     core/camera.cc
     core/csv.cc
     core/error.cc
+    core/fixes.cc
     core/fs.cc
     core/geodesy.cc
     core/image_list.cc
@@ -39,3 +40,4 @@ seamap_add_library(seamap_command SRCS core/command.cc DEPS seamap_core CLI11::C
 add_subdirectory(simulate)
 add_subdirectory(ingest)
 add_subdirectory(evaluate)
+add_subdirectory(report)

@@ -10,6 +10,7 @@
 #include "seamap/evaluate/evaluate.h"
 #include "seamap/ingest/ingest.h"
 #include "seamap/pipeline/run.h"
+#include "seamap/report/report.h"
 #include "seamap/simulate/simulate.h"
 
 int main(int argc, char** argv) {
@@ -29,6 +30,7 @@ int main(int argc, char** argv) {
   seamap::AddSimulateCommand(&app);
   seamap::AddIngestCommand(&app);
   seamap::AddEvaluateCommand(&app);
+  seamap::AddReportCommand(&app);
   seamap::AddRunCommand(&app);
 
   try {

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdio>
 #include <sstream>
 
 #include "seamap/core/error.h"
@@ -92,6 +93,23 @@ void WriteFileAtomic(const fs::path& path, const std::string& content) {
   AtomicFile file(path);
   file.stream() << content;
   file.Commit();
+}
+
+std::string FileChecksum(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path.string(), "cannot open for hashing");
+  uint64_t h = 14695981039346656037ull;
+  char buf[1 << 16];
+  while (in) {
+    in.read(buf, sizeof(buf));
+    for (std::streamsize i = 0; i < in.gcount(); ++i) {
+      h ^= static_cast<unsigned char>(buf[i]);
+      h *= 1099511628211ull;
+    }
+  }
+  char out[17];
+  std::snprintf(out, sizeof(out), "%016llx", static_cast<unsigned long long>(h));
+  return out;
 }
 
 std::string ReadTextFile(const fs::path& path) {

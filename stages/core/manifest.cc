@@ -10,23 +10,6 @@ namespace seamap {
 namespace {
 constexpr uintmax_t kHashLimitBytes = 16u << 20;
 
-std::string Fnv1a64(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(path.string(), "cannot open for hashing");
-  uint64_t h = 14695981039346656037ull;
-  char buf[1 << 16];
-  while (in) {
-    in.read(buf, sizeof(buf));
-    for (std::streamsize i = 0; i < in.gcount(); ++i) {
-      h ^= static_cast<unsigned char>(buf[i]);
-      h *= 1099511628211ull;
-    }
-  }
-  char out[17];
-  std::snprintf(out, sizeof(out), "%016llx", static_cast<unsigned long long>(h));
-  return out;
-}
-
 nlohmann::json Describe(const fs::path& path) {
   nlohmann::json j = {{"path", path.string()}};
   std::error_code ec;
@@ -45,7 +28,7 @@ nlohmann::json Describe(const fs::path& path) {
     j["bytes"] = size;
     const auto mtime = fs::last_write_time(path).time_since_epoch();
     j["mtime_ns"] = std::chrono::duration_cast<std::chrono::nanoseconds>(mtime).count();
-    if (size <= kHashLimitBytes) j["fnv1a64"] = Fnv1a64(path);
+    if (size <= kHashLimitBytes) j["fnv1a64"] = FileChecksum(path);
   } else {
     j["missing"] = true;
   }

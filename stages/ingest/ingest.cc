@@ -123,6 +123,7 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   WriteRigFile(survey.rig, files.Rig().string());
   WriteImageList(survey.pairs, files.Images().string());
   WritePosePriors(survey.priors, files.PosePriors().string());
+  WriteFixes(survey.fixes, files.Fixes().string());
   const ProductFiles products = workspace.Products();
   AtomicFile product_csv(products.TrajectoryCsv()), product_geojson(products.TrajectoryGeojson());
   WriteTrajectoryCsv(trajectory, product_csv.temp_path().string());

@@ -83,7 +83,14 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
       const Eigen::Vector2d z = frame.ToNed({f.latitude_deg, f.longitude_deg, 0.0}).head<2>() -
                                 (InterpolateNav(samples, f.time_s).position_ned_m.head<2>() + offset);
       const double s = p + f.sigma_h_m * f.sigma_h_m;
-      if (z.squaredNorm() / s > kGateChi2) {
+      PositionFix fix;
+      fix.time_s = f.time_s;
+      fix.position_ned_m = frame.ToNed({f.latitude_deg, f.longitude_deg, 0.0});
+      fix.position_ned_m.z() = f.depth_m;
+      fix.sigma_h_m = f.sigma_h_m;
+      fix.accepted = z.squaredNorm() / s <= kGateChi2;
+      survey.fixes.push_back(fix);
+      if (!fix.accepted) {
         ++survey.num_fixes_rejected;
         spdlog::warn("{}: fix at {:.3f} s is {:.1f} m from the dead-reckoned track (gate {:.1f} m): rejected",
                      m.fixes->string(), f.time_s, z.norm(), std::sqrt(kGateChi2 * s));

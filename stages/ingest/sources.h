@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "seamap/formats/fixes.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/mission_info.h"
 #include "seamap/formats/pose_priors.h"
@@ -21,6 +22,7 @@ struct Survey {
   std::vector<long> pair_lines;   // line of each pair in `pair_source` (0 when not from a file)
   std::string pair_source;        // the file that listed the pairs (for messages)
   std::vector<fs::path> inputs;   // for the manifest
+  std::vector<PositionFix> fixes;  // every absolute fix, with the gate's decision
   int num_fixes_used = 0;
   int num_fixes_rejected = 0;
   double distance_m = 0.0;

@@ -57,6 +57,9 @@ fs::path NormalizedPath(const fs::path& path);
 // Writes `content` to `path` atomically.
 void WriteFileAtomic(const fs::path& path, const std::string& content);
 
+// FNV-1a 64-bit checksum of a file's bytes, as 16 hex digits; throws IoError.
+std::string FileChecksum(const fs::path& path);
+
 // Reads a whole text file; throws IoError.
 std::string ReadTextFile(const fs::path& path);
 

@@ -17,6 +17,7 @@ struct IngestFiles {
   fs::path Rig() const { return dir / "rig.yaml"; }                   // formats/rig.h
   fs::path Images() const { return dir / "images.csv"; }              // formats/image_list.h
   fs::path PosePriors() const { return dir / "pose_priors.csv"; }     // formats/pose_priors.h
+  fs::path Fixes() const { return dir / "fixes.csv"; }                // formats/fixes.h
   fs::path Manifest() const { return dir / "manifest.json"; }         // formats/manifest.h
 };
 
@@ -25,6 +26,8 @@ struct ProductFiles {
   fs::path dir;
   fs::path TrajectoryCsv() const { return dir / "trajectory.csv"; }          // formats/trajectory.h
   fs::path TrajectoryGeojson() const { return dir / "trajectory.geojson"; }  // formats/trajectory.h
+  fs::path Report() const { return dir / "report.html"; }                    // the QA report (seamap report)
+  fs::path Manifest() const { return dir / "manifest.json"; }                // every product: CRS, size, checksum
 };
 
 // Ground truth written by `seamap simulate` (DIR/gt).
@@ -62,6 +65,10 @@ class Workspace {
 
   // Every file `seamap ingest` writes (its work files and products).
   std::vector<fs::path> IngestOutputs() const;
+  // Every file `seamap report` writes.
+  std::vector<fs::path> ReportOutputs() const { return {Products().Report(), Products().Manifest()}; }
+  // The effective run configuration `seamap run` writes.
+  fs::path RunConfig() const { return root_ / "run_config.yaml"; }
 
   // Creates OUT, OUT/work and OUT/products; throws IoError.
   void CreateDirectories() const;

@@ -67,7 +67,7 @@ struct RunOptions {
 int RunPipeline(const RunOptions& options);
 
 // The stage files the workflow declares, relative to OUT:
-// {"ingest": {"outputs": [...]}} (from formats/workspace.h).
+// {"ingest": {"outputs": [...]}, "report": {...}} (from formats/workspace.h).
 nlohmann::json StageFiles();
 
 }  // namespace seamap

@@ -1,0 +1,89 @@
+// `seamap report` on the tiny survey: a self-contained page with the mission
+// summary, plots, stages and provenance; a product manifest whose sizes and
+// checksums are those of the files; a screenshot in headless Chromium.
+#include <gtest/gtest.h>
+
+#include <regex>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "seamap/core/error.h"
+#include "seamap/ingest/ingest.h"
+#include "seamap/report/report.h"
+#include "support/test_support.h"
+
+namespace seamap {
+namespace {
+
+fs::path IngestedTiny(const std::string& name) {
+  const fs::path out = testing::FreshDir(name) / "out";
+  IngestOptions o;
+  o.mission = testing::TinySurvey().string();
+  RunIngest(o, Workspace(out));
+  return out;
+}
+
+TEST(Report, SelfContainedPageWithSummaryPlotsAndProvenance) {
+  const fs::path out = IngestedTiny("Report.Page");
+  const ReportSummary s = RunReport(ReportOptions{}, Workspace(out));
+  EXPECT_EQ(s.num_products, 3);  // trajectory.csv, trajectory.geojson, report.html
+  const std::string html = ReadTextFile(Workspace(out).Products().Report());
+  for (const char* needle : {"seamap-sim-tiny-seed7", "<h2>Mission</h2>", "<h2>Trajectory</h2>", "<h2>Stages</h2>",
+                             "<h2>Provenance</h2>", "EPSG:32755", "image pairs</th><td>35<", "Plan view",
+                             "fixes (accepted)", "navigation prior", "mission.yaml"}) {
+    EXPECT_NE(html.find(needle), std::string::npos) << needle;
+  }
+  EXPECT_EQ(std::count(html.begin(), html.end(), '<') > 100, true);
+  EXPECT_GE(std::regex_search(html, std::regex("<svg[^>]*>")), true);
+  // Self-contained: no external scripts, styles or images.
+  EXPECT_FALSE(std::regex_search(html, std::regex(R"((src|href)\s*=\s*"(https?:)?//)"))) << "external resource";
+}
+
+TEST(Report, ProductManifestMatchesTheFiles) {
+  const fs::path out = IngestedTiny("Report.Manifest");
+  RunReport(ReportOptions{}, Workspace(out));
+  const ProductFiles products = Workspace(out).Products();
+  const auto j = nlohmann::json::parse(ReadTextFile(products.Manifest()));
+  ASSERT_EQ(j["products"].size(), 3u);
+  for (const auto& p : j["products"]) {
+    const fs::path file = products.dir / p["path"].get<std::string>();
+    ASSERT_TRUE(fs::exists(file)) << file;
+    EXPECT_EQ(p["bytes"].get<uintmax_t>(), fs::file_size(file));
+    EXPECT_EQ(p["fnv1a64"].get<std::string>(), FileChecksum(file));
+  }
+  EXPECT_EQ(j["products"][2]["path"], "trajectory.geojson");
+  EXPECT_EQ(j["products"][2]["crs"], "EPSG:4326");
+}
+
+TEST(Report, MissingIngestOutputsAreNamed) {
+  const fs::path out = testing::FreshDir("Report.Missing") / "out";
+  testing::ExpectErrorAt([&] { RunReport(ReportOptions{}, Workspace(out)); },
+                         Workspace(out).Ingest().MissionInfo().string(), "cannot open");
+}
+
+TEST(Report, OpensInHeadlessChromium) {
+  const fs::path out = IngestedTiny("Report.Chromium");
+  RunReport(ReportOptions{}, Workspace(out));
+  const fs::path png = out / "report.png";
+  std::string log;
+  const std::string cmd = "chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
+                          "--disable-background-networking --disable-component-update --disable-sync "
+                          "--user-data-dir=" + (out / "chromium-profile").string() +
+                          " --window-size=1000,1600 --screenshot=" + png.string() + " file://" +
+                          Workspace(out).Products().Report().string();
+  ASSERT_EQ(testing::RunCommand(cmd, &log), 0) << log;
+  const cv::Mat image = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(image.empty()) << log;
+  EXPECT_EQ(image.cols, 1000);
+  // Not blank: a real share of the page is ink (text, axes, tracks).
+  const double ink = cv::countNonZero(image < 200) / static_cast<double>(image.total());
+  EXPECT_GT(ink, 0.01) << "the rendered report looks blank";
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(image, mean, stddev);
+  EXPECT_GT(stddev[0], 10.0);
+}
+
+}  // namespace
+}  // namespace seamap
