@@ -1,5 +1,7 @@
 #include "seamap/pipeline/run.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -93,6 +95,23 @@ fs::path PipelineDir() {
   return SEAMAP_PIPELINE_DIR;
 }
 
+class RunLock {
+ public:
+  explicit RunLock(const fs::path& path) : fd_(open(path.c_str(), O_CREAT | O_RDWR, 0644)) {
+    if (fd_ < 0 || flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      throw IoError(path.parent_path().string(), "another seamap run is using this output folder");
+    }
+  }
+  ~RunLock() {
+    if (fd_ >= 0) close(fd_);
+  }
+  RunLock(const RunLock&) = delete;
+  RunLock& operator=(const RunLock&) = delete;
+
+ private:
+  int fd_;
+};
+
 std::string Quote(const std::string& s) {
   std::string q = "'";
   for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
@@ -180,6 +199,11 @@ int RunPipeline(const RunOptions& options) {
 
   const Workspace workspace(options.out);
   workspace.CreateDirectories();
+  // One run per output folder. The kernel drops this lock when the run and
+  // the jobs it started (they inherit the descriptor) are gone, even after
+  // SIGKILL; holding it means no other run is active, so Snakemake's own lock
+  // (which a killed run leaves behind) is skipped with --nolock.
+  const RunLock lock(workspace.root() / ".seamap-run.lock");
   nlohmann::json effective = config.Values();
   effective["run"] = {{"mission", ingest.mission},
                       {"seamap", SelfPath()},
@@ -198,7 +222,7 @@ int RunPipeline(const RunOptions& options) {
                     Quote(workspace.root().string()) + " --configfile " + Quote(config_path.string()) +
                     " --profile " + Quote((pipeline / "profiles" / options.profile).string()) + " --latency-wait " +
                     std::to_string(config.cluster.latency_wait_s) + " --retries " +
-                    std::to_string(config.cluster.retries);
+                    std::to_string(config.cluster.retries) + " --nolock";
   if (options.profile == "slurm") {
     fs::create_directories(workspace.root() / "logs" / "slurm");
     cmd += " --jobs " + std::to_string(config.cluster.max_jobs);

@@ -162,7 +162,7 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   // Provenance.
   std::string provenance = "<table>\n" + Row("seamap version", SeamapVersion());
   if (fs::exists(workspace.RunConfig())) {
-    provenance += Row("run configuration", workspace.RunConfig().string() + " (fnv1a64 " +
+    provenance += Row("run configuration", workspace.RunConfig().filename().string() + " (fnv1a64 " +
                                                FileChecksum(workspace.RunConfig()) + ")");
   }
   for (const auto& input : ingest_manifest["inputs"]) {

@@ -3,6 +3,12 @@
 // anything when the mission is invalid.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <fstream>
 #include <thread>
 
@@ -120,6 +126,74 @@ TEST(SeamapRun, DefaultConfigDocumentsEveryOptionWithItsDefault) {
       EXPECT_NE(text.find("  " + key + ":"), std::string::npos) << section << "." << key << " is not documented";
     }
   }
+}
+
+}  // namespace
+}  // namespace seamap
+
+namespace seamap {
+namespace {
+
+// Starts `command` in its own process group; reads its output until a line
+// contains `marker`, then SIGKILLs the whole group. Returns the output read.
+std::string KillWhen(const std::string& command, const std::string& marker) {
+  int fds[2];
+  EXPECT_EQ(pipe(fds), 0);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    setpgid(0, 0);
+    dup2(fds[1], 1);
+    dup2(fds[1], 2);
+    close(fds[0]);
+    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  close(fds[1]);
+  std::string out;
+  char buf[4096];
+  bool killed = false;
+  while (true) {
+    const ssize_t n = read(fds[0], buf, sizeof(buf));
+    if (n <= 0) break;
+    out.append(buf, n);
+    if (!killed && out.find(marker) != std::string::npos) {
+      kill(-pid, SIGKILL);
+      killed = true;
+    }
+  }
+  close(fds[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  EXPECT_TRUE(killed) << "never saw '" << marker << "' in:\n" << out;
+  return out;
+}
+
+TEST(SeamapRun, SigkillMidRunThenRerunCompletesWithIdenticalProducts) {
+  const fs::path dir = testing::FreshDir("SeamapRun.Crash");
+  std::string log;
+  ASSERT_EQ(SeamapRun(TinySurvey(), dir / "clean", "", &log), 0) << log;
+  // Kill the run (seamap, Snakemake and the job) as soon as the report job starts.
+  KillWhen(SeamapBinary() + " run " + TinySurvey().string() + " --out " + (dir / "crashed").string() + " --cores 2",
+           "running report");
+  const fs::path manifest = Workspace(dir / "crashed").Ingest().Manifest();
+  ASSERT_TRUE(fs::exists(manifest)) << "ingest had finished before the kill";
+  const auto ingest_time = fs::last_write_time(manifest);
+  ASSERT_EQ(SeamapRun(TinySurvey(), dir / "crashed", "", &log), 0) << log;
+  EXPECT_EQ(fs::last_write_time(manifest), ingest_time) << "the finished ingest job was redone:\n" << log;
+  for (const char* f : {"trajectory.csv", "trajectory.geojson", "report.html", "manifest.json"}) {
+    EXPECT_EQ(ReadTextFile(dir / "clean" / "products" / f), ReadTextFile(dir / "crashed" / "products" / f)) << f;
+  }
+}
+
+TEST(SeamapRun, OneRunPerOutputFolder) {
+  const fs::path dir = testing::FreshDir("SeamapRun.Lock");
+  fs::create_directories(dir / "out");
+  const int fd = open((dir / "out" / ".seamap-run.lock").c_str(), O_CREAT | O_RDWR, 0644);
+  ASSERT_EQ(flock(fd, LOCK_EX | LOCK_NB), 0);
+  std::string log;
+  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "", &log), 1);
+  EXPECT_NE(log.find("another seamap run is using this output folder"), std::string::npos) << log;
+  close(fd);
 }
 
 }  // namespace
