@@ -153,7 +153,7 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   for (const auto& [name, manifest] : {std::pair<std::string, nlohmann::json>{"ingest", ingest_manifest}}) {
     stages += "<h3>" + Escape(name) + "</h3>\n<table>\n";
     for (const auto& [k, v] : manifest["summary"].items()) stages += Row(k, JsonValueText(v));
-    stages += Row("wall time", fmt::format("{:.2f} s", manifest["wall_time_s"].get<double>()));
+    // Wall times stay in the stage manifests: products are byte-identical across reruns.
     stages += "</table>\n<details><summary>options</summary><table>\n";
     for (const auto& [k, v] : manifest["options"].items()) stages += Row(k, JsonValueText(v));
     stages += "</table></details>\n";
