@@ -24,8 +24,8 @@ else
 fi
 
 out="$demo/out"
-"$seamap" ingest "$mission" --out "$out"
-"$seamap" -q evaluate --gt "$mission/gt" --products "$out/products" --output "$out/products/evaluation.json" >/dev/null
+"$seamap" run "$mission" --out "$out"
+"$seamap" -q evaluate --gt "$mission/gt" --products "$out/products" --output "$out/evaluation.json" >/dev/null
 
 cat <<MSG
 
@@ -33,11 +33,13 @@ seamap demo done.
   mission (input, simulated):   $mission
   ground truth:                 $mission/gt   (trajectory.csv, dem.tif: true DEM, EPSG from gt/simulation.yaml)
   products:                     $out/products
+    report.html                 the QA report: open it in a browser first
+    manifest.json               every product with its CRS, size and checksum
     trajectory.csv              one row per image pair (vehicle and left-camera pose, sigmas)
     trajectory.geojson          WGS84 track and points: drag into QGIS, or open in any GeoJSON viewer
-    evaluation.json             trajectory error against ground truth
-  stage work files:             $out/work/ingest
+  stage work files:             $out/work/, job logs: $out/logs/, effective config: $out/run_config.yaml
 
+The report:                    chromium $out/products/report.html   (or any browser)
 Open the true DEM in QGIS:      qgis $mission/gt/dem.tif $out/products/trajectory.geojson
-Trajectory error (JSON):        cat $out/products/evaluation.json
+Trajectory error (JSON):        cat $out/evaluation.json   (seamap evaluate against the ground truth)
 MSG
