@@ -10,6 +10,7 @@
 
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
+#include "seamap/core/progress.h"
 #include "seamap/formats/acfr.h"
 #include "seamap/geometry/rotation.h"
 #include "sources.h"
@@ -210,7 +211,9 @@ Survey LoadKitti(const fs::path& folder, const IngestOptions& options) {
 void CheckImages(const Survey& survey) {
   GDALAllRegister();
   CPLPushErrorHandler(CPLQuietErrorHandler);
+  Progress progress("check images", std::max<int64_t>(1, static_cast<int64_t>(survey.pairs.size())));
   for (size_t i = 0; i < survey.pairs.size(); ++i) {
+    progress.Tick();
     for (int side = 0; side < 2; ++side) {
       const std::string& path = side == 0 ? survey.pairs[i].left : survey.pairs[i].right;
       const PinholeCamera& cam = side == 0 ? survey.rig.stereo.left : survey.rig.stereo.right;

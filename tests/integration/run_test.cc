@@ -61,6 +61,16 @@ TEST(SeamapRun, RerunsExactlyWhatChanged) {
   EXPECT_NE(log.find("nothing to run"), std::string::npos) << log;
 }
 
+TEST(SeamapRun, UntilStopsAfterTheStage) {
+  const fs::path out = testing::FreshDir("SeamapRun.Until") / "out";
+  std::string log;
+  ASSERT_EQ(SeamapRun(TinySurvey(), out, "--until ingest", &log), 0) << log;
+  EXPECT_TRUE(fs::exists(Workspace(out).Products().TrajectoryCsv()));
+  EXPECT_FALSE(fs::exists(Workspace(out).Products().Report()));
+  EXPECT_EQ(SeamapRun(TinySurvey(), out, "--until mesh", &log), 2) << log;
+  EXPECT_NE(log.find("--until 'mesh'"), std::string::npos) << log;
+}
+
 TEST(SeamapRun, ChangedInputFileRerunsIngest) {
   const fs::path dir = testing::FreshDir("SeamapRun.Input");
   const fs::path mission = dir / "mission";
