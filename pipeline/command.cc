@@ -17,10 +17,7 @@ void AddRunCommand(CLI::App* app) {
   sub->add_option("--profile", options->profile, "local | slurm")->capture_default_str();
   sub->add_option("--until", options->until, "Stop after this stage");
   sub->add_flag("--dry-run", options->dry_run, "Show what would run; run nothing");
-  sub->callback([options] {
-    const int code = RunPipeline(*options);
-    if (code != 0) throw Error("seamap run: the workflow failed");
-  });
+  sub->callback([options] { RunPipeline(*options); });
 
   CLI::App* files = app->add_subcommand("stage-files", "Print the files each stage writes (JSON; used by the workflow)");
   files->group("");  // internal: hidden from the help list

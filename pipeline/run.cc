@@ -185,7 +185,7 @@ nlohmann::json StageFiles() {
           {"report", {{"outputs", list(relative.ReportOutputs())}}}};
 }
 
-int RunPipeline(const RunOptions& options) {
+void RunPipeline(const RunOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw OptionError(why);
   RunConfig config;
@@ -276,13 +276,11 @@ int RunPipeline(const RunOptions& options) {
   const int status = pclose(pipe);
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
   if (code != 0) {
-    spdlog::error("seamap run: the workflow failed (exit {}){}; completed jobs are kept, rerun the same command to "
-                  "continue",
-                  code, failed_rule.empty() ? "" : " in job '" + failed_rule + "'");
-  } else if (!options.dry_run) {
-    spdlog::info("seamap run: products in {}", workspace.ProductsDir().string());
+    throw Error("seamap run: the workflow failed (exit " + std::to_string(code) + ")" +
+                (failed_rule.empty() ? "" : " in job '" + failed_rule + "'") +
+                "; completed jobs are kept: rerun the same command to continue");
   }
-  return code;
+  if (!options.dry_run) spdlog::info("seamap run: products in {}", workspace.ProductsDir().string());
 }
 
 }  // namespace seamap

@@ -79,4 +79,14 @@ for f in products/trajectory.csv products/trajectory.geojson work/ingest/pose_pr
   cmp -s "$work/local/$f" "$work/slurm/$f" || fail "$f differs between the local and the Slurm run"
 done
 echo "slurm test: products identical to the local run"
+
+# A job the cluster cannot take (more memory than the node has) fails the run
+# loudly: nonzero exit, the submission error shown, nothing silently skipped.
+if "$seamap" run "$tiny" --out "$work/refused" --profile slurm --set resources.ingest_mem_mb=64000 \
+     --set cluster.retries=0 > "$work/refused.log" 2>&1; then
+  fail "a job that Slurm refuses did not fail the run"
+fi
+grep -q "Error submitting jobscript" "$work/refused.log" || { cat "$work/refused.log"; fail "the submission error is not shown"; }
+grep -q "the workflow failed" "$work/refused.log" || { cat "$work/refused.log"; fail "the run did not report its failure"; }
+echo "slurm test: a refused job fails the run loudly"
 echo "1 passed, 0 failed"

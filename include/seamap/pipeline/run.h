@@ -61,10 +61,10 @@ struct RunOptions {
   bool Check(std::string* why) const;
 };
 
-// Returns the workflow's exit code (0 when every job succeeded). Throws
-// OptionError for bad options, seamap::Error for an invalid mission (before
-// anything is started).
-int RunPipeline(const RunOptions& options);
+// Runs the workflow. Throws OptionError for bad options, seamap::Error for an
+// invalid mission (before anything is started) and when a job fails (naming
+// it; completed jobs' outputs are kept for the next run).
+void RunPipeline(const RunOptions& options);
 
 // The stage files the workflow declares, relative to OUT:
 // {"ingest": {"outputs": [...]}, "report": {...}} (from formats/workspace.h).
