@@ -68,7 +68,8 @@ TEST(Report, OpensInHeadlessChromium) {
   RunReport(ReportOptions{}, Workspace(out));
   const fs::path png = out / "report.png";
   std::string log;
-  const std::string cmd = "chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
+  // HOME set explicitly: CI may run without one, and Chromium writes below it.
+  const std::string cmd = "HOME=" + out.string() + " chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
                           "--disable-background-networking --disable-component-update --disable-sync "
                           "--user-data-dir=" + (out / "chromium-profile").string() +
                           " --window-size=1000,1600 --screenshot=" + png.string() + " file://" +
