@@ -123,7 +123,14 @@ std::string Quote(const std::string& s) {
 void RunConfig::Load(const std::string& config_file, const std::vector<std::string>& overrides) {
   Tables tables(this);
   if (!config_file.empty()) {
-    const YAML::Node root = YAML::LoadFile(config_file);
+    YAML::Node root;
+    try {
+      root = YAML::LoadFile(config_file);
+    } catch (const YAML::BadFile&) {
+      throw IoError(config_file, "cannot open for reading");
+    } catch (const YAML::Exception& e) {
+      throw InputError(config_file, e.mark.line + 1, "invalid YAML: " + e.msg);
+    }
     if (root && !root.IsNull()) {
       if (!root.IsMap()) throw InputError(config_file, 1, "expected a mapping of sections (ingest, resources, cluster)");
       for (const auto& kv : root) {
@@ -166,6 +173,10 @@ bool RunOptions::Check(std::string* why) const {
   if (mission.empty()) return *why = "MISSION: a mission, ACFR or KITTI folder is required", false;
   if (out.empty()) return *why = "--out: an output folder is required", false;
   if (cores < 0) return *why = "--cores: expected 0 (all) or a positive count", false;
+  {
+    const std::string m = NormalizedPath(mission).string() + "/", o = NormalizedPath(out).string() + "/";
+    if (o.rfind(m, 0) == 0) return *why = "--out: the output folder must not be inside the mission folder", false;
+  }
   if (profile != "local" && profile != "slurm") return *why = "--profile '" + profile + "': expected local or slurm", false;
   if (!until.empty() && until != "ingest" && until != "report") {
     return *why = "--until '" + until + "': expected a stage (ingest, report)", false;
@@ -199,10 +210,12 @@ void RunPipeline(const RunOptions& options) {
 
   const Workspace workspace(options.out);
   workspace.CreateDirectories();
-  // One run per output folder. The kernel drops this lock when the run and
-  // the jobs it started (they inherit the descriptor) are gone, even after
-  // SIGKILL; holding it means no other run is active, so Snakemake's own lock
-  // (which a killed run leaves behind) is skipped with --nolock.
+  // One run per output folder. The kernel drops this lock when seamap run and
+  // its Snakemake (which inherits the descriptor) are gone, even after
+  // SIGKILL; holding it means no other run drives this folder, so Snakemake's
+  // own lock (which a killed run leaves behind) is skipped with --nolock.
+  // Jobs do not hold it (Snakemake closes descriptors; Slurm jobs run
+  // elsewhere): a job orphaned by a killed run may still be finishing.
   const RunLock lock(workspace.root() / ".seamap-run.lock");
   nlohmann::json effective = config.Values();
   effective["run"] = {{"mission", ingest.mission},
@@ -225,7 +238,8 @@ void RunPipeline(const RunOptions& options) {
                     std::to_string(config.cluster.retries) + " --nolock";
   if (options.profile == "slurm") {
     fs::create_directories(workspace.root() / "logs" / "slurm");
-    cmd += " --jobs " + std::to_string(config.cluster.max_jobs);
+    cmd += " --jobs " + std::to_string(config.cluster.max_jobs) + " --cluster-status " +
+           Quote((pipeline / "profiles" / "slurm" / "status.sh").string());
   } else {
     cmd += " --cores " + std::to_string(cores);
   }
@@ -242,14 +256,15 @@ void RunPipeline(const RunOptions& options) {
   // become short progress reports (stages done/total, running job, failures).
   FILE* pipe = popen((cmd + " 2>&1").c_str(), "r");
   if (!pipe) throw IoError("snakemake", "cannot start (is Debian's snakemake installed?)");
-  const std::regex steps(R"((\d+) of (\d+) steps \((\d+)%\) done)");
+  const std::regex steps(R"((\d+) of (\d+) steps \(([\d.]+)%\) done)");
   const std::regex rule(R"(^(local)?rule (\w+):)");
   const std::regex error_rule(R"(^Error in rule (\w+):)");
   const std::regex log_line(R"(^\s+log: (\S+))");
   const std::regex stage_line(R"(^\[\d\d:\d\d:\d\d )");
   const std::regex cluster_job(R"(cluster_jobid: (\d+))");
   std::string failed_rule;
-  char buf[8192];
+  bool in_error = false;  // inside Snakemake's "Error in rule" block
+  char buf[1 << 16];
   while (fgets(buf, sizeof(buf), pipe)) {
     std::string line(buf);
     if (!line.empty() && line.back() == '\n') line.pop_back();
@@ -257,13 +272,15 @@ void RunPipeline(const RunOptions& options) {
     if (std::regex_search(line, m, steps)) {
       spdlog::info("seamap run: {}/{} jobs done", m[1].str(), m[2].str());
     } else if (std::regex_search(line, m, rule)) {
+      in_error = false;
       if (m[2] != "all") spdlog::info("seamap run: {} {}", options.dry_run ? "would run" : "running", m[2].str());
     } else if (std::regex_search(line, m, error_rule)) {
       failed_rule = m[1];
+      in_error = true;
       spdlog::error("seamap run: job '{}' failed", failed_rule);
-    } else if (!failed_rule.empty() && std::regex_search(line, m, log_line)) {
+    } else if (in_error && std::regex_search(line, m, log_line)) {
       spdlog::error("seamap run: its log: {}", (workspace.root() / m[1].str()).string());
-    } else if (!failed_rule.empty() && std::regex_search(line, m, cluster_job)) {
+    } else if (in_error && std::regex_search(line, m, cluster_job)) {
       spdlog::error("seamap run: its Slurm log: {}",
                     (workspace.root() / "logs" / "slurm" / (failed_rule + "-" + m[1].str() + ".out")).string());
     } else if (line.find("Nothing to be done") != std::string::npos) {

@@ -70,9 +70,10 @@ void OptionTable::Set(const std::string& key, const std::string& text, const std
 
 void OptionTable::ApplyYamlFile(const std::string& path) const {
   const YAML::Node root = internal::LoadYamlFile(path);
+  if (!root || root.IsNull()) return;  // empty or comments only: defaults
   if (!root.IsMap()) throw InputError(path, 1, "expected a YAML mapping of sections");
   const YAML::Node section = root[section_];
-  if (!section) return;
+  if (!section || section.IsNull()) return;  // absent, or every key commented out
   if (!section.IsMap()) throw InputError(path, section.Mark().line + 1, "'" + section_ + "': expected a mapping");
   for (const auto& kv : section) {
     const std::string key = kv.first.as<std::string>();

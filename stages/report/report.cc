@@ -160,11 +160,10 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   }
 
   // Provenance.
+  // Each stage's effective options are in its section above; the run
+  // configuration file also holds the profile and resources, which do not
+  // change any product, so it is not hashed here.
   std::string provenance = "<table>\n" + Row("seamap version", SeamapVersion());
-  if (fs::exists(workspace.RunConfig())) {
-    provenance += Row("run configuration", workspace.RunConfig().filename().string() + " (fnv1a64 " +
-                                               FileChecksum(workspace.RunConfig()) + ")");
-  }
   for (const auto& input : ingest_manifest["inputs"]) {
     std::string v = input.contains("bytes") ? fmt::format("{} bytes", input["bytes"].get<uintmax_t>()) : "";
     if (input.contains("files")) v = fmt::format("{} files, ", input["files"].get<uintmax_t>()) + v;

@@ -110,6 +110,16 @@ TEST(SeamapRun, RejectsUnknownKeysAndBadValuesWithTheirPath) {
   EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "--config " + section.string(), &log), 2) << log;
   EXPECT_NE(log.find("unknown section 'ingset'"), std::string::npos) << log;
   EXPECT_FALSE(fs::exists(dir / "out")) << "nothing may be written for a bad configuration";
+  // An empty file, or a section with every key commented out, means defaults.
+  RunConfig empty;
+  empty.Load(testing::WriteText(dir, "empty.yaml", "# nothing\n").string(), {});
+  empty.Load(testing::WriteText(dir, "section.yaml", "ingest:\n  # use_fixes: false\n").string(), {});
+  EXPECT_EQ(empty.Values(), RunConfig().Values());
+  const fs::path broken = testing::WriteText(dir, "broken.yaml", "ingest: [1\n");
+  testing::ExpectErrorAt([&] { RunConfig().Load(broken.string(), {}); }, broken.string(), "invalid YAML");
+  // The output folder may not sit inside the mission (its files would become inputs).
+  EXPECT_EQ(SeamapRun(TinySurvey(), TinySurvey() / "run", "", &log), 2) << log;
+  EXPECT_NE(log.find("must not be inside the mission folder"), std::string::npos) << log;
 }
 
 TEST(SeamapRun, InvalidMissionStopsBeforeAnyJob) {

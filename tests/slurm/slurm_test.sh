@@ -10,8 +10,13 @@ timeout_s=120
 rm -rf "$work"
 mkdir -p "$work"/{state,spool,log}
 cleanup() {
+  scancel --quiet --user=root 2>/dev/null || true
   for pid in "$work"/slurmd.pid "$work"/slurmctld.pid "$work"/munged.pid; do
-    [ -f "$pid" ] && kill "$(cat "$pid")" 2>/dev/null || true
+    [ -f "$pid" ] || continue
+    p=$(cat "$pid")
+    kill "$p" 2>/dev/null || true
+    for ((k = 0; k < 50; k++)); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
+    kill -9 "$p" 2>/dev/null || true
   done
 }
 trap cleanup EXIT
@@ -24,8 +29,11 @@ mungekey --create --keyfile="$work/munge.key" >/dev/null 2>&1 || fail "mungekey"
 munged --socket="$work/munge.sock" --key-file="$work/munge.key" --pid-file="$work/munged.pid" \
   --log-file="$work/log/munged.log" --seed-file="$work/munge.seed" || fail "munged did not start"
 
-port=$((20000 + RANDOM % 20000))
+# Ports below the kernel's ephemeral range (32768+), so no client socket holds them.
+port=$((12000 + RANDOM % 18000))
 cpus=$(nproc)
+mem_mb=$(( $(awk '/MemTotal/ {print int($2 / 1024)}' /proc/meminfo) * 8 / 10 ))
+[ "$mem_mb" -gt 4000 ] && mem_mb=4000
 cat > "$work/slurm.conf" <<CONF
 ClusterName=seamaptest
 SlurmctldHost=localhost
@@ -52,7 +60,7 @@ SlurmctldPidFile=$work/slurmctld.pid
 SlurmdPidFile=$work/slurmd.pid
 SlurmctldLogFile=$work/log/slurmctld.log
 SlurmdLogFile=$work/log/slurmd.log
-NodeName=localhost NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=4000 State=UNKNOWN
+NodeName=localhost NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem_mb State=UNKNOWN
 PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 CONF
 export SLURM_CONF="$work/slurm.conf"
@@ -74,8 +82,9 @@ timeout 600 "$seamap" run "$tiny" --out "$work/slurm" --profile slurm || fail "s
 echo "slurm test: the Slurm run took $(( $(date +%s) - start )) s"
 ls "$work"/slurm/logs/slurm/ingest-*.out >/dev/null 2>&1 || fail "no Slurm job log: the job did not go through sbatch"
 
-for f in products/trajectory.csv products/trajectory.geojson work/ingest/pose_priors.csv work/ingest/images.csv \
-         work/ingest/rig.yaml work/ingest/mission_info.yaml; do
+for f in products/trajectory.csv products/trajectory.geojson products/report.html products/manifest.json \
+         work/ingest/pose_priors.csv work/ingest/images.csv work/ingest/fixes.csv work/ingest/rig.yaml \
+         work/ingest/mission_info.yaml; do
   cmp -s "$work/local/$f" "$work/slurm/$f" || fail "$f differs between the local and the Slurm run"
 done
 echo "slurm test: products identical to the local run"
