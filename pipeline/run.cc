@@ -225,9 +225,19 @@ void RunPipeline(const RunOptions& options) {
   YAML::Emitter yaml;
   yaml.SetDoublePrecision(17);
   EmitYaml(effective, &yaml);
-  const fs::path config_path = workspace.root() / "run_config.yaml";
+  // A dry run leaves OUT's configuration alone: its config goes to a temporary file.
+  const fs::path config_path =
+      options.dry_run ? fs::temp_directory_path() / ("seamap-dry-run-" + std::to_string(getpid()) + ".yaml")
+                      : workspace.RunConfig();
   WriteFileAtomic(config_path, "# seamap run: the effective configuration of this output folder\n" +
                                    std::string(yaml.c_str()) + "\n");
+  struct RemoveTemporary {
+    fs::path path;
+    ~RemoveTemporary() {
+      std::error_code ec;
+      if (!path.empty()) fs::remove(path, ec);
+    }
+  } remove_dry_run_config{options.dry_run ? config_path : fs::path()};
 
   const fs::path pipeline = PipelineDir();
   const int cores = options.cores > 0 ? options.cores : static_cast<int>(std::thread::hardware_concurrency());

@@ -88,8 +88,10 @@ TEST(SeamapRun, ChangedInputFileRerunsIngest) {
   std::string fixes = ReadTextFile(mission / "nav" / "usbl.csv");
   fixes.replace(fixes.rfind("1.500"), 5, "1.600");
   testing::WriteText(mission / "nav", "usbl.csv", fixes);
-  ASSERT_EQ(SeamapRun(mission, out, "--dry-run", &log), 0) << log;
+  const std::string config_before = ReadTextFile(out / "run_config.yaml");
+  ASSERT_EQ(SeamapRun(mission, out, "--dry-run --set ingest.use_fixes=false", &log), 0) << log;
   EXPECT_NE(log.find("would run ingest"), std::string::npos) << log;
+  EXPECT_EQ(ReadTextFile(out / "run_config.yaml"), config_before) << "a dry run changed OUT's configuration";
   ASSERT_EQ(SeamapRun(mission, out, "", &log), 0) << log;
   EXPECT_NE(log.find("running ingest"), std::string::npos) << log;
 }
