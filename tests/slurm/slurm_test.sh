@@ -98,4 +98,27 @@ fi
 grep -q "Error submitting jobscript" "$work/refused.log" || { cat "$work/refused.log"; fail "the submission error is not shown"; }
 grep -q "the workflow failed" "$work/refused.log" || { cat "$work/refused.log"; fail "the run did not report its failure"; }
 echo "slurm test: a refused job fails the run loudly"
+
+# A job that Slurm kills (here: cancelled while it waits on a drained node) is
+# seen to fail through the status script, and the run stops naming it.
+scontrol update nodename=localhost state=drain reason=seamap-test
+"$seamap" run "$tiny" --out "$work/killed" --profile slurm --set cluster.retries=0 > "$work/killed.log" 2>&1 &
+run_pid=$!
+for ((i = 0; i < 60; i++)); do
+  job=$(squeue -h -o %i 2>/dev/null | head -1)
+  [ -n "$job" ] && break
+  sleep 1
+done
+[ -n "$job" ] || fail "no job was submitted for the kill test"
+scancel "$job"
+for ((i = 0; i < 120; i++)); do kill -0 "$run_pid" 2>/dev/null || break; sleep 1; done
+if kill -0 "$run_pid" 2>/dev/null; then
+  kill "$run_pid"
+  fail "the run did not notice its cancelled job within 120 s"
+fi
+if wait "$run_pid"; then fail "a run whose job was cancelled succeeded"; fi
+scontrol update nodename=localhost state=resume
+grep -q "job 'ingest' failed" "$work/killed.log" || { cat "$work/killed.log"; fail "the failed job is not named"; }
+grep -q "its Slurm log" "$work/killed.log" || { cat "$work/killed.log"; fail "the Slurm log is not named"; }
+echo "slurm test: a cancelled job fails the run within $i s, naming the job and its logs"
 echo "1 passed, 0 failed"
