@@ -7,7 +7,8 @@ target_link_libraries(seamap_test_support PUBLIC seamap_core GTest::gtest)
 target_compile_definitions(seamap_test_support PRIVATE
   SEAMAP_BIN_PATH="$<TARGET_FILE:seamap>"
   SEAMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  SEAMAP_TINY_DIR="${SEAMAP_TINY_DIR}")
+  SEAMAP_TINY_DIR="${SEAMAP_TINY_DIR}"
+  SEAMAP_TEST_TMP_DIR="${PROJECT_BINARY_DIR}/tests/test_tmp")
 
 add_test(NAME fixture.simulate_tiny
          COMMAND seamap -q simulate --preset tiny --seed 7 --out ${SEAMAP_TINY_DIR})

@@ -21,7 +21,7 @@ fs::path DataDir() {
 std::string SeamapBinary() { return SEAMAP_BIN_PATH; }
 
 fs::path FreshDir(const std::string& name) {
-  const fs::path dir = fs::current_path() / "test_tmp" / name;
+  const fs::path dir = fs::path(SEAMAP_TEST_TMP_DIR) / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

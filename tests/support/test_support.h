@@ -14,7 +14,8 @@ fs::path SourceDir();
 fs::path DataDir();
 // The built seamap executable.
 std::string SeamapBinary();
-// A fresh, empty folder under the build tree's test area, named after the test.
+// A fresh, empty folder under the build tree's test area (build/tests/test_tmp,
+// wherever the test runs from), named after the test.
 fs::path FreshDir(const std::string& name);
 // Runs a shell command; returns its exit code and captures stdout+stderr.
 int RunCommand(const std::string& command, std::string* output = nullptr);
