@@ -13,7 +13,9 @@ seamap_add_library(seamap_core
     core/mission.cc
     core/mission_info.cc
     core/navigation.cc
+    core/nmea.cc
     core/options.cc
+    core/pd0.cc
     core/pose_priors.cc
     core/progress.cc
     core/raster.cc
@@ -41,3 +43,4 @@ add_subdirectory(simulate)
 add_subdirectory(ingest)
 add_subdirectory(evaluate)
 add_subdirectory(report)
+add_subdirectory(nav_decode)

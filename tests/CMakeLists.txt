@@ -18,6 +18,8 @@ seamap_add_test(core_test LABEL unit
   SRCS core/camera_test.cc core/csv_test.cc core/formats_test.cc core/geodesy_test.cc core/navigation_test.cc
        core/progress_test.cc core/raster_test.cc core/transform_test.cc core/triangulation_test.cc
   DEPS seamap_core)
+seamap_add_test(nav_parsers_test LABEL unit SRCS core/nav_parsers_test.cc DEPS seamap_core)
+seamap_add_test(nav_logs_realdata_test LABEL realdata SRCS core/nav_logs_realdata_test.cc DEPS seamap_core yaml-cpp)
 seamap_add_test(mission_format_test LABEL unit SRCS core/mission_format_test.cc DEPS seamap_core)
 seamap_add_test(ingest_test LABEL stage FIXTURES tiny SRCS ingest/ingest_test.cc DEPS seamap_ingest)
 seamap_add_test(ingest_layouts_test LABEL unit SRCS ingest/layouts_test.cc DEPS seamap_ingest)

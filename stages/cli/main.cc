@@ -9,6 +9,7 @@
 #include "seamap/core/version.h"
 #include "seamap/evaluate/evaluate.h"
 #include "seamap/ingest/ingest.h"
+#include "seamap/nav_decode/nav_decode.h"
 #include "seamap/pipeline/run.h"
 #include "seamap/report/report.h"
 #include "seamap/simulate/simulate.h"
@@ -31,6 +32,7 @@ int main(int argc, char** argv) {
   seamap::AddIngestCommand(&app);
   seamap::AddEvaluateCommand(&app);
   seamap::AddReportCommand(&app);
+  seamap::AddNavDecodeCommand(&app);
   seamap::AddRunCommand(&app);
 
   try {
