@@ -6,9 +6,13 @@
 ingest:
   use_fixes: true             # use USBL/GPS fixes to correct dead reckoning (true/false)
   check_images: true          # open every image to check it exists, reads and has the calibrated size
-  drift_per_m: null           # horizontal DR error growth, 1-sigma m per m travelled, [0, 1];
-                              # null = the mission's navigation.sigma.heading_rad
-  initial_sigma_h_m: 1.0      # 1-sigma horizontal error of the navigation start (m, >= 0)
+  navigation: auto            # mission folders: auto (raw sensors when mission.yaml lists them,
+                              # else the logged solution nav.csv), sensors or solution
+  fix_gate_chi2: 11.83        # reject a fix whose squared Mahalanobis innovation exceeds this
+                              # (chi-square, 2 dof, > 0; 11.83 = 0.9973, "3 sigma")
+  max_gap_s: 5.0              # raw sensors: report gaps between samples longer than this (s, > 0)
+  initial_sigma_h_m: 1.0      # 1-sigma horizontal error of a logged solution's start or of
+                              # navigation.initial_position (m, > 0)
   acfr_sigma_h_m: 1.0         # ACFR layout: 1-sigma of imported positions (m, > 0)
   acfr_sigma_depth_m: 0.1     # ACFR layout: 1-sigma of imported depths (m, > 0)
   acfr_sigma_angle_rad: 0.01  # ACFR layout: 1-sigma of imported angles (rad, > 0)

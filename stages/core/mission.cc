@@ -2,9 +2,11 @@
 
 #include <cmath>
 #include <limits>
+#include <algorithm>
 #include <set>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <yaml-cpp/yaml.h>
 
 #include "seamap/core/csv.h"
@@ -77,7 +79,61 @@ void CheckLatLon(const CsvReader& csv, double lat, double lon) {
   if (lon < -180 || lon > 360) csv.Fail(fmt::format("longitude_deg {} outside [-180, 360]", lon));
 }
 
+NavSensor ReadSensor(const YamlDoc& doc, const YAML::Node& n, const fs::path& base, size_t i) {
+  const std::string at = fmt::format("navigation.sensors[{}]", i);
+  NavSensor s;
+  s.line = n.Mark().line + 1;
+  const std::string type = doc.String(doc.Require(n, "type", at + ".type"), at + ".type");
+  s.format = doc.String(doc.Require(n, "format", at + ".format"), at + ".format");
+  s.path = base / doc.String(doc.Require(n, "path", at + ".path"), at + ".path");
+  std::vector<std::string> formats;
+  if (type == "dvl") {
+    s.type = NavSensorType::kDvl;
+    formats = {"pd0", "csv"};
+  } else if (type == "attitude") {
+    s.type = NavSensorType::kAttitude;
+    formats = {"nmea", "csv", "pd0"};
+  } else if (type == "depth") {
+    s.type = NavSensorType::kDepth;
+    formats = {"csv", "pd0"};
+  } else if (type == "fix") {
+    s.type = NavSensorType::kFix;
+    formats = {"nmea", "csv"};
+  } else {
+    doc.Fail(n["type"], fmt::format("{}.type '{}': expected dvl, attitude, depth or fix", at, type));
+  }
+  if (std::find(formats.begin(), formats.end(), s.format) == formats.end()) {
+    doc.Fail(n["format"], fmt::format("{}.format '{}': a {} sensor reads {}", at, s.format, type, fmt::join(formats, ", ")));
+  }
+  if (n["xyz_m"]) s.xyz_m = doc.Vector3(n["xyz_m"], at + ".xyz_m");
+  if (n["rpy_rad"]) s.rpy_rad = doc.Vector3(n["rpy_rad"], at + ".rpy_rad");
+  if (n["time_offset_s"]) s.time_offset_s = doc.Number(n["time_offset_s"], at + ".time_offset_s");
+  if (n["sigma_h_m"]) {
+    s.sigma_h_m = doc.Number(n["sigma_h_m"], at + ".sigma_h_m");
+    if (!(s.sigma_h_m > 0)) doc.Fail(n["sigma_h_m"], at + ".sigma_h_m: expected a positive 1-sigma in metres");
+  }
+  if (s.type == NavSensorType::kFix && s.format == "nmea" && std::isnan(s.sigma_h_m)) {
+    doc.Fail(n, at + ": an NMEA fix sensor needs sigma_h_m (NMEA gives no usable 1-sigma)");
+  }
+  for (const auto& kv : n) {
+    const std::string key = kv.first.as<std::string>();
+    static const std::set<std::string> kKnown = {"type", "format", "path", "xyz_m", "rpy_rad", "time_offset_s", "sigma_h_m"};
+    if (!kKnown.count(key)) doc.Fail(kv.first, fmt::format("{}: unknown key '{}'", at, key));
+  }
+  return s;
+}
+
 }  // namespace
+
+const char* NavSensorTypeName(NavSensorType type) {
+  switch (type) {
+    case NavSensorType::kDvl: return "dvl";
+    case NavSensorType::kAttitude: return "attitude";
+    case NavSensorType::kDepth: return "depth";
+    case NavSensorType::kFix: return "fix";
+  }
+  return "?";
+}
 
 Rigid3 MissionDescription::VehicleFromCamera() const {
   return Rigid3(RotationFromRollPitchHeading(camera_rpy_rad), camera_xyz_m);
@@ -113,8 +169,32 @@ MissionDescription ReadMissionYaml(const fs::path& path) {
     doc.Fail(camera, "missing required key 'camera.vehicle_T_camera' (pose of the left camera in the vehicle frame)");
   }
   const YAML::Node nav = doc.Require(root, "navigation", "navigation");
-  m.nav_solution = base / doc.String(doc.Require(nav, "solution", "navigation.solution"), "navigation.solution");
+  if (const YAML::Node sensors = nav["sensors"]) {
+    if (!sensors.IsSequence() || sensors.size() == 0) doc.Fail(sensors, "navigation.sensors: expected a non-empty list");
+    for (size_t i = 0; i < sensors.size(); ++i) m.sensors.push_back(ReadSensor(doc, sensors[i], base, i));
+    bool dvl = false, attitude = false;
+    for (const NavSensor& s : m.sensors) {
+      dvl = dvl || s.type == NavSensorType::kDvl;
+      attitude = attitude || s.type == NavSensorType::kAttitude;
+    }
+    if (!dvl || !attitude) {
+      doc.Fail(sensors, "navigation.sensors: expected at least a dvl and an attitude sensor (dead reckoning needs both)");
+    }
+  }
+  if (nav["solution"]) {
+    m.nav_solution = base / doc.String(nav["solution"], "navigation.solution");
+  } else if (m.sensors.empty()) {
+    doc.Fail(nav, "missing required key 'navigation.solution' (or 'navigation.sensors' with raw logs)");
+  }
   if (nav["fixes"]) m.fixes = base / doc.String(nav["fixes"], "navigation.fixes");
+  if (const YAML::Node start = nav["initial_position"]) {
+    GeodeticPoint g;
+    g.latitude_deg = doc.Number(doc.Require(start, "latitude_deg", "navigation.initial_position.latitude_deg"),
+                                "navigation.initial_position.latitude_deg");
+    g.longitude_deg = doc.Number(doc.Require(start, "longitude_deg", "navigation.initial_position.longitude_deg"),
+                                 "navigation.initial_position.longitude_deg");
+    m.initial_position = g;
+  }
   if (const YAML::Node sigma = nav["sigma"]) {
     auto read = [&](const char* key, double* value) {
       if (sigma[key]) {
@@ -124,8 +204,10 @@ MissionDescription ReadMissionYaml(const fs::path& path) {
     };
     read("velocity_mps", &m.sigma.velocity_mps);
     read("heading_rad", &m.sigma.heading_rad);
+    read("heading_noise_rad", &m.sigma.heading_noise_rad);
     read("roll_pitch_rad", &m.sigma.roll_pitch_rad);
     read("depth_m", &m.sigma.depth_m);
+    read("dvl_scale", &m.sigma.dvl_scale);
   }
   return m;
 }
@@ -151,11 +233,32 @@ void WriteMissionYaml(const MissionDescription& m, const fs::path& path) {
       << std::vector<double>{m.camera_rpy_rad.x(), m.camera_rpy_rad.y(), m.camera_rpy_rad.z()};
   out << YAML::EndMap << YAML::EndMap;
   out << YAML::Key << "navigation" << YAML::Value << YAML::BeginMap;
-  out << YAML::Key << "solution" << YAML::Value << rel(m.nav_solution);
+  if (!m.nav_solution.empty()) out << YAML::Key << "solution" << YAML::Value << rel(m.nav_solution);
   if (m.fixes) out << YAML::Key << "fixes" << YAML::Value << rel(*m.fixes);
+  if (!m.sensors.empty()) {
+    out << YAML::Key << "sensors" << YAML::Value << YAML::BeginSeq;
+    for (const NavSensor& s : m.sensors) {
+      out << YAML::Flow << YAML::BeginMap << YAML::Key << "type" << YAML::Value << NavSensorTypeName(s.type)
+          << YAML::Key << "format" << YAML::Value << s.format << YAML::Key << "path" << YAML::Value << rel(s.path);
+      out << YAML::Key << "xyz_m" << YAML::Value << YAML::Flow << std::vector<double>{s.xyz_m.x(), s.xyz_m.y(), s.xyz_m.z()};
+      out << YAML::Key << "rpy_rad" << YAML::Value << YAML::Flow
+          << std::vector<double>{s.rpy_rad.x(), s.rpy_rad.y(), s.rpy_rad.z()};
+      if (s.time_offset_s != 0) out << YAML::Key << "time_offset_s" << YAML::Value << s.time_offset_s;
+      if (!std::isnan(s.sigma_h_m)) out << YAML::Key << "sigma_h_m" << YAML::Value << s.sigma_h_m;
+      out << YAML::EndMap;
+    }
+    out << YAML::EndSeq;
+  }
+  if (m.initial_position) {
+    out << YAML::Key << "initial_position" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key
+        << "latitude_deg" << YAML::Value << m.initial_position->latitude_deg << YAML::Key << "longitude_deg"
+        << YAML::Value << m.initial_position->longitude_deg << YAML::EndMap;
+  }
   out << YAML::Key << "sigma" << YAML::Value << YAML::Flow << YAML::BeginMap;
   out << YAML::Key << "velocity_mps" << YAML::Value << m.sigma.velocity_mps;
   out << YAML::Key << "heading_rad" << YAML::Value << m.sigma.heading_rad;
+  out << YAML::Key << "heading_noise_rad" << YAML::Value << m.sigma.heading_noise_rad;
+  out << YAML::Key << "dvl_scale" << YAML::Value << m.sigma.dvl_scale;
   out << YAML::Key << "roll_pitch_rad" << YAML::Value << m.sigma.roll_pitch_rad;
   out << YAML::Key << "depth_m" << YAML::Value << m.sigma.depth_m;
   out << YAML::EndMap << YAML::EndMap << YAML::EndMap;

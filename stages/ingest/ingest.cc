@@ -14,10 +14,12 @@ namespace seamap {
 
 bool IngestOptions::Check(std::string* why) const {
   if (mission.empty()) return *why = "MISSION: a mission, ACFR or KITTI folder is required", false;
-  if (!std::isnan(drift_per_m) && !(drift_per_m >= 0 && drift_per_m <= 1)) {
-    return *why = "drift_per_m: expected a value in [0, 1] (1-sigma metres of error per metre travelled)", false;
+  if (navigation != "auto" && navigation != "sensors" && navigation != "solution") {
+    return *why = "navigation: expected auto, sensors or solution, not '" + navigation + "'", false;
   }
-  if (!(initial_sigma_h_m >= 0)) return *why = "initial_sigma_h_m: expected >= 0 metres", false;
+  if (!(fix_gate_chi2 > 0)) return *why = "fix_gate_chi2: expected > 0 (chi-square, 2 dof)", false;
+  if (!(max_gap_s > 0)) return *why = "max_gap_s: expected > 0 seconds", false;
+  if (!(initial_sigma_h_m > 0)) return *why = "initial_sigma_h_m: expected > 0 metres", false;
   if (!(acfr_sigma_h_m > 0 && acfr_sigma_depth_m > 0 && acfr_sigma_angle_rad > 0)) {
     return *why = "acfr_sigma_*: expected positive standard deviations", false;
   }
@@ -27,11 +29,13 @@ bool IngestOptions::Check(std::string* why) const {
 void IngestOptions::Bind(OptionTable* t) {
   t->Add("use_fixes", &use_fixes, "use USBL/GPS fixes to correct dead reckoning (bool)");
   t->Add("check_images", &check_images, "open every image to check it exists, reads and has the calibrated size (bool)");
-  t->Add("drift_per_m", &drift_per_m,
-         "horizontal DR error growth, 1-sigma metres per metre travelled, [0, 1]; null = the mission's "
-         "navigation.sigma.heading_rad",
-         /*nullable=*/true);
-  t->Add("initial_sigma_h_m", &initial_sigma_h_m, "1-sigma horizontal error of the navigation start (m, >= 0)");
+  t->Add("navigation", &navigation,
+         "mission folder navigation: auto (raw sensors when listed, else the logged solution), sensors or solution");
+  t->Add("fix_gate_chi2", &fix_gate_chi2,
+         "reject fixes whose squared Mahalanobis innovation exceeds this (chi-square 2 dof, > 0; 11.83 = 3 sigma)");
+  t->Add("max_gap_s", &max_gap_s, "raw sensors: report gaps between samples longer than this (s, > 0)");
+  t->Add("initial_sigma_h_m", &initial_sigma_h_m,
+         "1-sigma horizontal error of a logged solution's start or of navigation.initial_position (m, > 0)");
   t->Add("acfr_sigma_h_m", &acfr_sigma_h_m, "ACFR layout: 1-sigma of the imported positions (m, > 0)");
   t->Add("acfr_sigma_depth_m", &acfr_sigma_depth_m, "ACFR layout: 1-sigma of the imported depths (m, > 0)");
   t->Add("acfr_sigma_angle_rad", &acfr_sigma_angle_rad, "ACFR layout: 1-sigma of the imported angles (rad, > 0)");
@@ -124,6 +128,8 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   WriteImageList(survey.pairs, files.Images().string());
   WritePosePriors(survey.priors, files.PosePriors().string());
   WriteFixes(survey.fixes, files.Fixes().string());
+  WritePosePriors(survey.navigation, files.Navigation().string());
+  WriteFileAtomic(files.NavDiagnostics(), survey.nav_diagnostics.dump(2) + "\n");
   const ProductFiles products = workspace.Products();
   AtomicFile product_csv(products.TrajectoryCsv()), product_geojson(products.TrajectoryGeojson());
   WriteTrajectoryCsv(trajectory, product_csv.temp_path().string());

@@ -1,9 +1,12 @@
-// The documented mission folder: mission.yaml, nav.csv, usbl.csv, index.csv.
-#include <cmath>
+// The documented mission folder: mission.yaml, the navigation (raw sensor logs
+// or a logged DR solution, plus fixes) and the image index.
 #include <algorithm>
+#include <cmath>
 
 #include <fmt/format.h>
 
+#include "nav_fusion.h"
+#include "nav_sensors.h"
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
 #include "seamap/formats/mission.h"
@@ -13,7 +16,67 @@
 namespace seamap::ingest {
 namespace {
 
-constexpr double kGateChi2 = 13.82;  // chi-square, 2 dof, 0.999
+PosePrior PriorAt(const FusionResult& nav, double t, int index) {
+  const auto& s = nav.samples;
+  auto it = std::lower_bound(s.begin(), s.end(), t, [](const FusedSample& a, double v) { return a.time_s < v; });
+  size_t k = std::clamp<size_t>(it - s.begin(), 1, s.size() - 1);
+  const FusedSample &a = s[k - 1], &b = s[k];
+  const double u = std::clamp((t - a.time_s) / (b.time_s - a.time_s), 0.0, 1.0);
+  NavSample na, nb;
+  na.time_s = a.time_s;
+  na.position_ned_m = a.position_ned_m;
+  na.rpy_rad = a.rpy_rad;
+  na.altitude_m = a.altitude_m;
+  nb.time_s = b.time_s;
+  nb.position_ned_m = b.position_ned_m;
+  nb.rpy_rad = b.rpy_rad;
+  nb.altitude_m = b.altitude_m;
+  const NavSample m = InterpolateNav({na, nb}, t);
+  PosePrior p;
+  p.index = index;
+  p.time_s = t;
+  p.position_ned_m = m.position_ned_m;
+  p.rpy_rad = m.rpy_rad;
+  p.altitude_m = m.altitude_m;
+  p.covariance = (1 - u) * a.covariance + u * b.covariance;
+  return p;
+}
+
+nlohmann::json Diagnostics(const FusionResult& nav, const std::vector<SensorReport>& sensors, const std::string& mode,
+                           double gate_chi2) {
+  nlohmann::json j;
+  j["navigation"] = mode;
+  nlohmann::json list = nlohmann::json::array();
+  for (const SensorReport& s : sensors) {
+    list.push_back({{"file", s.file}, {"type", s.type}, {"format", s.format}, {"records", s.records}, {"used", s.used},
+                    {"bad", s.bad}, {"backwards", s.backwards}, {"no_time", s.no_time}, {"gaps", s.gaps},
+                    {"max_gap_s", s.max_gap_s}});
+  }
+  j["sensors"] = list;
+  const int n = nav.num_accepted + nav.num_rejected;
+  j["fixes"] = {{"tested", n},
+                {"accepted", nav.num_accepted},
+                {"rejected", nav.num_rejected},
+                {"gate_chi2", gate_chi2},
+                {"expected_false_rejections", n * std::exp(-gate_chi2 / 2)}};
+  // Dead reckoning alone vs the smoothed solution.
+  double max_d = 0, final_d = 0;
+  for (size_t k = 0; k < nav.samples.size(); ++k) {
+    final_d = (nav.samples[k].position_ned_m.head<2>() - nav.dr_ne_m[k]).norm();
+    max_d = std::max(max_d, final_d);
+  }
+  j["drift"] = {{"distance_m", nav.distance_m},
+                {"dr_minus_smoothed_max_m", max_d},
+                {"dr_minus_smoothed_final_m", final_d},
+                {"dr_drift_percent", nav.distance_m > 0 ? 100.0 * final_d / nav.distance_m : 0.0}};
+  const Eigen::Vector4d& e = nav.error_model;
+  const Eigen::Vector4d& s = nav.error_model_sigma;
+  j["error_model"] = {{"heading_bias_rad", e[0]}, {"heading_bias_sigma_rad", s[0]},
+                      {"deviation_cos_rad", e[1]}, {"deviation_cos_sigma_rad", s[1]},
+                      {"deviation_sin_rad", e[2]}, {"deviation_sin_sigma_rad", s[2]},
+                      {"dvl_scale", e[3]},         {"dvl_scale_sigma", s[3]}};
+  return j;
+}
 
 }  // namespace
 
@@ -24,101 +87,118 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
   survey.info = GeoreferencedInfo(m.name, MissionSource::kMission, folder, m.origin, yaml);
   survey.rig.stereo = ReadStereoRigYaml(m.calibration.string());
   survey.rig.vehicle_from_camera = m.VehicleFromCamera();
-  survey.inputs = {yaml, m.calibration, m.nav_solution, m.index};
-
+  survey.inputs = {yaml, m.calibration, m.index};
   const LocalNedFrame frame(m.origin);
-  const std::vector<NavRecord> nav = ReadNavCsv(m.nav_solution);
-  std::vector<NavSample> samples(nav.size());
-  std::vector<double> distance(nav.size(), 0.0);  // dead-reckoned path length
-  for (size_t k = 0; k < nav.size(); ++k) {
-    samples[k].time_s = nav[k].time_s;
-    samples[k].position_ned_m = frame.ToNed({nav[k].latitude_deg, nav[k].longitude_deg, 0.0});
-    samples[k].position_ned_m.z() = nav[k].depth_m;
-    samples[k].rpy_rad = nav[k].rpy_rad;
-    samples[k].altitude_m = nav[k].altitude_m;
-    if (k > 0) {
-      distance[k] = distance[k - 1] + (samples[k].position_ned_m - samples[k - 1].position_ned_m).head<2>().norm();
-    }
-  }
-  auto distance_at = [&](double t) {
-    auto it = std::lower_bound(samples.begin(), samples.end(), t, [](const NavSample& s, double v) { return s.time_s < v; });
-    if (it == samples.begin()) return distance.front();
-    if (it == samples.end()) return distance.back();
-    const size_t k = it - samples.begin();
-    const double u = (t - samples[k - 1].time_s) / (samples[k].time_s - samples[k - 1].time_s);
-    return (1 - u) * distance[k - 1] + u * distance[k];
-  };
-
   const std::vector<IndexRecord> index = ReadImageIndex(m.index);
-  const fs::path image_dir = m.index.parent_path();
-  for (const IndexRecord& r : index) {
-    if (r.time_s < samples.front().time_s || r.time_s > samples.back().time_s) {
-      throw InputError(m.index.string(), r.line,
-                       fmt::format("image time {:.6f} is outside the navigation span [{:.6f}, {:.6f}] of {}", r.time_s,
-                                   samples.front().time_s, samples.back().time_s, m.nav_solution.string()));
-    }
-  }
+  const double t0 = index.front().time_s, t1 = index.back().time_s;
 
-  std::vector<FixRecord> fixes;
-  if (m.fixes) {
-    survey.inputs.push_back(*m.fixes);
-    fixes = ReadFixesCsv(*m.fixes);
+  bool raw = !m.sensors.empty();
+  if (options.navigation == "solution") {
+    if (m.nav_solution.empty()) throw InputError(yaml.string(), 0, "navigation: solution asked, but mission.yaml has no navigation.solution");
+    raw = false;
+  } else if (options.navigation == "sensors") {
+    if (!raw) throw InputError(yaml.string(), 0, "navigation: sensors asked, but mission.yaml has no navigation.sensors");
   }
-  // Forward filter of the horizontal offset (truth - dead reckoning): the
-  // variance grows as (drift * distance since the last fix)^2 and each fix
-  // updates it; fixes more than 3.7 sigma away (chi-square 2 dof, 0.999) are rejected.
-  const double drift = std::isnan(options.drift_per_m) ? m.sigma.heading_rad : options.drift_per_m;
-  Eigen::Vector2d offset = Eigen::Vector2d::Zero();
-  double variance = options.initial_sigma_h_m * options.initial_sigma_h_m;
-  double distance_at_update = distance.front();
-  size_t next_fix = 0;
-  auto predicted = [&](double d) { return variance + std::pow(drift * (d - distance_at_update), 2); };
-  for (size_t i = 0; i < index.size(); ++i) {
-    const double t = index[i].time_s;
-    while (options.use_fixes && next_fix < fixes.size() && fixes[next_fix].time_s <= t) {
-      const FixRecord& f = fixes[next_fix++];
-      if (f.time_s < samples.front().time_s) continue;
-      const double d = distance_at(f.time_s);
-      const double p = predicted(d);
-      const Eigen::Vector2d z = frame.ToNed({f.latitude_deg, f.longitude_deg, 0.0}).head<2>() -
-                                (InterpolateNav(samples, f.time_s).position_ned_m.head<2>() + offset);
-      const double s = p + f.sigma_h_m * f.sigma_h_m;
-      PositionFix fix;
-      fix.time_s = f.time_s;
-      fix.position_ned_m = frame.ToNed({f.latitude_deg, f.longitude_deg, 0.0});
-      fix.position_ned_m.z() = f.depth_m;
-      fix.sigma_h_m = f.sigma_h_m;
-      fix.accepted = z.squaredNorm() / s <= kGateChi2;
-      survey.fixes.push_back(fix);
-      if (!fix.accepted) {
-        ++survey.num_fixes_rejected;
-        spdlog::warn("{}: fix at {:.3f} s is {:.1f} m from the dead-reckoned track (gate {:.1f} m): rejected",
-                     m.fixes->string(), f.time_s, z.norm(), std::sqrt(kGateChi2 * s));
-        continue;
-      }
-      const double gain = p / s;
-      offset += gain * z;
-      variance = (1 - gain) * p;
-      distance_at_update = d;
-      ++survey.num_fixes_used;
+  FusionOptions fo;
+  fo.sigma = m.sigma;
+  fo.use_fixes = options.use_fixes;
+  fo.gate_chi2 = options.fix_gate_chi2;
+  fo.initial_sigma_h_m = options.initial_sigma_h_m;
+  DeadReckoning dr;
+  std::vector<NavFix> fixes;
+  std::vector<SensorReport> reports;
+  std::string source;
+  if (raw) {
+    RawNavOptions ro;
+    ro.max_gap_s = options.max_gap_s;
+    RawNavigation r = LoadRawNavigation(m, frame, ro, t0, t1);
+    dr = std::move(r.dr);
+    fixes = std::move(r.fixes);
+    reports = std::move(r.sensors);
+    for (const NavSensor& s : m.sensors) survey.inputs.push_back(s.path);
+    if (m.initial_position) {
+      dr.start_ne_m = frame.ToNed({m.initial_position->latitude_deg, m.initial_position->longitude_deg, 0.0}).head<2>();
+      dr.has_start = true;
     }
-    const NavSample s = InterpolateNav(samples, t);
-    PosePrior prior;
-    prior.index = static_cast<int>(i);
-    prior.time_s = t;
-    prior.position_ned_m = s.position_ned_m;
-    prior.position_ned_m.head<2>() += offset;
-    prior.rpy_rad = s.rpy_rad;
-    prior.altitude_m = s.altitude_m;
-    const double var_h = predicted(distance_at(t));
-    prior.covariance.diagonal() << var_h, var_h, std::pow(m.sigma.depth_m, 2), std::pow(m.sigma.roll_pitch_rad, 2),
-        std::pow(m.sigma.roll_pitch_rad, 2), std::pow(m.sigma.heading_rad, 2);
-    survey.priors.push_back(prior);
-    survey.pairs.push_back({static_cast<int>(i), t, (image_dir / index[i].left).string(), (image_dir / index[i].right).string()});
+    source = yaml.string();
+  } else {
+    survey.inputs.push_back(m.nav_solution);
+    const std::vector<NavRecord> nav = ReadNavCsv(m.nav_solution);
+    std::vector<NavSample> samples(nav.size());
+    for (size_t k = 0; k < nav.size(); ++k) {
+      samples[k].time_s = nav[k].time_s;
+      samples[k].position_ned_m = frame.ToNed({nav[k].latitude_deg, nav[k].longitude_deg, 0.0});
+      samples[k].position_ned_m.z() = nav[k].depth_m;
+      samples[k].rpy_rad = nav[k].rpy_rad;
+      samples[k].altitude_m = nav[k].altitude_m;
+    }
+    for (const IndexRecord& r : index) {
+      if (r.time_s < samples.front().time_s || r.time_s > samples.back().time_s) {
+        throw InputError(m.index.string(), r.line,
+                         fmt::format("image time {:.6f} is outside the navigation span [{:.6f}, {:.6f}] of {}",
+                                     r.time_s, samples.front().time_s, samples.back().time_s, m.nav_solution.string()));
+      }
+    }
+    dr = DeadReckoningFromSolution(samples, m.sigma.velocity_mps);
+    source = m.nav_solution.string();
+  }
+  if (m.fixes) {  // navigation.fixes: a fix CSV besides (or instead of) fix sensors
+    survey.inputs.push_back(*m.fixes);
+    const std::vector<FixRecord> records = ReadFixesCsv(*m.fixes);
+    for (size_t i = 0; i < records.size(); ++i) {
+      NavFix f;
+      f.time_s = records[i].time_s;
+      f.position_ne_m = frame.ToNed({records[i].latitude_deg, records[i].longitude_deg, 0.0}).head<2>();
+      f.depth_m = records[i].depth_m;
+      f.sigma_h_m = records[i].sigma_h_m;
+      f.where = fmt::format("{}:{}", m.fixes->string(), i + 2);
+      fixes.push_back(f);
+    }
+    std::stable_sort(fixes.begin(), fixes.end(), [](const NavFix& a, const NavFix& b) { return a.time_s < b.time_s; });
+  }
+  for (const IndexRecord& r : index) {
+    if (r.time_s < dr.time_s.front() || r.time_s > dr.time_s.back()) {
+      throw InputError(m.index.string(), r.line,
+                       fmt::format("image time {:.6f} is outside the navigation span [{:.6f}, {:.6f}]", r.time_s,
+                                   dr.time_s.front(), dr.time_s.back()));
+    }
+  }
+  const FusionResult nav = FuseNavigation(dr, fixes, fo, source);
+  survey.num_fixes_used = nav.num_accepted;
+  survey.num_fixes_rejected = nav.num_rejected;
+  for (const FixDecision& d : nav.fixes) {
+    PositionFix fix;
+    fix.time_s = d.fix.time_s;
+    fix.position_ned_m << d.fix.position_ne_m, d.fix.depth_m;
+    fix.sigma_h_m = d.fix.sigma_h_m;
+    fix.accepted = d.accepted;
+    fix.innovation_ne_m = d.innovation_ne_m;
+    fix.mahalanobis2 = d.mahalanobis2;
+    survey.fixes.push_back(fix);
+  }
+  survey.navigation.reserve(nav.samples.size());
+  for (size_t k = 0; k < nav.samples.size(); ++k) {
+    PosePrior p;
+    p.index = static_cast<int>(k);
+    p.time_s = nav.samples[k].time_s;
+    p.position_ned_m = nav.samples[k].position_ned_m;
+    p.rpy_rad = nav.samples[k].rpy_rad;
+    p.altitude_m = nav.samples[k].altitude_m;
+    p.covariance = nav.samples[k].covariance;
+    survey.navigation.push_back(p);
+  }
+  survey.nav_diagnostics = Diagnostics(nav, reports, raw ? "sensors" : "solution", fo.gate_chi2);
+  const fs::path image_dir = m.index.parent_path();
+  for (size_t i = 0; i < index.size(); ++i) {
+    survey.priors.push_back(PriorAt(nav, index[i].time_s, static_cast<int>(i)));
+    survey.pairs.push_back({static_cast<int>(i), index[i].time_s, (image_dir / index[i].left).string(),
+                            (image_dir / index[i].right).string()});
     survey.pair_lines.push_back(index[i].line);
   }
   survey.pair_source = m.index.string();
-  survey.distance_m = distance_at(index.back().time_s) - distance_at(index.front().time_s);
+  for (size_t i = 1; i < survey.priors.size(); ++i) {
+    survey.distance_m += (survey.priors[i].position_ned_m - survey.priors[i - 1].position_ned_m).head<2>().norm();
+  }
   return survey;
 }
 

@@ -108,6 +108,8 @@ Survey LoadAcfr(const fs::path& folder, const IngestOptions& options) {
     if (i > 0) survey.distance_m += (p.position_ned_m - file.poses[i - 1].position_ned_m).head<2>().norm();
   }
   survey.pair_source = data.string();
+  survey.navigation = survey.priors;
+  survey.nav_diagnostics = {{"navigation", MissionSourceName(survey.info.source)}};
   return survey;
 }
 
@@ -205,6 +207,8 @@ Survey LoadKitti(const fs::path& folder, const IngestOptions& options) {
     survey.pair_lines.push_back(0);
   }
   survey.pair_source = (folder / "image_0").string();
+  survey.navigation = survey.priors;
+  survey.nav_diagnostics = {{"navigation", MissionSourceName(survey.info.source)}};
   return survey;
 }
 

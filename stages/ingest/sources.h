@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "seamap/formats/fixes.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/mission_info.h"
@@ -23,6 +25,8 @@ struct Survey {
   std::string pair_source;        // the file that listed the pairs (for messages)
   std::vector<fs::path> inputs;   // for the manifest
   std::vector<PositionFix> fixes;  // every absolute fix, with the gate's decision
+  std::vector<PosePrior> navigation;  // the navigation solution at its own rate (work/ingest/navigation.csv)
+  nlohmann::json nav_diagnostics = nlohmann::json::object();
   int num_fixes_used = 0;
   int num_fixes_rejected = 0;
   double distance_m = 0.0;

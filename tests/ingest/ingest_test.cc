@@ -101,13 +101,16 @@ TEST(Ingest, TinyMissionPriorsFollowNavigationAndStayHonest) {
     EXPECT_NEAR(priors[i].position_ned_m.z(), truth[i].position_ned_m.z(), 0.06);
     EXPECT_NEAR(priors[i].rpy_rad.x(), truth[i].rpy_rad.x(), 0.006);
     EXPECT_NEAR(std::sqrt(priors[i].covariance(2, 2)), 0.02, 1e-12);
-    // Without fixes the horizontal sigma only grows with distance travelled.
+    // Without fixes the horizontal sigma never drops below the start's (1 m);
+    // it need not grow monotonically: the compass deviation's error partly
+    // cancels on reciprocal lines, and the filter knows it.
     const double sigma = std::sqrt(priors[i].covariance(0, 0));
-    EXPECT_GE(sigma, previous_sigma - 1e-12);
-    previous_sigma = sigma;
+    EXPECT_GE(sigma, 1.0 - 1e-9);
+    if (i == 0) previous_sigma = sigma;
     const double error = (priors[i].position_ned_m - truth[i].position_ned_m).head<2>().norm();
     EXPECT_LT(error, 3.0 * sigma) << "pair " << i;
   }
+  EXPECT_GT(std::sqrt(priors.back().covariance(0, 0)), previous_sigma);
   // Products: one trajectory row per pair, camera pose = vehicle pose * mount.
   const auto product = ReadTrajectoryCsv(ws.Products().TrajectoryCsv().string());
   ASSERT_EQ(product.size(), priors.size());

@@ -148,11 +148,17 @@ TEST(IngestOptions, CheckEveryConstraint) {
   EXPECT_FALSE(o.Check(&why));  // no mission
   o.mission = "m";
   EXPECT_TRUE(o.Check(&why)) << why;
-  o.drift_per_m = 1.5;
+  o.navigation = "gps";
   EXPECT_FALSE(o.Check(&why));
-  EXPECT_NE(why.find("drift_per_m"), std::string::npos);
-  o.drift_per_m = 0.02;
-  o.initial_sigma_h_m = -1;
+  EXPECT_NE(why.find("navigation"), std::string::npos);
+  o.navigation = "sensors";
+  o.fix_gate_chi2 = 0;
+  EXPECT_FALSE(o.Check(&why));
+  o.fix_gate_chi2 = 9;
+  o.max_gap_s = -1;
+  EXPECT_FALSE(o.Check(&why));
+  o.max_gap_s = 2;
+  o.initial_sigma_h_m = 0;
   EXPECT_FALSE(o.Check(&why));
   o.initial_sigma_h_m = 1;
   o.acfr_sigma_h_m = 0;

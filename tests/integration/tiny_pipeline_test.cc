@@ -61,7 +61,7 @@ TEST(TinyPipeline, CommandLineErrorsAndHelp) {
   EXPECT_FALSE(fs::exists("/tmp/seamap-never"));
   EXPECT_EQ(RunCommand(SeamapBinary() + " simulate --out /tmp/x --preset huge", &log), 2) << log;
   EXPECT_NE(log.find("huge"), std::string::npos);
-  EXPECT_EQ(RunCommand(SeamapBinary() + " ingest --drift-per-m 3 " + TinySurvey().string() + " --out /tmp/seamap-never", &log), 2);
+  EXPECT_EQ(RunCommand(SeamapBinary() + " ingest --fix-gate-chi2 -3 " + TinySurvey().string() + " --out /tmp/seamap-never", &log), 2);
   for (const char* stage : {"simulate", "ingest", "evaluate"}) {
     EXPECT_EQ(RunCommand(SeamapBinary() + " " + stage + " --help", &log), 0) << stage;
     EXPECT_NE(log.find("--out"), std::string::npos) << stage << ": " << log;

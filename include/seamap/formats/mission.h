@@ -3,6 +3,7 @@
 // time order) and throw InputError naming the file, line and expectation.
 #pragma once
 
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
@@ -18,9 +19,33 @@ namespace seamap {
 // 1-sigma noise of the navigation sensors (mission.yaml navigation.sigma).
 struct NavSigma {
   double velocity_mps = 0.01;    // DVL velocity white noise, per axis
-  double heading_rad = 0.005;    // compass error (bias-like: drives drift per metre)
+  // Compass error model: heading error = b0 + bc cos(h) + bs sin(h) (a bias and
+  // the one-cycle deviation); the 1-sigma of each coefficient (drives the
+  // dead-reckoning drift per metre travelled).
+  double heading_rad = 0.005;
+  double heading_noise_rad = 0.002;  // white compass noise per sample
   double roll_pitch_rad = 0.002; // attitude error
   double depth_m = 0.02;         // pressure depth error
+  double dvl_scale = 0.005;      // 1-sigma of the DVL's velocity scale-factor error (dimensionless)
+};
+
+// A raw navigation sensor log named in mission.yaml (navigation.sensors).
+enum class NavSensorType { kDvl, kAttitude, kDepth, kFix };
+const char* NavSensorTypeName(NavSensorType type);  // "dvl", "attitude", "depth", "fix"
+
+struct NavSensor {
+  NavSensorType type = NavSensorType::kDvl;
+  std::string format;  // dvl: pd0|csv; attitude: nmea|csv|pd0; depth: csv|pd0; fix: nmea|csv
+  fs::path path;       // absolute
+  // Mounting in the vehicle frame: lever arm (sensor origin) and rotation
+  // (vehicle_from_sensor, ZYX roll-pitch-yaw as the attitude convention).
+  Eigen::Vector3d xyz_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d rpy_rad = Eigen::Vector3d::Zero();
+  double time_offset_s = 0.0;  // added to the log's times to get vehicle (UNIX) time
+  // 1-sigma horizontal error of the fixes (m); required for NMEA fixes,
+  // overrides the CSV's sigma_h_m column when given. NaN = not given.
+  double sigma_h_m = NAN;
+  long line = 0;               // of the entry in mission.yaml (for messages)
 };
 
 struct MissionDescription {
@@ -31,8 +56,11 @@ struct MissionDescription {
   fs::path index;        // absolute
   Eigen::Vector3d camera_xyz_m = Eigen::Vector3d::Zero();   // left camera in the vehicle frame
   Eigen::Vector3d camera_rpy_rad = Eigen::Vector3d::Zero();
-  fs::path nav_solution;           // absolute
+  fs::path nav_solution;           // absolute; empty when the mission gives raw sensors only
   std::optional<fs::path> fixes;   // absolute
+  std::vector<NavSensor> sensors;  // raw logs; when present they are fused instead of nav_solution
+  // Start position for raw-sensor dead reckoning without fixes.
+  std::optional<GeodeticPoint> initial_position;
   NavSigma sigma;
 
   Rigid3 VehicleFromCamera() const;

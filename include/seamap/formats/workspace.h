@@ -18,6 +18,9 @@ struct IngestFiles {
   fs::path Images() const { return dir / "images.csv"; }              // formats/image_list.h
   fs::path PosePriors() const { return dir / "pose_priors.csv"; }     // formats/pose_priors.h
   fs::path Fixes() const { return dir / "fixes.csv"; }                // formats/fixes.h
+  // The fused navigation at the sensor rate (pose_priors format, one row per sample).
+  fs::path Navigation() const { return dir / "navigation.csv"; }      // formats/pose_priors.h
+  fs::path NavDiagnostics() const { return dir / "nav_diagnostics.json"; }  // sensors, fixes, drift (JSON)
   fs::path Manifest() const { return dir / "manifest.json"; }         // formats/manifest.h
 };
 

@@ -20,10 +20,16 @@ struct IngestOptions {
   bool use_fixes = true;
   // Check that every image exists, is readable and has the calibrated size.
   bool check_images = true;
-  // Horizontal DR error growth per metre travelled (1-sigma, dimensionless,
-  // [0, 1]); NaN = from the mission's navigation.sigma.heading_rad.
-  double drift_per_m = std::numeric_limits<double>::quiet_NaN();
-  // 1-sigma horizontal error of the navigation solution's start (m, >= 0).
+  // Which navigation of a mission folder to use: auto (the raw sensors when
+  // mission.yaml lists them, else the logged solution), sensors or solution.
+  std::string navigation = "auto";
+  // Fixes whose squared Mahalanobis distance from the filter's prediction
+  // exceeds this are rejected (chi-square, 2 dof; 11.83 = 0.9973, "3 sigma"; > 0).
+  double fix_gate_chi2 = 11.83;
+  // Raw sensors: a gap between samples longer than this is reported (s, > 0).
+  double max_gap_s = 5.0;
+  // 1-sigma horizontal error of the start of a logged DR solution or of
+  // navigation.initial_position (m, > 0).
   double initial_sigma_h_m = 1.0;
   // ACFR layout only: 1-sigma of the imported SLAM poses (m, rad; > 0).
   double acfr_sigma_h_m = 1.0;

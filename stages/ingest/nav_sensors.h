@@ -1,0 +1,50 @@
+// Raw navigation sensor logs (mission.yaml navigation.sensors) turned into
+// dead reckoning and fixes: per-sensor time offsets, mountings and lever arms
+// applied, bad records, time reversals and gaps reported and counted.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "nav_fusion.h"
+#include "seamap/formats/mission.h"
+#include "seamap/geo/geodesy.h"
+#include "seamap/nav/navigation.h"
+
+namespace seamap::ingest {
+
+// What happened to each log, for the diagnostics.
+struct SensorReport {
+  std::string file, type, format;
+  int64_t records = 0;    // decoded
+  int64_t used = 0;       // kept after the checks
+  int64_t bad = 0;        // bad checksum, truncated, malformed or invalid measurement
+  int64_t backwards = 0;  // time not after the previous record's
+  int64_t no_time = 0;    // no UNIX time (NMEA before any date)
+  int64_t gaps = 0;       // gaps longer than max_gap_s
+  double max_gap_s = 0.0;
+};
+
+struct RawNavigation {
+  DeadReckoning dr;
+  std::vector<NavFix> fixes;
+  std::vector<SensorReport> sensors;
+};
+
+struct RawNavOptions {
+  double max_gap_s = 5.0;            // longer gaps are reported; DR crosses them with extra noise
+  double gap_speed_sigma_mps = 0.5;  // 1-sigma of the unknown velocity across a DVL gap
+  double fix_sigma_h_m = 1.0;        // default for CSV fixes without sigma (never used when the column exists)
+};
+
+// Reads every sensor of `mission`. Fatal (InputError naming the file): an
+// unreadable log, a log with no usable samples over [t0, t1] (the image
+// span), DVL velocities in beam coordinates. Everything else is counted.
+RawNavigation LoadRawNavigation(const MissionDescription& mission, const LocalNedFrame& frame,
+                                const RawNavOptions& options, double t0, double t1);
+
+// Dead reckoning from a logged DR solution (nav.csv): the increments are its
+// position differences; its first sample is the start.
+DeadReckoning DeadReckoningFromSolution(const std::vector<NavSample>& samples, double velocity_sigma_mps);
+
+}  // namespace seamap::ingest
