@@ -12,6 +12,11 @@ void AddSimulateCommand(CLI::App* app) {
   sub->add_option("--seed", options->seed, "Random seed; the same seed gives the same survey")->capture_default_str();
   sub->add_option("--threads", options->threads, "Render threads (0 = all cores)")->capture_default_str();
   sub->add_flag("!--no-images", options->render_images, "Skip rendering (navigation and ground truth only)");
+  sub->add_option("--usbl-sigma-h-m", options->usbl_sigma_h_m, "USBL fix 1-sigma per horizontal axis (m)")
+      ->capture_default_str();
+  sub->add_option("--usbl-period-s", options->usbl_period_s, "Mean interval between USBL fixes (s)")->capture_default_str();
+  sub->add_option("--usbl-outlier-rate", options->usbl_outlier_rate, "Fraction of USBL fixes with a gross 8-20 m error")
+      ->capture_default_str();
   sub->callback([options] {
     CheckOptionsOrThrow(*options);
     RunSimulate(*options);

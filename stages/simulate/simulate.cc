@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <ctime>
 #include <functional>
 
 #include <fmt/format.h>
@@ -23,6 +24,7 @@
 #include "seamap/formats/workspace.h"
 #include "seamap/geo/raster.h"
 #include "seamap/geometry/rotation.h"
+#include "seamap/nav/pd0.h"
 #include "survey.h"
 
 namespace seamap {
@@ -84,6 +86,90 @@ void WriteRawCsv(const fs::path& path, const std::string& header, const std::vec
   out.Commit();
 }
 
+// The DVL log: RDI PD0 ensembles at the navigation rate, bottom track in ship
+// coordinates (x starboard, y forward, z up) as the seabed's velocity relative
+// to the instrument (RDI's sign), ranges along four 30-degree Janus beams.
+void WriteDvlPd0(const sim::NavSimulation& nav, const fs::path& path) {
+  AtomicFile out(path);
+  Pd0Ensemble e;
+  e.fixed.firmware_version = 51;
+  e.fixed.firmware_revision = 2;
+  e.fixed.system_config = 0x4203;  // 600 kHz, 30 degrees, 4-beam Janus, downward
+  e.fixed.num_beams = 4;
+  e.fixed.num_cells = 0;
+  e.fixed.pings_per_ensemble = 1;
+  e.fixed.coordinate_transform = 0x10;  // ship coordinates, no tilts
+  e.fixed.serial_number = 4242;
+  for (size_t k = 0; k < nav.raw.size(); ++k) {
+    const NavRecord& r = nav.raw[k];
+    const double t = r.time_s;
+    const auto days = static_cast<int64_t>(std::floor(t / 86400.0));
+    // Civil date of `days` (inverse of DaysFromCivil, H. Hinnant).
+    const int64_t z = days + 719468, era = z / 146097, doe = z - era * 146097;
+    const int64_t yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365, doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    const int64_t mp = (5 * doy + 2) / 153, day = doy - (153 * mp + 2) / 5 + 1, month = mp < 10 ? mp + 3 : mp - 9;
+    const int year = static_cast<int>(yoe + era * 400 + (month <= 2 ? 1 : 0));
+    const int64_t centis = std::llround((t - days * 86400.0) * 100.0);
+    const int hour = static_cast<int>(centis / 360000), minute = static_cast<int>(centis / 6000 % 60),
+              second = static_cast<int>(centis / 100 % 60), hundredths = static_cast<int>(centis % 100);
+    Pd0VariableLeader& v = e.variable;
+    v.ensemble_number = static_cast<uint32_t>(k + 1);
+    v.rtc = {year % 100, static_cast<int>(month), static_cast<int>(day), hour, minute, second, hundredths};
+    v.has_y2k_clock = true;
+    v.y2k_rtc = {year / 100, year % 100, static_cast<int>(month), static_cast<int>(day), hour, minute, second, hundredths};
+    v.speed_of_sound_mps = 1500;
+    v.salinity_ppt = 35;
+    v.temperature_cdegc = 1050;
+    v.transducer_depth_dm = static_cast<int>(std::lround(r.depth_m * 10));
+    const Eigen::Vector3d& u = nav.dvl_mps[k];  // forward, starboard, down
+    Pd0BottomTrack& bt = e.bottom_track;
+    bt.present = true;
+    bt.pings_per_ensemble = 1;
+    bt.velocity_mmps = {static_cast<int>(std::lround(-u.y() * 1000)), static_cast<int>(std::lround(-u.x() * 1000)),
+                        static_cast<int>(std::lround(u.z() * 1000)), 0};
+    const auto range_cm = static_cast<uint32_t>(std::lround(r.altitude_m / std::cos(M_PI / 6) * 100));
+    bt.range_cm = {range_cm, range_cm, range_cm, range_cm};
+    bt.correlation = {250, 250, 250, 250};
+    bt.percent_good = {100, 100, 100, 100};
+    const std::vector<uint8_t> bytes = EncodePd0Ensemble(e);
+    out.stream().write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  }
+  out.Commit();
+}
+
+std::string NmeaLine(const std::string& body) {
+  unsigned x = 0;
+  for (size_t i = 1; i < body.size(); ++i) x ^= static_cast<unsigned char>(body[i]);
+  return fmt::format("{}*{:02X}\r\n", body, x);
+}
+
+// The attitude log: NMEA $PASHR (heading, roll, pitch in degrees) at the
+// navigation rate, with a $GPZDA giving the date every 60 s.
+void WriteAttitudeNmea(const sim::NavSimulation& nav, const fs::path& path) {
+  AtomicFile out(path);
+  double next_zda = -1e300;
+  for (const NavRecord& r : nav.raw) {
+    const double tod = std::fmod(r.time_s, 86400.0);
+    const int hour = static_cast<int>(tod / 3600), minute = static_cast<int>(std::fmod(tod, 3600) / 60);
+    const double second = std::fmod(tod, 60.0);
+    const std::string hms = fmt::format("{:02d}{:02d}{:06.3f}", hour, minute, second);
+    if (r.time_s >= next_zda) {
+      const std::time_t secs = static_cast<std::time_t>(std::floor(r.time_s));
+      std::tm tm{};
+      gmtime_r(&secs, &tm);
+      out.stream() << NmeaLine(fmt::format("$GPZDA,{},{:02d},{:02d},{:04d},00,00", hms, tm.tm_mday, tm.tm_mon + 1,
+                                           tm.tm_year + 1900));
+      next_zda = r.time_s + 60.0;
+    }
+    const double deg = 180.0 / M_PI;
+    double heading = std::fmod(r.rpy_rad.z() * deg, 360.0);
+    if (heading < 0) heading += 360.0;
+    out.stream() << NmeaLine(fmt::format("$PASHR,{},{:06.2f},T,{:+06.2f},{:+06.2f},+0.00,0.057,0.057,0.115,1,1", hms,
+                                         heading, r.rpy_rad.x() * deg, r.rpy_rad.y() * deg));
+  }
+  out.Commit();
+}
+
 }  // namespace
 
 bool SimulateOptions::Check(std::string* why) const {
@@ -92,6 +178,9 @@ bool SimulateOptions::Check(std::string* why) const {
     return *why = "--preset '" + preset + "': expected tiny, small or medium", false;
   }
   if (threads < 0) return *why = "--threads: expected 0 (all cores) or a positive count", false;
+  if (!(usbl_sigma_h_m > 0)) return *why = "--usbl-sigma-h-m: expected > 0 metres", false;
+  if (!(usbl_period_s > 0)) return *why = "--usbl-period-s: expected > 0 seconds", false;
+  if (!(usbl_outlier_rate >= 0 && usbl_outlier_rate <= 0.5)) return *why = "--usbl-outlier-rate: expected [0, 0.5]", false;
   return true;
 }
 
@@ -131,7 +220,11 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
                terrain.MaxDepth(), terrain.MaxDepth() - terrain.MinDepth(), terrain.MaxSlope());
 
   const sim::TrueTrajectory truth(path, terrain, preset, kStartTimeS);
-  const sim::NavSimulation nav = sim::SimulateNavigation(truth, terrain, options.seed);
+  sim::UsblSpec usbl;
+  usbl.sigma_h_m = options.usbl_sigma_h_m;
+  usbl.period_s = options.usbl_period_s;
+  usbl.outlier_rate = options.usbl_outlier_rate;
+  const sim::NavSimulation nav = sim::SimulateNavigation(truth, terrain, options.seed, usbl);
   const StereoRig rig = MakeRig(preset);
   const Eigen::Vector3d camera_xyz(0.5, 0.0, 0.2), camera_rpy(0.0, 0.0, -M_PI / 2);
   const Rigid3 vehicle_from_camera(RotationFromRollPitchHeading(camera_rpy), camera_xyz);
@@ -210,14 +303,8 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   }
   WriteNavCsv(nav_csv, mission.Nav());
   WriteFixesCsv(fixes, mission.Fixes());
-  WriteRawCsv(mission.RawDir() / "dvl.csv", "time_s,vx_mps,vy_mps,vz_mps,altitude_m", nav.raw, [](const NavRecord& r) {
-    const Eigen::Vector3d& v = *r.velocity_body_mps;
-    return FormatFixed(v.x(), 4) + "," + FormatFixed(v.y(), 4) + "," + FormatFixed(v.z(), 4) + "," + FormatFixed(r.altitude_m, 4);
-  });
-  WriteRawCsv(mission.RawDir() / "attitude.csv", "time_s,roll_rad,pitch_rad,heading_rad", nav.raw,
-              [](const NavRecord& r) {
-                return FormatFixed(r.rpy_rad.x(), 6) + "," + FormatFixed(r.rpy_rad.y(), 6) + "," + FormatFixed(r.rpy_rad.z(), 6);
-              });
+  WriteDvlPd0(nav, mission.RawDir() / "dvl.pd0");
+  WriteAttitudeNmea(nav, mission.RawDir() / "attitude.nmea");
   WriteRawCsv(mission.RawDir() / "depth.csv", "time_s,depth_m", nav.raw,
               [](const NavRecord& r) { return FormatFixed(r.depth_m, 4); });
   WriteImageIndex(index, mission.ImageIndex());
@@ -233,6 +320,23 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   description.nav_solution = mission.Nav();
   description.fixes = mission.Fixes();
   description.sigma = nav.sigma;
+  // The raw logs, fused by ingest (navigation: auto); nav.csv is the vehicle's own DR.
+  NavSensor dvl;
+  dvl.type = NavSensorType::kDvl;
+  dvl.format = "pd0";
+  dvl.path = mission.RawDir() / "dvl.pd0";
+  dvl.xyz_m = nav.dvl_lever_m;
+  NavSensor attitude;
+  attitude.type = NavSensorType::kAttitude;
+  attitude.format = "nmea";
+  attitude.path = mission.RawDir() / "attitude.nmea";
+  NavSensor depth;
+  depth.type = NavSensorType::kDepth;
+  depth.format = "csv";
+  depth.path = mission.RawDir() / "depth.csv";
+  description.sensors = {dvl, attitude, depth};
+  const GeodeticPoint start = frame.ToGeodetic({nav.start_fix_ned.x(), nav.start_fix_ned.y(), 0.0});
+  description.initial_position = GeodeticPoint{start.latitude_deg, start.longitude_deg, 0.0};
   WriteMissionYaml(description, mission.Description());
 
   // The same survey in the ACFR layout (dead-reckoned camera poses).
@@ -307,7 +411,12 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
        << YAML::Key << "usbl_sigma_h_m" << YAML::Value << nav.usbl_sigma_m << YAML::Key << "seafloor_relief_m"
        << YAML::Value << summary.relief_m << YAML::Key << "seafloor_depth_range_m" << YAML::Value << YAML::Flow
        << std::vector<double>{terrain.MinDepth(), terrain.MaxDepth()} << YAML::Key << "dem_epsg" << YAML::Value
-       << zone.Epsg() << YAML::EndMap;
+       << zone.Epsg();
+  std::vector<double> outlier_times;
+  for (size_t k = 0; k < nav.usbl_time_s.size(); ++k) {
+    if (nav.usbl_outlier[k]) outlier_times.push_back(nav.usbl_time_s[k]);
+  }
+  info << YAML::Key << "usbl_outlier_times_s" << YAML::Value << YAML::Flow << outlier_times << YAML::EndMap;
   WriteFileAtomic(gt.Info(), std::string(info.c_str()) + "\n");
   staging.Commit();
 

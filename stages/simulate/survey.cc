@@ -3,6 +3,8 @@
 #include <cmath>
 #include <random>
 
+#include <Eigen/Geometry>
+
 #include "seamap/core/error.h"
 #include "seamap/geometry/rotation.h"
 
@@ -153,8 +155,18 @@ Eigen::Vector3d TrueTrajectory::BodyVelocity(double t) const {
   return RotationFromRollPitchHeading(c.rpy_rad).transpose() * v_world;
 }
 
-NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& terrain, uint64_t seed) {
+Eigen::Vector3d TrueTrajectory::BodyAngularVelocity(double t) const {
+  const double h = 1e-3;
+  const double ta = std::max(t - h, t0_), tb = std::min(t + h, EndTime());
+  const Eigen::Matrix3d a = RotationFromRollPitchHeading(At(ta).rpy_rad), b = RotationFromRollPitchHeading(At(tb).rpy_rad);
+  const Eigen::AngleAxisd delta(a.transpose() * b);
+  return delta.axis() * delta.angle() / (tb - ta);
+}
+
+NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& terrain, uint64_t seed,
+                                 const UsblSpec& usbl) {
   NavSimulation nav;
+  nav.usbl_sigma_m = usbl.sigma_h_m;
   std::mt19937_64 rng(seed ^ 0x9a7ull);
   std::normal_distribution<double> gauss(0.0, 1.0);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
@@ -184,7 +196,8 @@ NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& ter
   // The DR starts from an initial fix with 0.5 m (1-sigma) error per axis.
   Eigen::Vector3d dr = start.position_ned_m + Eigen::Vector3d(0.5 * gauss(rng), 0.5 * gauss(rng), 0.0);
   const Eigen::Vector2d initial_error = (dr - start.position_ned_m).head<2>();
-  double next_fix = t0 + 5.0 + 10.0 * u01(rng);
+  nav.start_fix_ned = dr;
+  double next_fix = t0 + usbl.period_s * (1.0 / 3.0 + (2.0 / 3.0) * u01(rng));
   for (int k = 0;; ++k) {
     const double t = t0 + k * dt;
     if (t > t1 + 1e-9) break;
@@ -195,7 +208,12 @@ NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& ter
                                    pose.rpy_rad.y() + attitude_noise * gauss(rng),
                                    WrapAngle(pose.rpy_rad.z() + bias + compass_noise * gauss(rng)));
     const Eigen::Vector3d v_true = truth.BodyVelocity(t);
-    const Eigen::Vector3d v_meas = (1.0 + dvl_scale) * v_true + dvl_noise * Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng));
+    // The DVL sees the velocity at its mounting point; the vehicle's DR removes the lever arm's share.
+    const Eigen::Vector3d lever_velocity = truth.BodyAngularVelocity(t).cross(nav.dvl_lever_m);
+    const Eigen::Vector3d v_dvl =
+        (1.0 + dvl_scale) * (v_true + lever_velocity) + dvl_noise * Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng));
+    const Eigen::Vector3d v_meas = v_dvl - lever_velocity;
+    nav.dvl_mps.push_back(v_dvl);
     const double depth_meas = pose.position_ned_m.z() + depth_noise * gauss(rng);
     const double altitude_true = terrain.Depth(pose.position_ned_m.x(), pose.position_ned_m.y()) - pose.position_ned_m.z();
     const double altitude_meas = altitude_true + altitude_noise * gauss(rng);
@@ -227,9 +245,17 @@ NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& ter
 
     if (t >= next_fix) {
       nav.usbl_time_s.push_back(t);
-      nav.usbl_ned.push_back(pose.position_ned_m + Eigen::Vector3d(nav.usbl_sigma_m * gauss(rng),
-                                                                   nav.usbl_sigma_m * gauss(rng), 0.3 * gauss(rng)));
-      next_fix = t + 10.0 + 10.0 * u01(rng);
+      Eigen::Vector3d fix = pose.position_ned_m + Eigen::Vector3d(nav.usbl_sigma_m * gauss(rng),
+                                                                  nav.usbl_sigma_m * gauss(rng), 0.3 * gauss(rng));
+      // A gross outlier (multipath): 8-20 m off in a random direction.
+      const bool outlier = u01(rng) < usbl.outlier_rate;
+      if (outlier) {
+        const double a = 2 * M_PI * u01(rng), r = 8.0 + 12.0 * u01(rng);
+        fix += Eigen::Vector3d(r * std::cos(a), r * std::sin(a), 0.0);
+      }
+      nav.usbl_ned.push_back(fix);
+      nav.usbl_outlier.push_back(outlier);
+      next_fix = t + usbl.period_s * (2.0 / 3.0 + (2.0 / 3.0) * u01(rng));
     }
   }
   return nav;

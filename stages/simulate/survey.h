@@ -66,6 +66,8 @@ class TrueTrajectory {
   TruePose At(double time_s) const;
   // Body-frame velocity (central difference of the exact trajectory).
   Eigen::Vector3d BodyVelocity(double time_s) const;
+  // Body-frame angular velocity (rad/s, from the attitude's central difference).
+  Eigen::Vector3d BodyAngularVelocity(double time_s) const;
   double StartTime() const { return t0_; }
   double EndTime() const { return t0_ + path_.Length() / preset_.speed_mps; }
 
@@ -81,14 +83,30 @@ class TrueTrajectory {
 // USBL fixes; plus the raw sensor streams.
 struct NavSimulation {
   std::vector<NavSample> dr;   // dead-reckoned solution in local NED (10 Hz)
-  std::vector<NavRecord> raw;  // the sensors at the same instants: DVL velocity and range, attitude, depth
+  // The sensors at the same instants: attitude, depth, altitude, and the DVL's
+  // measured velocity at the vehicle origin (velocity_body_mps).
+  std::vector<NavRecord> raw;
+  // What the DVL itself measures: velocity over ground at its mounting point, vehicle axes.
+  std::vector<Eigen::Vector3d> dvl_mps;
+  Eigen::Vector3d dvl_lever_m = Eigen::Vector3d(0.3, 0.0, 0.4);  // DVL in the vehicle frame
   std::vector<Eigen::Vector3d> usbl_ned;  // fix positions (NED, noisy)
   std::vector<double> usbl_time_s;
+  std::vector<bool> usbl_outlier;         // fixes with a gross error (acoustic multipath)
   double usbl_sigma_m = 1.5;
+  Eigen::Vector3d start_fix_ned = Eigen::Vector3d::Zero();  // the surface fix the DR starts from (0.5 m error)
   NavSigma sigma;                      // what the sensors' noise is (goes into mission.yaml)
   double final_drift_m = 0, max_drift_m = 0;  // DR horizontal error growth (without the initial offset)
 };
 
-NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& terrain, uint64_t seed);
+// The USBL's quality: 1-sigma per horizontal axis, mean interval between
+// fixes (uniform in [2/3, 4/3] of it) and the fraction of gross outliers.
+struct UsblSpec {
+  double sigma_h_m = 1.5;
+  double period_s = 15.0;
+  double outlier_rate = 1.0 / 12.0;
+};
+
+NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& terrain, uint64_t seed,
+                                 const UsblSpec& usbl = UsblSpec());
 
 }  // namespace seamap::sim

@@ -62,17 +62,22 @@ std::string SetField(const std::string& line, size_t index, const std::string& v
   return out;
 }
 
-IngestSummary Ingest(const fs::path& mission, const fs::path& out, bool use_fixes = true) {
+// `navigation`: auto (the simulator's raw logs), or solution (its nav.csv).
+IngestSummary Ingest(const fs::path& mission, const fs::path& out, bool use_fixes = true,
+                     const std::string& navigation = "auto") {
   IngestOptions o;
   o.mission = mission.string();
   o.use_fixes = use_fixes;
+  o.navigation = navigation;
   return RunIngest(o, Workspace(out));
 }
 
 // Ingest must fail naming `file` (and `line` when > 0) with `fragment`, and leave OUT absent.
-void ExpectRejected(const fs::path& mission, const fs::path& file, long line, const std::string& fragment) {
+void ExpectRejected(const fs::path& mission, const fs::path& file, long line, const std::string& fragment,
+                    const std::string& navigation = "auto") {
   const fs::path out = mission.parent_path() / "out";
-  testing::ExpectErrorAt([&] { Ingest(mission, out); }, line > 0 ? testing::At(file, line) : file.string(), fragment);
+  testing::ExpectErrorAt([&] { Ingest(mission, out, true, navigation); },
+                         line > 0 ? testing::At(file, line) : file.string(), fragment);
   EXPECT_FALSE(fs::exists(out)) << "partial output left behind";
 }
 
@@ -183,21 +188,21 @@ TEST(Ingest, RejectsBadNavigationAndTimes) {
     auto lines = Lines(m / "nav" / "nav.csv");
     std::swap(lines[10], lines[11]);
     WriteLines(m / "nav" / "nav.csv", lines);
-    ExpectRejected(m, m / "nav" / "nav.csv", 12, "is before the previous record");
+    ExpectRejected(m, m / "nav" / "nav.csv", 12, "is before the previous record", "solution");
   }
   {
     const fs::path m = CopyMission("Ingest.NaN");
     auto lines = Lines(m / "nav" / "nav.csv");
     lines[20] = SetField(lines[20], 1, "nan");
     WriteLines(m / "nav" / "nav.csv", lines);
-    ExpectRejected(m, m / "nav" / "nav.csv", 21, "latitude_deg': expected a finite number");
+    ExpectRejected(m, m / "nav" / "nav.csv", 21, "latitude_deg': expected a finite number", "solution");
   }
   {
     const fs::path m = CopyMission("Ingest.MissingColumn");
     auto lines = Lines(m / "nav" / "nav.csv");
     lines[0].replace(lines[0].find("pitch_rad"), 9, "pitch_deg");
     WriteLines(m / "nav" / "nav.csv", lines);
-    ExpectRejected(m, m / "nav" / "nav.csv", 1, "missing required column 'pitch_rad'");
+    ExpectRejected(m, m / "nav" / "nav.csv", 1, "missing required column 'pitch_rad'", "solution");
   }
   {
     const fs::path m = CopyMission("Ingest.OutsideSpan");
@@ -205,7 +210,10 @@ TEST(Ingest, RejectsBadNavigationAndTimes) {
     const std::string last = lines.back();
     lines.push_back("1914521600.000000,extra_l.png,extra_r.png");
     WriteLines(m / "images" / "index.csv", lines);
-    ExpectRejected(m, m / "images" / "index.csv", static_cast<long>(lines.size()), "is outside the navigation span");
+    ExpectRejected(m, m / "images" / "index.csv", static_cast<long>(lines.size()), "is outside the navigation span",
+                   "solution");
+    // From the raw logs: the DVL log does not cover the images.
+    ExpectRejected(m, m / "nav" / "raw" / "dvl.pd0", 0, "but the images need");
   }
   {
     const fs::path m = CopyMission("Ingest.DuplicateTime");
@@ -232,7 +240,7 @@ TEST(Ingest, AcfrLayoutOfTheSameSurveyGivesTheSameCameraPoses) {
   o.mission = acfr.string();
   const IngestSummary s = RunIngest(o, Workspace(dir / "out_acfr"));
   EXPECT_EQ(s.source, MissionSource::kAcfr);
-  Ingest(TinySurvey(), dir / "out_mission", /*use_fixes=*/false);
+  Ingest(TinySurvey(), dir / "out_mission", /*use_fixes=*/false, "solution");
   const auto a = ReadTrajectoryCsv(Workspace(dir / "out_acfr").Products().TrajectoryCsv().string());
   const auto b = ReadTrajectoryCsv(Workspace(dir / "out_mission").Products().TrajectoryCsv().string());
   ASSERT_EQ(a.size(), b.size());
