@@ -24,6 +24,7 @@ seamap_add_test(mission_format_test LABEL unit SRCS core/mission_format_test.cc 
 seamap_add_test(ingest_test LABEL stage FIXTURES tiny SRCS ingest/ingest_test.cc DEPS seamap_ingest)
 seamap_add_test(nav_fusion_test LABEL unit SRCS ingest/nav_fusion_test.cc DEPS seamap_ingest)
 target_include_directories(nav_fusion_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/ingest)
+seamap_add_test(raw_nav_test LABEL stage FIXTURES tiny SRCS ingest/raw_nav_test.cc DEPS seamap_ingest yaml-cpp)
 seamap_add_test(ingest_layouts_test LABEL unit SRCS ingest/layouts_test.cc DEPS seamap_ingest)
 seamap_add_test(ingest_realdata_test LABEL realdata SRCS ingest/ingest_realdata_test.cc DEPS seamap_ingest)
 seamap_add_test(simulate_test LABEL stage FIXTURES tiny SRCS simulate/simulate_test.cc DEPS seamap_simulate)

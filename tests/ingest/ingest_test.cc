@@ -22,34 +22,10 @@ namespace {
 using testing::FreshDir;
 using testing::TinySurvey;
 
-// A private copy of the tiny mission (images linked, the rest copied) to break.
-fs::path CopyMission(const std::string& name) {
-  const fs::path dir = FreshDir(name) / "mission";
-  fs::create_directories(dir / "images");
-  fs::copy(TinySurvey() / "calib", dir / "calib", fs::copy_options::recursive);
-  fs::copy(TinySurvey() / "nav", dir / "nav", fs::copy_options::recursive);
-  fs::copy(TinySurvey() / "mission.yaml", dir / "mission.yaml");
-  for (const auto& e : fs::directory_iterator(TinySurvey() / "images")) {
-    if (e.path().extension() == ".png") {
-      fs::create_symlink(e.path(), dir / "images" / e.path().filename());
-    } else {
-      fs::copy(e.path(), dir / "images" / e.path().filename());
-    }
-  }
-  return dir;
-}
-
-std::vector<std::string> Lines(const fs::path& p) {
-  std::ifstream in(p);
-  std::vector<std::string> lines;
-  for (std::string l; std::getline(in, l);) lines.push_back(l);
-  return lines;
-}
-
-void WriteLines(const fs::path& p, const std::vector<std::string>& lines) {
-  std::ofstream out(p);
-  for (const auto& l : lines) out << l << '\n';
-}
+fs::path CopyMission(const std::string& name) { return testing::CopyTinyMission(name); }
+using testing::ReadLines;
+using testing::WriteLines;
+std::vector<std::string> Lines(const fs::path& p) { return ReadLines(p); }
 
 // The line with comma-separated field `index` replaced by `value`.
 std::string SetField(const std::string& line, size_t index, const std::string& value) {

@@ -60,4 +60,32 @@ void ExpectErrorAt(const std::function<void()>& f, const std::string& where, con
 
 std::string At(const fs::path& file, long line) { return file.string() + ":" + std::to_string(line) + ":"; }
 
+fs::path CopyTinyMission(const std::string& name) {
+  const fs::path dir = FreshDir(name) / "mission";
+  fs::create_directories(dir / "images");
+  fs::copy(TinySurvey() / "calib", dir / "calib", fs::copy_options::recursive);
+  fs::copy(TinySurvey() / "nav", dir / "nav", fs::copy_options::recursive);
+  fs::copy(TinySurvey() / "mission.yaml", dir / "mission.yaml");
+  for (const auto& e : fs::directory_iterator(TinySurvey() / "images")) {
+    if (e.path().extension() == ".png") {
+      fs::create_symlink(e.path(), dir / "images" / e.path().filename());
+    } else {
+      fs::copy(e.path(), dir / "images" / e.path().filename());
+    }
+  }
+  return dir;
+}
+
+std::vector<std::string> ReadLines(const fs::path& path) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  return lines;
+}
+
+void WriteLines(const fs::path& path, const std::vector<std::string>& lines) {
+  std::ofstream out(path);
+  for (const auto& l : lines) out << l << '\n';
+}
+
 }  // namespace seamap::testing

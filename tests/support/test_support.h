@@ -3,6 +3,7 @@
 
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "seamap/core/fs.h"
 
@@ -21,6 +22,13 @@ fs::path FreshDir(const std::string& name);
 int RunCommand(const std::string& command, std::string* output = nullptr);
 // The tiny simulated survey shared by stage tests (made by the ctest fixture).
 fs::path TinySurvey();
+
+// A private copy of the tiny mission in FreshDir(name)/mission to break: the
+// images linked, everything else copied.
+fs::path CopyTinyMission(const std::string& name);
+// The lines of a text file (without terminators); writes lines back with '\n'.
+std::vector<std::string> ReadLines(const fs::path& path);
+void WriteLines(const fs::path& path, const std::vector<std::string>& lines);
 
 // Writes `text` to dir/name and returns the path.
 fs::path WriteText(const fs::path& dir, const std::string& name, const std::string& text);

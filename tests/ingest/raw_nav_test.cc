@@ -1,0 +1,238 @@
+// `seamap ingest` from the tiny survey's raw sensor logs (PD0 DVL, NMEA
+// attitude, depth CSV, USBL CSV): accuracy against ground truth, agreement
+// with the vehicle's own dead reckoning, and every bad-input path.
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "seamap/core/error.h"
+#include "seamap/formats/fixes.h"
+#include "seamap/formats/pose_priors.h"
+#include "seamap/formats/trajectory.h"
+#include "seamap/ingest/ingest.h"
+#include "seamap/nav/pd0.h"
+#include "support/test_support.h"
+
+namespace seamap {
+namespace {
+
+using testing::CopyTinyMission;
+using testing::FreshDir;
+using testing::ReadLines;
+using testing::TinySurvey;
+using testing::WriteLines;
+
+IngestSummary Ingest(const fs::path& mission, const fs::path& out, bool use_fixes = true,
+                     const std::string& navigation = "auto") {
+  IngestOptions o;
+  o.mission = mission.string();
+  o.use_fixes = use_fixes;
+  o.navigation = navigation;
+  o.check_images = false;
+  return RunIngest(o, Workspace(out));
+}
+
+nlohmann::json Diagnostics(const fs::path& out) {
+  return nlohmann::json::parse(ReadTextFile(Workspace(out).Ingest().NavDiagnostics()));
+}
+
+nlohmann::json SensorReport(const nlohmann::json& diagnostics, const std::string& type) {
+  for (const auto& s : diagnostics["sensors"]) {
+    if (s["type"] == type) return s;
+  }
+  ADD_FAILURE() << "no " << type << " sensor in the diagnostics";
+  return {};
+}
+
+int64_t CountEnsembles(const fs::path& pd0) {
+  Pd0Reader reader(pd0);
+  Pd0Ensemble e;
+  int64_t n = 0;
+  while (reader.Next(&e)) ++n;
+  return n;
+}
+
+TEST(RawNav, TinySurveyFromRawLogsIsAccurateAndHonest) {
+  const fs::path out = FreshDir("RawNav.Tiny") / "out";
+  Ingest(TinySurvey(), out);
+  const Workspace ws(out);
+  const nlohmann::json d = Diagnostics(out);
+  EXPECT_EQ(d["navigation"], "sensors");
+  const int64_t ensembles = CountEnsembles(TinySurvey() / "nav" / "raw" / "dvl.pd0");
+  for (const char* type : {"dvl", "attitude", "depth"}) {
+    const nlohmann::json s = SensorReport(d, type);
+    EXPECT_EQ(s["records"], ensembles) << type;
+    EXPECT_EQ(s["used"], ensembles) << type;
+    EXPECT_EQ(s["bad"], 0) << type;
+    EXPECT_EQ(s["gaps"], 0) << type;
+  }
+  // The solution at the sensor rate.
+  const auto nav = ReadPosePriors(ws.Ingest().Navigation().string());
+  EXPECT_EQ(static_cast<int64_t>(nav.size()), ensembles);
+  const auto priors = ReadPosePriors(ws.Ingest().PosePriors().string());
+  const auto truth = ReadTrajectoryCsv((TinySurvey() / "gt" / "trajectory.csv").string());
+  ASSERT_EQ(priors.size(), truth.size());
+  int within = 0;
+  for (size_t i = 0; i < priors.size(); ++i) {
+    EXPECT_NEAR(priors[i].position_ned_m.z(), truth[i].position_ned_m.z(), 0.06);
+    EXPECT_NEAR(priors[i].rpy_rad.x(), truth[i].rpy_rad.x(), 0.006);
+    EXPECT_NEAR(priors[i].rpy_rad.y(), truth[i].rpy_rad.y(), 0.006);
+    const Eigen::Vector2d e = (priors[i].position_ned_m - truth[i].position_ned_m).head<2>();
+    const Eigen::Matrix2d c = priors[i].covariance.topLeftCorner<2, 2>();
+    within += e.dot(c.inverse() * e) < 9.21;  // chi-square 2 dof, 0.99
+    // The heading is corrected by the estimated compass error; its sigma covers it.
+    const double dh = std::remainder(priors[i].rpy_rad.z() - truth[i].rpy_rad.z(), 2 * M_PI);
+    EXPECT_LT(std::abs(dh), 3 * std::sqrt(priors[i].covariance(5, 5)) + 0.005) << i;
+  }
+  EXPECT_GE(within, static_cast<int>(0.95 * priors.size()));
+}
+
+// A tiny survey (no images) whose USBL sends many outliers: each one is
+// rejected and no good fix is.
+TEST(RawNav, InjectedUsblOutliersAreRejected) {
+  const fs::path dir = FreshDir("RawNav.Outliers");
+  std::string log;
+  ASSERT_EQ(testing::RunCommand(testing::SeamapBinary() + " -q simulate --preset tiny --seed 3 --no-images "
+                                "--usbl-period-s 3 --usbl-outlier-rate 0.3 --out " + (dir / "m").string(), &log), 0)
+      << log;
+  Ingest(dir / "m", dir / "out");
+  const auto outliers =
+      YAML::LoadFile((dir / "m" / "gt" / "simulation.yaml").string())["usbl_outlier_times_s"].as<std::vector<double>>();
+  ASSERT_GE(outliers.size(), 3u);
+  const auto fixes = ReadFixes(Workspace(dir / "out").Ingest().Fixes().string());
+  int rejected = 0;
+  for (const PositionFix& f : fixes) {
+    const bool outlier = std::any_of(outliers.begin(), outliers.end(), [&](double t) { return std::abs(t - f.time_s) < 1e-3; });
+    EXPECT_EQ(f.accepted, !outlier) << f.time_s;
+    EXPECT_TRUE(std::isfinite(f.mahalanobis2));
+    rejected += !f.accepted;
+  }
+  EXPECT_EQ(rejected, static_cast<int>(outliers.size()));
+  EXPECT_EQ(Diagnostics(dir / "out")["fixes"]["rejected"], rejected);
+}
+
+// The raw logs integrate to the vehicle's own DR (nav.csv) when the DVL's
+// lever arm is removed; without that correction they drift apart in turns.
+TEST(RawNav, RawDeadReckoningMatchesTheVehiclesOwnWithTheLeverArm) {
+  const fs::path dir = FreshDir("RawNav.Lever");
+  Ingest(TinySurvey(), dir / "raw", false);
+  Ingest(TinySurvey(), dir / "solution", false, "solution");
+  auto max_difference = [&](const fs::path& a) {
+    const auto pa = ReadPosePriors(Workspace(a).Ingest().PosePriors().string());
+    const auto pb = ReadPosePriors(Workspace(dir / "solution").Ingest().PosePriors().string());
+    double worst = 0;
+    for (size_t i = 0; i < pa.size(); ++i) {
+      worst = std::max(worst, (pa[i].position_ned_m - pb[i].position_ned_m).head<2>().norm());
+    }
+    return worst;
+  };
+  EXPECT_LT(max_difference(dir / "raw"), 0.03);
+  const fs::path m = CopyTinyMission("RawNav.NoLever");
+  std::vector<std::string> lines = ReadLines(m / "mission.yaml");
+  for (std::string& l : lines) {
+    const size_t at = l.find("xyz_m: [0.3, 0, 0.4]");
+    if (at != std::string::npos) l.replace(at, 20, "xyz_m: [0, 0, 0]");
+  }
+  WriteLines(m / "mission.yaml", lines);
+  Ingest(m, dir / "no_lever", false);
+  EXPECT_GT(max_difference(dir / "no_lever"), 0.05);
+}
+
+std::vector<char> ReadBytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+void WriteBytes(const fs::path& p, const std::vector<char>& b) {
+  std::ofstream out(p, std::ios::binary);
+  out.write(b.data(), static_cast<std::streamsize>(b.size()));
+}
+
+TEST(RawNav, DamagedLogsAreCountedNotFatal) {
+  const fs::path m = CopyTinyMission("RawNav.Damaged");
+  const fs::path pd0 = m / "nav" / "raw" / "dvl.pd0";
+  std::vector<char> bytes = ReadBytes(pd0);
+  bytes[bytes.size() / 2] ^= 0x5A;                 // one corrupted ensemble
+  bytes.resize(bytes.size() - 40);                 // a truncated last ensemble
+  WriteBytes(pd0, bytes);
+  std::vector<std::string> att = ReadLines(m / "nav" / "raw" / "attitude.nmea");
+  att[10][12] = att[10][12] == '1' ? '2' : '1';    // bad checksum
+  WriteLines(m / "nav" / "raw" / "attitude.nmea", att);
+  std::vector<std::string> depth = ReadLines(m / "nav" / "raw" / "depth.csv");
+  std::swap(depth[20], depth[21]);                 // time going backwards
+  WriteLines(m / "nav" / "raw" / "depth.csv", depth);
+  const fs::path out = m.parent_path() / "out";
+  Ingest(m, out);
+  const nlohmann::json d = Diagnostics(out);
+  EXPECT_EQ(SensorReport(d, "dvl")["bad"], 2);
+  EXPECT_EQ(SensorReport(d, "attitude")["bad"], 1);
+  EXPECT_EQ(SensorReport(d, "depth")["backwards"], 1);
+  EXPECT_EQ(ReadPosePriors(Workspace(out).Ingest().PosePriors().string()).size(),
+            ReadTrajectoryCsv((TinySurvey() / "gt" / "trajectory.csv").string()).size());
+}
+
+TEST(RawNav, AGapIsReportedAndWidensTheCovariance) {
+  const fs::path m = CopyTinyMission("RawNav.Gap");
+  const fs::path pd0 = m / "nav" / "raw" / "dvl.pd0";
+  std::vector<char> bytes = ReadBytes(pd0);
+  // Drop 80 ensembles (8 s) from the middle: every ensemble here has the same size.
+  const size_t size = static_cast<unsigned char>(bytes[2]) | (static_cast<unsigned char>(bytes[3]) << 8);
+  const size_t each = size + 2, n = bytes.size() / each;
+  bytes.erase(bytes.begin() + (n / 2) * each, bytes.begin() + (n / 2 + 80) * each);
+  WriteBytes(pd0, bytes);
+  const fs::path dir = m.parent_path();
+  Ingest(m, dir / "gap", false);
+  Ingest(TinySurvey(), dir / "full", false);
+  const nlohmann::json s = SensorReport(Diagnostics(dir / "gap"), "dvl");
+  EXPECT_EQ(s["gaps"], 1);
+  EXPECT_NEAR(s["max_gap_s"].get<double>(), 8.1, 0.01);
+  const auto gap = ReadPosePriors(Workspace(dir / "gap").Ingest().PosePriors().string());
+  const auto full = ReadPosePriors(Workspace(dir / "full").Ingest().PosePriors().string());
+  EXPECT_GT(gap.back().covariance(0, 0), full.back().covariance(0, 0) + 1.0);
+}
+
+TEST(RawNav, FatalInputIsNamedAndLeavesNothing) {
+  {
+    const fs::path m = CopyTinyMission("RawNav.ShortAttitude");
+    std::vector<std::string> att = ReadLines(m / "nav" / "raw" / "attitude.nmea");
+    att.resize(att.size() / 2);
+    WriteLines(m / "nav" / "raw" / "attitude.nmea", att);
+    testing::ExpectErrorAt([&] { Ingest(m, m.parent_path() / "out"); }, (m / "nav" / "raw" / "attitude.nmea").string(),
+                           "but the images need");
+    EXPECT_FALSE(fs::exists(m.parent_path() / "out"));
+  }
+  {
+    const fs::path m = CopyTinyMission("RawNav.BadSensor");
+    std::vector<std::string> lines = ReadLines(m / "mission.yaml");
+    long line = 0;
+    for (size_t i = 0; i < lines.size(); ++i) {
+      const size_t at = lines[i].find("type: depth");
+      if (at != std::string::npos) {
+        lines[i].replace(at, 11, "type: sonar");
+        line = static_cast<long>(i) + 1;
+      }
+    }
+    WriteLines(m / "mission.yaml", lines);
+    testing::ExpectErrorAt([&] { Ingest(m, m.parent_path() / "out"); }, testing::At(m / "mission.yaml", line),
+                           "navigation.sensors[2].type 'sonar': expected dvl, attitude, depth or fix");
+  }
+  {
+    const fs::path m = CopyTinyMission("RawNav.NmeaFixWithoutSigma");
+    std::vector<std::string> lines = ReadLines(m / "mission.yaml");
+    for (size_t i = 0; i < lines.size(); ++i) {
+      if (lines[i].find("type: depth") != std::string::npos) {
+        lines.insert(lines.begin() + static_cast<long>(i) + 1, "    - {type: fix, format: nmea, path: nav/gps.nmea}");
+        break;
+      }
+    }
+    WriteLines(m / "mission.yaml", lines);
+    testing::ExpectErrorAt([&] { Ingest(m, m.parent_path() / "out"); }, (m / "mission.yaml").string(),
+                           "an NMEA fix sensor needs sigma_h_m");
+  }
+}
+
+}  // namespace
+}  // namespace seamap
