@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <set>
 
+#include <Eigen/Geometry>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <yaml-cpp/yaml.h>
@@ -135,6 +136,12 @@ const char* NavSensorTypeName(NavSensorType type) {
   return "?";
 }
 
+Rigid3 PanTiltMount::VehicleFromCamera(double pan_rad, double tilt_rad) const {
+  const Rigid3 pan(Eigen::Matrix3d(Eigen::AngleAxisd(pan_rad, Eigen::Vector3d::UnitZ())), Eigen::Vector3d::Zero());
+  const Rigid3 tilt(Eigen::Matrix3d(Eigen::AngleAxisd(tilt_rad, Eigen::Vector3d::UnitY())), Eigen::Vector3d::Zero());
+  return vehicle_T_pan * pan * pan_T_tilt * tilt * tilt_T_camera;
+}
+
 Rigid3 MissionDescription::VehicleFromCamera() const {
   return Rigid3(RotationFromRollPitchHeading(camera_rpy_rad), camera_xyz_m);
 }
@@ -161,12 +168,31 @@ MissionDescription ReadMissionYaml(const fs::path& path) {
   const YAML::Node camera = doc.Require(root, "camera", "camera");
   m.calibration = base / doc.String(doc.Require(camera, "calibration", "camera.calibration"), "camera.calibration");
   m.index = base / doc.String(doc.Require(camera, "index", "camera.index"), "camera.index");
-  if (const YAML::Node mount = camera["vehicle_T_camera"]) {
+  auto pose = [&](const YAML::Node& parent, const std::string& key, const std::string& path) {
+    const YAML::Node n = doc.Require(parent, key, path);
+    const Eigen::Vector3d xyz = doc.Vector3(doc.Require(n, "xyz_m", path + ".xyz_m"), path + ".xyz_m");
+    const Eigen::Vector3d rpy = doc.Vector3(doc.Require(n, "rpy_rad", path + ".rpy_rad"), path + ".rpy_rad");
+    return Rigid3(RotationFromRollPitchHeading(rpy), xyz);
+  };
+  if (const YAML::Node pt = camera["pan_tilt"]) {
+    PanTiltMount p;
+    p.log = base / doc.String(doc.Require(pt, "log", "camera.pan_tilt.log"), "camera.pan_tilt.log");
+    p.vehicle_T_pan = pose(pt, "vehicle_T_pan", "camera.pan_tilt.vehicle_T_pan");
+    p.pan_T_tilt = pose(pt, "pan_T_tilt", "camera.pan_tilt.pan_T_tilt");
+    p.tilt_T_camera = pose(pt, "tilt_T_camera", "camera.pan_tilt.tilt_T_camera");
+    if (pt["time_offset_s"]) p.time_offset_s = doc.Number(pt["time_offset_s"], "camera.pan_tilt.time_offset_s");
+    m.pan_tilt = p;
+    const Rigid3 zero = p.VehicleFromCamera(0.0, 0.0);
+    m.camera_xyz_m = zero.translation;
+    m.camera_rpy_rad = RollPitchHeadingFromRotation(zero.RotationMatrix());
+    if (camera["vehicle_T_camera"]) doc.Fail(camera["vehicle_T_camera"], "camera: give vehicle_T_camera or pan_tilt, not both");
+  } else if (const YAML::Node mount = camera["vehicle_T_camera"]) {
     m.camera_xyz_m = doc.Vector3(doc.Require(mount, "xyz_m", "camera.vehicle_T_camera.xyz_m"), "camera.vehicle_T_camera.xyz_m");
     m.camera_rpy_rad =
         doc.Vector3(doc.Require(mount, "rpy_rad", "camera.vehicle_T_camera.rpy_rad"), "camera.vehicle_T_camera.rpy_rad");
   } else {
-    doc.Fail(camera, "missing required key 'camera.vehicle_T_camera' (pose of the left camera in the vehicle frame)");
+    doc.Fail(camera, "missing required key 'camera.vehicle_T_camera' (pose of the left camera in the vehicle frame) "
+                     "or 'camera.pan_tilt'");
   }
   const YAML::Node nav = doc.Require(root, "navigation", "navigation");
   if (const YAML::Node sensors = nav["sensors"]) {
@@ -226,12 +252,26 @@ void WriteMissionYaml(const MissionDescription& m, const fs::path& path) {
   out << YAML::Key << "camera" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "calibration" << YAML::Value << rel(m.calibration);
   out << YAML::Key << "index" << YAML::Value << rel(m.index);
-  out << YAML::Key << "vehicle_T_camera" << YAML::Value << YAML::Flow << YAML::BeginMap;
-  out << YAML::Key << "xyz_m" << YAML::Value << YAML::Flow
-      << std::vector<double>{m.camera_xyz_m.x(), m.camera_xyz_m.y(), m.camera_xyz_m.z()};
-  out << YAML::Key << "rpy_rad" << YAML::Value << YAML::Flow
-      << std::vector<double>{m.camera_rpy_rad.x(), m.camera_rpy_rad.y(), m.camera_rpy_rad.z()};
-  out << YAML::EndMap << YAML::EndMap;
+  auto emit_pose = [&](const char* key, const Eigen::Vector3d& xyz, const Eigen::Vector3d& rpy) {
+    out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginMap;
+    out << YAML::Key << "xyz_m" << YAML::Value << YAML::Flow << std::vector<double>{xyz.x(), xyz.y(), xyz.z()};
+    out << YAML::Key << "rpy_rad" << YAML::Value << YAML::Flow << std::vector<double>{rpy.x(), rpy.y(), rpy.z()};
+    out << YAML::EndMap;
+  };
+  if (m.pan_tilt) {
+    out << YAML::Key << "pan_tilt" << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "log" << YAML::Value << rel(m.pan_tilt->log);
+    for (const auto& [key, t] : {std::pair<const char*, Rigid3>{"vehicle_T_pan", m.pan_tilt->vehicle_T_pan},
+                                 {"pan_T_tilt", m.pan_tilt->pan_T_tilt},
+                                 {"tilt_T_camera", m.pan_tilt->tilt_T_camera}}) {
+      emit_pose(key, t.translation, RollPitchHeadingFromRotation(t.RotationMatrix()));
+    }
+    if (m.pan_tilt->time_offset_s != 0) out << YAML::Key << "time_offset_s" << YAML::Value << m.pan_tilt->time_offset_s;
+    out << YAML::EndMap;
+  } else {
+    emit_pose("vehicle_T_camera", m.camera_xyz_m, m.camera_rpy_rad);
+  }
+  out << YAML::EndMap;
   out << YAML::Key << "navigation" << YAML::Value << YAML::BeginMap;
   if (!m.nav_solution.empty()) out << YAML::Key << "solution" << YAML::Value << rel(m.nav_solution);
   if (m.fixes) out << YAML::Key << "fixes" << YAML::Value << rel(*m.fixes);

@@ -57,7 +57,7 @@ std::vector<TrajectoryRow> TrajectoryFromPriors(const ingest::Survey& survey) {
       row.position_ned_m = p.position_ned_m;
       row.rpy_rad = p.rpy_rad;
       row.has_camera = true;
-      row.world_from_camera = p.WorldFromVehicle() * survey.rig.vehicle_from_camera;
+      row.world_from_camera = p.WorldFromVehicle() * survey.pairs[i].VehicleFromCamera(survey.rig.vehicle_from_camera);
       row.sigma = p.covariance.diagonal().cwiseSqrt();
       if (frame) {
         const GeodeticPoint g = frame->ToGeodetic({p.position_ned_m.x(), p.position_ned_m.y(), 0.0});

@@ -7,6 +7,7 @@
 
 #include "nav_fusion.h"
 #include "nav_sensors.h"
+#include "seamap/core/csv.h"
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
 #include "seamap/formats/mission.h"
@@ -76,6 +77,36 @@ nlohmann::json Diagnostics(const FusionResult& nav, const std::vector<SensorRepo
                       {"deviation_sin_rad", e[2]}, {"deviation_sin_sigma_rad", s[2]},
                       {"dvl_scale", e[3]},         {"dvl_scale_sigma", s[3]}};
   return j;
+}
+
+// Joint angles of the pan/tilt log at each image time.
+std::vector<Rigid3> PanTiltMounts(const PanTiltMount& unit, const std::vector<IndexRecord>& index,
+                                  const fs::path& index_file) {
+  CsvReader csv(unit.log.string());
+  const int ct = csv.RequireColumn("time_s"), cp = csv.RequireColumn("pan_rad"), ctl = csv.RequireColumn("tilt_rad");
+  std::vector<double> t;
+  std::vector<Eigen::Vector2d> angle;
+  while (csv.Next()) {
+    const double time = csv.Double(ct) + unit.time_offset_s;
+    if (!t.empty() && time <= t.back()) csv.Fail(fmt::format("time_s {:.6f} is not after the previous record's", time));
+    t.push_back(time);
+    angle.emplace_back(csv.Double(cp), csv.Double(ctl));
+  }
+  if (t.size() < 2) throw InputError(unit.log.string(), csv.line(), "expected at least 2 pan/tilt records");
+  std::vector<Rigid3> mounts;
+  for (const IndexRecord& r : index) {
+    if (r.time_s < t.front() || r.time_s > t.back()) {
+      throw InputError(index_file.string(), r.line,
+                       fmt::format("image time {:.6f} is outside the pan/tilt log's span [{:.6f}, {:.6f}] of {}",
+                                   r.time_s, t.front(), t.back(), unit.log.string()));
+    }
+    const size_t k = std::clamp<size_t>(std::upper_bound(t.begin(), t.end(), r.time_s) - t.begin(), 1, t.size() - 1);
+    const double u = (r.time_s - t[k - 1]) / (t[k] - t[k - 1]);
+    Eigen::Vector2d a;
+    for (int j = 0; j < 2; ++j) a[j] = angle[k - 1][j] + u * std::remainder(angle[k][j] - angle[k - 1][j], 2 * M_PI);
+    mounts.push_back(unit.VehicleFromCamera(a.x(), a.y()));
+  }
+  return mounts;
 }
 
 }  // namespace
@@ -194,6 +225,11 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
     survey.pairs.push_back({static_cast<int>(i), index[i].time_s, (image_dir / index[i].left).string(),
                             (image_dir / index[i].right).string()});
     survey.pair_lines.push_back(index[i].line);
+  }
+  if (m.pan_tilt) {
+    survey.inputs.push_back(m.pan_tilt->log);
+    const std::vector<Rigid3> mounts = PanTiltMounts(*m.pan_tilt, index, m.index);
+    for (size_t i = 0; i < mounts.size(); ++i) survey.pairs[i].vehicle_from_camera = mounts[i];
   }
   survey.pair_source = m.index.string();
   for (size_t i = 1; i < survey.priors.size(); ++i) {

@@ -4,13 +4,17 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "seamap/core/csv.h"
 #include "seamap/core/error.h"
 #include "seamap/formats/fixes.h"
+#include "seamap/formats/image_list.h"
+#include "seamap/formats/mission.h"
 #include "seamap/formats/pose_priors.h"
 #include "seamap/formats/trajectory.h"
 #include "seamap/ingest/ingest.h"
@@ -232,6 +236,79 @@ TEST(RawNav, FatalInputIsNamedAndLeavesNothing) {
     testing::ExpectErrorAt([&] { Ingest(m, m.parent_path() / "out"); }, (m / "mission.yaml").string(),
                            "an NMEA fix sensor needs sigma_h_m");
   }
+}
+
+}  // namespace
+}  // namespace seamap
+
+namespace seamap {
+namespace {
+
+// The tiny mission with its camera on a pan/tilt unit whose zero pose is the
+// fixed mount, and a joint log `pan(t), tilt(t)` over the navigation span.
+fs::path PanTiltMission(const std::string& name, const std::function<Eigen::Vector2d(double)>& angles,
+                        double log_t0, double log_t1) {
+  const fs::path m = CopyTinyMission(name);
+  std::vector<std::string> lines = ReadLines(m / "mission.yaml");
+  for (std::string& l : lines) {
+    if (l.find("vehicle_T_camera") == std::string::npos) continue;
+    l = "  pan_tilt:\n"
+        "    log: nav/pan_tilt.csv\n"
+        "    vehicle_T_pan: {xyz_m: [0.5, 0, 0.1], rpy_rad: [0, 0, 0]}\n"
+        "    pan_T_tilt: {xyz_m: [0, 0, 0.1], rpy_rad: [0, 0, 0]}\n"
+        "    tilt_T_camera: {xyz_m: [0, 0, 0], rpy_rad: [0, 0, -1.5707963267948966]}";
+  }
+  WriteLines(m / "mission.yaml", lines);
+  std::ofstream log(m / "nav" / "pan_tilt.csv");
+  log << "time_s,pan_rad,tilt_rad\n";
+  for (double t = log_t0; t <= log_t1 + 1e-9; t += 0.5) {
+    const Eigen::Vector2d a = angles(t);
+    log << FormatFixed(t, 6) << ',' << FormatNumber(a.x()) << ',' << FormatNumber(a.y()) << '\n';
+  }
+  return m;
+}
+
+TEST(PanTilt, TheMountChainMovesTheCameraWithTheJoints) {
+  const auto index = ReadLines(TinySurvey() / "images" / "index.csv");
+  const double t0 = std::stod(index[1]) - 2, t1 = std::stod(index.back()) + 2;
+  const fs::path dir = FreshDir("PanTilt.Chain");
+  Ingest(TinySurvey(), dir / "fixed", false);
+  const auto fixed = ReadTrajectoryCsv(Workspace(dir / "fixed").Products().TrajectoryCsv().string());
+  // Zero joint angles: the chain is the fixed mount.
+  const fs::path zero = PanTiltMission("PanTilt.Zero", [](double) { return Eigen::Vector2d::Zero(); }, t0, t1);
+  Ingest(zero, dir / "zero", false);
+  const auto a = ReadTrajectoryCsv(Workspace(dir / "zero").Products().TrajectoryCsv().string());
+  ASSERT_EQ(a.size(), fixed.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_LT((a[i].world_from_camera.translation - fixed[i].world_from_camera.translation).norm(), 1e-6);
+    EXPECT_LT(RotationAngleBetween(a[i].world_from_camera.rotation, fixed[i].world_from_camera.rotation), 1e-6);
+  }
+  // Tilt sweeping linearly: each pair's mount is the chain at the interpolated angle.
+  auto sweep = [&](double t) { return Eigen::Vector2d(0.3, -0.2 + 0.4 * (t - t0) / (t1 - t0)); };
+  const fs::path moving = PanTiltMission("PanTilt.Sweep", sweep, t0, t1);
+  Ingest(moving, dir / "sweep", false);
+  const auto pairs = ReadImageList(Workspace(dir / "sweep").Ingest().Images().string());
+  const auto b = ReadTrajectoryCsv(Workspace(dir / "sweep").Products().TrajectoryCsv().string());
+  const auto priors = ReadPosePriors(Workspace(dir / "sweep").Ingest().PosePriors().string());
+  const MissionDescription m = ReadMissionYaml(moving / "mission.yaml");
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    ASSERT_TRUE(pairs[i].vehicle_from_camera.has_value());
+    const Eigen::Vector2d angle = sweep(pairs[i].time_s);
+    const Rigid3 expected = m.pan_tilt->VehicleFromCamera(angle.x(), angle.y());
+    EXPECT_LT(RotationAngleBetween(pairs[i].vehicle_from_camera->rotation, expected.rotation), 1e-6) << i;
+    // The tilt axis sits 0.1 m above the pan axis: the camera centre swings with the tilt.
+    EXPECT_LT((pairs[i].vehicle_from_camera->translation - expected.translation).norm(), 1e-9) << i;
+    const Rigid3 world = priors[i].WorldFromVehicle() * expected;
+    EXPECT_LT((b[i].world_from_camera.translation - world.translation).norm(), 1e-5) << i;
+    // Against the fixed mount the optical axis turned by the pan and the tilt.
+    EXPECT_GT(RotationAngleBetween(b[i].world_from_camera.rotation, fixed[i].world_from_camera.rotation), 0.29) << i;
+  }
+  // A log that ends before the last image is an error naming the image.
+  const fs::path short_log =
+      PanTiltMission("PanTilt.Short", [](double) { return Eigen::Vector2d::Zero(); }, t0, t1 - 2.5);
+  testing::ExpectErrorAt([&] { Ingest(short_log, short_log.parent_path() / "out", false); },
+                         testing::At(short_log / "images" / "index.csv", static_cast<long>(index.size())),
+                         "outside the pan/tilt log's span");
 }
 
 }  // namespace

@@ -1,9 +1,15 @@
 // work/ingest/images.csv: the stereo pairs of the survey, in time order.
-// Preamble "# seamap images v1"; columns index,time_s,left,right (absolute paths).
+// Preamble "# seamap images v2"; columns index,time_s,left,right (absolute
+// paths), then the pair's own camera mount when the camera moves on the
+// vehicle (pan/tilt unit): mount_x_m,mount_y_m,mount_z_m,mount_qw,mount_qx,
+// mount_qy,mount_qz (vehicle_from_camera; empty = the rig's fixed mount).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "seamap/geometry/rigid3.h"
 
 namespace seamap {
 
@@ -12,9 +18,15 @@ struct ImagePair {
   double time_s = 0.0;
   std::string left;   // absolute path
   std::string right;  // absolute path
+  std::optional<Rigid3> vehicle_from_camera;  // per-pair mount (pan/tilt); nullopt = the rig's
+
+  // This pair's left camera in the vehicle frame.
+  const Rigid3& VehicleFromCamera(const Rigid3& rig_vehicle_from_camera) const {
+    return vehicle_from_camera ? *vehicle_from_camera : rig_vehicle_from_camera;
+  }
 };
 
-constexpr int kImageListFormatVersion = 1;
+constexpr int kImageListFormatVersion = 2;
 void WriteImageList(const std::vector<ImagePair>& pairs, const std::string& path);
 std::vector<ImagePair> ReadImageList(const std::string& path);
 

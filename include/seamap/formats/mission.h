@@ -48,6 +48,17 @@ struct NavSensor {
   long line = 0;               // of the entry in mission.yaml (for messages)
 };
 
+// A camera on a pan/tilt unit: vehicle_from_camera(t) = vehicle_T_pan *
+// Rz(pan(t)) * pan_T_tilt * Ry(tilt(t)) * tilt_T_camera, the joint angles read
+// from a CSV log (time_s, pan_rad, tilt_rad) and interpolated at image times.
+struct PanTiltMount {
+  fs::path log;  // absolute
+  Rigid3 vehicle_T_pan, pan_T_tilt, tilt_T_camera;
+  double time_offset_s = 0.0;  // added to the log's times
+
+  Rigid3 VehicleFromCamera(double pan_rad, double tilt_rad) const;
+};
+
 struct MissionDescription {
   static constexpr int kFormatVersion = 1;
   std::string name;
@@ -56,6 +67,7 @@ struct MissionDescription {
   fs::path index;        // absolute
   Eigen::Vector3d camera_xyz_m = Eigen::Vector3d::Zero();   // left camera in the vehicle frame
   Eigen::Vector3d camera_rpy_rad = Eigen::Vector3d::Zero();
+  std::optional<PanTiltMount> pan_tilt;  // replaces vehicle_T_camera when the camera moves
   fs::path nav_solution;           // absolute; empty when the mission gives raw sensors only
   std::optional<fs::path> fixes;   // absolute
   std::vector<NavSensor> sensors;  // raw logs; when present they are fused instead of nav_solution
