@@ -3,6 +3,7 @@
 // with the vehicle's own dead reckoning, and every bad-input path.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <functional>
 
@@ -18,6 +19,7 @@
 #include "seamap/formats/pose_priors.h"
 #include "seamap/formats/trajectory.h"
 #include "seamap/ingest/ingest.h"
+#include "seamap/nav/nmea.h"
 #include "seamap/nav/pd0.h"
 #include "support/test_support.h"
 
@@ -309,6 +311,100 @@ TEST(PanTilt, TheMountChainMovesTheCameraWithTheJoints) {
   testing::ExpectErrorAt([&] { Ingest(short_log, short_log.parent_path() / "out", false); },
                          testing::At(short_log / "images" / "index.csv", static_cast<long>(index.size())),
                          "outside the pan/tilt log's span");
+}
+
+}  // namespace
+}  // namespace seamap
+
+namespace seamap {
+namespace {
+
+// The same logs in the other formats a mission may name (DVL and attitude as
+// CSV, USBL as NMEA GGA), with a per-sensor time offset: the same solution.
+TEST(RawNav, CsvAndNmeaFormsAndTimeOffsetsGiveTheSameSolution) {
+  const fs::path m = CopyTinyMission("RawNav.Formats");
+  const fs::path raw = m / "nav" / "raw";
+  {  // DVL: ship-frame bottom track -> vehicle-axes velocity over ground; times written 2 s late.
+    Pd0Reader reader(raw / "dvl.pd0");
+    Pd0Ensemble e;
+    std::ofstream out(raw / "dvl.csv");
+    out << "time_s,vx_mps,vy_mps,vz_mps,altitude_m\n";
+    while (reader.Next(&e)) {
+      const auto& v = e.bottom_track.velocity_mmps;
+      const double range = e.bottom_track.range_cm[0] / 100.0 * std::cos(M_PI / 6);
+      out << FormatFixed(e.TimeS() + 2.0, 6) << ',' << -v[1] / 1000.0 << ',' << -v[0] / 1000.0 << ',' << v[2] / 1000.0
+          << ',' << range << '\n';
+    }
+  }
+  {  // Attitude: PASHR degrees -> CSV radians.
+    NmeaReader reader(raw / "attitude.nmea");
+    NmeaRecord r;
+    std::ofstream out(raw / "attitude.csv");
+    out << "time_s,roll_rad,pitch_rad,heading_rad\n";
+    const double deg = M_PI / 180;
+    while (reader.Next(&r)) {
+      if (r.sentence != NmeaSentence::kPashr) continue;
+      out << FormatFixed(r.time_s, 6) << ',' << FormatNumber(r.roll_deg * deg) << ',' << FormatNumber(r.pitch_deg * deg)
+          << ',' << FormatNumber(r.heading_deg * deg) << '\n';
+    }
+  }
+  {  // USBL: CSV -> NMEA GGA sentences (with a ZDA for the date).
+    const auto fixes = ReadFixesCsv(m / "nav" / "usbl.csv");
+    std::ofstream out(m / "nav" / "usbl.nmea");
+    auto line = [&](const std::string& body) {
+      unsigned x = 0;
+      for (size_t i = 1; i < body.size(); ++i) x ^= static_cast<unsigned char>(body[i]);
+      char hex[3];
+      std::snprintf(hex, sizeof hex, "%02X", x);
+      out << body << '*' << hex << "\r\n";
+    };
+    auto hms = [](double t) {
+      const double tod = std::fmod(t, 86400.0);
+      char buf[16];
+      std::snprintf(buf, sizeof buf, "%02d%02d%06.3f", static_cast<int>(tod / 3600), static_cast<int>(std::fmod(tod, 3600) / 60),
+                    std::fmod(tod, 60.0));
+      return std::string(buf);
+    };
+    line("$GPZDA," + hms(fixes.front().time_s - 1) + ",01,05,2024,00,00");
+    for (const FixRecord& f : fixes) {
+      auto angle = [](double v, int digits, char pos, char neg) {
+        const double a = std::abs(v);
+        const int d = static_cast<int>(a);
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%0*d%011.8f,%c", digits, d, (a - d) * 60, v >= 0 ? pos : neg);
+        return std::string(buf);
+      };
+      line("$GPGGA," + hms(f.time_s) + "," + angle(f.latitude_deg, 2, 'N', 'S') + "," +
+           angle(f.longitude_deg, 3, 'E', 'W') + ",1,08,1.0,0.0,M,,M,,");
+    }
+  }
+  std::vector<std::string> lines = ReadLines(m / "mission.yaml");
+  std::vector<std::string> edited;
+  for (const std::string& l : lines) {
+    if (l.find("fixes: nav/usbl.csv") != std::string::npos) continue;
+    if (l.find("type: dvl") != std::string::npos) {
+      edited.push_back("    - {type: dvl, format: csv, path: nav/raw/dvl.csv, xyz_m: [0.3, 0, 0.4], time_offset_s: -2}");
+    } else if (l.find("type: attitude") != std::string::npos) {
+      edited.push_back("    - {type: attitude, format: csv, path: nav/raw/attitude.csv}");
+      edited.push_back("    - {type: fix, format: nmea, path: nav/usbl.nmea, sigma_h_m: 1.5}");
+    } else {
+      edited.push_back(l);
+    }
+  }
+  WriteLines(m / "mission.yaml", edited);
+  const fs::path dir = m.parent_path();
+  Ingest(m, dir / "formats");
+  Ingest(TinySurvey(), dir / "original");
+  const auto a = ReadPosePriors(Workspace(dir / "formats").Ingest().PosePriors().string());
+  const auto b = ReadPosePriors(Workspace(dir / "original").Ingest().PosePriors().string());
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_LT((a[i].position_ned_m - b[i].position_ned_m).norm(), 0.01) << i;
+    EXPECT_NEAR(std::sqrt(a[i].covariance(0, 0)), std::sqrt(b[i].covariance(0, 0)), 0.01) << i;
+  }
+  const nlohmann::json d = Diagnostics(dir / "formats");
+  EXPECT_EQ(d["fixes"]["tested"], Diagnostics(dir / "original")["fixes"]["tested"]);
+  EXPECT_EQ(SensorReport(d, "fix")["format"], "nmea");
 }
 
 }  // namespace
