@@ -59,6 +59,108 @@ std::string ProductCrs(const fs::path& p, const MissionInfo& info) {
   return "";
 }
 
+// The navigation front end: each sensor log's counts, the fixes' gate, the
+// estimated sensor errors; the solution against the fixes over time and the
+// normalised innovations against their expected (chi, 2 dof) distribution.
+std::string NavigationSection(const std::vector<PosePrior>& nav, const std::vector<PositionFix>& fixes,
+                              const nlohmann::json& d, double t0) {
+  std::string html = "<h2>Navigation</h2>\n<table>\n";
+  html += Row("navigation source", JsonValueText(d.value("navigation", nlohmann::json("?"))));
+  if (d.contains("fixes")) {
+    const nlohmann::json& f = d["fixes"];
+    html += Row("fixes tested / accepted / rejected",
+                fmt::format("{} / {} / {} (gate chi-square {:.2f}; {:.2f} good fixes expected rejected)",
+                            f["tested"].get<int>(), f["accepted"].get<int>(), f["rejected"].get<int>(),
+                            f["gate_chi2"].get<double>(), f["expected_false_rejections"].get<double>()));
+  }
+  if (d.contains("drift")) {
+    const nlohmann::json& r = d["drift"];
+    html += Row("dead reckoning vs solution", fmt::format("{:.2f} m at the end ({:.2f} % of {:.1f} m), {:.2f} m at most",
+                                                          r["dr_minus_smoothed_final_m"].get<double>(),
+                                                          r["dr_drift_percent"].get<double>(),
+                                                          r["distance_m"].get<double>(),
+                                                          r["dr_minus_smoothed_max_m"].get<double>()));
+  }
+  if (d.contains("error_model")) {
+    const nlohmann::json& e = d["error_model"];
+    auto pm = [&](const char* k, const char* s, double scale, const char* unit) {
+      return fmt::format("{:.3f} ± {:.3f} {}", e[k].get<double>() * scale, e[s].get<double>() * scale, unit);
+    };
+    html += Row("compass bias", pm("heading_bias_rad", "heading_bias_sigma_rad", 180 / M_PI, "deg"));
+    html += Row("compass deviation (cos, sin)", pm("deviation_cos_rad", "deviation_cos_sigma_rad", 180 / M_PI, "deg") +
+                                                    ", " + pm("deviation_sin_rad", "deviation_sin_sigma_rad", 180 / M_PI, "deg"));
+    html += Row("DVL scale error", pm("dvl_scale", "dvl_scale_sigma", 100, "%"));
+  }
+  html += "</table>\n";
+  if (d.contains("sensors") && !d["sensors"].empty()) {
+    html += "<table>\n<tr><th>sensor</th><th>format</th><th>records</th><th>used</th><th>bad</th><th>time "
+            "backwards</th><th>no date</th><th>gaps</th><th>longest gap</th><th>file</th></tr>\n";
+    for (const auto& s : d["sensors"]) {
+      html += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>"
+                          "<td>{:.2f} s</td><td>{}</td></tr>\n",
+                          Escape(s["type"]), Escape(s["format"]), s["records"].get<int64_t>(), s["used"].get<int64_t>(),
+                          s["bad"].get<int64_t>(), s["backwards"].get<int64_t>(), s["no_time"].get<int64_t>(),
+                          s["gaps"].get<int64_t>(), s["max_gap_s"].get<double>(), Escape(s["file"]));
+    }
+    html += "</table>\n";
+  }
+  if (fixes.empty()) return html;
+  // Position vs fixes, north and east over time, with the solution's 2-sigma band.
+  html += "<div class=\"plots\">\n";
+  for (int axis = 0; axis < 2; ++axis) {
+    const char* name = axis == 0 ? "north" : "east";
+    std::vector<double> t, v, lo, hi, ta, va, tr, vr;
+    const size_t stride = std::max<size_t>(1, nav.size() / 1500);  // keep the page small for long missions
+    for (size_t k = 0; k < nav.size(); k += stride) {
+      const PosePrior& p = nav[k];
+      t.push_back(p.time_s - t0);
+      v.push_back(p.position_ned_m[axis]);
+      const double s = 2 * std::sqrt(p.covariance(axis, axis));
+      lo.push_back(v.back() - s);
+      hi.push_back(v.back() + s);
+    }
+    for (const PositionFix& f : fixes) {
+      (f.accepted ? ta : tr).push_back(f.time_s - t0);
+      (f.accepted ? va : vr).push_back(f.position_ned_m[axis]);
+    }
+    SvgPlot plot(fmt::format("Solution vs fixes: {}", name), "time since the first pair (s)", fmt::format("{} (m)", name));
+    plot.AddLine(t, v, "#1f77b4", "smoothed solution");
+    plot.AddLine(t, lo, "#aec7e8", "2 sigma", /*dashed=*/true);
+    plot.AddLine(t, hi, "#aec7e8", "", /*dashed=*/true);
+    if (!ta.empty()) plot.AddPoints(ta, va, "#2ca02c", "fixes (accepted)");
+    if (!tr.empty()) plot.AddPoints(tr, vr, "#d62728", "fixes (rejected)");
+    html += plot.Render(900, 300);
+  }
+  // Normalised innovations: sqrt of the squared Mahalanobis distance, 2 dof.
+  const double bin = 0.25;
+  std::vector<int> counts(24, 0);
+  int n = 0;
+  for (const PositionFix& f : fixes) {
+    if (!std::isfinite(f.mahalanobis2)) continue;
+    ++n;
+    counts[std::min<size_t>(counts.size() - 1, static_cast<size_t>(std::sqrt(f.mahalanobis2) / bin))]++;
+  }
+  if (n > 0) {
+    std::vector<double> hx, hy, ex, ey;
+    for (size_t i = 0; i < counts.size(); ++i) {
+      const double a = i * bin, b = a + bin, density = counts[i] / (n * bin);
+      hx.insert(hx.end(), {a, a, b, b});
+      hy.insert(hy.end(), {0.0, density, density, 0.0});
+    }
+    for (double x = 0; x <= counts.size() * bin; x += 0.05) {
+      ex.push_back(x);
+      ey.push_back(x * std::exp(-x * x / 2));  // chi distribution, 2 dof
+    }
+    SvgPlot hist(fmt::format("Fix innovations ({} fixes; the last bin holds everything beyond)", n),
+                 "normalised innovation (Mahalanobis distance)", "density");
+    hist.AddLine(hx, hy, "#9467bd", "fixes");
+    hist.AddLine(ex, ey, "#555555", "expected (chi, 2 dof)", /*dashed=*/true);
+    html += hist.Render(900, 300);
+  }
+  html += "</div>\n";
+  return html;
+}
+
 }  // namespace
 
 ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace) {
@@ -73,6 +175,8 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   const std::vector<PositionFix> fixes = ReadFixes(ingest.Fixes().string());
   const std::vector<TrajectoryRow> trajectory = ReadTrajectoryCsv(products.TrajectoryCsv().string());
   const nlohmann::json ingest_manifest = nlohmann::json::parse(ReadTextFile(ingest.Manifest()));
+  const std::vector<PosePrior> navigation = ReadPosePriors(ingest.Navigation().string());
+  const nlohmann::json nav_diagnostics = nlohmann::json::parse(ReadTextFile(ingest.NavDiagnostics()));
 
   // Mission summary.
   double track_m = 0.0;
@@ -148,6 +252,8 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   SvgPlot depth_plot("Depth", "time since the first pair (s)", "depth (m, down)");
   depth_plot.AddLine(t_rel, depth, "#17becf", info.georeferenced ? "vehicle depth" : "camera z");
 
+  const std::string nav_section = NavigationSection(navigation, fixes, nav_diagnostics, t0);
+
   // Stages: each stage's manifest summary.
   std::string stages;
   for (const auto& [name, manifest] : {std::pair<std::string, nlohmann::json>{"ingest", ingest_manifest}}) {
@@ -186,7 +292,7 @@ th { font-weight: normal; color: #555; } .plots svg { margin: 0.5em 0; border: 1
 )" + summary + R"(<h2>Trajectory</h2>
 <div class="plots">
 )" + plan.Render(900, 640) + sigma.Render(900, 300) + depth_plot.Render(900, 300) + R"(</div>
-<h2>Stages</h2>
+)" + nav_section + R"(<h2>Stages</h2>
 )" + stages + R"(<h2>Provenance</h2>
 )" + provenance + R"(</body></html>
 )";

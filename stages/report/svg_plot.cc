@@ -124,6 +124,7 @@ std::string SvgPlot::Render(int width, int height) const {
       svg += fmt::format("<path d=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.5\"{}/>\n", d, s.colour,
                          s.dashed ? " stroke-dasharray=\"5 3\"" : "");
     }
+    if (s.label.empty()) continue;  // a second line of an already labelled pair
     const double ly = top + 14 + 16 * legend_row++;
     svg += fmt::format("<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"14\" height=\"3\" fill=\"{}\"/>"
                        "<text x=\"{:.1f}\" y=\"{:.1f}\">{}</text>\n",

@@ -16,6 +16,7 @@ class SvgPlot {
                const std::string& label, bool dashed = false);
   void AddPoints(const std::vector<double>& x, const std::vector<double>& y, const std::string& colour,
                  const std::string& label);
+  // Series with an empty label are drawn without a legend entry.
   // An <svg> element; "" when there is nothing to plot.
   std::string Render(int width = 640, int height = 420) const;
 

@@ -32,7 +32,9 @@ TEST(Report, SelfContainedPageWithSummaryPlotsAndProvenance) {
   const std::string html = ReadTextFile(Workspace(out).Products().Report());
   for (const char* needle : {"seamap-sim-tiny-seed7", "<h2>Mission</h2>", "<h2>Trajectory</h2>", "<h2>Stages</h2>",
                              "<h2>Provenance</h2>", "EPSG:32755", "image pairs</th><td>35<", "Plan view",
-                             "fixes (accepted)", "navigation prior", "mission.yaml"}) {
+                             "fixes (accepted)", "navigation prior", "mission.yaml", "<h2>Navigation</h2>",
+                             "Solution vs fixes: north", "Fix innovations (2 fixes", "expected (chi, 2 dof)",
+                             "<td>dvl</td><td>pd0</td>", "compass deviation"}) {
     EXPECT_NE(html.find(needle), std::string::npos) << needle;
   }
   EXPECT_EQ(std::count(html.begin(), html.end(), '<') > 100, true);
