@@ -48,7 +48,7 @@ done
 # Fused navigation vs dead reckoning on the small survey, over several seeds:
 # the raw logs (PD0 DVL, NMEA attitude, depth CSV, USBL CSV with outliers)
 # through seamap ingest, with and without the fixes, scored by seamap evaluate.
-seeds="${SEAMAP_BENCH_SEEDS:-1 2 3 4 5 6 7 8}"
+seeds="${SEAMAP_BENCH_SEEDS:-$(seq -s " " 1 16)}"
 for usbl in "1.5 15" "0.5 5"; do
   set -- $usbl
   echo

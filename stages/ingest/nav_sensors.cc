@@ -58,6 +58,11 @@ class Stream {
     ++report_->bad;
     Warn(where, what);
   }
+  // Records the parser already skipped (and warned about).
+  void CountBad(int64_t n) {
+    report_->records += n;
+    report_->bad += n;
+  }
   void Warn(const std::string& where, const std::string& what) {
     if (warnings_++ < kMaxWarnings) spdlog::warn("{}: {}", where, what);
   }
@@ -150,10 +155,8 @@ void ReadPd0(const NavSensor& s, Stream* stream) {
     const double altitude = beams > 0 ? range / beams * std::cos(kBeamAngle[e.fixed.BeamAngleCode()] * M_PI / 180) : NAN;
     stream->Add(t, velocity, altitude, where, frame == Pd0Frame::kEarth);
   }
-  if (reader.num_bad() > 0) {
-    for (const std::string& w : reader.warnings()) spdlog::warn("{}", w);
-    for (int64_t i = 0; i < reader.num_bad(); ++i) stream->Bad(s.path.string(), "");
-  }
+  for (const std::string& w : reader.warnings()) spdlog::warn("{}", w);
+  stream->CountBad(reader.num_bad());
 }
 
 void ReadNmea(const NavSensor& s, Stream* stream, bool* heading_only) {
@@ -186,7 +189,7 @@ void ReadNmea(const NavSensor& s, Stream* stream, bool* heading_only) {
   }
   const int64_t bad = reader.num_bad_checksum() + reader.num_malformed();
   for (const std::string& w : reader.warnings()) spdlog::warn("{}", w);
-  for (int64_t i = 0; i < bad; ++i) stream->Bad(s.path.string(), "");
+  stream->CountBad(bad);
 }
 
 void ReadCsv(const NavSensor& s, Stream* stream) {

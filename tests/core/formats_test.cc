@@ -1,11 +1,13 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 
 #include <nlohmann/json.hpp>
 
 #include "seamap/core/error.h"
 #include "seamap/formats/acfr.h"
+#include "seamap/formats/fixes.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/manifest.h"
 #include "seamap/formats/mission_info.h"
@@ -28,16 +30,25 @@ TEST(Workspace, LaysOutProductsAndWork) {
 
 TEST(Formats, ImageListRoundTripAndMagic) {
   const fs::path dir = testing::FreshDir("Formats.ImageList");
-  const std::vector<ImagePair> pairs = {{0, 1.5, "/a/l0.png", "/a/r0.png"}, {1, 2.5, "/a/l1.png", "/a/r1.png"}};
+  std::vector<ImagePair> pairs = {{0, 1.5, "/a/l0.png", "/a/r0.png", {}}, {1, 2.5, "/a/l1.png", "/a/r1.png", {}}};
+  const Rigid3 mount(Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized())),
+                     Eigen::Vector3d(0.5, -0.1, 0.25));
+  pairs[1].vehicle_from_camera = mount;  // a pan/tilt pair
   WriteImageList(pairs, (dir / "images.csv").string());
   const auto back = ReadImageList((dir / "images.csv").string());
   ASSERT_EQ(back.size(), 2u);
   EXPECT_EQ(back[1].right, "/a/r1.png");
   EXPECT_DOUBLE_EQ(back[1].time_s, 2.5);
+  EXPECT_FALSE(back[0].vehicle_from_camera.has_value());
+  ASSERT_TRUE(back[1].vehicle_from_camera.has_value());
+  EXPECT_LT((back[1].vehicle_from_camera->translation - mount.translation).norm(), 1e-15);
+  EXPECT_LT(RotationAngleBetween(back[1].vehicle_from_camera->rotation, mount.rotation), 1e-12);
+  const Rigid3 rig = Rigid3::Identity();
+  EXPECT_EQ(&back[0].VehicleFromCamera(rig), &rig);
   std::ofstream(dir / "bad.csv") << "index,time_s,left,right\n0,1,a,b\n";
   EXPECT_THROW(ReadImageList((dir / "bad.csv").string()), FormatError);
-  std::ofstream(dir / "v2.csv") << "# seamap images v2\nindex,time_s,left,right\n";
-  EXPECT_THROW(ReadImageList((dir / "v2.csv").string()), FormatError);
+  std::ofstream(dir / "v3.csv") << "# seamap images v3\nindex,time_s,left,right\n";
+  EXPECT_THROW(ReadImageList((dir / "v3.csv").string()), FormatError);
 }
 
 TEST(Formats, PosePriorsRoundTrip) {
@@ -210,6 +221,36 @@ TEST(AtomicOutputs, TrailingSeparatorsAndFailuresLeaveNoTrace) {
   EXPECT_EQ(entries, 0) << "an uncommitted output left files behind";
   EXPECT_EQ(NormalizedPath("/tmp/a/../b/"), fs::path("/tmp/b"));
   EXPECT_EQ(Workspace("/tmp/run/").Products().TrajectoryCsv(), fs::path("/tmp/run/products/trajectory.csv"));
+}
+
+}  // namespace
+}  // namespace seamap
+
+namespace seamap {
+namespace {
+
+TEST(Formats, FixesRoundTripWithInnovations) {
+  const fs::path dir = testing::FreshDir("Formats.Fixes");
+  PositionFix a;
+  a.time_s = 1714521613.1;
+  a.position_ned_m = {1.25, -0.5, std::nan("")};
+  a.sigma_h_m = 1.5;
+  a.innovation_ne_m = {0.75, -1.125};
+  a.mahalanobis2 = 2.5;
+  PositionFix b = a;
+  b.accepted = false;
+  b.innovation_ne_m.setConstant(std::nan(""));
+  b.mahalanobis2 = std::nan("");
+  WriteFixes({a, b}, (dir / "fixes.csv").string());
+  const auto back = ReadFixes((dir / "fixes.csv").string());
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_TRUE(std::isnan(back[0].position_ned_m.z()));
+  EXPECT_DOUBLE_EQ(back[0].innovation_ne_m.y(), -1.125);
+  EXPECT_DOUBLE_EQ(back[0].mahalanobis2, 2.5);
+  EXPECT_FALSE(back[1].accepted);
+  EXPECT_TRUE(std::isnan(back[1].mahalanobis2));
+  std::ofstream(dir / "v1.csv") << "# seamap fixes v1\ntime_s,north_m,east_m,depth_m,sigma_h_m,accepted\n";
+  EXPECT_THROW(ReadFixes((dir / "v1.csv").string()), FormatError);
 }
 
 }  // namespace

@@ -104,5 +104,71 @@ TEST(MissionFormat, MissionYamlErrorsAndRoundTrip) {
   EXPECT_THROW(ReadMissionYaml(d / "absent.yaml"), IoError);
 }
 
+TEST(MissionFormat, RawSensorsAndPanTiltRoundTripAndErrors) {
+  const fs::path d = testing::FreshDir("MissionFormat.Sensors");
+  const std::string good =
+      "format_version: 1\nname: m\norigin: {latitude_deg: -43.0723, longitude_deg: 147.9455}\n"
+      "camera:\n  calibration: calib/stereo.yaml\n  index: images/index.csv\n"
+      "  pan_tilt:\n    log: nav/pt.csv\n"
+      "    vehicle_T_pan: {xyz_m: [0.5, 0, -1.2], rpy_rad: [0, 0, 0]}\n"
+      "    pan_T_tilt: {xyz_m: [0, 0, -0.1], rpy_rad: [0, 0, 0]}\n"
+      "    tilt_T_camera: {xyz_m: [0.05, 0.06, 0], rpy_rad: [0, 0, 1.5707963]}\n"
+      "    time_offset_s: 0.25\n"
+      "navigation:\n  sensors:\n"
+      "    - {type: dvl, format: pd0, path: raw/dvl.pd0, xyz_m: [0.3, 0, 0.4], rpy_rad: [0, 0, 0.7854]}\n"
+      "    - {type: attitude, format: nmea, path: raw/ins.nmea, time_offset_s: -0.5}\n"
+      "    - {type: depth, format: csv, path: raw/depth.csv}\n"
+      "    - {type: fix, format: nmea, path: raw/gps.nmea, sigma_h_m: 2.5}\n"
+      "  initial_position: {latitude_deg: -43.07, longitude_deg: 147.94}\n"
+      "  sigma: {heading_rad: 0.01, heading_noise_rad: 0.003, dvl_scale: 0.002}\n";
+  const MissionDescription m = ReadMissionYaml(Write(d, "mission.yaml", good));
+  ASSERT_EQ(m.sensors.size(), 4u);
+  EXPECT_TRUE(m.nav_solution.empty());
+  EXPECT_EQ(m.sensors[0].type, NavSensorType::kDvl);
+  EXPECT_EQ(m.sensors[0].path, d / "raw/dvl.pd0");
+  EXPECT_DOUBLE_EQ(m.sensors[0].rpy_rad.z(), 0.7854);
+  EXPECT_DOUBLE_EQ(m.sensors[1].time_offset_s, -0.5);
+  EXPECT_DOUBLE_EQ(m.sensors[3].sigma_h_m, 2.5);
+  ASSERT_TRUE(m.initial_position.has_value());
+  EXPECT_DOUBLE_EQ(m.sigma.dvl_scale, 0.002);
+  ASSERT_TRUE(m.pan_tilt.has_value());
+  EXPECT_DOUBLE_EQ(m.pan_tilt->time_offset_s, 0.25);
+  // At zero joint angles the chain is the rig's fixed mount.
+  EXPECT_TRUE(m.VehicleFromCamera().translation.isApprox(Eigen::Vector3d(0.55, 0.06, -1.3)));
+  WriteMissionYaml(m, d / "copy.yaml");
+  const MissionDescription back = ReadMissionYaml(d / "copy.yaml");
+  ASSERT_EQ(back.sensors.size(), 4u);
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(back.sensors[i].type, m.sensors[i].type);
+    EXPECT_EQ(back.sensors[i].format, m.sensors[i].format);
+    EXPECT_EQ(back.sensors[i].path, m.sensors[i].path);
+    EXPECT_TRUE(back.sensors[i].xyz_m.isApprox(m.sensors[i].xyz_m));
+    EXPECT_TRUE(back.sensors[i].rpy_rad.isApprox(m.sensors[i].rpy_rad));
+    EXPECT_DOUBLE_EQ(back.sensors[i].time_offset_s, m.sensors[i].time_offset_s);
+  }
+  ASSERT_TRUE(back.pan_tilt.has_value());
+  const Rigid3 a = m.pan_tilt->VehicleFromCamera(0.3, -0.2), b = back.pan_tilt->VehicleFromCamera(0.3, -0.2);
+  EXPECT_LT((a.translation - b.translation).norm(), 1e-9);
+  EXPECT_LT(RotationAngleBetween(a.rotation, b.rotation), 1e-9);
+
+  auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string s = good;
+    s.replace(s.find(from), from.size(), to);
+    return s;
+  };
+  ExpectError([&] { ReadMissionYaml(Write(d, "f.yaml", replaced("format: pd0, path: raw/dvl", "format: nmea, path: raw/dvl"))); },
+              d / "f.yaml", 15, "navigation.sensors[0].format 'nmea': a dvl sensor reads pd0, csv");
+  ExpectError([&] { ReadMissionYaml(Write(d, "k.yaml", replaced("time_offset_s: -0.5", "time_ofset_s: -0.5"))); },
+              d / "k.yaml", 16, "navigation.sensors[1]: unknown key 'time_ofset_s'");
+  ExpectError([&] { ReadMissionYaml(Write(d, "n.yaml", replaced(", sigma_h_m: 2.5", ""))); }, d / "n.yaml", 18,
+              "an NMEA fix sensor needs sigma_h_m");
+  ExpectError([&] { ReadMissionYaml(Write(d, "a.yaml", replaced("    - {type: attitude, format: nmea, path: raw/ins.nmea, time_offset_s: -0.5}\n", ""))); },
+              d / "a.yaml", 15, "expected at least a dvl and an attitude sensor");
+  ExpectError([&] { ReadMissionYaml(Write(d, "p.yaml", replaced("    pan_T_tilt: {xyz_m: [0, 0, -0.1], rpy_rad: [0, 0, 0]}\n", ""))); },
+              d / "p.yaml", 8, "missing required key 'camera.pan_tilt.pan_T_tilt'");
+  ExpectError([&] { ReadMissionYaml(Write(d, "s.yaml", replaced("  sensors:\n", "  sensorz:\n"))); }, d / "s.yaml", 14,
+              "missing required key 'navigation.solution' (or 'navigation.sensors' with raw logs)");
+}
+
 }  // namespace
 }  // namespace seamap
