@@ -58,6 +58,17 @@ class YamlDoc {
     }
     return {Number(n[0], key_path + "[0]"), Number(n[1], key_path + "[1]"), Number(n[2], key_path + "[2]")};
   }
+  // Every key of mapping `n` (at `key_path`, "" = the top level) must be one of `known`.
+  void CheckKeys(const YAML::Node& n, const std::string& key_path, const std::set<std::string>& known) const {
+    if (!n.IsMap()) return;
+    for (const auto& kv : n) {
+      const std::string key = kv.first.as<std::string>();
+      if (!known.count(key)) {
+        Fail(kv.first, fmt::format("unknown key '{}{}' (expected one of: {})", key_path.empty() ? "" : key_path + ".", key,
+                                   fmt::join(known, ", ")));
+      }
+    }
+  }
   [[noreturn]] void Fail(const YAML::Node& n, const std::string& what) const {
     throw InputError(path_, n.Mark().line + 1, what);
   }
@@ -156,6 +167,7 @@ MissionDescription ReadMissionYaml(const fs::path& path) {
     doc.Fail(version, fmt::format("format_version {}: this seamap reads mission format version {}",
                                   version.as<std::string>(), MissionDescription::kFormatVersion));
   }
+  doc.CheckKeys(root, "", {"format_version", "name", "origin", "camera", "navigation"});
   m.name = root["name"] ? doc.String(root["name"], "name") : path.parent_path().filename().string();
   const YAML::Node origin = doc.Require(root, "origin", "origin");
   m.origin.latitude_deg = doc.Number(doc.Require(origin, "latitude_deg", "origin.latitude_deg"), "origin.latitude_deg");
@@ -166,6 +178,7 @@ MissionDescription ReadMissionYaml(const fs::path& path) {
     doc.Fail(origin, "origin.longitude_deg: expected a value in [-180, 360]");
   }
   const YAML::Node camera = doc.Require(root, "camera", "camera");
+  doc.CheckKeys(camera, "camera", {"calibration", "index", "vehicle_T_camera", "pan_tilt"});
   m.calibration = base / doc.String(doc.Require(camera, "calibration", "camera.calibration"), "camera.calibration");
   m.index = base / doc.String(doc.Require(camera, "index", "camera.index"), "camera.index");
   auto pose = [&](const YAML::Node& parent, const std::string& key, const std::string& path) {
@@ -195,6 +208,7 @@ MissionDescription ReadMissionYaml(const fs::path& path) {
                      "or 'camera.pan_tilt'");
   }
   const YAML::Node nav = doc.Require(root, "navigation", "navigation");
+  doc.CheckKeys(nav, "navigation", {"solution", "fixes", "sensors", "initial_position", "sigma"});
   if (const YAML::Node sensors = nav["sensors"]) {
     if (!sensors.IsSequence() || sensors.size() == 0) doc.Fail(sensors, "navigation.sensors: expected a non-empty list");
     for (size_t i = 0; i < sensors.size(); ++i) m.sensors.push_back(ReadSensor(doc, sensors[i], base, i));

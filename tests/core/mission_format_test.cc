@@ -167,7 +167,9 @@ TEST(MissionFormat, RawSensorsAndPanTiltRoundTripAndErrors) {
   ExpectError([&] { ReadMissionYaml(Write(d, "p.yaml", replaced("    pan_T_tilt: {xyz_m: [0, 0, -0.1], rpy_rad: [0, 0, 0]}\n", ""))); },
               d / "p.yaml", 8, "missing required key 'camera.pan_tilt.pan_T_tilt'");
   ExpectError([&] { ReadMissionYaml(Write(d, "s.yaml", replaced("  sensors:\n", "  sensorz:\n"))); }, d / "s.yaml", 14,
-              "missing required key 'navigation.solution' (or 'navigation.sensors' with raw logs)");
+              "unknown key 'navigation.sensorz' (expected one of: fixes, initial_position, sensors, sigma, solution)");
+  ExpectError([&] { ReadMissionYaml(Write(d, "c.yaml", replaced("  pan_tilt:\n", "  pan_tlt:\n"))); }, d / "c.yaml", 7,
+              "unknown key 'camera.pan_tlt'");
 }
 
 }  // namespace
