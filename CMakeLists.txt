@@ -14,7 +14,7 @@ include(SeamapHelpers)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Ceres 2.1 REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d video)
 find_package(GeographicLib REQUIRED)
 find_package(GDAL CONFIG REQUIRED)
 find_package(yaml-cpp REQUIRED)

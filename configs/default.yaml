@@ -17,10 +17,37 @@ ingest:
   acfr_sigma_depth_m: 0.1     # ACFR layout: 1-sigma of imported depths (m, > 0)
   acfr_sigma_angle_rad: 0.01  # ACFR layout: 1-sigma of imported angles (rad, > 0)
 
+odometry:
+  features: klt               # klt (FAST corners tracked by KLT), orb or sift (descriptor matching)
+  objective: reprojection     # reprojection (two-pair stereo bundle adjustment) or ml3d
+                              # (ML 3D registration of the triangulated points)
+  loss: huber                 # robust loss: huber, cauchy or none
+  loss_scale: 2.0             # robust loss scale (sigmas, > 0)
+  max_features: 1200          # features per image (>= 20)
+  bucket_px: 48               # bucketing cell size (px, >= 8)
+  per_bucket: 4               # features kept per bucketing cell (>= 1)
+  fast_threshold: 15          # FAST corner threshold (grey levels, 1..255)
+  min_disparity_px: 0.5       # smallest stereo disparity accepted (px, > 0)
+  max_disparity_px: 256       # largest stereo disparity accepted (px, > min)
+  sigma_px: 0.5               # 1-sigma of a feature position (px, > 0)
+  disparity_offset_px: 0.0    # added to every measured disparity (px; a known rectification bias)
+  estimate_disparity_offset: true  # reprojection: estimate the pair's disparity offset along the sequence
+  ransac_iterations: 200      # RANSAC iterations at most (>= 10)
+  inlier_chi2: 7.81           # Mahalanobis inlier gate of a 3D correspondence (chi-square 3 dof, > 0)
+  min_inliers: 15             # an edge with fewer inliers fails (>= 3)
+  nav_sigma_m: 0.05           # 1-sigma of the navigation prior's relative translation (m, > 0)
+  nav_sigma_fraction: 0.05    # ... plus this fraction of the step length (>= 0)
+  nav_sigma_rad: 0.01         # 1-sigma of the prior's relative rotation per axis (rad, > 0)
+  nav_gate_chi2: 22.46        # edges farther from the navigation prior are flagged inconsistent
+                              # (chi-square 6 dof, > 0)
+
 resources:                    # per job; threads locally, the request on a cluster
   ingest_cores: 1             # cores (>= 1)
   ingest_mem_mb: 2000         # memory (MB, >= 100)
   ingest_time_min: 30         # wall-time limit (minutes, >= 1)
+  odometry_cores: 2           # cores (>= 1)
+  odometry_mem_mb: 4000       # memory (MB, >= 100)
+  odometry_time_min: 120      # wall-time limit (minutes, >= 1)
 
 cluster:
   retries: 2                  # resubmissions of a failed job before the run fails, [0, 10]

@@ -23,6 +23,9 @@ bool ResourceOptions::Check(std::string* why) const {
   if (ingest_cores < 1) return *why = "resources.ingest_cores: expected >= 1", false;
   if (ingest_mem_mb < 100) return *why = "resources.ingest_mem_mb: expected >= 100 (MB)", false;
   if (ingest_time_min < 1) return *why = "resources.ingest_time_min: expected >= 1 (minutes)", false;
+  if (odometry_cores < 1) return *why = "resources.odometry_cores: expected >= 1", false;
+  if (odometry_mem_mb < 100) return *why = "resources.odometry_mem_mb: expected >= 100 (MB)", false;
+  if (odometry_time_min < 1) return *why = "resources.odometry_time_min: expected >= 1 (minutes)", false;
   return true;
 }
 
@@ -30,6 +33,9 @@ void ResourceOptions::Bind(OptionTable* t) {
   t->Add("ingest_cores", &ingest_cores, "cores of the ingest job (>= 1)");
   t->Add("ingest_mem_mb", &ingest_mem_mb, "memory of the ingest job (MB, >= 100)");
   t->Add("ingest_time_min", &ingest_time_min, "wall-time limit of the ingest job (minutes, >= 1)");
+  t->Add("odometry_cores", &odometry_cores, "cores of the odometry job (>= 1)");
+  t->Add("odometry_mem_mb", &odometry_mem_mb, "memory of the odometry job (MB, >= 100)");
+  t->Add("odometry_time_min", &odometry_time_min, "wall-time limit of the odometry job (minutes, >= 1)");
 }
 
 bool ClusterOptions::Check(std::string* why) const {
@@ -48,14 +54,15 @@ void ClusterOptions::Bind(OptionTable* t) {
 namespace {
 
 struct Tables {
-  OptionTable ingest{"ingest"}, resources{"resources"}, cluster{"cluster"};
+  OptionTable ingest{"ingest"}, odometry{"odometry"}, resources{"resources"}, cluster{"cluster"};
   explicit Tables(RunConfig* c) {
     c->ingest.Bind(&ingest);
+    c->odometry.Bind(&odometry);
     c->resources.Bind(&resources);
     c->cluster.Bind(&cluster);
   }
   const OptionTable* Find(const std::string& section) const {
-    for (const OptionTable* t : {&ingest, &resources, &cluster}) {
+    for (const OptionTable* t : {&ingest, &odometry, &resources, &cluster}) {
       if (t->section() == section) return t;
     }
     return nullptr;
@@ -132,16 +139,18 @@ void RunConfig::Load(const std::string& config_file, const std::vector<std::stri
       throw InputError(config_file, e.mark.line + 1, "invalid YAML: " + e.msg);
     }
     if (root && !root.IsNull()) {
-      if (!root.IsMap()) throw InputError(config_file, 1, "expected a mapping of sections (ingest, resources, cluster)");
+      if (!root.IsMap()) throw InputError(config_file, 1, "expected a mapping of sections (ingest, odometry, resources, cluster)");
       for (const auto& kv : root) {
         const std::string section = kv.first.as<std::string>();
         if (!tables.Find(section)) {
           throw OptionError(config_file + ":" + std::to_string(kv.first.Mark().line + 1) + ": unknown section '" +
-                            section + "' (known: ingest, resources, cluster)");
+                            section + "' (known: ingest, odometry, resources, cluster)");
         }
       }
     }
-    for (const OptionTable* t : {&tables.ingest, &tables.resources, &tables.cluster}) t->ApplyYamlFile(config_file);
+    for (const OptionTable* t : {&tables.ingest, &tables.odometry, &tables.resources, &tables.cluster}) {
+      t->ApplyYamlFile(config_file);
+    }
   }
   for (const std::string& o : overrides) {
     const size_t eq = o.find('='), dot = o.find('.');
@@ -150,7 +159,7 @@ void RunConfig::Load(const std::string& config_file, const std::vector<std::stri
     }
     const std::string section = o.substr(0, dot), key = o.substr(dot + 1, eq - dot - 1);
     const OptionTable* t = tables.Find(section);
-    if (!t) throw OptionError("--set '" + o + "': unknown section '" + section + "' (known: ingest, resources, cluster)");
+    if (!t) throw OptionError("--set '" + o + "': unknown section '" + section + "' (known: ingest, odometry, resources, cluster)");
     t->Set(key, o.substr(eq + 1), "--set");
   }
 }
@@ -158,6 +167,7 @@ void RunConfig::Load(const std::string& config_file, const std::vector<std::stri
 nlohmann::json RunConfig::Values() {
   Tables tables(this);
   return {{"ingest", tables.ingest.Values()},
+          {"odometry", tables.odometry.Values()},
           {"resources", tables.resources.Values()},
           {"cluster", tables.cluster.Values()}};
 }
@@ -166,6 +176,7 @@ bool RunConfig::Check(std::string* why) const {
   IngestOptions ingest_check = ingest;
   ingest_check.mission = "-";  // the mission is checked separately
   if (!ingest_check.Check(why)) return *why = "ingest." + *why, false;
+  if (!odometry.Check(why)) return *why = "odometry." + *why, false;
   return resources.Check(why) && cluster.Check(why);
 }
 
@@ -178,8 +189,8 @@ bool RunOptions::Check(std::string* why) const {
     if (o.rfind(m, 0) == 0) return *why = "--out: the output folder must not be inside the mission folder", false;
   }
   if (profile != "local" && profile != "slurm") return *why = "--profile '" + profile + "': expected local or slurm", false;
-  if (!until.empty() && until != "ingest" && until != "report") {
-    return *why = "--until '" + until + "': expected a stage (ingest, report)", false;
+  if (!until.empty() && until != "ingest" && until != "odometry" && until != "report") {
+    return *why = "--until '" + until + "': expected a stage (ingest, odometry, report)", false;
   }
   return true;
 }
@@ -193,6 +204,7 @@ nlohmann::json StageFiles() {
     return out;
   };
   return {{"ingest", {{"outputs", list(relative.IngestOutputs())}}},
+          {"odometry", {{"outputs", list(relative.OdometryOutputs())}}},
           {"report", {{"outputs", list(relative.ReportOutputs())}}}};
 }
 

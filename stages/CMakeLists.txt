@@ -14,6 +14,7 @@ seamap_add_library(seamap_core
     core/mission_info.cc
     core/navigation.cc
     core/nmea.cc
+    core/odometry_files.cc
     core/options.cc
     core/pd0.cc
     core/pose_priors.cc
@@ -44,3 +45,4 @@ add_subdirectory(ingest)
 add_subdirectory(evaluate)
 add_subdirectory(report)
 add_subdirectory(nav_decode)
+add_subdirectory(odometry)

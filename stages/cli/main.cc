@@ -10,6 +10,7 @@
 #include "seamap/evaluate/evaluate.h"
 #include "seamap/ingest/ingest.h"
 #include "seamap/nav_decode/nav_decode.h"
+#include "seamap/odometry/odometry.h"
 #include "seamap/pipeline/run.h"
 #include "seamap/report/report.h"
 #include "seamap/simulate/simulate.h"
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
   seamap::AddEvaluateCommand(&app);
   seamap::AddReportCommand(&app);
   seamap::AddNavDecodeCommand(&app);
+  seamap::AddOdometryCommand(&app);
   seamap::AddRunCommand(&app);
 
   try {

@@ -10,7 +10,12 @@ void AddEvaluateCommand(CLI::App* app) {
   auto options = std::make_shared<EvaluateOptions>();
   auto output = std::make_shared<std::string>();
   CLI::App* sub = app->add_subcommand("evaluate", "Compare the products with ground truth; print metrics as JSON");
-  sub->add_option("--gt", options->gt, "Ground-truth folder (the simulator's DIR/gt)")->required();
+  sub->add_option("--gt", options->gt, "Ground-truth folder (the simulator's DIR/gt)");
+  sub->add_option("--kitti-poses", options->kitti_poses, "KITTI ground-truth poses file (instead of --gt)");
+  sub->add_option("--kitti-lengths", options->kitti_lengths_m, "KITTI sub-segment lengths (m)")->delimiter(',')
+      ->capture_default_str();
+  sub->add_option("--trajectory", options->trajectory, "Trajectory product to score, in the products folder")
+      ->capture_default_str();
   sub->add_option("--products", options->products, "Products folder (OUT/products)")->required();
   sub->add_option("--segment", options->segment_m, "Relative error per this distance travelled (m)")->capture_default_str();
   sub->add_option("--output", *output, "Also write the JSON to this file");

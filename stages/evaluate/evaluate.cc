@@ -1,19 +1,29 @@
 #include "seamap/evaluate/evaluate.h"
 
+#include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <map>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
+#include "seamap/formats/odometry.h"
 #include "seamap/formats/trajectory.h"
 #include "seamap/formats/workspace.h"
 
 namespace seamap {
 
 bool EvaluateOptions::Check(std::string* why) const {
-  if (gt.empty()) return *why = "--gt: the ground-truth folder is required", false;
+  if (gt.empty() && kitti_poses.empty()) return *why = "--gt or --kitti-poses: ground truth is required", false;
+  if (kitti_lengths_m.empty() || !std::all_of(kitti_lengths_m.begin(), kitti_lengths_m.end(), [](double l) { return l > 0; })) {
+    return *why = "--kitti-lengths: expected positive lengths in metres", false;
+  }
   if (products.empty()) return *why = "--products: the products folder is required", false;
   if (!(segment_m > 0)) return *why = "--segment: expected a positive length in metres", false;
   return true;
@@ -117,18 +127,121 @@ nlohmann::json TrajectoryMetrics(const std::vector<TrajectoryRow>& gt, const std
   return out;
 }
 
+// KITTI devkit: for every first frame and length L, the frame where the
+// ground-truth path first reaches L; errors of the relative pose per metre.
+nlohmann::json KittiMetrics(const std::vector<Rigid3>& gt, const std::vector<TrajectoryRow>& est,
+                            const std::vector<double>& lengths) {
+  const size_t n = std::min(gt.size(), est.size());
+  std::vector<double> dist(n, 0.0);
+  for (size_t i = 1; i < n; ++i) dist[i] = dist[i - 1] + (gt[i].translation - gt[i - 1].translation).norm();
+  double t_sum = 0, r_sum = 0;
+  int count = 0;
+  for (size_t first = 0; first < n; ++first) {
+    for (double len : lengths) {
+      size_t last = first;
+      while (last < n && dist[last] - dist[first] < len) ++last;
+      if (last >= n) continue;
+      const Rigid3 delta_gt = gt[first].Inverse() * gt[last];
+      const Rigid3 delta_est = est[first].world_from_camera.Inverse() * est[last].world_from_camera;
+      const Rigid3 err = delta_est.Inverse() * delta_gt;
+      t_sum += err.translation.norm() / len;
+      r_sum += err.rotation.angularDistance(Eigen::Quaterniond::Identity()) / len;
+      ++count;
+    }
+  }
+  return {{"lengths_m", lengths},
+          {"segments", count},
+          {"translation_pct", count ? 100.0 * t_sum / count : 0.0},
+          {"rotation_deg_per_m", count ? r_sum / count * 180.0 / M_PI : 0.0},
+          {"path_length_m", n ? dist.back() : 0.0}};
+}
+
+std::vector<Rigid3> ReadKittiPoses(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError(path, "cannot open for reading");
+  std::vector<Rigid3> poses;
+  std::string line;
+  long number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::istringstream ss(line);
+    double v[12];
+    for (double& x : v) {
+      if (!(ss >> x)) throw InputError(path, number, "expected 12 numbers (a row-major 3x4 pose)");
+    }
+    Eigen::Matrix3d r;
+    r << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
+    poses.emplace_back(r, Eigen::Vector3d(v[3], v[7], v[11]));
+  }
+  return poses;
+}
+
+// Each edge's error against the ground-truth relative motion of its cameras, and its NEES.
+nlohmann::json EdgeMetrics(const std::vector<TrajectoryRow>& gt_rows, const std::vector<Rigid3>& gt_kitti,
+                           const std::vector<OdometryEdge>& edges) {
+  double nees = 0, t2 = 0, r2 = 0;
+  int n = 0, ok = 0;
+  for (const OdometryEdge& e : edges) {
+    if (e.status != EdgeStatus::kOk) continue;
+    ++ok;
+    Rigid3 a, b;
+    if (!gt_kitti.empty()) {
+      if (e.to >= static_cast<int>(gt_kitti.size())) continue;
+      a = gt_kitti[e.from];
+      b = gt_kitti[e.to];
+    } else {
+      if (e.to >= static_cast<int>(gt_rows.size())) continue;
+      a = gt_rows[e.from].world_from_camera;
+      b = gt_rows[e.to].world_from_camera;
+    }
+    const Rigid3 truth = a.Inverse() * b;
+    Eigen::Matrix<double, 6, 1> d;
+    const Eigen::AngleAxisd rot(e.to_in_from.rotation * truth.rotation.inverse());
+    d.head<3>() = rot.axis() * rot.angle();
+    d.tail<3>() = e.to_in_from.translation - truth.translation;
+    nees += d.dot(e.covariance.ldlt().solve(d));
+    t2 += d.tail<3>().squaredNorm();
+    r2 += d.head<3>().squaredNorm();
+    ++n;
+  }
+  return {{"count", n},
+          {"ok", ok},
+          {"edges", edges.size()},
+          {"mean_nees_per_dof", n ? nees / n / 6.0 : 0.0},
+          {"translation_rms_m", n ? std::sqrt(t2 / n) : 0.0},
+          {"rotation_rms_deg", n ? std::sqrt(r2 / n) * 180.0 / M_PI : 0.0}};
+}
+
 }  // namespace
 
 nlohmann::json RunEvaluate(const EvaluateOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw OptionError(why);
-  const GroundTruthFiles gt{options.gt};
   const ProductFiles products{options.products};
-  if (!fs::exists(gt.Trajectory())) throw IoError(gt.Trajectory().string(), "ground-truth trajectory not found");
-  if (!fs::exists(products.TrajectoryCsv())) throw IoError(products.TrajectoryCsv().string(), "trajectory product not found");
+  const fs::path trajectory = products.dir / options.trajectory;
+  if (!fs::exists(trajectory)) throw IoError(trajectory.string(), "trajectory product not found");
+  const std::vector<TrajectoryRow> est = ReadTrajectoryCsv(trajectory.string());
   nlohmann::json result;
-  result["trajectory"] = TrajectoryMetrics(ReadTrajectoryCsv(gt.Trajectory().string()),
-                                           ReadTrajectoryCsv(products.TrajectoryCsv().string()), options.segment_m);
+  std::vector<TrajectoryRow> gt_rows;
+  std::vector<Rigid3> gt_kitti;
+  if (!options.kitti_poses.empty()) {
+    gt_kitti = ReadKittiPoses(options.kitti_poses);
+    if (gt_kitti.size() < est.size()) {
+      throw InputError(options.kitti_poses, 0,
+                       fmt::format("{} poses for {} pairs in {}", gt_kitti.size(), est.size(), trajectory.string()));
+    }
+    result["kitti"] = KittiMetrics(gt_kitti, est, options.kitti_lengths_m);
+  } else {
+    const GroundTruthFiles gt{options.gt};
+    if (!fs::exists(gt.Trajectory())) throw IoError(gt.Trajectory().string(), "ground-truth trajectory not found");
+    gt_rows = ReadTrajectoryCsv(gt.Trajectory().string());
+    result["trajectory"] = TrajectoryMetrics(gt_rows, est, options.segment_m);
+  }
+  const OdometryFiles odometry = Workspace(products.dir.parent_path()).Odometry();
+  if (fs::exists(odometry.Edges())) {
+    result["odometry_edges"] = EdgeMetrics(gt_rows, gt_kitti, ReadOdometryEdges(odometry.Edges().string()));
+  }
   return result;
 }
 

@@ -223,7 +223,7 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
   for (size_t i = 0; i < index.size(); ++i) {
     survey.priors.push_back(PriorAt(nav, index[i].time_s, static_cast<int>(i)));
     survey.pairs.push_back({static_cast<int>(i), index[i].time_s, (image_dir / index[i].left).string(),
-                            (image_dir / index[i].right).string()});
+                            (image_dir / index[i].right).string(), std::nullopt});
     survey.pair_lines.push_back(index[i].line);
   }
   if (m.pan_tilt) {

@@ -103,7 +103,7 @@ Survey LoadAcfr(const fs::path& folder, const IngestOptions& options) {
     const double h2 = std::pow(options.acfr_sigma_h_m, 2), a2 = std::pow(options.acfr_sigma_angle_rad, 2);
     prior.covariance.diagonal() << h2, h2, std::pow(options.acfr_sigma_depth_m, 2), a2, a2, a2;
     survey.priors.push_back(prior);
-    survey.pairs.push_back({static_cast<int>(i), p.time_s, (image_dir / p.left).string(), (image_dir / p.right).string()});
+    survey.pairs.push_back({static_cast<int>(i), p.time_s, (image_dir / p.left).string(), (image_dir / p.right).string(), std::nullopt});
     survey.pair_lines.push_back(p.line);
     if (i > 0) survey.distance_m += (p.position_ned_m - file.poses[i - 1].position_ned_m).head<2>().norm();
   }
@@ -203,7 +203,7 @@ Survey LoadKitti(const fs::path& folder, const IngestOptions& options) {
     prior.has_prior = false;  // camera-only: world = first left camera frame, no navigation
     prior.altitude_m = std::nan("");
     survey.priors.push_back(prior);
-    survey.pairs.push_back({static_cast<int>(i), times[i], left[i].string(), (folder / "image_1" / left[i].filename()).string()});
+    survey.pairs.push_back({static_cast<int>(i), times[i], left[i].string(), (folder / "image_1" / left[i].filename()).string(), std::nullopt});
     survey.pair_lines.push_back(0);
   }
   survey.pair_source = (folder / "image_0").string();

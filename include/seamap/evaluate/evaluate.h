@@ -2,15 +2,22 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 namespace seamap {
 
 struct EvaluateOptions {
-  std::string gt;        // ground-truth folder (simulator DIR/gt)
+  std::string gt;        // ground-truth folder (simulator DIR/gt); or give kitti_poses
   std::string products;  // OUT/products
   double segment_m = 10.0;  // relative error per this much travelled (m, > 0)
+  std::string trajectory = "trajectory.csv";  // which trajectory product to score (e.g. trajectory_odometry.csv)
+  // A KITTI ground-truth poses file (12 numbers per line: cam0 in the first
+  // cam0 frame) for a camera-only KITTI survey, scored by the KITTI devkit
+  // protocol over sub-segments of `kitti_lengths_m`.
+  std::string kitti_poses;
+  std::vector<double> kitti_lengths_m = {10, 20, 30, 40};
 
   bool Check(std::string* why) const;
 };
@@ -18,7 +25,10 @@ struct EvaluateOptions {
 // Trajectory metrics (camera positions; world = local NED):
 // {"trajectory": {"pairs", "ate": {"rms_m", "max_m"}, "ate_aligned": {...},
 //  "rpe": {"segment_m", "count", "translation_rms_m", "translation_pct", "rotation_deg_per_m"},
-//  "horizontal_consistency": {"count", "mean_nees_per_dof", "fraction_within_2sigma"}}}.
+//  "horizontal_consistency": {"count", "mean_nees_per_dof", "fraction_within_2sigma"}},
+//  "kitti": {"lengths_m", "segments", "translation_pct", "rotation_deg_per_m"},
+//  "odometry_edges": {"count", "ok", "mean_nees_per_dof", "translation_rms_m", "rotation_rms_deg"}}
+// (odometry_edges when OUT/work/odometry/edges.csv exists).
 nlohmann::json RunEvaluate(const EvaluateOptions& options);
 
 }  // namespace seamap

@@ -24,11 +24,21 @@ struct IngestFiles {
   fs::path Manifest() const { return dir / "manifest.json"; }         // formats/manifest.h
 };
 
+// Files of `seamap odometry` (OUT/work/odometry).
+struct OdometryFiles {
+  fs::path dir;
+  fs::path Edges() const { return dir / "edges.csv"; }        // formats/odometry.h
+  fs::path Tracks() const { return dir / "tracks.csv"; }      // formats/odometry.h
+  fs::path Manifest() const { return dir / "manifest.json"; } // formats/manifest.h
+};
+
 // Final deliverables (OUT/products).
 struct ProductFiles {
   fs::path dir;
   fs::path TrajectoryCsv() const { return dir / "trajectory.csv"; }          // formats/trajectory.h
   fs::path TrajectoryGeojson() const { return dir / "trajectory.geojson"; }  // formats/trajectory.h
+  // Odometry alone (anchored at the first prior pose), for comparison.
+  fs::path TrajectoryOdometry() const { return dir / "trajectory_odometry.csv"; }  // formats/trajectory.h
   fs::path Report() const { return dir / "report.html"; }                    // the QA report (seamap report)
   fs::path Manifest() const { return dir / "manifest.json"; }                // every product: CRS, size, checksum
 };
@@ -65,9 +75,14 @@ class Workspace {
 
   IngestFiles Ingest() const { return {StageDir("ingest")}; }
   ProductFiles Products() const { return {ProductsDir()}; }
+  OdometryFiles Odometry() const { return {StageDir("odometry")}; }
 
   // Every file `seamap ingest` writes (its work files and products).
   std::vector<fs::path> IngestOutputs() const;
+  // Every file `seamap odometry` writes.
+  std::vector<fs::path> OdometryOutputs() const {
+    return {Odometry().Edges(), Odometry().Tracks(), Odometry().Manifest(), Products().TrajectoryOdometry()};
+  }
   // Every file `seamap report` writes.
   std::vector<fs::path> ReportOutputs() const { return {Products().Report(), Products().Manifest()}; }
   // The effective run configuration `seamap run` writes.

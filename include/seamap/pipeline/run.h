@@ -11,6 +11,7 @@
 
 #include "seamap/core/options.h"
 #include "seamap/ingest/ingest.h"
+#include "seamap/odometry/odometry.h"
 
 namespace seamap {
 
@@ -19,6 +20,9 @@ struct ResourceOptions {
   int ingest_cores = 1;       // cores of the ingest job, >= 1
   int ingest_mem_mb = 2000;   // memory of the ingest job (MB), >= 100
   int ingest_time_min = 30;   // wall-time limit of the ingest job (minutes), >= 1
+  int odometry_cores = 2;       // cores of the odometry job (image decoding overlaps the rest), >= 1
+  int odometry_mem_mb = 4000;   // memory of the odometry job (MB), >= 100
+  int odometry_time_min = 120;  // wall-time limit of the odometry job (minutes), >= 1
 
   bool Check(std::string* why) const;
   void Bind(OptionTable* table);
@@ -37,13 +41,14 @@ struct ClusterOptions {
 // Every configurable option of a run, by section.
 struct RunConfig {
   IngestOptions ingest;
+  OdometryOptions odometry;
   ResourceOptions resources;
   ClusterOptions cluster;
 
   // Applies a YAML file (may be empty: defaults only) and `key.path=value`
   // overrides; throws OptionError/InputError naming the key path (and file:line).
   void Load(const std::string& config_file, const std::vector<std::string>& overrides);
-  // {"ingest": {...}, "resources": {...}, "cluster": {...}}.
+  // {"ingest": {...}, "odometry": {...}, "resources": {...}, "cluster": {...}}.
   nlohmann::json Values();
   bool Check(std::string* why) const;
 };

@@ -1,0 +1,344 @@
+#include "frontend.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "seamap/core/error.h"
+#include "seamap/core/logging.h"
+
+namespace seamap::odometry {
+namespace {
+
+constexpr int kBorderPx = 12;
+
+bool IsIdentityRectification(const StereoRig& rig, const StereoRectification& r) {
+  auto zero = [](const auto& d) {
+    return std::all_of(d.begin(), d.end(), [](double v) { return v == 0.0; });
+  };
+  const PinholeCamera& a = rig.left;
+  const PinholeCamera& b = rig.right;
+  const bool same_k = a.fx == b.fx && a.fy == b.fy && a.cx == b.cx && a.cy == b.cy && a.width == b.width &&
+                      a.height == b.height;
+  const Eigen::Vector3d t = rig.right_from_left.translation;
+  return same_k && zero(a.distortion) && zero(b.distortion) &&
+         RotationAngleBetween(rig.right_from_left.rotation, Eigen::Quaterniond::Identity()) < 1e-12 &&
+         std::abs(t.y()) < 1e-12 && std::abs(t.z()) < 1e-12 && r.rectified.fx == a.fx && r.rectified.cx == a.cx &&
+         r.rectified.cy == a.cy;
+}
+
+}  // namespace
+
+FrontEnd::FrontEnd(const StereoRig& rig, const FrontEndOptions& options) : rig_(rig), options_(options) {
+  rectification_ = ComputeRectification(rig, 0.0);
+  identity_rectification_ = IsIdentityRectification(rig, rectification_);
+  spdlog::debug("rectified: fx {:.3f} fy {:.3f} cx {:.3f} cy {:.3f} baseline {:.4f} m, {}x{}{}", rectification_.rectified.fx,
+                rectification_.rectified.fy, rectification_.rectified.cx, rectification_.rectified.cy,
+                rectification_.baseline_m, rectification_.rectified.width, rectification_.rectified.height,
+                identity_rectification_ ? " (the input pairs are rectified already)" : "");
+  if (!identity_rectification_) {
+    const cv::Size size(rig.left.width, rig.left.height);
+    cv::initUndistortRectifyMap(CameraMatrixCv(rig.left), DistortionCv(rig.left), rectification_.R1,
+                                rectification_.P1, size, CV_16SC2, map_left_x_, map_left_y_);
+    cv::initUndistortRectifyMap(CameraMatrixCv(rig.right), DistortionCv(rig.right), rectification_.R2,
+                                rectification_.P2, size, CV_16SC2, map_right_x_, map_right_y_);
+  }
+}
+
+Eigen::Vector2d FrontEnd::RawLeft(const Eigen::Vector2d& p) const {
+  if (identity_rectification_) return p;
+  const PinholeCamera& c = rectification_.rectified;
+  const Eigen::Vector3d ray_rect((p.x() - c.cx) / c.fx, (p.y() - c.cy) / c.fy, 1.0);
+  const Eigen::Vector3d ray = rectification_.rect_left_from_left.rotation.inverse() * ray_rect;
+  return rig_.left.Project(ray);
+}
+
+Eigen::Vector2d FrontEnd::RawRight(const Eigen::Vector2d& p) const {
+  if (identity_rectification_) return p;
+  const PinholeCamera& c = rectification_.rectified;
+  const Eigen::Vector3d ray_rect((p.x() - c.cx) / c.fx, (p.y() - c.cy) / c.fy, 1.0);
+  Eigen::Matrix3d r2;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r2(i, j) = rectification_.R2.at<double>(i, j);
+  return rig_.right.Project(r2.transpose() * ray_rect);
+}
+
+namespace {
+
+// Removes the image's low frequencies (lighting falloff, vignetting, haze),
+// which move with the camera rather than with the scene and would hold KLT
+// at zero motion: image - Gaussian blur + 128, saturated to 8 bits.
+void HighPass(const cv::Mat& in, double sigma_px, cv::Mat* out) {
+  if (sigma_px <= 0) {
+    *out = in;
+    return;
+  }
+  cv::Mat blur;
+  cv::GaussianBlur(in, blur, cv::Size(), sigma_px, sigma_px, cv::BORDER_REFLECT);
+  cv::addWeighted(in, 1.0, blur, -1.0, 128.0, *out, CV_8U);
+}
+
+}  // namespace
+
+void FrontEnd::Rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, Frame* frame) const {
+  cv::Mat left = left_raw, right = right_raw;
+  if (!identity_rectification_) {
+    cv::remap(left_raw, left, map_left_x_, map_left_y_, cv::INTER_LINEAR);
+    cv::remap(right_raw, right, map_right_x_, map_right_y_, cv::INTER_LINEAR);
+  }
+  HighPass(left, options_.highpass_sigma_px, &frame->left);
+  HighPass(right, options_.highpass_sigma_px, &frame->right);
+}
+
+void FrontEnd::DetectNew(const Frame& frame, const std::vector<cv::Point2f>& existing,
+                         std::vector<cv::Point2f>* fresh) const {
+  const int b = options_.bucket_px;
+  const int cols = (frame.left.cols + b - 1) / b, rows = (frame.left.rows + b - 1) / b;
+  std::vector<int> count(static_cast<size_t>(cols * rows), 0);
+  for (const cv::Point2f& p : existing) {
+    const int cx = std::clamp(static_cast<int>(p.x) / b, 0, cols - 1), cy = std::clamp(static_cast<int>(p.y) / b, 0, rows - 1);
+    ++count[static_cast<size_t>(cy * cols + cx)];
+  }
+  std::vector<cv::KeyPoint> corners;
+  cv::FAST(frame.left, corners, options_.fast_threshold, true);
+  std::sort(corners.begin(), corners.end(), [](const cv::KeyPoint& a, const cv::KeyPoint& c) { return a.response > c.response; });
+  int total = static_cast<int>(existing.size());
+  for (const cv::KeyPoint& k : corners) {
+    if (total >= options_.max_features) break;
+    if (k.pt.x < kBorderPx || k.pt.y < kBorderPx || k.pt.x >= frame.left.cols - kBorderPx ||
+        k.pt.y >= frame.left.rows - kBorderPx) {
+      continue;
+    }
+    int& c = count[static_cast<size_t>(static_cast<int>(k.pt.y) / b * cols + static_cast<int>(k.pt.x) / b)];
+    if (c >= options_.per_bucket) continue;
+    ++c;
+    ++total;
+    fresh->push_back(k.pt);
+  }
+}
+
+void FrontEnd::StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std::vector<int64_t>* tracks) {
+  frame->features.clear();
+  if (left->empty()) return;
+  const cv::Size window(options_.klt_window_px, options_.klt_window_px);
+  std::vector<cv::Mat> right_pyramid;
+  const int stereo_levels = options_.klt_levels + 1;  // disparities are larger than frame-to-frame motion
+  std::vector<cv::Mat> left_pyramid;
+  cv::buildOpticalFlowPyramid(frame->left, left_pyramid, window, stereo_levels);
+  cv::buildOpticalFlowPyramid(frame->right, right_pyramid, window, stereo_levels);
+  // Initial right positions: the best SSD match of a patch along the same row
+  // within the disparity range; KLT then refines them to subpixel.
+  std::vector<cv::Point2f> right(left->size()), back;
+  const int half = 4;
+  for (size_t i = 0; i < left->size(); ++i) {
+    const cv::Point2f& l = (*left)[i];
+    const int u = static_cast<int>(std::lround(l.x)), v = static_cast<int>(std::lround(l.y));
+    right[i] = l;
+    const int d_max = std::min(static_cast<int>(options_.max_disparity_px), u - half - 1);
+    const int d_min = std::max(0, static_cast<int>(std::floor(options_.min_disparity_px)));
+    if (v - half < 0 || v + half >= frame->left.rows || u + half >= frame->left.cols || d_max <= d_min) continue;
+    const cv::Mat patch = frame->left(cv::Rect(u - half, v - half, 2 * half + 1, 2 * half + 1));
+    const int x0 = u - d_max - half, width = d_max - d_min + 2 * half + 1;
+    const cv::Mat strip = frame->right(cv::Rect(x0, v - half, width, 2 * half + 1));
+    cv::Mat score;
+    cv::matchTemplate(strip, patch, score, cv::TM_SQDIFF);
+    cv::Point best;
+    cv::minMaxLoc(score, nullptr, nullptr, &best, nullptr);
+    right[i] = cv::Point2f(static_cast<float>(x0 + best.x + half) + (l.x - u), l.y);
+  }
+  std::vector<uchar> status, status_back;
+  std::vector<float> error;
+  const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+  cv::calcOpticalFlowPyrLK(left_pyramid, right_pyramid, *left, right, status, error, window, 1, term,
+                           cv::OPTFLOW_USE_INITIAL_FLOW);
+  back = *left;
+  cv::calcOpticalFlowPyrLK(right_pyramid, left_pyramid, right, back, status_back, error, window, 1, term,
+                           cv::OPTFLOW_USE_INITIAL_FLOW);
+  const PinholeCamera& cam = rectification_.rectified;
+  for (size_t i = 0; i < left->size(); ++i) {
+    if (!status[i] || !status_back[i]) continue;
+    const cv::Point2f& l = (*left)[i];
+    const cv::Point2f& r = right[i];
+    if (cv::norm(back[i] - l) > options_.max_fb_error_px) continue;
+    if (std::abs(r.y - l.y) > options_.max_row_error_px) continue;
+    const double d = l.x - r.x;
+    if (d < options_.min_disparity_px || d > options_.max_disparity_px) continue;
+    StereoFeature f;
+    f.track = (*tracks)[i];
+    f.left = {l.x, l.y};
+    f.right_u = r.x - options_.disparity_offset_px;
+    f.point = TriangulateRectified(cam, rectification_.baseline_m, f.left, f.right_u, options_.sigma_px);
+    if (!f.point.valid) continue;
+    frame->features.push_back(f);
+  }
+}
+
+void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const Frame* previous,
+                       const Rigid3* predicted, Frame* frame, std::vector<Match>* matches) {
+  SEAMAP_CHECK(left_raw.type() == CV_8UC1 && right_raw.type() == CV_8UC1);
+  Rectify(left_raw, right_raw, frame);
+  matches->clear();
+  if (options_.features != "klt") {
+    ProcessDescriptors(previous, frame, matches);
+    return;
+  }
+  const cv::Size window(options_.klt_window_px, options_.klt_window_px);
+  cv::buildOpticalFlowPyramid(frame->left, frame->left_pyramid, window, options_.klt_levels);
+  std::vector<cv::Point2f> points;
+  std::vector<int64_t> tracks;
+  std::vector<int> from_index;
+  if (previous != nullptr && !previous->features.empty()) {
+    std::vector<cv::Point2f> prev, next;
+    const PinholeCamera& cam = rectification_.rectified;
+    const Rigid3 this_from_previous = predicted != nullptr ? predicted->Inverse() : Rigid3::Identity();
+    for (const StereoFeature& f : previous->features) {
+      prev.emplace_back(static_cast<float>(f.left.x()), static_cast<float>(f.left.y()));
+      cv::Point2f guess = prev.back();
+      if (predicted != nullptr) {
+        const Eigen::Vector3d x = this_from_previous * f.point.point;
+        if (x.z() > 0.1) {
+          const cv::Point2f p(static_cast<float>(cam.fx * x.x() / x.z() + cam.cx),
+                              static_cast<float>(cam.fy * x.y() / x.z() + cam.cy));
+          if (p.x >= 0 && p.y >= 0 && p.x < frame->left.cols && p.y < frame->left.rows) guess = p;
+        }
+      }
+      next.push_back(guess);
+    }
+    // Track from the predicted positions and, when a prediction was made, also
+    // from zero motion; per feature the forward-backward consistent result wins
+    // (a bad prediction must not drag every track with it).
+    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+    auto track = [&](std::vector<cv::Point2f>* out, std::vector<uchar>* ok, std::vector<float>* fb) {
+      std::vector<uchar> status, status_back;
+      std::vector<float> error;
+      cv::calcOpticalFlowPyrLK(previous->left_pyramid, frame->left_pyramid, prev, *out, status, error, window,
+                               options_.klt_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+      std::vector<cv::Point2f> back = prev;
+      cv::calcOpticalFlowPyrLK(frame->left_pyramid, previous->left_pyramid, *out, back, status_back, error, window,
+                               options_.klt_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+      ok->resize(prev.size());
+      fb->resize(prev.size());
+      for (size_t i = 0; i < prev.size(); ++i) {
+        (*ok)[i] = status[i] && status_back[i];
+        (*fb)[i] = static_cast<float>(cv::norm(back[i] - prev[i]));
+      }
+    };
+    std::vector<uchar> ok;
+    std::vector<float> fb;
+    track(&next, &ok, &fb);
+    if (predicted != nullptr) {
+      std::vector<cv::Point2f> still = prev;
+      std::vector<uchar> ok_still;
+      std::vector<float> fb_still;
+      track(&still, &ok_still, &fb_still);
+      for (size_t i = 0; i < prev.size(); ++i) {
+        if (ok_still[i] && (!ok[i] || fb_still[i] < fb[i])) {
+          next[i] = still[i];
+          ok[i] = 1;
+          fb[i] = fb_still[i];
+        }
+      }
+    }
+    for (size_t i = 0; i < prev.size(); ++i) {
+      const cv::Point2f& p = next[i];
+      if (!ok[i] || fb[i] > options_.max_fb_error_px) continue;
+      if (p.x < kBorderPx || p.y < kBorderPx || p.x >= frame->left.cols - kBorderPx || p.y >= frame->left.rows - kBorderPx) {
+        continue;
+      }
+      points.push_back(p);
+      tracks.push_back(previous->features[i].track);
+      from_index.push_back(static_cast<int>(i));
+    }
+  }
+  const size_t tracked = points.size();
+  std::vector<cv::Point2f> fresh;
+  DetectNew(*frame, points, &fresh);
+  frame->detected = static_cast<int>(tracked + fresh.size());
+  for (const cv::Point2f& p : fresh) {
+    points.push_back(p);
+    tracks.push_back(next_track_++);
+  }
+  StereoMatchKlt(frame, &points, &tracks);
+  spdlog::debug("front end: {} tracked of {}, {} new, {} with a stereo match", tracked,
+                previous != nullptr ? previous->features.size() : 0, fresh.size(), frame->features.size());
+  // Matches: tracked features that kept a stereo match here.
+  std::unordered_map<int64_t, int> previous_of_track;
+  for (size_t i = 0; i < tracked; ++i) previous_of_track[tracks[i]] = from_index[i];
+  for (size_t j = 0; j < frame->features.size(); ++j) {
+    const auto it = previous_of_track.find(frame->features[j].track);
+    if (it != previous_of_track.end()) matches->push_back({it->second, static_cast<int>(j)});
+  }
+}
+
+void FrontEnd::ProcessDescriptors(const Frame* previous, Frame* frame, std::vector<Match>* matches) {
+  cv::Ptr<cv::Feature2D> extractor;
+  if (options_.features == "orb") {
+    extractor = cv::ORB::create(options_.max_features * 2);
+  } else {
+    extractor = cv::SIFT::create(options_.max_features * 2);
+  }
+  std::vector<cv::KeyPoint> kl, kr;
+  cv::Mat dl, dr;
+  extractor->detectAndCompute(frame->left, cv::noArray(), kl, dl);
+  extractor->detectAndCompute(frame->right, cv::noArray(), kr, dr);
+  frame->detected = static_cast<int>(kl.size());
+  const int norm = options_.features == "orb" ? cv::NORM_HAMMING : cv::NORM_L2;
+  // Stereo: for each left keypoint, the best right one on the same row within the disparity range.
+  std::vector<std::vector<int>> by_row(static_cast<size_t>(frame->right.rows + 1));
+  for (size_t j = 0; j < kr.size(); ++j) by_row[std::clamp(static_cast<int>(std::lround(kr[j].pt.y)), 0, frame->right.rows)].push_back(static_cast<int>(j));
+  frame->features.clear();
+  frame->descriptors.release();
+  std::vector<int> rows;
+  const int reach = static_cast<int>(std::ceil(options_.max_row_error_px));
+  for (size_t i = 0; i < kl.size(); ++i) {
+    const cv::Point2f& l = kl[i].pt;
+    double best = 1e300, second = 1e300;
+    int best_j = -1;
+    const int row = static_cast<int>(std::lround(l.y));
+    for (int rr = std::max(0, row - reach); rr <= std::min(frame->right.rows, row + reach); ++rr) {
+      for (int j : by_row[static_cast<size_t>(rr)]) {
+        const double d = l.x - kr[j].pt.x;
+        if (d < options_.min_disparity_px || d > options_.max_disparity_px) continue;
+        if (std::abs(kr[j].pt.y - l.y) > options_.max_row_error_px) continue;
+        const double dist = cv::norm(dl.row(static_cast<int>(i)), dr.row(j), norm);
+        if (dist < best) {
+          second = best;
+          best = dist;
+          best_j = j;
+        } else if (dist < second) {
+          second = dist;
+        }
+      }
+    }
+    if (best_j < 0 || best > 0.8 * second) continue;
+    StereoFeature f;
+    f.left = {l.x, l.y};
+    f.right_u = kr[best_j].pt.x;
+    f.point = TriangulateRectified(rectification_.rectified, rectification_.baseline_m, f.left, f.right_u,
+                                   options_.sigma_px);
+    if (!f.point.valid) continue;
+    f.track = next_track_++;
+    frame->features.push_back(f);
+    rows.push_back(static_cast<int>(i));
+  }
+  frame->descriptors = cv::Mat(static_cast<int>(rows.size()), dl.cols, dl.type());
+  for (size_t k = 0; k < rows.size(); ++k) dl.row(rows[k]).copyTo(frame->descriptors.row(static_cast<int>(k)));
+  if (previous == nullptr || previous->features.empty() || frame->features.empty()) return;
+  // Temporal: mutual best matches of the left descriptors.
+  cv::BFMatcher matcher(norm, /*crossCheck=*/true);
+  std::vector<cv::DMatch> found;
+  matcher.match(previous->descriptors, frame->descriptors, found);
+  for (const cv::DMatch& m : found) {
+    const Eigen::Vector2d shift = frame->features[m.trainIdx].left - previous->features[m.queryIdx].left;
+    if (shift.norm() > 0.25 * frame->left.cols) continue;
+    frame->features[m.trainIdx].track = previous->features[m.queryIdx].track;
+    matches->push_back({m.queryIdx, m.trainIdx});
+  }
+}
+
+}  // namespace seamap::odometry

@@ -1,0 +1,88 @@
+// The stereo front end: rectify a pair, keep features spread over the image
+// (bucketing), match them left-right along the epipolar row within the
+// disparity range, triangulate with first-order covariance, and associate
+// them with the previous pair (KLT tracking, or ORB/SIFT descriptor matching).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "seamap/camera/stereo_rig.h"
+#include "seamap/camera/triangulation.h"
+
+namespace seamap::odometry {
+
+struct FrontEndOptions {
+  std::string features = "klt";  // klt (FAST corners tracked by KLT) | orb | sift
+  int max_features = 1200;       // per image
+  int bucket_px = 48;            // bucketing cell size
+  int per_bucket = 4;            // features kept per cell
+  int fast_threshold = 15;
+  double min_disparity_px = 0.5;
+  double max_disparity_px = 256;
+  double max_row_error_px = 1.0;  // |v_left - v_right| in the rectified pair
+  double sigma_px = 0.5;          // 1-sigma of a matched feature position
+  int klt_window_px = 21;
+  int klt_levels = 4;
+  double max_fb_error_px = 0.5;  // forward-backward consistency of KLT
+  double disparity_offset_px = 0.0;  // added to every measured disparity (px)
+  double highpass_sigma_px = 6.0;  // lighting removal before matching (Gaussian sigma, px; 0 = off)
+};
+
+struct StereoFeature {
+  int64_t track = 0;
+  Eigen::Vector2d left = Eigen::Vector2d::Zero();  // rectified pixels
+  double right_u = 0.0;
+  TriangulatedPoint point;                         // rectified left frame
+};
+
+struct Frame {
+  cv::Mat left, right;                 // rectified grey images
+  std::vector<cv::Mat> left_pyramid;   // for KLT
+  std::vector<StereoFeature> features;
+  cv::Mat descriptors;                 // orb/sift: one row per feature
+  int detected = 0;                    // corners detected before stereo matching
+};
+
+// Feature `from` of the previous frame is feature `to` of this one.
+struct Match {
+  int from = 0, to = 0;
+};
+
+class FrontEnd {
+ public:
+  FrontEnd(const StereoRig& rig, const FrontEndOptions& options);
+  // Rectifies a raw pair (grey 8-bit) into `frame` and finds its stereo
+  // features; when `previous` is given, tracks or matches them into this
+  // frame first (continuing their track ids) and lists the matches.
+  // `predicted` (optional): the expected motion, this frame's rectified left
+  // camera in the previous one's (x_previous = T x_this), which seeds KLT.
+  void Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const Frame* previous, const Rigid3* predicted,
+               Frame* frame, std::vector<Match>* matches);
+
+  const StereoRectification& rectification() const { return rectification_; }
+  // The disparity offset added to measured disparities from now on (px).
+  void SetDisparityOffset(double offset_px) { options_.disparity_offset_px = offset_px; }
+  // Raw (distorted) pixel of a rectified left or right pixel.
+  Eigen::Vector2d RawLeft(const Eigen::Vector2d& rectified) const;
+  Eigen::Vector2d RawRight(const Eigen::Vector2d& rectified) const;
+
+ private:
+  void Rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, Frame* frame) const;
+  void StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std::vector<int64_t>* tracks);
+  void DetectNew(const Frame& frame, const std::vector<cv::Point2f>& existing, std::vector<cv::Point2f>* fresh) const;
+  void ProcessDescriptors(const Frame* previous, Frame* frame, std::vector<Match>* matches);
+
+  StereoRig rig_;
+  FrontEndOptions options_;
+  StereoRectification rectification_;
+  bool identity_rectification_ = false;
+  cv::Mat map_left_x_, map_left_y_, map_right_x_, map_right_y_;
+  int64_t next_track_ = 0;
+};
+
+}  // namespace seamap::odometry

@@ -1,0 +1,361 @@
+#include "seamap/odometry/odometry.h"
+
+#include <cmath>
+#include <future>
+#include <map>
+#include <optional>
+#include <random>
+
+#include <Eigen/Geometry>
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "frontend.h"
+#include "motion.h"
+#include "seamap/core/error.h"
+#include "seamap/core/fs.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/progress.h"
+#include "seamap/core/timer.h"
+#include "seamap/formats/image_list.h"
+#include "seamap/formats/manifest.h"
+#include "seamap/formats/mission_info.h"
+#include "seamap/formats/odometry.h"
+#include "seamap/formats/pose_priors.h"
+#include "seamap/formats/rig.h"
+#include "seamap/formats/trajectory.h"
+#include "seamap/geo/geodesy.h"
+#include "seamap/geometry/rotation.h"
+
+namespace seamap {
+
+bool OdometryOptions::Check(std::string* why) const {
+  auto fail = [&](const std::string& w) { return *why = w, false; };
+  if (features != "klt" && features != "orb" && features != "sift") return fail("features: expected klt, orb or sift");
+  if (objective != "ml3d" && objective != "reprojection") return fail("objective: expected ml3d or reprojection");
+  if (loss != "huber" && loss != "cauchy" && loss != "none") return fail("loss: expected huber, cauchy or none");
+  if (!(loss_scale > 0)) return fail("loss_scale: expected > 0");
+  if (max_features < 20) return fail("max_features: expected >= 20");
+  if (bucket_px < 8) return fail("bucket_px: expected >= 8");
+  if (per_bucket < 1) return fail("per_bucket: expected >= 1");
+  if (fast_threshold < 1 || fast_threshold > 255) return fail("fast_threshold: expected 1..255");
+  if (!(min_disparity_px > 0) || !(max_disparity_px > min_disparity_px)) {
+    return fail("min_disparity_px, max_disparity_px: expected 0 < min < max");
+  }
+  if (!(sigma_px > 0)) return fail("sigma_px: expected > 0");
+  if (ransac_iterations < 10) return fail("ransac_iterations: expected >= 10");
+  if (!(inlier_chi2 > 0)) return fail("inlier_chi2: expected > 0");
+  if (min_inliers < 3) return fail("min_inliers: expected >= 3");
+  if (!(nav_sigma_m > 0 && nav_sigma_fraction >= 0 && nav_sigma_rad > 0 && nav_gate_chi2 > 0)) {
+    return fail("nav_sigma_m, nav_sigma_rad, nav_gate_chi2: expected > 0; nav_sigma_fraction >= 0");
+  }
+  return true;
+}
+
+void OdometryOptions::Bind(OptionTable* t) {
+  t->Add("features", &features, "feature front end: klt (FAST + KLT tracking), orb or sift (descriptor matching)");
+  t->Add("objective", &objective, "refinement: ml3d (ML 3D registration) or reprojection (two-pair stereo BA)");
+  t->Add("loss", &loss, "robust loss: huber, cauchy or none");
+  t->Add("loss_scale", &loss_scale, "robust loss scale (sigmas, > 0)");
+  t->Add("max_features", &max_features, "features per image (>= 20)");
+  t->Add("bucket_px", &bucket_px, "bucketing cell size (px, >= 8)");
+  t->Add("per_bucket", &per_bucket, "features kept per bucketing cell (>= 1)");
+  t->Add("fast_threshold", &fast_threshold, "FAST corner threshold (grey levels, 1..255)");
+  t->Add("min_disparity_px", &min_disparity_px, "smallest stereo disparity accepted (px, > 0)");
+  t->Add("max_disparity_px", &max_disparity_px, "largest stereo disparity accepted (px, > min)");
+  t->Add("sigma_px", &sigma_px, "1-sigma of a feature position (px, > 0)");
+  t->Add("disparity_offset_px", &disparity_offset_px, "added to every measured disparity (px; a known rectification bias)");
+  t->Add("estimate_disparity_offset", &estimate_disparity_offset,
+         "reprojection objective: estimate the stereo pair's disparity offset along the sequence (bool)");
+  t->Add("ransac_iterations", &ransac_iterations, "RANSAC iterations at most (>= 10)");
+  t->Add("inlier_chi2", &inlier_chi2, "Mahalanobis inlier gate of a 3D correspondence (chi-square 3 dof, > 0)");
+  t->Add("min_inliers", &min_inliers, "an edge with fewer inliers fails (>= 3)");
+  t->Add("nav_sigma_m", &nav_sigma_m, "1-sigma of the navigation prior's relative translation (m, > 0)");
+  t->Add("nav_sigma_fraction", &nav_sigma_fraction, "... plus this fraction of the step length (>= 0)");
+  t->Add("nav_sigma_rad", &nav_sigma_rad, "1-sigma of the navigation prior's relative rotation per axis (rad, > 0)");
+  t->Add("nav_gate_chi2", &nav_gate_chi2, "edges farther from the navigation prior are flagged (chi-square 6 dof, > 0)");
+}
+
+namespace {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+struct Pair {
+  cv::Mat left, right;
+  double decode_s = 0;
+};
+
+Pair Load(const ImagePair& p) {
+  Timer t;
+  Pair out;
+  out.left = cv::imread(p.left, cv::IMREAD_GRAYSCALE);
+  out.right = cv::imread(p.right, cv::IMREAD_GRAYSCALE);
+  if (out.left.empty()) throw IoError(p.left, "cannot read image");
+  if (out.right.empty()) throw IoError(p.right, "cannot read image");
+  out.decode_s = t.ElapsedSeconds();
+  return out;
+}
+
+// Rotation vector of a rotation (rad).
+Eigen::Vector3d Log(const Eigen::Quaterniond& q) {
+  const Eigen::AngleAxisd a(q);
+  return a.axis() * a.angle();
+}
+
+// Covariance of T expressed in another frame: T' = S T S^-1 with S a rotation.
+Matrix6d RotateCovariance(const Matrix6d& c, const Eigen::Matrix3d& s) {
+  Matrix6d a = Matrix6d::Zero();
+  a.topLeftCorner<3, 3>() = s;
+  a.bottomRightCorner<3, 3>() = s;
+  return a * c * a.transpose();
+}
+
+}  // namespace
+
+OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& workspace) {
+  std::string why;
+  if (!options.Check(&why)) throw OptionError(why);
+  LogStageHeading("odometry");
+  Timer timer;
+  const IngestFiles ingest = workspace.Ingest();
+  const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
+  const RigFile rig = ReadRigFile(ingest.Rig().string());
+  const std::vector<PosePrior> priors = ReadPosePriors(ingest.PosePriors().string());
+  const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());
+  if (pairs.size() < 2) throw InputError(ingest.Images().string(), 0, "odometry needs at least 2 image pairs");
+  if (priors.size() != pairs.size()) {
+    throw InputError(ingest.PosePriors().string(), 0,
+                     fmt::format("{} priors for {} pairs in {}", priors.size(), pairs.size(), ingest.Images().string()));
+  }
+
+  odometry::FrontEndOptions fo;
+  fo.features = options.features;
+  fo.max_features = options.max_features;
+  fo.bucket_px = options.bucket_px;
+  fo.per_bucket = options.per_bucket;
+  fo.fast_threshold = options.fast_threshold;
+  fo.min_disparity_px = options.min_disparity_px;
+  fo.max_disparity_px = options.max_disparity_px;
+  fo.sigma_px = options.sigma_px;
+  fo.disparity_offset_px = options.disparity_offset_px;
+  odometry::FrontEnd front(rig.stereo, fo);
+  const StereoRectification& rect = front.rectification();
+  odometry::RectifiedCamera camera{rect.rectified.fx, rect.rectified.fy, rect.rectified.cx, rect.rectified.cy,
+                                   rect.baseline_m};
+  odometry::MotionOptions mo;
+  mo.objective = options.objective;
+  mo.loss = options.loss;
+  mo.loss_scale = options.loss_scale;
+  mo.sigma_px = options.sigma_px;
+  mo.ransac_iterations = options.ransac_iterations;
+  mo.inlier_chi2 = options.inlier_chi2;
+  mo.min_inliers = options.min_inliers;
+  const Eigen::Matrix3d rect_from_left = rect.rect_left_from_left.RotationMatrix();
+  const std::string method = options.features + "+" + options.objective;
+  std::mt19937 rng(12345);
+  double offset_mean = options.disparity_offset_px, offset_info = 0.0, offset_sum = 0.0;
+
+  OdometrySummary summary;
+  summary.num_pairs = static_cast<int>(pairs.size());
+  std::vector<OdometryEdge> edges;
+  std::vector<TrackObservation> observations;
+  odometry::Frame previous, current;
+  std::vector<odometry::Match> matches;
+  Progress progress("odometry pairs", static_cast<int64_t>(pairs.size()));
+  std::future<Pair> next = std::async(std::launch::async, Load, pairs[0]);
+  auto mount = [&](size_t i) { return pairs[i].VehicleFromCamera(rig.vehicle_from_camera); };
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    Pair images = next.get();
+    if (i + 1 < pairs.size()) next = std::async(std::launch::async, Load, pairs[i + 1]);
+    summary.decode_s += images.decode_s;
+    if (images.left.cols != rig.stereo.left.width || images.left.rows != rig.stereo.left.height) {
+      throw InputError(pairs[i].left, 0, fmt::format("image is {}x{}, the calibration says {}x{}", images.left.cols,
+                                                     images.left.rows, rig.stereo.left.width, rig.stereo.left.height));
+    }
+    // Motion prior for the tracker (rectified frames): the navigation's, else
+    // the previous edge's (constant velocity).
+    const Rigid3 s_rect(rect.rect_left_from_left.rotation, Eigen::Vector3d::Zero());
+    std::optional<Rigid3> predicted;
+    if (i > 0 && priors[i - 1].has_prior && priors[i].has_prior) {
+      predicted = s_rect * ((priors[i - 1].WorldFromVehicle() * mount(i - 1)).Inverse() *
+                            (priors[i].WorldFromVehicle() * mount(i))) * s_rect.Inverse();
+    } else if (i > 1 && edges.back().status == EdgeStatus::kOk) {
+      predicted = s_rect * edges.back().to_in_from * s_rect.Inverse();
+    }
+    Timer t_front;
+    front.Process(images.left, images.right, i > 0 ? &previous : nullptr, predicted ? &*predicted : nullptr, &current,
+                  &matches);
+    summary.frontend_s += t_front.ElapsedSeconds();
+    for (const odometry::StereoFeature& f : current.features) {
+      const Eigen::Vector2d l = front.RawLeft(f.left), r = front.RawRight({f.right_u, f.left.y()});
+      observations.push_back({f.track, static_cast<int>(i), l.x(), l.y(), r.x(), r.y()});
+    }
+    if (i > 0) {
+      Timer t_motion;
+      std::vector<odometry::Correspondence> c;
+      for (const odometry::Match& m : matches) {
+        const odometry::StereoFeature& a = previous.features[m.from];
+        const odometry::StereoFeature& b = current.features[m.to];
+        odometry::Correspondence k;
+        k.obs_from = {a.left.x(), a.left.y(), a.right_u};
+        k.obs_to = {b.left.x(), b.left.y(), b.right_u};
+        k.p_from = a.point.point;
+        k.p_to = b.point.point;
+        k.c_from = a.point.covariance;
+        k.c_to = b.point.covariance;
+        c.push_back(k);
+      }
+      mo.offset_px = offset_mean;
+      mo.estimate_offset = options.estimate_disparity_offset;
+      const odometry::MotionEstimate m = odometry::EstimateMotion(c, camera, mo, &rng);
+      if (m.ok && options.objective == "reprojection" && options.estimate_disparity_offset && m.offset_variance > 0) {
+        // Information-weighted running mean of the per-edge estimates.
+        offset_info += 1.0 / m.offset_variance;
+        offset_sum += m.offset_px / m.offset_variance;
+        offset_mean = offset_sum / offset_info;
+        front.SetDisparityOffset(offset_mean);
+      }
+      summary.motion_s += t_motion.ElapsedSeconds();
+      OdometryEdge e;
+      e.from = static_cast<int>(i - 1);
+      e.to = static_cast<int>(i);
+      e.time_from_s = pairs[i - 1].time_s;
+      e.time_to_s = pairs[i].time_s;
+      e.method = method;
+      e.features = static_cast<int>(current.features.size());
+      e.matches = static_cast<int>(c.size());
+      e.inliers = m.inliers;
+      if (!m.ok) {
+        e.status = EdgeStatus::kFailed;
+        e.reason = m.reason;
+        spdlog::warn("pairs {} -> {}: odometry failed: {}", i - 1, i, m.reason);
+      } else {
+        // From the rectified left frames to the left camera frames.
+        const Rigid3 s(rect.rect_left_from_left.rotation, Eigen::Vector3d::Zero());
+        e.to_in_from = s.Inverse() * m.to_in_from * s;
+        e.covariance = RotateCovariance(m.covariance, rect_from_left.transpose());
+        if (priors[i - 1].has_prior && priors[i].has_prior) {
+          const Rigid3 prior = (priors[i - 1].WorldFromVehicle() * mount(i - 1)).Inverse() *
+                               (priors[i].WorldFromVehicle() * mount(i));
+          Eigen::Matrix<double, 6, 1> d;
+          d.head<3>() = Log(e.to_in_from.rotation * prior.rotation.inverse());
+          d.tail<3>() = e.to_in_from.translation - prior.translation;
+          const double st = options.nav_sigma_m + options.nav_sigma_fraction * prior.translation.norm();
+          Matrix6d sp = Matrix6d::Zero();
+          sp.diagonal() << Eigen::Vector3d::Constant(options.nav_sigma_rad * options.nav_sigma_rad),
+              Eigen::Vector3d::Constant(st * st);
+          e.nav_chi2 = d.dot((sp + e.covariance).ldlt().solve(d));
+          if (e.nav_chi2 > options.nav_gate_chi2) {
+            e.status = EdgeStatus::kInconsistent;
+            e.reason = fmt::format("disagrees with the navigation prior (chi-square {:.1f} > {:.1f})", e.nav_chi2,
+                                   options.nav_gate_chi2);
+            spdlog::warn("pairs {} -> {}: {}", i - 1, i, e.reason);
+          }
+        }
+      }
+      edges.push_back(e);
+    }
+    std::swap(previous, current);
+    progress.Tick();
+  }
+  progress.Finish();
+
+  // Odometry-only trajectory: anchored at the first prior pose (or the first
+  // camera); failed and inconsistent steps take the navigation prior's motion
+  // (or, without navigation, the previous step's).
+  std::vector<TrajectoryRow> rows(pairs.size());
+  std::unique_ptr<LocalNedFrame> frame;
+  if (info.georeferenced) frame = std::make_unique<LocalNedFrame>(info.origin);
+  Rigid3 world_from_camera = priors[0].has_prior ? priors[0].WorldFromVehicle() * mount(0) : Rigid3::Identity();
+  Rigid3 last_step = Rigid3::Identity();
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    if (i > 0) {
+      const OdometryEdge& e = edges[i - 1];
+      Rigid3 step = e.to_in_from;
+      if (e.status != EdgeStatus::kOk) {
+        step = priors[i - 1].has_prior ? (priors[i - 1].WorldFromVehicle() * mount(i - 1)).Inverse() *
+                                             (priors[i].WorldFromVehicle() * mount(i))
+                                       : last_step;
+      }
+      last_step = step;
+      world_from_camera = world_from_camera * step;
+    }
+    TrajectoryRow& r = rows[i];
+    r.time_s = pairs[i].time_s;
+    r.left = fs::path(pairs[i].left).filename().string();
+    r.has_camera = true;
+    r.world_from_camera = world_from_camera;
+    if (priors[0].has_prior) {
+      const Rigid3 vehicle = world_from_camera * mount(i).Inverse();
+      r.has_vehicle = true;
+      r.position_ned_m = vehicle.translation;
+      r.rpy_rad = RollPitchHeadingFromRotation(vehicle.RotationMatrix());
+      if (frame) {
+        const GeodeticPoint g = frame->ToGeodetic({vehicle.translation.x(), vehicle.translation.y(), 0.0});
+        r.has_geodetic = true;
+        r.latitude_deg = g.latitude_deg;
+        r.longitude_deg = g.longitude_deg;
+      }
+    }
+  }
+  // Tracks: only features seen in two pairs or more.
+  std::map<int64_t, int> length;
+  for (const TrackObservation& o : observations) ++length[o.track];
+  std::vector<TrackObservation> kept;
+  for (const TrackObservation& o : observations) {
+    if (length[o.track] >= 2) kept.push_back(o);
+  }
+
+  double inliers = 0;
+  for (const OdometryEdge& e : edges) {
+    if (e.status == EdgeStatus::kOk) ++summary.num_ok;
+    if (e.status == EdgeStatus::kFailed) ++summary.num_failed;
+    if (e.status == EdgeStatus::kInconsistent) ++summary.num_inconsistent;
+    inliers += e.inliers;
+  }
+  summary.mean_inliers = inliers / edges.size();
+  summary.disparity_offset_px = offset_mean;
+  summary.disparity_offset_sigma_px = offset_info > 0 ? 1.0 / std::sqrt(offset_info) : 0.0;
+
+  workspace.CreateDirectories();
+  const OdometryFiles odo = workspace.Odometry();
+  StagingDir staging(odo.dir);
+  const OdometryFiles files{staging.path()};
+  WriteOdometryEdges(edges, files.Edges().string());
+  WriteFeatureTracks(kept, files.Tracks().string());
+  AtomicFile product(workspace.Products().TrajectoryOdometry());
+  WriteTrajectoryCsv(rows, product.temp_path().string());
+  summary.wall_time_s = timer.ElapsedSeconds();
+  StageManifest manifest;
+  manifest.stage = "odometry";
+  manifest.inputs = {ingest.Images(), ingest.Rig(), ingest.PosePriors(), ingest.MissionInfo()};
+  manifest.outputs = workspace.OdometryOutputs();
+  OdometryOptions effective = options;
+  OptionTable table("odometry");
+  effective.Bind(&table);
+  manifest.options = table.Values();
+  manifest.summary = {{"pairs", summary.num_pairs},
+                      {"edges_ok", summary.num_ok},
+                      {"edges_failed", summary.num_failed},
+                      {"edges_inconsistent", summary.num_inconsistent},
+                      {"mean_inliers", summary.mean_inliers},
+                      {"disparity_offset_px", summary.disparity_offset_px},
+                      {"disparity_offset_sigma_px", summary.disparity_offset_sigma_px},
+                      {"tracks", length.size()},
+                      {"track_observations", kept.size()},
+                      {"method", method},
+                      {"odometry_edges_format_version", kOdometryEdgesFormatVersion},
+                      {"feature_tracks_format_version", kFeatureTracksFormatVersion}};
+  manifest.wall_time_s = summary.wall_time_s;
+  WriteStageManifest(manifest, files.Manifest());
+  staging.Commit();
+  product.Commit();
+  spdlog::info("{} pairs: {} edges ok, {} failed, {} inconsistent; {:.0f} inliers per edge; disparity offset "
+               "{:.3f} ± {:.3f} px; {:.1f} pairs/s (decode {:.2f} s, front end {:.2f} s, motion {:.2f} s)",
+               summary.num_pairs, summary.num_ok, summary.num_failed, summary.num_inconsistent, summary.mean_inliers,
+               summary.disparity_offset_px, summary.disparity_offset_sigma_px,
+               summary.num_pairs / summary.wall_time_s, summary.decode_s, summary.frontend_s, summary.motion_s);
+  return summary;
+}
+
+}  // namespace seamap
