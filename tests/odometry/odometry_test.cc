@@ -1,0 +1,123 @@
+// `seamap odometry` on the tiny simulated survey: edges against the true
+// relative motion, the files it writes, and a blank image giving failed edges
+// (covered by the navigation prior), never wrong ones.
+#include <cmath>
+
+#include <gtest/gtest.h>
+#include <Eigen/Geometry>
+#include <opencv2/imgcodecs.hpp>
+
+#include "seamap/core/error.h"
+#include "seamap/formats/odometry.h"
+#include "seamap/formats/pose_priors.h"
+#include "seamap/formats/rig.h"
+#include "seamap/formats/trajectory.h"
+#include "seamap/ingest/ingest.h"
+#include "seamap/odometry/odometry.h"
+#include "support/test_support.h"
+
+namespace seamap {
+namespace {
+
+fs::path Ingested(const fs::path& mission, const std::string& name) {
+  const fs::path out = testing::FreshDir(name) / "out";
+  IngestOptions o;
+  o.mission = mission.string();
+  RunIngest(o, Workspace(out));
+  return out;
+}
+
+double Angle(const Eigen::Quaterniond& q) { return Eigen::AngleAxisd(q).angle(); }
+
+TEST(Odometry, TinySurveyEdgesMatchTheTrueMotion) {
+  const fs::path out = Ingested(testing::TinySurvey(), "Odometry.Tiny");
+  const OdometrySummary s = RunOdometry(OdometryOptions{}, Workspace(out));
+  EXPECT_EQ(s.num_pairs, 35);
+  const auto edges = ReadOdometryEdges(Workspace(out).Odometry().Edges().string());
+  ASSERT_EQ(edges.size(), 34u);
+  const auto truth = ReadTrajectoryCsv((testing::TinySurvey() / "gt" / "trajectory.csv").string());
+  int ok = 0;
+  double t2 = 0;
+  for (const OdometryEdge& e : edges) {
+    if (e.status == EdgeStatus::kFailed) {
+      EXPECT_FALSE(e.reason.empty());
+      continue;
+    }
+    const Rigid3 motion = truth[e.from].world_from_camera.Inverse() * truth[e.to].world_from_camera;
+    const double dt = (e.to_in_from.translation - motion.translation).norm();
+    // Straight legs: millimetres on a 0.5 m step; never a gross error on an edge that is not failed.
+    EXPECT_LT(dt, 0.05) << e.from << " -> " << e.to;
+    EXPECT_LT(Angle(e.to_in_from.rotation * motion.rotation.inverse()) * 180 / M_PI, 1.0) << e.from;
+    EXPECT_GE(e.inliers, 15);
+    if (e.status == EdgeStatus::kOk) {
+      ++ok;
+      t2 += dt * dt;
+    }
+    EXPECT_TRUE(std::isfinite(e.nav_chi2));
+  }
+  EXPECT_GE(ok, 20);  // the turns at the line ends leave too little overlap at this image size
+  EXPECT_LT(std::sqrt(t2 / ok), 0.01);
+  // Tracks: every observation of a track seen at least twice, in the raw images.
+  const auto tracks = ReadFeatureTracks(Workspace(out).Odometry().Tracks().string());
+  ASSERT_GT(tracks.size(), 500u);
+  for (const TrackObservation& o : tracks) {
+    EXPECT_GE(o.u_left_px, 0);
+    EXPECT_LT(o.u_left_px, 320);
+    EXPECT_GT(o.u_left_px, o.u_right_px - 5);  // positive disparity (up to the raw images' distortion)
+  }
+  // The odometry-only trajectory starts at the first prior pose.
+  const auto odo = ReadTrajectoryCsv(Workspace(out).Products().TrajectoryOdometry().string());
+  const auto priors = ReadPosePriors(Workspace(out).Ingest().PosePriors().string());
+  ASSERT_EQ(odo.size(), 35u);
+  EXPECT_LT((odo[0].position_ned_m - priors[0].position_ned_m).norm(), 1e-6);
+  EXPECT_TRUE(odo[10].has_geodetic);
+}
+
+TEST(Odometry, ABlankImageFailsItsEdgesInsteadOfCorruptingThem) {
+  const fs::path m = testing::CopyTinyMission("Odometry.Blank");
+  const fs::path image = m / "images" / "pair00010_left.png";
+  const cv::Mat original = cv::imread(image.string(), cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(original.empty());
+  fs::remove(image);  // a symlink to the shared fixture: replace it, do not write through it
+  ASSERT_TRUE(cv::imwrite(image.string(), cv::Mat(original.size(), original.type(), cv::Scalar::all(0))));
+  const fs::path out = Ingested(m, "Odometry.BlankRun");
+  RunOdometry(OdometryOptions{}, Workspace(out));
+  const auto edges = ReadOdometryEdges(Workspace(out).Odometry().Edges().string());
+  for (const OdometryEdge& e : edges) {
+    if (e.from == 10 || e.to == 10) {
+      EXPECT_EQ(e.status, EdgeStatus::kFailed) << e.from << " -> " << e.to;
+      EXPECT_FALSE(e.reason.empty());
+    }
+  }
+  // The trajectory crosses the gap on the navigation prior.
+  const auto odo = ReadTrajectoryCsv(Workspace(out).Products().TrajectoryOdometry().string());
+  const auto priors = ReadPosePriors(Workspace(out).Ingest().PosePriors().string());
+  const RigFile rig = ReadRigFile(Workspace(out).Ingest().Rig().string());
+  auto camera = [&](int i) { return priors[i].WorldFromVehicle() * rig.vehicle_from_camera; };
+  const Rigid3 step_odo = odo[9].world_from_camera.Inverse() * odo[11].world_from_camera;
+  const Rigid3 step_prior = camera(9).Inverse() * camera(11);
+  EXPECT_LT((step_odo.translation - step_prior.translation).norm(), 1e-5);
+  EXPECT_LT(Angle(step_odo.rotation * step_prior.rotation.inverse()), 1e-6);
+}
+
+TEST(Odometry, OptionsAreChecked) {
+  OdometryOptions o;
+  std::string why;
+  EXPECT_TRUE(o.Check(&why)) << why;
+  o.features = "surf";
+  EXPECT_FALSE(o.Check(&why));
+  EXPECT_NE(why.find("features"), std::string::npos);
+  o = OdometryOptions{};
+  o.objective = "pnp";
+  EXPECT_FALSE(o.Check(&why));
+  o = OdometryOptions{};
+  o.max_disparity_px = 0.1;
+  EXPECT_FALSE(o.Check(&why));
+  o = OdometryOptions{};
+  o.min_inliers = 2;
+  EXPECT_FALSE(o.Check(&why));
+  EXPECT_THROW(RunOdometry(OdometryOptions{}, Workspace(testing::FreshDir("Odometry.NoIngest"))), Error);
+}
+
+}  // namespace
+}  // namespace seamap
