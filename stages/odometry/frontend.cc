@@ -78,8 +78,11 @@ void HighPass(const cv::Mat& in, double sigma_px, cv::Mat* out) {
     *out = in;
     return;
   }
-  cv::Mat blur;
-  cv::GaussianBlur(in, blur, cv::Size(), sigma_px, sigma_px, cv::BORDER_REFLECT);
+  // The low-pass at a quarter of the resolution (the blur is wide), then back up.
+  cv::Mat small, blur_small, blur;
+  cv::resize(in, small, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
+  cv::GaussianBlur(small, blur_small, cv::Size(), sigma_px / 4, sigma_px / 4, cv::BORDER_REFLECT);
+  cv::resize(blur_small, blur, in.size(), 0, 0, cv::INTER_LINEAR);
   cv::addWeighted(in, 1.0, blur, -1.0, 128.0, *out, CV_8U);
 }
 
@@ -122,23 +125,28 @@ void FrontEnd::DetectNew(const Frame& frame, const std::vector<cv::Point2f>& exi
   }
 }
 
-void FrontEnd::StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std::vector<int64_t>* tracks) {
+void FrontEnd::StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std::vector<int64_t>* tracks,
+                              const std::vector<float>& disparity_guess) {
   frame->features.clear();
   if (left->empty()) return;
   const cv::Size window(options_.klt_window_px, options_.klt_window_px);
-  std::vector<cv::Mat> right_pyramid;
-  const int stereo_levels = options_.klt_levels + 1;  // disparities are larger than frame-to-frame motion
-  std::vector<cv::Mat> left_pyramid;
-  cv::buildOpticalFlowPyramid(frame->left, left_pyramid, window, stereo_levels);
-  cv::buildOpticalFlowPyramid(frame->right, right_pyramid, window, stereo_levels);
-  // Initial right positions: the best SSD match of a patch along the same row
-  // within the disparity range; KLT then refines them to subpixel.
+  constexpr int kStereoLevels = 1;  // the starts below are within a few pixels
+  std::vector<cv::Mat> left_pyramid, right_pyramid;
+  cv::buildOpticalFlowPyramid(frame->left, left_pyramid, window, kStereoLevels);
+  cv::buildOpticalFlowPyramid(frame->right, right_pyramid, window, kStereoLevels);
+  // Initial right positions: a tracked feature's previous disparity, else the
+  // best SSD match of a patch along the same row within the disparity range;
+  // KLT then refines them to subpixel.
   std::vector<cv::Point2f> right(left->size()), back;
   const int half = 4;
   for (size_t i = 0; i < left->size(); ++i) {
     const cv::Point2f& l = (*left)[i];
     const int u = static_cast<int>(std::lround(l.x)), v = static_cast<int>(std::lround(l.y));
     right[i] = l;
+    if (i < disparity_guess.size() && std::isfinite(disparity_guess[i])) {
+      right[i] = cv::Point2f(l.x - disparity_guess[i], l.y);
+      continue;
+    }
     const int d_max = std::min(static_cast<int>(options_.max_disparity_px), u - half - 1);
     const int d_min = std::max(0, static_cast<int>(std::floor(options_.min_disparity_px)));
     if (v - half < 0 || v + half >= frame->left.rows || u + half >= frame->left.cols || d_max <= d_min) continue;
@@ -154,10 +162,10 @@ void FrontEnd::StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std:
   std::vector<uchar> status, status_back;
   std::vector<float> error;
   const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
-  cv::calcOpticalFlowPyrLK(left_pyramid, right_pyramid, *left, right, status, error, window, 1, term,
+  cv::calcOpticalFlowPyrLK(left_pyramid, right_pyramid, *left, right, status, error, window, kStereoLevels, term,
                            cv::OPTFLOW_USE_INITIAL_FLOW);
   back = *left;
-  cv::calcOpticalFlowPyrLK(right_pyramid, left_pyramid, right, back, status_back, error, window, 1, term,
+  cv::calcOpticalFlowPyrLK(right_pyramid, left_pyramid, right, back, status_back, error, window, kStereoLevels, term,
                            cv::OPTFLOW_USE_INITIAL_FLOW);
   const PinholeCamera& cam = rectification_.rectified;
   for (size_t i = 0; i < left->size(); ++i) {
@@ -192,6 +200,7 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
   std::vector<cv::Point2f> points;
   std::vector<int64_t> tracks;
   std::vector<int> from_index;
+  std::vector<float> guesses;  // disparity of the tracked features in the previous pair
   if (previous != nullptr && !previous->features.empty()) {
     std::vector<cv::Point2f> prev, next;
     const PinholeCamera& cam = rectification_.rectified;
@@ -212,35 +221,51 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
     // Track from the predicted positions and, when a prediction was made, also
     // from zero motion; per feature the forward-backward consistent result wins
     // (a bad prediction must not drag every track with it).
-    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
-    auto track = [&](std::vector<cv::Point2f>* out, std::vector<uchar>* ok, std::vector<float>* fb) {
+    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+    // Tracks `from` (previous positions) from the starts in `out`; ok and
+    // forward-backward error per point.
+    auto track = [&](const std::vector<cv::Point2f>& from, std::vector<cv::Point2f>* out, std::vector<uchar>* ok,
+                     std::vector<float>* fb) {
       std::vector<uchar> status, status_back;
       std::vector<float> error;
-      cv::calcOpticalFlowPyrLK(previous->left_pyramid, frame->left_pyramid, prev, *out, status, error, window,
+      cv::calcOpticalFlowPyrLK(previous->left_pyramid, frame->left_pyramid, from, *out, status, error, window,
                                options_.klt_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
-      std::vector<cv::Point2f> back = prev;
+      std::vector<cv::Point2f> back = from;
       cv::calcOpticalFlowPyrLK(frame->left_pyramid, previous->left_pyramid, *out, back, status_back, error, window,
                                options_.klt_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
-      ok->resize(prev.size());
-      fb->resize(prev.size());
-      for (size_t i = 0; i < prev.size(); ++i) {
+      ok->resize(from.size());
+      fb->resize(from.size());
+      for (size_t i = 0; i < from.size(); ++i) {
         (*ok)[i] = status[i] && status_back[i];
-        (*fb)[i] = static_cast<float>(cv::norm(back[i] - prev[i]));
+        (*fb)[i] = static_cast<float>(cv::norm(back[i] - from[i]));
       }
     };
     std::vector<uchar> ok;
     std::vector<float> fb;
-    track(&next, &ok, &fb);
+    track(prev, &next, &ok, &fb);
     if (predicted != nullptr) {
-      std::vector<cv::Point2f> still = prev;
-      std::vector<uchar> ok_still;
-      std::vector<float> fb_still;
-      track(&still, &ok_still, &fb_still);
+      // Features the prediction lost are tracked again from zero motion (a
+      // bad prediction must not drag every track with it).
+      std::vector<size_t> lost;
+      std::vector<cv::Point2f> from, still;
       for (size_t i = 0; i < prev.size(); ++i) {
-        if (ok_still[i] && (!ok[i] || fb_still[i] < fb[i])) {
-          next[i] = still[i];
-          ok[i] = 1;
-          fb[i] = fb_still[i];
+        if (!ok[i] || fb[i] > options_.max_fb_error_px) {
+          lost.push_back(i);
+          from.push_back(prev[i]);
+        }
+      }
+      if (!lost.empty()) {
+        still = from;
+        std::vector<uchar> ok_still;
+        std::vector<float> fb_still;
+        track(from, &still, &ok_still, &fb_still);
+        for (size_t k = 0; k < lost.size(); ++k) {
+          const size_t i = lost[k];
+          if (ok_still[k] && (!ok[i] || fb_still[k] < fb[i])) {
+            next[i] = still[k];
+            ok[i] = 1;
+            fb[i] = fb_still[k];
+          }
         }
       }
     }
@@ -253,6 +278,8 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
       points.push_back(p);
       tracks.push_back(previous->features[i].track);
       from_index.push_back(static_cast<int>(i));
+      const StereoFeature& f = previous->features[i];
+      guesses.push_back(static_cast<float>(f.left.x() - (f.right_u + options_.disparity_offset_px)));
     }
   }
   const size_t tracked = points.size();
@@ -263,7 +290,7 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
     points.push_back(p);
     tracks.push_back(next_track_++);
   }
-  StereoMatchKlt(frame, &points, &tracks);
+  StereoMatchKlt(frame, &points, &tracks, guesses);
   spdlog::debug("front end: {} tracked of {}, {} new, {} with a stereo match", tracked,
                 previous != nullptr ? previous->features.size() : 0, fresh.size(), frame->features.size());
   // Matches: tracked features that kept a stereo match here.

@@ -26,7 +26,7 @@ struct FrontEndOptions {
   double max_disparity_px = 256;
   double max_row_error_px = 1.0;  // |v_left - v_right| in the rectified pair
   double sigma_px = 0.5;          // 1-sigma of a matched feature position
-  int klt_window_px = 21;
+  int klt_window_px = 17;
   int klt_levels = 4;
   double max_fb_error_px = 0.5;  // forward-backward consistency of KLT
   double disparity_offset_px = 0.0;  // added to every measured disparity (px)
@@ -73,7 +73,9 @@ class FrontEnd {
 
  private:
   void Rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, Frame* frame) const;
-  void StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std::vector<int64_t>* tracks);
+  // `disparity_guess`: per point, its disparity in the previous pair (NaN: search the row).
+  void StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std::vector<int64_t>* tracks,
+                      const std::vector<float>& disparity_guess);
   void DetectNew(const Frame& frame, const std::vector<cv::Point2f>& existing, std::vector<cv::Point2f>* fresh) const;
   void ProcessDescriptors(const Frame* previous, Frame* frame, std::vector<Match>* matches);
 
