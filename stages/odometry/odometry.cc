@@ -164,6 +164,10 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   Progress progress("odometry pairs", static_cast<int64_t>(pairs.size()));
   std::future<Pair> next = std::async(std::launch::async, Load, pairs[0]);
   auto mount = [&](size_t i) { return pairs[i].VehicleFromCamera(rig.vehicle_from_camera); };
+  // The navigation prior's motion from pair i-1 to pair i (left camera frames).
+  auto prior_motion = [&](size_t i) {
+    return (priors[i - 1].WorldFromVehicle() * mount(i - 1)).Inverse() * (priors[i].WorldFromVehicle() * mount(i));
+  };
   for (size_t i = 0; i < pairs.size(); ++i) {
     Pair images = next.get();
     if (i + 1 < pairs.size()) next = std::async(std::launch::async, Load, pairs[i + 1]);
@@ -177,8 +181,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
     const Rigid3 s_rect(rect.rect_left_from_left.rotation, Eigen::Vector3d::Zero());
     std::optional<Rigid3> predicted;
     if (i > 0 && priors[i - 1].has_prior && priors[i].has_prior) {
-      predicted = s_rect * ((priors[i - 1].WorldFromVehicle() * mount(i - 1)).Inverse() *
-                            (priors[i].WorldFromVehicle() * mount(i))) * s_rect.Inverse();
+      predicted = s_rect * prior_motion(i) * s_rect.Inverse();
     } else if (i > 1 && edges.back().status == EdgeStatus::kOk) {
       predicted = s_rect * edges.back().to_in_from * s_rect.Inverse();
     }
@@ -235,8 +238,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
         e.to_in_from = s.Inverse() * m.to_in_from * s;
         e.covariance = RotateCovariance(m.covariance, rect_from_left.transpose());
         if (priors[i - 1].has_prior && priors[i].has_prior) {
-          const Rigid3 prior = (priors[i - 1].WorldFromVehicle() * mount(i - 1)).Inverse() *
-                               (priors[i].WorldFromVehicle() * mount(i));
+          const Rigid3 prior = prior_motion(i);
           Eigen::Matrix<double, 6, 1> d;
           d.head<3>() = Log(e.to_in_from.rotation * prior.rotation.inverse());
           d.tail<3>() = e.to_in_from.translation - prior.translation;
@@ -273,9 +275,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
       const OdometryEdge& e = edges[i - 1];
       Rigid3 step = e.to_in_from;
       if (e.status != EdgeStatus::kOk) {
-        step = priors[i - 1].has_prior ? (priors[i - 1].WorldFromVehicle() * mount(i - 1)).Inverse() *
-                                             (priors[i].WorldFromVehicle() * mount(i))
-                                       : last_step;
+        step = priors[i - 1].has_prior ? prior_motion(i) : last_step;
       }
       last_step = step;
       world_from_camera = world_from_camera * step;
