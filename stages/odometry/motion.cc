@@ -63,9 +63,15 @@ bool Refine(const std::vector<Correspondence>& c, const std::vector<int>& best, 
   double offset = o.offset_px;
   const bool with_offset = reprojection && o.estimate_offset;
   if (reprojection) {
-    points.resize(best.size());
-    for (size_t k = 0; k < best.size(); ++k) {
-      const Correspondence& m = c[best[k]];
+    // The bundle adjustment's cost grows with its points: at most
+    // max_refine_points of the inliers, evenly strided (they are spread over
+    // the image by the bucketing).
+    std::vector<int> use;
+    const size_t stride = std::max<size_t>(1, (best.size() + o.max_refine_points - 1) / o.max_refine_points);
+    for (size_t k = 0; k < best.size(); k += stride) use.push_back(best[k]);
+    points.resize(use.size());
+    for (size_t k = 0; k < use.size(); ++k) {
+      const Correspondence& m = c[use[k]];
       points[k] = {m.p_from.x(), m.p_from.y(), m.p_from.z()};
       problem.AddResidualBlock(StereoFromCost::Create(stereo, m.obs_from), MakeLoss(o), points[k].data(), &offset);
       problem.AddResidualBlock(StereoToCost::Create(stereo, m.obs_to), MakeLoss(o), q, t, points[k].data(), &offset);

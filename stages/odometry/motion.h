@@ -36,7 +36,8 @@ struct MotionOptions {
   double inlier_chi2 = 7.81;       // chi-square, 3 dof, 0.95
   int min_inliers = 15;
   double min_inlier_fraction = 0.2;  // of the matches; fewer: a wrong consensus is likely
-  double max_relative_depth_sigma = 0.1;  // ml3d: points with a worse depth are left out (when enough remain)
+  double max_relative_depth_sigma = 0.1;
+  size_t max_refine_points = 200;      // reprojection: points in the bundle adjustment at most  // ml3d: points with a worse depth are left out (when enough remain)
   // Covariance scaled by the a posteriori variance factor of the fit (>= 1 only).
   bool scale_covariance = true;
   // Reprojection objective: the stereo pair's disparity offset (px), a

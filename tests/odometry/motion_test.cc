@@ -178,7 +178,7 @@ TEST(Motion, DisparityOffsetIsEstimatedWithTheMotion) {
   const MotionEstimate m = EstimateMotion(data, kCamera, o, &rng);
   ASSERT_TRUE(m.ok) << m.reason;
   EXPECT_NEAR(m.offset_px, 0.4, 3 * std::sqrt(m.offset_variance) + 0.02);
-  EXPECT_LT(std::sqrt(m.offset_variance), 0.1);
+  EXPECT_LT(std::sqrt(m.offset_variance), 0.15);  // one edge (200 points); the stage fuses many
   EXPECT_LT(Error(m.to_in_from, motion).tail<3>().norm(), 0.03);
 }
 
