@@ -43,4 +43,4 @@ add_test(NAME slurm.tiny_survey_matches_local_run
                  ${PROJECT_BINARY_DIR}/tests/test_tmp/slurm)
 set_tests_properties(slurm.tiny_survey_matches_local_run PROPERTIES
   FIXTURES_REQUIRED tiny LABELS "integration" TIMEOUT 600 RUN_SERIAL TRUE)
-seamap_add_test(report_test LABEL stage FIXTURES tiny SRCS report/report_test.cc DEPS seamap_report seamap_ingest)
+seamap_add_test(report_test LABEL stage FIXTURES tiny SRCS report/report_test.cc DEPS seamap_report seamap_ingest seamap_odometry)

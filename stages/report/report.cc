@@ -15,6 +15,7 @@
 #include "seamap/core/timer.h"
 #include "seamap/core/version.h"
 #include "seamap/formats/fixes.h"
+#include "seamap/formats/odometry.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/mission_info.h"
 #include "seamap/formats/pose_priors.h"
@@ -245,6 +246,44 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
     (f.accepted ? fa_n : fr_n).push_back(f.position_ned_m.x());
     (f.accepted ? fa_e : fr_e).push_back(f.position_ned_m.y());
   }
+  // Visual odometry, when the stage has run: its trajectory in the plan view,
+  // inliers per edge, and its drift from the navigation.
+  const OdometryFiles odometry = workspace.Odometry();
+  const bool has_odometry = fs::exists(odometry.Manifest()) && fs::exists(products.TrajectoryOdometry());
+  std::string odometry_html;
+  if (has_odometry) {
+    const std::vector<OdometryEdge> edges = ReadOdometryEdges(odometry.Edges().string());
+    const std::vector<TrajectoryRow> odo = ReadTrajectoryCsv(products.TrajectoryOdometry().string());
+    std::vector<double> on, oe, ei, et, ft, fi, drift_t, drift;
+    for (size_t i = 0; i < odo.size(); ++i) {
+      const Eigen::Vector3d p = odo[i].has_vehicle ? odo[i].position_ned_m : odo[i].world_from_camera.translation;
+      on.push_back(p.x());
+      oe.push_back(p.y());
+      if (i < priors.size() && priors[i].has_prior && odo[i].has_vehicle) {
+        drift_t.push_back(odo[i].time_s - t0);
+        drift.push_back((odo[i].position_ned_m - priors[i].position_ned_m).head<2>().norm());
+      }
+    }
+    plan.AddLine(oe, on, "#ff7f0e", "visual odometry alone");
+    int ok = 0;
+    for (const OdometryEdge& e : edges) {
+      (e.status == EdgeStatus::kOk ? et : ft).push_back(e.time_to_s - t0);
+      (e.status == EdgeStatus::kOk ? ei : fi).push_back(e.inliers);
+      ok += e.status == EdgeStatus::kOk;
+    }
+    SvgPlot inliers("Odometry inliers per edge", "time since the first pair (s)", "inliers");
+    inliers.AddPoints(et, ei, "#1f77b4", "ok");
+    if (!ft.empty()) inliers.AddPoints(ft, fi, "#d62728", "failed or inconsistent");
+    odometry_html = "<h2>Visual odometry</h2>\n<table>\n" +
+                    Row("edges ok", fmt::format("{} of {}", ok, edges.size())) + "</table>\n<div class=\"plots\">\n" +
+                    inliers.Render(900, 300);
+    if (!drift.empty()) {
+      SvgPlot d("Odometry alone vs the navigation prior", "time since the first pair (s)", "horizontal distance (m)");
+      d.AddLine(drift_t, drift, "#ff7f0e", "|odometry - prior|");
+      odometry_html += d.Render(900, 300);
+    }
+    odometry_html += "</div>\n";
+  }
   if (!fa_n.empty()) plan.AddPoints(fa_e, fa_n, "#2ca02c", "fixes (accepted)");
   if (!fr_n.empty()) plan.AddPoints(fr_e, fr_n, "#d62728", "fixes (rejected)");
   SvgPlot sigma("Horizontal uncertainty", "time since the first pair (s)", "1-sigma (m)");
@@ -256,7 +295,9 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
 
   // Stages: each stage's manifest summary.
   std::string stages;
-  for (const auto& [name, manifest] : {std::pair<std::string, nlohmann::json>{"ingest", ingest_manifest}}) {
+  std::vector<std::pair<std::string, nlohmann::json>> manifests = {{"ingest", ingest_manifest}};
+  if (has_odometry) manifests.emplace_back("odometry", nlohmann::json::parse(ReadTextFile(odometry.Manifest())));
+  for (const auto& [name, manifest] : manifests) {
     stages += "<h3>" + Escape(name) + "</h3>\n<table>\n";
     for (const auto& [k, v] : manifest["summary"].items()) stages += Row(k, JsonValueText(v));
     // Wall times stay in the stage manifests: products are byte-identical across reruns.
@@ -292,7 +333,7 @@ th { font-weight: normal; color: #555; } .plots svg { margin: 0.5em 0; border: 1
 )" + summary + R"(<h2>Trajectory</h2>
 <div class="plots">
 )" + plan.Render(900, 640) + sigma.Render(900, 300) + depth_plot.Render(900, 300) + R"(</div>
-)" + nav_section + R"(<h2>Stages</h2>
+)" + nav_section + odometry_html + R"(<h2>Stages</h2>
 )" + stages + R"(<h2>Provenance</h2>
 )" + provenance + R"(</body></html>
 )";

@@ -11,6 +11,7 @@
 
 #include "seamap/core/error.h"
 #include "seamap/ingest/ingest.h"
+#include "seamap/odometry/odometry.h"
 #include "seamap/report/report.h"
 #include "support/test_support.h"
 
@@ -86,6 +87,24 @@ TEST(Report, OpensInHeadlessChromium) {
   cv::Scalar mean, stddev;
   cv::meanStdDev(image, mean, stddev);
   EXPECT_GT(stddev[0], 10.0);
+}
+
+}  // namespace
+}  // namespace seamap
+
+namespace seamap {
+namespace {
+
+TEST(Report, VisualOdometrySectionWhenTheStageHasRun) {
+  const fs::path out = IngestedTiny("Report.Odometry");
+  RunOdometry(OdometryOptions{}, Workspace(out));
+  const ReportSummary s = RunReport(ReportOptions{}, Workspace(out));
+  EXPECT_EQ(s.num_products, 4);  // + trajectory_odometry.csv
+  const std::string html = ReadTextFile(Workspace(out).Products().Report());
+  for (const char* needle : {"<h2>Visual odometry</h2>", "Odometry inliers per edge", "visual odometry alone",
+                             "Odometry alone vs the navigation prior", "<h3>odometry</h3>", "edges_ok"}) {
+    EXPECT_NE(html.find(needle), std::string::npos) << needle;
+  }
 }
 
 }  // namespace
