@@ -25,6 +25,13 @@ int HexDigit(char c) {
   return -1;
 }
 
+// XOR of the characters (the NMEA checksum of what lies between '$' and '*').
+unsigned Xor(std::string_view s) {
+  unsigned x = 0;
+  for (char c : s) x ^= static_cast<unsigned char>(c);
+  return x;
+}
+
 struct Fields {
   std::array<std::string_view, kMaxFields> f;
   size_t n = 0;
@@ -147,9 +154,11 @@ bool NmeaChecksumOk(std::string_view line) {
   if (line[star] != '*') return false;
   const int hi = HexDigit(line[star + 1]), lo = HexDigit(line[star + 2]);
   if (hi < 0 || lo < 0) return false;
-  unsigned x = 0;
-  for (size_t i = 1; i < star; ++i) x ^= static_cast<unsigned char>(line[i]);
-  return x == static_cast<unsigned>(hi * 16 + lo);
+  return Xor(line.substr(1, star - 1)) == static_cast<unsigned>(hi * 16 + lo);
+}
+
+std::string NmeaWithChecksum(std::string_view body) {
+  return fmt::format("{}*{:02X}", body, Xor(body.substr(body.empty() ? 0 : 1)));
 }
 
 bool ParseNmeaSentence(std::string_view s, NmeaRecord* r, std::string* why) {

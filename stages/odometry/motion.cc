@@ -1,7 +1,6 @@
 #include "motion.h"
 
 #include <algorithm>
-#include <numeric>
 #include <cmath>
 #include <array>
 #include <memory>

@@ -24,6 +24,7 @@
 #include "seamap/formats/workspace.h"
 #include "seamap/geo/raster.h"
 #include "seamap/geometry/rotation.h"
+#include "seamap/nav/nmea.h"
 #include "seamap/nav/pd0.h"
 #include "survey.h"
 
@@ -103,20 +104,17 @@ void WriteDvlPd0(const sim::NavSimulation& nav, const fs::path& path) {
   for (size_t k = 0; k < nav.raw.size(); ++k) {
     const NavRecord& r = nav.raw[k];
     const double t = r.time_s;
-    const auto days = static_cast<int64_t>(std::floor(t / 86400.0));
-    // Civil date of `days` (inverse of DaysFromCivil, H. Hinnant).
-    const int64_t z = days + 719468, era = z / 146097, doe = z - era * 146097;
-    const int64_t yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365, doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    const int64_t mp = (5 * doy + 2) / 153, day = doy - (153 * mp + 2) / 5 + 1, month = mp < 10 ? mp + 3 : mp - 9;
-    const int year = static_cast<int>(yoe + era * 400 + (month <= 2 ? 1 : 0));
-    const int64_t centis = std::llround((t - days * 86400.0) * 100.0);
-    const int hour = static_cast<int>(centis / 360000), minute = static_cast<int>(centis / 6000 % 60),
-              second = static_cast<int>(centis / 100 % 60), hundredths = static_cast<int>(centis % 100);
+    const int64_t centis = std::llround(t * 100.0);
+    const std::time_t secs = static_cast<std::time_t>(centis / 100);
+    std::tm tm{};
+    gmtime_r(&secs, &tm);
+    const int year = tm.tm_year + 1900, month = tm.tm_mon + 1, day = tm.tm_mday, hour = tm.tm_hour,
+              minute = tm.tm_min, second = tm.tm_sec, hundredths = static_cast<int>(centis % 100);
     Pd0VariableLeader& v = e.variable;
     v.ensemble_number = static_cast<uint32_t>(k + 1);
-    v.rtc = {year % 100, static_cast<int>(month), static_cast<int>(day), hour, minute, second, hundredths};
+    v.rtc = {year % 100, month, day, hour, minute, second, hundredths};
     v.has_y2k_clock = true;
-    v.y2k_rtc = {year / 100, year % 100, static_cast<int>(month), static_cast<int>(day), hour, minute, second, hundredths};
+    v.y2k_rtc = {year / 100, year % 100, month, day, hour, minute, second, hundredths};
     v.speed_of_sound_mps = 1500;
     v.salinity_ppt = 35;
     v.temperature_cdegc = 1050;
@@ -137,11 +135,8 @@ void WriteDvlPd0(const sim::NavSimulation& nav, const fs::path& path) {
   out.Commit();
 }
 
-std::string NmeaLine(const std::string& body) {
-  unsigned x = 0;
-  for (size_t i = 1; i < body.size(); ++i) x ^= static_cast<unsigned char>(body[i]);
-  return fmt::format("{}*{:02X}\r\n", body, x);
-}
+// One NMEA line with its checksum and terminator.
+std::string NmeaLine(const std::string& body) { return NmeaWithChecksum(body) + "\r\n"; }
 
 // The attitude log: NMEA $PASHR (heading, roll, pitch in degrees) at the
 // navigation rate, with a $GPZDA giving the date every 60 s.

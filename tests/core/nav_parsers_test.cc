@@ -175,14 +175,6 @@ std::vector<NmeaRecord> ReadAll(const fs::path& path, NmeaReader** keep = nullpt
   return out;
 }
 
-// Appends "*HH" to a sentence body "$...".
-std::string WithChecksum(const std::string& body) {
-  unsigned x = 0;
-  for (size_t i = 1; i < body.size(); ++i) x ^= static_cast<unsigned char>(body[i]);
-  char hex[4];
-  std::snprintf(hex, sizeof hex, "%02X", x);
-  return body + "*" + hex;
-}
 
 TEST(Nmea, ChecksumIsVerified) {
   EXPECT_TRUE(NmeaChecksumOk("$HEHDT,4.0,T*2B"));
@@ -194,15 +186,15 @@ TEST(Nmea, ChecksumIsVerified) {
 TEST(Nmea, DecodesEverySupportedSentence) {
   const fs::path dir = testing::FreshDir("nmea_sentences");
   const std::string text =
-      WithChecksum("$GPZDA,235959.50,31,12,2025,00,00") + "\r\n" +
-      WithChecksum("$GPGGA,235959.75,4205.733715,N,08802.040978,W,2,08,1.0,221.921,M,-33.8,M,3,0138") + "\n" +
-      WithChecksum("$INHDT,271.5,T") + "\n" +
-      WithChecksum("$PASHR,000000.250,010.51,T,+00.39,-00.79,-00.84,0.151,0.075,0.555,1,0") + "\n" +
-      WithChecksum("$GNRMC,000001.00,A,4205.733476,N,08802.041110,W,9.415,21.404,010126,3.8,W,D") + "\n" +
-      WithChecksum("$GPVTG,21.4,T,17.6,M,9.415,N,17.437,K,D") + "\n" +
-      WithChecksum("$SDDBT,7.7,f,2.3,M,1.3,F") + "\n" + WithChecksum("$SDDBT,7.7,f,,M,1.3,F") + "\n" +
-      WithChecksum("$INDPT,2.5,0.3") + "\n" + WithChecksum("$ECGLL,5119.881,N,00125.169,E,000002,V,D") + "\n" +
-      WithChecksum("$GPGSV,3,1,11,03,03,111,00") + "\n";
+      NmeaWithChecksum("$GPZDA,235959.50,31,12,2025,00,00") + "\r\n" +
+      NmeaWithChecksum("$GPGGA,235959.75,4205.733715,N,08802.040978,W,2,08,1.0,221.921,M,-33.8,M,3,0138") + "\n" +
+      NmeaWithChecksum("$INHDT,271.5,T") + "\n" +
+      NmeaWithChecksum("$PASHR,000000.250,010.51,T,+00.39,-00.79,-00.84,0.151,0.075,0.555,1,0") + "\n" +
+      NmeaWithChecksum("$GNRMC,000001.00,A,4205.733476,N,08802.041110,W,9.415,21.404,010126,3.8,W,D") + "\n" +
+      NmeaWithChecksum("$GPVTG,21.4,T,17.6,M,9.415,N,17.437,K,D") + "\n" +
+      NmeaWithChecksum("$SDDBT,7.7,f,2.3,M,1.3,F") + "\n" + NmeaWithChecksum("$SDDBT,7.7,f,,M,1.3,F") + "\n" +
+      NmeaWithChecksum("$INDPT,2.5,0.3") + "\n" + NmeaWithChecksum("$ECGLL,5119.881,N,00125.169,E,000002,V,D") + "\n" +
+      NmeaWithChecksum("$GPGSV,3,1,11,03,03,111,00") + "\n";
   NmeaReader* reader = nullptr;
   const std::vector<NmeaRecord> r = ReadAll(testing::WriteText(dir, "a.log", text), &reader);
   ASSERT_EQ(r.size(), 10u);
@@ -252,7 +244,7 @@ TEST(Nmea, DecodesEverySupportedSentence) {
 TEST(Nmea, NoDateMeansNoUnixTime) {
   const fs::path dir = testing::FreshDir("nmea_nodate");
   const std::vector<NmeaRecord> r =
-      ReadAll(testing::WriteText(dir, "a.log", WithChecksum("$ECGLL,5119.881,N,00125.169,E,164326,A,D") + "\n"));
+      ReadAll(testing::WriteText(dir, "a.log", NmeaWithChecksum("$ECGLL,5119.881,N,00125.169,E,164326,A,D") + "\n"));
   ASSERT_EQ(r.size(), 1u);
   EXPECT_TRUE(std::isnan(r[0].time_s));
   EXPECT_DOUBLE_EQ(r[0].time_of_day_s, 16 * 3600 + 43 * 60 + 26);
@@ -260,10 +252,10 @@ TEST(Nmea, NoDateMeansNoUnixTime) {
 
 TEST(Nmea, BadChecksumsAndMalformedFieldsAreSkippedWithTheirLine) {
   const fs::path dir = testing::FreshDir("nmea_bad");
-  const std::string text = "# comment\n" + WithChecksum("$INHDT,271.5,T") + "\n" + "$INHDT,271.5,T*00\n" +
-                           WithChecksum("$GPGGA,12345,4205.7,N,08802.0,W,1,08,1.0,1.0,M,,,,") + "\n" +
-                           WithChecksum("$GPGGA,123456,4275.7,N,08802.0,W,1,08,1.0,1.0,M,,,,") + "\n" + "garbage\n" +
-                           "!AIVDM,1,1,,A,13u?etPv2;0n:dDPwUM1U1Cb069D,0*24\n" + WithChecksum("$INHDT,1.5,T") + "\n";
+  const std::string text = "# comment\n" + NmeaWithChecksum("$INHDT,271.5,T") + "\n" + "$INHDT,271.5,T*00\n" +
+                           NmeaWithChecksum("$GPGGA,12345,4205.7,N,08802.0,W,1,08,1.0,1.0,M,,,,") + "\n" +
+                           NmeaWithChecksum("$GPGGA,123456,4275.7,N,08802.0,W,1,08,1.0,1.0,M,,,,") + "\n" + "garbage\n" +
+                           "!AIVDM,1,1,,A,13u?etPv2;0n:dDPwUM1U1Cb069D,0*24\n" + NmeaWithChecksum("$INHDT,1.5,T") + "\n";
   NmeaReader* reader = nullptr;
   const fs::path path = testing::WriteText(dir, "a.log", text);
   const std::vector<NmeaRecord> r = ReadAll(path, &reader);

@@ -351,13 +351,7 @@ TEST(RawNav, CsvAndNmeaFormsAndTimeOffsetsGiveTheSameSolution) {
   {  // USBL: CSV -> NMEA GGA sentences (with a ZDA for the date).
     const auto fixes = ReadFixesCsv(m / "nav" / "usbl.csv");
     std::ofstream out(m / "nav" / "usbl.nmea");
-    auto line = [&](const std::string& body) {
-      unsigned x = 0;
-      for (size_t i = 1; i < body.size(); ++i) x ^= static_cast<unsigned char>(body[i]);
-      char hex[3];
-      std::snprintf(hex, sizeof hex, "%02X", x);
-      out << body << '*' << hex << "\r\n";
-    };
+    auto line = [&](const std::string& body) { out << NmeaWithChecksum(body) << "\r\n"; };
     auto hms = [](double t) {
       const double tod = std::fmod(t, 86400.0);
       char buf[16];

@@ -50,6 +50,8 @@ bool ParseNmeaSentence(std::string_view sentence, NmeaRecord* record, std::strin
 
 // True when `line` is "$...*HH" with HH the XOR of the characters between.
 bool NmeaChecksumOk(std::string_view line);
+// `body` ("$...", no '*') with its checksum appended: "$...*HH" (for writers).
+std::string NmeaWithChecksum(std::string_view body);
 
 // Streams a log. Blank lines, '#' comments and AIS ('!') lines are ignored;
 // unsupported sentences are counted; bad checksums and malformed sentences are
