@@ -131,8 +131,9 @@ void FrontEnd::StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std:
   if (left->empty()) return;
   const cv::Size window(options_.klt_window_px, options_.klt_window_px);
   constexpr int kStereoLevels = 1;  // the starts below are within a few pixels
-  std::vector<cv::Mat> left_pyramid, right_pyramid;
-  cv::buildOpticalFlowPyramid(frame->left, left_pyramid, window, kStereoLevels);
+  // The left pyramid is the one tracking built (its first levels are the same).
+  const std::vector<cv::Mat>& left_pyramid = frame->left_pyramid;
+  std::vector<cv::Mat> right_pyramid;
   cv::buildOpticalFlowPyramid(frame->right, right_pyramid, window, kStereoLevels);
   // Initial right positions: a tracked feature's previous disparity, else the
   // best SSD match of a patch along the same row within the disparity range;
