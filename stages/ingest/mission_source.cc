@@ -163,13 +163,6 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
       samples[k].rpy_rad = nav[k].rpy_rad;
       samples[k].altitude_m = nav[k].altitude_m;
     }
-    for (const IndexRecord& r : index) {
-      if (r.time_s < samples.front().time_s || r.time_s > samples.back().time_s) {
-        throw InputError(m.index.string(), r.line,
-                         fmt::format("image time {:.6f} is outside the navigation span [{:.6f}, {:.6f}] of {}",
-                                     r.time_s, samples.front().time_s, samples.back().time_s, m.nav_solution.string()));
-      }
-    }
     dr = DeadReckoningFromSolution(samples, m.sigma.velocity_mps);
     source = m.nav_solution.string();
   }
@@ -190,8 +183,8 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
   for (const IndexRecord& r : index) {
     if (r.time_s < dr.time_s.front() || r.time_s > dr.time_s.back()) {
       throw InputError(m.index.string(), r.line,
-                       fmt::format("image time {:.6f} is outside the navigation span [{:.6f}, {:.6f}]", r.time_s,
-                                   dr.time_s.front(), dr.time_s.back()));
+                       fmt::format("image time {:.6f} is outside the navigation span [{:.6f}, {:.6f}] of {}",
+                                   r.time_s, dr.time_s.front(), dr.time_s.back(), source));
     }
   }
   const FusionResult nav = FuseNavigation(dr, fixes, fo, source);
