@@ -20,7 +20,7 @@ seamap_add_test(core_test LABEL unit
   DEPS seamap_core)
 seamap_add_test(nav_parsers_test LABEL unit SRCS core/nav_parsers_test.cc DEPS seamap_core)
 seamap_add_test(nav_logs_realdata_test LABEL realdata SRCS core/nav_logs_realdata_test.cc DEPS seamap_core yaml-cpp)
-seamap_add_test(odometry_motion_test LABEL unit SRCS odometry/motion_test.cc DEPS seamap_odometry Ceres::ceres)
+seamap_add_test(odometry_motion_test LABEL unit SRCS odometry/motion_test.cc odometry/window_test.cc DEPS seamap_odometry Ceres::ceres)
 target_include_directories(odometry_motion_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/odometry)
 seamap_add_test(odometry_test LABEL stage FIXTURES tiny SRCS odometry/odometry_test.cc DEPS seamap_odometry seamap_ingest)
 seamap_add_test(mission_format_test LABEL unit SRCS core/mission_format_test.cc DEPS seamap_core)

@@ -180,8 +180,9 @@ void FrontEnd::StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std:
     StereoFeature f;
     f.track = (*tracks)[i];
     f.left = {l.x, l.y};
-    f.right_u = r.x - options_.disparity_offset_px;
-    f.point = TriangulateRectified(cam, rectification_.baseline_m, f.left, f.right_u, options_.sigma_px);
+    f.right_u = r.x;
+    f.point = TriangulateRectified(cam, rectification_.baseline_m, f.left, f.right_u - options_.disparity_offset_px,
+                                   options_.sigma_px);
     if (!f.point.valid) continue;
     frame->features.push_back(f);
   }
@@ -280,7 +281,7 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
       tracks.push_back(previous->features[i].track);
       from_index.push_back(static_cast<int>(i));
       const StereoFeature& f = previous->features[i];
-      guesses.push_back(static_cast<float>(f.left.x() - (f.right_u + options_.disparity_offset_px)));
+      guesses.push_back(static_cast<float>(f.left.x() - f.right_u));
     }
   }
   const size_t tracked = points.size();
@@ -347,7 +348,8 @@ void FrontEnd::ProcessDescriptors(const Frame* previous, Frame* frame, std::vect
     StereoFeature f;
     f.left = {l.x, l.y};
     f.right_u = kr[best_j].pt.x;
-    f.point = TriangulateRectified(rectification_.rectified, rectification_.baseline_m, f.left, f.right_u,
+    f.point = TriangulateRectified(rectification_.rectified, rectification_.baseline_m, f.left,
+                                   f.right_u - options_.disparity_offset_px,
                                    options_.sigma_px);
     if (!f.point.valid) continue;
     f.track = next_track_++;

@@ -36,7 +36,7 @@ struct FrontEndOptions {
 struct StereoFeature {
   int64_t track = 0;
   Eigen::Vector2d left = Eigen::Vector2d::Zero();  // rectified pixels
-  double right_u = 0.0;
+  double right_u = 0.0;                            // as measured (the disparity offset not applied)
   TriangulatedPoint point;                         // rectified left frame
 };
 

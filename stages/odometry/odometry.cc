@@ -5,6 +5,7 @@
 #include <map>
 #include <optional>
 #include <random>
+#include <unordered_map>
 
 #include <Eigen/Geometry>
 #include <fmt/format.h>
@@ -12,6 +13,7 @@
 
 #include "frontend.h"
 #include "motion.h"
+#include "window.h"
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
 #include "seamap/core/logging.h"
@@ -43,6 +45,8 @@ bool OdometryOptions::Check(std::string* why) const {
     return fail("min_disparity_px, max_disparity_px: expected 0 < min < max");
   }
   if (!(sigma_px > 0)) return fail("sigma_px: expected > 0");
+  if (window_size < 2) return fail("window_size: expected >= 2");
+  if (window_max_points < 10) return fail("window_max_points: expected >= 10");
   if (ransac_iterations < 10) return fail("ransac_iterations: expected >= 10");
   if (!(inlier_chi2 > 0)) return fail("inlier_chi2: expected > 0");
   if (min_inliers < 3) return fail("min_inliers: expected >= 3");
@@ -67,6 +71,8 @@ void OdometryOptions::Bind(OptionTable* t) {
   t->Add("disparity_offset_px", &disparity_offset_px, "added to every measured disparity (px; a known rectification bias)");
   t->Add("estimate_disparity_offset", &estimate_disparity_offset,
          "reprojection objective: estimate the stereo pair's disparity offset along the sequence (bool)");
+  t->Add("window_size", &window_size, "pairs in the sliding-window bundle adjustment (>= 2; 2: two-pair estimates only)");
+  t->Add("window_max_points", &window_max_points, "points in the sliding-window adjustment at most (>= 10)");
   t->Add("ransac_iterations", &ransac_iterations, "RANSAC iterations at most (>= 10)");
   t->Add("inlier_chi2", &inlier_chi2, "Mahalanobis inlier gate of a 3D correspondence (chi-square 3 dof, > 0)");
   t->Add("min_inliers", &min_inliers, "an edge with fewer inliers fails (>= 3)");
@@ -151,12 +157,27 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   mo.inlier_chi2 = options.inlier_chi2;
   mo.min_inliers = options.min_inliers;
   const Eigen::Matrix3d rect_from_left = rect.rect_left_from_left.RotationMatrix();
-  const std::string method = options.features + "+" + options.objective;
+  const std::string method = options.features + "+" + options.objective + (options.window_size > 2 ? "+window" : "");
   std::mt19937 rng(12345);
   double offset_mean = options.disparity_offset_px, offset_info = 0.0, offset_sum = 0.0;
+  // The sliding-window adjustment estimates the disparity offset itself; the
+  // two-pair estimates then take the window's.
+  const bool windowed = options.window_size > 2;
+  odometry::WindowOptions wo;
+  wo.size = options.window_size;
+  wo.max_points = options.window_max_points;
+  wo.sigma_px = options.sigma_px;
+  wo.loss = options.loss;
+  wo.loss_scale = options.loss_scale;
+  wo.estimate_offset = options.objective == "reprojection" && options.estimate_disparity_offset;
+  odometry::SlidingWindow window(camera, wo);
+  std::vector<Rigid3> window_pose(pairs.size());  // rectified left camera in the window's world
+  std::unordered_map<int64_t, int64_t> segment_of;  // front-end track of the previous pair -> window segment
+  int64_t next_segment = 0;
 
   OdometrySummary summary;
   summary.num_pairs = static_cast<int>(pairs.size());
+  // Edges in the rectified left frames while the loop runs.
   std::vector<OdometryEdge> edges;
   std::vector<TrackObservation> observations;
   odometry::Frame previous, current;
@@ -168,6 +189,38 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   auto prior_motion = [&](size_t i) {
     return (priors[i - 1].WorldFromVehicle() * mount(i - 1)).Inverse() * (priors[i].WorldFromVehicle() * mount(i));
   };
+  const Rigid3 s_rect(rect.rect_left_from_left.rotation, Eigen::Vector3d::Zero());
+  // After a failed or inconsistent edge the window restarts at pair i: the
+  // two pairs are not connected.
+  auto restart_window = [&](size_t i) {
+    window.Reset();
+    segment_of.clear();
+    window_pose[i] = Rigid3::Identity();
+    window.Add(static_cast<int>(i), window_pose[i], {});
+  };
+  // The chi-square of a motion (rectified frames) against the navigation
+  // prior's; false (the edge flagged inconsistent) above the gate.
+  auto ConsistentWithNavigation = [&](const odometry::MotionEstimate& m, size_t i, OdometryEdge* e) {
+    if (!priors[i - 1].has_prior || !priors[i].has_prior) return true;
+    const Rigid3 motion = s_rect.Inverse() * m.to_in_from * s_rect;
+    const Matrix6d covariance = RotateCovariance(m.covariance, rect_from_left.transpose());
+    const Rigid3 prior = prior_motion(i);
+    Eigen::Matrix<double, 6, 1> d;
+    d.head<3>() = Log(motion.rotation * prior.rotation.inverse());
+    d.tail<3>() = motion.translation - prior.translation;
+    const double st = options.nav_sigma_m + options.nav_sigma_fraction * prior.translation.norm();
+    Matrix6d sp = Matrix6d::Zero();
+    sp.diagonal() << Eigen::Vector3d::Constant(options.nav_sigma_rad * options.nav_sigma_rad),
+        Eigen::Vector3d::Constant(st * st);
+    e->nav_chi2 = d.dot((sp + covariance).ldlt().solve(d));
+    if (e->nav_chi2 <= options.nav_gate_chi2) return true;
+    e->status = EdgeStatus::kInconsistent;
+    e->reason = fmt::format("disagrees with the navigation prior (chi-square {:.1f} > {:.1f})", e->nav_chi2,
+                            options.nav_gate_chi2);
+    e->to_in_from = m.to_in_from;
+    e->covariance = m.covariance;
+    return false;
+  };
   for (size_t i = 0; i < pairs.size(); ++i) {
     Pair images = next.get();
     if (i + 1 < pairs.size()) next = std::async(std::launch::async, Load, pairs[i + 1]);
@@ -178,12 +231,11 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
     }
     // Motion prior for the tracker (rectified frames): the navigation's, else
     // the previous edge's (constant velocity).
-    const Rigid3 s_rect(rect.rect_left_from_left.rotation, Eigen::Vector3d::Zero());
     std::optional<Rigid3> predicted;
     if (i > 0 && priors[i - 1].has_prior && priors[i].has_prior) {
       predicted = s_rect * prior_motion(i) * s_rect.Inverse();
     } else if (i > 1 && edges.back().status == EdgeStatus::kOk) {
-      predicted = s_rect * edges.back().to_in_from * s_rect.Inverse();
+      predicted = edges.back().to_in_from;
     }
     Timer t_front;
     front.Process(images.left, images.right, i > 0 ? &previous : nullptr, predicted ? &*predicted : nullptr, &current,
@@ -193,6 +245,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
       const Eigen::Vector2d l = front.RawLeft(f.left), r = front.RawRight({f.right_u, f.left.y()});
       observations.push_back({f.track, static_cast<int>(i), l.x(), l.y(), r.x(), r.y()});
     }
+    if (i == 0) window.Add(0, Rigid3::Identity(), {});
     if (i > 0) {
       Timer t_motion;
       std::vector<odometry::Correspondence> c;
@@ -209,16 +262,16 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
         c.push_back(k);
       }
       mo.offset_px = offset_mean;
-      mo.estimate_offset = options.estimate_disparity_offset;
+      mo.estimate_offset = options.estimate_disparity_offset && !windowed;
       const odometry::MotionEstimate m = odometry::EstimateMotion(c, camera, mo, &rng);
-      if (m.ok && options.objective == "reprojection" && options.estimate_disparity_offset && m.offset_variance > 0) {
+      if (m.ok && !windowed && options.objective == "reprojection" && options.estimate_disparity_offset &&
+          m.offset_variance > 0) {
         // Information-weighted running mean of the per-edge estimates.
         offset_info += 1.0 / m.offset_variance;
         offset_sum += m.offset_px / m.offset_variance;
         offset_mean = offset_sum / offset_info;
         front.SetDisparityOffset(offset_mean);
       }
-      summary.motion_s += t_motion.ElapsedSeconds();
       OdometryEdge e;
       e.from = static_cast<int>(i - 1);
       e.to = static_cast<int>(i);
@@ -232,35 +285,60 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
         e.status = EdgeStatus::kFailed;
         e.reason = m.reason;
         spdlog::warn("pairs {} -> {}: odometry failed: {}", i - 1, i, m.reason);
+        restart_window(i);
+      } else if (!ConsistentWithNavigation(m, i, &e)) {
+        spdlog::warn("pairs {} -> {}: {}", i - 1, i, e.reason);
+        restart_window(i);
       } else {
-        // From the rectified left frames to the left camera frames.
-        const Rigid3 s(rect.rect_left_from_left.rotation, Eigen::Vector3d::Zero());
-        e.to_in_from = s.Inverse() * m.to_in_from * s;
-        e.covariance = RotateCovariance(m.covariance, rect_from_left.transpose());
-        if (priors[i - 1].has_prior && priors[i].has_prior) {
-          const Rigid3 prior = prior_motion(i);
-          Eigen::Matrix<double, 6, 1> d;
-          d.head<3>() = Log(e.to_in_from.rotation * prior.rotation.inverse());
-          d.tail<3>() = e.to_in_from.translation - prior.translation;
-          const double st = options.nav_sigma_m + options.nav_sigma_fraction * prior.translation.norm();
-          Matrix6d sp = Matrix6d::Zero();
-          sp.diagonal() << Eigen::Vector3d::Constant(options.nav_sigma_rad * options.nav_sigma_rad),
-              Eigen::Vector3d::Constant(st * st);
-          e.nav_chi2 = d.dot((sp + e.covariance).ldlt().solve(d));
-          if (e.nav_chi2 > options.nav_gate_chi2) {
-            e.status = EdgeStatus::kInconsistent;
-            e.reason = fmt::format("disagrees with the navigation prior (chi-square {:.1f} > {:.1f})", e.nav_chi2,
-                                   options.nav_gate_chi2);
-            spdlog::warn("pairs {} -> {}: {}", i - 1, i, e.reason);
+        e.to_in_from = m.to_in_from;
+        e.covariance = m.covariance;
+        // The inlier tracks continue their window segments (or start one).
+        window_pose[i] = window_pose[i - 1] * m.to_in_from;
+        std::vector<odometry::WindowObservation> seen;
+        std::unordered_map<int64_t, int64_t> segment_now;
+        for (int k : m.inlier_index) {
+          const odometry::StereoFeature& a = previous.features[matches[k].from];
+          const odometry::StereoFeature& b = current.features[matches[k].to];
+          auto it = segment_of.find(a.track);
+          int64_t segment = 0;
+          if (it != segment_of.end()) {
+            segment = it->second;
+          } else {
+            segment = next_segment++;
+            seen.push_back({segment, static_cast<int>(i - 1), {a.left.x(), a.left.y(), a.right_u}});
           }
+          seen.push_back({segment, static_cast<int>(i), {b.left.x(), b.left.y(), b.right_u}});
+          segment_now[b.track] = segment;
         }
+        segment_of = std::move(segment_now);
+        window.Add(static_cast<int>(i), window_pose[i], seen);
       }
       edges.push_back(e);
+      double offset_variance = 0;
+      const bool last = i + 1 == pairs.size();
+      if (windowed && e.status == EdgeStatus::kOk && window.Optimize(&offset_mean, last ? &offset_variance : nullptr)) {
+        if (last && offset_variance > 0) offset_info = 1.0 / offset_variance;
+        // Every edge inside the window takes the adjusted motion.
+        const std::vector<int> frames = window.Frames();
+        for (int f : frames) window_pose[static_cast<size_t>(f)] = window.Pose(f);
+        for (size_t k = 1; k < frames.size(); ++k) {
+          edges[static_cast<size_t>(frames[k] - 1)].to_in_from =
+              window_pose[static_cast<size_t>(frames[k - 1])].Inverse() * window_pose[static_cast<size_t>(frames[k])];
+        }
+        if (wo.estimate_offset) front.SetDisparityOffset(offset_mean);
+      }
+      summary.motion_s += t_motion.ElapsedSeconds();
     }
     std::swap(previous, current);
     progress.Tick();
   }
   progress.Finish();
+  // From the rectified left frames to the left camera frames.
+  for (OdometryEdge& e : edges) {
+    if (e.status == EdgeStatus::kFailed) continue;
+    e.to_in_from = s_rect.Inverse() * e.to_in_from * s_rect;
+    e.covariance = RotateCovariance(e.covariance, rect_from_left.transpose());
+  }
 
   // Odometry-only trajectory: anchored at the first prior pose (or the first
   // camera); failed and inconsistent steps take the navigation prior's motion

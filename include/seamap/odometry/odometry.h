@@ -26,6 +26,10 @@ struct OdometryOptions {
   // Reprojection objective: estimate the pair's disparity offset with each
   // motion and apply the running estimate to later triangulations.
   bool estimate_disparity_offset = true;
+  // Sliding-window bundle adjustment over the last window_size pairs (2: the
+  // two-pair estimates only), with at most window_max_points points.
+  int window_size = 6;
+  int window_max_points = 200;
   int ransac_iterations = 200;       // (>= 10)
   double inlier_chi2 = 7.81;         // Mahalanobis inlier gate, chi-square 3 dof (> 0)
   int min_inliers = 15;              // fewer: the edge fails (>= 3)
@@ -45,7 +49,7 @@ struct OdometrySummary {
   int num_pairs = 0;
   int num_ok = 0, num_failed = 0, num_inconsistent = 0;
   double mean_inliers = 0.0;
-  double disparity_offset_px = 0.0, disparity_offset_sigma_px = 0.0;  // the final running estimate
+  double disparity_offset_px = 0.0, disparity_offset_sigma_px = 0.0;  // the final estimate (sigma 0: unknown)
   double wall_time_s = 0.0;
   double decode_s = 0.0, frontend_s = 0.0, motion_s = 0.0;  // summed per part (decode overlaps the rest)
 };
