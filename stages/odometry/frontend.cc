@@ -41,6 +41,10 @@ FrontEnd::FrontEnd(const StereoRig& rig, const FrontEndOptions& options) : rig_(
                 rectification_.rectified.fy, rectification_.rectified.cx, rectification_.rectified.cy,
                 rectification_.baseline_m, rectification_.rectified.width, rectification_.rectified.height,
                 identity_rectification_ ? " (the input pairs are rectified already)" : "");
+  // Coarse disparities at a quarter of the resolution seed the stereo KLT of
+  // new features: 3x3 blocks, the disparity range rounded up to 16.
+  const int range = std::max(16, (static_cast<int>(std::ceil(options_.max_disparity_px / 4)) + 15) / 16 * 16);
+  coarse_matcher_ = cv::StereoSGBM::create(0, range, 3, 8 * 9, 32 * 9, 1, 31, 10, 0, 0, cv::StereoSGBM::MODE_SGBM);
   if (!identity_rectification_) {
     const cv::Size size(rig.left.width, rig.left.height);
     cv::initUndistortRectifyMap(CameraMatrixCv(rig.left), DistortionCv(rig.left), rectification_.R1,
@@ -130,35 +134,43 @@ void FrontEnd::StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std:
   frame->features.clear();
   if (left->empty()) return;
   const cv::Size window(options_.klt_window_px, options_.klt_window_px);
-  constexpr int kStereoLevels = 1;  // the starts below are within a few pixels
+  constexpr int kStereoLevels = 2;  // the starts below are within a few pixels (the coarse ones within 4)
   // The left pyramid is the one tracking built (its first levels are the same).
   const std::vector<cv::Mat>& left_pyramid = frame->left_pyramid;
   std::vector<cv::Mat> right_pyramid;
   cv::buildOpticalFlowPyramid(frame->right, right_pyramid, window, kStereoLevels);
   // Initial right positions: a tracked feature's previous disparity, else the
-  // best SSD match of a patch along the same row within the disparity range;
-  // KLT then refines them to subpixel.
+  // semi-global matching disparity of the pair at a quarter of the
+  // resolution (computed when a new feature needs it); KLT refines them to
+  // subpixel. A new feature without a coarse disparity (occluded, or not
+  // unique at that scale) gets no stereo match.
   std::vector<cv::Point2f> right(left->size()), back;
-  const int half = 4;
+  std::vector<uchar> seeded(left->size(), 1);
+  cv::Mat coarse;  // CV_16S, 1/16 px at a quarter of the resolution
   for (size_t i = 0; i < left->size(); ++i) {
     const cv::Point2f& l = (*left)[i];
-    const int u = static_cast<int>(std::lround(l.x)), v = static_cast<int>(std::lround(l.y));
-    right[i] = l;
     if (i < disparity_guess.size() && std::isfinite(disparity_guess[i])) {
       right[i] = cv::Point2f(l.x - disparity_guess[i], l.y);
       continue;
     }
-    const int d_max = std::min(static_cast<int>(options_.max_disparity_px), u - half - 1);
-    const int d_min = std::max(0, static_cast<int>(std::floor(options_.min_disparity_px)));
-    if (v - half < 0 || v + half >= frame->left.rows || u + half >= frame->left.cols || d_max <= d_min) continue;
-    const cv::Mat patch = frame->left(cv::Rect(u - half, v - half, 2 * half + 1, 2 * half + 1));
-    const int x0 = u - d_max - half, width = d_max - d_min + 2 * half + 1;
-    const cv::Mat strip = frame->right(cv::Rect(x0, v - half, width, 2 * half + 1));
-    cv::Mat score;
-    cv::matchTemplate(strip, patch, score, cv::TM_SQDIFF);
-    cv::Point best;
-    cv::minMaxLoc(score, nullptr, nullptr, &best, nullptr);
-    right[i] = cv::Point2f(static_cast<float>(x0 + best.x + half) + (l.x - u), l.y);
+    if (coarse.empty()) {
+      cv::Mat left_small, right_small;
+      cv::resize(frame->left, left_small, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
+      cv::resize(frame->right, right_small, cv::Size(), 0.25, 0.25, cv::INTER_AREA);
+      // Padded on the left by the disparity range: semi-global matching
+      // leaves the first range columns of its input without disparities.
+      const int pad = coarse_matcher_->getNumDisparities();
+      cv::copyMakeBorder(left_small, left_small, 0, 0, pad, 0, cv::BORDER_REPLICATE);
+      cv::copyMakeBorder(right_small, right_small, 0, 0, pad, 0, cv::BORDER_REPLICATE);
+      cv::Mat padded;
+      coarse_matcher_->compute(left_small, right_small, padded);
+      coarse = padded(cv::Rect(pad, 0, padded.cols - pad, padded.rows));
+    }
+    const int u = std::clamp(static_cast<int>(l.x / 4), 0, coarse.cols - 1);
+    const int v = std::clamp(static_cast<int>(l.y / 4), 0, coarse.rows - 1);
+    const int16_t d16 = coarse.at<int16_t>(v, u);
+    seeded[i] = d16 >= 0;
+    right[i] = cv::Point2f(l.x - (d16 >= 0 ? 4.0f * d16 / 16.0f : 0.0f), l.y);
   }
   std::vector<uchar> status, status_back;
   std::vector<float> error;
@@ -170,7 +182,7 @@ void FrontEnd::StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std:
                            cv::OPTFLOW_USE_INITIAL_FLOW);
   const PinholeCamera& cam = rectification_.rectified;
   for (size_t i = 0; i < left->size(); ++i) {
-    if (!status[i] || !status_back[i]) continue;
+    if (!seeded[i] || !status[i] || !status_back[i]) continue;
     const cv::Point2f& l = (*left)[i];
     const cv::Point2f& r = right[i];
     if (cv::norm(back[i] - l) > options_.max_fb_error_px) continue;

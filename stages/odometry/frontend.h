@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
 #include "seamap/camera/stereo_rig.h"
@@ -84,6 +85,7 @@ class FrontEnd {
   StereoRectification rectification_;
   bool identity_rectification_ = false;
   cv::Mat map_left_x_, map_left_y_, map_right_x_, map_right_y_;
+  cv::Ptr<cv::StereoSGBM> coarse_matcher_;
   int64_t next_track_ = 0;
 };
 
