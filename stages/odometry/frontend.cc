@@ -17,10 +17,15 @@ namespace {
 
 constexpr int kBorderPx = 12;
 
+// The pairs are rectified already when both cameras share distortion-free
+// intrinsics, the right one sits along x without rotation and the
+// rectification keeps the intrinsics (OpenCV returns them in single
+// precision: compared to a thousandth of a pixel).
 bool IsIdentityRectification(const StereoRig& rig, const StereoRectification& r) {
   auto zero = [](const auto& d) {
     return std::all_of(d.begin(), d.end(), [](double v) { return v == 0.0; });
   };
+  auto same = [](double a, double b) { return std::abs(a - b) < 1e-3; };
   const PinholeCamera& a = rig.left;
   const PinholeCamera& b = rig.right;
   const bool same_k = a.fx == b.fx && a.fy == b.fy && a.cx == b.cx && a.cy == b.cy && a.width == b.width &&
@@ -28,8 +33,8 @@ bool IsIdentityRectification(const StereoRig& rig, const StereoRectification& r)
   const Eigen::Vector3d t = rig.right_from_left.translation;
   return same_k && zero(a.distortion) && zero(b.distortion) &&
          RotationAngleBetween(rig.right_from_left.rotation, Eigen::Quaterniond::Identity()) < 1e-12 &&
-         std::abs(t.y()) < 1e-12 && std::abs(t.z()) < 1e-12 && r.rectified.fx == a.fx && r.rectified.cx == a.cx &&
-         r.rectified.cy == a.cy;
+         std::abs(t.y()) < 1e-12 && std::abs(t.z()) < 1e-12 && same(r.rectified.fx, a.fx) &&
+         same(r.rectified.fy, a.fy) && same(r.rectified.cx, a.cx) && same(r.rectified.cy, a.cy);
 }
 
 }  // namespace

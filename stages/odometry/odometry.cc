@@ -221,6 +221,30 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
     e->covariance = m.covariance;
     return false;
   };
+  // The window's adjustment after pair i runs while pair i+1 is tracked
+  // (its offset reaches the front end one pair later); the result is applied
+  // before pair i+1 joins the window.
+  struct Adjusted {
+    bool ok = false;
+    double offset = 0, variance = 0, seconds = 0;
+  };
+  std::future<Adjusted> adjusting;
+  auto apply_window = [&]() {
+    if (!adjusting.valid()) return;
+    const Adjusted r = adjusting.get();
+    summary.window_s += r.seconds;
+    if (!r.ok) return;
+    offset_mean = r.offset;
+    if (r.variance > 0) offset_info = 1.0 / r.variance;
+    // Every edge inside the window takes the adjusted motion.
+    const std::vector<int> frames = window.Frames();
+    for (int f : frames) window_pose[static_cast<size_t>(f)] = window.Pose(f);
+    for (size_t k = 1; k < frames.size(); ++k) {
+      edges[static_cast<size_t>(frames[k] - 1)].to_in_from =
+          window_pose[static_cast<size_t>(frames[k - 1])].Inverse() * window_pose[static_cast<size_t>(frames[k])];
+    }
+    if (wo.estimate_offset) front.SetDisparityOffset(offset_mean);
+  };
   for (size_t i = 0; i < pairs.size(); ++i) {
     Pair images = next.get();
     if (i + 1 < pairs.size()) next = std::async(std::launch::async, Load, pairs[i + 1]);
@@ -281,6 +305,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
       e.features = static_cast<int>(current.features.size());
       e.matches = static_cast<int>(c.size());
       e.inliers = m.inliers;
+      apply_window();
       if (!m.ok) {
         e.status = EdgeStatus::kFailed;
         e.reason = m.reason;
@@ -314,24 +339,24 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
         window.Add(static_cast<int>(i), window_pose[i], seen);
       }
       edges.push_back(e);
-      double offset_variance = 0;
-      const bool last = i + 1 == pairs.size();
-      if (windowed && e.status == EdgeStatus::kOk && window.Optimize(&offset_mean, last ? &offset_variance : nullptr)) {
-        if (last && offset_variance > 0) offset_info = 1.0 / offset_variance;
-        // Every edge inside the window takes the adjusted motion.
-        const std::vector<int> frames = window.Frames();
-        for (int f : frames) window_pose[static_cast<size_t>(f)] = window.Pose(f);
-        for (size_t k = 1; k < frames.size(); ++k) {
-          edges[static_cast<size_t>(frames[k] - 1)].to_in_from =
-              window_pose[static_cast<size_t>(frames[k - 1])].Inverse() * window_pose[static_cast<size_t>(frames[k])];
-        }
-        if (wo.estimate_offset) front.SetDisparityOffset(offset_mean);
+      if (windowed && e.status == EdgeStatus::kOk) {
+        const bool last = i + 1 == pairs.size();
+        const double prior = offset_mean;
+        adjusting = std::async(std::launch::async, [&window, prior, last]() {
+          Adjusted r;
+          Timer t;
+          r.offset = prior;
+          r.ok = window.Optimize(&r.offset, last ? &r.variance : nullptr);
+          r.seconds = t.ElapsedSeconds();
+          return r;
+        });
       }
       summary.motion_s += t_motion.ElapsedSeconds();
     }
     std::swap(previous, current);
     progress.Tick();
   }
+  apply_window();
   progress.Finish();
   // From the rectified left frames to the left camera frames.
   for (OdometryEdge& e : edges) {
@@ -429,10 +454,11 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   staging.Commit();
   product.Commit();
   spdlog::info("{} pairs: {} edges ok, {} failed, {} inconsistent; {:.0f} inliers per edge; disparity offset "
-               "{:.3f} ± {:.3f} px; {:.1f} pairs/s (decode {:.2f} s, front end {:.2f} s, motion {:.2f} s)",
+               "{:.3f} ± {:.3f} px; {:.1f} pairs/s (decode {:.2f} s, front end {:.2f} s, motion {:.2f} s, window {:.2f} s)",
                summary.num_pairs, summary.num_ok, summary.num_failed, summary.num_inconsistent, summary.mean_inliers,
                summary.disparity_offset_px, summary.disparity_offset_sigma_px,
-               summary.num_pairs / summary.wall_time_s, summary.decode_s, summary.frontend_s, summary.motion_s);
+               summary.num_pairs / summary.wall_time_s, summary.decode_s, summary.frontend_s, summary.motion_s,
+               summary.window_s);
   return summary;
 }
 

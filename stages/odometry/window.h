@@ -20,7 +20,7 @@ namespace seamap::odometry {
 struct WindowOptions {
   int size = 6;                 // pairs in the window (>= 2; 2: no refinement beyond the two-pair estimate)
   int max_points = 200;         // points in the adjustment at most (the longest tracks first)
-  int max_iterations = 10;
+  int max_iterations = 5;       // warm-started: only the newest pose is new
   double sigma_px = 0.5;
   std::string loss = "huber";   // huber | cauchy | none
   double loss_scale = 2.0;      // in sigmas

@@ -51,7 +51,8 @@ struct OdometrySummary {
   double mean_inliers = 0.0;
   double disparity_offset_px = 0.0, disparity_offset_sigma_px = 0.0;  // the final estimate (sigma 0: unknown)
   double wall_time_s = 0.0;
-  double decode_s = 0.0, frontend_s = 0.0, motion_s = 0.0;  // summed per part (decode overlaps the rest)
+  // Summed per part; decoding and the window adjustment overlap the rest.
+  double decode_s = 0.0, frontend_s = 0.0, motion_s = 0.0, window_s = 0.0;
 };
 
 // Throws InputError/IoError when ingest's outputs are missing or bad; nothing
