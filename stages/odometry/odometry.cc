@@ -198,6 +198,15 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
     window_pose[i] = Rigid3::Identity();
     window.Add(static_cast<int>(i), window_pose[i], {});
   };
+  // The covariance of the navigation prior's motion between two pairs, as
+  // the options model it.
+  auto prior_covariance = [&](const Rigid3& prior) {
+    const double st = options.nav_sigma_m + options.nav_sigma_fraction * prior.translation.norm();
+    Matrix6d c = Matrix6d::Zero();
+    c.diagonal() << Eigen::Vector3d::Constant(options.nav_sigma_rad * options.nav_sigma_rad),
+        Eigen::Vector3d::Constant(st * st);
+    return c;
+  };
   // The chi-square of a motion (rectified frames) against the navigation
   // prior's; false (the edge flagged inconsistent) above the gate.
   auto ConsistentWithNavigation = [&](const odometry::MotionEstimate& m, size_t i, OdometryEdge* e) {
@@ -208,11 +217,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
     Eigen::Matrix<double, 6, 1> d;
     d.head<3>() = Log(motion.rotation * prior.rotation.inverse());
     d.tail<3>() = motion.translation - prior.translation;
-    const double st = options.nav_sigma_m + options.nav_sigma_fraction * prior.translation.norm();
-    Matrix6d sp = Matrix6d::Zero();
-    sp.diagonal() << Eigen::Vector3d::Constant(options.nav_sigma_rad * options.nav_sigma_rad),
-        Eigen::Vector3d::Constant(st * st);
-    e->nav_chi2 = d.dot((sp + covariance).ldlt().solve(d));
+    e->nav_chi2 = d.dot((prior_covariance(prior) + covariance).ldlt().solve(d));
     if (e->nav_chi2 <= options.nav_gate_chi2) return true;
     e->status = EdgeStatus::kInconsistent;
     e->reason = fmt::format("disagrees with the navigation prior (chi-square {:.1f} > {:.1f})", e->nav_chi2,
@@ -367,19 +372,55 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
 
   // Odometry-only trajectory: anchored at the first prior pose (or the first
   // camera); failed and inconsistent steps take the navigation prior's motion
-  // (or, without navigation, the previous step's).
+  // (or, without navigation, the previous step's). With navigation, the
+  // sigmas grow from the first prior's by first-order propagation of the
+  // edge covariances (the prior's modelled one for bridged steps); the
+  // state is the camera's world-frame rotation (left perturbation) and
+  // position.
   std::vector<TrajectoryRow> rows(pairs.size());
   std::unique_ptr<LocalNedFrame> frame;
   if (info.georeferenced) frame = std::make_unique<LocalNedFrame>(info.origin);
   Rigid3 world_from_camera = priors[0].has_prior ? priors[0].WorldFromVehicle() * mount(0) : Rigid3::Identity();
   Rigid3 last_step = Rigid3::Identity();
+  auto skew = [](const Eigen::Vector3d& v) {
+    Eigen::Matrix3d m;
+    m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+    return m;
+  };
+  // World-frame rotation vector of small (roll, pitch, heading) changes.
+  auto euler_jacobian = [](const Eigen::Vector3d& rpy) {
+    const Eigen::Matrix3d rz = Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Matrix3d ry = Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()).toRotationMatrix();
+    Eigen::Matrix3d a;
+    a << rz * ry * Eigen::Vector3d::UnitX(), rz * Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ();
+    return a;
+  };
+  Matrix6d sigma = Matrix6d::Zero();
+  if (priors[0].has_prior) {
+    // From (north, east, depth, roll, pitch, heading) of the vehicle to the camera's state.
+    const Rigid3 vehicle = priors[0].WorldFromVehicle();
+    const Eigen::Matrix3d a = euler_jacobian(priors[0].rpy_rad);
+    Matrix6d k = Matrix6d::Zero();
+    k.topRightCorner<3, 3>() = a;
+    k.bottomLeftCorner<3, 3>() = Eigen::Matrix3d::Identity();
+    k.bottomRightCorner<3, 3>() = -skew(vehicle.RotationMatrix() * mount(0).translation) * a;
+    sigma = k * priors[0].covariance * k.transpose();
+  }
   for (size_t i = 0; i < pairs.size(); ++i) {
     if (i > 0) {
       const OdometryEdge& e = edges[i - 1];
       Rigid3 step = e.to_in_from;
+      Matrix6d step_covariance = e.covariance;
       if (e.status != EdgeStatus::kOk) {
         step = priors[i - 1].has_prior ? prior_motion(i) : last_step;
+        step_covariance = prior_covariance(step);
       }
+      const Eigen::Matrix3d r = world_from_camera.RotationMatrix();
+      Matrix6d f = Matrix6d::Identity(), g = Matrix6d::Zero();
+      f.bottomLeftCorner<3, 3>() = -skew(r * step.translation);
+      g.topLeftCorner<3, 3>() = r;
+      g.bottomRightCorner<3, 3>() = r;
+      sigma = f * sigma * f.transpose() + g * step_covariance * g.transpose();
       last_step = step;
       world_from_camera = world_from_camera * step;
     }
@@ -399,6 +440,15 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
         r.latitude_deg = g.latitude_deg;
         r.longitude_deg = g.longitude_deg;
       }
+      // The vehicle's position moves with the camera's rotation through the lever arm.
+      Matrix6d j = Matrix6d::Zero();
+      j.topLeftCorner<3, 3>() = -skew(vehicle.translation - world_from_camera.translation);
+      j.topRightCorner<3, 3>() = Eigen::Matrix3d::Identity();
+      j.bottomLeftCorner<3, 3>() = Eigen::Matrix3d::Identity();
+      Matrix6d c = j * sigma * j.transpose();  // (position, rotation), world frame
+      const Eigen::Matrix3d a_inverse = euler_jacobian(r.rpy_rad).inverse();
+      c.bottomRightCorner<3, 3>() = a_inverse * c.bottomRightCorner<3, 3>() * a_inverse.transpose();
+      r.sigma = c.diagonal().cwiseSqrt();
     }
   }
   // Tracks: only features seen in two pairs or more.

@@ -71,6 +71,18 @@ TEST(Odometry, TinySurveyEdgesMatchTheTrueMotion) {
   ASSERT_EQ(odo.size(), 35u);
   EXPECT_LT((odo[0].position_ned_m - priors[0].position_ned_m).norm(), 1e-6);
   EXPECT_TRUE(odo[10].has_geodetic);
+  // Its sigmas start at the first prior's and grow along the chain of edges;
+  // the position error stays within them.
+  EXPECT_NEAR(odo[0].sigma[0], std::sqrt(priors[0].covariance(0, 0)), 1e-6);
+  EXPECT_NEAR(odo[0].sigma[5], std::sqrt(priors[0].covariance(5, 5)), 1e-6);
+  const double first = odo[0].sigma.head<2>().norm(), last = odo.back().sigma.head<2>().norm();
+  EXPECT_GT(last, first);
+  EXPECT_GT(odo.back().sigma[5], odo[0].sigma[5]);
+  for (size_t i = 0; i < odo.size(); ++i) {
+    const Eigen::Vector3d error = odo[i].position_ned_m - truth[i].position_ned_m;
+    EXPECT_LT(std::abs(error.x()), 3.5 * odo[i].sigma[0]) << i;
+    EXPECT_LT(std::abs(error.y()), 3.5 * odo[i].sigma[1]) << i;
+  }
 }
 
 TEST(Odometry, ABlankImageFailsItsEdgesInsteadOfCorruptingThem) {
