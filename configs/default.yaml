@@ -19,8 +19,9 @@ ingest:
 
 odometry:
   features: klt               # klt (FAST corners tracked by KLT), orb or sift (descriptor matching)
-  objective: reprojection     # reprojection (two-pair stereo bundle adjustment) or ml3d
-                              # (ML 3D registration of the triangulated points)
+  objective: reprojection     # two-pair motion: reprojection (stereo bundle adjustment), ml3d (ML 3D
+                              # registration of the triangulated points) or spbm (point-cloud back-mapping:
+                              # far features for rotation, near for translation, iterated EKF)
   loss: huber                 # robust loss: huber, cauchy or none
   loss_scale: 2.0             # robust loss scale (sigmas, > 0)
   max_features: 1200          # features per image (>= 20)

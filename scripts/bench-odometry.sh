@@ -20,9 +20,9 @@ echo
 echo "KITTI (devkit protocol, sub-segments of 10/20/30/40 m; libviso2 VISO2-S on these frames: seq06 0.94 %, seq01 7.7 %,"
 echo "0.021-0.026 deg/m; targets: seq06 <= 0.45 %, seq01 <= 3.5 %, <= 0.01 deg/m)"
 # front end, two-pair objective, sliding window (pairs; 2: none)
-configs=("klt reprojection 6" "klt reprojection 2" "klt ml3d 6" "klt ml3d 2" "orb reprojection 6" "orb reprojection 2"
-         "sift reprojection 6" "sift reprojection 2")
-printf "  %-5s %-27s %9s %10s %8s %8s %9s %8s %s\n" seq method "t err %" "r deg/m" "ok/50" "NEES/6" "pairs/s" "offset" "time: decode / front end / motion (s)"
+configs=("klt reprojection 6" "klt reprojection 2" "klt ml3d 6" "klt ml3d 2" "klt spbm 6" "klt spbm 2"
+         "orb reprojection 6" "orb reprojection 2" "sift reprojection 6" "sift reprojection 2")
+printf "  %-5s %-27s %9s %10s %8s %8s %9s %8s %s\n" seq method "t err %" "r deg/m" "ok/50" "NEES/6" "pairs/s" "offset" "time: decode / front end / motion / window (s)"
 for seq in 06 01; do
   dir="$data/seq${seq}_frames000000-000050"
   out="$work/kitti$seq"
@@ -38,7 +38,7 @@ for seq in 06 01; do
 import json, re, sys
 d = json.load(open(sys.argv[1])); k = d["kitti"]; e = d["odometry_edges"]; log = sys.argv[4]
 rate = re.search(r"([0-9.]+) pairs/s", log); offset = re.search(r"disparity offset ([-0-9.]+)", log)
-times = re.search(r"decode ([0-9.]+) s, front end ([0-9.]+) s, motion ([0-9.]+) s", log)
+times = re.search(r"decode ([0-9.]+) s, front end ([0-9.]+) s, motion ([0-9.]+) s, window ([0-9.]+) s", log)
 print(f"  {sys.argv[2]:<5} {sys.argv[3]:<27} {k['translation_pct']:9.3f} {k['rotation_deg_per_m']:10.4f} {e['ok']:5d}/50 "
       f"{e['mean_nees_per_dof']:8.1f} {float(rate.group(1)) if rate else 0:9.1f} {offset.group(1) if offset else '-':>8} "
       f"{' / '.join(times.groups()) if times else ''}")
@@ -51,7 +51,7 @@ sim="$work/small"
 [ -f "$sim/gt/simulation.yaml" ] || "$seamap" -q simulate --preset small --seed 1 --out "$sim"
 "$seamap" -q ingest "$sim" --out "$work/small_out" --no-check-images
 echo "simulated small survey (186 pairs, 640x480; odometry-only trajectory anchored at the first prior; failed edges bridged by the prior)"
-for config in "reprojection 6" "reprojection 2" "ml3d 6" "ml3d 2"; do
+for config in "reprojection 6" "reprojection 2" "ml3d 6" "ml3d 2" "spbm 6" "spbm 2"; do
   read -r objective window <<<"$config"
   name="$objective+w$window"
   log=$("$seamap" odometry --out "$work/small_out" --objective "$objective" --window-size "$window" 2>&1 | grep "pairs:" | tail -1)

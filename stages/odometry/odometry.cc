@@ -13,6 +13,7 @@
 
 #include "frontend.h"
 #include "motion.h"
+#include "spbm.h"
 #include "window.h"
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
@@ -34,7 +35,9 @@ namespace seamap {
 bool OdometryOptions::Check(std::string* why) const {
   auto fail = [&](const std::string& w) { return *why = w, false; };
   if (features != "klt" && features != "orb" && features != "sift") return fail("features: expected klt, orb or sift");
-  if (objective != "ml3d" && objective != "reprojection") return fail("objective: expected ml3d or reprojection");
+  if (objective != "ml3d" && objective != "reprojection" && objective != "spbm") {
+    return fail("objective: expected reprojection, ml3d or spbm");
+  }
   if (loss != "huber" && loss != "cauchy" && loss != "none") return fail("loss: expected huber, cauchy or none");
   if (!(loss_scale > 0)) return fail("loss_scale: expected > 0");
   if (max_features < 20) return fail("max_features: expected >= 20");
@@ -58,7 +61,9 @@ bool OdometryOptions::Check(std::string* why) const {
 
 void OdometryOptions::Bind(OptionTable* t) {
   t->Add("features", &features, "feature front end: klt (FAST + KLT tracking), orb or sift (descriptor matching)");
-  t->Add("objective", &objective, "refinement: ml3d (ML 3D registration) or reprojection (two-pair stereo BA)");
+  t->Add("objective", &objective,
+         "two-pair motion: reprojection (stereo BA), ml3d (ML 3D registration) or spbm (point-cloud back-mapping, "
+         "iterated EKF)");
   t->Add("loss", &loss, "robust loss: huber, cauchy or none");
   t->Add("loss_scale", &loss_scale, "robust loss scale (sigmas, > 0)");
   t->Add("max_features", &max_features, "features per image (>= 20)");
@@ -169,8 +174,13 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   wo.sigma_px = options.sigma_px;
   wo.loss = options.loss;
   wo.loss_scale = options.loss_scale;
-  wo.estimate_offset = options.objective == "reprojection" && options.estimate_disparity_offset;
+  wo.estimate_offset = options.estimate_disparity_offset;  // the window is a reprojection adjustment whatever the two-pair objective
   odometry::SlidingWindow window(camera, wo);
+  odometry::SpbmOptions so;
+  so.inlier_chi2 = options.inlier_chi2;
+  so.min_inliers = options.min_inliers;
+  so.ransac_iterations = options.ransac_iterations;
+  odometry::Spbm spbm(camera, options.sigma_px, so);
   std::vector<Rigid3> window_pose(pairs.size());  // rectified left camera in the window's world
   std::unordered_map<int64_t, int64_t> segment_of;  // front-end track of the previous pair -> window segment
   int64_t next_segment = 0;
@@ -193,6 +203,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   // After a failed or inconsistent edge the window restarts at pair i: the
   // two pairs are not connected.
   auto restart_window = [&](size_t i) {
+    spbm.Reset();
     window.Reset();
     segment_of.clear();
     window_pose[i] = Rigid3::Identity();
@@ -292,7 +303,21 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
       }
       mo.offset_px = offset_mean;
       mo.estimate_offset = options.estimate_disparity_offset && !windowed;
-      const odometry::MotionEstimate m = odometry::EstimateMotion(c, camera, mo, &rng);
+      odometry::MotionEstimate m;
+      if (options.objective == "spbm") {
+        std::vector<int64_t> tracks;
+        for (const odometry::Match& k : matches) tracks.push_back(current.features[k.to].track);
+        std::optional<Rigid3> nav;
+        Matrix6d nav_covariance;
+        if (priors[i - 1].has_prior && priors[i].has_prior) {
+          const Rigid3 p = prior_motion(i);
+          nav = s_rect * p * s_rect.Inverse();
+          nav_covariance = RotateCovariance(prior_covariance(p), rect_from_left);
+        }
+        m = spbm.Estimate(c, tracks, nav ? &*nav : nullptr, nav ? &nav_covariance : nullptr, &rng);
+      } else {
+        m = odometry::EstimateMotion(c, camera, mo, &rng);
+      }
       if (m.ok && !windowed && options.objective == "reprojection" && options.estimate_disparity_offset &&
           m.offset_variance > 0) {
         // Information-weighted running mean of the per-edge estimates.

@@ -10,6 +10,7 @@
 
 #include "costs.h"
 #include "motion.h"
+#include "spbm.h"
 #include "seamap/camera/camera.h"
 #include "seamap/camera/triangulation.h"
 
@@ -180,6 +181,128 @@ TEST(Motion, DisparityOffsetIsEstimatedWithTheMotion) {
   EXPECT_NEAR(m.offset_px, 0.4, 3 * std::sqrt(m.offset_variance) + 0.02);
   EXPECT_LT(std::sqrt(m.offset_variance), 0.15);  // one edge (200 points); the stage fuses many
   EXPECT_LT(Error(m.to_in_from, motion).tail<3>().norm(), 0.03);
+}
+
+std::vector<int64_t> TrackIds(size_t n) {
+  std::vector<int64_t> ids(n);
+  for (size_t k = 0; k < n; ++k) ids[k] = static_cast<int64_t>(k);
+  return ids;
+}
+
+TEST(Spbm, RecoversKnownMotionsDespiteOutliers) {
+  std::mt19937 rng(3);
+  for (const Case& c : Cases()) {
+    SCOPED_TRACE(c.name);
+    Spbm spbm(kCamera, kSigmaPx, SpbmOptions{});
+    std::vector<bool> outlier;
+    const std::vector<Correspondence> data = Make(c.motion, 300, 0.3, &rng, &outlier);
+    const MotionEstimate m = spbm.Estimate(data, TrackIds(data.size()), nullptr, nullptr, &rng);
+    ASSERT_TRUE(m.ok) << m.reason;
+    const Eigen::Matrix<double, 6, 1> e = Error(m.to_in_from, c.motion);
+    // The same first-order point covariances as ML 3D registration: measured
+    // 0.02-0.10 deg and 2-58 mm here.
+    EXPECT_LT(e.head<3>().norm() * 180 / M_PI, 0.2);
+    EXPECT_LT(e.tail<3>().norm(), 0.1);
+    EXPECT_GT(m.inliers, 150);
+    int wrong = 0;
+    for (int i : m.inlier_index) wrong += outlier[i];
+    EXPECT_LE(wrong, 3) << "outliers kept as inliers";
+  }
+}
+
+TEST(Spbm, CovarianceIsConsistent) {
+  std::mt19937 rng(11);
+  const Rigid3 motion = Cases()[2].motion;
+  double nees = 0;
+  const int trials = 60;
+  for (int k = 0; k < trials; ++k) {
+    Spbm spbm(kCamera, kSigmaPx, SpbmOptions{});
+    const std::vector<Correspondence> data = Make(motion, 150, 0.0, &rng);
+    const MotionEstimate m = spbm.Estimate(data, TrackIds(data.size()), nullptr, nullptr, &rng);
+    ASSERT_TRUE(m.ok) << m.reason;
+    const Eigen::Matrix<double, 6, 1> e = Error(m.to_in_from, motion);
+    nees += e.dot(m.covariance.ldlt().solve(e)) / 6.0;
+  }
+  nees /= trials;
+  std::printf("spbm: NEES per dof %.2f over %d trials\n", nees, trials);
+  // Known weakness shared with ML 3D registration: optimistic (measured 5.9).
+  EXPECT_GT(nees, 0.5);
+  EXPECT_LT(nees, 8.0);
+}
+
+// Static points seen over four pairs moving alike: the translation error (m)
+// of each edge and, last, of their composition; `smoothing_pairs` as given.
+std::vector<double> SpbmSequenceErrors(int smoothing_pairs, std::mt19937* rng) {
+  const Rigid3 motion = Cases()[2].motion;
+  SpbmOptions o;
+  o.smoothing_pairs = smoothing_pairs;
+  Spbm spbm(kCamera, kSigmaPx, o);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), depth(4.0, 30.0);
+  std::normal_distribution<double> noise(0.0, kSigmaPx);
+  std::vector<Eigen::Vector3d> points;  // in the first pair's frame
+  const Rigid3 last_from_first = motion.Inverse() * motion.Inverse() * motion.Inverse() * motion.Inverse();
+  while (points.size() < 120) {
+    const double z = depth(*rng);
+    const Eigen::Vector3d x(u(*rng) * 0.4 * z, u(*rng) * 0.3 * z, z);
+    if ((last_from_first * x).z() > 2.0) points.push_back(x);
+  }
+  auto observe = [&](const Rigid3& camera_from_first, const Eigen::Vector3d& x) {
+    Eigen::Vector3d o = Observe(camera_from_first * x);
+    for (int k = 0; k < 3; ++k) o[k] += noise(*rng);
+    return o;
+  };
+  std::vector<double> errors;
+  Rigid3 composed = Rigid3::Identity();
+  Rigid3 from = Rigid3::Identity();  // camera_from_first of the `from` pair
+  std::vector<Eigen::Vector3d> seen_from;
+  for (const Eigen::Vector3d& x : points) seen_from.push_back(observe(from, x));
+  for (int step = 0; step < 4; ++step) {
+    const Rigid3 to = motion.Inverse() * from;
+    std::vector<Correspondence> data;
+    std::vector<Eigen::Vector3d> seen_to;
+    for (size_t k = 0; k < points.size(); ++k) {
+      Correspondence c;
+      c.obs_from = seen_from[k];
+      c.obs_to = observe(to, points[k]);
+      seen_to.push_back(c.obs_to);
+      const TriangulatedPoint a = Triangulate(c.obs_from), b = Triangulate(c.obs_to);
+      c.p_from = a.point;
+      c.c_from = a.covariance;
+      c.p_to = b.point;
+      c.c_to = b.covariance;
+      data.push_back(c);
+    }
+    const MotionEstimate m = spbm.Estimate(data, TrackIds(data.size()), nullptr, nullptr, rng);
+    if (!m.ok) return {};
+    errors.push_back(Error(m.to_in_from, motion).tail<3>().norm());
+    composed = composed * m.to_in_from;
+    from = to;
+    seen_from = seen_to;
+  }
+  errors.push_back(Error(composed, motion * motion * motion * motion).tail<3>().norm());
+  return errors;
+}
+
+TEST(Spbm, SmoothingTheTracksOverPairsReducesTheDrift) {
+  std::mt19937 rng(23);
+  double smoothed = 0, raw = 0;
+  const int trials = 30;
+  for (int k = 0; k < trials; ++k) {
+    std::mt19937 a(static_cast<unsigned>(100 + k)), b(static_cast<unsigned>(100 + k));  // the same noise
+    const std::vector<double> with = SpbmSequenceErrors(3, &a), without = SpbmSequenceErrors(1, &b);
+    ASSERT_EQ(with.size(), 5u);
+    ASSERT_EQ(without.size(), 5u);
+    smoothed += with.back();
+    raw += without.back();
+  }
+  std::printf("spbm: four edges' composed translation error %.4f m smoothed, %.4f m not\n", smoothed / trials,
+              raw / trials);
+  EXPECT_LT(smoothed, 0.9 * raw);  // measured 0.83
+  // A failed edge (too few matches) says so.
+  Spbm spbm(kCamera, kSigmaPx, SpbmOptions{});
+  const MotionEstimate failed = spbm.Estimate({}, {}, nullptr, nullptr, &rng);
+  EXPECT_FALSE(failed.ok);
+  EXPECT_NE(failed.reason.find("too few matches"), std::string::npos);
 }
 
 // Jacobians of the cost functors against numeric differentiation.
