@@ -30,7 +30,7 @@ target_include_directories(nav_fusion_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/
 seamap_add_test(raw_nav_test LABEL stage FIXTURES tiny SRCS ingest/raw_nav_test.cc DEPS seamap_ingest yaml-cpp)
 seamap_add_test(ingest_layouts_test LABEL unit SRCS ingest/layouts_test.cc DEPS seamap_ingest)
 seamap_add_test(ingest_realdata_test LABEL realdata SRCS ingest/ingest_realdata_test.cc DEPS seamap_ingest)
-seamap_add_test(simulate_test LABEL stage FIXTURES tiny SRCS simulate/simulate_test.cc DEPS seamap_simulate)
+seamap_add_test(simulate_test LABEL stage FIXTURES tiny SRCS simulate/simulate_test.cc DEPS seamap_simulate seamap_ingest)
 seamap_add_test(evaluate_test LABEL unit SRCS evaluate/evaluate_test.cc DEPS seamap_evaluate)
 seamap_add_test(tiny_pipeline_test LABEL integration FIXTURES tiny SRCS integration/tiny_pipeline_test.cc DEPS seamap_core yaml-cpp)
 target_include_directories(simulate_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/simulate)

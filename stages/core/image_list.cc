@@ -58,4 +58,41 @@ std::vector<ImagePair> ReadImageList(const std::string& path) {
   return pairs;
 }
 
+void WriteRingImageList(const std::vector<RingFrame>& frames, const std::string& path) {
+  AtomicFile out(path);
+  auto& s = out.stream();
+  const size_t n = frames.empty() ? 0 : frames.front().images.size();
+  s << CsvMagic("ring_images", kRingImageListFormatVersion) << "\nindex,time_s";
+  for (size_t i = 0; i < n; ++i) s << ",cam" << i;
+  s << '\n';
+  for (const RingFrame& f : frames) {
+    if (f.images.size() != n) throw IoError(path, "every ring frame needs the same number of images");
+    s << f.index << ',' << FormatFixed(f.time_s, 6);
+    for (const std::string& image : f.images) {
+      if (image.find(',') != std::string::npos) throw IoError(path, "cannot list an image path with a comma: " + image);
+      s << ',' << image;
+    }
+    s << '\n';
+  }
+  out.Commit();
+}
+
+std::vector<RingFrame> ReadRingImageList(const std::string& path) {
+  CsvReader csv(path);
+  CheckCsvMagic(csv, "ring_images", kRingImageListFormatVersion);
+  const int ci = csv.RequireColumn("index"), ct = csv.RequireColumn("time_s");
+  std::vector<int> columns;
+  for (size_t i = 0; i + 2 < csv.header().size(); ++i) columns.push_back(csv.RequireColumn("cam" + std::to_string(i)));
+  std::vector<RingFrame> frames;
+  while (csv.Next()) {
+    RingFrame f;
+    f.index = static_cast<int>(csv.Integer(ci));
+    f.time_s = csv.Double(ct);
+    for (int c : columns) f.images.push_back(csv.String(c));
+    if (f.index != static_cast<int>(frames.size())) csv.Fail("expected index " + std::to_string(frames.size()));
+    frames.push_back(f);
+  }
+  return frames;
+}
+
 }  // namespace seamap

@@ -167,7 +167,7 @@ MissionDescription ReadMissionYaml(const fs::path& path) {
     doc.Fail(version, fmt::format("format_version {}: this seamap reads mission format version {}",
                                   version.as<std::string>(), MissionDescription::kFormatVersion));
   }
-  doc.CheckKeys(root, "", {"format_version", "name", "origin", "camera", "navigation"});
+  doc.CheckKeys(root, "", {"format_version", "name", "origin", "camera", "camera_ring", "navigation"});
   m.name = root["name"] ? doc.String(root["name"], "name") : path.parent_path().filename().string();
   const YAML::Node origin = doc.Require(root, "origin", "origin");
   m.origin.latitude_deg = doc.Number(doc.Require(origin, "latitude_deg", "origin.latitude_deg"), "origin.latitude_deg");
@@ -206,6 +206,15 @@ MissionDescription ReadMissionYaml(const fs::path& path) {
   } else {
     doc.Fail(camera, "missing required key 'camera.vehicle_T_camera' (pose of the left camera in the vehicle frame) "
                      "or 'camera.pan_tilt'");
+  }
+  if (const YAML::Node ring = root["camera_ring"]) {
+    doc.CheckKeys(ring, "camera_ring", {"calibration", "index", "vehicle_T_ring"});
+    CameraRingDescription r;
+    r.calibration =
+        base / doc.String(doc.Require(ring, "calibration", "camera_ring.calibration"), "camera_ring.calibration");
+    r.index = base / doc.String(doc.Require(ring, "index", "camera_ring.index"), "camera_ring.index");
+    r.vehicle_T_ring = pose(ring, "vehicle_T_ring", "camera_ring.vehicle_T_ring");
+    m.ring = r;
   }
   const YAML::Node nav = doc.Require(root, "navigation", "navigation");
   doc.CheckKeys(nav, "navigation", {"solution", "fixes", "sensors", "initial_position", "sigma"});
@@ -286,6 +295,14 @@ void WriteMissionYaml(const MissionDescription& m, const fs::path& path) {
     emit_pose("vehicle_T_camera", m.camera_xyz_m, m.camera_rpy_rad);
   }
   out << YAML::EndMap;
+  if (m.ring) {
+    out << YAML::Key << "camera_ring" << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "calibration" << YAML::Value << rel(m.ring->calibration);
+    out << YAML::Key << "index" << YAML::Value << rel(m.ring->index);
+    emit_pose("vehicle_T_ring", m.ring->vehicle_T_ring.translation,
+              RollPitchHeadingFromRotation(m.ring->vehicle_T_ring.RotationMatrix()));
+    out << YAML::EndMap;
+  }
   out << YAML::Key << "navigation" << YAML::Value << YAML::BeginMap;
   if (!m.nav_solution.empty()) out << YAML::Key << "solution" << YAML::Value << rel(m.nav_solution);
   if (m.fixes) out << YAML::Key << "fixes" << YAML::Value << rel(*m.fixes);
@@ -427,6 +444,44 @@ void WriteImageIndex(const std::vector<IndexRecord>& records, const fs::path& pa
   auto& s = out.stream();
   s << "time_s,left,right\n";
   for (const IndexRecord& r : records) s << FormatFixed(r.time_s, 6) << ',' << r.left << ',' << r.right << '\n';
+  out.Commit();
+}
+
+std::vector<RingIndexRecord> ReadRingIndex(const fs::path& path, int cameras) {
+  CsvReader csv(path.string());
+  const int ct = csv.RequireColumn("time_s");
+  std::vector<int> columns;
+  for (int i = 0; i < cameras; ++i) columns.push_back(csv.RequireColumn("cam" + std::to_string(i)));
+  std::vector<RingIndexRecord> out;
+  std::set<std::string> names;
+  while (csv.Next()) {
+    RingIndexRecord r;
+    r.time_s = csv.Double(ct);
+    CheckIncreasing(csv, out.empty() ? 0 : out.back().time_s, r.time_s, out.empty());
+    r.line = csv.line();
+    for (int c : columns) {
+      r.images.push_back(csv.String(c));
+      if (r.images.back().empty()) csv.Fail("expected an image file name in every cam column");
+      if (!names.insert(r.images.back()).second) csv.Fail("image '" + r.images.back() + "' is listed twice");
+    }
+    out.push_back(r);
+  }
+  if (out.empty()) throw InputError(path.string(), csv.line(), "expected at least one row of ring images");
+  return out;
+}
+
+void WriteRingIndex(const std::vector<RingIndexRecord>& records, const fs::path& path) {
+  AtomicFile out(path);
+  auto& s = out.stream();
+  s << "time_s";
+  const size_t n = records.empty() ? 0 : records.front().images.size();
+  for (size_t i = 0; i < n; ++i) s << ",cam" << i;
+  s << '\n';
+  for (const RingIndexRecord& r : records) {
+    s << FormatFixed(r.time_s, 6);
+    for (const std::string& f : r.images) s << ',' << f;
+    s << '\n';
+  }
   out.Commit();
 }
 

@@ -135,6 +135,57 @@ void WriteStereoRigKeys(const StereoRig& rig, cv::FileStorage* storage) {
   }
 }
 
+std::vector<RingCamera> ReadCameraRingYaml(const std::string& path) {
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ)) throw IoError(path, "cannot open as OpenCV FileStorage");
+  } catch (const cv::Exception& e) {
+    throw InputError(path, 0, "not a readable OpenCV FileStorage file: " + e.msg);
+  }
+  const cv::FileNode n = fs["camera_count"];
+  if (n.empty() || !n.isInt() || static_cast<int>(n) < 0) {
+    throw InputError(path, 0, "missing or bad key 'camera_count' (expected an integer >= 0)");
+  }
+  const int count = static_cast<int>(n);
+  std::vector<RingCamera> ring;
+  for (int i = 0; i < count; ++i) {
+    const std::string key = "camera_" + std::to_string(i) + "_";
+    RingCamera c;
+    c.camera = MakeCamera(ReadMatrix(fs, path, key + "K", 3, 3), ReadMatrix(fs, path, key + "D", 1, -1),
+                          ReadInt(fs, path, key + "width"), ReadInt(fs, path, key + "height"), path, key + "K");
+    const cv::Mat m = ReadMatrix(fs, path, key + "rig_T_camera", 4, 4);
+    Eigen::Matrix4d t;
+    cv::cv2eigen(m, t);
+    const Eigen::Matrix3d r = t.topLeftCorner<3, 3>();
+    if (t.row(3) != Eigen::RowVector4d(0, 0, 0, 1) || (r * r.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+        r.determinant() < 0) {
+      throw InputError(path, 0, "key '" + key + "rig_T_camera': expected a rigid transform (orthonormal rotation, "
+                                "last row 0 0 0 1)");
+    }
+    c.rig_from_camera = Rigid3(r, Eigen::Vector3d(t.topRightCorner<3, 1>()));
+    ring.push_back(c);
+  }
+  return ring;
+}
+
+void WriteCameraRingYaml(const std::vector<RingCamera>& ring, const std::string& path) {
+  AtomicFile out(path);
+  {
+    cv::FileStorage fs(out.temp_path().string(), cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened()) throw IoError(path, "cannot open for writing");
+    fs << "camera_count" << static_cast<int>(ring.size());
+    for (size_t i = 0; i < ring.size(); ++i) {
+      const std::string key = "camera_" + std::to_string(i) + "_";
+      cv::Mat m;
+      cv::eigen2cv(ring[i].rig_from_camera.Matrix(), m);
+      fs << key + "width" << ring[i].camera.width << key + "height" << ring[i].camera.height;
+      fs << key + "K" << CameraMatrixCv(ring[i].camera) << key + "D" << DistortionCv(ring[i].camera);
+      fs << key + "rig_T_camera" << m;
+    }
+  }
+  out.Commit();
+}
+
 StereoRectification ComputeRectification(const StereoRig& rig, double alpha) {
   StereoRectification r;
   cv::Mat R, T;

@@ -9,8 +9,9 @@ Workspace::Workspace(fs::path root) : root_(NormalizedPath(root)) {}
 std::vector<fs::path> Workspace::IngestOutputs() const {
   const IngestFiles i = Ingest();
   const ProductFiles p = Products();
-  return {i.MissionInfo(), i.Rig(),        i.Images(),           i.PosePriors(),      i.Fixes(),
-          i.Navigation(),  i.NavDiagnostics(), i.Manifest(),     p.TrajectoryCsv(),   p.TrajectoryGeojson()};
+  return {i.MissionInfo(), i.Rig(),        i.Images(),   i.Ring(),          i.RingImages(),
+          i.PosePriors(),  i.Fixes(),      i.Navigation(), i.NavDiagnostics(), i.Manifest(),
+          p.TrajectoryCsv(), p.TrajectoryGeojson()};
 }
 
 void Workspace::CreateDirectories() const {

@@ -126,6 +126,8 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   WriteMissionInfo(survey.info, files.MissionInfo().string());
   WriteRigFile(survey.rig, files.Rig().string());
   WriteImageList(survey.pairs, files.Images().string());
+  WriteCameraRingYaml(survey.ring, files.Ring().string());
+  WriteRingImageList(survey.ring_frames, files.RingImages().string());
   WritePosePriors(survey.priors, files.PosePriors().string());
   WriteFixes(survey.fixes, files.Fixes().string());
   WritePosePriors(survey.navigation, files.Navigation().string());

@@ -225,6 +225,33 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
     for (size_t i = 0; i < mounts.size(); ++i) survey.pairs[i].vehicle_from_camera = mounts[i];
   }
   survey.pair_source = m.index.string();
+  if (m.ring) {
+    // Each pair's ring images: the ring's row at the pair's time (1 ms).
+    survey.inputs.push_back(m.ring->calibration);
+    survey.inputs.push_back(m.ring->index);
+    survey.ring = ReadCameraRingYaml(m.ring->calibration.string());
+    if (survey.ring.empty()) throw InputError(m.ring->calibration.string(), 0, "camera_count: expected at least 1");
+    for (RingCamera& c : survey.ring) c.rig_from_camera = m.ring->vehicle_T_ring * c.rig_from_camera;
+    const std::vector<RingIndexRecord> rows = ReadRingIndex(m.ring->index, static_cast<int>(survey.ring.size()));
+    const fs::path ring_dir = m.ring->index.parent_path();
+    size_t k = 0;
+    for (size_t i = 0; i < index.size(); ++i) {
+      while (k < rows.size() && rows[k].time_s < index[i].time_s - 1e-3) ++k;
+      if (k == rows.size() || std::abs(rows[k].time_s - index[i].time_s) > 1e-3) {
+        throw InputError(m.ring->index.string(), 0,
+                         fmt::format("no ring images within 1 ms of the stereo pair at {:.6f} s ({}:{}); the ring "
+                                     "must be synchronised with the pair",
+                                     index[i].time_s, m.index.string(), index[i].line));
+      }
+      RingFrame f;
+      f.index = static_cast<int>(i);
+      f.time_s = index[i].time_s;
+      for (const std::string& image : rows[k].images) f.images.push_back((ring_dir / image).string());
+      survey.ring_frames.push_back(f);
+      survey.ring_lines.push_back(rows[k].line);
+    }
+    survey.ring_source = m.ring->index.string();
+  }
   for (size_t i = 1; i < survey.priors.size(); ++i) {
     survey.distance_m += (survey.priors[i].position_ned_m - survey.priors[i - 1].position_ned_m).head<2>().norm();
   }

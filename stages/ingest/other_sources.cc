@@ -215,35 +215,34 @@ Survey LoadKitti(const fs::path& folder, const IngestOptions& options) {
 void CheckImages(const Survey& survey) {
   GDALAllRegister();
   CPLPushErrorHandler(CPLQuietErrorHandler);
+  struct PopHandler {
+    ~PopHandler() { CPLPopErrorHandler(); }
+  } pop;
+  // Exists, reads and has the calibrated size.
+  auto check = [](const std::string& path, const PinholeCamera& cam, const std::string& camera, const std::string& where) {
+    if (!fs::exists(path)) throw InputError(path, 0, "image missing" + where);
+    GDALDataset* ds = static_cast<GDALDataset*>(GDALOpen(path.c_str(), GA_ReadOnly));
+    if (!ds) throw InputError(path, 0, "unreadable image (not a PNG/TIFF/JPEG that GDAL can open)" + where);
+    const int w = ds->GetRasterXSize(), h = ds->GetRasterYSize();
+    GDALClose(ds);
+    if (w != cam.width || h != cam.height) {
+      throw InputError(path, 0, fmt::format("image is {}x{}, the calibration expects {}x{} for the {} camera{}", w, h,
+                                            cam.width, cam.height, camera, where));
+    }
+  };
   Progress progress("check images", std::max<int64_t>(1, static_cast<int64_t>(survey.pairs.size())));
   for (size_t i = 0; i < survey.pairs.size(); ++i) {
     progress.Tick();
-    for (int side = 0; side < 2; ++side) {
-      const std::string& path = side == 0 ? survey.pairs[i].left : survey.pairs[i].right;
-      const PinholeCamera& cam = side == 0 ? survey.rig.stereo.left : survey.rig.stereo.right;
-      const std::string where = survey.pair_lines[i] > 0
-                                    ? fmt::format(" (listed at {}:{})", survey.pair_source, survey.pair_lines[i])
-                                    : "";
-      if (!fs::exists(path)) {
-        CPLPopErrorHandler();
-        throw InputError(path, 0, "image missing" + where);
-      }
-      GDALDataset* ds = static_cast<GDALDataset*>(GDALOpen(path.c_str(), GA_ReadOnly));
-      if (!ds) {
-        CPLPopErrorHandler();
-        throw InputError(path, 0, "unreadable image (not a PNG/TIFF/JPEG that GDAL can open)" + where);
-      }
-      const int w = ds->GetRasterXSize(), h = ds->GetRasterYSize();
-      GDALClose(ds);
-      if (w != cam.width || h != cam.height) {
-        CPLPopErrorHandler();
-        throw InputError(path, 0,
-                         fmt::format("image is {}x{}, the calibration expects {}x{} for the {} camera{}", w, h,
-                                     cam.width, cam.height, side == 0 ? "left" : "right", where));
-      }
+    const std::string where =
+        survey.pair_lines[i] > 0 ? fmt::format(" (listed at {}:{})", survey.pair_source, survey.pair_lines[i]) : "";
+    check(survey.pairs[i].left, survey.rig.stereo.left, "left", where);
+    check(survey.pairs[i].right, survey.rig.stereo.right, "right", where);
+    if (i >= survey.ring_frames.size()) continue;
+    const std::string ring_where = fmt::format(" (listed at {}:{})", survey.ring_source, survey.ring_lines[i]);
+    for (size_t c = 0; c < survey.ring.size(); ++c) {
+      check(survey.ring_frames[i].images[c], survey.ring[c].camera, "ring " + std::to_string(c), ring_where);
     }
   }
-  CPLPopErrorHandler();
 }
 
 }  // namespace seamap::ingest

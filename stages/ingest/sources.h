@@ -20,6 +20,12 @@ struct Survey {
   MissionInfo info;
   RigFile rig;
   std::vector<ImagePair> pairs;
+  // The camera ring, when the mission has one: each camera in the vehicle
+  // frame, and its images of each pair (the line of each in `ring_source`).
+  std::vector<RingCamera> ring;
+  std::vector<RingFrame> ring_frames;
+  std::vector<long> ring_lines;
+  std::string ring_source;
   std::vector<PosePrior> priors;  // one per pair
   std::vector<long> pair_lines;   // line of each pair in `pair_source` (0 when not from a file)
   std::string pair_source;        // the file that listed the pairs (for messages)

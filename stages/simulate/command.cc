@@ -17,6 +17,9 @@ void AddSimulateCommand(CLI::App* app) {
   sub->add_option("--usbl-period-s", options->usbl_period_s, "Mean interval between USBL fixes (s)")->capture_default_str();
   sub->add_option("--usbl-outlier-rate", options->usbl_outlier_rate, "Fraction of USBL fixes with a gross 8-20 m error")
       ->capture_default_str();
+  sub->add_option("--ring-cameras", options->ring_cameras,
+                  "Also a ring of N monocular cameras looking outwards and down (0 = none, 3..12)")
+      ->capture_default_str();
   sub->callback([options] {
     CheckOptionsOrThrow(*options);
     RunSimulate(*options);

@@ -62,6 +62,26 @@ StereoRig MakeRig(const sim::SurveyPreset& p) {
   return rig;
 }
 
+// A ring of n cameras 0.12 m around a point 0.3 m below the vehicle's
+// origin, each looking outwards 55 degrees below the horizontal, with the
+// left camera's intrinsics; the ring's frame is the vehicle's, shifted.
+std::vector<RingCamera> MakeRing(const StereoRig& rig, int n) {
+  std::vector<RingCamera> ring;
+  const double down = 55.0 * M_PI / 180.0;
+  for (int k = 0; k < n; ++k) {
+    const double a = 2 * M_PI * k / n;
+    const Eigen::Vector3d z(std::cos(a) * std::cos(down), std::sin(a) * std::cos(down), std::sin(down));
+    const Eigen::Vector3d x(-std::sin(a), std::cos(a), 0.0);
+    Eigen::Matrix3d r;
+    r << x, z.cross(x), z;
+    RingCamera c;
+    c.camera = rig.left;
+    c.rig_from_camera = Rigid3(r, Eigen::Vector3d(0.12 * std::cos(a), 0.12 * std::sin(a), 0.0));
+    ring.push_back(c);
+  }
+  return ring;
+}
+
 TrajectoryRow MakeRow(double time_s, const std::string& left, const LocalNedFrame& frame, const Eigen::Vector3d& ned,
                       const Eigen::Vector3d& rpy, const Rigid3& vehicle_from_camera) {
   TrajectoryRow row;
@@ -176,6 +196,9 @@ bool SimulateOptions::Check(std::string* why) const {
   if (!(usbl_sigma_h_m > 0)) return *why = "--usbl-sigma-h-m: expected > 0 metres", false;
   if (!(usbl_period_s > 0)) return *why = "--usbl-period-s: expected > 0 seconds", false;
   if (!(usbl_outlier_rate >= 0 && usbl_outlier_rate <= 0.5)) return *why = "--usbl-outlier-rate: expected [0, 0.5]", false;
+  if (ring_cameras != 0 && (ring_cameras < 3 || ring_cameras > 12)) {
+    return *why = "--ring-cameras: expected 0 (none) or 3..12", false;
+  }
   return true;
 }
 
@@ -225,6 +248,8 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   const Rigid3 vehicle_from_camera(RotationFromRollPitchHeading(camera_rpy), camera_xyz);
   const Eigen::Vector3d strobe_in_vehicle(0.5, 0.0, 0.25);
   const LocalNedFrame frame(kOrigin);
+  const std::vector<RingCamera> ring = MakeRing(rig, options.ring_cameras);
+  const Rigid3 vehicle_from_ring(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.5, 0.0, 0.3));
 
   // Image times: from the start of line 0 to the end, off the navigation clock.
   std::vector<double> image_times;
@@ -242,6 +267,7 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
 
   // Images and ground truth poses.
   std::vector<IndexRecord> index(image_times.size());
+  std::vector<RingIndexRecord> ring_index(ring.empty() ? 0 : image_times.size());
   std::vector<TrajectoryRow> gt_rows(image_times.size());
   std::vector<Rigid3> world_from_left(image_times.size());
   for (size_t i = 0; i < image_times.size(); ++i) {
@@ -250,10 +276,18 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
     const sim::TruePose pose = truth.At(t);
     gt_rows[i] = MakeRow(t, index[i].left, frame, pose.position_ned_m, pose.rpy_rad, vehicle_from_camera);
     world_from_left[i] = gt_rows[i].world_from_camera;
+    if (!ring.empty()) {
+      ring_index[i].time_s = t;
+      for (size_t c = 0; c < ring.size(); ++c) ring_index[i].images.push_back(fmt::format("ring/pair{:05d}_cam{}.png", i, c));
+    }
   }
+  if (!ring.empty()) fs::create_directories(mission.ImagesDir() / "ring");
   if (options.render_images) {
     const sim::RenderSettings settings;
     const sim::Renderer left_renderer(terrain, rig.left, settings), right_renderer(terrain, rig.right, settings);
+    std::vector<sim::Renderer> ring_renderers;
+    ring_renderers.reserve(ring.size());
+    for (const RingCamera& c : ring) ring_renderers.emplace_back(terrain, c.camera, settings);
     Progress progress("render pairs", static_cast<int64_t>(image_times.size()));
     std::atomic<int> failed_pair{-1};
     cv::parallel_for_(cv::Range(0, static_cast<int>(image_times.size())), [&](const cv::Range& range) {
@@ -267,6 +301,12 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
         if (!cv::imwrite((mission.ImagesDir() / index[i].left).string(), left) ||
             !cv::imwrite((mission.ImagesDir() / index[i].right).string(), right)) {
           failed_pair = i;  // exceptions must not cross the OpenCV thread pool
+        }
+        const Rigid3 world_from_vehicle(RotationFromRollPitchHeading(pose.rpy_rad), pose.position_ned_m);
+        for (size_t c = 0; c < ring.size(); ++c) {
+          const Rigid3 world_from_ring_camera = world_from_vehicle * vehicle_from_ring * ring[c].rig_from_camera;
+          const cv::Mat image = ring_renderers[c].Render(world_from_ring_camera, light, noise ^ (0x5bd1e995ull * (c + 1)));
+          if (!cv::imwrite((mission.ImagesDir() / ring_index[i].images[c]).string(), image)) failed_pair = i;
         }
         progress.Tick();
       }
@@ -304,6 +344,10 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
               [](const NavRecord& r) { return FormatFixed(r.depth_m, 4); });
   WriteImageIndex(index, mission.ImageIndex());
   WriteStereoRigYaml(rig, mission.Calibration().string());
+  if (!ring.empty()) {
+    WriteRingIndex(ring_index, mission.ImagesDir() / "ring.csv");
+    WriteCameraRingYaml(ring, (mission.Calibration().parent_path() / "ring.yaml").string());
+  }
 
   MissionDescription description;
   description.name = fmt::format("seamap-sim-{}-seed{}", preset.name, options.seed);
@@ -315,6 +359,10 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   description.nav_solution = mission.Nav();
   description.fixes = mission.Fixes();
   description.sigma = nav.sigma;
+  if (!ring.empty()) {
+    description.ring = CameraRingDescription{mission.Calibration().parent_path() / "ring.yaml",
+                                             mission.ImagesDir() / "ring.csv", vehicle_from_ring};
+  }
   // The raw logs, fused by ingest (navigation: auto); nav.csv is the vehicle's own DR.
   NavSensor dvl;
   dvl.type = NavSensorType::kDvl;
@@ -411,6 +459,7 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   for (size_t k = 0; k < nav.usbl_time_s.size(); ++k) {
     if (nav.usbl_outlier[k]) outlier_times.push_back(nav.usbl_time_s[k]);
   }
+  info << YAML::Key << "ring_cameras" << YAML::Value << options.ring_cameras;
   info << YAML::Key << "usbl_outlier_times_s" << YAML::Value << YAML::Flow << outlier_times << YAML::EndMap;
   WriteFileAtomic(gt.Info(), std::string(info.c_str()) + "\n");
   staging.Commit();

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "seamap/core/error.h"
+#include "seamap/camera/stereo_rig.h"
 #include "seamap/formats/acfr.h"
 #include "seamap/formats/fixes.h"
 #include "seamap/formats/image_list.h"
@@ -49,6 +50,55 @@ TEST(Formats, ImageListRoundTripAndMagic) {
   EXPECT_THROW(ReadImageList((dir / "bad.csv").string()), FormatError);
   std::ofstream(dir / "v3.csv") << "# seamap images v3\nindex,time_s,left,right\n";
   EXPECT_THROW(ReadImageList((dir / "v3.csv").string()), FormatError);
+}
+
+TEST(Formats, CameraRingAndItsImageListRoundTrip) {
+  const fs::path dir = testing::FreshDir("Formats.Ring");
+  std::vector<RingCamera> ring(3);
+  for (size_t i = 0; i < ring.size(); ++i) {
+    ring[i].camera.width = 640;
+    ring[i].camera.height = 480;
+    ring[i].camera.fx = ring[i].camera.fy = 500 + static_cast<double>(i);
+    ring[i].camera.cx = 320;
+    ring[i].camera.cy = 240;
+    ring[i].camera.distortion = {-0.05, 0.01, 0.001, -0.001, 0.0};
+    ring[i].rig_from_camera =
+        Rigid3(Eigen::Quaterniond(Eigen::AngleAxisd(2.0 * static_cast<double>(i), Eigen::Vector3d::UnitZ())),
+               Eigen::Vector3d(0.1, 0.2 * static_cast<double>(i), 0.3));
+  }
+  WriteCameraRingYaml(ring, (dir / "ring.yaml").string());
+  const auto back = ReadCameraRingYaml((dir / "ring.yaml").string());
+  ASSERT_EQ(back.size(), 3u);
+  EXPECT_DOUBLE_EQ(back[2].camera.fx, 502);
+  EXPECT_DOUBLE_EQ(back[1].camera.distortion[2], 0.001);
+  EXPECT_LT((back[2].rig_from_camera.translation - ring[2].rig_from_camera.translation).norm(), 1e-12);
+  EXPECT_LT(RotationAngleBetween(back[2].rig_from_camera.rotation, ring[2].rig_from_camera.rotation), 1e-12);
+  // A transform that is not rigid names its key.
+  {
+    cv::FileStorage fs((dir / "bad.yaml").string(), cv::FileStorage::WRITE);
+    fs << "camera_count" << 1 << "camera_0_width" << 640 << "camera_0_height" << 480;
+    fs << "camera_0_K" << CameraMatrixCv(ring[0].camera) << "camera_0_D" << DistortionCv(ring[0].camera);
+    fs << "camera_0_rig_T_camera" << cv::Mat(cv::Mat::eye(4, 4, CV_64F) * 2.0);
+  }
+  try {
+    ReadCameraRingYaml((dir / "bad.yaml").string());
+    ADD_FAILURE() << "a scaled transform was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("camera_0_rig_T_camera"), std::string::npos) << e.what();
+  }
+  // The ring's images per stereo pair.
+  const std::vector<RingFrame> frames = {{0, 1.5, {"/a/c0.png", "/a/c1.png", "/a/c2.png"}},
+                                         {1, 2.5, {"/b/c0.png", "/b/c1.png", "/b/c2.png"}}};
+  WriteRingImageList(frames, (dir / "ring_images.csv").string());
+  const auto listed = ReadRingImageList((dir / "ring_images.csv").string());
+  ASSERT_EQ(listed.size(), 2u);
+  EXPECT_EQ(listed[1].images[2], "/b/c2.png");
+  EXPECT_DOUBLE_EQ(listed[1].time_s, 2.5);
+  // No ring: no cameras, no rows, still readable.
+  WriteCameraRingYaml({}, (dir / "none.yaml").string());
+  EXPECT_TRUE(ReadCameraRingYaml((dir / "none.yaml").string()).empty());
+  WriteRingImageList({}, (dir / "none.csv").string());
+  EXPECT_TRUE(ReadRingImageList((dir / "none.csv").string()).empty());
 }
 
 TEST(Formats, PosePriorsRoundTrip) {

@@ -172,5 +172,45 @@ TEST(MissionFormat, RawSensorsAndPanTiltRoundTripAndErrors) {
               "unknown key 'camera.pan_tlt'");
 }
 
+TEST(MissionFormat, CameraRingRoundTripAndErrors) {
+  const fs::path d = testing::FreshDir("MissionFormat.Ring");
+  const std::string good =
+      "format_version: 1\nname: m\norigin: {latitude_deg: -43.0723, longitude_deg: 147.9455}\n"
+      "camera:\n  calibration: calib/stereo.yaml\n  index: images/index.csv\n"
+      "  vehicle_T_camera: {xyz_m: [0.5, 0, 0.2], rpy_rad: [0, 0, -1.5707963]}\n"
+      "camera_ring:\n  calibration: calib/ring.yaml\n  index: images/ring.csv\n"
+      "  vehicle_T_ring: {xyz_m: [0.5, 0, 0.3], rpy_rad: [0, 0, 0.1]}\n"
+      "navigation:\n  solution: nav/nav.csv\n";
+  const MissionDescription m = ReadMissionYaml(Write(d, "mission.yaml", good));
+  ASSERT_TRUE(m.ring.has_value());
+  EXPECT_EQ(m.ring->calibration, d / "calib/ring.yaml");
+  EXPECT_EQ(m.ring->index, d / "images/ring.csv");
+  EXPECT_TRUE(m.ring->vehicle_T_ring.translation.isApprox(Eigen::Vector3d(0.5, 0, 0.3)));
+  WriteMissionYaml(m, d / "copy.yaml");
+  const MissionDescription back = ReadMissionYaml(d / "copy.yaml");
+  ASSERT_TRUE(back.ring.has_value());
+  EXPECT_EQ(back.ring->index, m.ring->index);
+  EXPECT_LT(RotationAngleBetween(back.ring->vehicle_T_ring.rotation, m.ring->vehicle_T_ring.rotation), 1e-9);
+  auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string s = good;
+    s.replace(s.find(from), from.size(), to);
+    return s;
+  };
+  ExpectError([&] { ReadMissionYaml(Write(d, "k.yaml", replaced("  index: images/ring.csv", "  indx: images/ring.csv"))); },
+              d / "k.yaml", 10, "unknown key 'camera_ring.indx'");
+  ExpectError([&] { ReadMissionYaml(Write(d, "v.yaml", replaced("  vehicle_T_ring: {xyz_m: [0.5, 0, 0.3], rpy_rad: [0, 0, 0.1]}\n", ""))); },
+              d / "v.yaml", 9, "missing required key 'camera_ring.vehicle_T_ring'");
+
+  // The ring's index: one cam column per camera, times increasing.
+  testing::WriteLines(d / "ring.csv", {"time_s,cam0,cam1", "1.0,a0.png,a1.png", "2.0,b0.png,b1.png"});
+  const auto rows = ReadRingIndex(d / "ring.csv", 2);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1].images[1], "b1.png");
+  ExpectError([&] { ReadRingIndex(d / "ring.csv", 3); }, d / "ring.csv", 1, "cam2");
+  testing::WriteLines(d / "dup.csv", {"time_s,cam0,cam1", "1.0,a0.png,a1.png", "2.0,b0.png,a1.png"});
+  ExpectError([&] { ReadRingIndex(d / "dup.csv", 2); }, d / "dup.csv", 3, "listed twice");
+}
+
 }  // namespace
 }  // namespace seamap
+

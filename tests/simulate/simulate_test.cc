@@ -12,7 +12,11 @@
 #include "render.h"
 #include "seamap/camera/stereo_rig.h"
 #include "seamap/core/csv.h"
+#include "seamap/formats/image_list.h"
 #include "seamap/formats/mission.h"
+#include "seamap/formats/workspace.h"
+#include "seamap/geometry/rotation.h"
+#include "seamap/ingest/ingest.h"
 #include "seamap/formats/trajectory.h"
 #include "seamap/geo/geodesy.h"
 #include "seamap/geo/raster.h"
@@ -107,6 +111,102 @@ TEST(Simulate, GroundTruthDemPointsReprojectConsistentlyInBothCameras) {
   EXPECT_LT(median_shifted, median - 0.2) << "a 4 px error is not distinguishable: the test has no power";
 }
 
+TEST(Simulate, RingCamerasSeeTheSeafloorWhereIngestSaysTheyAre) {
+  // A tiny survey with a five-camera ring, ingested: each ring camera's pose
+  // (the true vehicle pose and the ring mount from work/ingest/ring.yaml)
+  // must put ground-truth DEM points on matching patches in consecutive images.
+  const fs::path dir = testing::FreshDir("Simulate.Ring");
+  SimulateOptions so;
+  so.preset = "tiny";
+  so.seed = 5;
+  so.ring_cameras = 5;
+  so.out = (dir / "mission").string();
+  RunSimulate(so);
+  IngestOptions io;
+  io.mission = so.out;
+  const Workspace workspace(dir / "out");
+  RunIngest(io, workspace);
+  const auto ring = ReadCameraRingYaml(workspace.Ingest().Ring().string());
+  const auto frames = ReadRingImageList(workspace.Ingest().RingImages().string());
+  const auto truth = ReadTrajectoryCsv((dir / "mission" / "gt" / "trajectory.csv").string());
+  const GeoRaster dem = ReadGeoTiff((dir / "mission" / "gt" / "dem.tif").string());
+  ASSERT_EQ(ring.size(), 5u);
+  ASSERT_EQ(frames.size(), truth.size());
+  const MissionDescription mission = ReadMissionYaml(dir / "mission" / "mission.yaml");
+  const LocalNedFrame frame(mission.origin);
+  const UtmZone zone{55, false};
+  auto elevation_at = [&](double n, double e) {
+    const GeodeticPoint g = frame.ToGeodetic({n, e, 0.0});
+    const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, zone);
+    return dem.Sample(0, en.x(), en.y());
+  };
+  auto grey = [](const std::string& path) {
+    cv::Mat g;
+    cv::cvtColor(cv::imread(path), g, cv::COLOR_BGR2GRAY);
+    return g;
+  };
+  std::vector<double> matched, shifted;
+  for (size_t i = 0; i + 1 < truth.size(); i += 4) {
+    auto world_from_vehicle = [&](size_t k) {
+      return Rigid3(RotationFromRollPitchHeading(truth[k].rpy_rad), truth[k].position_ned_m);
+    };
+    for (size_t c = 0; c < ring.size(); ++c) {
+      const Rigid3 a = world_from_vehicle(i) * ring[c].rig_from_camera;
+      const Rigid3 b = world_from_vehicle(i + 1) * ring[c].rig_from_camera;
+      const cv::Mat image_a = grey(frames[i].images[c]), image_b = grey(frames[i + 1].images[c]);
+      // Around where the optical axis meets the seafloor.
+      const Eigen::Vector3d axis = a.RotationMatrix().col(2), centre = a.translation;
+      const double floor_depth = -elevation_at(centre.x(), centre.y());
+      const Eigen::Vector3d foot = centre + axis * (floor_depth - centre.z()) / axis.z();
+      for (double dn = -0.6; dn <= 0.6; dn += 0.15) {
+        for (double de = -0.6; de <= 0.6; de += 0.15) {
+          const double elevation = elevation_at(foot.x() + dn, foot.y() + de);
+          if (std::isnan(elevation)) continue;
+          const Eigen::Vector3d point(foot.x() + dn, foot.y() + de, -elevation);
+          const Eigen::Vector3d xa = a.Inverse() * point, xb = b.Inverse() * point;
+          if (xa.z() <= 0 || xb.z() <= 0) continue;
+          const Eigen::Vector2d pa = ring[c].camera.Project(xa), pb = ring[c].camera.Project(xb);
+          const int h = 5;
+          if (!ring[c].camera.InImage(pa, h + 2) || !ring[c].camera.InImage(pb, h + 8)) continue;
+          cv::Mat p, q, q_off;
+          cv::getRectSubPix(image_a, cv::Size(2 * h + 1, 2 * h + 1), cv::Point2f(pa.x(), pa.y()), p, CV_32F);
+          cv::getRectSubPix(image_b, cv::Size(2 * h + 1, 2 * h + 1), cv::Point2f(pb.x(), pb.y()), q, CV_32F);
+          cv::getRectSubPix(image_b, cv::Size(2 * h + 1, 2 * h + 1), cv::Point2f(pb.x() + 4, pb.y()), q_off, CV_32F);
+          matched.push_back(Ncc(p, q));
+          shifted.push_back(Ncc(p, q_off));
+        }
+      }
+    }
+  }
+  ASSERT_GT(matched.size(), 200u);
+  std::sort(matched.begin(), matched.end());
+  std::sort(shifted.begin(), shifted.end());
+  const double median = matched[matched.size() / 2], median_shifted = shifted[shifted.size() / 2];
+  std::printf("ring: %zu patches, median NCC %.3f at the true projections, %.3f 4 px off\n", matched.size(), median,
+              median_shifted);
+  EXPECT_GT(median, 0.8) << "true correspondences do not look alike (measured 0.87)";
+  EXPECT_LT(median_shifted, median - 0.2) << "a 4 px error is not distinguishable: the test has no power";
+}
+
+TEST(Simulate, ARingRowMissingIsNamedAndNothingIsWritten) {
+  const fs::path dir = testing::FreshDir("Simulate.RingErrors");
+  SimulateOptions so;
+  so.preset = "tiny";
+  so.ring_cameras = 3;
+  so.render_images = false;
+  so.out = (dir / "mission").string();
+  RunSimulate(so);
+  const fs::path index = dir / "mission" / "images" / "ring.csv";
+  std::vector<std::string> lines = testing::ReadLines(index);
+  IngestOptions io;
+  io.mission = so.out;
+  io.check_images = false;
+  lines.erase(lines.begin() + 3);  // the third pair's row
+  testing::WriteLines(index, lines);
+  testing::ExpectErrorAt([&] { RunIngest(io, Workspace(dir / "out")); }, index.string(), "no ring images within 1 ms");
+  EXPECT_FALSE(fs::exists(dir / "out" / "work" / "ingest" / "ring.yaml"));
+}
+
 TEST(Simulate, NavigationDriftsOneToTwoPercentAndFixesAreSparse) {
   const YAML::Node info = YAML::LoadFile((TinySurvey() / "gt" / "simulation.yaml").string());
   EXPECT_GE(info["pairs"].as<int>(), 25);
@@ -167,6 +267,11 @@ TEST(Simulate, OptionsCheck) {
   std::string why;
   EXPECT_FALSE(o.Check(&why));  // no --out
   o.out = "x";
+  EXPECT_TRUE(o.Check(&why));
+  o.ring_cameras = 2;
+  EXPECT_FALSE(o.Check(&why));
+  EXPECT_NE(why.find("--ring-cameras"), std::string::npos);
+  o.ring_cameras = 5;
   EXPECT_TRUE(o.Check(&why));
   o.preset = "huge";
   EXPECT_FALSE(o.Check(&why));

@@ -1,7 +1,9 @@
-// A calibrated stereo pair, its OpenCV FileStorage YAML form, and rectification.
+// A calibrated stereo pair, its OpenCV FileStorage YAML form, and
+// rectification; and an N-camera ring of monocular cameras.
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -28,6 +30,22 @@ void WriteStereoRigYaml(const StereoRig& rig, const std::string& path);
 // The same keys, read from / written to an open FileStorage (`path` for messages).
 StereoRig ReadStereoRigKeys(const cv::FileStorage& storage, const std::string& path);
 void WriteStereoRigKeys(const StereoRig& rig, cv::FileStorage* storage);
+
+// One camera of an N-camera ring (e.g. a Ladybug-style ring looking outwards),
+// synchronised with the stereo pair: its intrinsics and its pose in the
+// ring's frame (rig_from_camera takes camera coordinates into the ring's).
+struct RingCamera {
+  PinholeCamera camera;
+  Rigid3 rig_from_camera;
+};
+
+// calib/ring.yaml (OpenCV FileStorage): camera_count, then per camera i
+// (0-based) camera_i_width, camera_i_height, camera_i_K (3x3), camera_i_D
+// (4 or 5 coefficients, k1 k2 p1 p2 [k3]) and camera_i_rig_T_camera (4x4,
+// last row 0 0 0 1, an orthonormal rotation). Throws InputError naming the
+// file and the key.
+std::vector<RingCamera> ReadCameraRingYaml(const std::string& path);
+void WriteCameraRingYaml(const std::vector<RingCamera>& ring, const std::string& path);
 
 // Rectified geometry of a rig (cv::stereoRectify, zero disparity at infinity).
 struct StereoRectification {

@@ -30,4 +30,16 @@ constexpr int kImageListFormatVersion = 2;
 void WriteImageList(const std::vector<ImagePair>& pairs, const std::string& path);
 std::vector<ImagePair> ReadImageList(const std::string& path);
 
+// work/ingest/ring_images.csv: the camera ring's images of each stereo pair
+// (same index as images.csv). Preamble "# seamap ring_images v1"; columns
+// index,time_s,cam0..cam{N-1} (absolute paths).
+struct RingFrame {
+  int index = 0;
+  double time_s = 0.0;
+  std::vector<std::string> images;  // absolute paths, one per ring camera
+};
+constexpr int kRingImageListFormatVersion = 1;
+void WriteRingImageList(const std::vector<RingFrame>& frames, const std::string& path);
+std::vector<RingFrame> ReadRingImageList(const std::string& path);
+
 }  // namespace seamap

@@ -59,6 +59,15 @@ struct PanTiltMount {
   Rigid3 VehicleFromCamera(double pan_rad, double tilt_rad) const;
 };
 
+// An N-camera ring synchronised with the stereo pair (camera_ring): its
+// calibration (calib/ring.yaml: intrinsics and each camera in the ring's
+// frame), its image index (time_s, cam0 .. cam{N-1}) and the ring's mount.
+struct CameraRingDescription {
+  fs::path calibration;  // absolute
+  fs::path index;        // absolute
+  Rigid3 vehicle_T_ring;
+};
+
 struct MissionDescription {
   static constexpr int kFormatVersion = 1;
   std::string name;
@@ -68,6 +77,7 @@ struct MissionDescription {
   Eigen::Vector3d camera_xyz_m = Eigen::Vector3d::Zero();   // left camera in the vehicle frame
   Eigen::Vector3d camera_rpy_rad = Eigen::Vector3d::Zero();
   std::optional<PanTiltMount> pan_tilt;  // replaces vehicle_T_camera when the camera moves
+  std::optional<CameraRingDescription> ring;
   fs::path nav_solution;           // absolute; empty when the mission gives raw sensors only
   std::optional<fs::path> fixes;   // absolute
   std::vector<NavSensor> sensors;  // raw logs; when present they are fused instead of nav_solution
@@ -114,5 +124,16 @@ struct IndexRecord {
 // Strictly increasing times, no empty or duplicate names.
 std::vector<IndexRecord> ReadImageIndex(const fs::path& path);
 void WriteImageIndex(const std::vector<IndexRecord>& records, const fs::path& path);
+
+// The camera ring's index (camera_ring.index): time_s, cam0 .. cam{N-1}.
+struct RingIndexRecord {
+  double time_s = 0.0;
+  std::vector<std::string> images;  // one per camera, relative to the index file's folder
+  long line = 0;
+};
+// Columns cam0 .. cam{cameras-1} required; strictly increasing times, no
+// empty or duplicate names.
+std::vector<RingIndexRecord> ReadRingIndex(const fs::path& path, int cameras);
+void WriteRingIndex(const std::vector<RingIndexRecord>& records, const fs::path& path);
 
 }  // namespace seamap

@@ -16,6 +16,9 @@ struct IngestFiles {
   fs::path MissionInfo() const { return dir / "mission_info.yaml"; }  // formats/mission_info.h
   fs::path Rig() const { return dir / "rig.yaml"; }                   // formats/rig.h
   fs::path Images() const { return dir / "images.csv"; }              // formats/image_list.h
+  // The camera ring (no cameras and no rows when the mission has none).
+  fs::path Ring() const { return dir / "ring.yaml"; }                 // camera/stereo_rig.h (vehicle frame)
+  fs::path RingImages() const { return dir / "ring_images.csv"; }     // formats/image_list.h
   fs::path PosePriors() const { return dir / "pose_priors.csv"; }     // formats/pose_priors.h
   fs::path Fixes() const { return dir / "fixes.csv"; }                // formats/fixes.h
   // The fused navigation at the sensor rate (pose_priors format, one row per sample).

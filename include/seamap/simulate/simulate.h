@@ -17,6 +17,9 @@ struct SimulateOptions {
   double usbl_sigma_h_m = 1.5;  // USBL fix 1-sigma per horizontal axis (m, > 0)
   double usbl_period_s = 15.0;  // mean interval between USBL fixes (s, > 0; each uniform in [2/3, 4/3] of it)
   double usbl_outlier_rate = 1.0 / 12.0;  // fraction of fixes with a gross 8-20 m error, [0, 0.5]
+  // Monocular cameras in a ring looking outwards and down (Ladybug-style),
+  // synchronised with the stereo pair: 0 (none) or 3..12.
+  int ring_cameras = 0;
 
   bool Check(std::string* why) const;
 };
