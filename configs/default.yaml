@@ -21,7 +21,8 @@ odometry:
   features: klt               # klt (FAST corners tracked by KLT), orb or sift (descriptor matching)
   objective: reprojection     # two-pair motion: reprojection (stereo bundle adjustment), ml3d (ML 3D
                               # registration of the triangulated points) or spbm (point-cloud back-mapping:
-                              # far features for rotation, near for translation, iterated EKF)
+                              # far features for rotation, near for translation, iterated EKF) or
+                              # multicam (the camera ring's monocular motions voted on; needs camera_ring)
   loss: huber                 # robust loss: huber, cauchy or none
   loss_scale: 2.0             # robust loss scale (sigmas, > 0)
   max_features: 1200          # features per image (>= 20)

@@ -66,3 +66,25 @@ print(f"  {sys.argv[2]:<18} RPE/10 m {t['rpe']['translation_pct']:.3f} %, {t['rp
       f"NEES/dof {e['mean_nees_per_dof']:.2f}; {float(rate.group(1)) if rate else 0:.1f} pairs/s")
 PY
 done
+
+echo
+ring="$work/small_ring"
+[ -f "$ring/gt/simulation.yaml" ] || "$seamap" -q simulate --preset small --seed 1 --ring-cameras 5 --out "$ring"
+"$seamap" -q ingest "$ring" --out "$work/small_ring_out" --no-check-images
+echo "simulated small survey with a five-camera ring (outwards, 55 deg down): the ring's voted motion vs the stereo pair"
+for config in "multicam 2" "multicam 6" "reprojection 2"; do
+  read -r objective window <<<"$config"
+  name="$objective+w$window"
+  log=$("$seamap" odometry --out "$work/small_ring_out" --objective "$objective" --window-size "$window" 2>&1 |
+    grep "pairs:" | tail -1)
+  "$seamap" evaluate --gt "$ring/gt" --products "$work/small_ring_out/products" --trajectory trajectory_odometry.csv \
+    >"$work/small_ring-$name.json"
+  /usr/bin/python3 - "$work/small_ring-$name.json" "$name" "$log" <<'PY'
+import json, re, sys
+d = json.load(open(sys.argv[1])); t = d["trajectory"]; e = d["odometry_edges"]
+rate = re.search(r"([0-9.]+) pairs/s", sys.argv[3])
+print(f"  {sys.argv[2]:<18} RPE/10 m {t['rpe']['translation_pct']:.3f} %, {t['rpe']['rotation_deg_per_m']:.4f} deg/m; "
+      f"edges ok {e['ok']}/{e['edges']}, edge error rms {e['translation_rms_m'] * 1000:.1f} mm / {e['rotation_rms_deg']:.3f} deg, "
+      f"NEES/dof {e['mean_nees_per_dof']:.2f}; {float(rate.group(1)) if rate else 0:.1f} pairs/s")
+PY
+done

@@ -1,6 +1,8 @@
 # Shared test helpers: paths of the built seamap, the source tree, shared data
-# and the tiny simulated survey that the `tiny` fixture makes once per ctest run.
+# and the tiny simulated surveys (without and with a camera ring) that the
+# `tiny` fixture makes once per ctest run.
 set(SEAMAP_TINY_DIR ${PROJECT_BINARY_DIR}/tests/test_data/tiny)
+set(SEAMAP_TINY_RING_DIR ${PROJECT_BINARY_DIR}/tests/test_data/tiny_ring)
 add_library(seamap_test_support STATIC support/test_support.cc)
 target_include_directories(seamap_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(seamap_test_support PUBLIC seamap_core GTest::gtest)
@@ -8,11 +10,16 @@ target_compile_definitions(seamap_test_support PRIVATE
   SEAMAP_BIN_PATH="$<TARGET_FILE:seamap>"
   SEAMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   SEAMAP_TINY_DIR="${SEAMAP_TINY_DIR}"
+  SEAMAP_TINY_RING_DIR="${SEAMAP_TINY_RING_DIR}"
   SEAMAP_TEST_TMP_DIR="${PROJECT_BINARY_DIR}/tests/test_tmp")
 
 add_test(NAME fixture.simulate_tiny
          COMMAND seamap -q simulate --preset tiny --seed 7 --out ${SEAMAP_TINY_DIR})
 set_tests_properties(fixture.simulate_tiny PROPERTIES FIXTURES_SETUP tiny LABELS "stage" TIMEOUT 300)
+# The same kind of survey with a five-camera ring (a second setup of the fixture).
+add_test(NAME fixture.simulate_tiny_ring
+         COMMAND seamap -q simulate --preset tiny --seed 5 --ring-cameras 5 --out ${SEAMAP_TINY_RING_DIR})
+set_tests_properties(fixture.simulate_tiny_ring PROPERTIES FIXTURES_SETUP tiny LABELS "stage" TIMEOUT 300)
 
 seamap_add_test(core_test LABEL unit
   SRCS core/camera_test.cc core/csv_test.cc core/formats_test.cc core/geodesy_test.cc core/navigation_test.cc

@@ -77,11 +77,6 @@ Eigen::Vector2d FrontEnd::RawRight(const Eigen::Vector2d& p) const {
   return rig_.right.Project(r2.transpose() * ray_rect);
 }
 
-namespace {
-
-// Removes the image's low frequencies (lighting falloff, vignetting, haze),
-// which move with the camera rather than with the scene and would hold KLT
-// at zero motion: image - Gaussian blur + 128, saturated to 8 bits.
 void HighPass(const cv::Mat& in, double sigma_px, cv::Mat* out) {
   if (sigma_px <= 0) {
     *out = in;
@@ -95,7 +90,6 @@ void HighPass(const cv::Mat& in, double sigma_px, cv::Mat* out) {
   cv::addWeighted(in, 1.0, blur, -1.0, 128.0, *out, CV_8U);
 }
 
-}  // namespace
 
 void FrontEnd::Rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, Frame* frame) const {
   cv::Mat left = left_raw, right = right_raw;

@@ -54,6 +54,12 @@ struct Match {
   int from = 0, to = 0;
 };
 
+// Removes the image's low frequencies (lighting falloff, vignetting, haze),
+// which move with the camera rather than with the scene and would hold KLT
+// at zero motion: image - Gaussian blur + 128, saturated to 8 bits
+// (sigma_px <= 0: a copy).
+void HighPass(const cv::Mat& in, double sigma_px, cv::Mat* out);
+
 class FrontEnd {
  public:
   FrontEnd(const StereoRig& rig, const FrontEndOptions& options);

@@ -13,6 +13,7 @@
 
 #include "frontend.h"
 #include "motion.h"
+#include "multicam.h"
 #include "spbm.h"
 #include "window.h"
 #include "seamap/core/error.h"
@@ -35,8 +36,8 @@ namespace seamap {
 bool OdometryOptions::Check(std::string* why) const {
   auto fail = [&](const std::string& w) { return *why = w, false; };
   if (features != "klt" && features != "orb" && features != "sift") return fail("features: expected klt, orb or sift");
-  if (objective != "ml3d" && objective != "reprojection" && objective != "spbm") {
-    return fail("objective: expected reprojection, ml3d or spbm");
+  if (objective != "ml3d" && objective != "reprojection" && objective != "spbm" && objective != "multicam") {
+    return fail("objective: expected reprojection, ml3d, spbm or multicam");
   }
   if (loss != "huber" && loss != "cauchy" && loss != "none") return fail("loss: expected huber, cauchy or none");
   if (!(loss_scale > 0)) return fail("loss_scale: expected > 0");
@@ -62,8 +63,8 @@ bool OdometryOptions::Check(std::string* why) const {
 void OdometryOptions::Bind(OptionTable* t) {
   t->Add("features", &features, "feature front end: klt (FAST + KLT tracking), orb or sift (descriptor matching)");
   t->Add("objective", &objective,
-         "two-pair motion: reprojection (stereo BA), ml3d (ML 3D registration) or spbm (point-cloud back-mapping, "
-         "iterated EKF)");
+         "two-pair motion: reprojection (stereo BA), ml3d (ML 3D registration), spbm (point-cloud back-mapping, "
+         "iterated EKF) or multicam (the camera ring's monocular motions voted on, scale from the stereo pair)");
   t->Add("loss", &loss, "robust loss: huber, cauchy or none");
   t->Add("loss_scale", &loss_scale, "robust loss scale (sigmas, > 0)");
   t->Add("max_features", &max_features, "features per image (>= 20)");
@@ -93,16 +94,21 @@ using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 struct Pair {
   cv::Mat left, right;
+  std::vector<cv::Mat> ring;  // the camera ring's images (multicam)
   double decode_s = 0;
 };
 
-Pair Load(const ImagePair& p) {
+Pair Load(const ImagePair& p, const std::vector<std::string>& ring) {
   Timer t;
   Pair out;
   out.left = cv::imread(p.left, cv::IMREAD_GRAYSCALE);
   out.right = cv::imread(p.right, cv::IMREAD_GRAYSCALE);
   if (out.left.empty()) throw IoError(p.left, "cannot read image");
   if (out.right.empty()) throw IoError(p.right, "cannot read image");
+  for (const std::string& path : ring) {
+    out.ring.push_back(cv::imread(path, cv::IMREAD_GRAYSCALE));
+    if (out.ring.back().empty()) throw IoError(path, "cannot read image");
+  }
   out.decode_s = t.ElapsedSeconds();
   return out;
 }
@@ -154,7 +160,27 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   odometry::RectifiedCamera camera{rect.rectified.fx, rect.rectified.fy, rect.rectified.cx, rect.rectified.cy,
                                    rect.baseline_m};
   odometry::MotionOptions mo;
-  mo.objective = options.objective;
+  // multicam: the stereo pair's two-pair estimate gives the ring's scale.
+  const bool multicam = options.objective == "multicam";
+  mo.objective = multicam ? "reprojection" : options.objective;
+  std::vector<RingCamera> ring;
+  std::vector<RingFrame> ring_frames;
+  if (multicam) {
+    ring = ReadCameraRingYaml(ingest.Ring().string());
+    ring_frames = ReadRingImageList(ingest.RingImages().string());
+    if (ring.empty()) {
+      throw InputError(ingest.Ring().string(), 0,
+                       "objective multicam needs a camera ring (camera_ring in the mission); this survey has none");
+    }
+    if (ring_frames.size() != pairs.size()) {
+      throw InputError(ingest.RingImages().string(), 0,
+                       fmt::format("{} ring rows for {} pairs", ring_frames.size(), pairs.size()));
+    }
+  }
+  odometry::MultiCameraOptions mco;
+  mco.sigma_px = options.sigma_px;
+  mco.min_inliers = options.min_inliers;
+  odometry::MultiCameraVo ring_vo(ring, mco);
   mo.loss = options.loss;
   mo.loss_scale = options.loss_scale;
   mo.sigma_px = options.sigma_px;
@@ -193,7 +219,8 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   odometry::Frame previous, current;
   std::vector<odometry::Match> matches;
   Progress progress("odometry pairs", static_cast<int64_t>(pairs.size()));
-  std::future<Pair> next = std::async(std::launch::async, Load, pairs[0]);
+  auto ring_images = [&](size_t i) { return multicam ? ring_frames[i].images : std::vector<std::string>{}; };
+  std::future<Pair> next = std::async(std::launch::async, Load, pairs[0], ring_images(0));
   auto mount = [&](size_t i) { return pairs[i].VehicleFromCamera(rig.vehicle_from_camera); };
   // The navigation prior's motion from pair i-1 to pair i (left camera frames).
   auto prior_motion = [&](size_t i) {
@@ -263,7 +290,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   };
   for (size_t i = 0; i < pairs.size(); ++i) {
     Pair images = next.get();
-    if (i + 1 < pairs.size()) next = std::async(std::launch::async, Load, pairs[i + 1]);
+    if (i + 1 < pairs.size()) next = std::async(std::launch::async, Load, pairs[i + 1], ring_images(i + 1));
     summary.decode_s += images.decode_s;
     if (images.left.cols != rig.stereo.left.width || images.left.rows != rig.stereo.left.height) {
       throw InputError(pairs[i].left, 0, fmt::format("image is {}x{}, the calibration says {}x{}", images.left.cols,
@@ -286,6 +313,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
       observations.push_back({f.track, static_cast<int>(i), l.x(), l.y(), r.x(), r.y()});
     }
     if (i == 0) window.Add(0, Rigid3::Identity(), {});
+    if (i == 0 && multicam) ring_vo.Process(images.ring, 0.0, 0.0);  // detects only
     if (i > 0) {
       Timer t_motion;
       std::vector<odometry::Correspondence> c;
@@ -317,6 +345,58 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
         m = spbm.Estimate(c, tracks, nav ? &*nav : nullptr, nav ? &nav_covariance : nullptr, &rng);
       } else {
         m = odometry::EstimateMotion(c, camera, mo, &rng);
+      }
+      if (multicam) {
+        // The ring's motion, scaled by the stereo pair's step (else the navigation's).
+        const Rigid3 m_from = mount(i - 1), m_to = mount(i);
+        double length = 0, length_sigma = 0;
+        if (m.ok) {
+          const Rigid3 vehicle = m_from * (s_rect.Inverse() * m.to_in_from * s_rect) * m_to.Inverse();
+          length = vehicle.translation.norm();
+          // The step's direction in the rectified frame, where the covariance is.
+          const Eigen::Vector3d d = rect_from_left * (m_from.rotation.inverse() * vehicle.translation.normalized());
+          length_sigma = std::sqrt(std::max(1e-12, d.dot(m.covariance.bottomRightCorner<3, 3>() * d)));
+        } else if (priors[i - 1].has_prior && priors[i].has_prior) {
+          length = (m_from * prior_motion(i) * m_to.Inverse()).translation.norm();
+          length_sigma = options.nav_sigma_m + options.nav_sigma_fraction * length;
+        }
+        // The tracking's seed: the stereo motion (else the navigation's), the
+        // seafloor at the altitude (else at the stereo points' median depth).
+        std::optional<Rigid3> seed;
+        if (m.ok) {
+          seed = m_from * (s_rect.Inverse() * m.to_in_from * s_rect) * m_to.Inverse();
+        } else if (priors[i - 1].has_prior && priors[i].has_prior) {
+          seed = m_from * prior_motion(i) * m_to.Inverse();
+        }
+        double ground = std::isfinite(priors[i - 1].altitude_m) ? priors[i - 1].altitude_m : 0.0;
+        if (!(ground > 0) && !previous.features.empty()) {
+          std::vector<double> z;
+          for (const odometry::StereoFeature& f : previous.features) z.push_back(f.point.point.z());
+          std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+          ground = z[z.size() / 2] + m_from.translation.z();
+        }
+        const odometry::MultiCameraResult r =
+            ring_vo.Process(images.ring, length, length_sigma, seed ? &*seed : nullptr, ground);
+        if (r.ok) {
+          const Rigid3 left = m_from.Inverse() * r.motion * m_to;
+          m.to_in_from = s_rect * left * s_rect.Inverse();
+          // Covariance from the vehicle frame to the left camera's (rotation
+          // left-perturbed, translation additive), then to the rectified frame.
+          const Eigen::Matrix3d r_m = m_from.RotationMatrix();
+          Eigen::Matrix3d lever;
+          const Eigen::Vector3d a = r.motion.rotation * m_to.translation;
+          lever << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
+          Matrix6d j = Matrix6d::Zero();
+          j.topLeftCorner<3, 3>() = r_m.transpose();
+          j.bottomLeftCorner<3, 3>() = -r_m.transpose() * lever;
+          j.bottomRightCorner<3, 3>() = r_m.transpose();
+          m.covariance = RotateCovariance(j * r.covariance * j.transpose(), rect_from_left);
+          m.inliers = r.votes;
+          m.ok = true;
+        } else {
+          m.ok = false;
+          m.reason = "camera ring: " + r.reason;
+        }
       }
       if (m.ok && !windowed && options.objective == "reprojection" && options.estimate_disparity_offset &&
           m.offset_variance > 0) {

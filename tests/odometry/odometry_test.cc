@@ -85,6 +85,49 @@ TEST(Odometry, TinySurveyEdgesMatchTheTrueMotion) {
   }
 }
 
+TEST(Odometry, TheCameraRingsVotedMotionMatchesTheTrueMotion) {
+  // multicam on the tiny survey with a five-camera ring: monocular motions
+  // per ring camera, voted on, scaled by the stereo pair.
+  const fs::path out = Ingested(testing::TinyRingSurvey(), "Odometry.Ring");
+  OdometryOptions o;
+  o.objective = "multicam";
+  o.window_size = 2;  // the ring's own estimates
+  RunOdometry(o, Workspace(out));
+  const auto edges = ReadOdometryEdges(Workspace(out).Odometry().Edges().string());
+  const auto truth = ReadTrajectoryCsv((testing::TinyRingSurvey() / "gt" / "trajectory.csv").string());
+  int ok = 0;
+  double t2 = 0, r2 = 0;
+  for (const OdometryEdge& e : edges) {
+    if (e.status != EdgeStatus::kOk) {
+      EXPECT_FALSE(e.reason.empty());
+      continue;
+    }
+    ++ok;
+    EXPECT_EQ(e.method, "klt+multicam");
+    const Rigid3 motion = truth[e.from].world_from_camera.Inverse() * truth[e.to].world_from_camera;
+    const double dt = (e.to_in_from.translation - motion.translation).norm();
+    const double dr = Angle(e.to_in_from.rotation * motion.rotation.inverse()) * 180 / M_PI;
+    EXPECT_LT(dt, 0.03) << e.from;
+    EXPECT_LT(dr, 0.5) << e.from;
+    t2 += dt * dt;
+    r2 += dr * dr;
+  }
+  // Measured: 15 of 34 ok (the turns and their ends fail or disagree with
+  // the navigation), 7 mm and 0.09 deg rms.
+  EXPECT_GE(ok, 12);
+  EXPECT_LT(std::sqrt(t2 / ok), 0.012);
+  EXPECT_LT(std::sqrt(r2 / ok), 0.15);
+}
+
+TEST(Odometry, MultiCameraWithoutARingIsAClearError) {
+  const fs::path out = Ingested(testing::TinySurvey(), "Odometry.NoRing");
+  OdometryOptions o;
+  o.objective = "multicam";
+  testing::ExpectErrorAt([&] { RunOdometry(o, Workspace(out)); }, (out / "work" / "ingest" / "ring.yaml").string(),
+                         "needs a camera ring");
+  EXPECT_FALSE(fs::exists(Workspace(out).Odometry().Edges()));
+}
+
 TEST(Odometry, ABlankImageFailsItsEdgesInsteadOfCorruptingThem) {
   const fs::path m = testing::CopyTinyMission("Odometry.Blank");
   const fs::path image = m / "images" / "pair00010_left.png";

@@ -112,27 +112,22 @@ TEST(Simulate, GroundTruthDemPointsReprojectConsistentlyInBothCameras) {
 }
 
 TEST(Simulate, RingCamerasSeeTheSeafloorWhereIngestSaysTheyAre) {
-  // A tiny survey with a five-camera ring, ingested: each ring camera's pose
+  // The tiny survey with a five-camera ring, ingested: each ring camera's pose
   // (the true vehicle pose and the ring mount from work/ingest/ring.yaml)
   // must put ground-truth DEM points on matching patches in consecutive images.
   const fs::path dir = testing::FreshDir("Simulate.Ring");
-  SimulateOptions so;
-  so.preset = "tiny";
-  so.seed = 5;
-  so.ring_cameras = 5;
-  so.out = (dir / "mission").string();
-  RunSimulate(so);
+  const fs::path mission_dir = testing::TinyRingSurvey();
   IngestOptions io;
-  io.mission = so.out;
+  io.mission = mission_dir.string();
   const Workspace workspace(dir / "out");
   RunIngest(io, workspace);
   const auto ring = ReadCameraRingYaml(workspace.Ingest().Ring().string());
   const auto frames = ReadRingImageList(workspace.Ingest().RingImages().string());
-  const auto truth = ReadTrajectoryCsv((dir / "mission" / "gt" / "trajectory.csv").string());
-  const GeoRaster dem = ReadGeoTiff((dir / "mission" / "gt" / "dem.tif").string());
+  const auto truth = ReadTrajectoryCsv((mission_dir / "gt" / "trajectory.csv").string());
+  const GeoRaster dem = ReadGeoTiff((mission_dir / "gt" / "dem.tif").string());
   ASSERT_EQ(ring.size(), 5u);
   ASSERT_EQ(frames.size(), truth.size());
-  const MissionDescription mission = ReadMissionYaml(dir / "mission" / "mission.yaml");
+  const MissionDescription mission = ReadMissionYaml(mission_dir / "mission.yaml");
   const LocalNedFrame frame(mission.origin);
   const UtmZone zone{55, false};
   auto elevation_at = [&](double n, double e) {

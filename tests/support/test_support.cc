@@ -40,6 +40,8 @@ int RunCommand(const std::string& command, std::string* output) {
 
 fs::path TinySurvey() { return SEAMAP_TINY_DIR; }
 
+fs::path TinyRingSurvey() { return SEAMAP_TINY_RING_DIR; }
+
 fs::path SourceDir() { return SEAMAP_SOURCE_DIR; }
 
 fs::path WriteText(const fs::path& dir, const std::string& name, const std::string& text) {

@@ -22,6 +22,8 @@ fs::path FreshDir(const std::string& name);
 int RunCommand(const std::string& command, std::string* output = nullptr);
 // The tiny simulated survey shared by stage tests (made by the ctest fixture).
 fs::path TinySurvey();
+// The same kind of survey with a five-camera ring (seed 5, --ring-cameras 5).
+fs::path TinyRingSurvey();
 
 // A private copy of the tiny mission in FreshDir(name)/mission to break: the
 // images linked, everything else copied.
