@@ -46,6 +46,18 @@ PY
   done
 done
 
+# One line for a simulated survey's evaluation: JSON, name, the stage's log line.
+sim_row() {
+  /usr/bin/python3 - "$@" <<'PY'
+import json, re, sys
+d = json.load(open(sys.argv[1])); t = d["trajectory"]; e = d["odometry_edges"]
+rate = re.search(r"([0-9.]+) pairs/s", sys.argv[3])
+print(f"  {sys.argv[2]:<18} RPE/10 m {t['rpe']['translation_pct']:.3f} %, {t['rpe']['rotation_deg_per_m']:.4f} deg/m; "
+      f"edges ok {e['ok']}/{e['edges']}, edge error rms {e['translation_rms_m'] * 1000:.1f} mm / {e['rotation_rms_deg']:.3f} deg, "
+      f"NEES/dof {e['mean_nees_per_dof']:.2f}; {float(rate.group(1)) if rate else 0:.1f} pairs/s")
+PY
+}
+
 echo
 sim="$work/small"
 [ -f "$sim/gt/simulation.yaml" ] || "$seamap" -q simulate --preset small --seed 1 --out "$sim"
@@ -57,14 +69,7 @@ for config in "reprojection 6" "reprojection 2" "ml3d 6" "ml3d 2" "spbm 6" "spbm
   log=$("$seamap" odometry --out "$work/small_out" --objective "$objective" --window-size "$window" 2>&1 | grep "pairs:" | tail -1)
   "$seamap" evaluate --gt "$sim/gt" --products "$work/small_out/products" --trajectory trajectory_odometry.csv \
     >"$work/small-$name.json"
-  /usr/bin/python3 - "$work/small-$name.json" "$name" "$log" <<'PY'
-import json, re, sys
-d = json.load(open(sys.argv[1])); t = d["trajectory"]; e = d["odometry_edges"]
-rate = re.search(r"([0-9.]+) pairs/s", sys.argv[3])
-print(f"  {sys.argv[2]:<18} RPE/10 m {t['rpe']['translation_pct']:.3f} %, {t['rpe']['rotation_deg_per_m']:.4f} deg/m; "
-      f"edges ok {e['ok']}/{e['edges']}, edge error rms {e['translation_rms_m'] * 1000:.1f} mm / {e['rotation_rms_deg']:.3f} deg, "
-      f"NEES/dof {e['mean_nees_per_dof']:.2f}; {float(rate.group(1)) if rate else 0:.1f} pairs/s")
-PY
+  sim_row "$work/small-$name.json" "$name" "$log"
 done
 
 echo
@@ -79,12 +84,5 @@ for config in "multicam 2" "multicam 6" "reprojection 2"; do
     grep "pairs:" | tail -1)
   "$seamap" evaluate --gt "$ring/gt" --products "$work/small_ring_out/products" --trajectory trajectory_odometry.csv \
     >"$work/small_ring-$name.json"
-  /usr/bin/python3 - "$work/small_ring-$name.json" "$name" "$log" <<'PY'
-import json, re, sys
-d = json.load(open(sys.argv[1])); t = d["trajectory"]; e = d["odometry_edges"]
-rate = re.search(r"([0-9.]+) pairs/s", sys.argv[3])
-print(f"  {sys.argv[2]:<18} RPE/10 m {t['rpe']['translation_pct']:.3f} %, {t['rpe']['rotation_deg_per_m']:.4f} deg/m; "
-      f"edges ok {e['ok']}/{e['edges']}, edge error rms {e['translation_rms_m'] * 1000:.1f} mm / {e['rotation_rms_deg']:.3f} deg, "
-      f"NEES/dof {e['mean_nees_per_dof']:.2f}; {float(rate.group(1)) if rate else 0:.1f} pairs/s")
-PY
+  sim_row "$work/small_ring-$name.json" "$name" "$log"
 done

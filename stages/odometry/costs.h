@@ -6,7 +6,10 @@
 
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/autodiff_manifold.h>
+#include <ceres/loss_function.h>
 #include <ceres/rotation.h>
+
+#include <string>
 
 #include <Eigen/Core>
 
@@ -65,6 +68,10 @@ struct Registration3dCost {
 // the ideal one plus the offset, so the true disparity is measured + offset.
 struct RectifiedStereo {
   double fx = 1, fy = 1, cx = 0, cy = 0, baseline_m = 1, sigma_px = 1;
+  template <typename Camera>  // anything with fx, fy, cx, cy, baseline_m
+  static RectifiedStereo Of(const Camera& c, double sigma_px) {
+    return {c.fx, c.fy, c.cx, c.cy, c.baseline_m, sigma_px};
+  }
   template <typename T>
   bool Residual(const T* x, const T& offset, const Eigen::Vector3d& observed, T* residual) const {
     if (x[2] <= T(1e-6)) return false;
@@ -107,6 +114,13 @@ struct StereoToCost {
   RectifiedStereo s_;
   Eigen::Vector3d observed_;
 };
+
+// The robust loss by name (huber, cauchy; none: nullptr), its scale in sigmas.
+inline ceres::LossFunction* MakeLoss(const std::string& loss, double scale) {
+  if (loss == "huber") return new ceres::HuberLoss(scale);
+  if (loss == "cauchy") return new ceres::CauchyLoss(scale);
+  return nullptr;
+}
 
 // A Gaussian prior on the disparity offset (px): (offset - mean) / sigma.
 struct OffsetPrior {

@@ -25,12 +25,6 @@ double Mahalanobis2(const Correspondence& c, const Rigid3& t) {
   return e.dot(s.ldlt().solve(e));
 }
 
-ceres::LossFunction* MakeLoss(const MotionOptions& o) {
-  if (o.loss == "huber") return new ceres::HuberLoss(o.loss_scale);
-  if (o.loss == "cauchy") return new ceres::CauchyLoss(o.loss_scale);
-  return nullptr;
-}
-
 Eigen::Matrix3d Whitening(const Correspondence& c, const Eigen::Matrix3d& r) {
   const Eigen::Matrix3d s = c.c_from + r * c.c_to * r.transpose();
   const Eigen::Matrix3d l = s.llt().matrixL();
@@ -51,13 +45,7 @@ bool Refine(const std::vector<Correspondence>& c, const std::vector<int>& best, 
   problem.AddParameterBlock(q, 4, new LeftRotationManifold);
   problem.AddParameterBlock(t, 3);
   std::vector<std::array<double, 3>> points;
-  RectifiedStereo stereo;
-  stereo.fx = camera.fx;
-  stereo.fy = camera.fy;
-  stereo.cx = camera.cx;
-  stereo.cy = camera.cy;
-  stereo.baseline_m = camera.baseline_m;
-  stereo.sigma_px = o.sigma_px;
+  const RectifiedStereo stereo = RectifiedStereo::Of(camera, o.sigma_px);
   const bool reprojection = o.objective == "reprojection";
   double offset = o.offset_px;
   const bool with_offset = reprojection && o.estimate_offset;
@@ -72,8 +60,8 @@ bool Refine(const std::vector<Correspondence>& c, const std::vector<int>& best, 
     for (size_t k = 0; k < use.size(); ++k) {
       const Correspondence& m = c[use[k]];
       points[k] = {m.p_from.x(), m.p_from.y(), m.p_from.z()};
-      problem.AddResidualBlock(StereoFromCost::Create(stereo, m.obs_from), MakeLoss(o), points[k].data(), &offset);
-      problem.AddResidualBlock(StereoToCost::Create(stereo, m.obs_to), MakeLoss(o), q, t, points[k].data(), &offset);
+      problem.AddResidualBlock(StereoFromCost::Create(stereo, m.obs_from), MakeLoss(o.loss, o.loss_scale), points[k].data(), &offset);
+      problem.AddResidualBlock(StereoToCost::Create(stereo, m.obs_to), MakeLoss(o.loss, o.loss_scale), q, t, points[k].data(), &offset);
     }
     if (with_offset) {
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<OffsetPrior, 1, 1>(new OffsetPrior{o.offset_px, o.offset_sigma_px}),
@@ -95,7 +83,7 @@ bool Refine(const std::vector<Correspondence>& c, const std::vector<int>& best, 
     const bool all = n_near < o.min_inliers;
     for (int i : best) {
       if (!all && !near(c[i])) continue;
-      problem.AddResidualBlock(Registration3dCost::Create(c[i].p_from, c[i].p_to, Whitening(c[i], r0)), MakeLoss(o), q, t);
+      problem.AddResidualBlock(Registration3dCost::Create(c[i].p_from, c[i].p_to, Whitening(c[i], r0)), MakeLoss(o.loss, o.loss_scale), q, t);
     }
   }
   ceres::Solver::Options solver;

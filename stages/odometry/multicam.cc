@@ -291,10 +291,11 @@ MultiCameraResult MultiCameraVo::Process(const std::vector<cv::Mat>& images, dou
   problem.AddParameterBlock(q, 4, new LeftRotationManifold);
   problem.AddParameterBlock(t, 3);
   int votes = 0;
+  std::vector<int> inliers;
   for (size_t c = 0; c < n; ++c) {
     const Eigen::Matrix3d r_m = ring_[c].rig_from_camera.RotationMatrix();
     const Eigen::Vector3d mount = ring_[c].rig_from_camera.translation;
-    std::vector<int> inliers;
+    inliers.clear();
     CountInliers(CameraEssential<double>(winner->r_v, winner->t_v, r_m, mount), matched[c], gate[c], &inliers);
     votes += static_cast<int>(inliers.size());
     for (int k : inliers) {

@@ -85,13 +85,7 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
     if (!taken[k]) order.push_back(candidates[k].second);
   }
 
-  RectifiedStereo stereo;
-  stereo.fx = camera_.fx;
-  stereo.fy = camera_.fy;
-  stereo.cx = camera_.cx;
-  stereo.cy = camera_.cy;
-  stereo.baseline_m = camera_.baseline_m;
-  stereo.sigma_px = options_.sigma_px;
+  const RectifiedStereo stereo = RectifiedStereo::Of(camera_, options_.sigma_px);
   double offset = *offset_px;
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
@@ -103,18 +97,18 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
   problem.SetParameterBlockConstant(poses_.front().q);
   problem.SetParameterBlockConstant(poses_.front().t);
   problem.AddParameterBlock(&offset, 1);
-  auto loss = [&]() -> ceres::LossFunction* {
-    if (options_.loss == "huber") return new ceres::HuberLoss(options_.loss_scale);
-    if (options_.loss == "cauchy") return new ceres::CauchyLoss(options_.loss_scale);
-    return nullptr;
-  };
   struct Block {
     int64_t segment;
     int frame;
     ceres::ResidualBlockId id;
   };
   std::vector<Block> blocks;
-  std::vector<double*> points;
+  // The points as parameters in one array in the selection's order: Ceres
+  // orders a group's blocks by address, and map nodes' addresses differ from
+  // run to run (so would the rounding, and then the results).
+  std::vector<Eigen::Vector3d> points;
+  std::vector<int64_t> point_segment;
+  points.reserve(order.size());
   for (int64_t id : order) {
     Segment& s = segments_[id];
     if (!s.has_world) {
@@ -127,12 +121,13 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
       s.world = pose_of[frame]->AsRigid() * p;
       s.has_world = true;
     }
-    points.push_back(s.world.data());
+    points.push_back(s.world);
+    point_segment.push_back(id);
     for (const auto& [frame, px] : s.observations) {
       Pose7* p = pose_of[frame];
       blocks.push_back({id, frame,
-                        problem.AddResidualBlock(StereoToCost::Create(stereo, px), loss(), p->q, p->t, s.world.data(),
-                                                 &offset)});
+                        problem.AddResidualBlock(StereoToCost::Create(stereo, px), MakeLoss(options_.loss, options_.loss_scale),
+                                                 p->q, p->t, points.back().data(), &offset)});
     }
   }
   if (options_.estimate_offset) {
@@ -145,7 +140,7 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_SCHUR;
   auto* ordering = new ceres::ParameterBlockOrdering;
-  for (double* x : points) ordering->AddElementToGroup(x, 0);
+  for (Eigen::Vector3d& x : points) ordering->AddElementToGroup(x.data(), 0);
   for (Pose7& p : poses_) {
     ordering->AddElementToGroup(p.q, 1);
     ordering->AddElementToGroup(p.t, 1);
@@ -158,6 +153,7 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
   ceres::Solver::Summary summary;
   ceres::Solve(solver, &problem, &summary);
   if (!summary.IsSolutionUsable()) return false;
+  for (size_t k = 0; k < points.size(); ++k) segments_[point_segment[k]].world = points[k];
   *offset_px = offset;
   if (offset_variance != nullptr) {
     // The offset's variance with the poses and points marginalised.
