@@ -53,4 +53,20 @@ double WrapAngle(double angle_rad) {
   return a - M_PI;
 }
 
+Eigen::Vector3d RotationVector(const Eigen::Matrix3d& rotation) {
+  const Eigen::AngleAxisd a(rotation);
+  return a.axis() * a.angle();
+}
+
+Eigen::Vector3d RotationVector(const Eigen::Quaterniond& rotation) {
+  const Eigen::AngleAxisd a(rotation);
+  return a.axis() * a.angle();
+}
+
+Eigen::Matrix3d RotationFromVector(const Eigen::Vector3d& rotation_vector) {
+  const double angle = rotation_vector.norm();
+  if (angle < 1e-12) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(angle, rotation_vector / angle).toRotationMatrix();
+}
+
 }  // namespace seamap

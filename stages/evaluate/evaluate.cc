@@ -16,6 +16,7 @@
 #include "seamap/formats/odometry.h"
 #include "seamap/formats/trajectory.h"
 #include "seamap/formats/workspace.h"
+#include "seamap/geometry/rotation.h"
 
 namespace seamap {
 
@@ -197,8 +198,7 @@ nlohmann::json EdgeMetrics(const std::vector<TrajectoryRow>& gt_rows, const std:
     }
     const Rigid3 truth = a.Inverse() * b;
     Eigen::Matrix<double, 6, 1> d;
-    const Eigen::AngleAxisd rot(e.to_in_from.rotation * truth.rotation.inverse());
-    d.head<3>() = rot.axis() * rot.angle();
+    d.head<3>() = RotationVector(e.to_in_from.rotation * truth.rotation.inverse());
     d.tail<3>() = e.to_in_from.translation - truth.translation;
     nees += d.dot(e.covariance.ldlt().solve(d));
     t2 += d.tail<3>().squaredNorm();

@@ -315,8 +315,7 @@ RawNavigation LoadRawNavigation(const MissionDescription& m, const LocalNedFrame
     const double h = 0.05;
     const Eigen::Matrix3d ra = world_from_vehicle(std::max(v.time_s - h, att_span0));
     const Eigen::Matrix3d rb = world_from_vehicle(std::min(v.time_s + h, att_span1));
-    const Eigen::AngleAxisd delta(ra.transpose() * rb);
-    const Eigen::Vector3d omega = delta.axis() * delta.angle() / (2 * h);
+    const Eigen::Vector3d omega = RotationVector(Eigen::Matrix3d(ra.transpose() * rb)) / (2 * h);
     v_vehicle -= omega.cross(dvl->xyz_m);
     dr.time_s.push_back(v.time_s);
     dr.rpy_rad.push_back(RollPitchHeadingFromRotation(r));

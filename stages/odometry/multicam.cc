@@ -17,6 +17,7 @@
 
 #include "costs.h"
 #include "frontend.h"
+#include "seamap/geometry/rotation.h"
 
 namespace seamap::odometry {
 namespace {
@@ -24,13 +25,6 @@ namespace {
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 constexpr int kWindowPx = 21, kLevels = 5;
-
-template <typename T>
-Eigen::Matrix<T, 3, 3> Skew(const Eigen::Matrix<T, 3, 1>& v) {
-  Eigen::Matrix<T, 3, 3> m;
-  m << T(0), -v.z(), v.y(), v.z(), T(0), -v.x(), -v.y(), v.x(), T(0);
-  return m;
-}
 
 // The essential matrix of camera `c` (vehicle_from_camera `mount`) when the
 // vehicle moves by `vehicle` (x_previous = vehicle x_this): x_this^T E x_previous = 0.

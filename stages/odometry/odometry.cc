@@ -113,12 +113,6 @@ Pair Load(const ImagePair& p, const std::vector<std::string>& ring) {
   return out;
 }
 
-// Rotation vector of a rotation (rad).
-Eigen::Vector3d Log(const Eigen::Quaterniond& q) {
-  const Eigen::AngleAxisd a(q);
-  return a.axis() * a.angle();
-}
-
 // Covariance of T expressed in another frame: T' = S T S^-1 with S a rotation.
 Matrix6d RotateCovariance(const Matrix6d& c, const Eigen::Matrix3d& s) {
   Matrix6d a = Matrix6d::Zero();
@@ -253,7 +247,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
     const Matrix6d covariance = RotateCovariance(m.covariance, rect_from_left.transpose());
     const Rigid3 prior = prior_motion(i);
     Eigen::Matrix<double, 6, 1> d;
-    d.head<3>() = Log(motion.rotation * prior.rotation.inverse());
+    d.head<3>() = RotationVector(motion.rotation * prior.rotation.inverse());
     d.tail<3>() = motion.translation - prior.translation;
     e->nav_chi2 = d.dot((prior_covariance(prior) + covariance).ldlt().solve(d));
     if (e->nav_chi2 <= options.nav_gate_chi2) return true;
@@ -383,9 +377,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
           // Covariance from the vehicle frame to the left camera's (rotation
           // left-perturbed, translation additive), then to the rectified frame.
           const Eigen::Matrix3d r_m = m_from.RotationMatrix();
-          Eigen::Matrix3d lever;
-          const Eigen::Vector3d a = r.motion.rotation * m_to.translation;
-          lever << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
+          const Eigen::Matrix3d lever = Skew(r.motion.rotation * m_to.translation);
           Matrix6d j = Matrix6d::Zero();
           j.topLeftCorner<3, 3>() = r_m.transpose();
           j.bottomLeftCorner<3, 3>() = -r_m.transpose() * lever;
@@ -487,11 +479,6 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   if (info.georeferenced) frame = std::make_unique<LocalNedFrame>(info.origin);
   Rigid3 world_from_camera = priors[0].has_prior ? priors[0].WorldFromVehicle() * mount(0) : Rigid3::Identity();
   Rigid3 last_step = Rigid3::Identity();
-  auto skew = [](const Eigen::Vector3d& v) {
-    Eigen::Matrix3d m;
-    m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-    return m;
-  };
   // World-frame rotation vector of small (roll, pitch, heading) changes.
   auto euler_jacobian = [](const Eigen::Vector3d& rpy) {
     const Eigen::Matrix3d rz = Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -508,7 +495,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
     Matrix6d k = Matrix6d::Zero();
     k.topRightCorner<3, 3>() = a;
     k.bottomLeftCorner<3, 3>() = Eigen::Matrix3d::Identity();
-    k.bottomRightCorner<3, 3>() = -skew(vehicle.RotationMatrix() * mount(0).translation) * a;
+    k.bottomRightCorner<3, 3>() = -Skew(vehicle.RotationMatrix() * mount(0).translation) * a;
     sigma = k * priors[0].covariance * k.transpose();
   }
   for (size_t i = 0; i < pairs.size(); ++i) {
@@ -522,7 +509,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
       }
       const Eigen::Matrix3d r = world_from_camera.RotationMatrix();
       Matrix6d f = Matrix6d::Identity(), g = Matrix6d::Zero();
-      f.bottomLeftCorner<3, 3>() = -skew(r * step.translation);
+      f.bottomLeftCorner<3, 3>() = -Skew(r * step.translation);
       g.topLeftCorner<3, 3>() = r;
       g.bottomRightCorner<3, 3>() = r;
       sigma = f * sigma * f.transpose() + g * step_covariance * g.transpose();
@@ -547,7 +534,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
       }
       // The vehicle's position moves with the camera's rotation through the lever arm.
       Matrix6d j = Matrix6d::Zero();
-      j.topLeftCorner<3, 3>() = -skew(vehicle.translation - world_from_camera.translation);
+      j.topLeftCorner<3, 3>() = -Skew(vehicle.translation - world_from_camera.translation);
       j.topRightCorner<3, 3>() = Eigen::Matrix3d::Identity();
       j.bottomLeftCorner<3, 3>() = Eigen::Matrix3d::Identity();
       Matrix6d c = j * sigma * j.transpose();  // (position, rotation), world frame

@@ -8,28 +8,13 @@
 #include <Eigen/SVD>
 #include <fmt/format.h>
 
+#include "seamap/geometry/rotation.h"
+
 namespace seamap::odometry {
 namespace {
 
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 using Vector6d = Eigen::Matrix<double, 6, 1>;
-
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
-
-Eigen::Vector3d Log(const Eigen::Matrix3d& r) {
-  const Eigen::AngleAxisd a(r);
-  return a.axis() * a.angle();
-}
-
-Eigen::Matrix3d Exp(const Eigen::Vector3d& r) {
-  const double angle = r.norm();
-  if (angle < 1e-12) return Eigen::Matrix3d::Identity();
-  return Eigen::AngleAxisd(angle, r / angle).toRotationMatrix();
-}
 
 // The correspondence's covariance of p_from - (R p_to + t).
 Eigen::Matrix3d ResidualCovariance(const Correspondence& c, const Eigen::Matrix3d& r) {
@@ -172,7 +157,7 @@ MotionEstimate Spbm::Estimate(std::vector<Correspondence> c, const std::vector<i
       Vector6d g = Vector6d::Zero();
       if (predicted) {
         Vector6d dx;
-        dx << Log(r * r_minus.transpose()), t - t_minus;
+        dx << RotationVector(Eigen::Matrix3d(r * r_minus.transpose())), t - t_minus;
         g = p_minus_inverse * dx;
       }
       information.setZero();
@@ -188,7 +173,7 @@ MotionEstimate Spbm::Estimate(std::vector<Correspondence> c, const std::vector<i
       }
       h += information;
       const Vector6d step = -h.ldlt().solve(g);
-      r = Exp(step.head<3>()) * r;
+      r = RotationFromVector(step.head<3>()) * r;
       t += step.tail<3>();
       if (step.norm() < 1e-10) break;
     }

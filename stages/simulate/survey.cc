@@ -159,8 +159,7 @@ Eigen::Vector3d TrueTrajectory::BodyAngularVelocity(double t) const {
   const double h = 1e-3;
   const double ta = std::max(t - h, t0_), tb = std::min(t + h, EndTime());
   const Eigen::Matrix3d a = RotationFromRollPitchHeading(At(ta).rpy_rad), b = RotationFromRollPitchHeading(At(tb).rpy_rad);
-  const Eigen::AngleAxisd delta(a.transpose() * b);
-  return delta.axis() * delta.angle() / (tb - ta);
+  return RotationVector(Eigen::Matrix3d(a.transpose() * b)) / (tb - ta);
 }
 
 NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& terrain, uint64_t seed,

@@ -13,6 +13,7 @@
 #include "spbm.h"
 #include "seamap/camera/camera.h"
 #include "seamap/camera/triangulation.h"
+#include "seamap/geometry/rotation.h"
 
 namespace seamap::odometry {
 namespace {
@@ -73,8 +74,7 @@ std::vector<Correspondence> Make(const Rigid3& motion, int n, double outlier_fra
 
 Eigen::Matrix<double, 6, 1> Error(const Rigid3& estimate, const Rigid3& truth) {
   Eigen::Matrix<double, 6, 1> d;
-  const Eigen::AngleAxisd r(estimate.rotation * truth.rotation.inverse());
-  d.head<3>() = r.axis() * r.angle();
+  d.head<3>() = RotationVector(estimate.rotation * truth.rotation.inverse());
   d.tail<3>() = estimate.translation - truth.translation;
   return d;
 }

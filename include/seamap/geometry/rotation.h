@@ -24,4 +24,19 @@ Eigen::Vector3d XyzEulerFromRotation(const Eigen::Matrix3d& rotation);
 // Wraps an angle to (-pi, pi].
 double WrapAngle(double angle_rad);
 
+// Rotation vectors (axis times angle, rad): of a rotation (the log map, angle
+// in [0, pi]) and back (the exp map).
+Eigen::Vector3d RotationVector(const Eigen::Matrix3d& rotation);
+Eigen::Vector3d RotationVector(const Eigen::Quaterniond& rotation);
+Eigen::Matrix3d RotationFromVector(const Eigen::Vector3d& rotation_vector);
+
+// The cross-product matrix: Skew(v) * w = v x w (templated for Ceres Jets).
+template <typename T>
+Eigen::Matrix<T, 3, 3> Skew(const Eigen::Matrix<T, 3, 1>& v) {
+  Eigen::Matrix<T, 3, 3> m;
+  m << T(0), -v.z(), v.y(), v.z(), T(0), -v.x(), -v.y(), v.x(), T(0);
+  return m;
+}
+inline Eigen::Matrix3d Skew(const Eigen::Vector3d& v) { return Skew<double>(v); }
+
 }  // namespace seamap
