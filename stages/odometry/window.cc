@@ -57,8 +57,19 @@ Rigid3 SlidingWindow::Pose(int frame) const {
 
 bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
   if (poses_.size() < 2) return false;
-  std::map<int, Pose7*> pose_of;
-  for (Pose7& p : poses_) pose_of[p.frame] = &p;
+  // The poses (q, t each) and the offset as parameters in one array, in the
+  // window's order, like the points below: Ceres orders a group's blocks by
+  // address, and the poses' and the offset's own addresses differ from run
+  // to run (so would the rounding, and then the results).
+  std::vector<double> f(7 * poses_.size() + 1);
+  std::map<int, double*> pose_of;  // frame -> its q (t follows at +4)
+  for (size_t k = 0; k < poses_.size(); ++k) {
+    std::copy(poses_[k].q, poses_[k].q + 4, &f[7 * k]);
+    std::copy(poses_[k].t, poses_[k].t + 3, &f[7 * k + 4]);
+    pose_of[poses_[k].frame] = &f[7 * k];
+  }
+  double& offset = f.back();
+  offset = *offset_px;
   // The points: segments seen in two pairs or more, the longest first, but
   // every pair keeps its share (a pair seen only by short tracks, as in a
   // turn, must not be left unconstrained by longer tracks elsewhere).
@@ -86,16 +97,15 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
   }
 
   const RectifiedStereo stereo = RectifiedStereo::Of(camera_, options_.sigma_px);
-  double offset = *offset_px;
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
-  for (Pose7& p : poses_) {
-    problem.AddParameterBlock(p.q, 4, new LeftRotationManifold);
-    problem.AddParameterBlock(p.t, 3);
+  for (size_t k = 0; k < poses_.size(); ++k) {
+    problem.AddParameterBlock(&f[7 * k], 4, new LeftRotationManifold);
+    problem.AddParameterBlock(&f[7 * k + 4], 3);
   }
-  problem.SetParameterBlockConstant(poses_.front().q);
-  problem.SetParameterBlockConstant(poses_.front().t);
+  problem.SetParameterBlockConstant(&f[0]);
+  problem.SetParameterBlockConstant(&f[4]);
   problem.AddParameterBlock(&offset, 1);
   struct Block {
     int64_t segment;
@@ -118,16 +128,17 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
       if (d <= 1e-3) continue;
       const double z = camera_.fx * camera_.baseline_m / d;
       const Eigen::Vector3d p((px.x() - camera_.cx) * z / camera_.fx, (px.y() - camera_.cy) * z / camera_.fy, z);
-      s.world = pose_of[frame]->AsRigid() * p;
+      const double* q = pose_of[frame];
+      s.world = Rigid3(Eigen::Quaterniond(q[0], q[1], q[2], q[3]), Eigen::Vector3d(q[4], q[5], q[6])) * p;
       s.has_world = true;
     }
     points.push_back(s.world);
     point_segment.push_back(id);
     for (const auto& [frame, px] : s.observations) {
-      Pose7* p = pose_of[frame];
+      double* q = pose_of[frame];
       blocks.push_back({id, frame,
                         problem.AddResidualBlock(StereoToCost::Create(stereo, px), MakeLoss(options_.loss, options_.loss_scale),
-                                                 p->q, p->t, points.back().data(), &offset)});
+                                                 q, q + 4, points.back().data(), &offset)});
     }
   }
   if (options_.estimate_offset) {
@@ -141,9 +152,9 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
   solver.linear_solver_type = ceres::DENSE_SCHUR;
   auto* ordering = new ceres::ParameterBlockOrdering;
   for (Eigen::Vector3d& x : points) ordering->AddElementToGroup(x.data(), 0);
-  for (Pose7& p : poses_) {
-    ordering->AddElementToGroup(p.q, 1);
-    ordering->AddElementToGroup(p.t, 1);
+  for (size_t k = 0; k < poses_.size(); ++k) {
+    ordering->AddElementToGroup(&f[7 * k], 1);
+    ordering->AddElementToGroup(&f[7 * k + 4], 1);
   }
   ordering->AddElementToGroup(&offset, 1);
   solver.linear_solver_ordering.reset(ordering);
@@ -154,6 +165,10 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
   ceres::Solve(solver, &problem, &summary);
   if (!summary.IsSolutionUsable()) return false;
   for (size_t k = 0; k < points.size(); ++k) segments_[point_segment[k]].world = points[k];
+  for (size_t k = 0; k < poses_.size(); ++k) {
+    std::copy(&f[7 * k], &f[7 * k + 4], poses_[k].q);
+    std::copy(&f[7 * k + 4], &f[7 * k + 7], poses_[k].t);
+  }
   *offset_px = offset;
   if (offset_variance != nullptr) {
     // The offset's variance with the poses and points marginalised.
