@@ -75,16 +75,16 @@ struct Correspondences {
   std::vector<Eigen::Vector3d> previous, current;  // normalised, homogeneous
 };
 
-double Sampson(const Eigen::Matrix3d& e, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+// The correspondences within `gate` of the essential matrix by the Sampson
+// distance (squared, normalised coordinates); their indices when asked.
+int CountInliers(const Eigen::Matrix3d& e, const Correspondences& c, double gate, std::vector<int>* inliers) {
   cv::Matx33d f;
   cv::eigen2cv(e, f);
-  return cv::sampsonDistance(cv::Vec3d(a.x(), a.y(), a.z()), cv::Vec3d(b.x(), b.y(), b.z()), f);
-}
-
-int CountInliers(const Eigen::Matrix3d& e, const Correspondences& c, double gate, std::vector<int>* inliers) {
   int n = 0;
   for (size_t k = 0; k < c.previous.size(); ++k) {
-    if (Sampson(e, c.previous[k], c.current[k]) <= gate) {
+    const Eigen::Vector3d& a = c.previous[k];
+    const Eigen::Vector3d& b = c.current[k];
+    if (cv::sampsonDistance(cv::Vec3d(a.x(), a.y(), a.z()), cv::Vec3d(b.x(), b.y(), b.z()), f) <= gate) {
       ++n;
       if (inliers != nullptr) inliers->push_back(static_cast<int>(k));
     }
