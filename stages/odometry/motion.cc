@@ -19,15 +19,11 @@ namespace {
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 double Mahalanobis2(const Correspondence& c, const Rigid3& t) {
-  const Eigen::Matrix3d r = t.RotationMatrix();
-  const Eigen::Vector3d e = c.p_from - (r * c.p_to + t.translation);
-  const Eigen::Matrix3d s = c.c_from + r * c.c_to * r.transpose();
-  return e.dot(s.ldlt().solve(e));
+  return RegistrationMahalanobis2(c, t.RotationMatrix(), t.translation);
 }
 
 Eigen::Matrix3d Whitening(const Correspondence& c, const Eigen::Matrix3d& r) {
-  const Eigen::Matrix3d s = c.c_from + r * c.c_to * r.transpose();
-  const Eigen::Matrix3d l = s.llt().matrixL();
+  const Eigen::Matrix3d l = RegistrationCovariance(c, r).llt().matrixL();
   return l.inverse();  // W with W S W^T = I
 }
 
@@ -168,22 +164,21 @@ Rigid3 RegisterPoints(const std::vector<Eigen::Vector3d>& from, const std::vecto
   return Rigid3(Eigen::Matrix3d(m.topLeftCorner<3, 3>()), Eigen::Vector3d(m.topRightCorner<3, 1>()));
 }
 
-MotionEstimate EstimateMotion(const std::vector<Correspondence>& c, const RectifiedCamera& camera,
-                              const MotionOptions& o, std::mt19937* rng) {
-  MotionEstimate out;
+Eigen::Matrix3d RegistrationCovariance(const Correspondence& c, const Eigen::Matrix3d& r) {
+  return c.c_from + r * c.c_to * r.transpose();
+}
+
+double RegistrationMahalanobis2(const Correspondence& c, const Eigen::Matrix3d& r, const Eigen::Vector3d& t) {
+  const Eigen::Vector3d e = c.p_from - (r * c.p_to + t);
+  return e.dot(RegistrationCovariance(c, r).ldlt().solve(e));
+}
+
+Consensus RansacRegistration(const std::vector<Correspondence>& c, double gate, int max_iterations, std::mt19937* rng) {
+  Consensus best;
   const int n = static_cast<int>(c.size());
-  if (n < std::max(3, o.min_inliers)) {
-    out.reason = fmt::format("too few matches ({} < {})", n, std::max(3, o.min_inliers));
-    return out;
-  }
-  // RANSAC over minimal sets; the hypothesis with most inliers wins.
+  if (n < 3) return best;
   std::uniform_int_distribution<int> pick(0, n - 1);
-  // A minimal sample's motion is noisier than the final one: RANSAC scores
-  // with a wider gate (chi-square 3 dof, 0.999), the refinement with the nominal one.
-  const double ransac_gate = std::max(o.inlier_chi2, 16.27);
-  std::vector<int> best;
-  Rigid3 best_t;
-  int iterations = o.ransac_iterations;
+  int iterations = max_iterations;
   for (int it = 0; it < iterations; ++it) {
     int i0 = pick(*rng), i1 = pick(*rng), i2 = pick(*rng);
     if (i0 == i1 || i1 == i2 || i0 == i2) continue;
@@ -192,17 +187,34 @@ MotionEstimate EstimateMotion(const std::vector<Correspondence>& c, const Rectif
     const Rigid3 t = RegisterPoints({c[i0].p_from, c[i1].p_from, c[i2].p_from}, {c[i0].p_to, c[i1].p_to, c[i2].p_to});
     std::vector<int> inliers;
     for (int i = 0; i < n; ++i) {
-      if (Mahalanobis2(c[i], t) <= ransac_gate) inliers.push_back(i);
+      if (Mahalanobis2(c[i], t) <= gate) inliers.push_back(i);
     }
-    if (inliers.size() > best.size()) {
-      best = std::move(inliers);
-      best_t = t;
+    if (inliers.size() > best.inliers.size()) {
+      best.inliers = std::move(inliers);
+      best.motion = t;
       // Adaptive stop at 99.9 % confidence of an all-inlier sample.
-      const double w = static_cast<double>(best.size()) / n;
+      const double w = static_cast<double>(best.inliers.size()) / n;
       const double needed = std::log(1e-3) / std::log(std::max(1e-12, 1.0 - w * w * w));
-      iterations = std::min(o.ransac_iterations, static_cast<int>(std::ceil(needed)) + 10);
+      iterations = std::min(max_iterations, static_cast<int>(std::ceil(needed)) + 10);
     }
   }
+  return best;
+}
+
+MotionEstimate EstimateMotion(const std::vector<Correspondence>& c, const RectifiedCamera& camera,
+                              const MotionOptions& o, std::mt19937* rng) {
+  MotionEstimate out;
+  const int n = static_cast<int>(c.size());
+  if (n < std::max(3, o.min_inliers)) {
+    out.reason = fmt::format("too few matches ({} < {})", n, std::max(3, o.min_inliers));
+    return out;
+  }
+  // RANSAC over minimal sets. A minimal sample's motion is noisier than the
+  // final one: RANSAC scores with a wider gate (chi-square 3 dof, 0.999), the
+  // refinement with the nominal one.
+  Consensus consensus = RansacRegistration(c, std::max(o.inlier_chi2, 16.27), o.ransac_iterations, rng);
+  std::vector<int> best = std::move(consensus.inliers);
+  const Rigid3 best_t = consensus.motion;
   if (static_cast<int>(best.size()) < o.min_inliers) {
     out.reason = fmt::format("too few inliers ({} of {} matches < {})", best.size(), n, o.min_inliers);
     return out;

@@ -63,4 +63,19 @@ MotionEstimate EstimateMotion(const std::vector<Correspondence>& c, const Rectif
 // Closed-form rigid registration (Umeyama without scale): T with p_from = T p_to.
 Rigid3 RegisterPoints(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to);
 
+// The covariance of a correspondence's registration residual
+// p_from - (R p_to + t), and the residual's squared Mahalanobis length.
+Eigen::Matrix3d RegistrationCovariance(const Correspondence& c, const Eigen::Matrix3d& r);
+double RegistrationMahalanobis2(const Correspondence& c, const Eigen::Matrix3d& r, const Eigen::Vector3d& t);
+
+// RANSAC over minimal 3-point sets (closed-form registration, collinear sets
+// skipped), inliers within `gate` (chi-square 3 dof), stopping once an
+// all-inlier sample is 99.9 % certain: the hypothesis with most inliers
+// (no inliers when no sample gave any).
+struct Consensus {
+  Rigid3 motion;
+  std::vector<int> inliers;
+};
+Consensus RansacRegistration(const std::vector<Correspondence>& c, double gate, int max_iterations, std::mt19937* rng);
+
 }  // namespace seamap::odometry

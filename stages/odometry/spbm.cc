@@ -17,20 +17,11 @@ using Matrix6d = Eigen::Matrix<double, 6, 6>;
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 // The correspondence's covariance of p_from - (R p_to + t).
-Eigen::Matrix3d ResidualCovariance(const Correspondence& c, const Eigen::Matrix3d& r) {
-  return c.c_from + r * c.c_to * r.transpose();
-}
-
-double Mahalanobis2(const Correspondence& c, const Eigen::Matrix3d& r, const Eigen::Vector3d& t) {
-  const Eigen::Vector3d e = c.p_from - (r * c.p_to + t);
-  return e.dot(ResidualCovariance(c, r).ldlt().solve(e));
-}
-
 std::vector<int> Consistent(const std::vector<Correspondence>& c, const Eigen::Matrix3d& r, const Eigen::Vector3d& t,
                             double gate) {
   std::vector<int> out;
   for (int i = 0; i < static_cast<int>(c.size()); ++i) {
-    if (Mahalanobis2(c[static_cast<size_t>(i)], r, t) <= gate) out.push_back(i);
+    if (RegistrationMahalanobis2(c[static_cast<size_t>(i)], r, t) <= gate) out.push_back(i);
   }
   return out;
 }
@@ -101,20 +92,12 @@ MotionEstimate Spbm::Estimate(std::vector<Correspondence> c, const std::vector<i
   std::vector<int> inliers;
   if (predicted) inliers = Consistent(c, r, t, wide_gate);
   if (static_cast<int>(inliers.size()) < std::max(options_.min_inliers, n / 3)) {
-    std::uniform_int_distribution<int> pick(0, n - 1);
-    std::vector<int> best;
-    for (int it = 0; it < options_.ransac_iterations; ++it) {
-      const int i0 = pick(*rng), i1 = pick(*rng), i2 = pick(*rng);
-      if (i0 == i1 || i1 == i2 || i0 == i2) continue;
-      const Rigid3 h = RegisterPoints({c[i0].p_from, c[i1].p_from, c[i2].p_from}, {c[i0].p_to, c[i1].p_to, c[i2].p_to});
-      std::vector<int> in = Consistent(c, h.RotationMatrix(), h.translation, wide_gate);
-      if (in.size() > best.size()) {
-        best = std::move(in);
-        r = h.RotationMatrix();
-        t = h.translation;
-      }
+    Consensus consensus = RansacRegistration(c, wide_gate, options_.ransac_iterations, rng);
+    if (!consensus.inliers.empty()) {
+      r = consensus.motion.RotationMatrix();
+      t = consensus.motion.translation;
     }
-    inliers = std::move(best);
+    inliers = std::move(consensus.inliers);
   }
 
   const Matrix6d p_minus_inverse = predicted ? Matrix6d(p_minus.inverse()) : Matrix6d::Zero();
@@ -145,7 +128,7 @@ MotionEstimate Spbm::Estimate(std::vector<Correspondence> c, const std::vector<i
     for (size_t k = 0; k < inliers.size(); ++k) {
       if (disparity[k] < median) continue;
       const Correspondence& m = c[inliers[k]];
-      const Eigen::Matrix3d w = ResidualCovariance(m, r).inverse();
+      const Eigen::Matrix3d w = RegistrationCovariance(m, r).inverse();
       w_sum += w;
       wt_sum += w * (m.p_from - r * m.p_to);
     }
@@ -167,7 +150,7 @@ MotionEstimate Spbm::Estimate(std::vector<Correspondence> c, const std::vector<i
         const Eigen::Vector3d e = m.p_from - (rp + t);
         Eigen::Matrix<double, 3, 6> j;
         j << Skew(rp), -Eigen::Matrix3d::Identity();
-        const Eigen::Matrix3d w = ResidualCovariance(m, r).inverse();
+        const Eigen::Matrix3d w = RegistrationCovariance(m, r).inverse();
         information += j.transpose() * w * j;
         g += j.transpose() * w * e;
       }
@@ -200,8 +183,8 @@ MotionEstimate Spbm::Estimate(std::vector<Correspondence> c, const std::vector<i
     const Correspondence& m = c[i];
     Eigen::Matrix<double, 3, 6> j;
     j << Skew(r * m.p_to), -Eigen::Matrix3d::Identity();
-    information += j.transpose() * ResidualCovariance(m, r).inverse() * j;
-    chi2 += Mahalanobis2(m, r, t);
+    information += j.transpose() * RegistrationCovariance(m, r).inverse() * j;
+    chi2 += RegistrationMahalanobis2(m, r, t);
   }
   const Eigen::LDLT<Matrix6d> ldlt(information);
   if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0)) {
