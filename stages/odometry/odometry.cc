@@ -153,10 +153,20 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   const StereoRectification& rect = front.rectification();
   odometry::RectifiedCamera camera{rect.rectified.fx, rect.rectified.fy, rect.rectified.cx, rect.rectified.cy,
                                    rect.baseline_m};
-  odometry::MotionOptions mo;
   // multicam: the stereo pair's two-pair estimate gives the ring's scale.
   const bool multicam = options.objective == "multicam";
+  // The sliding-window adjustment estimates the disparity offset itself; the
+  // two-pair estimates then take the window's.
+  const bool windowed = options.window_size > 2;
+  odometry::MotionOptions mo;
   mo.objective = multicam ? "reprojection" : options.objective;
+  mo.loss = options.loss;
+  mo.loss_scale = options.loss_scale;
+  mo.sigma_px = options.sigma_px;
+  mo.ransac_iterations = options.ransac_iterations;
+  mo.inlier_chi2 = options.inlier_chi2;
+  mo.min_inliers = options.min_inliers;
+  mo.estimate_offset = options.estimate_disparity_offset && !windowed;
   std::vector<RingCamera> ring;
   std::vector<RingFrame> ring_frames;
   if (multicam) {
@@ -175,19 +185,10 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   mco.sigma_px = options.sigma_px;
   mco.min_inliers = options.min_inliers;
   odometry::MultiCameraVo ring_vo(ring, mco);
-  mo.loss = options.loss;
-  mo.loss_scale = options.loss_scale;
-  mo.sigma_px = options.sigma_px;
-  mo.ransac_iterations = options.ransac_iterations;
-  mo.inlier_chi2 = options.inlier_chi2;
-  mo.min_inliers = options.min_inliers;
   const Eigen::Matrix3d rect_from_left = rect.rect_left_from_left.RotationMatrix();
   const std::string method = options.features + "+" + options.objective + (options.window_size > 2 ? "+window" : "");
   std::mt19937 rng(12345);
   double offset_mean = options.disparity_offset_px, offset_info = 0.0, offset_sum = 0.0;
-  // The sliding-window adjustment estimates the disparity offset itself; the
-  // two-pair estimates then take the window's.
-  const bool windowed = options.window_size > 2;
   odometry::WindowOptions wo;
   wo.size = options.window_size;
   wo.max_points = options.window_max_points;
@@ -306,7 +307,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
       const Eigen::Vector2d l = front.RawLeft(f.left), r = front.RawRight({f.right_u, f.left.y()});
       observations.push_back({f.track, static_cast<int>(i), l.x(), l.y(), r.x(), r.y()});
     }
-    if (i == 0) window.Add(0, Rigid3::Identity(), {});
+    if (i == 0) restart_window(0);  // the first window starts here
     if (i == 0 && multicam) ring_vo.Process(images.ring, 0.0, 0.0);  // detects only
     if (i > 0) {
       Timer t_motion;
@@ -324,7 +325,6 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
         c.push_back(k);
       }
       mo.offset_px = offset_mean;
-      mo.estimate_offset = options.estimate_disparity_offset && !windowed;
       odometry::MotionEstimate m;
       if (options.objective == "spbm") {
         std::vector<int64_t> tracks;
