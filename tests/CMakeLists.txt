@@ -30,6 +30,8 @@ seamap_add_test(nav_logs_realdata_test LABEL realdata SRCS core/nav_logs_realdat
 seamap_add_test(odometry_motion_test LABEL unit SRCS odometry/motion_test.cc odometry/window_test.cc DEPS seamap_odometry Ceres::ceres)
 target_include_directories(odometry_motion_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/odometry)
 seamap_add_test(odometry_test LABEL stage FIXTURES tiny SRCS odometry/odometry_test.cc DEPS seamap_odometry seamap_ingest)
+seamap_add_test(odometry_realdata_test LABEL realdata SRCS odometry/odometry_realdata_test.cc
+  DEPS seamap_odometry seamap_ingest seamap_evaluate)
 seamap_add_test(mission_format_test LABEL unit SRCS core/mission_format_test.cc DEPS seamap_core)
 seamap_add_test(ingest_test LABEL stage FIXTURES tiny SRCS ingest/ingest_test.cc DEPS seamap_ingest)
 seamap_add_test(nav_fusion_test LABEL unit SRCS ingest/nav_fusion_test.cc DEPS seamap_ingest)
