@@ -19,6 +19,10 @@ ingest:
 
 odometry:
   features: klt               # klt (FAST corners tracked by KLT), orb or sift (descriptor matching)
+  rescue_features: orb        # klt: a pair whose tracking fails or is weak (a fast turn) is matched
+                              # again with these rotation-invariant descriptors: sift, orb or none
+  rescue_below_fraction: 0.25 # ... weak: fewer inliers than this fraction of the previous pair's
+                              # features (0..1; 0: failed edges only)
   objective: reprojection     # two-pair motion: reprojection (stereo bundle adjustment), ml3d (ML 3D
                               # registration of the triangulated points) or spbm (point-cloud back-mapping:
                               # far features for rotation, near for translation, iterated EKF) or
@@ -39,6 +43,8 @@ odometry:
   ransac_iterations: 200      # RANSAC iterations at most (>= 10)
   inlier_chi2: 7.81           # Mahalanobis inlier gate of a 3D correspondence (chi-square 3 dof, > 0)
   min_inliers: 15             # an edge with fewer inliers fails (>= 3)
+  use_navigation: true        # the navigation prior predicts each pair's motion for tracking, gates the
+                              # edges and covers failed ones (false: vision alone)
   nav_sigma_m: 0.05           # 1-sigma of the navigation prior's relative translation (m, > 0)
   nav_sigma_fraction: 0.05    # ... plus this fraction of the step length (>= 0)
   nav_sigma_rad: 0.01         # 1-sigma of the prior's relative rotation per axis (rad, > 0)

@@ -51,10 +51,10 @@ sim_row() {
   /usr/bin/python3 - "$@" <<'PY'
 import json, re, sys
 d = json.load(open(sys.argv[1])); t = d["trajectory"]; e = d["odometry_edges"]
-rate = re.search(r"([0-9.]+) pairs/s", sys.argv[3])
-print(f"  {sys.argv[2]:<18} RPE/10 m {t['rpe']['translation_pct']:.3f} %, {t['rpe']['rotation_deg_per_m']:.4f} deg/m; "
+rate = re.search(r"([0-9.]+) pairs/s", sys.argv[3]); rescued = re.search(r"\(([0-9]+) rescued", sys.argv[3])
+print(f"  {sys.argv[2]:<32} RPE/10 m {t['rpe']['translation_pct']:.3f} %, {t['rpe']['rotation_deg_per_m']:.4f} deg/m; "
       f"edges ok {e['ok']}/{e['edges']}, edge error rms {e['translation_rms_m'] * 1000:.1f} mm / {e['rotation_rms_deg']:.3f} deg, "
-      f"NEES/dof {e['mean_nees_per_dof']:.2f}; {float(rate.group(1)) if rate else 0:.1f} pairs/s")
+      f"NEES/dof {e['mean_nees_per_dof']:.2f}; {rescued.group(1) if rescued else 0} rescued; {float(rate.group(1)) if rate else 0:.1f} pairs/s")
 PY
 }
 
@@ -62,11 +62,14 @@ echo
 sim="$work/small"
 [ -f "$sim/gt/simulation.yaml" ] || "$seamap" -q simulate --preset small --seed 1 --out "$sim"
 "$seamap" -q ingest "$sim" --out "$work/small_out" --no-check-images
-echo "simulated small survey (186 pairs, 640x480; odometry-only trajectory anchored at the first prior; failed edges bridged by the prior)"
-for config in "reprojection 6" "reprojection 2" "ml3d 6" "ml3d 2" "spbm 6" "spbm 2"; do
-  read -r objective window <<<"$config"
-  name="$objective+w$window"
-  log=$("$seamap" odometry --out "$work/small_out" --objective "$objective" --window-size "$window" 2>&1 | grep "pairs:" | tail -1)
+echo "simulated small survey (186 pairs, 640x480; odometry-only trajectory anchored at the first prior; failed edges bridged by"
+echo "the prior; nonav: vision alone, the navigation neither predicting tracking nor bridging; target: drift <= 0.5 % without navigation)"
+for config in "reprojection 6 true" "reprojection 6 false" "reprojection 2 true" "ml3d 6 true" "ml3d 2 true" "spbm 6 true"
+              "spbm 2 true" "reprojection 6 false none"; do
+  read -r objective window nav rescue <<<"$config"
+  name="$objective+w$window$([ "$nav" = false ] && echo +nonav)$([ -n "${rescue:-}" ] && echo "+rescue-$rescue")"
+  log=$("$seamap" odometry --out "$work/small_out" --objective "$objective" --window-size "$window" --use-navigation "$nav" \
+    --rescue-features "${rescue:-orb}" 2>&1 | grep "pairs:" | tail -1)
   "$seamap" evaluate --gt "$sim/gt" --products "$work/small_out/products" --trajectory trajectory_odometry.csv \
     >"$work/small-$name.json"
   sim_row "$work/small-$name.json" "$name" "$log"

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 #include <unordered_map>
 
 #include <opencv2/calib3d.hpp>
@@ -210,10 +211,17 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
   }
   const cv::Size window(options_.klt_window_px, options_.klt_window_px);
   cv::buildOpticalFlowPyramid(frame->left, frame->left_pyramid, window, options_.klt_levels);
+  Track(previous, predicted, frame, matches);
+}
+
+void FrontEnd::Track(const Frame* previous, const Rigid3* predicted, Frame* frame, std::vector<Match>* matches) {
+  matches->clear();
+  const cv::Size window(options_.klt_window_px, options_.klt_window_px);
   std::vector<cv::Point2f> points;
   std::vector<int64_t> tracks;
   std::vector<int> from_index;
   std::vector<float> guesses;  // disparity of the tracked features in the previous pair
+  bool derotate = false;
   if (previous != nullptr && !previous->features.empty()) {
     std::vector<cv::Point2f> prev, next;
     const PinholeCamera& cam = rectification_.rectified;
@@ -231,20 +239,42 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
       }
       next.push_back(guess);
     }
+    // A large predicted rotation turns the patches beyond what KLT's
+    // translation window follows: the features are then tracked into the
+    // current image warped back by that rotation (its infinite homography H:
+    // current pixel = H derotated pixel), where they keep their orientation,
+    // and the tracked positions are mapped forward again.
+    const std::vector<cv::Mat>* target = &frame->left_pyramid;
+    std::vector<cv::Mat> derotated_pyramid;
+    cv::Matx33d h = cv::Matx33d::eye();
+    derotate = predicted != nullptr && RotationAngleBetween(predicted->rotation, Eigen::Quaterniond::Identity()) >
+                                                      options_.derotate_above_rad;
+    if (derotate) {
+      const cv::Matx33d k(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+      const Eigen::Matrix3d r = this_from_previous.RotationMatrix();
+      const cv::Matx33d r_cv(r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2));
+      h = k * r_cv * k.inv();
+      cv::Mat derotated;
+      cv::warpPerspective(frame->left, derotated, h, frame->left.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                          cv::BORDER_CONSTANT, cv::Scalar(128));
+      cv::buildOpticalFlowPyramid(derotated, derotated_pyramid, window, options_.klt_levels);
+      target = &derotated_pyramid;
+      cv::perspectiveTransform(next, next, h.inv());
+    }
     // Track from the predicted positions and, when a prediction was made, also
-    // from zero motion; per feature the forward-backward consistent result wins
-    // (a bad prediction must not drag every track with it).
+    // from zero motion; per feature the forward-backward consistent result
+    // wins (a bad prediction must not drag every track with it).
     const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
     // Tracks `from` (previous positions) from the starts in `out`; ok and
     // forward-backward error per point.
-    auto track = [&](const std::vector<cv::Point2f>& from, std::vector<cv::Point2f>* out, std::vector<uchar>* ok,
-                     std::vector<float>* fb) {
+    auto track = [&](const std::vector<cv::Mat>& into, const std::vector<cv::Point2f>& from,
+                     std::vector<cv::Point2f>* out, std::vector<uchar>* ok, std::vector<float>* fb) {
       std::vector<uchar> status, status_back;
       std::vector<float> error;
-      cv::calcOpticalFlowPyrLK(previous->left_pyramid, frame->left_pyramid, from, *out, status, error, window,
+      cv::calcOpticalFlowPyrLK(previous->left_pyramid, into, from, *out, status, error, window,
                                options_.klt_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
       std::vector<cv::Point2f> back = from;
-      cv::calcOpticalFlowPyrLK(frame->left_pyramid, previous->left_pyramid, *out, back, status_back, error, window,
+      cv::calcOpticalFlowPyrLK(into, previous->left_pyramid, *out, back, status_back, error, window,
                                options_.klt_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
       ok->resize(from.size());
       fb->resize(from.size());
@@ -255,7 +285,8 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
     };
     std::vector<uchar> ok;
     std::vector<float> fb;
-    track(prev, &next, &ok, &fb);
+    track(*target, prev, &next, &ok, &fb);
+    if (derotate) cv::perspectiveTransform(next, next, h);
     if (predicted != nullptr) {
       // Features the prediction lost are tracked again from zero motion (a
       // bad prediction must not drag every track with it).
@@ -271,7 +302,7 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
         still = from;
         std::vector<uchar> ok_still;
         std::vector<float> fb_still;
-        track(from, &still, &ok_still, &fb_still);
+        track(frame->left_pyramid, from, &still, &ok_still, &fb_still);
         for (size_t k = 0; k < lost.size(); ++k) {
           const size_t i = lost[k];
           if (ok_still[k] && (!ok[i] || fb_still[k] < fb[i])) {
@@ -304,7 +335,7 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
     tracks.push_back(next_track_++);
   }
   StereoMatchKlt(frame, &points, &tracks, guesses);
-  spdlog::debug("front end: {} tracked of {}, {} new, {} with a stereo match", tracked,
+  spdlog::debug("front end{}: {} tracked of {}, {} new, {} with a stereo match", derotate ? " (derotated)" : "", tracked,
                 previous != nullptr ? previous->features.size() : 0, fresh.size(), frame->features.size());
   // Matches: tracked features that kept a stereo match here.
   std::unordered_map<int64_t, int> previous_of_track;
@@ -316,8 +347,59 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
 }
 
 void FrontEnd::ProcessDescriptors(const Frame* previous, Frame* frame, std::vector<Match>* matches) {
+  DescribeStereo(options_.features, frame);
+  if (previous != nullptr) MatchDescriptors(options_.features, *previous, frame, 0.25 * frame->left.cols, matches);
+}
+
+void FrontEnd::Rescue(const Frame& previous, const Frame& current, Frame* previous_described,
+                      Frame* current_described, std::vector<Match>* matches) {
+  matches->clear();
+  // Left keypoints and descriptors of both frames (in parallel); their right
+  // columns by the stereo KLT, which is subpixel where descriptors are not.
+  auto detect = [this](const Frame* frame, std::vector<cv::KeyPoint>* keys, cv::Mat* descriptors) {
+    cv::Ptr<cv::Feature2D> extractor;
+    if (options_.rescue_features == "orb") {
+      extractor = cv::ORB::create(options_.max_features);
+    } else {
+      extractor = cv::SIFT::create(options_.max_features);
+    }
+    extractor->detectAndCompute(frame->left, cv::noArray(), *keys, *descriptors);
+  };
+  std::vector<cv::KeyPoint> keys[2];
+  cv::Mat descriptors[2];
+  std::future<void> other = std::async(std::launch::async, detect, &previous, &keys[0], &descriptors[0]);
+  detect(&current, &keys[1], &descriptors[1]);
+  other.get();
+  *previous_described = previous;
+  *current_described = current;
+  Frame* frames[2] = {previous_described, current_described};
+  for (int k = 0; k < 2; ++k) {
+    Frame* frame = frames[k];
+    std::vector<cv::Point2f> points;
+    std::vector<int64_t> tracks;
+    std::unordered_map<int64_t, int> row_of;  // track -> descriptor row
+    for (size_t j = 0; j < keys[k].size(); ++j) {
+      const cv::Point2f& p = keys[k][j].pt;
+      if (p.x < kBorderPx || p.y < kBorderPx || p.x >= frame->left.cols - kBorderPx || p.y >= frame->left.rows - kBorderPx) {
+        continue;
+      }
+      points.push_back(p);
+      tracks.push_back(next_track_);
+      row_of[next_track_++] = static_cast<int>(j);
+    }
+    StereoMatchKlt(frame, &points, &tracks, {});
+    frame->descriptors = cv::Mat(static_cast<int>(frame->features.size()), descriptors[k].cols, descriptors[k].type());
+    for (size_t j = 0; j < frame->features.size(); ++j) {
+      descriptors[k].row(row_of[frame->features[j].track]).copyTo(frame->descriptors.row(static_cast<int>(j)));
+    }
+  }
+  // A turn moves the image's corners by a large fraction of its width.
+  MatchDescriptors(options_.rescue_features, *previous_described, current_described, 0.5 * current.left.cols, matches);
+}
+
+void FrontEnd::DescribeStereo(const std::string& type, Frame* frame) {
   cv::Ptr<cv::Feature2D> extractor;
-  if (options_.features == "orb") {
+  if (type == "orb") {
     extractor = cv::ORB::create(options_.max_features * 2);
   } else {
     extractor = cv::SIFT::create(options_.max_features * 2);
@@ -327,7 +409,7 @@ void FrontEnd::ProcessDescriptors(const Frame* previous, Frame* frame, std::vect
   extractor->detectAndCompute(frame->left, cv::noArray(), kl, dl);
   extractor->detectAndCompute(frame->right, cv::noArray(), kr, dr);
   frame->detected = static_cast<int>(kl.size());
-  const int norm = options_.features == "orb" ? cv::NORM_HAMMING : cv::NORM_L2;
+  const int norm = type == "orb" ? cv::NORM_HAMMING : cv::NORM_L2;
   // Stereo: for each left keypoint, the best right one on the same row within the disparity range.
   std::vector<std::vector<int>> by_row(static_cast<size_t>(frame->right.rows + 1));
   for (size_t j = 0; j < kr.size(); ++j) by_row[std::clamp(static_cast<int>(std::lround(kr[j].pt.y)), 0, frame->right.rows)].push_back(static_cast<int>(j));
@@ -369,15 +451,19 @@ void FrontEnd::ProcessDescriptors(const Frame* previous, Frame* frame, std::vect
   }
   frame->descriptors = cv::Mat(static_cast<int>(rows.size()), dl.cols, dl.type());
   for (size_t k = 0; k < rows.size(); ++k) dl.row(rows[k]).copyTo(frame->descriptors.row(static_cast<int>(k)));
-  if (previous == nullptr || previous->features.empty() || frame->features.empty()) return;
-  // Temporal: mutual best matches of the left descriptors.
-  cv::BFMatcher matcher(norm, /*crossCheck=*/true);
+}
+
+void FrontEnd::MatchDescriptors(const std::string& type, const Frame& previous, Frame* frame, double max_shift_px,
+                                std::vector<Match>* matches) {
+  if (previous.features.empty() || frame->features.empty()) return;
+  // Mutual best matches of the left descriptors.
+  cv::BFMatcher matcher(type == "orb" ? cv::NORM_HAMMING : cv::NORM_L2, /*crossCheck=*/true);
   std::vector<cv::DMatch> found;
-  matcher.match(previous->descriptors, frame->descriptors, found);
+  matcher.match(previous.descriptors, frame->descriptors, found);
   for (const cv::DMatch& m : found) {
-    const Eigen::Vector2d shift = frame->features[m.trainIdx].left - previous->features[m.queryIdx].left;
-    if (shift.norm() > 0.25 * frame->left.cols) continue;
-    frame->features[m.trainIdx].track = previous->features[m.queryIdx].track;
+    const Eigen::Vector2d shift = frame->features[m.trainIdx].left - previous.features[m.queryIdx].left;
+    if (shift.norm() > max_shift_px) continue;
+    frame->features[m.trainIdx].track = previous.features[m.queryIdx].track;
     matches->push_back({m.queryIdx, m.trainIdx});
   }
 }

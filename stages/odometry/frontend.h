@@ -32,6 +32,13 @@ struct FrontEndOptions {
   double max_fb_error_px = 0.5;  // forward-backward consistency of KLT
   double disparity_offset_px = 0.0;  // added to every measured disparity (px)
   double highpass_sigma_px = 6.0;  // lighting removal before matching (Gaussian sigma, px; 0 = off)
+  // klt: when tracking a pair fails (a fast turn without a prediction), the
+  // pair is matched again with these rotation-invariant descriptors for a
+  // coarse motion, then tracked again from it: sift | orb | none
+  std::string rescue_features = "orb";
+  // klt: a predicted rotation larger than this (rad) is taken out of the
+  // current image before tracking into it.
+  double derotate_above_rad = 0.07;
 };
 
 struct StereoFeature {
@@ -71,6 +78,16 @@ class FrontEnd {
   void Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const Frame* previous, const Rigid3* predicted,
                Frame* frame, std::vector<Match>* matches);
 
+  // klt: tracks the previous frame's features into `frame` (rectified, its
+  // pyramid built) again with another prediction, then tops up and
+  // stereo-matches as Process does.
+  void Track(const Frame* previous, const Rigid3* predicted, Frame* frame, std::vector<Match>* matches);
+  // When tracking lost a pair: both frames matched from scratch with the
+  // rescue descriptors, as copies with those features (new track ids), for a
+  // coarse motion that Track then starts from.
+  void Rescue(const Frame& previous, const Frame& current, Frame* previous_described, Frame* current_described,
+              std::vector<Match>* matches);
+
   const StereoRectification& rectification() const { return rectification_; }
   // The disparity offset added to measured disparities from now on (px).
   void SetDisparityOffset(double offset_px) { options_.disparity_offset_px = offset_px; }
@@ -85,6 +102,14 @@ class FrontEnd {
                       const std::vector<float>& disparity_guess);
   void DetectNew(const Frame& frame, const std::vector<cv::Point2f>& existing, std::vector<cv::Point2f>* fresh) const;
   void ProcessDescriptors(const Frame* previous, Frame* frame, std::vector<Match>* matches);
+  // `type` (orb | sift) keypoints of the left and right images matched along
+  // the rows within the disparity range and triangulated, as the frame's
+  // features (new track ids) with their left descriptors.
+  void DescribeStereo(const std::string& type, Frame* frame);
+  // Mutual best descriptor matches from `previous` into `frame` that moved at
+  // most `max_shift_px` (the matched features continue their tracks).
+  void MatchDescriptors(const std::string& type, const Frame& previous, Frame* frame, double max_shift_px,
+                        std::vector<Match>* matches);
 
   StereoRig rig_;
   FrontEndOptions options_;

@@ -36,6 +36,10 @@ namespace seamap {
 bool OdometryOptions::Check(std::string* why) const {
   auto fail = [&](const std::string& w) { return *why = w, false; };
   if (features != "klt" && features != "orb" && features != "sift") return fail("features: expected klt, orb or sift");
+  if (rescue_features != "sift" && rescue_features != "orb" && rescue_features != "none") {
+    return fail("rescue_features: expected sift, orb or none");
+  }
+  if (!(rescue_below_fraction >= 0 && rescue_below_fraction <= 1)) return fail("rescue_below_fraction: expected 0..1");
   if (objective != "ml3d" && objective != "reprojection" && objective != "spbm" && objective != "multicam") {
     return fail("objective: expected reprojection, ml3d, spbm or multicam");
   }
@@ -62,6 +66,11 @@ bool OdometryOptions::Check(std::string* why) const {
 
 void OdometryOptions::Bind(OptionTable* t) {
   t->Add("features", &features, "feature front end: klt (FAST + KLT tracking), orb or sift (descriptor matching)");
+  t->Add("rescue_features", &rescue_features,
+         "klt: a pair whose tracking fails (a fast turn) is matched again with these descriptors: sift, orb or none");
+  t->Add("rescue_below_fraction", &rescue_below_fraction,
+         "klt: an edge with fewer inliers than this fraction of the previous pair's features is tried again "
+         "(0..1; 0: failed edges only)");
   t->Add("objective", &objective,
          "two-pair motion: reprojection (stereo BA), ml3d (ML 3D registration), spbm (point-cloud back-mapping, "
          "iterated EKF) or multicam (the camera ring's monocular motions voted on, scale from the stereo pair)");
@@ -82,6 +91,8 @@ void OdometryOptions::Bind(OptionTable* t) {
   t->Add("ransac_iterations", &ransac_iterations, "RANSAC iterations at most (>= 10)");
   t->Add("inlier_chi2", &inlier_chi2, "Mahalanobis inlier gate of a 3D correspondence (chi-square 3 dof, > 0)");
   t->Add("min_inliers", &min_inliers, "an edge with fewer inliers fails (>= 3)");
+  t->Add("use_navigation", &use_navigation,
+         "the navigation prior seeds tracking, gates edges and covers failed ones (bool; false: vision alone)");
   t->Add("nav_sigma_m", &nav_sigma_m, "1-sigma of the navigation prior's relative translation (m, > 0)");
   t->Add("nav_sigma_fraction", &nav_sigma_fraction, "... plus this fraction of the step length (>= 0)");
   t->Add("nav_sigma_rad", &nav_sigma_rad, "1-sigma of the navigation prior's relative rotation per axis (rad, > 0)");
@@ -141,6 +152,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
 
   odometry::FrontEndOptions fo;
   fo.features = options.features;
+  fo.rescue_features = options.rescue_features;
   fo.max_features = options.max_features;
   fo.bucket_px = options.bucket_px;
   fo.per_bucket = options.per_bucket;
@@ -217,6 +229,8 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   auto ring_images = [&](size_t i) { return multicam ? ring_frames[i].images : std::vector<std::string>{}; };
   std::future<Pair> next = std::async(std::launch::async, Load, pairs[0], ring_images(0));
   auto mount = [&](size_t i) { return pairs[i].VehicleFromCamera(rig.vehicle_from_camera); };
+  // Whether the navigation prior's motion from pair i-1 to pair i is there and used.
+  auto navigated = [&](size_t i) { return options.use_navigation && priors[i - 1].has_prior && priors[i].has_prior; };
   // The navigation prior's motion from pair i-1 to pair i (left camera frames).
   auto prior_motion = [&](size_t i) {
     return (priors[i - 1].WorldFromVehicle() * mount(i - 1)).Inverse() * (priors[i].WorldFromVehicle() * mount(i));
@@ -243,7 +257,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   // The chi-square of a motion (rectified frames) against the navigation
   // prior's; false (the edge flagged inconsistent) above the gate.
   auto ConsistentWithNavigation = [&](const odometry::MotionEstimate& m, size_t i, OdometryEdge* e) {
-    if (!priors[i - 1].has_prior || !priors[i].has_prior) return true;
+    if (!navigated(i)) return true;
     const Rigid3 motion = s_rect.Inverse() * m.to_in_from * s_rect;
     const Matrix6d covariance = RotateCovariance(m.covariance, rect_from_left.transpose());
     const Rigid3 prior = prior_motion(i);
@@ -294,7 +308,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
     // Motion prior for the tracker (rectified frames): the navigation's, else
     // the previous edge's (constant velocity).
     std::optional<Rigid3> predicted;
-    if (i > 0 && priors[i - 1].has_prior && priors[i].has_prior) {
+    if (i > 0 && navigated(i)) {
       predicted = s_rect * prior_motion(i) * s_rect.Inverse();
     } else if (i > 1 && edges.back().status == EdgeStatus::kOk) {
       predicted = edges.back().to_in_from;
@@ -311,34 +325,99 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
     if (i == 0 && multicam) ring_vo.Process(images.ring, 0.0, 0.0);  // detects only
     if (i > 0) {
       Timer t_motion;
+      // The two-pair motion from matched features of two frames.
       std::vector<odometry::Correspondence> c;
-      for (const odometry::Match& m : matches) {
-        const odometry::StereoFeature& a = previous.features[m.from];
-        const odometry::StereoFeature& b = current.features[m.to];
-        odometry::Correspondence k;
-        k.obs_from = {a.left.x(), a.left.y(), a.right_u};
-        k.obs_to = {b.left.x(), b.left.y(), b.right_u};
-        k.p_from = a.point.point;
-        k.p_to = b.point.point;
-        k.c_from = a.point.covariance;
-        k.c_to = b.point.covariance;
-        c.push_back(k);
-      }
-      mo.offset_px = offset_mean;
-      odometry::MotionEstimate m;
-      if (options.objective == "spbm") {
-        std::vector<int64_t> tracks;
-        for (const odometry::Match& k : matches) tracks.push_back(current.features[k.to].track);
-        std::optional<Rigid3> nav;
-        Matrix6d nav_covariance;
-        if (priors[i - 1].has_prior && priors[i].has_prior) {
-          const Rigid3 p = prior_motion(i);
-          nav = s_rect * p * s_rect.Inverse();
-          nav_covariance = RotateCovariance(prior_covariance(p), rect_from_left);
+      auto estimate = [&](const odometry::Frame& from, const odometry::Frame& to,
+                          const std::vector<odometry::Match>& found) {
+        c.clear();
+        for (const odometry::Match& m : found) {
+          const odometry::StereoFeature& a = from.features[m.from];
+          const odometry::StereoFeature& b = to.features[m.to];
+          odometry::Correspondence k;
+          k.obs_from = {a.left.x(), a.left.y(), a.right_u};
+          k.obs_to = {b.left.x(), b.left.y(), b.right_u};
+          k.p_from = a.point.point;
+          k.p_to = b.point.point;
+          k.c_from = a.point.covariance;
+          k.c_to = b.point.covariance;
+          c.push_back(k);
         }
-        m = spbm.Estimate(c, tracks, nav ? &*nav : nullptr, nav ? &nav_covariance : nullptr, &rng);
-      } else {
-        m = odometry::EstimateMotion(c, camera, mo, &rng);
+        mo.offset_px = offset_mean;
+        if (options.objective == "spbm") {
+          std::vector<int64_t> tracks;
+          for (const odometry::Match& k : found) tracks.push_back(to.features[k.to].track);
+          std::optional<Rigid3> nav;
+          Matrix6d nav_covariance;
+          if (navigated(i)) {
+            const Rigid3 p = prior_motion(i);
+            nav = s_rect * p * s_rect.Inverse();
+            nav_covariance = RotateCovariance(prior_covariance(p), rect_from_left);
+          }
+          return spbm.Estimate(c, tracks, nav ? &*nav : nullptr, nav ? &nav_covariance : nullptr, &rng);
+        }
+        return odometry::EstimateMotion(c, camera, mo, &rng);
+      };
+      odometry::MotionEstimate m = estimate(previous, current, matches);
+      double rescue_s = 0;  // counted with the front end
+      odometry::Frame previous_described, current_described;
+      std::vector<odometry::Match> described;
+      // A failed or weak edge (few inliers for the features there were to
+      // track: a fast turn the prediction missed) is tried again: both frames
+      // matched from scratch with rotation-invariant descriptors give a
+      // coarse motion, and the features are tracked again from it (into the
+      // current image with the rotation taken out). The edge with the most
+      // inliers of the two trackings is kept (the descriptors' own motion
+      // only when both failed: descriptor keypoints are less precise).
+      const bool weak = !m.ok || m.inliers < options.rescue_below_fraction * static_cast<double>(previous.features.size());
+      if (weak && !multicam && options.features == "klt" && options.rescue_features != "none") {
+        const Timer t_rescue;
+        const bool first_ok = m.ok;
+        const std::string first_reason = m.ok ? fmt::format("{} inliers", m.inliers) : m.reason;
+        front.Rescue(previous, current, &previous_described, &current_described, &described);
+        ++summary.rescued;
+        const odometry::MotionEstimate coarse = estimate(previous_described, current_described, described);
+        std::string outcome = coarse.ok ? fmt::format("{} inliers", coarse.inliers) : coarse.reason;
+        if (coarse.ok) {
+          const odometry::MotionEstimate first = m;
+          const std::vector<odometry::StereoFeature> first_features = current.features;
+          const std::vector<odometry::Match> first_matches = matches;
+          front.Track(&previous, &coarse.to_in_from, &current, &matches);
+          const odometry::MotionEstimate again = estimate(previous, current, matches);
+          // The current pair's observations give way to the kept features'.
+          while (!observations.empty() && observations.back().pair == static_cast<int>(i)) observations.pop_back();
+          if (again.ok && (!first.ok || again.inliers >= first.inliers)) {
+            m = again;
+            outcome += fmt::format("; tracked again from it: {} inliers (kept)", again.inliers);
+          } else if (first.ok) {
+            m = first;
+            current.features = first_features;
+            matches = first_matches;
+            outcome += fmt::format("; tracked again from it: {}; the first tracking kept",
+                                   again.ok ? fmt::format("{} inliers", again.inliers) : again.reason);
+          } else {
+            // The edge is the descriptors'; so are the two pairs' features
+            // (the previous pair's join its tracks).
+            m = coarse;
+            previous.features = previous_described.features;
+            current = current_described;
+            matches = described;
+            for (const odometry::Match& k : matches) {
+              const odometry::StereoFeature& f = previous.features[k.from];
+              const Eigen::Vector2d l = front.RawLeft(f.left), r = front.RawRight({f.right_u, f.left.y()});
+              observations.push_back({f.track, static_cast<int>(i - 1), l.x(), l.y(), r.x(), r.y()});
+            }
+            outcome += fmt::format("; tracked again from it: {}; the descriptors' motion kept", again.reason);
+          }
+          for (const odometry::StereoFeature& f : current.features) {
+            const Eigen::Vector2d l = front.RawLeft(f.left), r = front.RawRight({f.right_u, f.left.y()});
+            observations.push_back({f.track, static_cast<int>(i), l.x(), l.y(), r.x(), r.y()});
+          }
+        }
+        spdlog::info("pairs {} -> {}: tracking {} ({}); descriptor matching: {}", i - 1, i,
+                     first_ok ? "weak" : "failed",
+                     first_reason, outcome);
+        rescue_s = t_rescue.ElapsedSeconds();
+        summary.frontend_s += rescue_s;
       }
       if (multicam) {
         // The ring's motion, scaled by the stereo pair's step (else the navigation's).
@@ -350,7 +429,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
           // The step's direction in the rectified frame, where the covariance is.
           const Eigen::Vector3d d = rect_from_left * (m_from.rotation.inverse() * vehicle.translation.normalized());
           length_sigma = std::sqrt(std::max(1e-12, d.dot(m.covariance.bottomRightCorner<3, 3>() * d)));
-        } else if (priors[i - 1].has_prior && priors[i].has_prior) {
+        } else if (navigated(i)) {
           length = (m_from * prior_motion(i) * m_to.Inverse()).translation.norm();
           length_sigma = options.nav_sigma_m + options.nav_sigma_fraction * length;
         }
@@ -359,7 +438,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
         std::optional<Rigid3> seed;
         if (m.ok) {
           seed = m_from * (s_rect.Inverse() * m.to_in_from * s_rect) * m_to.Inverse();
-        } else if (priors[i - 1].has_prior && priors[i].has_prior) {
+        } else if (navigated(i)) {
           seed = m_from * prior_motion(i) * m_to.Inverse();
         }
         double ground = std::isfinite(priors[i - 1].altitude_m) ? priors[i - 1].altitude_m : 0.0;
@@ -453,7 +532,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
           return r;
         });
       }
-      summary.motion_s += t_motion.ElapsedSeconds();
+      summary.motion_s += t_motion.ElapsedSeconds() - rescue_s;
     }
     std::swap(previous, current);
     progress.Tick();
@@ -504,7 +583,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
       Rigid3 step = e.to_in_from;
       Matrix6d step_covariance = e.covariance;
       if (e.status != EdgeStatus::kOk) {
-        step = priors[i - 1].has_prior ? prior_motion(i) : last_step;
+        step = navigated(i) ? prior_motion(i) : last_step;
         step_covariance = prior_covariance(step);
       }
       const Eigen::Matrix3d r = world_from_camera.RotationMatrix();
@@ -550,6 +629,8 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   for (const TrackObservation& o : observations) {
     if (length[o.track] >= 2) kept.push_back(o);
   }
+  // In pair order (a rescued pair adds observations to the pair before it).
+  std::stable_sort(kept.begin(), kept.end(), [](const auto& a, const auto& b) { return a.pair < b.pair; });
 
   double inliers = 0;
   for (const OdometryEdge& e : edges) {
@@ -583,6 +664,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
                       {"edges_ok", summary.num_ok},
                       {"edges_failed", summary.num_failed},
                       {"edges_inconsistent", summary.num_inconsistent},
+                      {"pairs_rescued", summary.rescued},
                       {"mean_inliers", summary.mean_inliers},
                       {"disparity_offset_px", summary.disparity_offset_px},
                       {"disparity_offset_sigma_px", summary.disparity_offset_sigma_px},
@@ -595,9 +677,10 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   WriteStageManifest(manifest, files.Manifest());
   staging.Commit();
   product.Commit();
-  spdlog::info("{} pairs: {} edges ok, {} failed, {} inconsistent; {:.0f} inliers per edge; disparity offset "
+  spdlog::info("{} pairs: {} edges ok, {} failed, {} inconsistent ({} rescued by descriptors); {:.0f} inliers per edge; disparity offset "
                "{:.3f} ± {:.3f} px; {:.1f} pairs/s (decode {:.2f} s, front end {:.2f} s, motion {:.2f} s, window {:.2f} s)",
-               summary.num_pairs, summary.num_ok, summary.num_failed, summary.num_inconsistent, summary.mean_inliers,
+               summary.num_pairs, summary.num_ok, summary.num_failed, summary.num_inconsistent, summary.rescued,
+               summary.mean_inliers,
                summary.disparity_offset_px, summary.disparity_offset_sigma_px,
                summary.num_pairs / summary.wall_time_s, summary.decode_s, summary.frontend_s, summary.motion_s,
                summary.window_s);

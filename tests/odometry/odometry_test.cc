@@ -55,7 +55,9 @@ TEST(Odometry, TinySurveyEdgesMatchTheTrueMotion) {
     }
     EXPECT_TRUE(std::isfinite(e.nav_chi2));
   }
-  EXPECT_GE(ok, 20);  // the turns at the line ends leave too little overlap at this image size
+  // Every edge, the turns at the line ends too: the navigation's predicted
+  // rotation is taken out of the image before tracking.
+  EXPECT_EQ(ok, 34);
   EXPECT_LT(std::sqrt(t2 / ok), 0.01);
   // Tracks: every observation of a track seen at least twice, in the raw images.
   const auto tracks = ReadFeatureTracks(Workspace(out).Odometry().Tracks().string());
@@ -83,6 +85,43 @@ TEST(Odometry, TinySurveyEdgesMatchTheTrueMotion) {
     EXPECT_LT(std::abs(error.x()), 3.5 * odo[i].sigma[0]) << i;
     EXPECT_LT(std::abs(error.y()), 3.5 * odo[i].sigma[1]) << i;
   }
+}
+
+TEST(Odometry, WithoutNavigationFailedTrackingIsRescuedByDescriptorMatching) {
+  // Vision alone on the tiny survey: nothing predicts the first step or the
+  // turns, and without the rescue every edge fails here (the steps are large
+  // for 320x240 images). Descriptor matching gives the coarse motion, the
+  // tracking starts again from it, and every edge comes out right.
+  const fs::path out = Ingested(testing::TinySurvey(), "Odometry.TinyVisionAlone");
+  OdometryOptions o;
+  o.use_navigation = false;
+  const OdometrySummary s = RunOdometry(o, Workspace(out));
+  EXPECT_GT(s.rescued, 0);
+  EXPECT_EQ(s.num_ok, 34);
+  const auto edges = ReadOdometryEdges(Workspace(out).Odometry().Edges().string());
+  const auto truth = ReadTrajectoryCsv((testing::TinySurvey() / "gt" / "trajectory.csv").string());
+  double t2 = 0, r2 = 0;
+  for (const OdometryEdge& e : edges) {
+    const Rigid3 motion = truth[e.from].world_from_camera.Inverse() * truth[e.to].world_from_camera;
+    const double dt = (e.to_in_from.translation - motion.translation).norm();
+    const double dr = Angle(e.to_in_from.rotation * motion.rotation.inverse()) * 180 / M_PI;
+    EXPECT_LT(dt, 0.03) << e.from << " -> " << e.to;
+    EXPECT_LT(dr, 0.6) << e.from << " -> " << e.to;
+    t2 += dt * dt;
+    r2 += dr * dr;
+  }
+  EXPECT_LT(std::sqrt(t2 / edges.size()), 0.01);
+  EXPECT_LT(std::sqrt(r2 / edges.size()), 0.25);
+  // The rescued pairs' tracks continue: every track observation is in a pair
+  // of the survey, in pair order.
+  const auto tracks = ReadFeatureTracks(Workspace(out).Odometry().Tracks().string());
+  ASSERT_GT(tracks.size(), 500u);
+  for (size_t k = 1; k < tracks.size(); ++k) EXPECT_LE(tracks[k - 1].pair, tracks[k].pair);
+  // Off, the same survey loses every edge (failed, never wrong).
+  o.rescue_features = "none";
+  const OdometrySummary off = RunOdometry(o, Workspace(out));
+  EXPECT_EQ(off.rescued, 0);
+  EXPECT_LT(off.num_ok, 34);
 }
 
 TEST(Odometry, TheCameraRingsVotedMotionMatchesTheTrueMotion) {

@@ -12,6 +12,11 @@ namespace seamap {
 
 struct OdometryOptions {
   std::string features = "klt";      // klt | orb | sift
+  // klt: a pair whose tracking fails, or has fewer inliers than
+  // rescue_below_fraction of the features there were to track, is matched
+  // again with these rotation-invariant descriptors: sift | orb | none.
+  std::string rescue_features = "orb";
+  double rescue_below_fraction = 0.25;
   std::string objective = "reprojection";  // reprojection (two-pair stereo BA) | ml3d (ML 3D registration)
   std::string loss = "huber";        // huber | cauchy | none
   double loss_scale = 2.0;           // robust loss scale, in sigmas (> 0)
@@ -33,6 +38,11 @@ struct OdometryOptions {
   int ransac_iterations = 200;       // (>= 10)
   double inlier_chi2 = 7.81;         // Mahalanobis inlier gate, chi-square 3 dof (> 0)
   int min_inliers = 15;              // fewer: the edge fails (>= 3)
+  // The navigation prior's motion (when the mission has one) predicts each
+  // pair's motion for tracking, gates the edges and covers failed ones;
+  // false: vision alone (constant velocity predicts, failed steps repeat the
+  // previous one).
+  bool use_navigation = true;
   // Consistency with the navigation prior's motion: 1-sigma of the prior's
   // relative translation (m + fraction of the step) and rotation (rad), and the
   // chi-square (6 dof) above which the edge is flagged inconsistent.
@@ -48,6 +58,7 @@ struct OdometryOptions {
 struct OdometrySummary {
   int num_pairs = 0;
   int num_ok = 0, num_failed = 0, num_inconsistent = 0;
+  int rescued = 0;  // pairs whose tracking failed, matched again with descriptors
   double mean_inliers = 0.0;
   double disparity_offset_px = 0.0, disparity_offset_sigma_px = 0.0;  // the final estimate (sigma 0: unknown)
   double wall_time_s = 0.0;
