@@ -39,7 +39,9 @@ odometry:
   disparity_offset_px: 0.0    # added to every measured disparity (px; a known rectification bias)
   estimate_disparity_offset: true  # reprojection: estimate the stereo pair's disparity offset along the sequence
   window_size: 6              # pairs in the sliding-window bundle adjustment (>= 2; 2: two-pair estimates only)
-  window_max_points: 200      # points in the sliding-window adjustment at most (>= 10)
+  window_max_points: 1000     # points in the sliding-window adjustment at most (>= 10)
+  window_offset_sigma_px: 0.05  # prior on the disparity offset per window about the previous
+                              # estimate (px, > 0; a slow random walk)
   ransac_iterations: 200      # RANSAC iterations at most (>= 10)
   inlier_chi2: 7.81           # Mahalanobis inlier gate of a 3D correspondence (chi-square 3 dof, > 0)
   min_inliers: 15             # an edge with fewer inliers fails (>= 3)

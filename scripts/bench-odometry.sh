@@ -64,10 +64,12 @@ sim="$work/small"
 "$seamap" -q ingest "$sim" --out "$work/small_out" --no-check-images
 echo "simulated small survey (186 pairs, 640x480; odometry-only trajectory anchored at the first prior; failed edges bridged by"
 echo "the prior; nonav: vision alone, the navigation neither predicting tracking nor bridging; target: drift <= 0.5 % without navigation)"
-for config in "reprojection 6 true" "reprojection 6 false" "reprojection 2 true" "ml3d 6 true" "ml3d 2 true" "spbm 6 true"
+for config in "reprojection 6 true" "reprojection 6 false" "reprojection 2 true" "ml3d 6 true" "ml3d 2 true" "spbm 6 true" \
               "spbm 2 true" "reprojection 6 false none"; do
   read -r objective window nav rescue <<<"$config"
-  name="$objective+w$window$([ "$nav" = false ] && echo +nonav)$([ -n "${rescue:-}" ] && echo "+rescue-$rescue")"
+  name="$objective+w$window"
+  if [ "$nav" = false ]; then name="$name+nonav"; fi
+  if [ -n "${rescue:-}" ]; then name="$name+rescue-$rescue"; fi
   log=$("$seamap" odometry --out "$work/small_out" --objective "$objective" --window-size "$window" --use-navigation "$nav" \
     --rescue-features "${rescue:-orb}" 2>&1 | grep "pairs:" | tail -1)
   "$seamap" evaluate --gt "$sim/gt" --products "$work/small_out/products" --trajectory trajectory_odometry.csv \

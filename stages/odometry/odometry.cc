@@ -55,6 +55,7 @@ bool OdometryOptions::Check(std::string* why) const {
   if (!(sigma_px > 0)) return fail("sigma_px: expected > 0");
   if (window_size < 2) return fail("window_size: expected >= 2");
   if (window_max_points < 10) return fail("window_max_points: expected >= 10");
+  if (!(window_offset_sigma_px > 0)) return fail("window_offset_sigma_px: expected > 0");
   if (ransac_iterations < 10) return fail("ransac_iterations: expected >= 10");
   if (!(inlier_chi2 > 0)) return fail("inlier_chi2: expected > 0");
   if (min_inliers < 3) return fail("min_inliers: expected >= 3");
@@ -88,6 +89,8 @@ void OdometryOptions::Bind(OptionTable* t) {
          "reprojection objective: estimate the stereo pair's disparity offset along the sequence (bool)");
   t->Add("window_size", &window_size, "pairs in the sliding-window bundle adjustment (>= 2; 2: two-pair estimates only)");
   t->Add("window_max_points", &window_max_points, "points in the sliding-window adjustment at most (>= 10)");
+  t->Add("window_offset_sigma_px", &window_offset_sigma_px,
+         "prior on the disparity offset per window about the previous estimate (px, > 0)");
   t->Add("ransac_iterations", &ransac_iterations, "RANSAC iterations at most (>= 10)");
   t->Add("inlier_chi2", &inlier_chi2, "Mahalanobis inlier gate of a 3D correspondence (chi-square 3 dof, > 0)");
   t->Add("min_inliers", &min_inliers, "an edge with fewer inliers fails (>= 3)");
@@ -204,6 +207,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   odometry::WindowOptions wo;
   wo.size = options.window_size;
   wo.max_points = options.window_max_points;
+  wo.offset_sigma_px = options.window_offset_sigma_px;
   wo.sigma_px = options.sigma_px;
   wo.loss = options.loss;
   wo.loss_scale = options.loss_scale;

@@ -32,9 +32,12 @@ struct OdometryOptions {
   // motion and apply the running estimate to later triangulations.
   bool estimate_disparity_offset = true;
   // Sliding-window bundle adjustment over the last window_size pairs (2: the
-  // two-pair estimates only), with at most window_max_points points.
+  // two-pair estimates only), with at most window_max_points points; the
+  // disparity offset's prior per window is window_offset_sigma_px about the
+  // previous window's estimate (a slow random walk).
   int window_size = 6;
-  int window_max_points = 200;
+  int window_max_points = 1000;
+  double window_offset_sigma_px = 0.05;
   int ransac_iterations = 200;       // (>= 10)
   double inlier_chi2 = 7.81;         // Mahalanobis inlier gate, chi-square 3 dof (> 0)
   int min_inliers = 15;              // fewer: the edge fails (>= 3)
