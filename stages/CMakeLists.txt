@@ -17,6 +17,7 @@ seamap_add_library(seamap_core
     core/odometry_files.cc
     core/options.cc
     core/pd0.cc
+    core/pose_graph_g2o.cc
     core/pose_priors.cc
     core/progress.cc
     core/raster.cc
@@ -46,3 +47,4 @@ add_subdirectory(evaluate)
 add_subdirectory(report)
 add_subdirectory(nav_decode)
 add_subdirectory(odometry)
+add_subdirectory(optimize)

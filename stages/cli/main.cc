@@ -11,6 +11,7 @@
 #include "seamap/ingest/ingest.h"
 #include "seamap/nav_decode/nav_decode.h"
 #include "seamap/odometry/odometry.h"
+#include "seamap/optimize/pose_graph.h"
 #include "seamap/pipeline/run.h"
 #include "seamap/report/report.h"
 #include "seamap/simulate/simulate.h"
@@ -35,6 +36,7 @@ int main(int argc, char** argv) {
   seamap::AddReportCommand(&app);
   seamap::AddNavDecodeCommand(&app);
   seamap::AddOdometryCommand(&app);
+  seamap::AddOptimizeGraphCommand(&app);
   seamap::AddRunCommand(&app);
 
   try {

@@ -1,0 +1,62 @@
+// Pose-graph optimisation (Ceres, SuiteSparse CHOLMOD): a global
+// initialisation by the chordal relaxation (rotations by linear least squares
+// over unconstrained matrices, projected onto the rotations, then the
+// translations by linear least squares), refined by Levenberg-Marquardt on
+// one of two objectives:
+//   sesync: SE-Sync's maximum-likelihood objective with isotropic weights,
+//     F = sum kappa ||R_j - R_i R_ij||_F^2 + tau ||t_j - t_i - R_i t_ij||^2,
+//     kappa and tau from each information matrix as SE-Sync's reader derives
+//     them (2-D: kappa = I_theta, tau = 2 / tr(I_tt^-1); 3-D: tau =
+//     3 / tr(I_tt^-1), kappa = 3 / (2 tr(I_RR^-1)));
+//   full: g2o's chi-square with the full information matrices (the error as
+//     g2o defines it: translation and the error quaternion's vector part;
+//     2-D: x, y, theta), where a matrix that is not positive definite is
+//     repaired (its eigenvalues clamped) with a warning.
+#pragma once
+
+#include <string>
+
+#include "seamap/formats/pose_graph.h"
+
+namespace seamap {
+
+struct PoseGraphOptions {
+  std::string objective = "sesync";        // sesync | full
+  std::string initialization = "chordal";  // chordal | given (the file's vertices; chained along edges where absent)
+  int max_iterations = 100;
+  double function_tolerance = 1e-6;  // relative decrease of the objective that stops the refinement
+  int threads = 1;
+
+  bool Check(std::string* why) const;
+};
+
+struct PoseGraphSummary {
+  int poses = 0, edges = 0;
+  int repaired_information = 0;  // full: information matrices that were not positive definite
+  double given_objective = 0;        // the objective at the file's vertices (after chaining)
+  double initialized_objective = 0;  // after the initialisation
+  double final_objective = 0;
+  int iterations = 0;
+  double initialization_s = 0, refinement_s = 0;
+  std::string termination;
+};
+
+// The objective of the graph at its vertices (every edge's vertices present).
+double SeSyncObjective(const PoseGraph& graph);
+double FullObjective(const PoseGraph& graph);
+
+// Optimises the vertices in place; vertices that edges name but the file
+// lacks are added. The first vertex (or the FIX ones) holds the gauge.
+// Throws InputError (with the graph's `source` name) when the edges do not
+// connect every vertex.
+PoseGraphSummary OptimizePoseGraph(const PoseGraphOptions& options, const std::string& source, PoseGraph* graph);
+
+}  // namespace seamap
+
+namespace CLI {
+class App;
+}
+namespace seamap {
+// Registers `seamap optimize-graph IN.g2o --output OUT.g2o`.
+void AddOptimizeGraphCommand(CLI::App* app);
+}  // namespace seamap

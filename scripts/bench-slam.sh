@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Benchmarks of seamap's global optimisation. Pose graphs: the SE-Sync
+# benchmark files in $SEAMAP_DATA/pose_graph/se_sync_g2o optimised by
+# `seamap optimize-graph` from the files' own data (chordal initialisation),
+# scored under SE-Sync's objective against its certified optimum f* (target:
+# within 0.1 %, in no more time than SE-Sync's, measured on one thread here).
+# Prints figures; not part of ctest.
+# Usage: scripts/bench-slam.sh [WORK_DIR] (default: build/bench-slam)
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+"$root/scripts/install-deps.sh"
+"$root/scripts/build.sh" >/dev/null
+seamap="${BUILD_DIR:-$root/build}/seamap"
+work="${1:-$root/build/bench-slam}"
+data="${SEAMAP_DATA:-$root/../shared/data}/pose_graph/se_sync_g2o"
+mkdir -p "$work"
+
+echo "seamap pose-graph benchmarks ($(nproc) cores, $(date -u +%Y-%m-%d)); one thread"
+echo "f*: SE-Sync's certified optimum (IJRR 2019, tables 1-2); SE-Sync's time measured here: solve / whole process"
+printf "  %-15s %6s %6s %12s %12s %12s %9s %6s %8s %8s %8s  %s\n" dataset poses edges "start F" "chordal F" "final F" \
+  "gap %" iters "init s" "refine s" "total s" "SE-Sync s"
+# dataset, f*, SE-Sync solve / whole (s)
+while read -r name fstar sesync; do
+  json="$work/$name.json"
+  "$seamap" -q optimize-graph "$data/$name.g2o" --output "$work/$name.out.g2o" --threads 1 >"$json"
+  /usr/bin/python3 - "$json" "$name" "$fstar" "$sesync" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1])); fstar = float(sys.argv[3])
+gap = 100 * (j["sesync_objective"] - fstar) / fstar
+print(f"  {sys.argv[2]:<15} {j['poses']:6d} {j['edges']:6d} {j['given_objective']:12.6g} {j['initialized_objective']:12.6g} "
+      f"{j['sesync_objective']:12.6g} {gap:9.3f} {j['iterations']:6d} {j['initialization_s']:8.2f} {j['refinement_s']:8.2f} "
+      f"{j['total_s']:8.2f}  {sys.argv[4]}")
+PY
+done <<'TABLE'
+CSAIL 31.70 0.04/0.08
+intel 52.35 0.09/0.15
+manhattan 6432 0.23/0.38
+city10000 638.6 1.18/1.73
+ais2klinik 188.5 5.10/5.58
+sphere2500 1687 0.81/1.06
+torus3D 24230 1.40/1.88
+parking-garage 1.263 0.56/0.73
+cubicle 717.1 1.97/2.50
+TABLE

@@ -1,0 +1,3 @@
+seamap_add_stage(optimize
+  SRCS pose_graph.cc
+  COMMAND command.cc)

@@ -1,0 +1,62 @@
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "seamap/core/command.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/timer.h"
+#include "seamap/optimize/pose_graph.h"
+
+namespace seamap {
+
+void AddOptimizeGraphCommand(CLI::App* app) {
+  struct Args {
+    PoseGraphOptions options;
+    std::string input, output;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* sub = app->add_subcommand(
+      "optimize-graph", "Optimise a g2o pose graph (2-D or 3-D): chordal initialisation, then Levenberg-Marquardt");
+  sub->add_option("input", a->input, "The pose graph (g2o: VERTEX_SE2/EDGE_SE2 or VERTEX_SE3:QUAT/EDGE_SE3:QUAT)")
+      ->required();
+  sub->add_option("--output", a->output, "Where to write the optimised graph (g2o)")->required();
+  sub->add_option("--objective", a->options.objective,
+                  "sesync (SE-Sync's isotropic objective) or full (g2o's chi-square, full information)")
+      ->capture_default_str();
+  sub->add_option("--initialization", a->options.initialization,
+                  "chordal (global, from the measurements alone) or given (the file's vertices)")
+      ->capture_default_str();
+  sub->add_option("--max-iterations", a->options.max_iterations, "Levenberg-Marquardt iterations at most")
+      ->capture_default_str();
+  sub->add_option("--threads", a->options.threads, "Threads for Ceres")->capture_default_str();
+  sub->callback([a] {
+    CheckOptionsOrThrow(a->options);
+    Timer total;
+    PoseGraph graph = ReadG2o(a->input);
+    const PoseGraphSummary s = OptimizePoseGraph(a->options, a->input, &graph);
+    WriteG2o(graph, a->output);
+    const nlohmann::json j = {{"input", a->input},
+                              {"poses", s.poses},
+                              {"edges", s.edges},
+                              {"objective", a->options.objective},
+                              {"given_objective", s.given_objective},
+                              {"initialized_objective", s.initialized_objective},
+                              {"final_objective", s.final_objective},
+                              {"sesync_objective", SeSyncObjective(graph)},
+                              {"full_objective", FullObjective(graph)},
+                              {"repaired_information", s.repaired_information},
+                              {"iterations", s.iterations},
+                              {"initialization_s", s.initialization_s},
+                              {"refinement_s", s.refinement_s},
+                              {"total_s", total.ElapsedSeconds()},
+                              {"termination", s.termination}};
+    spdlog::info("{}: {} poses, {} edges; {} objective {:.6g} (given) -> {:.6g} (initialised) -> {:.6g} in {} "
+                 "iterations; {:.2f} s + {:.2f} s",
+                 a->input, s.poses, s.edges, a->options.objective, s.given_objective, s.initialized_objective,
+                 s.final_objective, s.iterations, s.initialization_s, s.refinement_s);
+    std::cout << j.dump(2) << std::endl;
+  });
+}
+
+}  // namespace seamap

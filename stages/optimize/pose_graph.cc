@@ -1,0 +1,554 @@
+#include "seamap/optimize/pose_graph.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <deque>
+#include <map>
+#include <unordered_map>
+
+#include <ceres/ceres.h>
+#include <ceres/product_manifold.h>
+#include <ceres/rotation.h>
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <fmt/format.h>
+
+#include "seamap/core/error.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/timer.h"
+
+namespace seamap {
+
+bool PoseGraphOptions::Check(std::string* why) const {
+  auto fail = [&](const std::string& w) { return *why = w, false; };
+  if (objective != "sesync" && objective != "full") return fail("objective: expected sesync or full");
+  if (initialization != "chordal" && initialization != "given") return fail("initialization: expected chordal or given");
+  if (max_iterations < 0) return fail("max_iterations: expected >= 0");
+  if (!(function_tolerance > 0)) return fail("function_tolerance: expected > 0");
+  if (threads < 1) return fail("threads: expected >= 1");
+  return true;
+}
+
+namespace {
+
+// SE-Sync's isotropic weights from a g2o information matrix.
+void SeSyncWeights(const PoseGraphEdge& e, int dimension, double* kappa, double* tau) {
+  if (dimension == 2) {
+    *kappa = e.information(2, 2);
+    *tau = 2.0 / e.information.topLeftCorner<2, 2>().inverse().trace();
+  } else {
+    *tau = 3.0 / e.information.topLeftCorner<3, 3>().inverse().trace();
+    *kappa = 3.0 / (2.0 * e.information.bottomRightCorner<3, 3>().inverse().trace());
+  }
+}
+
+double PlanarAngle(const Eigen::Matrix3d& r) { return std::atan2(r(1, 0), r(0, 0)); }
+
+template <typename T>
+T NormalizeAngle(const T& a) {
+  const T two_pi(2.0 * M_PI);
+  return a - two_pi * ceres::floor((a + T(M_PI)) / two_pi);
+}
+
+// --- the chordal relaxation: rotations as unconstrained D x D matrices. Row r
+// of R_j - R_i R_ij involves only row r of each matrix, so the relaxation
+// splits into D problems over the rows, all with the same sparsity. ---
+template <int D>
+struct ChordalRowCost {
+  Eigen::Matrix<double, D, D> r_ij;
+  double sqrt_kappa;
+  template <typename T>
+  bool operator()(const T* row_i, const T* row_j, T* residual) const {
+    for (int c = 0; c < D; ++c) {
+      T x(0.0);
+      for (int k = 0; k < D; ++k) x += row_i[k] * r_ij(k, c);
+      residual[c] = sqrt_kappa * (row_j[c] - x);
+    }
+    return true;
+  }
+};
+
+// Translations with the rotations fixed: sqrt(tau) (t_j - t_i - R_i t_ij).
+template <int D>
+struct TranslationCost {
+  Eigen::Matrix<double, D, 1> ri_tij;
+  double sqrt_tau;
+  template <typename T>
+  bool operator()(const T* ti, const T* tj, T* residual) const {
+    for (int k = 0; k < D; ++k) residual[k] = sqrt_tau * (tj[k] - ti[k] - ri_tij[k]);
+    return true;
+  }
+};
+
+// --- refinement, 3-D: quaternion [x y z w] (Eigen order) + translation ---
+template <typename T>
+Eigen::Matrix<T, 3, 3> RotationOf(const T* q) {
+  return Eigen::Map<const Eigen::Quaternion<T>>(q).toRotationMatrix();
+}
+
+struct SeSync3Cost {
+  Eigen::Matrix3d r_ij;
+  Eigen::Vector3d t_ij;
+  double sqrt_kappa, sqrt_tau;
+  template <typename T>
+  bool operator()(const T* qi, const T* ti, const T* qj, const T* tj, T* residual) const {
+    const Eigen::Matrix<T, 3, 3> ri = RotationOf(qi), rj = RotationOf(qj);
+    const Eigen::Matrix<T, 3, 3> e = rj - ri * r_ij.cast<T>();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) residual[3 * r + c] = sqrt_kappa * e(r, c);
+    const Eigen::Matrix<T, 3, 1> d = Eigen::Map<const Eigen::Matrix<T, 3, 1>>(tj) -
+                                     Eigen::Map<const Eigen::Matrix<T, 3, 1>>(ti) - ri * t_ij.cast<T>();
+    for (int k = 0; k < 3; ++k) residual[9 + k] = sqrt_tau * d[k];
+    return true;
+  }
+};
+
+// g2o's EDGE_SE3:QUAT error: delta = measured^-1 (T_i^-1 T_j), e = (delta.t,
+// delta.q.vec() with w >= 0), whitened by the upper Cholesky factor.
+struct Full3Cost {
+  Eigen::Quaterniond q_ij;
+  Eigen::Vector3d t_ij;
+  Eigen::Matrix<double, 6, 6> sqrt_information;
+  template <typename T>
+  bool operator()(const T* qi_, const T* ti_, const T* qj_, const T* tj_, T* residual) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> qi(qi_), qj(qj_);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> ti(ti_), tj(tj_);
+    const Eigen::Quaternion<T> qi_inv = qi.conjugate();
+    const Eigen::Quaternion<T> q_rel = qi_inv * qj;
+    const Eigen::Matrix<T, 3, 1> t_rel = qi_inv * (tj - ti);
+    const Eigen::Quaternion<T> m_inv = q_ij.conjugate().cast<T>();
+    Eigen::Quaternion<T> q_err = m_inv * q_rel;
+    const Eigen::Matrix<T, 3, 1> t_err = m_inv * (t_rel - t_ij.cast<T>());
+    if (q_err.w() < T(0.0)) q_err.coeffs() = -q_err.coeffs();
+    Eigen::Matrix<T, 6, 1> e;
+    e << t_err, q_err.vec();
+    Eigen::Map<Eigen::Matrix<T, 6, 1>> r(residual);
+    r = sqrt_information.cast<T>() * e;
+    return true;
+  }
+};
+
+// A 3-D cost over (q_i, t_i, q_j, t_j) as one over two 7-vector poses
+// (q then t), so each pose is one block of the normal matrix.
+template <typename Cost>
+struct OnPoses {
+  Cost cost;
+  template <typename T>
+  bool operator()(const T* pi, const T* pj, T* residual) const {
+    return cost(pi, pi + 4, pj, pj + 4, residual);
+  }
+};
+
+// --- refinement, 2-D: angle + translation ---
+template <typename T>
+Eigen::Matrix<T, 2, 2> Rotation2(const T& theta) {
+  const T c = ceres::cos(theta), s = ceres::sin(theta);
+  Eigen::Matrix<T, 2, 2> r;
+  r << c, -s, s, c;
+  return r;
+}
+
+struct SeSync2Cost {
+  double theta_ij;
+  Eigen::Vector2d t_ij;
+  double sqrt_kappa, sqrt_tau;
+  template <typename T>
+  bool operator()(const T* thi, const T* ti, const T* thj, const T* tj, T* residual) const {
+    const Eigen::Matrix<T, 2, 2> ri = Rotation2(thi[0]);
+    const Eigen::Matrix<T, 2, 2> e = Rotation2(thj[0]) - ri * Rotation2(T(theta_ij));
+    for (int r = 0; r < 2; ++r)
+      for (int c = 0; c < 2; ++c) residual[2 * r + c] = sqrt_kappa * e(r, c);
+    const Eigen::Matrix<T, 2, 1> d = Eigen::Map<const Eigen::Matrix<T, 2, 1>>(tj) -
+                                     Eigen::Map<const Eigen::Matrix<T, 2, 1>>(ti) - ri * t_ij.cast<T>();
+    residual[4] = sqrt_tau * d[0];
+    residual[5] = sqrt_tau * d[1];
+    return true;
+  }
+};
+
+// g2o's EDGE_SE2 error: delta = measured^-1 (T_i^-1 T_j) as (x, y, theta).
+struct Full2Cost {
+  double theta_ij;
+  Eigen::Vector2d t_ij;
+  Eigen::Matrix3d sqrt_information;
+  template <typename T>
+  bool operator()(const T* thi, const T* ti, const T* thj, const T* tj, T* residual) const {
+    const Eigen::Matrix<T, 2, 1> d(tj[0] - ti[0], tj[1] - ti[1]);
+    const Eigen::Matrix<T, 2, 1> t_rel = Rotation2(thi[0]).transpose() * d;
+    const Eigen::Matrix<T, 2, 1> t_err = Rotation2(T(theta_ij)).transpose() * (t_rel - t_ij.cast<T>());
+    Eigen::Matrix<T, 3, 1> e(t_err[0], t_err[1], NormalizeAngle(thj[0] - thi[0] - T(theta_ij)));
+    Eigen::Map<Eigen::Matrix<T, 3, 1>> r(residual);
+    r = sqrt_information.cast<T>() * e;
+    return true;
+  }
+};
+
+// The upper Cholesky factor U (U^T U = information) of a positive definite
+// matrix; a matrix that is not positive definite is first repaired by
+// clamping its eigenvalues to a small fraction of the largest.
+template <int N>
+Eigen::Matrix<double, N, N> SqrtInformation(const Eigen::Matrix<double, N, N>& information, bool* repaired) {
+  Eigen::Matrix<double, N, N> a = 0.5 * (information + information.transpose());
+  Eigen::LLT<Eigen::Matrix<double, N, N>> llt(a);
+  *repaired = llt.info() != Eigen::Success;
+  if (*repaired) {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> eig(a);
+    const double floor = std::max(1e-9, 1e-6 * eig.eigenvalues().cwiseAbs().maxCoeff());
+    a = eig.eigenvectors() * eig.eigenvalues().cwiseMax(floor).asDiagonal() * eig.eigenvectors().transpose();
+    llt.compute(a);
+  }
+  return llt.matrixU();
+}
+
+// The graph with dense vertex indices.
+struct Indexed {
+  std::vector<int64_t> ids;                    // index -> id
+  std::unordered_map<int64_t, int> index_of;   // id -> index
+  std::vector<Rigid3> poses;
+  std::vector<bool> has_pose;
+  std::vector<std::pair<int, int>> ends;       // per edge
+};
+
+Indexed IndexGraph(const PoseGraph& g) {
+  Indexed x;
+  auto add = [&](int64_t id) {
+    auto [it, fresh] = x.index_of.emplace(id, static_cast<int>(x.ids.size()));
+    if (fresh) {
+      x.ids.push_back(id);
+      x.poses.emplace_back();
+      x.has_pose.push_back(false);
+    }
+    return it->second;
+  };
+  for (const PoseGraphVertex& v : g.vertices) {
+    const int k = add(v.id);
+    x.poses[k] = v.pose;
+    x.has_pose[k] = true;
+  }
+  for (const PoseGraphEdge& e : g.edges) {
+    const int from = add(e.from);  // in this order: the first vertex named is index 0
+    const int to = add(e.to);
+    x.ends.emplace_back(from, to);
+  }
+  return x;
+}
+
+void ConfigureSolver(const PoseGraphOptions& o, ceres::Solver::Options* s) {
+  s->linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  s->sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  s->num_threads = o.threads;
+  s->logging_type = ceres::SILENT;
+}
+
+// Solves a linear least-squares problem built in Ceres (one Gauss-Newton step
+// is exact): the trust region so wide that the damping vanishes.
+void SolveLinear(const PoseGraphOptions& o, ceres::Problem* problem) {
+  ceres::Solver::Options s;
+  ConfigureSolver(o, &s);
+  s.max_num_iterations = 1;
+  s.initial_trust_region_radius = 1e16;
+  s.min_lm_diagonal = 1e-32;
+  ceres::Solver::Summary summary;
+  ceres::Solve(s, problem, &summary);
+}
+
+// Chordal initialisation of every pose (the anchors at their given poses).
+template <int D>
+void Chordal(const PoseGraphOptions& o, const PoseGraph& g, const std::vector<int>& anchors, Indexed* x) {
+  const size_t n = x->ids.size();
+  using MatD = Eigen::Matrix<double, D, D>;
+  auto rotation_of = [](const Rigid3& p) -> MatD {
+    const Eigen::Matrix3d r = p.RotationMatrix();
+    if constexpr (D == 2) {
+      return r.topLeftCorner<2, 2>();
+    } else {
+      return r;
+    }
+  };
+  // rows[k][a]: row a of pose k's matrix.
+  std::vector<std::array<std::array<double, D>, D>> rows(n);
+  for (size_t k = 0; k < n; ++k) {
+    const MatD m = x->has_pose[k] ? rotation_of(x->poses[k]) : MatD::Identity();
+    for (int a = 0; a < D; ++a)
+      for (int b = 0; b < D; ++b) rows[k][a][b] = m(a, b);
+  }
+  std::vector<double> kappa(g.edges.size()), tau(g.edges.size());
+  for (size_t e = 0; e < g.edges.size(); ++e) SeSyncWeights(g.edges[e], D, &kappa[e], &tau[e]);
+  for (int a = 0; a < D; ++a) {
+    ceres::Problem problem;
+    for (size_t e = 0; e < g.edges.size(); ++e) {
+      const auto [i, j] = x->ends[e];
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ChordalRowCost<D>, D, D, D>(
+                                   new ChordalRowCost<D>{rotation_of(g.edges[e].to_in_from), std::sqrt(std::abs(kappa[e]))}),
+                               nullptr, rows[i][a].data(), rows[j][a].data());
+    }
+    for (int anchor : anchors) problem.SetParameterBlockConstant(rows[anchor][a].data());
+    SolveLinear(o, &problem);
+  }
+  // Onto the rotations: the nearest rotation matrix (SVD).
+  std::vector<MatD> rotations(n);
+  for (size_t k = 0; k < n; ++k) {
+    MatD m;
+    for (int a = 0; a < D; ++a)
+      for (int b = 0; b < D; ++b) m(a, b) = rows[k][a][b];
+    Eigen::JacobiSVD<MatD> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    MatD s = MatD::Identity();
+    s(D - 1, D - 1) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+    rotations[k] = svd.matrixU() * s * svd.matrixV().transpose();
+  }
+  std::vector<std::array<double, D>> t(n);
+  for (size_t k = 0; k < n; ++k) {
+    for (int a = 0; a < D; ++a) t[k][a] = x->has_pose[k] ? x->poses[k].translation[a] : 0.0;
+  }
+  {
+    ceres::Problem problem;
+    for (size_t e = 0; e < g.edges.size(); ++e) {
+      const auto [i, j] = x->ends[e];
+      const Eigen::Matrix<double, D, 1> tij = g.edges[e].to_in_from.translation.template head<D>();
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<TranslationCost<D>, D, D, D>(
+                                   new TranslationCost<D>{rotations[i] * tij, std::sqrt(std::abs(tau[e]))}),
+                               nullptr, t[i].data(), t[j].data());
+    }
+    for (int a : anchors) problem.SetParameterBlockConstant(t[a].data());
+    SolveLinear(o, &problem);
+  }
+  for (size_t k = 0; k < n; ++k) {
+    Eigen::Matrix3d r3 = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d t3 = Eigen::Vector3d::Zero();
+    r3.topLeftCorner<D, D>() = rotations[k];
+    for (int a = 0; a < D; ++a) t3[a] = t[k][a];
+    x->poses[k] = Rigid3(r3, t3);
+    x->has_pose[k] = true;
+  }
+}
+
+// Poses the file lacks, chained along the edges from those it has.
+void Chain(const PoseGraph& g, int root, Indexed* x) {
+  std::vector<std::vector<std::pair<int, int>>> adjacent(x->ids.size());  // (edge, other end)
+  for (size_t e = 0; e < g.edges.size(); ++e) {
+    adjacent[x->ends[e].first].emplace_back(static_cast<int>(e), x->ends[e].second);
+    adjacent[x->ends[e].second].emplace_back(static_cast<int>(e), x->ends[e].first);
+  }
+  std::vector<bool> seen(x->ids.size(), false);
+  std::deque<int> queue;
+  if (!x->has_pose[root]) {
+    x->poses[root] = Rigid3::Identity();
+    x->has_pose[root] = true;
+  }
+  queue.push_back(root);
+  seen[root] = true;
+  while (!queue.empty()) {
+    const int k = queue.front();
+    queue.pop_front();
+    for (const auto& [e, other] : adjacent[k]) {
+      if (seen[other]) continue;
+      seen[other] = true;
+      if (!x->has_pose[other]) {
+        const Rigid3& m = g.edges[e].to_in_from;
+        x->poses[other] = x->ends[e].first == k ? x->poses[k] * m : x->poses[k] * m.Inverse();
+        x->has_pose[other] = true;
+      }
+      queue.push_back(other);
+    }
+  }
+}
+
+double Objective(const PoseGraph& g, const Indexed& x, bool full, int* repaired) {
+  double f = 0;
+  for (size_t e = 0; e < g.edges.size(); ++e) {
+    const PoseGraphEdge& edge = g.edges[e];
+    const Rigid3& pi = x.poses[x.ends[e].first];
+    const Rigid3& pj = x.poses[x.ends[e].second];
+    if (full) {
+      const Rigid3 delta = edge.to_in_from.Inverse() * (pi.Inverse() * pj);
+      bool bad = false;
+      if (g.dimension == 2) {
+        const Eigen::Vector3d err(delta.translation.x(), delta.translation.y(), PlanarAngle(delta.RotationMatrix()));
+        const Eigen::Matrix3d u = SqrtInformation<3>(edge.information.topLeftCorner<3, 3>(), &bad);
+        f += (u * err).squaredNorm();
+      } else {
+        Eigen::Quaterniond q = delta.rotation;
+        if (q.w() < 0) q.coeffs() = -q.coeffs();
+        Eigen::Matrix<double, 6, 1> err;
+        err << delta.translation, q.vec();
+        const Eigen::Matrix<double, 6, 6> u = SqrtInformation<6>(edge.information, &bad);
+        f += (u * err).squaredNorm();
+      }
+      if (bad && repaired != nullptr) ++*repaired;
+    } else {
+      double kappa = 0, tau = 0;
+      SeSyncWeights(edge, g.dimension, &kappa, &tau);
+      const Eigen::Matrix3d ri = pi.RotationMatrix(), rj = pj.RotationMatrix();
+      const Eigen::Matrix3d rij = edge.to_in_from.RotationMatrix();
+      const int d = g.dimension;
+      const Eigen::MatrixXd er = rj.topLeftCorner(d, d) - ri.topLeftCorner(d, d) * rij.topLeftCorner(d, d);
+      const Eigen::VectorXd et = (pj.translation - pi.translation - ri * edge.to_in_from.translation).head(d);
+      f += kappa * er.squaredNorm() + tau * et.squaredNorm();
+    }
+  }
+  return f;
+}
+
+Indexed Completed(const PoseGraph& g) {
+  Indexed x = IndexGraph(g);
+  if (!x.ids.empty()) Chain(g, 0, &x);
+  return x;
+}
+
+}  // namespace
+
+double SeSyncObjective(const PoseGraph& graph) { return Objective(graph, Completed(graph), false, nullptr); }
+double FullObjective(const PoseGraph& graph) { return Objective(graph, Completed(graph), true, nullptr); }
+
+PoseGraphSummary OptimizePoseGraph(const PoseGraphOptions& options, const std::string& source, PoseGraph* graph) {
+  std::string why;
+  if (!options.Check(&why)) throw OptionError(why);
+  PoseGraph& g = *graph;
+  const bool full = options.objective == "full";
+  const int d = g.dimension;
+  Indexed x = IndexGraph(g);
+  if (x.ids.empty()) throw InputError(source, 0, "the graph has no vertices");
+  PoseGraphSummary summary;
+  summary.poses = static_cast<int>(x.ids.size());
+  summary.edges = static_cast<int>(g.edges.size());
+  // The gauge: the FIX vertices, else the first.
+  std::vector<int> anchors;
+  for (int64_t id : g.fixed) {
+    const auto it = x.index_of.find(id);
+    if (it == x.index_of.end()) throw InputError(source, 0, fmt::format("FIX {}: no such vertex", id));
+    anchors.push_back(it->second);
+  }
+  if (anchors.empty()) anchors.push_back(0);
+  Chain(g, anchors.front(), &x);
+  const int unreached = static_cast<int>(std::count(x.has_pose.begin(), x.has_pose.end(), false));
+  if (unreached > 0) {
+    throw InputError(source, 0,
+                     fmt::format("{} of {} vertices are not connected to vertex {} by edges", unreached, x.ids.size(),
+                                 x.ids[anchors.front()]));
+  }
+  int repaired = 0;
+  summary.given_objective = Objective(g, x, full, &repaired);
+  if (full && repaired > 0) {
+    spdlog::warn("{}: {} of {} information matrices are not positive definite; repaired (eigenvalues clamped)",
+                 source, repaired, g.edges.size());
+  }
+  summary.repaired_information = full ? repaired : 0;
+
+  Timer t_init;
+  if (options.initialization == "chordal") {
+    if (d == 2) {
+      Chordal<2>(options, g, anchors, &x);
+    } else {
+      Chordal<3>(options, g, anchors, &x);
+    }
+  }
+  summary.initialization_s = t_init.ElapsedSeconds();
+  summary.initialized_objective = Objective(g, x, full, nullptr);
+
+  // Refinement.
+  Timer t_refine;
+  const size_t n = x.ids.size();
+  std::vector<double> rotation(n * (d == 2 ? 1 : 4)), translation(n * d);
+  for (size_t k = 0; k < n; ++k) {
+    if (d == 2) {
+      rotation[k] = PlanarAngle(x.poses[k].RotationMatrix());
+    } else {
+      const Eigen::Quaterniond& q = x.poses[k].rotation;
+      rotation[4 * k] = q.x();
+      rotation[4 * k + 1] = q.y();
+      rotation[4 * k + 2] = q.z();
+      rotation[4 * k + 3] = q.w();
+    }
+    for (int a = 0; a < d; ++a) translation[d * k + a] = x.poses[k].translation[a];
+  }
+  std::vector<double> pose7(d == 3 ? 7 * n : 0);  // 3-D: q (x y z w) then t per pose
+  for (size_t k = 0; k < pose7.size() / 7; ++k) {
+    std::copy(&rotation[4 * k], &rotation[4 * k + 4], &pose7[7 * k]);
+    std::copy(&translation[3 * k], &translation[3 * k + 3], &pose7[7 * k + 4]);
+  }
+  auto r_of = [&](int k) { return &rotation[static_cast<size_t>(k)]; };  // 2-D
+  auto t_of = [&](int k) { return &translation[static_cast<size_t>(2 * k)]; };
+  auto pose_of = [&](int k) { return &pose7[static_cast<size_t>(7 * k)]; };
+  ceres::Problem::Options problem_options;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  ceres::ProductManifold<ceres::EigenQuaternionManifold, ceres::EuclideanManifold<3>> pose_manifold;
+  for (size_t e = 0; e < g.edges.size(); ++e) {
+    const PoseGraphEdge& edge = g.edges[e];
+    const auto [i, j] = x.ends[e];
+    ceres::CostFunction* cost = nullptr;
+    if (d == 2) {
+      const double theta = PlanarAngle(edge.to_in_from.RotationMatrix());
+      const Eigen::Vector2d t = edge.to_in_from.translation.head<2>();
+      if (full) {
+        bool bad = false;
+        cost = new ceres::AutoDiffCostFunction<Full2Cost, 3, 1, 2, 1, 2>(
+            new Full2Cost{theta, t, SqrtInformation<3>(edge.information.topLeftCorner<3, 3>(), &bad)});
+      } else {
+        double kappa = 0, tau = 0;
+        SeSyncWeights(edge, 2, &kappa, &tau);
+        cost = new ceres::AutoDiffCostFunction<SeSync2Cost, 6, 1, 2, 1, 2>(
+            new SeSync2Cost{theta, t, std::sqrt(std::abs(kappa)), std::sqrt(std::abs(tau))});
+      }
+    } else {
+      if (full) {
+        bool bad = false;
+        cost = new ceres::AutoDiffCostFunction<OnPoses<Full3Cost>, 6, 7, 7>(new OnPoses<Full3Cost>{Full3Cost{
+            edge.to_in_from.rotation, edge.to_in_from.translation, SqrtInformation<6>(edge.information, &bad)}});
+      } else {
+        double kappa = 0, tau = 0;
+        SeSyncWeights(edge, 3, &kappa, &tau);
+        cost = new ceres::AutoDiffCostFunction<OnPoses<SeSync3Cost>, 12, 7, 7>(new OnPoses<SeSync3Cost>{
+            SeSync3Cost{edge.to_in_from.RotationMatrix(), edge.to_in_from.translation, std::sqrt(std::abs(kappa)),
+                        std::sqrt(std::abs(tau))}});
+      }
+    }
+    if (d == 3) {
+      problem.AddResidualBlock(cost, nullptr, pose_of(i), pose_of(j));
+    } else {
+      problem.AddResidualBlock(cost, nullptr, r_of(i), t_of(i), r_of(j), t_of(j));
+    }
+  }
+  if (d == 3) {
+    for (size_t k = 0; k < n; ++k) problem.SetManifold(pose_of(static_cast<int>(k)), &pose_manifold);
+  }
+  for (int a : anchors) {
+    if (d == 3) {
+      problem.SetParameterBlockConstant(pose_of(a));
+    } else {
+      problem.SetParameterBlockConstant(r_of(a));
+      problem.SetParameterBlockConstant(t_of(a));
+    }
+  }
+  ceres::Solver::Options s;
+  ConfigureSolver(options, &s);
+  s.max_num_iterations = options.max_iterations;
+  s.function_tolerance = options.function_tolerance;
+  s.gradient_tolerance = 1e-12;
+  s.parameter_tolerance = 1e-12;
+  ceres::Solver::Summary result;
+  if (!g.edges.empty() && options.max_iterations > 0) ceres::Solve(s, &problem, &result);
+  summary.iterations = static_cast<int>(result.iterations.size());
+  summary.termination = result.message;
+  for (size_t k = 0; k < n; ++k) {
+    Eigen::Matrix3d r3 = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d t3 = Eigen::Vector3d::Zero();
+    if (d == 2) {
+      r3 = Eigen::AngleAxisd(rotation[k], Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    } else {
+      const double* p = &pose7[7 * k];
+      r3 = Eigen::Quaterniond(p[3], p[0], p[1], p[2]).normalized().toRotationMatrix();
+    }
+    for (int a = 0; a < d; ++a) t3[a] = d == 3 ? pose7[7 * k + 4 + a] : translation[2 * k + a];
+    x.poses[k] = Rigid3(r3, t3);
+  }
+  summary.refinement_s = t_refine.ElapsedSeconds();
+  summary.final_objective = Objective(g, x, full, nullptr);
+  // The vertices in place: the file's first, then those it lacked.
+  g.vertices.clear();
+  for (size_t k = 0; k < n; ++k) g.vertices.push_back({x.ids[k], x.poses[k]});
+  return summary;
+}
+
+}  // namespace seamap
