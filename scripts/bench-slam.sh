@@ -22,7 +22,7 @@ printf "  %-15s %6s %6s %12s %12s %12s %9s %6s %8s %8s %8s  %s\n" dataset poses 
 # dataset, f*, SE-Sync solve / whole (s)
 while read -r name fstar sesync; do
   json="$work/$name.json"
-  "$seamap" -q optimize-graph "$data/$name.g2o" --output "$work/$name.out.g2o" --threads 1 >"$json"
+  "$seamap" -q optimize-graph "$data/$name.g2o" --output "$work/$name.out.g2o" --threads 1 ${SLAM_ARGS:-} >"$json"
   /usr/bin/python3 - "$json" "$name" "$fstar" "$sesync" <<'PY'
 import json, sys
 j = json.load(open(sys.argv[1])); fstar = float(sys.argv[3])

@@ -29,6 +29,9 @@ void AddOptimizeGraphCommand(CLI::App* app) {
       ->capture_default_str();
   sub->add_option("--max-iterations", a->options.max_iterations, "Levenberg-Marquardt iterations at most")
       ->capture_default_str();
+  sub->add_option("--function-tolerance", a->options.function_tolerance,
+                  "Stop when an iteration lowers the objective by less than this fraction")
+      ->capture_default_str();
   sub->add_option("--threads", a->options.threads, "Threads for Ceres")->capture_default_str();
   sub->callback([a] {
     CheckOptionsOrThrow(a->options);

@@ -139,16 +139,22 @@ TEST(PoseGraphOptimizer, ChordalStartReachesTheOptimumThatTheTruthLeadsTo) {
   for (int k = 0; k < 200; ++k) from_truth.vertices.push_back({k, truth[k]});
   PoseGraphOptions given;
   given.initialization = "given";
+  given.function_tolerance = 1e-12;
   const double reference = OptimizePoseGraph(given, "helix", &from_truth).final_objective;
   PoseGraph from_chordal = g;
   std::mt19937 rng(2);
   for (int k = 0; k < 200; ++k) from_chordal.vertices.push_back({k, Rigid3(RandomRotation(&rng, 1.0), truth[k].translation)});
-  const PoseGraphSummary s = OptimizePoseGraph(PoseGraphOptions{}, "helix", &from_chordal);
+  PoseGraphOptions chordal;
+  chordal.function_tolerance = 1e-12;
+  const PoseGraphSummary s = OptimizePoseGraph(chordal, "helix", &from_chordal);
   EXPECT_GT(s.given_objective, 100 * reference);
   EXPECT_LT(s.initialized_objective, 1.5 * reference);
   EXPECT_NEAR(s.final_objective, reference, 1e-6 * reference);
   EXPECT_NEAR(SeSyncObjective(from_chordal), s.final_objective, 1e-9 * reference);
   EXPECT_LT(PositionError(from_chordal, truth), 0.2);
+  // At the default stopping rule, within 0.1 % of that optimum.
+  PoseGraph quick = g;
+  EXPECT_NEAR(OptimizePoseGraph(PoseGraphOptions{}, "helix", &quick).final_objective, reference, 1e-3 * reference);
 }
 
 TEST(PoseGraphOptimizer, DisconnectedGraphIsAClearError) {
