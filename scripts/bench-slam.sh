@@ -42,3 +42,23 @@ torus3D 24230 1.40/1.88
 parking-garage 1.263 0.56/0.73
 cubicle 717.1 1.97/2.50
 TABLE
+
+# Bundle adjustment: BAL problem-49-7776 (Ladybug). Ceres' own bundle_adjuster
+# example settings are Levenberg-Marquardt, SPARSE_SCHUR on SuiteSparse, no
+# robust loss, one thread (run to convergence here); seamap's default picks
+# DENSE_SCHUR for so few cameras.
+bal="${SEAMAP_DATA:-$root/../shared/data}/bal/problem-49-7776-pre.txt"
+echo
+echo "bundle adjustment, BAL problem-49-7776-pre (49 cameras, 7776 points, 31843 observations), one thread"
+printf "  %-32s %14s %14s %6s %8s %8s\n" settings "initial cost" "final cost" iters "solve s" "total s"
+for config in "Ceres-example:sparse_schur" "seamap-default:auto" "iterative:iterative_schur"; do
+  label="${config%%:*}"
+  solver="${config##*:}"
+  "$seamap" -q bundle-adjust-bal "$bal" --solver "$solver" --threads 1 >"$work/bal-$label.json"
+  /usr/bin/python3 - "$work/bal-$label.json" "$label" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+print(f"  {sys.argv[2] + ' (' + j['solver'] + ')':<32} {j['initial_cost']:14.8g} {j['final_cost']:14.8g} {j['iterations']:6d} "
+      f"{j['solve_s']:8.2f} {j['total_s']:8.2f}")
+PY
+done

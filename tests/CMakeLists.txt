@@ -34,6 +34,9 @@ seamap_add_test(odometry_realdata_test LABEL realdata SRCS odometry/odometry_rea
   DEPS seamap_odometry seamap_ingest seamap_evaluate)
 seamap_add_test(pose_graph_test LABEL unit SRCS optimize/pose_graph_test.cc DEPS seamap_optimize)
 seamap_add_test(pose_graph_realdata_test LABEL realdata SRCS optimize/pose_graph_realdata_test.cc DEPS seamap_optimize)
+seamap_add_test(bundle_adjustment_test LABEL unit SRCS optimize/bundle_adjustment_test.cc DEPS seamap_optimize)
+seamap_add_test(bundle_adjustment_realdata_test LABEL realdata SRCS optimize/bundle_adjustment_realdata_test.cc
+  DEPS seamap_optimize)
 seamap_add_test(mission_format_test LABEL unit SRCS core/mission_format_test.cc DEPS seamap_core)
 seamap_add_test(ingest_test LABEL stage FIXTURES tiny SRCS ingest/ingest_test.cc DEPS seamap_ingest)
 seamap_add_test(nav_fusion_test LABEL unit SRCS ingest/nav_fusion_test.cc DEPS seamap_ingest)

@@ -11,6 +11,7 @@
 #include "seamap/ingest/ingest.h"
 #include "seamap/nav_decode/nav_decode.h"
 #include "seamap/odometry/odometry.h"
+#include "seamap/optimize/bundle_adjustment.h"
 #include "seamap/optimize/pose_graph.h"
 #include "seamap/pipeline/run.h"
 #include "seamap/report/report.h"
@@ -37,6 +38,7 @@ int main(int argc, char** argv) {
   seamap::AddNavDecodeCommand(&app);
   seamap::AddOdometryCommand(&app);
   seamap::AddOptimizeGraphCommand(&app);
+  seamap::AddBundleAdjustBalCommand(&app);
   seamap::AddRunCommand(&app);
 
   try {

@@ -1,3 +1,3 @@
 seamap_add_stage(optimize
-  SRCS pose_graph.cc
+  SRCS bundle_adjustment.cc pose_graph.cc
   COMMAND command.cc)

@@ -6,6 +6,7 @@
 #include "seamap/core/command.h"
 #include "seamap/core/logging.h"
 #include "seamap/core/timer.h"
+#include "seamap/optimize/bundle_adjustment.h"
 #include "seamap/optimize/pose_graph.h"
 
 namespace seamap {
@@ -58,6 +59,52 @@ void AddOptimizeGraphCommand(CLI::App* app) {
                  "iterations; {:.2f} s + {:.2f} s",
                  a->input, s.poses, s.edges, a->options.objective, s.given_objective, s.initialized_objective,
                  s.final_objective, s.iterations, s.initialization_s, s.refinement_s);
+    std::cout << j.dump(2) << std::endl;
+  });
+}
+
+}  // namespace seamap
+
+namespace seamap {
+
+void AddBundleAdjustBalCommand(CLI::App* app) {
+  struct Args {
+    BundleAdjustmentOptions options;
+    std::string input;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* sub = app->add_subcommand(
+      "bundle-adjust-bal", "Bundle-adjust a BAL problem file (benchmark): initial and final cost, iterations, time");
+  sub->add_option("input", a->input, "The BAL problem (text)")->required();
+  sub->add_option("--solver", a->options.solver, "auto, sparse_schur, dense_schur or iterative_schur")
+      ->capture_default_str();
+  sub->add_option("--loss", a->options.loss, "none, huber or cauchy")->capture_default_str();
+  sub->add_option("--loss-scale", a->options.loss_scale_px, "Robust loss scale (px)")->capture_default_str();
+  sub->add_option("--max-iterations", a->options.max_iterations, "Levenberg-Marquardt iterations at most")
+      ->capture_default_str();
+  sub->add_option("--function-tolerance", a->options.function_tolerance,
+                  "Stop when an iteration lowers the cost by less than this fraction")
+      ->capture_default_str();
+  sub->add_option("--threads", a->options.threads, "Threads for Ceres")->capture_default_str();
+  sub->callback([a] {
+    CheckOptionsOrThrow(a->options);
+    Timer total;
+    BalProblem problem = ReadBal(a->input);
+    const BundleAdjustmentSummary s = AdjustBundle(a->options, &problem);
+    const nlohmann::json j = {{"input", a->input},
+                              {"cameras", problem.cameras.size()},
+                              {"points", problem.points.size()},
+                              {"observations", problem.observations.size()},
+                              {"solver", s.solver},
+                              {"initial_cost", s.initial_cost},
+                              {"final_cost", s.final_cost},
+                              {"iterations", s.iterations},
+                              {"solve_s", s.solve_s},
+                              {"total_s", total.ElapsedSeconds()},
+                              {"termination", s.termination}};
+    spdlog::info("{}: {} cameras, {} points, {} observations; cost {:.6g} -> {:.6g} in {} iterations ({}), {:.2f} s",
+                 a->input, problem.cameras.size(), problem.points.size(), problem.observations.size(), s.initial_cost,
+                 s.final_cost, s.iterations, s.solver, s.solve_s);
     std::cout << j.dump(2) << std::endl;
   });
 }
