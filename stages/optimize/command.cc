@@ -34,6 +34,12 @@ void AddOptimizeGraphCommand(CLI::App* app) {
                   "Stop when an iteration lowers the objective by less than this fraction")
       ->capture_default_str();
   sub->add_option("--threads", a->options.threads, "Threads for Ceres")->capture_default_str();
+  sub->add_option("--robust", a->options.robust,
+                  "none, or dcs (dynamic covariance scaling: wrong edges cannot bend the graph)")
+      ->capture_default_str();
+  sub->add_option("--dcs-phi", a->options.dcs_phi,
+                  "dcs: the edge cost above which an edge is scaled down (0: 10 times the median edge cost)")
+      ->capture_default_str();
   sub->callback([a] {
     CheckOptionsOrThrow(a->options);
     Timer total;
@@ -50,6 +56,8 @@ void AddOptimizeGraphCommand(CLI::App* app) {
                               {"sesync_objective", SeSyncObjective(graph)},
                               {"full_objective", FullObjective(graph)},
                               {"repaired_information", s.repaired_information},
+                              {"robust", a->options.robust},
+                              {"downweighted_edges", s.downweighted_edges},
                               {"iterations", s.iterations},
                               {"initialization_s", s.initialization_s},
                               {"refinement_s", s.refinement_s},

@@ -27,10 +27,26 @@ bool PoseGraphOptions::Check(std::string* why) const {
   if (max_iterations < 0) return fail("max_iterations: expected >= 0");
   if (!(function_tolerance > 0)) return fail("function_tolerance: expected > 0");
   if (threads < 1) return fail("threads: expected >= 1");
+  if (robust != "none" && robust != "dcs") return fail("robust: expected none or dcs");
+  if (!(dcs_phi >= 0)) return fail("dcs_phi: expected >= 0 (0: from the median edge cost)");
   return true;
 }
 
 namespace {
+
+// The DCS weight s^2 of an edge with cost e2, s = min(1, 2 phi / (phi + e2)).
+double DcsWeight(double phi, double e2) {
+  const double s = std::min(1.0, 2.0 * phi / (phi + e2));
+  return s * s;
+}
+
+// DCS's phi: the option's, else 10 times the median edge cost (a robust
+// scale: the edges' information may be on any scale).
+double DcsPhi(const PoseGraphOptions& o, std::vector<double> costs) {
+  if (o.dcs_phi > 0 || costs.empty()) return o.dcs_phi > 0 ? o.dcs_phi : 1.0;
+  std::nth_element(costs.begin(), costs.begin() + costs.size() / 2, costs.end());
+  return std::max(1e-300, 10.0 * costs[costs.size() / 2]);
+}
 
 // SE-Sync's isotropic weights from a g2o information matrix.
 void SeSyncWeights(const PoseGraphEdge& e, int dimension, double* kappa, double* tau) {
@@ -275,43 +291,71 @@ void Chordal(const PoseGraphOptions& o, const PoseGraph& g, const std::vector<in
   }
   std::vector<double> kappa(g.edges.size()), tau(g.edges.size());
   for (size_t e = 0; e < g.edges.size(); ++e) SeSyncWeights(g.edges[e], D, &kappa[e], &tau[e]);
-  for (int a = 0; a < D; ++a) {
-    ceres::Problem problem;
+  // Robust: a few rounds, each edge weighted by its DCS weight at the previous
+  // round's rotations (then the same for the translations).
+  const int rounds = o.robust == "dcs" ? 4 : 1;
+  std::vector<double> weight(g.edges.size(), 1.0);
+  double phi = 1.0;
+  std::vector<MatD> rotations(n);
+  for (int round = 0; round < rounds; ++round) {
+    for (int a = 0; a < D; ++a) {
+      ceres::Problem problem;
+      for (size_t e = 0; e < g.edges.size(); ++e) {
+        const auto [i, j] = x->ends[e];
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ChordalRowCost<D>, D, D, D>(new ChordalRowCost<D>{
+                                     rotation_of(g.edges[e].to_in_from), std::sqrt(std::abs(kappa[e]) * weight[e])}),
+                                 nullptr, rows[i][a].data(), rows[j][a].data());
+      }
+      for (int anchor : anchors) problem.SetParameterBlockConstant(rows[anchor][a].data());
+      SolveLinear(o, &problem);
+    }
+    // Onto the rotations: the nearest rotation matrix (SVD).
+    for (size_t k = 0; k < n; ++k) {
+      MatD m;
+      for (int a = 0; a < D; ++a)
+        for (int b = 0; b < D; ++b) m(a, b) = rows[k][a][b];
+      Eigen::JacobiSVD<MatD> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      MatD s = MatD::Identity();
+      s(D - 1, D - 1) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+      rotations[k] = svd.matrixU() * s * svd.matrixV().transpose();
+    }
+    if (rounds == 1) break;
+    std::vector<double> e2(g.edges.size());
     for (size_t e = 0; e < g.edges.size(); ++e) {
       const auto [i, j] = x->ends[e];
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ChordalRowCost<D>, D, D, D>(
-                                   new ChordalRowCost<D>{rotation_of(g.edges[e].to_in_from), std::sqrt(std::abs(kappa[e]))}),
-                               nullptr, rows[i][a].data(), rows[j][a].data());
+      e2[e] = std::abs(kappa[e]) * (rotations[j] - rotations[i] * rotation_of(g.edges[e].to_in_from)).squaredNorm();
     }
-    for (int anchor : anchors) problem.SetParameterBlockConstant(rows[anchor][a].data());
-    SolveLinear(o, &problem);
-  }
-  // Onto the rotations: the nearest rotation matrix (SVD).
-  std::vector<MatD> rotations(n);
-  for (size_t k = 0; k < n; ++k) {
-    MatD m;
-    for (int a = 0; a < D; ++a)
-      for (int b = 0; b < D; ++b) m(a, b) = rows[k][a][b];
-    Eigen::JacobiSVD<MatD> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    MatD s = MatD::Identity();
-    s(D - 1, D - 1) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
-    rotations[k] = svd.matrixU() * s * svd.matrixV().transpose();
+    if (round == 0) phi = DcsPhi(o, e2);
+    for (size_t e = 0; e < g.edges.size(); ++e) weight[e] = DcsWeight(phi, e2[e]);
   }
   std::vector<std::array<double, D>> t(n);
   for (size_t k = 0; k < n; ++k) {
     for (int a = 0; a < D; ++a) t[k][a] = x->has_pose[k] ? x->poses[k].translation[a] : 0.0;
   }
-  {
+  for (int round = 0; round < rounds; ++round) {
     ceres::Problem problem;
     for (size_t e = 0; e < g.edges.size(); ++e) {
       const auto [i, j] = x->ends[e];
       const Eigen::Matrix<double, D, 1> tij = g.edges[e].to_in_from.translation.template head<D>();
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<TranslationCost<D>, D, D, D>(
-                                   new TranslationCost<D>{rotations[i] * tij, std::sqrt(std::abs(tau[e]))}),
+                                   new TranslationCost<D>{rotations[i] * tij, std::sqrt(std::abs(tau[e]) * weight[e])}),
                                nullptr, t[i].data(), t[j].data());
     }
     for (int a : anchors) problem.SetParameterBlockConstant(t[a].data());
     SolveLinear(o, &problem);
+    if (rounds == 1) break;
+    std::vector<double> e2(g.edges.size());
+    for (size_t e = 0; e < g.edges.size(); ++e) {
+      const auto [i, j] = x->ends[e];
+      const Eigen::Matrix<double, D, 1> tij = g.edges[e].to_in_from.translation.template head<D>();
+      const Eigen::Matrix<double, D, 1> d = Eigen::Map<const Eigen::Matrix<double, D, 1>>(t[j].data()) -
+                                            Eigen::Map<const Eigen::Matrix<double, D, 1>>(t[i].data()) -
+                                            rotations[i] * tij;
+      e2[e] = std::abs(kappa[e]) * (rotations[j] - rotations[i] * rotation_of(g.edges[e].to_in_from)).squaredNorm() +
+              std::abs(tau[e]) * d.squaredNorm();
+    }
+    if (round == 0) phi = DcsPhi(o, e2);
+    for (size_t e = 0; e < g.edges.size(); ++e) weight[e] = DcsWeight(phi, e2[e]);
   }
   for (size_t k = 0; k < n; ++k) {
     Eigen::Matrix3d r3 = Eigen::Matrix3d::Identity();
@@ -474,6 +518,16 @@ PoseGraphSummary OptimizePoseGraph(const PoseGraphOptions& options, const std::s
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
   ceres::ProductManifold<ceres::EigenQuaternionManifold, ceres::EuclideanManifold<3>> pose_manifold;
+  std::vector<ceres::ResidualBlockId> blocks;
+  // dcs: each edge's loss a constant weight (its DCS s^2), reset between
+  // rounds of the refinement (iteratively reweighted least squares: the
+  // DCS cost redescends, which a Ceres loss may not).
+  std::vector<ceres::LossFunctionWrapper*> weights;
+  auto loss = [&]() -> ceres::LossFunction* {
+    if (options.robust != "dcs") return nullptr;
+    weights.push_back(new ceres::LossFunctionWrapper(nullptr, ceres::TAKE_OWNERSHIP));
+    return weights.back();
+  };
   for (size_t e = 0; e < g.edges.size(); ++e) {
     const PoseGraphEdge& edge = g.edges[e];
     const auto [i, j] = x.ends[e];
@@ -505,9 +559,9 @@ PoseGraphSummary OptimizePoseGraph(const PoseGraphOptions& options, const std::s
       }
     }
     if (d == 3) {
-      problem.AddResidualBlock(cost, nullptr, pose_of(i), pose_of(j));
+      blocks.push_back(problem.AddResidualBlock(cost, loss(), pose_of(i), pose_of(j)));
     } else {
-      problem.AddResidualBlock(cost, nullptr, r_of(i), t_of(i), r_of(j), t_of(j));
+      blocks.push_back(problem.AddResidualBlock(cost, loss(), r_of(i), t_of(i), r_of(j), t_of(j)));
     }
   }
   if (d == 3) {
@@ -528,8 +582,36 @@ PoseGraphSummary OptimizePoseGraph(const PoseGraphOptions& options, const std::s
   s.gradient_tolerance = 1e-12;
   s.parameter_tolerance = 1e-12;
   ceres::Solver::Summary result;
-  if (!g.edges.empty() && options.max_iterations > 0) ceres::Solve(s, &problem, &result);
-  summary.iterations = static_cast<int>(result.iterations.size());
+  // The edges' DCS weights at the current poses; the largest change.
+  std::vector<double> w(blocks.size(), 1.0);
+  double phi = 0;  // set at the first reweighting
+  auto reweight = [&]() {
+    std::vector<double> e2(blocks.size());
+    for (size_t e = 0; e < blocks.size(); ++e) {
+      double cost = 0;
+      problem.EvaluateResidualBlock(blocks[e], false, &cost, nullptr, nullptr);
+      e2[e] = 2 * cost;
+    }
+    if (phi == 0) phi = DcsPhi(options, e2);
+    double change = 0;
+    for (size_t e = 0; e < blocks.size(); ++e) {
+      const double fresh = DcsWeight(phi, e2[e]);
+      change = std::max(change, std::abs(fresh - w[e]));
+      w[e] = fresh;
+      weights[e]->Reset(new ceres::ScaledLoss(nullptr, fresh, ceres::TAKE_OWNERSHIP), ceres::TAKE_OWNERSHIP);
+    }
+    return change;
+  };
+  const int rounds = options.robust == "dcs" ? 20 : 1;
+  for (int round = 0; round < rounds && !g.edges.empty() && options.max_iterations > 0; ++round) {
+    if (options.robust == "dcs" && reweight() < 1e-3 && round > 0) break;
+    ceres::Solve(s, &problem, &result);
+    summary.iterations += static_cast<int>(result.iterations.size());
+  }
+  if (options.robust == "dcs") {
+    reweight();
+    summary.downweighted_edges = static_cast<int>(std::count_if(w.begin(), w.end(), [](double x) { return x < 0.25; }));
+  }
   summary.termination = result.message;
   for (size_t k = 0; k < n; ++k) {
     Eigen::Matrix3d r3 = Eigen::Matrix3d::Identity();

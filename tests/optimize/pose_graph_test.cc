@@ -157,6 +157,38 @@ TEST(PoseGraphOptimizer, ChordalStartReachesTheOptimumThatTheTruthLeadsTo) {
   EXPECT_NEAR(OptimizePoseGraph(PoseGraphOptions{}, "helix", &quick).final_objective, reference, 1e-3 * reference);
 }
 
+TEST(PoseGraphOptimizer, AWrongLoopClosureCannotBendTheGraphUnderDcs) {
+  // A false loop closure, as confident as the true ones, joins two places
+  // 8 m apart as if they were the same. Plainly it drags the graph by metres;
+  // with dynamic covariance scaling the result matches the clean graph's.
+  std::vector<Rigid3> truth;
+  const PoseGraph clean = Helix(200, 2, 0.02, 0.01, 7, &truth);
+  PoseGraph wrong = clean;
+  PoseGraphEdge bad = wrong.edges.back();
+  bad.from = 35;
+  bad.to = 150;
+  bad.to_in_from = Rigid3::Identity();
+  wrong.edges.push_back(bad);
+  PoseGraphOptions dcs;
+  dcs.robust = "dcs";
+  PoseGraph reference = clean;
+  OptimizePoseGraph(PoseGraphOptions{}, "clean", &reference);
+  const double clean_error = PositionError(reference, truth);
+  PoseGraph plain = wrong;
+  OptimizePoseGraph(PoseGraphOptions{}, "wrong", &plain);
+  EXPECT_GT(PositionError(plain, truth), 1.0);
+  PoseGraph robust = wrong;
+  const PoseGraphSummary s = OptimizePoseGraph(dcs, "wrong", &robust);
+  EXPECT_LT(PositionError(robust, truth), clean_error + 0.05);
+  EXPECT_GE(s.downweighted_edges, 1);
+  // On the clean graph DCS changes nothing.
+  PoseGraph c = clean;
+  const PoseGraphSummary sc = OptimizePoseGraph(dcs, "clean", &c);
+  EXPECT_EQ(sc.downweighted_edges, 0);
+  EXPECT_NEAR(PositionError(c, truth), clean_error, 1e-3);
+  EXPECT_LT(s.downweighted_edges, 5);  // the true edges keep their weight
+}
+
 TEST(PoseGraphOptimizer, DisconnectedGraphIsAClearError) {
   std::vector<Rigid3> truth;
   PoseGraph g = Helix(10, 100, 0.0, 0.0, 1, &truth);

@@ -29,6 +29,14 @@ struct PoseGraphOptions {
   // 0.03 % of the certified optimum).
   double function_tolerance = 1e-4;
   int threads = 1;
+  // dcs: dynamic covariance scaling (Agarwal et al. 2013), so that a wrong
+  // edge (a false loop closure) cannot bend the graph: an edge whose cost e2
+  // exceeds phi is scaled by s^2, s = 2 phi / (phi + e2), by iteratively
+  // reweighted rounds of the refinement; the chordal initialisation is
+  // reweighted the same way. phi: dcs_phi, or (0) 10 times the median edge
+  // cost, since graphs weight their edges on any scale.
+  std::string robust = "none";  // none | dcs
+  double dcs_phi = 0;
 
   bool Check(std::string* why) const;
 };
@@ -40,6 +48,7 @@ struct PoseGraphSummary {
   double initialized_objective = 0;  // after the initialisation
   double final_objective = 0;
   int iterations = 0;
+  int downweighted_edges = 0;  // dcs: edges whose final weight s^2 is below 0.25
   double initialization_s = 0, refinement_s = 0;
   std::string termination;
 };
