@@ -43,6 +43,18 @@ parking-garage 1.263 0.56/0.73
 cubicle 717.1 1.97/2.50
 TABLE
 
+# Marginal covariances of every pose (target: 10 000 poses in under a minute).
+echo
+echo "marginal covariances, city10000 (10 000 poses, full objective; Ceres covariance, SuiteSparse QR, $(nproc) threads)"
+"$seamap" -q optimize-graph "$data/city10000.g2o" --output "$work/city10000.cov.g2o" --objective full --threads "$(nproc)" \
+  --covariances "$work/city10000.cov.csv" >"$work/city10000.cov.json"
+/usr/bin/python3 - "$work/city10000.cov.json" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+print(f"  {j['poses']} poses: optimise {j['initialization_s'] + j['refinement_s']:.2f} s, covariances {j['covariance_s']:.2f} s, "
+      f"whole run {j['total_s']:.2f} s")
+PY
+
 # Bundle adjustment: BAL problem-49-7776 (Ladybug). Ceres' own bundle_adjuster
 # example settings are Levenberg-Marquardt, SPARSE_SCHUR on SuiteSparse, no
 # robust loss, one thread (run to convergence here); seamap's default picks

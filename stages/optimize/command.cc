@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "seamap/core/command.h"
+#include "seamap/core/fs.h"
 #include "seamap/core/logging.h"
 #include "seamap/core/timer.h"
 #include "seamap/optimize/bundle_adjustment.h"
@@ -14,7 +15,7 @@ namespace seamap {
 void AddOptimizeGraphCommand(CLI::App* app) {
   struct Args {
     PoseGraphOptions options;
-    std::string input, output;
+    std::string input, output, covariances;
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app->add_subcommand(
@@ -34,6 +35,9 @@ void AddOptimizeGraphCommand(CLI::App* app) {
                   "Stop when an iteration lowers the objective by less than this fraction")
       ->capture_default_str();
   sub->add_option("--threads", a->options.threads, "Threads for Ceres")->capture_default_str();
+  sub->add_option("--covariances", a->covariances,
+                  "Also write each pose's marginal covariance here (CSV: id, then the upper triangle; 3-D over "
+                  "rx ry rz tx ty tz, 2-D over theta x y)");
   sub->add_option("--robust", a->options.robust,
                   "none, or dcs (dynamic covariance scaling: wrong edges cannot bend the graph)")
       ->capture_default_str();
@@ -44,7 +48,23 @@ void AddOptimizeGraphCommand(CLI::App* app) {
     CheckOptionsOrThrow(a->options);
     Timer total;
     PoseGraph graph = ReadG2o(a->input);
+    a->options.covariances = !a->covariances.empty();
     const PoseGraphSummary s = OptimizePoseGraph(a->options, a->input, &graph);
+    if (!a->covariances.empty()) {
+      AtomicFile file(a->covariances);
+      const int m = graph.dimension == 3 ? 6 : 3;
+      file.stream() << "id";
+      for (int r = 0; r < m; ++r)
+        for (int c = r; c < m; ++c) file.stream() << ",c_" << r << "_" << c;
+      file.stream() << "\n";
+      for (size_t k = 0; k < graph.vertices.size(); ++k) {
+        file.stream() << graph.vertices[k].id;
+        for (int r = 0; r < m; ++r)
+          for (int c = r; c < m; ++c) file.stream() << fmt::format(",{:.17g}", s.covariances[k](r, c));
+        file.stream() << "\n";
+      }
+      file.Commit();
+    }
     WriteG2o(graph, a->output);
     const nlohmann::json j = {{"input", a->input},
                               {"poses", s.poses},
@@ -61,6 +81,7 @@ void AddOptimizeGraphCommand(CLI::App* app) {
                               {"iterations", s.iterations},
                               {"initialization_s", s.initialization_s},
                               {"refinement_s", s.refinement_s},
+                              {"covariance_s", s.covariance_s},
                               {"total_s", total.ElapsedSeconds()},
                               {"termination", s.termination}};
     spdlog::info("{}: {} poses, {} edges; {} objective {:.6g} (given) -> {:.6g} (initialised) -> {:.6g} in {} "

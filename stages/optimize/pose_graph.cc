@@ -613,6 +613,58 @@ PoseGraphSummary OptimizePoseGraph(const PoseGraphOptions& options, const std::s
     summary.downweighted_edges = static_cast<int>(std::count_if(w.begin(), w.end(), [](double x) { return x < 0.25; }));
   }
   summary.termination = result.message;
+  summary.refinement_s = t_refine.ElapsedSeconds();
+  if (options.covariances) {
+    Timer t_cov;
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::SPARSE_QR;
+    co.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+    co.num_threads = options.threads;
+    ceres::Covariance covariance(co);
+    std::vector<std::pair<const double*, const double*>> wanted;
+    std::vector<bool> free(n, true);
+    for (int a : anchors) free[static_cast<size_t>(a)] = false;
+    for (size_t k = 0; k < n; ++k) {
+      if (!free[k]) continue;
+      const int i = static_cast<int>(k);
+      if (d == 3) {
+        wanted.emplace_back(pose_of(i), pose_of(i));
+      } else {
+        wanted.emplace_back(r_of(i), r_of(i));
+        wanted.emplace_back(r_of(i), t_of(i));
+        wanted.emplace_back(t_of(i), t_of(i));
+      }
+    }
+    if (!covariance.Compute(wanted, &problem)) {
+      throw Error(source + ": the covariance cannot be computed (the information matrix is rank deficient)");
+    }
+    summary.covariances.assign(n, Eigen::MatrixXd::Zero(d == 3 ? 6 : 3, d == 3 ? 6 : 3));
+    for (size_t k = 0; k < n; ++k) {
+      if (!free[k]) continue;
+      const int i = static_cast<int>(k);
+      Eigen::MatrixXd& c = summary.covariances[k];
+      if (d == 3) {
+        Eigen::Matrix<double, 6, 6, Eigen::RowMajor> tangent;
+        covariance.GetCovarianceBlockInTangentSpace(pose_of(i), pose_of(i), tangent.data());
+        // Ceres' quaternion tangent turns by twice its norm: the rotation vector is 2 delta.
+        Eigen::Matrix<double, 6, 6> scale = Eigen::Matrix<double, 6, 6>::Identity();
+        scale.topLeftCorner<3, 3>() *= 2.0;
+        c = scale * tangent * scale;
+      } else {
+        double rr = 0;
+        Eigen::Matrix<double, 1, 2> rt;
+        Eigen::Matrix<double, 2, 2, Eigen::RowMajor> tt;
+        covariance.GetCovarianceBlock(r_of(i), r_of(i), &rr);
+        covariance.GetCovarianceBlock(r_of(i), t_of(i), rt.data());
+        covariance.GetCovarianceBlock(t_of(i), t_of(i), tt.data());
+        c(0, 0) = rr;
+        c.block<1, 2>(0, 1) = rt;
+        c.block<2, 1>(1, 0) = rt.transpose();
+        c.block<2, 2>(1, 1) = tt;
+      }
+    }
+    summary.covariance_s = t_cov.ElapsedSeconds();
+  }
   for (size_t k = 0; k < n; ++k) {
     Eigen::Matrix3d r3 = Eigen::Matrix3d::Identity();
     Eigen::Vector3d t3 = Eigen::Vector3d::Zero();
@@ -625,7 +677,6 @@ PoseGraphSummary OptimizePoseGraph(const PoseGraphOptions& options, const std::s
     for (int a = 0; a < d; ++a) t3[a] = d == 3 ? pose7[7 * k + 4 + a] : translation[2 * k + a];
     x.poses[k] = Rigid3(r3, t3);
   }
-  summary.refinement_s = t_refine.ElapsedSeconds();
   summary.final_objective = Objective(g, x, full, nullptr);
   // The vertices in place: the file's first, then those it lacked.
   g.vertices.clear();

@@ -9,6 +9,7 @@
 
 #include "seamap/core/error.h"
 #include "seamap/formats/pose_graph.h"
+#include "seamap/geometry/rotation.h"
 #include "seamap/optimize/pose_graph.h"
 #include "support/test_support.h"
 
@@ -187,6 +188,66 @@ TEST(PoseGraphOptimizer, AWrongLoopClosureCannotBendTheGraphUnderDcs) {
   EXPECT_EQ(sc.downweighted_edges, 0);
   EXPECT_NEAR(PositionError(c, truth), clean_error, 1e-3);
   EXPECT_LT(s.downweighted_edges, 5);  // the true edges keep their weight
+}
+
+TEST(PoseGraphOptimizer, MarginalCovariancesOfAChainCompoundAsFirstOrderTheorySays) {
+  // 2-D: vertex 0 fixed, then two 1 m steps straight ahead, each with
+  // covariance S over (theta, x, y). Pose 1: S. Pose 2: J S J^T + S, J the
+  // compounding Jacobian (a heading error at pose 1 moves pose 2 sideways).
+  PoseGraph g;
+  g.dimension = 2;
+  const Eigen::Vector3d sigma(0.01, 0.1, 0.05);  // theta (rad), x, y (m)
+  for (int k = 0; k < 2; ++k) {
+    PoseGraphEdge e;
+    e.from = k;
+    e.to = k + 1;
+    e.to_in_from = Rigid3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(1, 0, 0));
+    e.information.setZero();
+    e.information(0, 0) = 1 / (sigma[1] * sigma[1]);  // g2o order: x, y, theta
+    e.information(1, 1) = 1 / (sigma[2] * sigma[2]);
+    e.information(2, 2) = 1 / (sigma[0] * sigma[0]);
+    g.edges.push_back(e);
+  }
+  PoseGraphOptions o;
+  o.objective = "full";
+  o.covariances = true;
+  const PoseGraphSummary s = OptimizePoseGraph(o, "chain", &g);
+  ASSERT_EQ(s.covariances.size(), 3u);
+  const Eigen::Matrix3d big_s = sigma.cwiseAbs2().asDiagonal();
+  Eigen::Matrix3d j;
+  j << 1, 0, 0, 0, 1, 0, 1, 0, 1;  // (theta, x, y) of pose 2 w.r.t. pose 1's
+  EXPECT_LT(s.covariances[0].norm(), 1e-15);
+  EXPECT_LT((s.covariances[1] - big_s).norm(), 1e-6 * big_s.norm());
+  EXPECT_LT((s.covariances[2] - (j * big_s * j.transpose() + big_s)).norm(), 1e-6 * big_s.norm());
+}
+
+TEST(PoseGraphOptimizer, ThreeDimensionalCovarianceMatchesMonteCarlo) {
+  // The helix with noise: the spread of the optimised last pose over many
+  // noise draws against the covariance the optimiser reports.
+  std::vector<Rigid3> truth;
+  PoseGraphOptions o;
+  o.objective = "full";
+  o.function_tolerance = 1e-10;
+  Eigen::Matrix<double, 6, 6> scatter = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 6> reported = Eigen::Matrix<double, 6, 6>::Zero();
+  const int runs = 60;
+  for (int run = 0; run < runs; ++run) {
+    PoseGraph g = Helix(60, 4, 0.02, 0.01, 100 + run, &truth);
+    o.covariances = run == 0;
+    const PoseGraphSummary s = OptimizePoseGraph(o, "helix", &g);
+    if (run == 0) reported = s.covariances[59];
+    // Vertex 0 holds the gauge at the identity: the truth in its frame.
+    const Rigid3& p = g.vertices[59].pose;
+    const Rigid3 t = truth[0].Inverse() * truth[59];
+    Eigen::Matrix<double, 6, 1> e;
+    e << RotationVector(p.rotation * t.rotation.inverse()), p.translation - t.translation;
+    scatter += e * e.transpose() / runs;
+  }
+  // Per axis, the scatter's variance within 40 % of the reported one (60 draws).
+  for (int k = 0; k < 6; ++k) {
+    EXPECT_GT(scatter(k, k), 0.6 * reported(k, k)) << k;
+    EXPECT_LT(scatter(k, k), 1.4 * reported(k, k)) << k;
+  }
 }
 
 TEST(PoseGraphOptimizer, DisconnectedGraphIsAClearError) {

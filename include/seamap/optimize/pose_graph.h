@@ -15,6 +15,9 @@
 #pragma once
 
 #include <string>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "seamap/formats/pose_graph.h"
 
@@ -37,6 +40,9 @@ struct PoseGraphOptions {
   // cost, since graphs weight their edges on any scale.
   std::string robust = "none";  // none | dcs
   double dcs_phi = 0;
+  // Marginal covariance of every pose at the optimum (Ceres' covariance on
+  // SuiteSparse QR), the gauge poses' zero.
+  bool covariances = false;
 
   bool Check(std::string* why) const;
 };
@@ -49,8 +55,14 @@ struct PoseGraphSummary {
   double final_objective = 0;
   int iterations = 0;
   int downweighted_edges = 0;  // dcs: edges whose final weight s^2 is below 0.25
-  double initialization_s = 0, refinement_s = 0;
+  double initialization_s = 0, refinement_s = 0, covariance_s = 0;
   std::string termination;
+  // covariances: per vertex (graph->vertices' order after the optimisation),
+  // 3-D 6x6 over (rx ry rz tx ty tz) with the rotation perturbed on the left
+  // in the world frame and the position additive; 2-D 3x3 over (theta, x, y).
+  // Under the full objective they are the poses' uncertainty; under sesync,
+  // that of its isotropic model.
+  std::vector<Eigen::MatrixXd> covariances;
 };
 
 // The objective of the graph at its vertices (every edge's vertices present).
