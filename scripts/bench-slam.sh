@@ -43,6 +43,20 @@ parking-garage 1.263 0.56/0.73
 cubicle 717.1 1.97/2.50
 TABLE
 
+# Scale: a synthetic 3-D graph of 100 000 poses (target: optimised in under a minute).
+echo
+synthetic="$work/helix100000.g2o"
+[ -f "$synthetic" ] || /usr/bin/python3 "$root/scripts/synthetic-pose-graph.py" 100000 "$synthetic" 1
+"$seamap" -q optimize-graph "$synthetic" --output "$work/helix100000.out.g2o" --threads 1 >"$work/helix100000.json"
+/usr/bin/python3 - "$work/helix100000.json" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+print(f"synthetic helix, {j['poses']} poses, {j['edges']} edges (scripts/synthetic-pose-graph.py), one thread: "
+      f"F {j['given_objective']:.6g} (chained) -> {j['initialized_objective']:.6g} (chordal) -> {j['final_objective']:.6g} "
+      f"in {j['iterations']} iterations; initialise {j['initialization_s']:.1f} s, refine {j['refinement_s']:.1f} s, "
+      f"whole run {j['total_s']:.1f} s")
+PY
+
 # Marginal covariances of every pose (target: 10 000 poses in under a minute).
 echo
 echo "marginal covariances, city10000 (10 000 poses, full objective; Ceres covariance, SuiteSparse QR, $(nproc) threads)"
