@@ -33,6 +33,8 @@ seamap_add_test(odometry_test LABEL stage FIXTURES tiny SRCS odometry/odometry_t
 seamap_add_test(odometry_realdata_test LABEL realdata SRCS odometry/odometry_realdata_test.cc
   DEPS seamap_odometry seamap_ingest seamap_evaluate)
 seamap_add_test(pose_graph_test LABEL unit SRCS optimize/pose_graph_test.cc DEPS seamap_optimize)
+seamap_add_test(pose_graph_costs_test LABEL unit SRCS optimize/pose_graph_costs_test.cc DEPS seamap_optimize Ceres::ceres)
+target_include_directories(pose_graph_costs_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/optimize)
 seamap_add_test(pose_graph_realdata_test LABEL realdata SRCS optimize/pose_graph_realdata_test.cc DEPS seamap_optimize)
 seamap_add_test(bundle_adjustment_test LABEL unit SRCS optimize/bundle_adjustment_test.cc DEPS seamap_optimize)
 seamap_add_test(bundle_adjustment_realdata_test LABEL realdata SRCS optimize/bundle_adjustment_realdata_test.cc
