@@ -18,6 +18,17 @@ namespace {
 
 constexpr int kBorderPx = 12;
 
+// Whether a point is at least kBorderPx inside the image (KLT's window fits).
+bool InsideBorder(const cv::Point2f& p, const cv::Mat& image) {
+  return p.x >= kBorderPx && p.y >= kBorderPx && p.x < image.cols - kBorderPx && p.y < image.rows - kBorderPx;
+}
+
+// An ORB or SIFT extractor keeping at most n keypoints.
+cv::Ptr<cv::Feature2D> MakeExtractor(const std::string& type, int n) {
+  if (type == "orb") return cv::ORB::create(n);
+  return cv::SIFT::create(n);
+}
+
 // The pairs are rectified already when both cameras share distortion-free
 // intrinsics, the right one sits along x without rotation and the
 // rectification keeps the intrinsics (OpenCV returns them in single
@@ -117,10 +128,7 @@ void FrontEnd::DetectNew(const Frame& frame, const std::vector<cv::Point2f>& exi
   int total = static_cast<int>(existing.size());
   for (const cv::KeyPoint& k : corners) {
     if (total >= options_.max_features) break;
-    if (k.pt.x < kBorderPx || k.pt.y < kBorderPx || k.pt.x >= frame.left.cols - kBorderPx ||
-        k.pt.y >= frame.left.rows - kBorderPx) {
-      continue;
-    }
+    if (!InsideBorder(k.pt, frame.left)) continue;
     int& c = count[static_cast<size_t>(static_cast<int>(k.pt.y) / b * cols + static_cast<int>(k.pt.x) / b)];
     if (c >= options_.per_bucket) continue;
     ++c;
@@ -316,9 +324,7 @@ void FrontEnd::Track(const Frame* previous, const Rigid3* predicted, Frame* fram
     for (size_t i = 0; i < prev.size(); ++i) {
       const cv::Point2f& p = next[i];
       if (!ok[i] || fb[i] > options_.max_fb_error_px) continue;
-      if (p.x < kBorderPx || p.y < kBorderPx || p.x >= frame->left.cols - kBorderPx || p.y >= frame->left.rows - kBorderPx) {
-        continue;
-      }
+      if (!InsideBorder(p, frame->left)) continue;
       points.push_back(p);
       tracks.push_back(previous->features[i].track);
       from_index.push_back(static_cast<int>(i));
@@ -357,13 +363,8 @@ void FrontEnd::Rescue(const Frame& previous, const Frame& current, Frame* previo
   // Left keypoints and descriptors of both frames (in parallel); their right
   // columns by the stereo KLT, which is subpixel where descriptors are not.
   auto detect = [this](const Frame* frame, std::vector<cv::KeyPoint>* keys, cv::Mat* descriptors) {
-    cv::Ptr<cv::Feature2D> extractor;
-    if (options_.rescue_features == "orb") {
-      extractor = cv::ORB::create(options_.max_features);
-    } else {
-      extractor = cv::SIFT::create(options_.max_features);
-    }
-    extractor->detectAndCompute(frame->left, cv::noArray(), *keys, *descriptors);
+    MakeExtractor(options_.rescue_features, options_.max_features)
+        ->detectAndCompute(frame->left, cv::noArray(), *keys, *descriptors);
   };
   std::vector<cv::KeyPoint> keys[2];
   cv::Mat descriptors[2];
@@ -380,9 +381,7 @@ void FrontEnd::Rescue(const Frame& previous, const Frame& current, Frame* previo
     std::unordered_map<int64_t, int> row_of;  // track -> descriptor row
     for (size_t j = 0; j < keys[k].size(); ++j) {
       const cv::Point2f& p = keys[k][j].pt;
-      if (p.x < kBorderPx || p.y < kBorderPx || p.x >= frame->left.cols - kBorderPx || p.y >= frame->left.rows - kBorderPx) {
-        continue;
-      }
+      if (!InsideBorder(p, frame->left)) continue;
       points.push_back(p);
       tracks.push_back(next_track_);
       row_of[next_track_++] = static_cast<int>(j);
@@ -398,12 +397,7 @@ void FrontEnd::Rescue(const Frame& previous, const Frame& current, Frame* previo
 }
 
 void FrontEnd::DescribeStereo(const std::string& type, Frame* frame) {
-  cv::Ptr<cv::Feature2D> extractor;
-  if (type == "orb") {
-    extractor = cv::ORB::create(options_.max_features * 2);
-  } else {
-    extractor = cv::SIFT::create(options_.max_features * 2);
-  }
+  const cv::Ptr<cv::Feature2D> extractor = MakeExtractor(type, options_.max_features * 2);
   std::vector<cv::KeyPoint> kl, kr;
   cv::Mat dl, dr;
   extractor->detectAndCompute(frame->left, cv::noArray(), kl, dl);

@@ -233,6 +233,11 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   auto ring_images = [&](size_t i) { return multicam ? ring_frames[i].images : std::vector<std::string>{}; };
   std::future<Pair> next = std::async(std::launch::async, Load, pairs[0], ring_images(0));
   auto mount = [&](size_t i) { return pairs[i].VehicleFromCamera(rig.vehicle_from_camera); };
+  // A feature's observation in pair i, in the raw images, for the tracks file.
+  auto observe = [&](const odometry::StereoFeature& f, size_t i) {
+    const Eigen::Vector2d l = front.RawLeft(f.left), r = front.RawRight({f.right_u, f.left.y()});
+    observations.push_back({f.track, static_cast<int>(i), l.x(), l.y(), r.x(), r.y()});
+  };
   // Whether the navigation prior's motion from pair i-1 to pair i is there and used.
   auto navigated = [&](size_t i) { return options.use_navigation && priors[i - 1].has_prior && priors[i].has_prior; };
   // The navigation prior's motion from pair i-1 to pair i (left camera frames).
@@ -321,10 +326,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
     front.Process(images.left, images.right, i > 0 ? &previous : nullptr, predicted ? &*predicted : nullptr, &current,
                   &matches);
     summary.frontend_s += t_front.ElapsedSeconds();
-    for (const odometry::StereoFeature& f : current.features) {
-      const Eigen::Vector2d l = front.RawLeft(f.left), r = front.RawRight({f.right_u, f.left.y()});
-      observations.push_back({f.track, static_cast<int>(i), l.x(), l.y(), r.x(), r.y()});
-    }
+    for (const odometry::StereoFeature& f : current.features) observe(f, i);
     if (i == 0) restart_window(0);  // the first window starts here
     if (i == 0 && multicam) ring_vo.Process(images.ring, 0.0, 0.0);  // detects only
     if (i > 0) {
@@ -363,8 +365,6 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
       };
       odometry::MotionEstimate m = estimate(previous, current, matches);
       double rescue_s = 0;  // counted with the front end
-      odometry::Frame previous_described, current_described;
-      std::vector<odometry::Match> described;
       // A failed or weak edge (few inliers for the features there were to
       // track: a fast turn the prediction missed) is tried again: both frames
       // matched from scratch with rotation-invariant descriptors give a
@@ -377,6 +377,8 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
         const Timer t_rescue;
         const bool first_ok = m.ok;
         const std::string first_reason = m.ok ? fmt::format("{} inliers", m.inliers) : m.reason;
+        odometry::Frame previous_described, current_described;
+        std::vector<odometry::Match> described;
         front.Rescue(previous, current, &previous_described, &current_described, &described);
         ++summary.rescued;
         const odometry::MotionEstimate coarse = estimate(previous_described, current_described, described);
@@ -405,21 +407,13 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
             previous.features = previous_described.features;
             current = current_described;
             matches = described;
-            for (const odometry::Match& k : matches) {
-              const odometry::StereoFeature& f = previous.features[k.from];
-              const Eigen::Vector2d l = front.RawLeft(f.left), r = front.RawRight({f.right_u, f.left.y()});
-              observations.push_back({f.track, static_cast<int>(i - 1), l.x(), l.y(), r.x(), r.y()});
-            }
+            for (const odometry::Match& k : matches) observe(previous.features[k.from], i - 1);
             outcome += fmt::format("; tracked again from it: {}; the descriptors' motion kept", again.reason);
           }
-          for (const odometry::StereoFeature& f : current.features) {
-            const Eigen::Vector2d l = front.RawLeft(f.left), r = front.RawRight({f.right_u, f.left.y()});
-            observations.push_back({f.track, static_cast<int>(i), l.x(), l.y(), r.x(), r.y()});
-          }
+          for (const odometry::StereoFeature& f : current.features) observe(f, i);
         }
         spdlog::info("pairs {} -> {}: tracking {} ({}); descriptor matching: {}", i - 1, i,
-                     first_ok ? "weak" : "failed",
-                     first_reason, outcome);
+                     first_ok ? "weak" : "failed", first_reason, outcome);
         rescue_s = t_rescue.ElapsedSeconds();
         summary.frontend_s += rescue_s;
       }

@@ -161,6 +161,7 @@ void Chordal(const PoseGraphOptions& o, const PoseGraph& g, const std::vector<in
   std::vector<double> weight(g.edges.size(), 1.0);
   double phi = 1.0;
   std::vector<MatD> rotations(n);
+  std::vector<double> rotation_e2(g.edges.size());  // dcs: each edge's rotation cost at the final rotations
   for (int round = 0; round < rounds; ++round) {
     for (int a = 0; a < D; ++a) {
       ceres::Problem problem;
@@ -184,13 +185,12 @@ void Chordal(const PoseGraphOptions& o, const PoseGraph& g, const std::vector<in
       rotations[k] = svd.matrixU() * s * svd.matrixV().transpose();
     }
     if (rounds == 1) break;
-    std::vector<double> e2(g.edges.size());
     for (size_t e = 0; e < g.edges.size(); ++e) {
       const auto [i, j] = x->ends[e];
-      e2[e] = std::abs(kappa[e]) * (rotations[j] - rotations[i] * rotation_of(g.edges[e].to_in_from)).squaredNorm();
+      rotation_e2[e] = std::abs(kappa[e]) * (rotations[j] - rotations[i] * rotation_of(g.edges[e].to_in_from)).squaredNorm();
     }
-    if (round == 0) phi = DcsPhi(o, e2);
-    for (size_t e = 0; e < g.edges.size(); ++e) weight[e] = DcsWeight(phi, e2[e]);
+    if (round == 0) phi = DcsPhi(o, rotation_e2);
+    for (size_t e = 0; e < g.edges.size(); ++e) weight[e] = DcsWeight(phi, rotation_e2[e]);
   }
   std::vector<std::array<double, D>> t(n);
   for (size_t k = 0; k < n; ++k) {
@@ -215,8 +215,7 @@ void Chordal(const PoseGraphOptions& o, const PoseGraph& g, const std::vector<in
       const Eigen::Matrix<double, D, 1> d = Eigen::Map<const Eigen::Matrix<double, D, 1>>(t[j].data()) -
                                             Eigen::Map<const Eigen::Matrix<double, D, 1>>(t[i].data()) -
                                             rotations[i] * tij;
-      e2[e] = std::abs(kappa[e]) * (rotations[j] - rotations[i] * rotation_of(g.edges[e].to_in_from)).squaredNorm() +
-              std::abs(tau[e]) * d.squaredNorm();
+      e2[e] = rotation_e2[e] + std::abs(tau[e]) * d.squaredNorm();
     }
     if (round == 0) phi = DcsPhi(o, e2);
     for (size_t e = 0; e < g.edges.size(); ++e) weight[e] = DcsWeight(phi, e2[e]);
