@@ -9,6 +9,7 @@ seamap_add_library(seamap_core
     core/geodesy.cc
     core/image_list.cc
     core/logging.cc
+    core/loops_file.cc
     core/manifest.cc
     core/mission.cc
     core/mission_info.cc
@@ -24,6 +25,7 @@ seamap_add_library(seamap_core
     core/rig_file.cc
     core/rigid3.cc
     core/rotation.cc
+    core/stereo_motion.cc
     core/stereo_rig.cc
     core/trajectory.cc
     core/triangulation.cc

@@ -12,6 +12,8 @@
 #include "seamap/nav_decode/nav_decode.h"
 #include "seamap/odometry/odometry.h"
 #include "seamap/optimize/bundle_adjustment.h"
+#include "seamap/optimize/loops.h"
+#include "seamap/optimize/optimize.h"
 #include "seamap/optimize/pose_graph.h"
 #include "seamap/pipeline/run.h"
 #include "seamap/report/report.h"
@@ -37,6 +39,8 @@ int main(int argc, char** argv) {
   seamap::AddReportCommand(&app);
   seamap::AddNavDecodeCommand(&app);
   seamap::AddOdometryCommand(&app);
+  seamap::AddLoopsCommand(&app);
+  seamap::AddOptimizeCommand(&app);
   seamap::AddOptimizeGraphCommand(&app);
   seamap::AddBundleAdjustBalCommand(&app);
   seamap::AddRunCommand(&app);

@@ -69,4 +69,12 @@ Eigen::Matrix3d RotationFromVector(const Eigen::Vector3d& rotation_vector) {
   return Eigen::AngleAxisd(angle, rotation_vector / angle).toRotationMatrix();
 }
 
+Eigen::Matrix3d WorldRotationFromEulerRates(const Eigen::Vector3d& rpy) {
+  const Eigen::Matrix3d rz = Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d ry = Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()).toRotationMatrix();
+  Eigen::Matrix3d a;
+  a << rz * ry * Eigen::Vector3d::UnitX(), rz * Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ();
+  return a;
+}
+
 }  // namespace seamap

@@ -11,7 +11,7 @@ std::vector<fs::path> Workspace::IngestOutputs() const {
   const ProductFiles p = Products();
   return {i.MissionInfo(), i.Rig(),        i.Images(),   i.Ring(),          i.RingImages(),
           i.PosePriors(),  i.Fixes(),      i.Navigation(), i.NavDiagnostics(), i.Manifest(),
-          p.TrajectoryCsv(), p.TrajectoryGeojson()};
+          p.TrajectoryNavigationCsv(), p.TrajectoryNavigationGeojson()};
 }
 
 void Workspace::CreateDirectories() const {

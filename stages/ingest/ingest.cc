@@ -133,7 +133,7 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   WritePosePriors(survey.navigation, files.Navigation().string());
   WriteFileAtomic(files.NavDiagnostics(), survey.nav_diagnostics.dump(2) + "\n");
   const ProductFiles products = workspace.Products();
-  AtomicFile product_csv(products.TrajectoryCsv()), product_geojson(products.TrajectoryGeojson());
+  AtomicFile product_csv(products.TrajectoryNavigationCsv()), product_geojson(products.TrajectoryNavigationGeojson());
   WriteTrajectoryCsv(trajectory, product_csv.temp_path().string());
   WriteTrajectoryGeojson(trajectory, survey.info.name, product_geojson.temp_path().string());
 
@@ -162,7 +162,7 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   spdlog::info("{} pairs, {:.1f} m dead-reckoned, {} fixes used ({} rejected); prior sigma_h mean {:.2f} m, max {:.2f} m",
                summary.num_pairs, summary.distance_m, survey.num_fixes_used, survey.num_fixes_rejected,
                summary.mean_sigma_h_m, summary.max_sigma_h_m);
-  spdlog::info("wrote {} and {}", committed.dir.string(), products.TrajectoryCsv().string());
+  spdlog::info("wrote {} and {}", committed.dir.string(), products.TrajectoryNavigationCsv().string());
   return summary;
 }
 

@@ -15,7 +15,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
-#include "costs.h"
+#include "seamap/camera/stereo_costs.h"
 #include "frontend.h"
 #include "seamap/geometry/rotation.h"
 

@@ -12,7 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "frontend.h"
-#include "motion.h"
+#include "seamap/camera/stereo_motion.h"
 #include "multicam.h"
 #include "spbm.h"
 #include "window.h"
@@ -127,14 +127,6 @@ Pair Load(const ImagePair& p, const std::vector<std::string>& ring) {
   return out;
 }
 
-// Covariance of T expressed in another frame: T' = S T S^-1 with S a rotation.
-Matrix6d RotateCovariance(const Matrix6d& c, const Eigen::Matrix3d& s) {
-  Matrix6d a = Matrix6d::Zero();
-  a.topLeftCorner<3, 3>() = s;
-  a.bottomRightCorner<3, 3>() = s;
-  return a * c * a.transpose();
-}
-
 }  // namespace
 
 OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& workspace) {
@@ -166,14 +158,14 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   fo.disparity_offset_px = options.disparity_offset_px;
   odometry::FrontEnd front(rig.stereo, fo);
   const StereoRectification& rect = front.rectification();
-  odometry::RectifiedCamera camera{rect.rectified.fx, rect.rectified.fy, rect.rectified.cx, rect.rectified.cy,
+  RectifiedCamera camera{rect.rectified.fx, rect.rectified.fy, rect.rectified.cx, rect.rectified.cy,
                                    rect.baseline_m};
   // multicam: the stereo pair's two-pair estimate gives the ring's scale.
   const bool multicam = options.objective == "multicam";
   // The sliding-window adjustment estimates the disparity offset itself; the
   // two-pair estimates then take the window's.
   const bool windowed = options.window_size > 2;
-  odometry::MotionOptions mo;
+  MotionOptions mo;
   mo.objective = multicam ? "reprojection" : options.objective;
   mo.loss = options.loss;
   mo.loss_scale = options.loss_scale;
@@ -265,7 +257,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   };
   // The chi-square of a motion (rectified frames) against the navigation
   // prior's; false (the edge flagged inconsistent) above the gate.
-  auto ConsistentWithNavigation = [&](const odometry::MotionEstimate& m, size_t i, OdometryEdge* e) {
+  auto ConsistentWithNavigation = [&](const MotionEstimate& m, size_t i, OdometryEdge* e) {
     if (!navigated(i)) return true;
     const Rigid3 motion = s_rect.Inverse() * m.to_in_from * s_rect;
     const Matrix6d covariance = RotateCovariance(m.covariance, rect_from_left.transpose());
@@ -332,14 +324,14 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
     if (i > 0) {
       Timer t_motion;
       // The two-pair motion from matched features of two frames.
-      std::vector<odometry::Correspondence> c;
+      std::vector<Correspondence> c;
       auto estimate = [&](const odometry::Frame& from, const odometry::Frame& to,
                           const std::vector<odometry::Match>& found) {
         c.clear();
         for (const odometry::Match& m : found) {
           const odometry::StereoFeature& a = from.features[m.from];
           const odometry::StereoFeature& b = to.features[m.to];
-          odometry::Correspondence k;
+          Correspondence k;
           k.obs_from = {a.left.x(), a.left.y(), a.right_u};
           k.obs_to = {b.left.x(), b.left.y(), b.right_u};
           k.p_from = a.point.point;
@@ -361,9 +353,9 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
           }
           return spbm.Estimate(c, tracks, nav ? &*nav : nullptr, nav ? &nav_covariance : nullptr, &rng);
         }
-        return odometry::EstimateMotion(c, camera, mo, &rng);
+        return EstimateMotion(c, camera, mo, &rng);
       };
-      odometry::MotionEstimate m = estimate(previous, current, matches);
+      MotionEstimate m = estimate(previous, current, matches);
       double rescue_s = 0;  // counted with the front end
       // A failed or weak edge (few inliers for the features there were to
       // track: a fast turn the prediction missed) is tried again: both frames
@@ -381,14 +373,14 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
         std::vector<odometry::Match> described;
         front.Rescue(previous, current, &previous_described, &current_described, &described);
         ++summary.rescued;
-        const odometry::MotionEstimate coarse = estimate(previous_described, current_described, described);
+        const MotionEstimate coarse = estimate(previous_described, current_described, described);
         std::string outcome = coarse.ok ? fmt::format("{} inliers", coarse.inliers) : coarse.reason;
         if (coarse.ok) {
-          const odometry::MotionEstimate first = m;
+          const MotionEstimate first = m;
           const std::vector<odometry::StereoFeature> first_features = current.features;
           const std::vector<odometry::Match> first_matches = matches;
           front.Track(&previous, &coarse.to_in_from, &current, &matches);
-          const odometry::MotionEstimate again = estimate(previous, current, matches);
+          const MotionEstimate again = estimate(previous, current, matches);
           // The current pair's observations give way to the kept features'.
           while (!observations.empty() && observations.back().pair == static_cast<int>(i)) observations.pop_back();
           if (again.ok && (!first.ok || again.inliers >= first.inliers)) {
@@ -556,19 +548,11 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   if (info.georeferenced) frame = std::make_unique<LocalNedFrame>(info.origin);
   Rigid3 world_from_camera = priors[0].has_prior ? priors[0].WorldFromVehicle() * mount(0) : Rigid3::Identity();
   Rigid3 last_step = Rigid3::Identity();
-  // World-frame rotation vector of small (roll, pitch, heading) changes.
-  auto euler_jacobian = [](const Eigen::Vector3d& rpy) {
-    const Eigen::Matrix3d rz = Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    const Eigen::Matrix3d ry = Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()).toRotationMatrix();
-    Eigen::Matrix3d a;
-    a << rz * ry * Eigen::Vector3d::UnitX(), rz * Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ();
-    return a;
-  };
   Matrix6d sigma = Matrix6d::Zero();
   if (priors[0].has_prior) {
     // From (north, east, depth, roll, pitch, heading) of the vehicle to the camera's state.
     const Rigid3 vehicle = priors[0].WorldFromVehicle();
-    const Eigen::Matrix3d a = euler_jacobian(priors[0].rpy_rad);
+    const Eigen::Matrix3d a = WorldRotationFromEulerRates(priors[0].rpy_rad);
     Matrix6d k = Matrix6d::Zero();
     k.topRightCorner<3, 3>() = a;
     k.bottomLeftCorner<3, 3>() = Eigen::Matrix3d::Identity();
@@ -615,7 +599,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
       j.topRightCorner<3, 3>() = Eigen::Matrix3d::Identity();
       j.bottomLeftCorner<3, 3>() = Eigen::Matrix3d::Identity();
       Matrix6d c = j * sigma * j.transpose();  // (position, rotation), world frame
-      const Eigen::Matrix3d a_inverse = euler_jacobian(r.rpy_rad).inverse();
+      const Eigen::Matrix3d a_inverse = WorldRotationFromEulerRates(r.rpy_rad).inverse();
       c.bottomRightCorner<3, 3>() = a_inverse * c.bottomRightCorner<3, 3>() * a_inverse.transpose();
       r.sigma = c.diagonal().cwiseSqrt();
     }

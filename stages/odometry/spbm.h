@@ -16,7 +16,7 @@
 
 #include <Eigen/Core>
 
-#include "motion.h"
+#include "seamap/camera/stereo_motion.h"
 
 namespace seamap::odometry {
 

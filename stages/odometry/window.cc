@@ -4,7 +4,7 @@
 
 #include <ceres/ceres.h>
 
-#include "costs.h"
+#include "seamap/camera/stereo_costs.h"
 
 namespace seamap::odometry {
 

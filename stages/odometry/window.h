@@ -12,7 +12,7 @@
 
 #include <Eigen/Core>
 
-#include "motion.h"
+#include "seamap/camera/stereo_motion.h"
 #include "seamap/geometry/rigid3.h"
 
 namespace seamap::odometry {

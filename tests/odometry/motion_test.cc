@@ -8,12 +8,12 @@
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
-#include "costs.h"
-#include "motion.h"
-#include "spbm.h"
 #include "seamap/camera/camera.h"
+#include "seamap/camera/stereo_costs.h"
+#include "seamap/camera/stereo_motion.h"
 #include "seamap/camera/triangulation.h"
 #include "seamap/geometry/rotation.h"
+#include "spbm.h"
 
 namespace seamap::odometry {
 namespace {

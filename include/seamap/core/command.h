@@ -30,6 +30,8 @@ class TableFlags {
   void Apply() const;
   // Sets `key` as if its flag had been given (for convenience flags like --no-fixes).
   void Force(const std::string& key, const std::string& value) { forced_[key] = value; }
+  // The --config file given (empty when none), for a stage that also reads another section of it.
+  const std::string& config() const { return config_; }
 
  private:
   const OptionTable& table_;

@@ -35,11 +35,30 @@ struct OdometryFiles {
   fs::path Manifest() const { return dir / "manifest.json"; } // formats/manifest.h
 };
 
+// Files of `seamap loops` (OUT/work/loops; the table is a product).
+struct LoopsFiles {
+  fs::path dir;
+  fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
+};
+
+// Files of `seamap optimize` (OUT/work/optimize).
+struct OptimizeFiles {
+  fs::path dir;
+  // Per pair: the vehicle pose's full 6x6 covariance (pose_priors format).
+  fs::path Poses() const { return dir / "poses.csv"; }          // formats/pose_priors.h
+  fs::path Manifest() const { return dir / "manifest.json"; }   // formats/manifest.h
+};
+
 // Final deliverables (OUT/products).
 struct ProductFiles {
   fs::path dir;
+  // The navigation's trajectory (seamap ingest), and the optimised one (seamap optimize).
+  fs::path TrajectoryNavigationCsv() const { return dir / "trajectory_navigation.csv"; }          // formats/trajectory.h
+  fs::path TrajectoryNavigationGeojson() const { return dir / "trajectory_navigation.geojson"; }  // formats/trajectory.h
   fs::path TrajectoryCsv() const { return dir / "trajectory.csv"; }          // formats/trajectory.h
   fs::path TrajectoryGeojson() const { return dir / "trajectory.geojson"; }  // formats/trajectory.h
+  fs::path Loops() const { return dir / "loops.csv"; }                       // formats/loops.h
+  fs::path Graph() const { return dir / "graph.g2o"; }                       // formats/pose_graph.h (left cameras)
   // Odometry alone (anchored at the first prior pose), for comparison.
   fs::path TrajectoryOdometry() const { return dir / "trajectory_odometry.csv"; }  // formats/trajectory.h
   fs::path Report() const { return dir / "report.html"; }                    // the QA report (seamap report)
@@ -79,12 +98,21 @@ class Workspace {
   IngestFiles Ingest() const { return {StageDir("ingest")}; }
   ProductFiles Products() const { return {ProductsDir()}; }
   OdometryFiles Odometry() const { return {StageDir("odometry")}; }
+  LoopsFiles Loops() const { return {StageDir("loops")}; }
+  OptimizeFiles Optimize() const { return {StageDir("optimize")}; }
 
   // Every file `seamap ingest` writes (its work files and products).
   std::vector<fs::path> IngestOutputs() const;
   // Every file `seamap odometry` writes.
   std::vector<fs::path> OdometryOutputs() const {
     return {Odometry().Edges(), Odometry().Tracks(), Odometry().Manifest(), Products().TrajectoryOdometry()};
+  }
+  // Every file `seamap loops` writes.
+  std::vector<fs::path> LoopsOutputs() const { return {Loops().Manifest(), Products().Loops()}; }
+  // Every file `seamap optimize` writes.
+  std::vector<fs::path> OptimizeOutputs() const {
+    return {Optimize().Poses(), Optimize().Manifest(), Products().TrajectoryCsv(), Products().TrajectoryGeojson(),
+            Products().Graph()};
   }
   // Every file `seamap report` writes.
   std::vector<fs::path> ReportOutputs() const { return {Products().Report(), Products().Manifest()}; }

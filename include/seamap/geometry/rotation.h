@@ -21,6 +21,11 @@ Eigen::Vector3d RollPitchHeadingFromRotation(const Eigen::Matrix3d& rotation);
 Eigen::Matrix3d RotationFromXyzEuler(const Eigen::Vector3d& xyz_rad);
 Eigen::Vector3d XyzEulerFromRotation(const Eigen::Matrix3d& rotation);
 
+// The world-frame rotation vector of small changes of (roll, pitch, heading)
+// at `rpy_rad` (R = Rz(h) Ry(p) Rx(r)): dtheta = A d(rpy), A's columns the
+// rotated x axis, the once-rotated y axis and z.
+Eigen::Matrix3d WorldRotationFromEulerRates(const Eigen::Vector3d& rpy_rad);
+
 // Wraps an angle to (-pi, pi].
 double WrapAngle(double angle_rad);
 

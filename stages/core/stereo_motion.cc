@@ -1,4 +1,4 @@
-#include "motion.h"
+#include "seamap/camera/stereo_motion.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,9 +11,9 @@
 #include <Eigen/LU>
 #include <fmt/format.h>
 
-#include "costs.h"
+#include "seamap/camera/stereo_costs.h"
 
-namespace seamap::odometry {
+namespace seamap {
 namespace {
 
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
@@ -245,4 +245,11 @@ MotionEstimate EstimateMotion(const std::vector<Correspondence>& c, const Rectif
   return out;
 }
 
-}  // namespace seamap::odometry
+Eigen::Matrix<double, 6, 6> RotateCovariance(const Eigen::Matrix<double, 6, 6>& c, const Eigen::Matrix3d& s) {
+  Eigen::Matrix<double, 6, 6> a = Eigen::Matrix<double, 6, 6>::Zero();
+  a.topLeftCorner<3, 3>() = s;
+  a.bottomRightCorner<3, 3>() = s;
+  return a * c * a.transpose();
+}
+
+}  // namespace seamap

@@ -13,7 +13,7 @@
 
 #include <Eigen/Core>
 
-namespace seamap::odometry {
+namespace seamap {
 
 // x + r = quaternion(Exp(r)) * x; y - x = Log(y * x^-1).
 struct LeftRotationPlus {
@@ -132,4 +132,4 @@ struct OffsetPrior {
   }
 };
 
-}  // namespace seamap::odometry
+}  // namespace seamap

@@ -13,7 +13,7 @@
 
 #include "seamap/geometry/rigid3.h"
 
-namespace seamap::odometry {
+namespace seamap {
 
 // A feature seen in both pairs, in the rectified geometry: the pixels
 // (u_left, v, u_right) and the triangulated point with its covariance.
@@ -60,6 +60,10 @@ struct MotionEstimate {
 MotionEstimate EstimateMotion(const std::vector<Correspondence>& c, const RectifiedCamera& camera,
                               const MotionOptions& options, std::mt19937* rng);
 
+// The covariance over (r, t) of a motion T expressed in another frame,
+// T' = S T S^-1 with S a rotation (as from a rectified to a raw camera frame).
+Eigen::Matrix<double, 6, 6> RotateCovariance(const Eigen::Matrix<double, 6, 6>& c, const Eigen::Matrix3d& s);
+
 // Closed-form rigid registration (Umeyama without scale): T with p_from = T p_to.
 Rigid3 RegisterPoints(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to);
 
@@ -78,4 +82,4 @@ struct Consensus {
 };
 Consensus RansacRegistration(const std::vector<Correspondence>& c, double gate, int max_iterations, std::mt19937* rng);
 
-}  // namespace seamap::odometry
+}  // namespace seamap

@@ -1,0 +1,116 @@
+// The mission's pose graph (Mahon et al.'s view-based SLAM): one vehicle
+// pose per image pair in local NED, with navigation factors (depth, roll,
+// pitch and heading absolute; dead-reckoning increments relative; USBL/GPS
+// fixes absolute), visual odometry edges and loop closures between left
+// cameras, optimised in Ceres (SPARSE_NORMAL_CHOLESKY on CHOLMOD, whose AMD
+// ordering keeps the fill-in low), loop closures under dynamic covariance
+// scaling; then the marginal (and requested cross) covariances.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "seamap/formats/fixes.h"
+#include "seamap/formats/loops.h"
+#include "seamap/formats/odometry.h"
+#include "seamap/formats/pose_priors.h"
+#include "seamap/formats/workspace.h"
+#include "seamap/geometry/rigid3.h"
+
+namespace seamap {
+
+class OptionTable;
+
+// Options of the mission graph (the `optimize` section; the loops stage uses the same).
+struct MissionGraphOptions {
+  // Dead-reckoning increments between consecutive pairs: per-axis sigma of
+  // the translation as a fraction of the distance travelled, with a floor,
+  // and of the heading change per increment.
+  double dr_sigma_fraction = 0.02;  // [0.001, 1]
+  double dr_sigma_floor_m = 0.005;  // (0, 10] m
+  double dr_heading_sigma_deg = 0.2;  // (0, 90] deg per increment
+  // Absolute attitude and depth from the navigation, each sigma at least this.
+  double heading_sigma_floor_deg = 1.0;   // (0, 180] deg
+  double attitude_sigma_floor_deg = 0.1;  // (0, 90] deg (roll and pitch)
+  double depth_sigma_floor_m = 0.01;      // (0, 100] m
+  bool use_fixes = true;  // the accepted USBL/GPS fixes as absolute horizontal positions
+  // Dynamic covariance scaling of the loop closures: a loop whose chi-square
+  // exceeds phi is scaled by s^2, s = 2 phi / (phi + chi2).
+  double dcs_phi = 12.0;  // (0, 1e6], chi-square units (6 dof)
+  int max_iterations = 100;  // per reweighting round, [1, 10000]
+  int threads = 1;           // [1, 256]
+
+  bool Check(std::string* why) const;
+  void Bind(OptionTable* table);
+};
+
+// What the graph is made of. `priors` and `vehicle_from_camera` have one
+// entry per pair (vertex k = pair k); camera-only surveys have priors with
+// has_prior false (then the first pose holds the gauge).
+struct MissionGraphInput {
+  std::vector<PosePrior> priors;
+  std::vector<Rigid3> vehicle_from_camera;
+  std::vector<OdometryEdge> odometry;   // only the `ok` ones are used
+  std::vector<LoopClosure> loops;       // only the accepted ones are used
+  std::vector<PositionFix> fixes;       // only the accepted ones are used
+  std::vector<PosePrior> navigation;    // the navigation at the sensor rate (to carry a fix to its pair's time)
+  // Camera-only surveys: where odometry failed, the odometry-only
+  // trajectory's step (world_from_camera per pair) bridges the gap weakly.
+  std::vector<Rigid3> bridge_world_from_camera;
+};
+
+struct MissionGraphResult {
+  std::vector<Rigid3> world_from_vehicle;  // per pair
+  // Per pair, 6x6 over (rx ry rz tx ty tz): the vehicle rotation perturbed on
+  // the left in the world frame, the position additive (m).
+  std::vector<Eigen::Matrix<double, 6, 6>> covariance;
+  // The requested pairs (i, j) and their cross covariances cov(pose i, pose j).
+  std::vector<std::pair<int, int>> cross_pairs;
+  std::vector<Eigen::Matrix<double, 6, 6>> cross_covariance;
+  // Per accepted loop (input order): its final DCS weight s^2 and chi-square.
+  std::vector<double> loop_weight, loop_chi2;
+  // Chi-square of the factors at the optimum, summed per type, with their counts.
+  struct FactorStatistics {
+    std::string type;
+    int count = 0, dof = 0;
+    double chi2 = 0;
+  };
+  std::vector<FactorStatistics> factors;
+  int iterations = 0;
+  double solve_s = 0, covariance_s = 0;
+  std::string termination;
+};
+
+// The inputs of the graph from a workspace after `seamap odometry` (loop
+// closures from OUT/products/loops.csv when `with_loops`).
+MissionGraphInput LoadMissionGraphInput(const Workspace& workspace, bool with_loops);
+
+// Given the optimised poses and their marginal covariances: the pairs whose
+// cross covariance is wanted.
+using CrossPairsOf = std::function<std::vector<std::pair<int, int>>(const MissionGraphResult&)>;
+
+// Builds and optimises the graph from `initial` (world_from_vehicle per
+// pair; empty = the priors, or the odometry-only trajectory for a
+// camera-only survey) and recovers the marginal covariance of every pose,
+// then the cross covariances of the pairs `cross_pairs_of` names (may be
+// empty). `source` names the data in errors. Throws FormatError when the
+// graph leaves a pose unconstrained.
+MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, const MissionGraphInput& input,
+                                        const std::vector<Rigid3>& initial, const CrossPairsOf& cross_pairs_of,
+                                        const std::string& source);
+
+// The relative pose of the left cameras of pairs i and j (j in i's frame)
+// from the vehicle poses, and its 6x6 covariance over (r, t) (left
+// perturbation of the relative rotation) by first-order propagation of the
+// joint covariance [[Cii, Cij], [Cij^T, Cjj]] of the two vehicle poses.
+void RelativeCameraPose(const Rigid3& world_from_vehicle_i, const Rigid3& world_from_vehicle_j,
+                        const Rigid3& vehicle_from_camera_i, const Rigid3& vehicle_from_camera_j,
+                        const Eigen::Matrix<double, 6, 6>& cii, const Eigen::Matrix<double, 6, 6>& cjj,
+                        const Eigen::Matrix<double, 6, 6>& cij, Rigid3* to_in_from,
+                        Eigen::Matrix<double, 6, 6>* covariance);
+
+}  // namespace seamap

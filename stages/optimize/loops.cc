@@ -1,0 +1,522 @@
+#include "seamap/optimize/loops.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <random>
+#include <set>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/flann.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "seamap/camera/stereo_motion.h"
+#include "seamap/camera/triangulation.h"
+#include "seamap/core/error.h"
+#include "seamap/core/fs.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/options.h"
+#include "seamap/core/progress.h"
+#include "seamap/core/timer.h"
+#include "seamap/formats/image_list.h"
+#include "seamap/formats/manifest.h"
+#include "seamap/formats/rig.h"
+#include "seamap/geometry/rotation.h"
+
+namespace seamap {
+
+bool LoopOptions::Check(std::string* why) const {
+  auto fail = [&](const std::string& w) { return *why = w, false; };
+  if (!(min_overlap > 0 && min_overlap <= 1)) return fail(fmt::format("min_overlap: {} is outside (0, 1]", min_overlap));
+  if (!(min_probability > 0 && min_probability <= 1)) {
+    return fail(fmt::format("min_probability: {} is outside (0, 1]", min_probability));
+  }
+  if (min_separation < 2) return fail(fmt::format("min_separation: {} is below 2 (pairs)", min_separation));
+  if (max_hypotheses < 1) return fail("max_hypotheses: expected >= 1");
+  if (max_rounds < 1 || max_rounds > 100) return fail("max_rounds: expected 1..100");
+  if (features != "sift" && features != "orb") return fail("features '" + features + "': expected sift or orb");
+  if (max_features < 50) return fail("max_features: expected >= 50");
+  if (!(ratio > 0 && ratio < 1)) return fail(fmt::format("ratio: {} is outside (0, 1)", ratio));
+  if (min_inliers < 6) return fail("min_inliers: expected >= 6");
+  if (!(min_spread >= 0 && min_spread <= 1)) return fail(fmt::format("min_spread: {} is outside [0, 1]", min_spread));
+  if (!(gate_chi2 > 0)) return fail("gate_chi2: expected > 0");
+  if (!(sigma_px > 0)) return fail("sigma_px: expected > 0 (px)");
+  if (threads < 1 || threads > 256) return fail("threads: expected 1..256");
+  return graph.Check(why);
+}
+
+void LoopOptions::Bind(OptionTable* t) {
+  t->Add("min_overlap", &min_overlap, "footprint overlap (fraction of the smaller footprint) that counts, (0, 1]");
+  t->Add("min_probability", &min_probability, "probability of overlapping by min_overlap to test a pair, (0, 1]");
+  t->Add("min_separation", &min_separation, "pairs apart at least (2: every non-consecutive pair), >= 2");
+  t->Add("max_hypotheses", &max_hypotheses, "hypotheses verified per round at most (the most probable first), >= 1");
+  t->Add("max_rounds", &max_rounds, "rounds of optimise, hypothesise and verify at most, [1, 100]");
+  t->Add("features", &features, "wide-baseline features: sift | orb");
+  t->Add("max_features", &max_features, "features per left image at most, >= 50");
+  t->Add("ratio", &ratio, "Lowe's ratio test of descriptor matches, (0, 1)");
+  t->Add("min_inliers", &min_inliers, "registration inliers to accept a loop, >= 6");
+  t->Add("min_spread", &min_spread, "inliers' bounding box over the image area to accept a loop, [0, 1]");
+  t->Add("gate_chi2", &gate_chi2, "chi-square gate of the measured vs predicted relative pose (6 dof; 22.46 = 0.999)");
+  t->Add("sigma_px", &sigma_px, "feature position noise (px), > 0");
+  t->Add("threads", &threads, "threads of feature extraction and matching, [1, 256]");
+  t->Add("seed", &seed, "seed of RANSAC and of the probability's samples");
+}
+
+std::vector<Eigen::Vector2d> Footprint(const Rigid3& world_from_camera, const Eigen::Matrix3d& k, int width, int height,
+                                       double floor_z) {
+  const Eigen::Matrix3d k_inverse = k.inverse();
+  const Eigen::Vector3d c = world_from_camera.translation;
+  std::vector<Eigen::Vector2d> polygon;
+  for (const Eigen::Vector2d corner : {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(width - 0.5, -0.5),
+                                       Eigen::Vector2d(width - 0.5, height - 0.5), Eigen::Vector2d(-0.5, height - 0.5)}) {
+    const Eigen::Vector3d ray = world_from_camera.rotation * (k_inverse * corner.homogeneous());
+    const double s = (floor_z - c.z()) / ray.z();
+    if (!(ray.z() > 1e-9) || !(s > 0)) return {};
+    polygon.push_back((c + s * ray).head<2>());
+  }
+  return polygon;
+}
+
+namespace {
+
+std::vector<cv::Point2f> ToCv(const std::vector<Eigen::Vector2d>& p, const Eigen::Vector2d& origin) {
+  std::vector<cv::Point2f> out;
+  for (const Eigen::Vector2d& q : p) out.emplace_back(static_cast<float>(q.x() - origin.x()), static_cast<float>(q.y() - origin.y()));
+  return out;
+}
+
+}  // namespace
+
+double FootprintOverlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
+  if (a.size() < 3 || b.size() < 3) return 0.0;
+  const Eigen::Vector2d origin = a.front();  // float precision near the polygons
+  const std::vector<cv::Point2f> pa = ToCv(a, origin), pb = ToCv(b, origin);
+  const double area_a = std::abs(cv::contourArea(pa)), area_b = std::abs(cv::contourArea(pb));
+  if (area_a <= 0 || area_b <= 0) return 0.0;
+  std::vector<cv::Point2f> inter;
+  const double common = cv::intersectConvexConvex(pa, pb, inter, true);
+  return std::max(0.0, common) / std::min(area_a, area_b);
+}
+
+double OverlapProbability(const FootprintCamera& i, const FootprintCamera& j, const Eigen::Matrix<double, 6, 6>& cross,
+                          const Eigen::Matrix3d& k, int width, int height, double min_overlap, int samples,
+                          unsigned seed) {
+  const Rigid3 ci = i.world_from_vehicle * i.vehicle_from_camera, cj = j.world_from_vehicle * j.vehicle_from_camera;
+  const std::vector<Eigen::Vector2d> fi = Footprint(ci, k, width, height, i.floor_z);
+  const std::vector<Eigen::Vector2d> fj = Footprint(cj, k, width, height, j.floor_z);
+  if (fi.empty() || fj.empty()) return 0.0;
+  // (north, east, yaw) of a camera centre under the vehicle's left perturbation (r, t).
+  auto jacobian = [](const FootprintCamera& c) {
+    Eigen::Matrix<double, 3, 6> a = Eigen::Matrix<double, 3, 6>::Zero();
+    const Eigen::Vector3d lever = c.world_from_vehicle.rotation * c.vehicle_from_camera.translation;
+    a.topLeftCorner<2, 3>() = -Skew(lever).topRows<2>();
+    a.block<2, 2>(0, 3) = Eigen::Matrix2d::Identity();
+    a(2, 2) = 1.0;
+    return a;
+  };
+  const Eigen::Matrix<double, 3, 6> ai = jacobian(i), aj = jacobian(j);
+  const Eigen::Matrix3d s_ij = ai * cross * aj.transpose();
+  Eigen::Matrix3d s = ai * i.covariance * ai.transpose() + aj * j.covariance * aj.transpose() - s_ij - s_ij.transpose();
+  s = 0.5 * (s + s.transpose()) + 1e-12 * Eigen::Matrix3d::Identity();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(s);
+  const Eigen::Matrix3d l = es.eigenvectors() * es.eigenvalues().cwiseMax(0).cwiseSqrt().asDiagonal();
+  // Footprint j moves rigidly about its camera's ground point.
+  const Eigen::Vector2d pivot = cj.translation.head<2>();
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal;
+  int hits = 0;
+  std::vector<Eigen::Vector2d> moved(fj.size());
+  for (int n = 0; n < samples; ++n) {
+    const Eigen::Vector3d z(normal(rng), normal(rng), normal(rng));
+    const Eigen::Vector3d g = l * z;
+    const Eigen::Rotation2Dd yaw(g.z());
+    for (size_t v = 0; v < fj.size(); ++v) moved[v] = pivot + g.head<2>() + yaw * (fj[v] - pivot);
+    if (FootprintOverlap(fi, moved) >= min_overlap) ++hits;
+  }
+  return static_cast<double>(hits) / samples;
+}
+
+namespace {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+// A stereo pair's wide-baseline features: left descriptors with a stereo
+// match, triangulated in the rectified left frame.
+struct StereoView {
+  cv::Mat descriptors;
+  std::vector<Eigen::Vector3d> observation;  // (u_left, v, u_right), rectified
+  std::vector<TriangulatedPoint> point;
+};
+
+class Verifier {
+ public:
+  Verifier(const LoopOptions& options, const StereoRig& rig, const std::vector<ImagePair>& pairs)
+      : options_(options), rig_(rig), pairs_(pairs), rect_(ComputeRectification(rig)) {
+    camera_ = {rect_.rectified.fx, rect_.rectified.fy, rect_.rectified.cx, rect_.rectified.cy, rect_.baseline_m};
+    s_rect_ = Rigid3(rect_.rect_left_from_left.rotation, Eigen::Vector3d::Zero());
+  }
+
+  // Extracts the features of the pairs that are not yet cached.
+  void Prepare(const std::set<int>& wanted) {
+    std::vector<int> todo;
+    for (int k : wanted) {
+      if (!views_.count(k)) todo.push_back(k);
+    }
+    if (todo.empty()) return;
+    std::vector<StereoView> made(todo.size());
+    Progress progress("loop features", static_cast<int64_t>(todo.size()));
+    cv::parallel_for_(cv::Range(0, static_cast<int>(todo.size())), [&](const cv::Range& range) {
+      for (int t = range.start; t < range.end; ++t) {
+        made[t] = Extract(pairs_[todo[t]]);
+        progress.Tick();
+      }
+    });
+    for (size_t t = 0; t < todo.size(); ++t) views_[todo[t]] = std::move(made[t]);
+  }
+
+  // Matches pair `from` to pair `to`; fills matches, inliers, spread and, on
+  // success, the raw left cameras' motion (to in from) with its covariance.
+  bool Measure(int from, int to, LoopClosure* loop) const {
+    const StereoView& a = views_.at(from);
+    const StereoView& b = views_.at(to);
+    if (a.descriptors.rows < options_.min_inliers || b.descriptors.rows < options_.min_inliers) {
+      loop->reason = "too few stereo features";
+      return false;
+    }
+    cv::BFMatcher matcher(options_.features == "sift" ? cv::NORM_L2 : cv::NORM_HAMMING);
+    std::vector<std::vector<cv::DMatch>> knn;
+    matcher.knnMatch(a.descriptors, b.descriptors, knn, 2);
+    std::vector<Correspondence> c;
+    for (const auto& m : knn) {
+      if (m.size() < 2 || m[0].distance >= options_.ratio * m[1].distance) continue;
+      Correspondence k;
+      k.obs_from = a.observation[m[0].queryIdx];
+      k.obs_to = b.observation[m[0].trainIdx];
+      k.p_from = a.point[m[0].queryIdx].point;
+      k.c_from = a.point[m[0].queryIdx].covariance;
+      k.p_to = b.point[m[0].trainIdx].point;
+      k.c_to = b.point[m[0].trainIdx].covariance;
+      c.push_back(k);
+    }
+    loop->matches = static_cast<int>(c.size());
+    if (loop->matches < options_.min_inliers) {
+      loop->reason = fmt::format("{} matches < {}", loop->matches, options_.min_inliers);
+      return false;
+    }
+    MotionOptions mo;
+    mo.objective = "reprojection";
+    mo.sigma_px = options_.sigma_px;
+    mo.ransac_iterations = 500;
+    mo.min_inliers = options_.min_inliers;
+    mo.min_inlier_fraction = 0.1;
+    mo.max_refine_points = 400;
+    mo.estimate_offset = false;
+    std::mt19937 rng(static_cast<unsigned>(options_.seed) * 1000003u + static_cast<unsigned>(from) * 7919u +
+                     static_cast<unsigned>(to));
+    const MotionEstimate m = EstimateMotion(c, camera_, mo, &rng);
+    loop->inliers = m.inliers;
+    if (!m.ok) {
+      loop->reason = "registration: " + m.reason;
+      return false;
+    }
+    double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9;
+    for (int k : m.inlier_index) {
+      u0 = std::min(u0, c[k].obs_from.x());
+      u1 = std::max(u1, c[k].obs_from.x());
+      v0 = std::min(v0, c[k].obs_from.y());
+      v1 = std::max(v1, c[k].obs_from.y());
+    }
+    loop->spread = m.inlier_index.empty()
+                       ? 0.0
+                       : (u1 - u0) * (v1 - v0) / (static_cast<double>(rect_.rectified.width) * rect_.rectified.height);
+    if (loop->spread < options_.min_spread) {
+      loop->reason = fmt::format("inliers spread over {:.3f} of the image < {:.3f}", loop->spread, options_.min_spread);
+      return false;
+    }
+    loop->to_in_from = s_rect_.Inverse() * m.to_in_from * s_rect_;
+    loop->covariance = RotateCovariance(m.covariance, s_rect_.RotationMatrix().transpose());
+    return true;
+  }
+
+  size_t cached() const { return views_.size(); }
+
+ private:
+  StereoView Extract(const ImagePair& pair) const {
+    cv::Mat left = cv::imread(pair.left, cv::IMREAD_GRAYSCALE), right = cv::imread(pair.right, cv::IMREAD_GRAYSCALE);
+    if (left.empty()) throw IoError(pair.left, "cannot read the image");
+    if (right.empty()) throw IoError(pair.right, "cannot read the image");
+    cv::Mat l, r;
+    RectifyPair(rig_, rect_, left, right, &l, &r);
+    cv::Ptr<cv::Feature2D> detector;
+    if (options_.features == "sift") {
+      detector = cv::SIFT::create(options_.max_features);
+    } else {
+      detector = cv::ORB::create(options_.max_features);
+    }
+    std::vector<cv::KeyPoint> kl, kr;
+    cv::Mat dl, dr;
+    detector->detectAndCompute(l, cv::noArray(), kl, dl);
+    detector->detectAndCompute(r, cv::noArray(), kr, dr);
+    // Right features by image row, to match along the rectified rows.
+    std::vector<std::vector<int>> by_row(static_cast<size_t>(r.rows));
+    for (size_t k = 0; k < kr.size(); ++k) {
+      const int row = std::clamp(static_cast<int>(std::lround(kr[k].pt.y)), 0, r.rows - 1);
+      by_row[row].push_back(static_cast<int>(k));
+    }
+    const int norm = options_.features == "sift" ? cv::NORM_L2 : cv::NORM_HAMMING;
+    StereoView view;
+    std::vector<int> keep;
+    for (size_t k = 0; k < kl.size(); ++k) {
+      const cv::Point2f p = kl[k].pt;
+      double best = 1e30, second = 1e30;
+      int best_index = -1;
+      const int row = static_cast<int>(std::lround(p.y));
+      for (int y = std::max(0, row - 2); y <= std::min(r.rows - 1, row + 2); ++y) {
+        for (int m : by_row[y]) {
+          const cv::Point2f q = kr[m].pt;
+          const double d = p.x - q.x;
+          if (std::abs(q.y - p.y) > 1.5 || d < 1.0 || d > l.cols / 2.0) continue;
+          const double dist = cv::norm(dl.row(static_cast<int>(k)), dr.row(m), norm);
+          if (dist < best) {
+            second = best;
+            best = dist;
+            best_index = m;
+          } else if (dist < second) {
+            second = dist;
+          }
+        }
+      }
+      if (best_index < 0 || best >= options_.ratio * second) continue;
+      const cv::Point2f q = kr[best_index].pt;
+      const TriangulatedPoint t = TriangulateRectified(rect_.rectified, rect_.baseline_m, Eigen::Vector2d(p.x, p.y),
+                                                       q.x, options_.sigma_px);
+      if (!t.valid) continue;
+      keep.push_back(static_cast<int>(k));
+      view.observation.emplace_back(p.x, 0.5 * (p.y + q.y), q.x);
+      view.point.push_back(t);
+    }
+    view.descriptors = cv::Mat(static_cast<int>(keep.size()), dl.cols, dl.type());
+    for (size_t k = 0; k < keep.size(); ++k) dl.row(keep[k]).copyTo(view.descriptors.row(static_cast<int>(k)));
+    return view;
+  }
+
+  const LoopOptions& options_;
+  const StereoRig& rig_;
+  const std::vector<ImagePair>& pairs_;
+  StereoRectification rect_;
+  RectifiedCamera camera_;
+  Rigid3 s_rect_;
+  std::map<int, StereoView> views_;
+};
+
+struct Hypothesis {
+  int from = 0, to = 0;
+  double probability = 0;
+};
+
+}  // namespace
+
+LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
+  std::string why;
+  if (!options.Check(&why)) throw OptionError(why);
+  LogStageHeading("loops");
+  const Timer timer;
+  const IngestFiles ingest = workspace.Ingest();
+  const MissionGraphInput base = LoadMissionGraphInput(workspace, false);
+  const RigFile rig = ReadRigFile(ingest.Rig().string());
+  const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
+  const int n = static_cast<int>(pairs.size());
+  const bool navigation = base.priors.front().has_prior;
+  cv::setNumThreads(options.threads);
+
+  // Seafloor depth under each pair: the vehicle's depth plus its altitude
+  // (the median altitude where a pair has none).
+  std::vector<double> altitudes;
+  for (const PosePrior& p : base.priors) {
+    if (std::isfinite(p.altitude_m) && p.altitude_m > 0) altitudes.push_back(p.altitude_m);
+  }
+  LoopSummary summary;
+  std::vector<LoopClosure> table;
+  if (!navigation || altitudes.empty()) {
+    spdlog::warn("loops: {}: no footprint hypotheses without navigation and altitude", ingest.PosePriors().string());
+  }
+  std::nth_element(altitudes.begin(), altitudes.begin() + altitudes.size() / 2, altitudes.end());
+  const double median_altitude = altitudes.empty() ? NAN : altitudes[altitudes.size() / 2];
+  const Eigen::Matrix3d k = rig.stereo.left.K();
+  const int width = rig.stereo.left.width, height = rig.stereo.left.height;
+
+  Verifier verifier(options, rig.stereo, pairs);
+  std::set<std::pair<int, int>> tested;
+  MissionGraphInput input = base;
+  std::vector<Rigid3> estimate;
+  for (int round = 0; round < options.max_rounds && navigation && !altitudes.empty(); ++round) {
+    // Optimise with the loops so far; candidates from a spatial index of the
+    // footprint centres, within reach of the poses' uncertainty.
+    std::vector<FootprintCamera> cams(n);
+    std::vector<Hypothesis> hypotheses;
+    const Timer t_optimize;
+    auto candidates = [&](const MissionGraphResult& g) {
+      cv::Mat centres(n, 2, CV_32F);
+      std::vector<double> reach(n), sigma(n);
+      double max_reach = 0, max_sigma = 0;
+      for (int a = 0; a < n; ++a) {
+        const PosePrior& p = base.priors[a];
+        const double altitude = std::isfinite(p.altitude_m) && p.altitude_m > 0 ? p.altitude_m : median_altitude;
+        cams[a] = {g.world_from_vehicle[a], base.vehicle_from_camera[a], g.covariance[a],
+                   g.world_from_vehicle[a].translation.z() + altitude};
+        const Rigid3 c = g.world_from_vehicle[a] * base.vehicle_from_camera[a];
+        const std::vector<Eigen::Vector2d> f = Footprint(c, k, width, height, cams[a].floor_z);
+        Eigen::Vector2d centre = c.translation.head<2>();
+        double radius = 0;
+        for (const Eigen::Vector2d& v : f) radius = std::max(radius, (v - centre).norm());
+        centres.at<float>(a, 0) = static_cast<float>(centre.x() - g.world_from_vehicle[0].translation.x());
+        centres.at<float>(a, 1) = static_cast<float>(centre.y() - g.world_from_vehicle[0].translation.y());
+        reach[a] = radius;
+        sigma[a] = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(g.covariance[a].block<2, 2>(3, 3))
+                                 .eigenvalues()
+                                 .maxCoeff());
+        max_reach = std::max(max_reach, radius);
+        max_sigma = std::max(max_sigma, sigma[a]);
+      }
+      cv::flann::Index index(centres, cv::flann::KDTreeIndexParams(1));
+      std::vector<std::pair<int, int>> out;
+      for (int a = 0; a < n; ++a) {
+        const double r = reach[a] + max_reach + 4 * (sigma[a] + max_sigma);
+        std::vector<int> found;
+        std::vector<float> dist;
+        const cv::Mat query = centres.row(a);
+        const int count = index.radiusSearch(query, found, dist, static_cast<float>(r * r), n, cv::flann::SearchParams(64));
+        for (int q = 0; q < std::min<int>(count, static_cast<int>(found.size())); ++q) {
+          const int b = found[q];
+          if (b - a >= options.min_separation && !tested.count({a, b})) out.emplace_back(a, b);
+        }
+      }
+      return out;
+    };
+    const MissionGraphResult g = OptimizeMissionGraph(options.graph, input, estimate, candidates, ingest.dir.string());
+    estimate = g.world_from_vehicle;
+    summary.optimize_s += t_optimize.ElapsedSeconds();
+    const Timer t_hypotheses;
+    for (size_t c = 0; c < g.cross_pairs.size(); ++c) {
+      const auto [a, b] = g.cross_pairs[c];
+      const double p = OverlapProbability(cams[a], cams[b], g.cross_covariance[c], k, width, height, options.min_overlap,
+                                          200, static_cast<unsigned>(options.seed));
+      if (p >= options.min_probability) hypotheses.push_back({a, b, p});
+    }
+    std::sort(hypotheses.begin(), hypotheses.end(), [](const Hypothesis& x, const Hypothesis& y) {
+      return x.probability != y.probability ? x.probability > y.probability
+                                            : std::make_pair(x.from, x.to) < std::make_pair(y.from, y.to);
+    });
+    if (static_cast<int>(hypotheses.size()) > options.max_hypotheses) hypotheses.resize(options.max_hypotheses);
+    summary.hypotheses_s += t_hypotheses.ElapsedSeconds();
+    spdlog::info("round {}: {} candidate pairs near each other, {} hypotheses with P(overlap >= {:.0f} %) >= {:.2f}", round,
+                 g.cross_pairs.size(), hypotheses.size(), 100 * options.min_overlap, options.min_probability);
+    if (hypotheses.empty()) break;
+    ++summary.rounds;
+
+    // Verification (in parallel; each hypothesis' RANSAC seeded by its pairs).
+    const Timer t_verify;
+    std::set<int> wanted;
+    for (const Hypothesis& h : hypotheses) {
+      wanted.insert(h.from);
+      wanted.insert(h.to);
+    }
+    verifier.Prepare(wanted);
+    std::vector<LoopClosure> found(hypotheses.size());
+    std::map<std::pair<int, int>, size_t> cross_index;
+    for (size_t c = 0; c < g.cross_pairs.size(); ++c) cross_index[g.cross_pairs[c]] = c;
+    Progress progress("loop hypotheses", static_cast<int64_t>(hypotheses.size()));
+    cv::parallel_for_(cv::Range(0, static_cast<int>(hypotheses.size())), [&](const cv::Range& range) {
+      for (int h = range.start; h < range.end; ++h) {
+        const Hypothesis& hyp = hypotheses[h];
+        LoopClosure& l = found[h];
+        l.from = hyp.from;
+        l.to = hyp.to;
+        l.left_from = fs::path(pairs[hyp.from].left).filename().string();
+        l.left_to = fs::path(pairs[hyp.to].left).filename().string();
+        l.round = round;
+        l.probability = hyp.probability;
+        if (verifier.Measure(hyp.from, hyp.to, &l)) {
+          Rigid3 predicted;
+          Matrix6d predicted_covariance;
+          RelativeCameraPose(g.world_from_vehicle[hyp.from], g.world_from_vehicle[hyp.to], base.vehicle_from_camera[hyp.from],
+                             base.vehicle_from_camera[hyp.to], g.covariance[hyp.from], g.covariance[hyp.to],
+                             g.cross_covariance[cross_index.at({hyp.from, hyp.to})], &predicted, &predicted_covariance);
+          Eigen::Matrix<double, 6, 1> e;
+          e.head<3>() = RotationVector(Eigen::Matrix3d(l.to_in_from.RotationMatrix() * predicted.RotationMatrix().transpose()));
+          e.tail<3>() = l.to_in_from.translation - predicted.translation;
+          l.chi2 = e.dot((l.covariance + predicted_covariance).ldlt().solve(e));
+          l.accepted = l.chi2 <= options.gate_chi2;
+          if (!l.accepted) l.reason = fmt::format("chi-square {:.1f} > {:.1f}", l.chi2, options.gate_chi2);
+        }
+        progress.Tick();
+      }
+    });
+    progress.Finish();
+    summary.verification_s += t_verify.ElapsedSeconds();
+    int accepted = 0;
+    for (const LoopClosure& l : found) {
+      tested.insert({l.from, l.to});
+      summary.hypotheses += 1;
+      if (l.accepted) {
+        ++accepted;
+        input.loops.push_back(l);
+      } else if (std::isfinite(l.chi2)) {
+        ++summary.rejected_gate;
+      } else {
+        ++summary.rejected_matching;
+      }
+      spdlog::debug("loop {}-{} P={:.2f} matches {} inliers {} spread {:.2f} chi2 {:.1f}: {}", l.from, l.to,
+                    l.probability, l.matches, l.inliers, l.spread, l.chi2, l.accepted ? "accepted" : l.reason);
+      table.push_back(l);
+    }
+    summary.accepted += accepted;
+    spdlog::info("round {}: {} of {} hypotheses accepted ({:.1f} s; {} pairs' features cached)", round, accepted,
+                 found.size(), t_verify.ElapsedSeconds(), verifier.cached());
+    if (accepted == 0) break;
+  }
+  std::sort(table.begin(), table.end(),
+            [](const LoopClosure& a, const LoopClosure& b) { return std::make_pair(a.from, a.to) < std::make_pair(b.from, b.to); });
+
+  workspace.CreateDirectories();
+  const LoopsFiles files = workspace.Loops();
+  StagingDir staging(files.dir);
+  AtomicFile product(workspace.Products().Loops());
+  WriteLoopClosures(table, product.temp_path().string());
+  StageManifest manifest;
+  manifest.stage = "loops";
+  manifest.inputs = {ingest.Images(), ingest.Rig(), ingest.PosePriors(), ingest.Fixes(), ingest.Navigation(),
+                     workspace.Odometry().Edges(), workspace.Products().TrajectoryOdometry()};
+  manifest.outputs = workspace.LoopsOutputs();
+  LoopOptions effective = options;
+  OptionTable table_options("loops");
+  effective.Bind(&table_options);
+  manifest.options = table_options.Values();
+  manifest.summary = {{"pairs", n},
+                      {"rounds", summary.rounds},
+                      {"hypotheses", summary.hypotheses},
+                      {"accepted", summary.accepted},
+                      {"rejected_matching", summary.rejected_matching},
+                      {"rejected_gate", summary.rejected_gate},
+                      {"optimize_s", summary.optimize_s},
+                      {"hypotheses_s", summary.hypotheses_s},
+                      {"verification_s", summary.verification_s},
+                      {"loops_format_version", kLoopsFormatVersion}};
+  manifest.wall_time_s = timer.ElapsedSeconds();
+  WriteStageManifest(manifest, LoopsFiles{staging.path()}.Manifest());
+  staging.Commit();
+  product.Commit();
+  spdlog::info("{} hypotheses in {} rounds: {} accepted, {} rejected by matching, {} by the chi-square gate ({:.1f} s)",
+               summary.hypotheses, summary.rounds, summary.accepted, summary.rejected_matching, summary.rejected_gate,
+               timer.ElapsedSeconds());
+  return summary;
+}
+
+}  // namespace seamap

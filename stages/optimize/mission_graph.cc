@@ -1,0 +1,473 @@
+#include "seamap/optimize/mission_graph.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
+#include "seamap/core/error.h"
+#include "seamap/core/options.h"
+#include "seamap/core/timer.h"
+#include "seamap/formats/image_list.h"
+#include "seamap/formats/rig.h"
+#include "seamap/formats/trajectory.h"
+#include "seamap/geometry/rotation.h"
+
+namespace seamap {
+
+bool MissionGraphOptions::Check(std::string* why) const {
+  auto in = [&](double v, double lo, double hi, const char* name, const char* unit) {
+    if (v >= lo && v <= hi) return true;
+    *why = fmt::format("{}: {} is outside [{}, {}]{}", name, v, lo, hi, unit);
+    return false;
+  };
+  return in(dr_sigma_fraction, 0.001, 1, "dr_sigma_fraction", "") &&
+         in(dr_sigma_floor_m, 1e-6, 10, "dr_sigma_floor_m", " m") &&
+         in(dr_heading_sigma_deg, 1e-6, 90, "dr_heading_sigma_deg", " deg") &&
+         in(heading_sigma_floor_deg, 1e-6, 180, "heading_sigma_floor_deg", " deg") &&
+         in(attitude_sigma_floor_deg, 1e-6, 90, "attitude_sigma_floor_deg", " deg") &&
+         in(depth_sigma_floor_m, 1e-6, 100, "depth_sigma_floor_m", " m") && in(dcs_phi, 1e-6, 1e6, "dcs_phi", "") &&
+         in(max_iterations, 1, 10000, "max_iterations", "") && in(threads, 1, 256, "threads", "");
+}
+
+void MissionGraphOptions::Bind(OptionTable* t) {
+  t->Add("dr_sigma_fraction", &dr_sigma_fraction,
+         "dead-reckoning increment: per-axis translation sigma per metre travelled, [0.001, 1]");
+  t->Add("dr_sigma_floor_m", &dr_sigma_floor_m, "dead-reckoning increment: translation sigma at least (m), (0, 10]");
+  t->Add("dr_heading_sigma_deg", &dr_heading_sigma_deg,
+         "dead-reckoning increment: rotation sigma per increment (deg), (0, 90]");
+  t->Add("heading_sigma_floor_deg", &heading_sigma_floor_deg,
+         "absolute heading from the navigation: sigma at least (deg), (0, 180]");
+  t->Add("attitude_sigma_floor_deg", &attitude_sigma_floor_deg,
+         "absolute roll and pitch from the navigation: sigma at least (deg), (0, 90]");
+  t->Add("depth_sigma_floor_m", &depth_sigma_floor_m, "absolute depth from the navigation: sigma at least (m), (0, 100]");
+  t->Add("use_fixes", &use_fixes, "the accepted USBL/GPS fixes as absolute horizontal positions");
+  t->Add("dcs_phi", &dcs_phi,
+         "dynamic covariance scaling of loop closures: chi-square (6 dof) above which a loop is scaled down, (0, 1e6]");
+  t->Add("max_iterations", &max_iterations, "Levenberg-Marquardt iterations per reweighting round, [1, 10000]");
+  t->Add("threads", &threads, "threads of the solver and of the covariance recovery, [1, 256]");
+}
+
+namespace {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+constexpr double kDeg = M_PI / 180.0;
+
+inline double ValueOf(double x) { return x; }
+template <typename T, int N>
+double ValueOf(const ceres::Jet<T, N>& x) {
+  return x.a;
+}
+
+// Pose block [qx qy qz qw tx ty tz]: world_from_vehicle.
+template <typename T>
+Eigen::Quaternion<T> QuaternionOf(const T* p) {
+  return Eigen::Quaternion<T>(p[3], p[0], p[1], p[2]);
+}
+
+template <typename T>
+T WrappedDifference(const T& a, double b) {
+  T d = a - T(b);
+  const double k = std::round(ValueOf(d) / (2 * M_PI));
+  return d - T(2 * M_PI * k);
+}
+
+// W with W^T W = covariance^-1 (eigenvalues clamped to 1e-18 so a singular
+// block cannot make it infinite).
+Matrix6d Whitening(const Matrix6d& covariance) {
+  Eigen::SelfAdjointEigenSolver<Matrix6d> es(0.5 * (covariance + covariance.transpose()));
+  const Eigen::Matrix<double, 6, 1> inv_sqrt = es.eigenvalues().cwiseMax(1e-18).cwiseSqrt().cwiseInverse();
+  return inv_sqrt.asDiagonal() * es.eigenvectors().transpose();
+}
+
+// Relative pose of two left cameras against a measurement: the rotation
+// error Log(R R_meas^T) (left perturbation) and the translation error,
+// whitened. Vehicle increments use identity mounts.
+struct RelativeCost {
+  Eigen::Quaterniond mount_i_q, mount_j_q, measured_q;
+  Eigen::Vector3d mount_i_t, mount_j_t, measured_t;
+  Matrix6d whitening;
+
+  template <typename T>
+  bool operator()(const T* pi, const T* pj, T* residual) const {
+    const Eigen::Quaternion<T> qi = QuaternionOf(pi), qj = QuaternionOf(pj);
+    const Eigen::Matrix<T, 3, 1> ti(pi[4], pi[5], pi[6]), tj(pj[4], pj[5], pj[6]);
+    const Eigen::Quaternion<T> qci = qi * mount_i_q.cast<T>(), qcj = qj * mount_j_q.cast<T>();
+    const Eigen::Matrix<T, 3, 1> tci = qi * mount_i_t.cast<T>() + ti, tcj = qj * mount_j_t.cast<T>() + tj;
+    const Eigen::Quaternion<T> q_rel = qci.conjugate() * qcj;
+    const Eigen::Matrix<T, 3, 1> t_rel = qci.conjugate() * (tcj - tci);
+    const Eigen::Quaternion<T> dq = q_rel * measured_q.conjugate().cast<T>();
+    const T dq_wxyz[4] = {dq.w(), dq.x(), dq.y(), dq.z()};
+    Eigen::Matrix<T, 6, 1> e;
+    ceres::QuaternionToAngleAxis(dq_wxyz, e.data());
+    e.template tail<3>() = t_rel - measured_t.cast<T>();
+    Eigen::Map<Eigen::Matrix<T, 6, 1>> r(residual);
+    r = whitening.cast<T>() * e;
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Rigid3& mount_i, const Rigid3& mount_j, const Rigid3& measured,
+                                     const Matrix6d& covariance) {
+    return new ceres::AutoDiffCostFunction<RelativeCost, 6, 7, 7>(
+        new RelativeCost{mount_i.rotation, mount_j.rotation, measured.rotation, mount_i.translation,
+                         mount_j.translation, measured.translation, Whitening(covariance)});
+  }
+};
+
+// Depth, roll, pitch and heading of the vehicle (R = Rz(h) Ry(p) Rx(r)).
+struct AttitudeDepthCost {
+  double depth_m, roll, pitch, heading;
+  double sigma_depth, sigma_roll, sigma_pitch, sigma_heading;
+
+  template <typename T>
+  bool operator()(const T* p, T* residual) const {
+    const Eigen::Matrix<T, 3, 3> r = QuaternionOf(p).toRotationMatrix();
+    const T s = r(2, 0) < T(-1) ? T(1) : (r(2, 0) > T(1) ? T(-1) : -r(2, 0));
+    residual[0] = (p[6] - T(depth_m)) / T(sigma_depth);
+    residual[1] = WrappedDifference(ceres::atan2(r(2, 1), r(2, 2)), roll) / T(sigma_roll);
+    residual[2] = (ceres::asin(s) - T(pitch)) / T(sigma_pitch);
+    residual[3] = WrappedDifference(ceres::atan2(r(1, 0), r(0, 0)), heading) / T(sigma_heading);
+    return true;
+  }
+};
+
+// A horizontal position: the vehicle's (north, east) plus an offset (where
+// the vehicle was at the fix's time relative to the pair's) against a
+// measurement, whitened by a 2x2 factor.
+struct HorizontalCost {
+  Eigen::Vector2d measured, offset;
+  Eigen::Matrix2d whitening;
+
+  template <typename T>
+  bool operator()(const T* p, T* residual) const {
+    const Eigen::Matrix<T, 2, 1> e(p[4] + T(offset.x()) - T(measured.x()), p[5] + T(offset.y()) - T(measured.y()));
+    Eigen::Map<Eigen::Matrix<T, 2, 1>> r(residual);
+    r = whitening.cast<T>() * e;
+    return true;
+  }
+};
+
+Eigen::Matrix2d Whitening2(const Eigen::Matrix2d& covariance) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(0.5 * (covariance + covariance.transpose()));
+  const Eigen::Vector2d inv_sqrt = es.eigenvalues().cwiseMax(1e-18).cwiseSqrt().cwiseInverse();
+  return inv_sqrt.asDiagonal() * es.eigenvectors().transpose();
+}
+
+// The navigation position at time t (linear between samples, clamped at the ends).
+Eigen::Vector3d NavigationAt(const std::vector<PosePrior>& nav, double t) {
+  auto it = std::lower_bound(nav.begin(), nav.end(), t, [](const PosePrior& p, double x) { return p.time_s < x; });
+  if (it == nav.begin()) return nav.front().position_ned_m;
+  if (it == nav.end()) return nav.back().position_ned_m;
+  const PosePrior& b = *it;
+  const PosePrior& a = *(it - 1);
+  const double f = b.time_s > a.time_s ? (t - a.time_s) / (b.time_s - a.time_s) : 0.0;
+  return a.position_ned_m + f * (b.position_ned_m - a.position_ned_m);
+}
+
+void StorePose(const Rigid3& pose, double* p) {
+  p[0] = pose.rotation.x();
+  p[1] = pose.rotation.y();
+  p[2] = pose.rotation.z();
+  p[3] = pose.rotation.w();
+  for (int k = 0; k < 3; ++k) p[4 + k] = pose.translation[k];
+}
+
+Rigid3 LoadPose(const double* p) {
+  return Rigid3(Eigen::Quaterniond(p[3], p[0], p[1], p[2]), Eigen::Vector3d(p[4], p[5], p[6]));
+}
+
+// The relative camera pose as a function of the two vehicle poses'
+// left perturbations, for numeric Jacobians.
+Rigid3 Perturbed(const Rigid3& pose, const Eigen::Matrix<double, 6, 1>& delta) {
+  return Rigid3(Eigen::Quaterniond(RotationFromVector(delta.head<3>()) * pose.RotationMatrix()),
+                pose.translation + delta.tail<3>());
+}
+
+Eigen::Matrix<double, 6, 1> RelativeError(const Rigid3& a, const Rigid3& b) {
+  Eigen::Matrix<double, 6, 1> e;
+  e.head<3>() = RotationVector(Eigen::Matrix3d(a.RotationMatrix() * b.RotationMatrix().transpose()));
+  e.tail<3>() = a.translation - b.translation;
+  return e;
+}
+
+}  // namespace
+
+void RelativeCameraPose(const Rigid3& vi, const Rigid3& vj, const Rigid3& mi, const Rigid3& mj, const Matrix6d& cii,
+                        const Matrix6d& cjj, const Matrix6d& cij, Rigid3* to_in_from, Matrix6d* covariance) {
+  auto relative = [&](const Rigid3& a, const Rigid3& b) { return (a * mi).Inverse() * (b * mj); };
+  *to_in_from = relative(vi, vj);
+  Eigen::Matrix<double, 6, 12> j;
+  const double h = 1e-6;
+  for (int k = 0; k < 12; ++k) {
+    Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+    d[k % 6] = h;
+    const Rigid3 plus = k < 6 ? relative(Perturbed(vi, d), vj) : relative(vi, Perturbed(vj, d));
+    const Rigid3 minus = k < 6 ? relative(Perturbed(vi, -d), vj) : relative(vi, Perturbed(vj, -d));
+    j.col(k) = (RelativeError(plus, *to_in_from) - RelativeError(minus, *to_in_from)) / (2 * h);
+  }
+  Eigen::Matrix<double, 12, 12> joint;
+  joint << cii, cij, cij.transpose(), cjj;
+  *covariance = j * joint * j.transpose();
+}
+
+MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, const MissionGraphInput& input,
+                                        const std::vector<Rigid3>& initial, const CrossPairsOf& cross_pairs_of,
+                                        const std::string& source) {
+  const int n = static_cast<int>(input.priors.size());
+  if (n == 0) throw FormatError(source, "no image pairs: nothing to optimise");
+  if (static_cast<int>(input.vehicle_from_camera.size()) != n) throw Error(source + ": one camera mount per pair expected");
+  const bool navigation = input.priors.front().has_prior;
+  std::vector<double> poses(7 * static_cast<size_t>(n));
+  auto pose_of = [&](int k) { return &poses[7 * static_cast<size_t>(k)]; };
+  for (int k = 0; k < n; ++k) {
+    Rigid3 start;
+    if (!initial.empty()) {
+      start = initial[k];
+    } else if (navigation) {
+      start = input.priors[k].WorldFromVehicle();
+    } else if (static_cast<int>(input.bridge_world_from_camera.size()) == n) {
+      start = input.bridge_world_from_camera[k] * input.vehicle_from_camera[k].Inverse();
+    }
+    StorePose(start, pose_of(k));
+  }
+
+  ceres::Problem::Options problem_options;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  ceres::ProductManifold<ceres::EigenQuaternionManifold, ceres::EuclideanManifold<3>> manifold;
+  for (int k = 0; k < n; ++k) problem.AddParameterBlock(pose_of(k), 7, &manifold);
+
+  struct Factor {
+    std::string type;
+    ceres::ResidualBlockId id;
+    int dof;
+  };
+  std::vector<Factor> factors;
+  std::vector<bool> linked(static_cast<size_t>(std::max(0, n - 1)), false);  // pair k and k+1 connected
+  const Rigid3 identity;
+  auto add_relative = [&](const std::string& type, int i, int j, const Rigid3& mi, const Rigid3& mj, const Rigid3& m,
+                          const Matrix6d& cov, ceres::LossFunction* loss) {
+    if (i < 0 || j < 0 || i >= n || j >= n || i == j) {
+      throw FormatError(source, fmt::format("{} edge between pairs {} and {}: expected pairs 0..{}", type, i, j, n - 1));
+    }
+    factors.push_back({type, problem.AddResidualBlock(RelativeCost::Create(mi, mj, m, cov), loss, pose_of(i), pose_of(j)), 6});
+  };
+
+  // Navigation factors.
+  int fixes_used = 0;
+  if (navigation) {
+    for (int k = 0; k < n; ++k) {
+      const PosePrior& p = input.priors[k];
+      auto sigma = [&](int s, double floor) { return std::max(std::sqrt(std::max(p.covariance(s, s), 0.0)), floor); };
+      auto* cost = new ceres::AutoDiffCostFunction<AttitudeDepthCost, 4, 7>(new AttitudeDepthCost{
+          p.position_ned_m.z(), p.rpy_rad[0], p.rpy_rad[1], p.rpy_rad[2], sigma(2, options.depth_sigma_floor_m),
+          sigma(3, options.attitude_sigma_floor_deg * kDeg), sigma(4, options.attitude_sigma_floor_deg * kDeg),
+          sigma(5, options.heading_sigma_floor_deg * kDeg)});
+      factors.push_back({"navigation attitude and depth", problem.AddResidualBlock(cost, nullptr, pose_of(k)), 4});
+    }
+    for (int k = 0; k + 1 < n; ++k) {
+      const Rigid3 a = input.priors[k].WorldFromVehicle(), b = input.priors[k + 1].WorldFromVehicle();
+      const Rigid3 step = a.Inverse() * b;
+      const double s_t = std::max(options.dr_sigma_floor_m, options.dr_sigma_fraction * step.translation.norm());
+      const double s_r = options.dr_heading_sigma_deg * kDeg;
+      Matrix6d cov = Matrix6d::Zero();
+      cov.diagonal() << s_r * s_r, s_r * s_r, s_r * s_r, s_t * s_t, s_t * s_t, s_t * s_t;
+      add_relative("dead reckoning", k, k + 1, identity, identity, step, cov, nullptr);
+      linked[k] = true;
+    }
+    std::vector<double> times(n);
+    for (int k = 0; k < n; ++k) times[k] = input.priors[k].time_s;
+    if (options.use_fixes && !input.navigation.empty()) {
+      for (const PositionFix& f : input.fixes) {
+        if (!f.accepted) continue;
+        if (f.time_s < times.front() - 60 || f.time_s > times.back() + 60) continue;
+        const int k = static_cast<int>(std::min_element(times.begin(), times.end(),
+                                                        [&](double a, double b) {
+                                                          return std::abs(a - f.time_s) < std::abs(b - f.time_s);
+                                                        }) -
+                                       times.begin());
+        const Eigen::Vector3d offset =
+            NavigationAt(input.navigation, f.time_s) - NavigationAt(input.navigation, times[k]);
+        // The offset is dead reckoning over the gap: its error adds to the fix's.
+        const double s_dr = options.dr_sigma_fraction * offset.head<2>().norm();
+        const double s2 = f.sigma_h_m * f.sigma_h_m + s_dr * s_dr;
+        auto* cost = new ceres::AutoDiffCostFunction<HorizontalCost, 2, 7>(
+            new HorizontalCost{f.position_ned_m.head<2>(), offset.head<2>(), Whitening2(Eigen::Matrix2d::Identity() * s2)});
+        factors.push_back({"position fix", problem.AddResidualBlock(cost, nullptr, pose_of(k)), 2});
+        ++fixes_used;
+      }
+    }
+    if (fixes_used == 0) {
+      // Without fixes nothing else holds the horizontal position: the first
+      // pair's navigation prior does.
+      const PosePrior& p = input.priors.front();
+      auto* cost = new ceres::AutoDiffCostFunction<HorizontalCost, 2, 7>(new HorizontalCost{
+          p.position_ned_m.head<2>(), Eigen::Vector2d::Zero(), Whitening2(p.covariance.topLeftCorner<2, 2>())});
+      factors.push_back({"start position", problem.AddResidualBlock(cost, nullptr, pose_of(0)), 2});
+    }
+  }
+
+  // Visual odometry.
+  for (const OdometryEdge& e : input.odometry) {
+    if (e.status != EdgeStatus::kOk) continue;
+    add_relative("visual odometry", e.from, e.to, input.vehicle_from_camera[e.from], input.vehicle_from_camera[e.to],
+                 e.to_in_from, e.covariance, nullptr);
+    if (e.to == e.from + 1) linked[e.from] = true;
+  }
+  // Camera-only surveys: a step that odometry lost is bridged weakly.
+  if (!navigation && static_cast<int>(input.bridge_world_from_camera.size()) == n) {
+    for (int k = 0; k + 1 < n; ++k) {
+      if (linked[k]) continue;
+      Matrix6d cov = Matrix6d::Zero();
+      cov.diagonal() << 0.03, 0.03, 0.03, 0.25, 0.25, 0.25;  // 10 deg, 0.5 m
+      add_relative("odometry bridge", k, k + 1, input.vehicle_from_camera[k], input.vehicle_from_camera[k + 1],
+                   input.bridge_world_from_camera[k].Inverse() * input.bridge_world_from_camera[k + 1], cov, nullptr);
+      linked[k] = true;
+    }
+  }
+  for (int k = 0; k + 1 < n; ++k) {
+    if (!linked[k]) {
+      throw FormatError(source, fmt::format("pairs {} and {} are not connected (no navigation and no odometry edge)", k, k + 1));
+    }
+  }
+  // Loop closures, each under its DCS weight (iteratively reweighted: the
+  // DCS cost redescends, which a Ceres loss may not).
+  std::vector<ceres::LossFunctionWrapper*> loop_loss;
+  std::vector<size_t> loop_factor;
+  for (const LoopClosure& l : input.loops) {
+    if (!l.accepted) continue;
+    loop_loss.push_back(new ceres::LossFunctionWrapper(nullptr, ceres::TAKE_OWNERSHIP));
+    loop_factor.push_back(factors.size());
+    add_relative("loop closure", l.from, l.to, input.vehicle_from_camera[l.from], input.vehicle_from_camera[l.to],
+                 l.to_in_from, l.covariance, loop_loss.back());
+  }
+  if (!navigation) problem.SetParameterBlockConstant(pose_of(0));
+
+  ceres::Solver::Options s;
+  s.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  s.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  s.num_threads = options.threads;
+  s.max_num_iterations = options.max_iterations;
+  s.function_tolerance = 1e-10;
+  s.gradient_tolerance = 1e-14;
+  s.parameter_tolerance = 1e-12;
+  MissionGraphResult result;
+  auto chi2_of = [&](const Factor& f) {
+    double cost = 0;
+    problem.EvaluateResidualBlock(f.id, false, &cost, nullptr, nullptr);
+    return 2 * cost;
+  };
+  std::vector<double> weight(loop_loss.size(), 1.0);
+  auto reweight = [&]() {
+    double change = 0;
+    for (size_t l = 0; l < loop_loss.size(); ++l) {
+      const double e2 = chi2_of(factors[loop_factor[l]]);
+      const double s_dcs = std::min(1.0, 2 * options.dcs_phi / (options.dcs_phi + e2));
+      const double w = s_dcs * s_dcs;
+      change = std::max(change, std::abs(w - weight[l]));
+      weight[l] = w;
+      loop_loss[l]->Reset(new ceres::ScaledLoss(nullptr, w, ceres::TAKE_OWNERSHIP), ceres::TAKE_OWNERSHIP);
+    }
+    return change;
+  };
+  const Timer t_solve;
+  ceres::Solver::Summary summary;
+  for (int round = 0; round < (loop_loss.empty() ? 1 : 20); ++round) {
+    if (round > 0 && reweight() < 1e-3) break;
+    ceres::Solve(s, &problem, &summary);
+    result.iterations += static_cast<int>(summary.iterations.size());
+  }
+  if (!loop_loss.empty()) reweight();
+  result.termination = summary.message;
+  result.solve_s = t_solve.ElapsedSeconds();
+  if (summary.termination_type == ceres::FAILURE) throw Error(source + ": the pose graph did not converge: " + summary.message);
+
+  for (size_t l = 0; l < loop_loss.size(); ++l) {
+    result.loop_weight.push_back(weight[l]);
+    result.loop_chi2.push_back(chi2_of(factors[loop_factor[l]]));
+  }
+  std::map<std::string, MissionGraphResult::FactorStatistics> stats;
+  for (const Factor& f : factors) {
+    auto& st = stats[f.type];
+    st.type = f.type;
+    st.count += 1;
+    st.dof += f.dof;
+    st.chi2 += chi2_of(f);
+  }
+  for (const auto& [type, st] : stats) result.factors.push_back(st);
+
+  result.world_from_vehicle.resize(n);
+  for (int k = 0; k < n; ++k) result.world_from_vehicle[k] = LoadPose(pose_of(k));
+
+  // Covariances (Ceres on SuiteSparse QR); the gauge pose's are zero.
+  const Timer t_cov;
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::SPARSE_QR;
+  co.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  co.num_threads = options.threads;
+  auto free = [&](int k) { return navigation || k != 0; };
+  // Ceres' quaternion tangent turns by twice its norm: the rotation vector is 2 delta.
+  Matrix6d scale = Matrix6d::Identity();
+  scale.topLeftCorner<3, 3>() *= 2.0;
+  auto compute = [&](const std::vector<std::pair<int, int>>& blocks, std::vector<Matrix6d>* out) {
+    ceres::Covariance covariance(co);
+    std::vector<std::pair<const double*, const double*>> wanted;
+    for (const auto& [i, j] : blocks) {
+      if (free(i) && free(j)) wanted.emplace_back(pose_of(i), pose_of(j));
+    }
+    if (!covariance.Compute(wanted, &problem)) {
+      throw Error(source + ": the pose covariances cannot be computed (a pose is not constrained)");
+    }
+    for (const auto& [i, j] : blocks) {
+      Eigen::Matrix<double, 6, 6, Eigen::RowMajor> tangent = Eigen::Matrix<double, 6, 6, Eigen::RowMajor>::Zero();
+      if (free(i) && free(j)) covariance.GetCovarianceBlockInTangentSpace(pose_of(i), pose_of(j), tangent.data());
+      out->push_back(scale * tangent * scale);
+    }
+  };
+  std::vector<std::pair<int, int>> diagonal;
+  for (int k = 0; k < n; ++k) diagonal.emplace_back(k, k);
+  compute(diagonal, &result.covariance);
+  if (cross_pairs_of) {
+    for (auto [i, j] : cross_pairs_of(result)) {
+      if (i > j) std::swap(i, j);
+      if (i != j && i >= 0 && j < n) result.cross_pairs.emplace_back(i, j);
+    }
+    std::sort(result.cross_pairs.begin(), result.cross_pairs.end());
+    result.cross_pairs.erase(std::unique(result.cross_pairs.begin(), result.cross_pairs.end()), result.cross_pairs.end());
+    if (!result.cross_pairs.empty()) compute(result.cross_pairs, &result.cross_covariance);
+  }
+  result.covariance_s = t_cov.ElapsedSeconds();
+  spdlog::debug("mission graph: {} poses, {} factors, {} loops, {} iterations in {:.2f} s, covariances in {:.2f} s", n,
+                factors.size(), loop_loss.size(), result.iterations, result.solve_s, result.covariance_s);
+  return result;
+}
+
+MissionGraphInput LoadMissionGraphInput(const Workspace& workspace, bool with_loops) {
+  const IngestFiles ingest = workspace.Ingest();
+  MissionGraphInput in;
+  in.priors = ReadPosePriors(ingest.PosePriors().string());
+  const RigFile rig = ReadRigFile(ingest.Rig().string());
+  const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
+  if (pairs.size() != in.priors.size()) {
+    throw FormatError(ingest.Images().string(),
+                     fmt::format("{} pairs but {} pose priors in {}", pairs.size(), in.priors.size(), ingest.PosePriors().string()));
+  }
+  for (const ImagePair& p : pairs) in.vehicle_from_camera.push_back(p.VehicleFromCamera(rig.vehicle_from_camera));
+  in.odometry = ReadOdometryEdges(workspace.Odometry().Edges().string());
+  in.fixes = ReadFixes(ingest.Fixes().string());
+  in.navigation = ReadPosePriors(ingest.Navigation().string());
+  for (const TrajectoryRow& r : ReadTrajectoryCsv(workspace.Products().TrajectoryOdometry().string())) {
+    in.bridge_world_from_camera.push_back(r.world_from_camera);
+  }
+  if (with_loops) in.loops = ReadLoopClosures(workspace.Products().Loops().string());
+  return in;
+}
+
+}  // namespace seamap

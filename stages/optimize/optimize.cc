@@ -1,0 +1,187 @@
+#include "seamap/optimize/optimize.h"
+
+#include <cmath>
+#include <memory>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <Eigen/LU>
+
+#include "seamap/core/error.h"
+#include "seamap/core/fs.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/options.h"
+#include "seamap/core/timer.h"
+#include "seamap/formats/image_list.h"
+#include "seamap/formats/manifest.h"
+#include "seamap/formats/mission_info.h"
+#include "seamap/formats/pose_graph.h"
+#include "seamap/formats/trajectory.h"
+#include "seamap/geo/geodesy.h"
+#include "seamap/geometry/rotation.h"
+
+namespace seamap {
+
+namespace {
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+// (r, t) of the vehicle (world-frame left rotation perturbation) to the
+// prior state (north, east, depth, roll, pitch, heading).
+Matrix6d StateCovariance(const Matrix6d& c, const Eigen::Vector3d& rpy) {
+  Matrix6d k = Matrix6d::Zero();
+  k.topRightCorner<3, 3>() = Eigen::Matrix3d::Identity();
+  k.bottomLeftCorner<3, 3>() = WorldRotationFromEulerRates(rpy).inverse();
+  return k * c * k.transpose();
+}
+
+// g2o's information over (dt, dq_vec) of the error Z^-1 (Xi^-1 Xj) from a
+// covariance over (r, t) with the rotation perturbed on the left: r = 2 R_Z dq,
+// t = R_Z dt.
+Matrix6d G2oInformation(const Matrix6d& covariance, const Rigid3& measured) {
+  const Eigen::Matrix3d r = measured.RotationMatrix();
+  Matrix6d m = Matrix6d::Zero();
+  m.topRightCorner<3, 3>() = 2 * r;
+  m.bottomLeftCorner<3, 3>() = r;
+  const Matrix6d information = covariance.inverse();
+  return m.transpose() * information * m;
+}
+
+}  // namespace
+
+OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace& workspace) {
+  std::string why;
+  if (!options.Check(&why)) throw OptionError(why);
+  LogStageHeading("optimize");
+  const Timer timer;
+  const IngestFiles ingest = workspace.Ingest();
+  const MissionGraphInput input = LoadMissionGraphInput(workspace, true);
+  const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
+  const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());
+  const int n = static_cast<int>(input.priors.size());
+  const bool navigation = input.priors.front().has_prior;
+  const MissionGraphResult g = OptimizeMissionGraph(options, input, {}, nullptr, ingest.dir.string());
+
+  OptimizeSummary summary;
+  summary.poses = n;
+  summary.iterations = g.iterations;
+  summary.solve_s = g.solve_s;
+  summary.covariance_s = g.covariance_s;
+  for (const LoopClosure& l : input.loops) summary.loops += l.accepted ? 1 : 0;
+  for (double w : g.loop_weight) summary.loops_downweighted += w < 0.25 ? 1 : 0;
+
+  // The trajectory product and the poses' full covariances.
+  std::unique_ptr<LocalNedFrame> frame;
+  if (info.georeferenced) frame = std::make_unique<LocalNedFrame>(info.origin);
+  std::vector<TrajectoryRow> rows(n);
+  std::vector<PosePrior> poses(n);
+  for (int k = 0; k < n; ++k) {
+    const Rigid3& v = g.world_from_vehicle[k];
+    TrajectoryRow& r = rows[k];
+    r.time_s = input.priors[k].time_s;
+    r.left = fs::path(pairs[k].left).filename().string();
+    r.has_camera = true;
+    r.world_from_camera = v * input.vehicle_from_camera[k];
+    PosePrior& p = poses[k];
+    p = input.priors[k];
+    p.position_ned_m = v.translation;
+    p.rpy_rad = RollPitchHeadingFromRotation(v.RotationMatrix());
+    p.covariance = StateCovariance(g.covariance[k], p.rpy_rad);
+    if (navigation) {
+      r.has_vehicle = true;
+      r.position_ned_m = v.translation;
+      r.rpy_rad = p.rpy_rad;
+      r.sigma = p.covariance.diagonal().cwiseMax(0).cwiseSqrt();
+      if (frame) {
+        const GeodeticPoint geo = frame->ToGeodetic({v.translation.x(), v.translation.y(), 0.0});
+        r.has_geodetic = true;
+        r.latitude_deg = geo.latitude_deg;
+        r.longitude_deg = geo.longitude_deg;
+      }
+    }
+  }
+
+  // The graph of the left cameras for g2o tools: odometry, loop closures and
+  // the dead-reckoning increments (the absolute navigation factors have no
+  // g2o record).
+  PoseGraph graph;
+  graph.dimension = 3;
+  for (int k = 0; k < n; ++k) graph.vertices.push_back({k, rows[k].world_from_camera});
+  auto add_edge = [&](int from, int to, const Rigid3& t, const Matrix6d& cov) {
+    graph.edges.push_back({from, to, t, G2oInformation(cov, t)});
+  };
+  for (const OdometryEdge& e : input.odometry) {
+    if (e.status == EdgeStatus::kOk) add_edge(e.from, e.to, e.to_in_from, e.covariance);
+  }
+  for (const LoopClosure& l : input.loops) {
+    if (l.accepted) add_edge(l.from, l.to, l.to_in_from, l.covariance);
+  }
+  if (navigation) {
+    for (int k = 0; k + 1 < n; ++k) {
+      const Rigid3 step = input.priors[k].WorldFromVehicle().Inverse() * input.priors[k + 1].WorldFromVehicle();
+      const double s_t = std::max(options.dr_sigma_floor_m, options.dr_sigma_fraction * step.translation.norm());
+      const double s_r = options.dr_heading_sigma_deg * M_PI / 180;
+      Matrix6d cov = Matrix6d::Zero();
+      cov.diagonal() << s_r * s_r, s_r * s_r, s_r * s_r, s_t * s_t, s_t * s_t, s_t * s_t;
+      Rigid3 camera_step;
+      Matrix6d camera_cov;
+      RelativeCameraPose(Rigid3(), step, input.vehicle_from_camera[k], input.vehicle_from_camera[k + 1], Matrix6d::Zero(),
+                         cov, Matrix6d::Zero(), &camera_step, &camera_cov);
+      add_edge(k, k + 1, camera_step, camera_cov);
+    }
+  } else {
+    graph.fixed.push_back(0);
+  }
+
+  workspace.CreateDirectories();
+  const OptimizeFiles files = workspace.Optimize();
+  StagingDir staging(files.dir);
+  const OptimizeFiles staged{staging.path()};
+  const ProductFiles products = workspace.Products();
+  AtomicFile csv(products.TrajectoryCsv()), geojson(products.TrajectoryGeojson()), g2o(products.Graph());
+  WritePosePriors(poses, staged.Poses().string());
+  WriteTrajectoryCsv(rows, csv.temp_path().string());
+  WriteTrajectoryGeojson(rows, info.name, geojson.temp_path().string());
+  WriteG2o(graph, g2o.temp_path().string());
+  summary.wall_time_s = timer.ElapsedSeconds();
+
+  StageManifest manifest;
+  manifest.stage = "optimize";
+  manifest.inputs = {ingest.Images(),           ingest.Rig(),
+                     ingest.PosePriors(),       ingest.Fixes(),
+                     ingest.Navigation(),       ingest.MissionInfo(),
+                     workspace.Odometry().Edges(), workspace.Products().TrajectoryOdometry(),
+                     workspace.Products().Loops()};
+  manifest.outputs = workspace.OptimizeOutputs();
+  MissionGraphOptions effective = options;
+  OptionTable table("optimize");
+  effective.Bind(&table);
+  manifest.options = table.Values();
+  nlohmann::json factors = nlohmann::json::array();
+  for (const auto& f : g.factors) {
+    factors.push_back({{"type", f.type}, {"count", f.count}, {"dof", f.dof}, {"chi2", f.chi2}});
+  }
+  manifest.summary = {{"poses", n},
+                      {"loops", summary.loops},
+                      {"loops_downweighted", summary.loops_downweighted},
+                      {"iterations", summary.iterations},
+                      {"solve_s", summary.solve_s},
+                      {"covariance_s", summary.covariance_s},
+                      {"factors", factors},
+                      {"termination", g.termination},
+                      {"trajectory_format_version", kTrajectoryFormatVersion}};
+  manifest.wall_time_s = summary.wall_time_s;
+  WriteStageManifest(manifest, staged.Manifest());
+  staging.Commit();
+  csv.Commit();
+  geojson.Commit();
+  g2o.Commit();
+  for (const auto& f : g.factors) {
+    spdlog::info("  {}: {} factors, chi-square {:.1f} over {} dof", f.type, f.count, f.chi2, f.dof);
+  }
+  spdlog::info("{} poses, {} loop closures ({} scaled down): {} iterations in {:.2f} s, covariances in {:.2f} s", n,
+               summary.loops, summary.loops_downweighted, summary.iterations, summary.solve_s, summary.covariance_s);
+  return summary;
+}
+
+}  // namespace seamap
