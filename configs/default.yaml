@@ -53,6 +53,38 @@ odometry:
   nav_gate_chi2: 22.46        # edges farther from the navigation prior are flagged inconsistent
                               # (chi-square 6 dof, > 0)
 
+loops:
+  min_overlap: 0.3            # footprint overlap (fraction of the smaller footprint) that counts, (0, 1]
+  min_probability: 0.05       # test a pair when P(overlap >= min_overlap) is at least this, (0, 1]
+  min_separation: 2           # pairs apart at least (2: every non-consecutive pair), >= 2
+  max_hypotheses: 20000       # hypotheses verified per round at most, the most probable first (>= 1)
+  max_rounds: 4               # rounds of optimise, hypothesise, verify at most ([1, 100]); stops
+                              # earlier when a round accepts no new loop
+  features: sift              # wide-baseline features: sift or orb
+  max_features: 1500          # features per left image at most (>= 50)
+  ratio: 0.8                  # Lowe's ratio test of descriptor matches, (0, 1)
+  min_inliers: 25             # registration inliers to accept a loop (>= 6)
+  min_spread: 0.05            # inliers' bounding box over the image area to accept a loop, [0, 1]
+  gate_chi2: 22.46            # chi-square gate of the measured vs predicted relative pose
+                              # (6 dof, > 0; 22.46 = 0.999)
+  sigma_px: 1.0               # wide-baseline feature position noise (px, > 0)
+  threads: 2                  # threads of feature extraction and matching, [1, 256]
+  seed: 1                     # seed of RANSAC and of the overlap probability's samples
+
+optimize:                     # the mission pose graph (also used inside the loops stage)
+  dr_sigma_fraction: 0.02     # dead-reckoning increment: per-axis translation sigma per metre
+                              # travelled, [0.001, 1]
+  dr_sigma_floor_m: 0.005     # ... at least this (m, (0, 10])
+  dr_heading_sigma_deg: 0.2   # dead-reckoning increment: rotation sigma per increment (deg, (0, 90])
+  heading_sigma_floor_deg: 1  # absolute heading from the navigation: sigma at least (deg, (0, 180])
+  attitude_sigma_floor_deg: 0.1  # absolute roll and pitch: sigma at least (deg, (0, 90])
+  depth_sigma_floor_m: 0.01   # absolute depth: sigma at least (m, (0, 100])
+  use_fixes: true             # the accepted USBL/GPS fixes as absolute horizontal positions
+  dcs_phi: 12                 # dynamic covariance scaling of loop closures: chi-square (6 dof)
+                              # above which a loop is scaled down, (0, 1e6]
+  max_iterations: 100         # Levenberg-Marquardt iterations per reweighting round, [1, 10000]
+  threads: 1                  # threads of the solver and the covariance recovery, [1, 256]
+
 resources:                    # per job; threads locally, the request on a cluster
   ingest_cores: 1             # cores (>= 1)
   ingest_mem_mb: 2000         # memory (MB, >= 100)
@@ -60,6 +92,12 @@ resources:                    # per job; threads locally, the request on a clust
   odometry_cores: 2           # cores (>= 1)
   odometry_mem_mb: 4000       # memory (MB, >= 100)
   odometry_time_min: 120      # wall-time limit (minutes, >= 1)
+  loops_cores: 2              # cores (>= 1)
+  loops_mem_mb: 4000          # memory (MB, >= 100)
+  loops_time_min: 240         # wall-time limit (minutes, >= 1)
+  optimize_cores: 1           # cores (>= 1; optimize.threads uses them)
+  optimize_mem_mb: 4000       # memory (MB, >= 100)
+  optimize_time_min: 120      # wall-time limit (minutes, >= 1)
 
 cluster:
   retries: 2                  # resubmissions of a failed job before the run fails, [0, 10]

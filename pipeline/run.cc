@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <regex>
 #include <thread>
@@ -26,6 +27,12 @@ bool ResourceOptions::Check(std::string* why) const {
   if (odometry_cores < 1) return *why = "resources.odometry_cores: expected >= 1", false;
   if (odometry_mem_mb < 100) return *why = "resources.odometry_mem_mb: expected >= 100 (MB)", false;
   if (odometry_time_min < 1) return *why = "resources.odometry_time_min: expected >= 1 (minutes)", false;
+  if (loops_cores < 1) return *why = "resources.loops_cores: expected >= 1", false;
+  if (loops_mem_mb < 100) return *why = "resources.loops_mem_mb: expected >= 100 (MB)", false;
+  if (loops_time_min < 1) return *why = "resources.loops_time_min: expected >= 1 (minutes)", false;
+  if (optimize_cores < 1) return *why = "resources.optimize_cores: expected >= 1", false;
+  if (optimize_mem_mb < 100) return *why = "resources.optimize_mem_mb: expected >= 100 (MB)", false;
+  if (optimize_time_min < 1) return *why = "resources.optimize_time_min: expected >= 1 (minutes)", false;
   return true;
 }
 
@@ -36,6 +43,12 @@ void ResourceOptions::Bind(OptionTable* t) {
   t->Add("odometry_cores", &odometry_cores, "cores of the odometry job (>= 1)");
   t->Add("odometry_mem_mb", &odometry_mem_mb, "memory of the odometry job (MB, >= 100)");
   t->Add("odometry_time_min", &odometry_time_min, "wall-time limit of the odometry job (minutes, >= 1)");
+  t->Add("loops_cores", &loops_cores, "cores of the loops job (>= 1)");
+  t->Add("loops_mem_mb", &loops_mem_mb, "memory of the loops job (MB, >= 100)");
+  t->Add("loops_time_min", &loops_time_min, "wall-time limit of the loops job (minutes, >= 1)");
+  t->Add("optimize_cores", &optimize_cores, "cores of the optimize job (>= 1)");
+  t->Add("optimize_mem_mb", &optimize_mem_mb, "memory of the optimize job (MB, >= 100)");
+  t->Add("optimize_time_min", &optimize_time_min, "wall-time limit of the optimize job (minutes, >= 1)");
 }
 
 bool ClusterOptions::Check(std::string* why) const {
@@ -54,20 +67,33 @@ void ClusterOptions::Bind(OptionTable* t) {
 namespace {
 
 struct Tables {
-  OptionTable ingest{"ingest"}, odometry{"odometry"}, resources{"resources"}, cluster{"cluster"};
+  OptionTable ingest{"ingest"}, odometry{"odometry"}, loops{"loops"}, optimize{"optimize"}, resources{"resources"},
+      cluster{"cluster"};
   explicit Tables(RunConfig* c) {
     c->ingest.Bind(&ingest);
     c->odometry.Bind(&odometry);
+    c->loops.Bind(&loops);
+    c->optimize.Bind(&optimize);
     c->resources.Bind(&resources);
     c->cluster.Bind(&cluster);
   }
+  std::vector<const OptionTable*> All() const { return {&ingest, &odometry, &loops, &optimize, &resources, &cluster}; }
   const OptionTable* Find(const std::string& section) const {
-    for (const OptionTable* t : {&ingest, &odometry, &resources, &cluster}) {
+    for (const OptionTable* t : All()) {
       if (t->section() == section) return t;
     }
     return nullptr;
   }
+  // "ingest, odometry, ...": for messages.
+  std::string Names() const {
+    std::string names;
+    for (const OptionTable* t : All()) names += (names.empty() ? "" : ", ") + t->section();
+    return names;
+  }
 };
+
+// The stages `--until` accepts, in workflow order.
+const char* const kStages[] = {"ingest", "odometry", "loops", "optimize", "report"};
 
 void EmitYaml(const nlohmann::json& j, YAML::Emitter* out) {
   if (j.is_object()) {
@@ -139,18 +165,16 @@ void RunConfig::Load(const std::string& config_file, const std::vector<std::stri
       throw InputError(config_file, e.mark.line + 1, "invalid YAML: " + e.msg);
     }
     if (root && !root.IsNull()) {
-      if (!root.IsMap()) throw InputError(config_file, 1, "expected a mapping of sections (ingest, odometry, resources, cluster)");
+      if (!root.IsMap()) throw InputError(config_file, 1, "expected a mapping of sections (" + tables.Names() + ")");
       for (const auto& kv : root) {
         const std::string section = kv.first.as<std::string>();
         if (!tables.Find(section)) {
           throw OptionError(config_file + ":" + std::to_string(kv.first.Mark().line + 1) + ": unknown section '" +
-                            section + "' (known: ingest, odometry, resources, cluster)");
+                            section + "' (known: " + tables.Names() + ")");
         }
       }
     }
-    for (const OptionTable* t : {&tables.ingest, &tables.odometry, &tables.resources, &tables.cluster}) {
-      t->ApplyYamlFile(config_file);
-    }
+    for (const OptionTable* t : tables.All()) t->ApplyYamlFile(config_file);
   }
   for (const std::string& o : overrides) {
     const size_t eq = o.find('='), dot = o.find('.');
@@ -159,17 +183,16 @@ void RunConfig::Load(const std::string& config_file, const std::vector<std::stri
     }
     const std::string section = o.substr(0, dot), key = o.substr(dot + 1, eq - dot - 1);
     const OptionTable* t = tables.Find(section);
-    if (!t) throw OptionError("--set '" + o + "': unknown section '" + section + "' (known: ingest, odometry, resources, cluster)");
+    if (!t) throw OptionError("--set '" + o + "': unknown section '" + section + "' (known: " + tables.Names() + ")");
     t->Set(key, o.substr(eq + 1), "--set");
   }
 }
 
 nlohmann::json RunConfig::Values() {
   Tables tables(this);
-  return {{"ingest", tables.ingest.Values()},
-          {"odometry", tables.odometry.Values()},
-          {"resources", tables.resources.Values()},
-          {"cluster", tables.cluster.Values()}};
+  nlohmann::json values = nlohmann::json::object();
+  for (const OptionTable* t : tables.All()) values[t->section()] = t->Values();
+  return values;
 }
 
 bool RunConfig::Check(std::string* why) const {
@@ -177,6 +200,8 @@ bool RunConfig::Check(std::string* why) const {
   ingest_check.mission = "-";  // the mission is checked separately
   if (!ingest_check.Check(why)) return *why = "ingest." + *why, false;
   if (!odometry.Check(why)) return *why = "odometry." + *why, false;
+  if (!loops.Check(why)) return *why = "loops." + *why, false;
+  if (!optimize.Check(why)) return *why = "optimize." + *why, false;
   return resources.Check(why) && cluster.Check(why);
 }
 
@@ -189,8 +214,8 @@ bool RunOptions::Check(std::string* why) const {
     if (o.rfind(m, 0) == 0) return *why = "--out: the output folder must not be inside the mission folder", false;
   }
   if (profile != "local" && profile != "slurm") return *why = "--profile '" + profile + "': expected local or slurm", false;
-  if (!until.empty() && until != "ingest" && until != "odometry" && until != "report") {
-    return *why = "--until '" + until + "': expected a stage (ingest, odometry, report)", false;
+  if (!until.empty() && std::find(std::begin(kStages), std::end(kStages), until) == std::end(kStages)) {
+    return *why = "--until '" + until + "': expected a stage (ingest, odometry, loops, optimize, report)", false;
   }
   return true;
 }
@@ -205,6 +230,8 @@ nlohmann::json StageFiles() {
   };
   return {{"ingest", {{"outputs", list(relative.IngestOutputs())}}},
           {"odometry", {{"outputs", list(relative.OdometryOutputs())}}},
+          {"loops", {{"outputs", list(relative.LoopsOutputs())}}},
+          {"optimize", {{"outputs", list(relative.OptimizeOutputs())}}},
           {"report", {{"outputs", list(relative.ReportOutputs())}}}};
 }
 

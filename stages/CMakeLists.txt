@@ -5,6 +5,7 @@ seamap_add_library(seamap_core
     core/csv.cc
     core/error.cc
     core/fixes.cc
+    core/footprint.cc
     core/fs.cc
     core/geodesy.cc
     core/image_list.cc

@@ -35,6 +35,9 @@ seamap_add_test(odometry_realdata_test LABEL realdata SRCS odometry/odometry_rea
 seamap_add_test(pose_graph_test LABEL unit SRCS optimize/pose_graph_test.cc DEPS seamap_optimize)
 seamap_add_test(pose_graph_costs_test LABEL unit SRCS optimize/pose_graph_costs_test.cc DEPS seamap_optimize Ceres::ceres)
 target_include_directories(pose_graph_costs_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/optimize)
+seamap_add_test(mission_graph_test LABEL unit SRCS optimize/mission_graph_test.cc DEPS seamap_optimize)
+seamap_add_test(loops_test LABEL stage FIXTURES tiny SRCS optimize/loops_test.cc
+  DEPS seamap_optimize seamap_odometry seamap_ingest seamap_evaluate)
 seamap_add_test(pose_graph_realdata_test LABEL realdata SRCS optimize/pose_graph_realdata_test.cc DEPS seamap_optimize)
 seamap_add_test(bundle_adjustment_test LABEL unit SRCS optimize/bundle_adjustment_test.cc DEPS seamap_optimize)
 seamap_add_test(bundle_adjustment_realdata_test LABEL realdata SRCS optimize/bundle_adjustment_realdata_test.cc
@@ -59,4 +62,5 @@ add_test(NAME slurm.tiny_survey_matches_local_run
                  ${PROJECT_BINARY_DIR}/tests/test_tmp/slurm)
 set_tests_properties(slurm.tiny_survey_matches_local_run PROPERTIES
   FIXTURES_REQUIRED tiny LABELS "integration" TIMEOUT 600 RUN_SERIAL TRUE)
-seamap_add_test(report_test LABEL stage FIXTURES tiny SRCS report/report_test.cc DEPS seamap_report seamap_ingest seamap_odometry)
+seamap_add_test(report_test LABEL stage FIXTURES tiny SRCS report/report_test.cc
+  DEPS seamap_report seamap_ingest seamap_odometry seamap_optimize)

@@ -14,7 +14,11 @@ void AddEvaluateCommand(CLI::App* app) {
   sub->add_option("--kitti-poses", options->kitti_poses, "KITTI ground-truth poses file (instead of --gt)");
   sub->add_option("--kitti-lengths", options->kitti_lengths_m, "KITTI sub-segment lengths (m)")->delimiter(',')
       ->capture_default_str();
-  sub->add_option("--trajectory", options->trajectory, "Trajectory product to score, in the products folder")
+  sub->add_option("--trajectory", options->trajectory,
+                  "Trajectory product to score, in the products folder (default: trajectory.csv when optimize has run, "
+                  "else trajectory_navigation.csv)");
+  sub->add_option("--loop-min-overlap", options->loop_min_overlap,
+                  "Loop closures: true footprint overlap that makes a pair overlapping")
       ->capture_default_str();
   sub->add_option("--products", options->products, "Products folder (OUT/products)")->required();
   sub->add_option("--segment", options->segment_m, "Relative error per this distance travelled (m)")->capture_default_str();

@@ -13,7 +13,11 @@
 
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
+#include "seamap/camera/footprint.h"
+#include "seamap/formats/loops.h"
 #include "seamap/formats/odometry.h"
+#include "seamap/formats/pose_priors.h"
+#include "seamap/formats/rig.h"
 #include "seamap/formats/trajectory.h"
 #include "seamap/formats/workspace.h"
 #include "seamap/geometry/rotation.h"
@@ -40,7 +44,8 @@ struct Stats {
     max = std::max(max, e);
     ++n;
   }
-  nlohmann::json Json() const { return {{"rms_m", n ? std::sqrt(sum2 / n) : 0.0}, {"max_m", max}, {"count", n}}; }
+  double Rms() const { return n ? std::sqrt(sum2 / n) : 0.0; }
+  nlohmann::json Json() const { return {{"rms_m", Rms()}, {"max_m", max}, {"count", n}}; }
 };
 
 nlohmann::json TrajectoryMetrics(const std::vector<TrajectoryRow>& gt, const std::vector<TrajectoryRow>& est,
@@ -213,13 +218,96 @@ nlohmann::json EdgeMetrics(const std::vector<TrajectoryRow>& gt_rows, const std:
           {"rotation_rms_deg", n ? std::sqrt(r2 / n) * 180.0 / M_PI : 0.0}};
 }
 
+// Loop closures against the truth: every non-consecutive pair whose true
+// footprints (ground-truth cameras over a level seafloor at the pair's DVL
+// altitude) overlap by `min_overlap`, how many of them were accepted, and the
+// accepted ones' errors. False: a wrong association (true overlap under 5 %)
+// or a gross error (over 0.2 m or 5 degrees); inconsistent: an error beyond
+// the loop's own covariance (chi-square 6 dof over 22.46, 0.999).
+nlohmann::json LoopMetrics(const std::vector<TrajectoryRow>& gt, const std::vector<LoopClosure>& loops,
+                           const std::vector<PosePrior>& priors, const RigFile& rig, double min_overlap) {
+  const int n = static_cast<int>(std::min(gt.size(), priors.size()));
+  const Eigen::Matrix3d k = rig.stereo.left.K();
+  std::vector<std::vector<Eigen::Vector2d>> footprint(n);
+  for (int i = 0; i < n; ++i) {
+    if (!gt[i].has_camera || !gt[i].has_vehicle || !std::isfinite(priors[i].altitude_m)) continue;
+    footprint[i] = Footprint(gt[i].world_from_camera, k, rig.stereo.left.width, rig.stereo.left.height,
+                             gt[i].position_ned_m.z() + priors[i].altitude_m);
+  }
+  std::map<std::pair<int, int>, const LoopClosure*> tested;
+  for (const LoopClosure& l : loops) tested[{l.from, l.to}] = &l;
+  int overlapping = 0, overlapping_tested = 0, overlapping_accepted = 0;
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 2; j < n; ++j) {
+      if (FootprintOverlap(footprint[i], footprint[j]) < min_overlap) continue;
+      ++overlapping;
+      auto it = tested.find({i, j});
+      if (it == tested.end()) continue;
+      ++overlapping_tested;
+      overlapping_accepted += it->second->accepted;
+    }
+  }
+  Stats t_err, r_err;
+  int accepted = 0, false_loops = 0, inconsistent = 0;
+  double nees = 0;
+  for (const LoopClosure& l : loops) {
+    if (!l.accepted || l.to >= n) continue;
+    ++accepted;
+    const Rigid3 truth = gt[l.from].world_from_camera.Inverse() * gt[l.to].world_from_camera;
+    Eigen::Matrix<double, 6, 1> e;
+    e.head<3>() = RotationVector(Eigen::Matrix3d(l.to_in_from.RotationMatrix() * truth.RotationMatrix().transpose()));
+    e.tail<3>() = l.to_in_from.translation - truth.translation;
+    t_err.Add(e.tail<3>().norm());
+    r_err.Add(e.head<3>().norm() * 180 / M_PI);
+    const double chi2 = e.dot(l.covariance.ldlt().solve(e));
+    nees += chi2;
+    inconsistent += chi2 > 22.46;
+    if (FootprintOverlap(footprint[l.from], footprint[l.to]) < 0.05 || e.tail<3>().norm() > 0.2 ||
+        e.head<3>().norm() > 5 * M_PI / 180) {
+      ++false_loops;
+    }
+  }
+  return {{"hypotheses", loops.size()},
+          {"accepted", accepted},
+          {"false_accepted", false_loops},
+          {"inconsistent_accepted", inconsistent},
+          {"true_overlapping_pairs", overlapping},
+          {"true_overlapping_tested", overlapping_tested},
+          {"true_overlapping_accepted", overlapping_accepted},
+          {"recall", overlapping > 0 ? static_cast<double>(overlapping_accepted) / overlapping : 0.0},
+          {"min_overlap", min_overlap},
+          {"translation_rms_m", t_err.Rms()},
+          {"translation_max_m", t_err.max},
+          {"rotation_rms_deg", r_err.Rms()},
+          {"mean_nees_per_dof", accepted > 0 ? nees / (6.0 * accepted) : 0.0}};
+}
+
+// The optimised vehicle poses' full covariances against their true errors
+// over (north, east, depth, roll, pitch, heading).
+nlohmann::json PoseConsistency(const std::vector<TrajectoryRow>& gt, const std::vector<PosePrior>& poses) {
+  double nees = 0;
+  int count = 0;
+  for (size_t i = 0; i < std::min(gt.size(), poses.size()); ++i) {
+    if (!gt[i].has_vehicle) continue;
+    Eigen::Matrix<double, 6, 1> e;
+    e.head<3>() = poses[i].position_ned_m - gt[i].position_ned_m;
+    for (int a = 0; a < 3; ++a) e[3 + a] = WrapAngle(poses[i].rpy_rad[a] - gt[i].rpy_rad[a]);
+    nees += e.dot(poses[i].covariance.ldlt().solve(e));
+    ++count;
+  }
+  return {{"poses", count}, {"mean_nees", count ? nees / count : 0.0}, {"mean_nees_per_dof", count ? nees / (6.0 * count) : 0.0}};
+}
+
 }  // namespace
 
 nlohmann::json RunEvaluate(const EvaluateOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw OptionError(why);
   const ProductFiles products{options.products};
-  const fs::path trajectory = products.dir / options.trajectory;
+  const fs::path trajectory =
+      !options.trajectory.empty()                   ? products.dir / options.trajectory
+      : fs::exists(products.TrajectoryCsv())        ? products.TrajectoryCsv()
+                                                    : products.TrajectoryNavigationCsv();
   if (!fs::exists(trajectory)) throw IoError(trajectory.string(), "trajectory product not found");
   const std::vector<TrajectoryRow> est = ReadTrajectoryCsv(trajectory.string());
   nlohmann::json result;
@@ -238,9 +326,19 @@ nlohmann::json RunEvaluate(const EvaluateOptions& options) {
     gt_rows = ReadTrajectoryCsv(gt.Trajectory().string());
     result["trajectory"] = TrajectoryMetrics(gt_rows, est, options.segment_m);
   }
-  const OdometryFiles odometry = Workspace(products.dir.parent_path()).Odometry();
+  result["trajectory_file"] = trajectory.filename().string();
+  const Workspace workspace(products.dir.parent_path());
+  const OdometryFiles odometry = workspace.Odometry();
   if (fs::exists(odometry.Edges())) {
     result["odometry_edges"] = EdgeMetrics(gt_rows, gt_kitti, ReadOdometryEdges(odometry.Edges().string()));
+  }
+  if (!gt_rows.empty() && fs::exists(products.Loops()) && fs::exists(workspace.Ingest().PosePriors())) {
+    result["loops"] = LoopMetrics(gt_rows, ReadLoopClosures(products.Loops().string()),
+                                  ReadPosePriors(workspace.Ingest().PosePriors().string()),
+                                  ReadRigFile(workspace.Ingest().Rig().string()), options.loop_min_overlap);
+  }
+  if (!gt_rows.empty() && trajectory == products.TrajectoryCsv() && fs::exists(workspace.Optimize().Poses())) {
+    result["pose_consistency"] = PoseConsistency(gt_rows, ReadPosePriors(workspace.Optimize().Poses().string()));
   }
   return result;
 }

@@ -16,6 +16,7 @@
 #include <opencv2/flann.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include "seamap/camera/stereo_motion.h"
 #include "seamap/camera/triangulation.h"
@@ -67,42 +68,6 @@ void LoopOptions::Bind(OptionTable* t) {
   t->Add("sigma_px", &sigma_px, "feature position noise (px), > 0");
   t->Add("threads", &threads, "threads of feature extraction and matching, [1, 256]");
   t->Add("seed", &seed, "seed of RANSAC and of the probability's samples");
-}
-
-std::vector<Eigen::Vector2d> Footprint(const Rigid3& world_from_camera, const Eigen::Matrix3d& k, int width, int height,
-                                       double floor_z) {
-  const Eigen::Matrix3d k_inverse = k.inverse();
-  const Eigen::Vector3d c = world_from_camera.translation;
-  std::vector<Eigen::Vector2d> polygon;
-  for (const Eigen::Vector2d corner : {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(width - 0.5, -0.5),
-                                       Eigen::Vector2d(width - 0.5, height - 0.5), Eigen::Vector2d(-0.5, height - 0.5)}) {
-    const Eigen::Vector3d ray = world_from_camera.rotation * (k_inverse * corner.homogeneous());
-    const double s = (floor_z - c.z()) / ray.z();
-    if (!(ray.z() > 1e-9) || !(s > 0)) return {};
-    polygon.push_back((c + s * ray).head<2>());
-  }
-  return polygon;
-}
-
-namespace {
-
-std::vector<cv::Point2f> ToCv(const std::vector<Eigen::Vector2d>& p, const Eigen::Vector2d& origin) {
-  std::vector<cv::Point2f> out;
-  for (const Eigen::Vector2d& q : p) out.emplace_back(static_cast<float>(q.x() - origin.x()), static_cast<float>(q.y() - origin.y()));
-  return out;
-}
-
-}  // namespace
-
-double FootprintOverlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
-  if (a.size() < 3 || b.size() < 3) return 0.0;
-  const Eigen::Vector2d origin = a.front();  // float precision near the polygons
-  const std::vector<cv::Point2f> pa = ToCv(a, origin), pb = ToCv(b, origin);
-  const double area_a = std::abs(cv::contourArea(pa)), area_b = std::abs(cv::contourArea(pb));
-  if (area_a <= 0 || area_b <= 0) return 0.0;
-  std::vector<cv::Point2f> inter;
-  const double common = cv::intersectConvexConvex(pa, pb, inter, true);
-  return std::max(0.0, common) / std::min(area_a, area_b);
 }
 
 double OverlapProbability(const FootprintCamera& i, const FootprintCamera& j, const Eigen::Matrix<double, 6, 6>& cross,
@@ -256,7 +221,8 @@ class Verifier {
     RectifyPair(rig_, rect_, left, right, &l, &r);
     cv::Ptr<cv::Feature2D> detector;
     if (options_.features == "sift") {
-      detector = cv::SIFT::create(options_.max_features);
+      // A low contrast threshold: seafloor imagery is low in contrast.
+      detector = cv::SIFT::create(options_.max_features, 3, 0.01);
     } else {
       detector = cv::ORB::create(options_.max_features);
     }
@@ -272,7 +238,8 @@ class Verifier {
     }
     const int norm = options_.features == "sift" ? cv::NORM_L2 : cv::NORM_HAMMING;
     StereoView view;
-    std::vector<int> keep;
+    std::vector<int> keep, candidates;
+    std::vector<cv::Point2f> right_of;
     for (size_t k = 0; k < kl.size(); ++k) {
       const cv::Point2f p = kl[k].pt;
       double best = 1e30, second = 1e30;
@@ -294,14 +261,31 @@ class Verifier {
         }
       }
       if (best_index < 0 || best >= options_.ratio * second) continue;
-      const cv::Point2f q = kr[best_index].pt;
+      candidates.push_back(static_cast<int>(k));
+      right_of.push_back(kr[best_index].pt);
+    }
+    // The right positions refined by KLT from the left patch (independent
+    // detections disagree by a fraction of a pixel, which is centimetres of depth).
+    std::vector<cv::Point2f> left_points, refined = right_of;
+    for (int c : candidates) left_points.push_back(kl[c].pt);
+    std::vector<uchar> status;
+    std::vector<float> error;
+    if (!left_points.empty()) {
+      cv::calcOpticalFlowPyrLK(l, r, left_points, refined, status, error, cv::Size(15, 15), 0,
+                               cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01),
+                               cv::OPTFLOW_USE_INITIAL_FLOW);
+    }
+    for (size_t c = 0; c < candidates.size(); ++c) {
+      const cv::Point2f p = left_points[c], q = refined[c];
+      if (!status[c] || std::abs(q.y - p.y) > 1.0 || (q - right_of[c]).dot(q - right_of[c]) > 4.0) continue;
       const TriangulatedPoint t = TriangulateRectified(rect_.rectified, rect_.baseline_m, Eigen::Vector2d(p.x, p.y),
                                                        q.x, options_.sigma_px);
       if (!t.valid) continue;
-      keep.push_back(static_cast<int>(k));
-      view.observation.emplace_back(p.x, 0.5 * (p.y + q.y), q.x);
+      keep.push_back(candidates[c]);
+      view.observation.emplace_back(p.x, p.y, q.x);
       view.point.push_back(t);
     }
+    spdlog::debug("{}: {} left and {} right features, {} matched in stereo", pair.left, kl.size(), kr.size(), keep.size());
     view.descriptors = cv::Mat(static_cast<int>(keep.size()), dl.cols, dl.type());
     for (size_t k = 0; k < keep.size(); ++k) dl.row(keep[k]).copyTo(view.descriptors.row(static_cast<int>(k)));
     return view;

@@ -17,6 +17,7 @@
 #include "seamap/formats/fixes.h"
 #include "seamap/formats/odometry.h"
 #include "seamap/formats/image_list.h"
+#include "seamap/formats/loops.h"
 #include "seamap/formats/mission_info.h"
 #include "seamap/formats/pose_priors.h"
 #include "seamap/formats/rig.h"
@@ -51,7 +52,12 @@ std::string JsonValueText(const nlohmann::json& v) {
 // CRS of a product, by kind (rasters will carry theirs in the file).
 std::string ProductCrs(const fs::path& p, const MissionInfo& info) {
   const std::string ext = p.extension().string();
+  const std::string local = info.georeferenced ? fmt::format("local NED at {:.7f}, {:.7f}", info.origin.latitude_deg,
+                                                             info.origin.longitude_deg)
+                                               : "local (first left camera frame)";
   if (ext == ".geojson") return "EPSG:4326";
+  if (p.filename() == "loops.csv") return "none (relative poses between left cameras)";
+  if (ext == ".g2o") return local + " (left cameras)";
   if (ext == ".csv") {
     return info.georeferenced ? fmt::format("EPSG:4326 (latitude/longitude) and local NED at {:.7f}, {:.7f}",
                                             info.origin.latitude_deg, info.origin.longitude_deg)
@@ -174,7 +180,10 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
   const std::vector<PosePrior> priors = ReadPosePriors(ingest.PosePriors().string());
   const std::vector<PositionFix> fixes = ReadFixes(ingest.Fixes().string());
-  const std::vector<TrajectoryRow> trajectory = ReadTrajectoryCsv(products.TrajectoryCsv().string());
+  // The optimised trajectory once `seamap optimize` has run, else the navigation's.
+  const bool optimized = fs::exists(workspace.Optimize().Manifest()) && fs::exists(products.TrajectoryCsv());
+  const std::vector<TrajectoryRow> trajectory = ReadTrajectoryCsv(
+      (optimized ? products.TrajectoryCsv() : products.TrajectoryNavigationCsv()).string());
   const nlohmann::json ingest_manifest = nlohmann::json::parse(ReadTextFile(ingest.Manifest()));
   const std::vector<PosePrior> navigation = ReadPosePriors(ingest.Navigation().string());
   const nlohmann::json nav_diagnostics = nlohmann::json::parse(ReadTextFile(ingest.NavDiagnostics()));
@@ -240,7 +249,7 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   }
   SvgPlot plan("Plan view", "east (m)", "north (m)", /*equal_aspect=*/true);
   if (!prior_n.empty()) plan.AddLine(prior_e, prior_n, "#999999", "navigation prior", /*dashed=*/true);
-  plan.AddLine(final_e, final_n, "#1f77b4", "trajectory product");
+  plan.AddLine(final_e, final_n, "#1f77b4", optimized ? "optimised trajectory" : "trajectory product");
   std::vector<double> fa_n, fa_e, fr_n, fr_e;
   for (const PositionFix& f : fixes) {
     (f.accepted ? fa_n : fr_n).push_back(f.position_ned_m.x());
@@ -284,6 +293,46 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
     }
     odometry_html += "</div>\n";
   }
+  // Loop closures, when the stage has run: drawn between the two cameras on
+  // the plan view, with the table's counts.
+  std::string loops_html;
+  const bool has_loops = fs::exists(workspace.Loops().Manifest()) && fs::exists(products.Loops());
+  if (has_loops) {
+    const std::vector<LoopClosure> loops = ReadLoopClosures(products.Loops().string());
+    int accepted = 0;
+    std::vector<double> p_acc, p_rej, c_acc, c_t;
+    for (const LoopClosure& l : loops) {
+      if (l.accepted) {
+        ++accepted;
+        if (static_cast<size_t>(l.to) < trajectory.size() && trajectory[l.from].has_camera) {
+          const Eigen::Vector3d& a = trajectory[l.from].world_from_camera.translation;
+          const Eigen::Vector3d& b = trajectory[l.to].world_from_camera.translation;
+          plan.AddLine({a.y(), b.y()}, {a.x(), b.x()}, "#2ca02c", accepted == 1 ? "loop closures (accepted)" : "");
+        }
+      }
+      (l.accepted ? p_acc : p_rej).push_back(l.probability);
+      if (std::isfinite(l.chi2)) {
+        c_t.push_back(l.probability);
+        c_acc.push_back(l.chi2);
+      }
+    }
+    SvgPlot chi2("Loop closures: chi-square of the measured vs predicted relative pose", "overlap probability",
+                 "chi-square (6 dof)");
+    chi2.AddPoints(c_t, c_acc, "#2ca02c", "measured");
+    loops_html = "<h2>Loop closures</h2>\n<table>\n" +
+                 Row("hypotheses tested", std::to_string(loops.size())) +
+                 Row("accepted", std::to_string(accepted)) + "</table>\n<div class=\"plots\">\n" +
+                 chi2.Render(900, 300) + "</div>\n";
+  }
+  if (optimized) {
+    const nlohmann::json m = nlohmann::json::parse(ReadTextFile(workspace.Optimize().Manifest()));
+    loops_html += "<h2>Pose graph</h2>\n<table>\n<tr><th>factor</th><td>count</td><td>chi-square / dof</td></tr>\n";
+    for (const auto& f : m["summary"]["factors"]) {
+      loops_html += fmt::format("<tr><th>{}</th><td>{}</td><td>{:.3f}</td></tr>\n", Escape(f["type"].get<std::string>()),
+                                f["count"].get<int>(), f["chi2"].get<double>() / std::max(1, f["dof"].get<int>()));
+    }
+    loops_html += "</table>\n";
+  }
   if (!fa_n.empty()) plan.AddPoints(fa_e, fa_n, "#2ca02c", "fixes (accepted)");
   if (!fr_n.empty()) plan.AddPoints(fr_e, fr_n, "#d62728", "fixes (rejected)");
   SvgPlot sigma("Horizontal uncertainty", "time since the first pair (s)", "1-sigma (m)");
@@ -297,9 +346,18 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   std::string stages;
   std::vector<std::pair<std::string, nlohmann::json>> manifests = {{"ingest", ingest_manifest}};
   if (has_odometry) manifests.emplace_back("odometry", nlohmann::json::parse(ReadTextFile(odometry.Manifest())));
+  if (has_loops) manifests.emplace_back("loops", nlohmann::json::parse(ReadTextFile(workspace.Loops().Manifest())));
+  if (optimized) {
+    nlohmann::json m = nlohmann::json::parse(ReadTextFile(workspace.Optimize().Manifest()));
+    m["summary"].erase("factors");  // its own table
+    manifests.emplace_back("optimize", m);
+  }
   for (const auto& [name, manifest] : manifests) {
     stages += "<h3>" + Escape(name) + "</h3>\n<table>\n";
-    for (const auto& [k, v] : manifest["summary"].items()) stages += Row(k, JsonValueText(v));
+    for (const auto& [k, v] : manifest["summary"].items()) {
+      if (k.size() > 2 && k.compare(k.size() - 2, 2, "_s") == 0) continue;  // times vary between runs
+      stages += Row(k, JsonValueText(v));
+    }
     // Wall times stay in the stage manifests: products are byte-identical across reruns.
     stages += "</table>\n<details><summary>options</summary><table>\n";
     for (const auto& [k, v] : manifest["options"].items()) stages += Row(k, JsonValueText(v));
@@ -333,7 +391,7 @@ th { font-weight: normal; color: #555; } .plots svg { margin: 0.5em 0; border: 1
 )" + summary + R"(<h2>Trajectory</h2>
 <div class="plots">
 )" + plan.Render(900, 640) + sigma.Render(900, 300) + depth_plot.Render(900, 300) + R"(</div>
-)" + nav_section + odometry_html + R"(<h2>Stages</h2>
+)" + nav_section + odometry_html + loops_html + R"(<h2>Stages</h2>
 )" + stages + R"(<h2>Provenance</h2>
 )" + provenance + R"(</body></html>
 )";

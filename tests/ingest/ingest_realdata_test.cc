@@ -40,7 +40,7 @@ TEST(IngestRealData, KittiSequenceIsACameraOnlySurvey) {
   ASSERT_EQ(priors.size(), 51u);
   EXPECT_FALSE(priors[10].has_prior);
   EXPECT_NEAR(priors[10].time_s, 1.0, 1e-9);  // times.txt, 10 Hz
-  const auto traj = ReadTrajectoryCsv(ws.Products().TrajectoryCsv().string());
+  const auto traj = ReadTrajectoryCsv(ws.Products().TrajectoryNavigationCsv().string());
   ASSERT_EQ(traj.size(), 51u);
   EXPECT_TRUE(traj[0].has_camera);
   EXPECT_TRUE(traj[0].world_from_camera.translation.isZero());
@@ -69,7 +69,7 @@ TEST(IngestRealData, AcfrStereoPoseFileWithLibsnapperCalibration) {
   EXPECT_EQ(rig.stereo.left.width, 1360);
   EXPECT_NEAR(rig.stereo.left.fx, 1711.824088, 1e-9);
   EXPECT_NEAR(rig.stereo.BaselineM(), 0.06949, 1e-4);
-  const auto traj = ReadTrajectoryCsv(ws.Products().TrajectoryCsv().string());
+  const auto traj = ReadTrajectoryCsv(ws.Products().TrajectoryNavigationCsv().string());
   ASSERT_EQ(traj.size(), 4736u);
   // First record: camera at X=-180.25 N, Y=416.35 E, Z=966.26 m depth.
   EXPECT_NEAR(traj[0].world_from_camera.translation.x(), -180.2516985319970786, 1e-6);

@@ -93,12 +93,12 @@ TEST(Ingest, TinyMissionPriorsFollowNavigationAndStayHonest) {
   }
   EXPECT_GT(std::sqrt(priors.back().covariance(0, 0)), previous_sigma);
   // Products: one trajectory row per pair, camera pose = vehicle pose * mount.
-  const auto product = ReadTrajectoryCsv(ws.Products().TrajectoryCsv().string());
+  const auto product = ReadTrajectoryCsv(ws.Products().TrajectoryNavigationCsv().string());
   ASSERT_EQ(product.size(), priors.size());
   const Rigid3 expected = priors[5].WorldFromVehicle() * rig.vehicle_from_camera;
   EXPECT_LT((product[5].world_from_camera.translation - expected.translation).norm(), 1e-5);
   EXPECT_TRUE(product[5].has_geodetic);
-  EXPECT_TRUE(fs::exists(ws.Products().TrajectoryGeojson()));
+  EXPECT_TRUE(fs::exists(ws.Products().TrajectoryNavigationGeojson()));
   EXPECT_TRUE(fs::exists(ws.Ingest().Manifest()));
 }
 
@@ -217,8 +217,8 @@ TEST(Ingest, AcfrLayoutOfTheSameSurveyGivesTheSameCameraPoses) {
   const IngestSummary s = RunIngest(o, Workspace(dir / "out_acfr"));
   EXPECT_EQ(s.source, MissionSource::kAcfr);
   Ingest(TinySurvey(), dir / "out_mission", /*use_fixes=*/false, "solution");
-  const auto a = ReadTrajectoryCsv(Workspace(dir / "out_acfr").Products().TrajectoryCsv().string());
-  const auto b = ReadTrajectoryCsv(Workspace(dir / "out_mission").Products().TrajectoryCsv().string());
+  const auto a = ReadTrajectoryCsv(Workspace(dir / "out_acfr").Products().TrajectoryNavigationCsv().string());
+  const auto b = ReadTrajectoryCsv(Workspace(dir / "out_mission").Products().TrajectoryNavigationCsv().string());
   ASSERT_EQ(a.size(), b.size());
   for (size_t i = 0; i < a.size(); ++i) {
     EXPECT_LT((a[i].world_from_camera.translation - b[i].world_from_camera.translation).norm(), 1e-3) << i;

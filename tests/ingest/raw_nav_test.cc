@@ -275,11 +275,11 @@ TEST(PanTilt, TheMountChainMovesTheCameraWithTheJoints) {
   const double t0 = std::stod(index[1]) - 2, t1 = std::stod(index.back()) + 2;
   const fs::path dir = FreshDir("PanTilt.Chain");
   Ingest(TinySurvey(), dir / "fixed", false);
-  const auto fixed = ReadTrajectoryCsv(Workspace(dir / "fixed").Products().TrajectoryCsv().string());
+  const auto fixed = ReadTrajectoryCsv(Workspace(dir / "fixed").Products().TrajectoryNavigationCsv().string());
   // Zero joint angles: the chain is the fixed mount.
   const fs::path zero = PanTiltMission("PanTilt.Zero", [](double) { return Eigen::Vector2d::Zero(); }, t0, t1);
   Ingest(zero, dir / "zero", false);
-  const auto a = ReadTrajectoryCsv(Workspace(dir / "zero").Products().TrajectoryCsv().string());
+  const auto a = ReadTrajectoryCsv(Workspace(dir / "zero").Products().TrajectoryNavigationCsv().string());
   ASSERT_EQ(a.size(), fixed.size());
   for (size_t i = 0; i < a.size(); ++i) {
     EXPECT_LT((a[i].world_from_camera.translation - fixed[i].world_from_camera.translation).norm(), 1e-6);
@@ -290,7 +290,7 @@ TEST(PanTilt, TheMountChainMovesTheCameraWithTheJoints) {
   const fs::path moving = PanTiltMission("PanTilt.Sweep", sweep, t0, t1);
   Ingest(moving, dir / "sweep", false);
   const auto pairs = ReadImageList(Workspace(dir / "sweep").Ingest().Images().string());
-  const auto b = ReadTrajectoryCsv(Workspace(dir / "sweep").Products().TrajectoryCsv().string());
+  const auto b = ReadTrajectoryCsv(Workspace(dir / "sweep").Products().TrajectoryNavigationCsv().string());
   const auto priors = ReadPosePriors(Workspace(dir / "sweep").Ingest().PosePriors().string());
   const MissionDescription m = ReadMissionYaml(moving / "mission.yaml");
   for (size_t i = 0; i < pairs.size(); ++i) {

@@ -36,10 +36,10 @@ TEST(SeamapRun, RerunsExactlyWhatChanged) {
   EXPECT_NE(log.find("running ingest"), std::string::npos) << log;
   EXPECT_NE(log.find("== ingest =="), std::string::npos) << "the stage's own log lines are shown";
   const fs::path manifest = Workspace(out).Ingest().Manifest();
-  const fs::path product = Workspace(out).Products().TrajectoryCsv();
+  const fs::path product = Workspace(out).Products().TrajectoryNavigationCsv();
   // The workflow's product equals a direct `seamap ingest`.
   ASSERT_EQ(RunCommand(SeamapBinary() + " -q ingest " + TinySurvey().string() + " --out " + (dir / "direct").string(), &log), 0);
-  EXPECT_EQ(ReadTextFile(product), ReadTextFile(Workspace(dir / "direct").Products().TrajectoryCsv()));
+  EXPECT_EQ(ReadTextFile(product), ReadTextFile(Workspace(dir / "direct").Products().TrajectoryNavigationCsv()));
   EXPECT_TRUE(fs::exists(out / "run_config.yaml"));
 
   // No change: nothing runs.
@@ -54,18 +54,28 @@ TEST(SeamapRun, RerunsExactlyWhatChanged) {
   ASSERT_EQ(SeamapRun(TinySurvey(), out, "--set ingest.use_fixes=false", &log), 0) << log;
   EXPECT_NE(log.find("running ingest"), std::string::npos) << log;
   EXPECT_NE(Mtime(manifest), first);
-  EXPECT_NE(ReadTextFile(product), ReadTextFile(Workspace(dir / "direct").Products().TrajectoryCsv()));
+  EXPECT_NE(ReadTextFile(product), ReadTextFile(Workspace(dir / "direct").Products().TrajectoryNavigationCsv()));
   // A config file with the same value is the same configuration: nothing reruns.
   testing::WriteText(dir, "run.yaml", "ingest:\n  use_fixes: false\n");
   ASSERT_EQ(SeamapRun(TinySurvey(), out, "--config " + (dir / "run.yaml").string(), &log), 0) << log;
   EXPECT_NE(log.find("nothing to run"), std::string::npos) << log;
+  // A loop-closure option reruns loops and what follows it, not the stages before.
+  ASSERT_EQ(SeamapRun(TinySurvey(), out, "--config " + (dir / "run.yaml").string() + " --set loops.min_inliers=30", &log), 0)
+      << log;
+  for (const char* stage : {"loops", "optimize", "report"}) {
+    EXPECT_NE(log.find(std::string("running ") + stage), std::string::npos) << stage << "\n" << log;
+  }
+  for (const char* stage : {"ingest", "odometry"}) {
+    EXPECT_EQ(log.find(std::string("running ") + stage), std::string::npos) << stage << "\n" << log;
+  }
 }
 
 TEST(SeamapRun, UntilStopsAfterTheStage) {
   const fs::path out = testing::FreshDir("SeamapRun.Until") / "out";
   std::string log;
   ASSERT_EQ(SeamapRun(TinySurvey(), out, "--until ingest", &log), 0) << log;
-  EXPECT_TRUE(fs::exists(Workspace(out).Products().TrajectoryCsv()));
+  EXPECT_TRUE(fs::exists(Workspace(out).Products().TrajectoryNavigationCsv()));
+  EXPECT_FALSE(fs::exists(Workspace(out).Products().TrajectoryCsv()));
   EXPECT_FALSE(fs::exists(Workspace(out).Products().Report()));
   EXPECT_EQ(SeamapRun(TinySurvey(), out, "--until mesh", &log), 2) << log;
   EXPECT_NE(log.find("--until 'mesh'"), std::string::npos) << log;
@@ -202,7 +212,7 @@ TEST(SeamapRun, SigkillMidRunThenRerunCompletesWithIdenticalProducts) {
   const auto ingest_time = fs::last_write_time(manifest);
   ASSERT_EQ(SeamapRun(TinySurvey(), dir / "crashed", "", &log), 0) << log;
   EXPECT_EQ(fs::last_write_time(manifest), ingest_time) << "the finished ingest job was redone:\n" << log;
-  for (const char* f : {"trajectory.csv", "trajectory.geojson", "report.html", "manifest.json"}) {
+  for (const char* f : {"trajectory.csv", "trajectory.geojson", "loops.csv", "graph.g2o", "report.html", "manifest.json"}) {
     EXPECT_EQ(ReadTextFile(dir / "clean" / "products" / f), ReadTextFile(dir / "crashed" / "products" / f)) << f;
   }
 }

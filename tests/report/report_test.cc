@@ -12,6 +12,8 @@
 #include "seamap/core/error.h"
 #include "seamap/ingest/ingest.h"
 #include "seamap/odometry/odometry.h"
+#include "seamap/optimize/loops.h"
+#include "seamap/optimize/optimize.h"
 #include "seamap/report/report.h"
 #include "support/test_support.h"
 
@@ -29,7 +31,7 @@ fs::path IngestedTiny(const std::string& name) {
 TEST(Report, SelfContainedPageWithSummaryPlotsAndProvenance) {
   const fs::path out = IngestedTiny("Report.Page");
   const ReportSummary s = RunReport(ReportOptions{}, Workspace(out));
-  EXPECT_EQ(s.num_products, 3);  // trajectory.csv, trajectory.geojson, report.html
+  EXPECT_EQ(s.num_products, 3);  // trajectory_navigation.csv, trajectory_navigation.geojson, report.html
   const std::string html = ReadTextFile(Workspace(out).Products().Report());
   for (const char* needle : {"seamap-sim-tiny-seed7", "<h2>Mission</h2>", "<h2>Trajectory</h2>", "<h2>Stages</h2>",
                              "<h2>Provenance</h2>", "EPSG:32755", "image pairs</th><td>35<", "Plan view",
@@ -56,8 +58,24 @@ TEST(Report, ProductManifestMatchesTheFiles) {
     EXPECT_EQ(p["bytes"].get<uintmax_t>(), fs::file_size(file));
     EXPECT_EQ(p["fnv1a64"].get<std::string>(), FileChecksum(file));
   }
-  EXPECT_EQ(j["products"][2]["path"], "trajectory.geojson");
+  EXPECT_EQ(j["products"][2]["path"], "trajectory_navigation.geojson");
   EXPECT_EQ(j["products"][2]["crs"], "EPSG:4326");
+}
+
+TEST(Report, LoopAndPoseGraphSectionsWhenTheStagesHaveRun) {
+  const fs::path out = IngestedTiny("Report.Loops");
+  RunOdometry(OdometryOptions{}, Workspace(out));
+  RunLoops(LoopOptions{}, Workspace(out));
+  RunOptimize(MissionGraphOptions{}, Workspace(out));
+  const ReportSummary s = RunReport(ReportOptions{}, Workspace(out));
+  EXPECT_EQ(s.num_products, 8);  // + trajectory_odometry.csv, loops.csv, graph.g2o, trajectory.csv and .geojson
+  const std::string html = ReadTextFile(Workspace(out).Products().Report());
+  for (const char* needle : {"<h2>Loop closures</h2>", "loop closures (accepted)", "optimised trajectory",
+                             "<h2>Pose graph</h2>", "<th>loop closure</th>", "<th>visual odometry</th>",
+                             "<h3>loops</h3>", "<h3>optimize</h3>"}) {
+    EXPECT_NE(html.find(needle), std::string::npos) << needle;
+  }
+  EXPECT_EQ(html.find("verification_s"), std::string::npos) << "times vary between runs: not in the report";
 }
 
 TEST(Report, MissingIngestOutputsAreNamed) {

@@ -82,7 +82,8 @@ timeout 600 "$seamap" run "$tiny" --out "$work/slurm" --profile slurm || fail "s
 echo "slurm test: the Slurm run took $(( $(date +%s) - start )) s"
 ls "$work"/slurm/logs/slurm/ingest-*.out >/dev/null 2>&1 || fail "no Slurm job log: the job did not go through sbatch"
 
-for f in products/trajectory.csv products/trajectory.geojson products/report.html products/manifest.json \
+for f in products/trajectory.csv products/trajectory.geojson products/loops.csv products/graph.g2o \
+         products/report.html products/manifest.json \
          work/ingest/pose_priors.csv work/ingest/images.csv work/ingest/fixes.csv work/ingest/rig.yaml \
          work/ingest/mission_info.yaml; do
   cmp -s "$work/local/$f" "$work/slurm/$f" || fail "$f differs between the local and the Slurm run"

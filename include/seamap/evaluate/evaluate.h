@@ -12,7 +12,11 @@ struct EvaluateOptions {
   std::string gt;        // ground-truth folder (simulator DIR/gt); or give kitti_poses
   std::string products;  // OUT/products
   double segment_m = 10.0;  // relative error per this much travelled (m, > 0)
-  std::string trajectory = "trajectory.csv";  // which trajectory product to score (e.g. trajectory_odometry.csv)
+  // Which trajectory product to score (e.g. trajectory_odometry.csv); empty:
+  // trajectory.csv (seamap optimize's) when it exists, else trajectory_navigation.csv.
+  std::string trajectory;
+  // Loop closures: the true footprint overlap that makes a pair "overlapping".
+  double loop_min_overlap = 0.3;
   // A KITTI ground-truth poses file (12 numbers per line: cam0 in the first
   // cam0 frame) for a camera-only KITTI survey, scored by the KITTI devkit
   // protocol over sub-segments of `kitti_lengths_m`.

@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 
+#include "seamap/camera/footprint.h"
 #include "seamap/formats/workspace.h"
 #include "seamap/geometry/rigid3.h"
 #include "seamap/optimize/mission_graph.h"
@@ -34,7 +35,7 @@ struct LoopOptions {
   int min_inliers = 25;            // >= 6
   double min_spread = 0.05;        // inliers' bounding box over the image area, [0, 1]
   double gate_chi2 = 22.46;        // measured vs predicted relative pose, 6 dof (0.999), > 0
-  double sigma_px = 0.5;           // feature position noise (px), > 0
+  double sigma_px = 1.0;           // SIFT position noise (px), > 0
   int threads = 2;                 // feature extraction and matching, [1, 256]
   int seed = 1;                    // RANSAC and the probability's samples
   MissionGraphOptions graph;       // the `optimize` section
@@ -42,16 +43,6 @@ struct LoopOptions {
   bool Check(std::string* why) const;
   void Bind(OptionTable* table);
 };
-
-// A camera's footprint on a level seafloor: the image corners' rays from the
-// left camera (pose world_from_camera, local NED, z down) to the plane
-// z = floor_z, as a polygon in (north, east); empty when a ray misses it.
-std::vector<Eigen::Vector2d> Footprint(const Rigid3& world_from_camera, const Eigen::Matrix3d& k, int width, int height,
-                                       double floor_z);
-
-// Overlap of two footprints: the intersection's area over the smaller one's
-// (0 when either is empty).
-double FootprintOverlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b);
 
 // The probability that the footprints of cameras i and j overlap by at least
 // `min_overlap`, from the vehicle poses' joint Gaussian: footprint j moves

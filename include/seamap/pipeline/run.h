@@ -12,6 +12,8 @@
 #include "seamap/core/options.h"
 #include "seamap/ingest/ingest.h"
 #include "seamap/odometry/odometry.h"
+#include "seamap/optimize/loops.h"
+#include "seamap/optimize/mission_graph.h"
 
 namespace seamap {
 
@@ -23,6 +25,12 @@ struct ResourceOptions {
   int odometry_cores = 2;       // cores of the odometry job (image decoding overlaps the rest), >= 1
   int odometry_mem_mb = 4000;   // memory of the odometry job (MB), >= 100
   int odometry_time_min = 120;  // wall-time limit of the odometry job (minutes), >= 1
+  int loops_cores = 2;          // cores of the loops job (features and matching run in parallel), >= 1
+  int loops_mem_mb = 4000;      // memory of the loops job (MB), >= 100
+  int loops_time_min = 240;     // wall-time limit of the loops job (minutes), >= 1
+  int optimize_cores = 1;       // cores of the optimize job (optimize.threads), >= 1
+  int optimize_mem_mb = 4000;   // memory of the optimize job (MB), >= 100
+  int optimize_time_min = 120;  // wall-time limit of the optimize job (minutes), >= 1
 
   bool Check(std::string* why) const;
   void Bind(OptionTable* table);
@@ -42,13 +50,15 @@ struct ClusterOptions {
 struct RunConfig {
   IngestOptions ingest;
   OdometryOptions odometry;
+  LoopOptions loops;             // its mission-graph options are the `optimize` section's
+  MissionGraphOptions optimize;
   ResourceOptions resources;
   ClusterOptions cluster;
 
   // Applies a YAML file (may be empty: defaults only) and `key.path=value`
   // overrides; throws OptionError/InputError naming the key path (and file:line).
   void Load(const std::string& config_file, const std::vector<std::string>& overrides);
-  // {"ingest": {...}, "odometry": {...}, "resources": {...}, "cluster": {...}}.
+  // {"ingest": {...}, "odometry": {...}, "loops": {...}, "optimize": {...}, "resources": {...}, "cluster": {...}}.
   nlohmann::json Values();
   bool Check(std::string* why) const;
 };
