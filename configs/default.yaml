@@ -68,6 +68,9 @@ loops:
   gate_chi2: 22.46            # chi-square gate of the measured vs predicted relative pose
                               # (6 dof, > 0; 22.46 = 0.999)
   sigma_px: 1.0               # wide-baseline feature position noise (px, > 0)
+  refine: true                # refine each loop by KLT on corners from the coarse motion into the
+                              # other pair's derotated image (true/false)
+  refined_sigma_px: 0.3       # position noise of the refined (KLT) correspondences (px, > 0)
   threads: 2                  # threads of feature extraction and matching, [1, 256]
   seed: 1                     # seed of RANSAC and of the overlap probability's samples
 
@@ -84,6 +87,14 @@ optimize:                     # the mission pose graph (also used inside the loo
                               # above which a loop is scaled down, (0, 1e6]
   max_iterations: 100         # Levenberg-Marquardt iterations per reweighting round, [1, 10000]
   threads: 1                  # threads of the solver and the covariance recovery, [1, 256]
+  bundle_adjustment: true     # bundle-adjust the feature tracks (their observations replace the
+                              # odometry edges; the rig fixed)
+  ba_sigma_px: 0.2            # bundle adjustment: pixel noise of a track observation (px, (0, 100])
+  ba_huber_sigmas: 2          # bundle adjustment: Huber loss beyond this many sigmas, (0, 100]
+  ba_outlier_chi2: 16.27      # bundle adjustment: observations beyond this chi-square (4 dof)
+                              # after the first solve are dropped (> 0; 16.27 = 0.997)
+  ba_solver: sparse_schur     # bundle adjustment: sparse_schur, or iterative_schur (Schur-Jacobi
+                              # preconditioner) for large problems
 
 resources:                    # per job; threads locally, the request on a cluster
   ingest_cores: 1             # cores (>= 1)

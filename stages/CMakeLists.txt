@@ -8,6 +8,7 @@ seamap_add_library(seamap_core
     core/footprint.cc
     core/fs.cc
     core/geodesy.cc
+    core/highpass.cc
     core/image_list.cc
     core/logging.cc
     core/loops_file.cc

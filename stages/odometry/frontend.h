@@ -12,6 +12,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
+#include "seamap/camera/highpass.h"
 #include "seamap/camera/stereo_rig.h"
 #include "seamap/camera/triangulation.h"
 
@@ -60,12 +61,6 @@ struct Frame {
 struct Match {
   int from = 0, to = 0;
 };
-
-// Removes the image's low frequencies (lighting falloff, vignetting, haze),
-// which move with the camera rather than with the scene and would hold KLT
-// at zero motion: image - Gaussian blur + 128, saturated to 8 bits
-// (sigma_px <= 0: a copy).
-void HighPass(const cv::Mat& in, double sigma_px, cv::Mat* out);
 
 class FrontEnd {
  public:

@@ -18,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "seamap/camera/highpass.h"
 #include "seamap/camera/stereo_motion.h"
 #include "seamap/camera/triangulation.h"
 #include "seamap/core/error.h"
@@ -49,6 +50,7 @@ bool LoopOptions::Check(std::string* why) const {
   if (!(min_spread >= 0 && min_spread <= 1)) return fail(fmt::format("min_spread: {} is outside [0, 1]", min_spread));
   if (!(gate_chi2 > 0)) return fail("gate_chi2: expected > 0");
   if (!(sigma_px > 0)) return fail("sigma_px: expected > 0 (px)");
+  if (!(refined_sigma_px > 0)) return fail("refined_sigma_px: expected > 0 (px)");
   if (threads < 1 || threads > 256) return fail("threads: expected 1..256");
   return graph.Check(why);
 }
@@ -65,7 +67,10 @@ void LoopOptions::Bind(OptionTable* t) {
   t->Add("min_inliers", &min_inliers, "registration inliers to accept a loop, >= 6");
   t->Add("min_spread", &min_spread, "inliers' bounding box over the image area to accept a loop, [0, 1]");
   t->Add("gate_chi2", &gate_chi2, "chi-square gate of the measured vs predicted relative pose (6 dof; 22.46 = 0.999)");
-  t->Add("sigma_px", &sigma_px, "feature position noise (px), > 0");
+  t->Add("sigma_px", &sigma_px, "wide-baseline feature position noise (px), > 0");
+  t->Add("refine", &refine,
+         "refine each loop by KLT on corners from the coarse motion into the other pair's derotated image");
+  t->Add("refined_sigma_px", &refined_sigma_px, "position noise of the refined (KLT) correspondences (px), > 0");
   t->Add("threads", &threads, "threads of feature extraction and matching, [1, 256]");
   t->Add("seed", &seed, "seed of RANSAC and of the probability's samples");
 }
@@ -185,11 +190,26 @@ class Verifier {
     mo.estimate_offset = false;
     std::mt19937 rng(static_cast<unsigned>(options_.seed) * 1000003u + static_cast<unsigned>(from) * 7919u +
                      static_cast<unsigned>(to));
-    const MotionEstimate m = EstimateMotion(c, camera_, mo, &rng);
+    MotionEstimate m = EstimateMotion(c, camera_, mo, &rng);
     loop->inliers = m.inliers;
     if (!m.ok) {
       loop->reason = "registration: " + m.reason;
       return false;
+    }
+    if (options_.refine) {
+      // Precise correspondences from the coarse motion: KLT on corners,
+      // into the other image turned to this one's orientation.
+      std::vector<Correspondence> fine = Refine(from, to, m.to_in_from);
+      mo.sigma_px = options_.refined_sigma_px;
+      const MotionEstimate r = EstimateMotion(fine, camera_, mo, &rng);
+      if (!r.ok) {
+        loop->reason = "refinement: " + r.reason;
+        return false;
+      }
+      m = r;
+      c = std::move(fine);
+      loop->matches = static_cast<int>(c.size());
+      loop->inliers = m.inliers;
     }
     double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9;
     for (int k : m.inlier_index) {
@@ -213,6 +233,121 @@ class Verifier {
   size_t cached() const { return views_.size(); }
 
  private:
+  // The pair's rectified, high-passed images.
+  void Load(int k, cv::Mat* left, cv::Mat* right) const {
+    const ImagePair& pair = pairs_[k];
+    cv::Mat l = cv::imread(pair.left, cv::IMREAD_GRAYSCALE), r = cv::imread(pair.right, cv::IMREAD_GRAYSCALE);
+    if (l.empty()) throw IoError(pair.left, "cannot read the image");
+    if (r.empty()) throw IoError(pair.right, "cannot read the image");
+    cv::Mat lr, rr;
+    RectifyPair(rig_, rect_, l, r, &lr, &rr);
+    HighPass(lr, 6.0, left);
+    HighPass(rr, 6.0, right);
+  }
+
+  // KLT with a forward-backward check: `to` is the initial guess and the result.
+  static std::vector<bool> Track(const cv::Mat& a, const cv::Mat& b, const std::vector<cv::Point2f>& from,
+                                 std::vector<cv::Point2f>* to, int levels) {
+    std::vector<bool> ok(from.size(), false);
+    if (from.empty()) return ok;
+    std::vector<uchar> s1, s2;
+    std::vector<float> e;
+    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+    cv::calcOpticalFlowPyrLK(a, b, from, *to, s1, e, cv::Size(21, 21), levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+    std::vector<cv::Point2f> back = from;
+    cv::calcOpticalFlowPyrLK(b, a, *to, back, s2, e, cv::Size(21, 21), levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+    for (size_t k = 0; k < from.size(); ++k) {
+      const cv::Point2f d = back[k] - from[k];
+      ok[k] = s1[k] && s2[k] && d.dot(d) < 0.25 && (*to)[k].x >= 0 && (*to)[k].y >= 0 && (*to)[k].x < b.cols - 1 &&
+              (*to)[k].y < b.rows - 1;
+    }
+    return ok;
+  }
+
+  // Corners of pair `from`'s left image, matched in stereo and tracked into
+  // pair `to` (its left image warped by the infinite homography of the
+  // coarse rotation, so the patches keep their orientation), then matched in
+  // stereo there: correspondences in the rectified frames.
+  std::vector<Correspondence> Refine(int from, int to, const Rigid3& coarse) const {
+    cv::Mat fl, fr, tl, tr;
+    Load(from, &fl, &fr);
+    Load(to, &tl, &tr);
+    const double fx = rect_.rectified.fx, b = rect_.baseline_m;
+    const Eigen::Matrix3d k = rect_.rectified.K();
+    std::vector<cv::Point2f> corners;
+    cv::goodFeaturesToTrack(fl, corners, 1000, 0.005, 7, cv::noArray(), 5);
+    // Stereo in `from`: the disparity guessed from the coarse points' depth
+    // is refined by KLT along the row.
+    std::vector<Correspondence> out;
+    auto stereo = [&](const cv::Mat& l, const cv::Mat& r, const std::vector<cv::Point2f>& at,
+                      const std::vector<double>& depth, std::vector<TriangulatedPoint>* points) {
+      std::vector<cv::Point2f> right(at.size());
+      for (size_t q = 0; q < at.size(); ++q) right[q] = at[q] - cv::Point2f(static_cast<float>(fx * b / depth[q]), 0);
+      const std::vector<bool> ok = Track(l, r, at, &right, 2);
+      points->assign(at.size(), TriangulatedPoint{});
+      for (size_t q = 0; q < at.size(); ++q) {
+        if (!ok[q] || std::abs(right[q].y - at[q].y) > 1.0) continue;
+        (*points)[q] = TriangulateRectified(rect_.rectified, b, {at[q].x, at[q].y}, right[q].x, options_.refined_sigma_px);
+      }
+      return right;
+    };
+    const Eigen::Matrix3d r_to_from = coarse.RotationMatrix().transpose();
+    // The coarse depth of the scene (median of the first stereo view's points).
+    std::vector<double> z;
+    for (const TriangulatedPoint& p : views_.at(from).point) z.push_back(p.point.z());
+    std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+    const double median_z = z.empty() ? 2.0 : z[z.size() / 2];
+    std::vector<TriangulatedPoint> pf;
+    const std::vector<cv::Point2f> fr_px = stereo(fl, fr, corners, std::vector<double>(corners.size(), median_z), &pf);
+    // Into `to`: predicted by the coarse motion, tracked in the derotated image.
+    Eigen::Matrix3d h_e = k * r_to_from * k.inverse();  // from-pixel -> to-pixel (rotation only)
+    cv::Mat h(3, 3, CV_64F);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) h.at<double>(i, j) = h_e(i, j);
+    cv::Mat warped;
+    cv::warpPerspective(tl, warped, h, tl.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 128);
+    std::vector<cv::Point2f> from_px, in_warped;
+    std::vector<int> index;
+    const Eigen::Matrix3d h_inverse = h_e.inverse();
+    for (size_t q = 0; q < corners.size(); ++q) {
+      if (!pf[q].valid) continue;
+      const Eigen::Vector3d p_to = r_to_from * (pf[q].point - coarse.translation);
+      if (p_to.z() <= 0.1) continue;
+      const Eigen::Vector3d w = h_inverse * (k * p_to);
+      from_px.push_back(corners[q]);
+      in_warped.emplace_back(static_cast<float>(w.x() / w.z()), static_cast<float>(w.y() / w.z()));
+      index.push_back(static_cast<int>(q));
+    }
+    const std::vector<bool> tracked = Track(fl, warped, from_px, &in_warped, 2);
+    std::vector<cv::Point2f> to_px;
+    std::vector<double> to_depth;
+    std::vector<int> to_index;
+    for (size_t q = 0; q < from_px.size(); ++q) {
+      if (!tracked[q]) continue;
+      const Eigen::Vector3d x = h_e * Eigen::Vector3d(in_warped[q].x, in_warped[q].y, 1.0);
+      const cv::Point2f p(static_cast<float>(x.x() / x.z()), static_cast<float>(x.y() / x.z()));
+      if (p.x < 1 || p.y < 1 || p.x > tl.cols - 2 || p.y > tl.rows - 2) continue;
+      to_px.push_back(p);
+      to_depth.push_back((r_to_from * (pf[index[q]].point - coarse.translation)).z());
+      to_index.push_back(index[q]);
+    }
+    std::vector<TriangulatedPoint> pt;
+    const std::vector<cv::Point2f> tr_px = stereo(tl, tr, to_px, to_depth, &pt);
+    for (size_t q = 0; q < to_px.size(); ++q) {
+      if (!pt[q].valid) continue;
+      const int a = to_index[q];
+      Correspondence c;
+      c.obs_from = Eigen::Vector3d(corners[a].x, corners[a].y, fr_px[a].x);
+      c.obs_to = Eigen::Vector3d(to_px[q].x, to_px[q].y, tr_px[q].x);
+      c.p_from = pf[a].point;
+      c.c_from = pf[a].covariance;
+      c.p_to = pt[q].point;
+      c.c_to = pt[q].covariance;
+      out.push_back(c);
+    }
+    return out;
+  }
+
   StereoView Extract(const ImagePair& pair) const {
     cv::Mat left = cv::imread(pair.left, cv::IMREAD_GRAYSCALE), right = cv::imread(pair.right, cv::IMREAD_GRAYSCALE);
     if (left.empty()) throw IoError(pair.left, "cannot read the image");
@@ -313,7 +448,7 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
   LogStageHeading("loops");
   const Timer timer;
   const IngestFiles ingest = workspace.Ingest();
-  const MissionGraphInput base = LoadMissionGraphInput(workspace, false);
+  const MissionGraphInput base = LoadMissionGraphInput(workspace, false, false);
   const RigFile rig = ReadRigFile(ingest.Rig().string());
   const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
   const int n = static_cast<int>(pairs.size());
@@ -384,7 +519,10 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
       }
       return out;
     };
-    const MissionGraphResult g = OptimizeMissionGraph(options.graph, input, estimate, candidates, ingest.dir.string());
+    // The rounds optimise the graph of edges (the bundle adjustment is the optimize stage's).
+    MissionGraphOptions graph = options.graph;
+    graph.bundle.enabled = false;
+    const MissionGraphResult g = OptimizeMissionGraph(graph, input, estimate, candidates, ingest.dir.string());
     estimate = g.world_from_vehicle;
     summary.optimize_s += t_optimize.ElapsedSeconds();
     const Timer t_hypotheses;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
@@ -14,6 +15,8 @@
 
 #include "seamap/core/error.h"
 #include "seamap/core/options.h"
+#include "seamap/camera/projection.h"
+#include "seamap/camera/triangulation.h"
 #include "seamap/core/timer.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/rig.h"
@@ -34,7 +37,11 @@ bool MissionGraphOptions::Check(std::string* why) const {
          in(heading_sigma_floor_deg, 1e-6, 180, "heading_sigma_floor_deg", " deg") &&
          in(attitude_sigma_floor_deg, 1e-6, 90, "attitude_sigma_floor_deg", " deg") &&
          in(depth_sigma_floor_m, 1e-6, 100, "depth_sigma_floor_m", " m") && in(dcs_phi, 1e-6, 1e6, "dcs_phi", "") &&
-         in(max_iterations, 1, 10000, "max_iterations", "") && in(threads, 1, 256, "threads", "");
+         in(max_iterations, 1, 10000, "max_iterations", "") && in(threads, 1, 256, "threads", "") &&
+         in(bundle.sigma_px, 1e-6, 100, "ba_sigma_px", " px") && in(bundle.huber_sigmas, 1e-6, 100, "ba_huber_sigmas", "") &&
+         in(bundle.outlier_chi2, 1e-6, 1e9, "ba_outlier_chi2", "") &&
+         (bundle.solver == "sparse_schur" || bundle.solver == "iterative_schur" ||
+          (*why = "ba_solver '" + bundle.solver + "': expected sparse_schur or iterative_schur", false));
 }
 
 void MissionGraphOptions::Bind(OptionTable* t) {
@@ -53,6 +60,13 @@ void MissionGraphOptions::Bind(OptionTable* t) {
          "dynamic covariance scaling of loop closures: chi-square (6 dof) above which a loop is scaled down, (0, 1e6]");
   t->Add("max_iterations", &max_iterations, "Levenberg-Marquardt iterations per reweighting round, [1, 10000]");
   t->Add("threads", &threads, "threads of the solver and of the covariance recovery, [1, 256]");
+  t->Add("bundle_adjustment", &bundle.enabled,
+         "bundle-adjust the feature tracks (their observations replace the odometry edges)");
+  t->Add("ba_sigma_px", &bundle.sigma_px, "bundle adjustment: pixel noise of a track observation (px), (0, 100]");
+  t->Add("ba_huber_sigmas", &bundle.huber_sigmas, "bundle adjustment: Huber loss beyond this many sigmas, (0, 100]");
+  t->Add("ba_outlier_chi2", &bundle.outlier_chi2,
+         "bundle adjustment: observations beyond this chi-square (4 dof) after the first solve are dropped, > 0");
+  t->Add("ba_solver", &bundle.solver, "bundle adjustment: sparse_schur | iterative_schur (Schur-Jacobi preconditioner)");
 }
 
 namespace {
@@ -150,6 +164,34 @@ struct HorizontalCost {
     const Eigen::Matrix<T, 2, 1> e(p[4] + T(offset.x()) - T(measured.x()), p[5] + T(offset.y()) - T(measured.y()));
     Eigen::Map<Eigen::Matrix<T, 2, 1>> r(residual);
     r = whitening.cast<T>() * e;
+    return true;
+  }
+};
+
+// A track's stereo observation (raw left and right pixels) of its world
+// point from pair k's vehicle pose, through the fixed mount and rig.
+struct StereoTrackCost {
+  PinholeCamera left, right;
+  Eigen::Quaterniond right_from_left_q, mount_q;
+  Eigen::Vector3d right_from_left_t, mount_t;
+  Eigen::Vector4d observed;  // u_left, v_left, u_right, v_right
+  double sigma;
+
+  template <typename T>
+  bool operator()(const T* pose, const T* point, T* residual) const {
+    const Eigen::Quaternion<T> q = QuaternionOf(pose);
+    const Eigen::Matrix<T, 3, 1> t(pose[4], pose[5], pose[6]), x(point[0], point[1], point[2]);
+    const Eigen::Matrix<T, 3, 1> pv = q.conjugate() * (x - t);
+    const Eigen::Matrix<T, 3, 1> pl = mount_q.conjugate().cast<T>() * (pv - mount_t.cast<T>());
+    const Eigen::Matrix<T, 3, 1> pr = right_from_left_q.cast<T>() * pl + right_from_left_t.cast<T>();
+    if (pl.z() <= T(1e-6) || pr.z() <= T(1e-6)) return false;
+    T ul, vl, ur, vr;
+    DistortAndScale(left.fx, left.fy, left.cx, left.cy, left.distortion, pl.x() / pl.z(), pl.y() / pl.z(), &ul, &vl);
+    DistortAndScale(right.fx, right.fy, right.cx, right.cy, right.distortion, pr.x() / pr.z(), pr.y() / pr.z(), &ur, &vr);
+    residual[0] = (ul - T(observed[0])) / T(sigma);
+    residual[1] = (vl - T(observed[1])) / T(sigma);
+    residual[2] = (ur - T(observed[2])) / T(sigma);
+    residual[3] = (vr - T(observed[3])) / T(sigma);
     return true;
   }
 };
@@ -314,9 +356,97 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
     }
   }
 
-  // Visual odometry.
+  // Visual odometry: the edges, or (bundle adjustment) the tracks they came from.
+  const bool bundle = options.bundle.enabled && !input.tracks.empty();
+  std::vector<double> points;
+  std::vector<size_t> track_factor;  // factors[] index of each observation's block
+  std::vector<MissionGraphResult::PointObservation> track_obs;  // the observation of each
+  MissionGraphResult result;
+  if (bundle) {
+    std::map<int64_t, std::vector<const TrackObservation*>> by_track;
+    for (const TrackObservation& o : input.tracks) {
+      if (o.pair < 0 || o.pair >= n) {
+        throw FormatError(source, fmt::format("track {} observed in pair {}: expected pairs 0..{}", o.track, o.pair, n - 1));
+      }
+      by_track[o.track].push_back(&o);
+    }
+    std::vector<std::vector<const TrackObservation*>> kept;
+    for (auto& [id, obs] : by_track) {
+      // The point: the median of each observation's stereo triangulation at
+      // the start poses; observations that do not see it (beyond the outlier
+      // gate) are left out from the start.
+      std::vector<Eigen::Vector3d> each;
+      std::vector<const TrackObservation*> valid;
+      for (const TrackObservation* o : obs) {
+        const TriangulatedPoint p =
+            TriangulateTwoView(input.rig.left, input.rig.right, input.rig.right_from_left, {o->u_left_px, o->v_left_px},
+                               {o->u_right_px, o->v_right_px}, options.bundle.sigma_px);
+        if (!p.valid) continue;
+        each.push_back(LoadPose(pose_of(o->pair)) * (input.vehicle_from_camera[o->pair] * p.point));
+        valid.push_back(o);
+      }
+      if (each.size() < 2) continue;
+      Eigen::Vector3d median;
+      for (int a = 0; a < 3; ++a) {
+        std::vector<double> c;
+        for (const Eigen::Vector3d& e : each) c.push_back(e[a]);
+        std::nth_element(c.begin(), c.begin() + c.size() / 2, c.end());
+        median[a] = c[c.size() / 2];
+      }
+      std::vector<const TrackObservation*> seeing;
+      std::set<int> pairs_seeing;
+      for (const TrackObservation* o : valid) {
+        const Rigid3& mount = input.vehicle_from_camera[o->pair];
+        const StereoTrackCost cost{input.rig.left, input.rig.right, input.rig.right_from_left.rotation, mount.rotation,
+                                   input.rig.right_from_left.translation, mount.translation,
+                                   Eigen::Vector4d(o->u_left_px, o->v_left_px, o->u_right_px, o->v_right_px),
+                                   options.bundle.sigma_px};
+        double r[4];
+        if (!cost(pose_of(o->pair), median.data(), r) ||
+            r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3] > options.bundle.outlier_chi2) {
+          ++result.observations_dropped;
+          continue;
+        }
+        seeing.push_back(o);
+        pairs_seeing.insert(o->pair);
+      }
+      if (pairs_seeing.size() < 2) {
+        result.observations_dropped += static_cast<int>(seeing.size());
+        continue;
+      }
+      for (int a = 0; a < 3; ++a) points.push_back(median[a]);
+      result.point_tracks.push_back(id);
+      kept.push_back(seeing);
+    }
+    for (size_t m = 0; m < kept.size(); ++m) {
+      double* x = &points[3 * m];
+      for (const TrackObservation* o : kept[m]) {
+        const Rigid3& mount = input.vehicle_from_camera[o->pair];
+        auto* cost = new ceres::AutoDiffCostFunction<StereoTrackCost, 4, 7, 3>(new StereoTrackCost{
+            input.rig.left, input.rig.right, input.rig.right_from_left.rotation, mount.rotation,
+            input.rig.right_from_left.translation, mount.translation,
+            Eigen::Vector4d(o->u_left_px, o->v_left_px, o->u_right_px, o->v_right_px), options.bundle.sigma_px});
+        track_factor.push_back(factors.size());
+        track_obs.push_back({static_cast<int>(m), o->pair,
+                             Eigen::Vector4d(o->u_left_px, o->v_left_px, o->u_right_px, o->v_right_px)});
+        factors.push_back({"reprojection",
+                           problem.AddResidualBlock(cost, new ceres::HuberLoss(options.bundle.huber_sigmas), pose_of(o->pair), x),
+                           4});
+      }
+    }
+    // A pair and the next are linked when a track sees both.
+    for (const auto& obs : kept) {
+      std::set<int> seen;
+      for (const TrackObservation* o : obs) seen.insert(o->pair);
+      for (int k : seen) {
+        if (seen.count(k + 1)) linked[k] = true;
+      }
+    }
+  }
   for (const OdometryEdge& e : input.odometry) {
     if (e.status != EdgeStatus::kOk) continue;
+    // With the bundle adjustment an edge stands in only where no track links its pairs.
+    if (bundle && (e.to != e.from + 1 || linked[e.from])) continue;
     add_relative("visual odometry", e.from, e.to, input.vehicle_from_camera[e.from], input.vehicle_from_camera[e.to],
                  e.to_in_from, e.covariance, nullptr);
     if (e.to == e.from + 1) linked[e.from] = true;
@@ -353,12 +483,20 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
   ceres::Solver::Options s;
   s.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
   s.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  if (bundle) {
+    // Points first (eliminated), then the poses.
+    s.linear_solver_type = options.bundle.solver == "iterative_schur" ? ceres::ITERATIVE_SCHUR : ceres::SPARSE_SCHUR;
+    s.preconditioner_type = ceres::SCHUR_JACOBI;
+    auto* ordering = new ceres::ParameterBlockOrdering;
+    for (size_t m = 0; m < points.size() / 3; ++m) ordering->AddElementToGroup(&points[3 * m], 0);
+    for (int k = 0; k < n; ++k) ordering->AddElementToGroup(pose_of(k), 1);
+    s.linear_solver_ordering.reset(ordering);
+  }
   s.num_threads = options.threads;
   s.max_num_iterations = options.max_iterations;
-  s.function_tolerance = 1e-10;
+  s.function_tolerance = bundle ? 1e-8 : 1e-10;
   s.gradient_tolerance = 1e-14;
   s.parameter_tolerance = 1e-12;
-  MissionGraphResult result;
   auto chi2_of = [&](const Factor& f) {
     double cost = 0;
     problem.EvaluateResidualBlock(f.id, false, &cost, nullptr, nullptr);
@@ -380,9 +518,48 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
   const Timer t_solve;
   ceres::Solver::Summary summary;
   for (int round = 0; round < (loop_loss.empty() ? 1 : 20); ++round) {
-    if (round > 0 && reweight() < 1e-3) break;
+    const double change = round > 0 ? reweight() : 1.0;
+    if (change < 1e-3) break;
     ceres::Solve(s, &problem, &summary);
     result.iterations += static_cast<int>(summary.iterations.size());
+    spdlog::debug("mission graph round {}: weights changed by {:.4f}, {} iterations, cost {:.6g}: {}", round, change,
+                  summary.iterations.size(), summary.final_cost, summary.message);
+  }
+  if (bundle) {
+    // Drop the observations that the first solution cannot explain, then solve again.
+    std::vector<size_t> kept;
+    std::vector<MissionGraphResult::PointObservation> kept_obs;
+    int dropped = 0;
+    for (size_t q = 0; q < track_factor.size(); ++q) {
+      Factor& f = factors[track_factor[q]];
+      if (chi2_of(f) > options.bundle.outlier_chi2) {
+        problem.RemoveResidualBlock(f.id);
+        f.id = nullptr;
+        ++dropped;
+      } else {
+        kept.push_back(track_factor[q]);
+        kept_obs.push_back(track_obs[q]);
+      }
+    }
+    track_factor = kept;
+    result.point_observations = kept_obs;
+    result.observations_dropped += dropped;
+    if (dropped > 0) {
+      ceres::Solve(s, &problem, &summary);
+      result.iterations += static_cast<int>(summary.iterations.size());
+    }
+    double sum2 = 0;
+    for (size_t f : track_factor) {
+      double r[4];
+      double cost = 0;
+      problem.EvaluateResidualBlock(factors[f].id, false, &cost, r, nullptr);
+      const double sigma = options.bundle.sigma_px;
+      sum2 += (r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]) * sigma * sigma / 2;  // per image
+      result.reprojection_errors_px.push_back(sigma * std::max(std::hypot(r[0], r[1]), std::hypot(r[2], r[3])));
+    }
+    result.observations = static_cast<int>(track_factor.size());
+    result.reprojection_rms_px = track_factor.empty() ? 0 : std::sqrt(sum2 / track_factor.size() / 2);
+    for (size_t m = 0; m < points.size() / 3; ++m) result.points.emplace_back(points[3 * m], points[3 * m + 1], points[3 * m + 2]);
   }
   if (!loop_loss.empty()) reweight();
   result.termination = summary.message;
@@ -395,6 +572,7 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
   }
   std::map<std::string, MissionGraphResult::FactorStatistics> stats;
   for (const Factor& f : factors) {
+    if (f.id == nullptr) continue;  // dropped
     auto& st = stats[f.type];
     st.type = f.type;
     st.count += 1;
@@ -449,7 +627,7 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
   return result;
 }
 
-MissionGraphInput LoadMissionGraphInput(const Workspace& workspace, bool with_loops) {
+MissionGraphInput LoadMissionGraphInput(const Workspace& workspace, bool with_loops, bool with_tracks) {
   const IngestFiles ingest = workspace.Ingest();
   MissionGraphInput in;
   in.priors = ReadPosePriors(ingest.PosePriors().string());
@@ -467,6 +645,10 @@ MissionGraphInput LoadMissionGraphInput(const Workspace& workspace, bool with_lo
     in.bridge_world_from_camera.push_back(r.world_from_camera);
   }
   if (with_loops) in.loops = ReadLoopClosures(workspace.Products().Loops().string());
+  if (with_tracks) {
+    in.rig = rig.stereo;
+    in.tracks = ReadFeatureTracks(workspace.Odometry().Tracks().string());
+  }
   return in;
 }
 

@@ -55,12 +55,23 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   LogStageHeading("optimize");
   const Timer timer;
   const IngestFiles ingest = workspace.Ingest();
-  const MissionGraphInput input = LoadMissionGraphInput(workspace, true);
+  const MissionGraphInput input = LoadMissionGraphInput(workspace, true, options.bundle.enabled);
   const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
   const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());
   const int n = static_cast<int>(input.priors.size());
   const bool navigation = input.priors.front().has_prior;
-  const MissionGraphResult g = OptimizeMissionGraph(options, input, {}, nullptr, ingest.dir.string());
+  // The graph of edges first; the bundle adjustment starts from its poses
+  // (the tracks' points triangulated there).
+  MissionGraphOptions edges_only = options;
+  edges_only.bundle.enabled = false;
+  MissionGraphResult g = OptimizeMissionGraph(edges_only, input, {}, nullptr, ingest.dir.string());
+  if (options.bundle.enabled && !input.tracks.empty()) {
+    const double graph_s = g.solve_s + g.covariance_s;
+    const int graph_iterations = g.iterations;
+    g = OptimizeMissionGraph(options, input, g.world_from_vehicle, nullptr, ingest.dir.string());
+    g.solve_s += graph_s;
+    g.iterations += graph_iterations;
+  }
 
   OptimizeSummary summary;
   summary.poses = n;
@@ -161,13 +172,26 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   for (const auto& f : g.factors) {
     factors.push_back({{"type", f.type}, {"count", f.count}, {"dof", f.dof}, {"chi2", f.chi2}});
   }
+  // The reprojection errors' histogram (the larger of the pair's two images), 0.02 px bins to 1 px.
+  nlohmann::json histogram = nlohmann::json::array();
+  if (!g.reprojection_errors_px.empty()) {
+    std::vector<int> bins(51, 0);
+    for (double e : g.reprojection_errors_px) ++bins[std::min<size_t>(50, static_cast<size_t>(e / 0.02))];
+    histogram = bins;
+  }
   manifest.summary = {{"poses", n},
+                      {"bundle_adjustment", options.bundle.enabled && !input.tracks.empty()},
+                      {"points", g.points.size()},
+                      {"observations", g.observations},
+                      {"observations_dropped", g.observations_dropped},
+                      {"reprojection_rms_px", g.reprojection_rms_px},
                       {"loops", summary.loops},
                       {"loops_downweighted", summary.loops_downweighted},
                       {"iterations", summary.iterations},
                       {"solve_s", summary.solve_s},
                       {"covariance_s", summary.covariance_s},
                       {"factors", factors},
+                      {"reprojection_histogram_px", histogram},
                       {"termination", g.termination},
                       {"trajectory_format_version", kTrajectoryFormatVersion}};
   manifest.wall_time_s = summary.wall_time_s;
@@ -178,6 +202,10 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   g2o.Commit();
   for (const auto& f : g.factors) {
     spdlog::info("  {}: {} factors, chi-square {:.1f} over {} dof", f.type, f.count, f.chi2, f.dof);
+  }
+  if (!g.points.empty()) {
+    spdlog::info("bundle adjustment: {} points, {} observations ({} dropped), reprojection RMS {:.3f} px", g.points.size(),
+                 g.observations, g.observations_dropped, g.reprojection_rms_px);
   }
   spdlog::info("{} poses, {} loop closures ({} scaled down): {} iterations in {:.2f} s, covariances in {:.2f} s", n,
                summary.loops, summary.loops_downweighted, summary.iterations, summary.solve_s, summary.covariance_s);

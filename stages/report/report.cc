@@ -332,6 +332,20 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
                                 f["count"].get<int>(), f["chi2"].get<double>() / std::max(1, f["dof"].get<int>()));
     }
     loops_html += "</table>\n";
+    const nlohmann::json& h = m["summary"]["reprojection_histogram_px"];
+    if (h.is_array() && !h.empty()) {
+      std::vector<double> x, y;
+      for (size_t b = 0; b < h.size(); ++b) {
+        // Steps: each 0.02 px bin's count; the last bin holds everything beyond 1 px.
+        x.push_back(0.02 * b);
+        y.push_back(h[b].get<double>());
+        x.push_back(0.02 * (b + 1));
+        y.push_back(h[b].get<double>());
+      }
+      SvgPlot plot("Reprojection errors of the bundle adjustment (last bin: 1 px and more)", "error (px)", "observations");
+      plot.AddLine(x, y, "#1f77b4", "observations per 0.02 px");
+      loops_html += "<div class=\"plots\">\n" + plot.Render(900, 300) + "</div>\n";
+    }
   }
   if (!fa_n.empty()) plan.AddPoints(fa_e, fa_n, "#2ca02c", "fixes (accepted)");
   if (!fr_n.empty()) plan.AddPoints(fr_e, fr_n, "#d62728", "fixes (rejected)");
@@ -350,6 +364,7 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   if (optimized) {
     nlohmann::json m = nlohmann::json::parse(ReadTextFile(workspace.Optimize().Manifest()));
     m["summary"].erase("factors");  // its own table
+    m["summary"].erase("reprojection_histogram_px");  // its own plot
     manifests.emplace_back("optimize", m);
   }
   for (const auto& [name, manifest] : manifests) {

@@ -71,7 +71,7 @@ TEST(Report, LoopAndPoseGraphSectionsWhenTheStagesHaveRun) {
   EXPECT_EQ(s.num_products, 8);  // + trajectory_odometry.csv, loops.csv, graph.g2o, trajectory.csv and .geojson
   const std::string html = ReadTextFile(Workspace(out).Products().Report());
   for (const char* needle : {"<h2>Loop closures</h2>", "loop closures (accepted)", "optimised trajectory",
-                             "<h2>Pose graph</h2>", "<th>loop closure</th>", "<th>visual odometry</th>",
+                             "<h2>Pose graph</h2>", "<th>loop closure</th>", "<th>reprojection</th>", "Reprojection errors",
                              "<h3>loops</h3>", "<h3>optimize</h3>"}) {
     EXPECT_NE(html.find(needle), std::string::npos) << needle;
   }

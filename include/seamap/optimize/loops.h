@@ -36,6 +36,10 @@ struct LoopOptions {
   double min_spread = 0.05;        // inliers' bounding box over the image area, [0, 1]
   double gate_chi2 = 22.46;        // measured vs predicted relative pose, 6 dof (0.999), > 0
   double sigma_px = 1.0;           // SIFT position noise (px), > 0
+  // Refinement: corners tracked by KLT from the coarse (SIFT) motion into the
+  // other pair's derotated image, and the motion estimated again from them.
+  bool refine = true;
+  double refined_sigma_px = 0.3;   // KLT position noise (px), > 0
   int threads = 2;                 // feature extraction and matching, [1, 256]
   int seed = 1;                    // RANSAC and the probability's samples
   MissionGraphOptions graph;       // the `optimize` section

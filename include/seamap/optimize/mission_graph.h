@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 
+#include "seamap/camera/stereo_rig.h"
 #include "seamap/formats/fixes.h"
 #include "seamap/formats/loops.h"
 #include "seamap/formats/odometry.h"
@@ -24,6 +25,17 @@
 namespace seamap {
 
 class OptionTable;
+
+// The global bundle adjustment: the feature tracks' stereo observations (and
+// a 3D point per track) replace the odometry edges in the graph, the rig
+// fixed; the points are eliminated first (Schur complement).
+struct BundleOptions {
+  bool enabled = true;
+  double sigma_px = 0.2;        // pixel noise of a track observation, (0, 100]
+  double huber_sigmas = 2.0;    // Huber loss beyond this many sigmas, (0, 100]
+  double outlier_chi2 = 16.27;  // observations (4 dof) beyond this after the first solve are dropped (0.997), > 0
+  std::string solver = "sparse_schur";  // sparse_schur | iterative_schur (Schur-Jacobi preconditioner)
+};
 
 // Options of the mission graph (the `optimize` section; the loops stage uses the same).
 struct MissionGraphOptions {
@@ -43,6 +55,7 @@ struct MissionGraphOptions {
   double dcs_phi = 12.0;  // (0, 1e6], chi-square units (6 dof)
   int max_iterations = 100;  // per reweighting round, [1, 10000]
   int threads = 1;           // [1, 256]
+  BundleOptions bundle;      // used when the input has tracks
 
   bool Check(std::string* why) const;
   void Bind(OptionTable* table);
@@ -61,6 +74,10 @@ struct MissionGraphInput {
   // Camera-only surveys: where odometry failed, the odometry-only
   // trajectory's step (world_from_camera per pair) bridges the gap weakly.
   std::vector<Rigid3> bridge_world_from_camera;
+  // For the bundle adjustment (empty: none): the stereo rig and every
+  // observation of the feature tracks (raw pixels, pair index).
+  StereoRig rig;
+  std::vector<TrackObservation> tracks;
 };
 
 struct MissionGraphResult {
@@ -83,11 +100,24 @@ struct MissionGraphResult {
   int iterations = 0;
   double solve_s = 0, covariance_s = 0;
   std::string termination;
+  // Bundle adjustment: the tracks' points (world frame) and their ids, the
+  // observations kept and dropped, the RMS reprojection error of those kept.
+  std::vector<Eigen::Vector3d> points;
+  std::vector<int64_t> point_tracks;
+  int observations = 0, observations_dropped = 0;
+  double reprojection_rms_px = 0;
+  std::vector<double> reprojection_errors_px;  // per kept observation: the larger image's error
+  struct PointObservation {
+    int point = 0, pair = 0;
+    Eigen::Vector4d px;  // u_left, v_left, u_right, v_right (raw pixels)
+  };
+  std::vector<PointObservation> point_observations;  // the kept ones, as reprojection_errors_px
 };
 
 // The inputs of the graph from a workspace after `seamap odometry` (loop
-// closures from OUT/products/loops.csv when `with_loops`).
-MissionGraphInput LoadMissionGraphInput(const Workspace& workspace, bool with_loops);
+// closures from OUT/products/loops.csv when `with_loops`, the rig and the
+// feature tracks when `with_tracks`).
+MissionGraphInput LoadMissionGraphInput(const Workspace& workspace, bool with_loops, bool with_tracks);
 
 // Given the optimised poses and their marginal covariances: the pairs whose
 // cross covariance is wanted.
