@@ -88,3 +88,51 @@ print(f"  {sys.argv[2] + ' (' + j['solver'] + ')':<32} {j['initial_cost']:14.8g}
       f"{j['solve_s']:8.2f} {j['total_s']:8.2f}")
 PY
 done
+
+# The mission pipeline on simulated surveys (ground truth exact): ingest,
+# odometry, loops and optimize, each timed; the loop closures and the final
+# trajectory scored by `seamap evaluate`. Targets (issue 6): no false loop,
+# >= 90 % of the truly overlapping non-consecutive pairs accepted, <= 5 mm RMS
+# after rigid alignment on small, 10x better than dead reckoning, pose NEES
+# per dof within [0.5, 2]. SEAMAP_BENCH_SURVEYS="small medium" (default: small).
+echo
+echo "mission pipeline on simulated surveys (seed 1, 2 threads)"
+printf "  %-7s %5s %9s %9s %9s %7s %6s %6s %6s %6s %7s %7s %7s %7s %7s %7s %7s\n" survey pairs "nav mm" "odo mm" \
+  "final mm" ratio tested accept false recall "NEES/6" "ingest" "odo s" "loops s" "opt s" "total s" "peak MB"
+for preset in ${SEAMAP_BENCH_SURVEYS:-small}; do
+  mission="$work/sim-$preset"
+  [ -f "$mission/mission.yaml" ] || "$seamap" -q simulate --preset "$preset" --seed 1 --out "$mission"
+  out="$work/run-$preset"
+  rm -rf "$out"
+  declare -A secs=()
+  peak=0
+  for stage in ingest odometry loops optimize; do
+    args=(--out "$out")
+    [ "$stage" = ingest ] && args=("$mission" --out "$out")
+    start=$(date +%s.%N)
+    /usr/bin/time -f "%M" -o "$work/time.txt" "$seamap" -q "$stage" "${args[@]}"
+    secs[$stage]=$(echo "$(date +%s.%N) - $start" | bc)
+    kb=$(tail -1 "$work/time.txt")
+    [ "$kb" -gt "$peak" ] && peak=$kb
+  done
+  for t in trajectory_navigation.csv trajectory_odometry.csv trajectory.csv; do
+    "$seamap" -q evaluate --gt "$mission/gt" --products "$out/products" --trajectory "$t" --output "$out/eval-$t.json" >/dev/null
+  done
+  /usr/bin/python3 - "$out" "$preset" "${secs[ingest]}" "${secs[odometry]}" "${secs[loops]}" "${secs[optimize]}" "$peak" <<'PY'
+import json, sys
+out, preset = sys.argv[1], sys.argv[2]
+t = [float(x) for x in sys.argv[3:7]]
+ev = lambda n: json.load(open(f"{out}/eval-{n}.json"))
+nav, odo, fin = ev("trajectory_navigation.csv"), ev("trajectory_odometry.csv"), ev("trajectory.csv")
+a = lambda j: 1000 * j["trajectory"]["ate_aligned"]["rms_m"]
+l = fin["loops"]
+print(f"  {preset:<7} {fin['trajectory']['pairs']:5d} {a(nav):9.1f} {a(odo):9.1f} {a(fin):9.2f} {a(nav) / a(fin):6.0f}x "
+      f"{l['hypotheses']:6d} {l['accepted']:6d} {l['false_accepted']:6d} {100 * l['recall']:5.1f}% "
+      f"{fin['pose_consistency']['mean_nees_per_dof']:7.2f} {t[0]:7.1f} {t[1]:7.1f} {t[2]:7.1f} {t[3]:7.1f} {sum(t):7.1f} "
+      f"{int(sys.argv[7]) / 1024:7.0f}")
+print(f"          loops: {l['true_overlapping_pairs']} truly overlapping pairs, {l['true_overlapping_tested']} tested, "
+      f"{l['inconsistent_accepted']} accepted beyond their covariance; accepted errors {1000 * l['translation_rms_m']:.1f} mm / "
+      f"{l['rotation_rms_deg']:.3f} deg RMS (max {1000 * l['translation_max_m']:.1f} mm), NEES/dof {l['mean_nees_per_dof']:.2f}; "
+      f"final raw ATE {fin['trajectory']['ate']['rms_m']:.3f} m (the fixes' georeference)")
+PY
+done

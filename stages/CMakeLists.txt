@@ -27,6 +27,7 @@ seamap_add_library(seamap_core
     core/rig_file.cc
     core/rigid3.cc
     core/rotation.cc
+    core/sparse_model.cc
     core/stereo_motion.cc
     core/stereo_rig.cc
     core/trajectory.cc
@@ -38,7 +39,7 @@ seamap_add_library(seamap_core
     Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
     nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
   PRIVATE_DEPS
-    yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES})
+    yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES} OpenMeshCore)
 target_include_directories(seamap_core PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_compile_definitions(seamap_core PRIVATE SEAMAP_VERSION="${PROJECT_VERSION}")
 

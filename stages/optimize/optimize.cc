@@ -1,7 +1,11 @@
 #include "seamap/optimize/optimize.h"
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <memory>
+
+#include <opencv2/imgcodecs.hpp>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -16,6 +20,8 @@
 #include "seamap/formats/manifest.h"
 #include "seamap/formats/mission_info.h"
 #include "seamap/formats/pose_graph.h"
+#include "seamap/formats/rig.h"
+#include "seamap/formats/sparse_model.h"
 #include "seamap/formats/trajectory.h"
 #include "seamap/geo/geodesy.h"
 #include "seamap/geometry/rotation.h"
@@ -144,6 +150,49 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
     graph.fixed.push_back(0);
   }
 
+  // The sparse model: the pairs' cameras and the bundle-adjusted points, each
+  // coloured from the left image of its first observation.
+  SparseModel model;
+  model.rig = ReadRigFile(ingest.Rig().string()).stereo;
+  for (int k = 0; k < n; ++k) {
+    model.images.push_back({fs::path(pairs[k].left).filename().string(), fs::path(pairs[k].right).filename().string(),
+                            rows[k].world_from_camera});
+  }
+  model.points.resize(g.points.size());
+  std::vector<double> error_sum(g.points.size(), 0.0);
+  for (size_t m = 0; m < g.points.size(); ++m) model.points[m].world = g.points[m];
+  for (size_t q = 0; q < g.point_observations.size(); ++q) {
+    const auto& o = g.point_observations[q];
+    model.points[o.point].track.push_back({o.pair, o.px.head<2>(), o.px.tail<2>()});
+    error_sum[o.point] += g.reprojection_errors_px[q];
+  }
+  std::map<int, std::vector<size_t>> first_seen;
+  for (size_t m = 0; m < model.points.size(); ++m) {
+    SparseModel::Point& p = model.points[m];
+    if (!p.track.empty()) {
+      p.error_px = error_sum[m] / p.track.size();
+      first_seen[p.track.front().pair].push_back(m);
+    }
+  }
+  for (const auto& [pair, which] : first_seen) {
+    const cv::Mat image = cv::imread(pairs[pair].left, cv::IMREAD_COLOR);
+    if (image.empty()) throw IoError(pairs[pair].left, "cannot read the image");
+    for (size_t m : which) {
+      const Eigen::Vector2d& px = model.points[m].track.front().left_px;
+      const int u = std::clamp(static_cast<int>(std::lround(px.x())), 0, image.cols - 1);
+      const int v = std::clamp(static_cast<int>(std::lround(px.y())), 0, image.rows - 1);
+      const cv::Vec3b bgr = image.at<cv::Vec3b>(v, u);
+      model.points[m].rgb = {bgr[2], bgr[1], bgr[0]};
+    }
+  }
+  // PLY coordinates less a round offset near the survey (float32 keeps millimetres).
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  if (frame) {
+    const GeodeticPoint o = frame->ToGeodetic(rows.front().world_from_camera.translation);
+    const Eigen::Vector2d en = GeodeticToUtm(o.latitude_deg, o.longitude_deg, info.utm);
+    offset = Eigen::Vector3d(std::floor(en.x() / 1000) * 1000, std::floor(en.y() / 1000) * 1000, 0.0);
+  }
+
   workspace.CreateDirectories();
   const OptimizeFiles files = workspace.Optimize();
   StagingDir staging(files.dir);
@@ -154,6 +203,8 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   WriteTrajectoryCsv(rows, csv.temp_path().string());
   WriteTrajectoryGeojson(rows, info.name, geojson.temp_path().string());
   WriteG2o(graph, g2o.temp_path().string());
+  WriteColmapText(model, products.SparseDir());
+  WriteSparsePly(model, frame.get(), info.utm, offset, products.SparsePly(), products.SparseGeoref());
   summary.wall_time_s = timer.ElapsedSeconds();
 
   StageManifest manifest;

@@ -5,12 +5,20 @@
 #include <cmath>
 #include <sstream>
 
+#include <map>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
 #include "seamap/evaluate/evaluate.h"
 #include "seamap/formats/loops.h"
+#include "seamap/formats/rig.h"
+#include "seamap/geo/geodesy.h"
+#include "seamap/geo/raster.h"
 #include "seamap/formats/pose_graph.h"
 #include "seamap/formats/trajectory.h"
 #include "seamap/ingest/ingest.h"
@@ -82,6 +90,88 @@ TEST(Loops, TinySurveyLoopsAreTrueAndTheTrajectoryIsLoopClosed) {
     EXPECT_LT(r.sigma[0], 2.0);
   }
   EXPECT_TRUE(fs::exists(products.TrajectoryGeojson()));
+
+  // The sparse points in the PLY, offset back into UTM, lie on the true
+  // seafloor (the simulator's DEM) once the survey's horizontal georeference
+  // error (the fixes': the mean offset of the vehicle track from the truth) is
+  // taken out.
+  const auto truth = ReadTrajectoryCsv((testing::TinySurvey() / "gt" / "trajectory.csv").string());
+  const UtmZone zone = UtmZoneOf(rows.front().latitude_deg, rows.front().longitude_deg);
+  Eigen::Vector2d shift = Eigen::Vector2d::Zero();
+  for (size_t k = 0; k < rows.size(); ++k) {
+    shift += (GeodeticToUtm(rows[k].latitude_deg, rows[k].longitude_deg, zone) -
+              GeodeticToUtm(truth[k].latitude_deg, truth[k].longitude_deg, zone)) /
+             static_cast<double>(rows.size());
+  }
+  using Mesh = OpenMesh::TriMesh_ArrayKernelT<>;
+  Mesh mesh;
+  ASSERT_TRUE(OpenMesh::IO::read_mesh(mesh, products.SparsePly().string()));
+  ASSERT_GT(mesh.n_vertices(), 500u);
+  const nlohmann::json georef = nlohmann::json::parse(ReadTextFile(products.SparseGeoref()));
+  EXPECT_EQ(georef["crs"], "EPSG:32755");
+  const GeoRaster dem = ReadGeoTiff((testing::TinySurvey() / "gt" / "dem.tif").string());
+  double sum2 = 0;
+  int count = 0;
+  for (const auto& v : mesh.vertices()) {
+    const auto p = mesh.point(v);
+    const double e = p[0] + georef["offset_m"][0].get<double>() - shift.x();
+    const double n = p[1] + georef["offset_m"][1].get<double>() - shift.y();
+    const double truth = dem.Sample(0, e, n);
+    if (!std::isfinite(truth)) continue;
+    sum2 += std::pow(p[2] + georef["offset_m"][2].get<double>() - truth, 2);
+    ++count;
+  }
+  ASSERT_GT(count, 0.9 * mesh.n_vertices());
+  EXPECT_LT(std::sqrt(sum2 / count), 0.01) << "vertical RMS against the true DEM over " << count << " points";
+
+  // COLMAP's model: every 2-D observation is where its 3-D point projects
+  // through its image's pose (camera from world) and camera (COLMAP's pixel
+  // convention: OpenCV's + 0.5).
+  const RigFile rig = ReadRigFile(Workspace(out).Ingest().Rig().string());
+  std::map<int, std::pair<Rigid3, std::vector<Eigen::Vector2d>>> images;
+  {
+    std::istringstream in(ReadTextFile(products.SparseDir() / "images.txt"));
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream head(line);
+      int id = 0, camera = 0;
+      double qw, qx, qy, qz, tx, ty, tz;
+      std::string name;
+      head >> id >> qw >> qx >> qy >> qz >> tx >> ty >> tz >> camera >> name;
+      std::getline(in, line);
+      std::istringstream obs(line);
+      std::vector<Eigen::Vector2d> xy;
+      double x, y;
+      long point;
+      while (obs >> x >> y >> point) xy.emplace_back(x, y);
+      images[id] = {Rigid3(Eigen::Quaterniond(qw, qx, qy, qz), Eigen::Vector3d(tx, ty, tz)), xy};
+      EXPECT_EQ(camera, id % 2 == 1 ? 1 : 2);
+    }
+  }
+  EXPECT_EQ(images.size(), 70u);
+  std::istringstream points(ReadTextFile(products.SparseDir() / "points3D.txt"));
+  std::string line;
+  double worst = 0;
+  int observations = 0;
+  while (std::getline(points, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream p(line);
+    long id;
+    double x, y, z, error;
+    int r, g, b;
+    p >> id >> x >> y >> z >> r >> g >> b >> error;
+    int image, index;
+    while (p >> image >> index) {
+      const auto& [pose, xy] = images.at(image);
+      const PinholeCamera& camera = image % 2 == 1 ? rig.stereo.left : rig.stereo.right;
+      const Eigen::Vector2d projected = camera.Project(pose * Eigen::Vector3d(x, y, z)) + Eigen::Vector2d(0.5, 0.5);
+      worst = std::max(worst, (projected - xy.at(index)).norm());
+      ++observations;
+    }
+  }
+  EXPECT_GT(observations, 2000);
+  EXPECT_LT(worst, 1.0) << "px";
 }
 
 TEST(Loops, DeterministicForASeedWhateverTheThreads) {

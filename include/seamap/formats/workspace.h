@@ -59,6 +59,10 @@ struct ProductFiles {
   fs::path TrajectoryGeojson() const { return dir / "trajectory.geojson"; }  // formats/trajectory.h
   fs::path Loops() const { return dir / "loops.csv"; }                       // formats/loops.h
   fs::path Graph() const { return dir / "graph.g2o"; }                       // formats/pose_graph.h (left cameras)
+  // The sparse reconstruction (formats/sparse_model.h): COLMAP's text model and a PLY.
+  fs::path SparseDir() const { return dir / "sparse"; }
+  fs::path SparsePly() const { return dir / "sparse_points.ply"; }
+  fs::path SparseGeoref() const { return dir / "sparse_points.georef.json"; }
   // Odometry alone (anchored at the first prior pose), for comparison.
   fs::path TrajectoryOdometry() const { return dir / "trajectory_odometry.csv"; }  // formats/trajectory.h
   fs::path Report() const { return dir / "report.html"; }                    // the QA report (seamap report)
@@ -111,8 +115,16 @@ class Workspace {
   std::vector<fs::path> LoopsOutputs() const { return {Loops().Manifest(), Products().Loops()}; }
   // Every file `seamap optimize` writes.
   std::vector<fs::path> OptimizeOutputs() const {
-    return {Optimize().Poses(), Optimize().Manifest(), Products().TrajectoryCsv(), Products().TrajectoryGeojson(),
-            Products().Graph()};
+    return {Optimize().Poses(),
+            Optimize().Manifest(),
+            Products().TrajectoryCsv(),
+            Products().TrajectoryGeojson(),
+            Products().Graph(),
+            Products().SparseDir() / "cameras.txt",
+            Products().SparseDir() / "images.txt",
+            Products().SparseDir() / "points3D.txt",
+            Products().SparsePly(),
+            Products().SparseGeoref()};
   }
   // Every file `seamap report` writes.
   std::vector<fs::path> ReportOutputs() const { return {Products().Report(), Products().Manifest()}; }
