@@ -1,10 +1,11 @@
-// The pose-graph cost functors' Jacobians (autodiff) against central numeric
-// differentiation, at random poses and measurements.
+// The pose-graph and mission-graph cost functors' Jacobians (autodiff)
+// against central numeric differentiation, at random poses and measurements.
 #include <random>
 
 #include <ceres/ceres.h>
 #include <gtest/gtest.h>
 
+#include "mission_costs.h"
 #include "pose_graph_costs.h"
 
 namespace seamap::pose_graph {
@@ -72,6 +73,58 @@ TEST(PoseGraphCosts, JacobiansMatchNumericDifferentiation) {
                                                    {vec(1), vec(2), vec(1), vec(2)}, "full 2-D");
     ExpectJacobiansAgree<ChordalRowCost<3>, 3, 3, 3>(ChordalRowCost<3>{m.toRotationMatrix(), 1.2}, {vec(3), vec(3)},
                                                      "chordal row");
+  }
+}
+
+TEST(MissionCosts, JacobiansMatchNumericDifferentiation) {
+  std::mt19937 rng(12);
+  std::normal_distribution<double> g(0.0, 1.0);
+  auto pose = [&](double scale) {
+    std::vector<double> p = RandomQuaternion(&rng);
+    for (int k = 0; k < 3; ++k) p.push_back(scale * g(rng));
+    return p;
+  };
+  auto rigid = [&](double scale) {
+    const std::vector<double> p = pose(scale);
+    return Rigid3(Eigen::Quaterniond(p[3], p[0], p[1], p[2]), Eigen::Vector3d(p[4], p[5], p[6]));
+  };
+  for (int trial = 0; trial < 5; ++trial) {
+    Eigen::Matrix<double, 6, 6> a = Eigen::Matrix<double, 6, 6>::Random();
+    const Eigen::Matrix<double, 6, 6> w = (a.transpose() * a + Eigen::Matrix<double, 6, 6>::Identity()).llt().matrixU();
+    const Rigid3 mi = rigid(0.5), mj = rigid(0.5), measured = rigid(1.0);
+    ExpectJacobiansAgree<mission::RelativeCost, 6, 7, 7>(
+        mission::RelativeCost{mi.rotation, mj.rotation, measured.rotation, mi.translation, mj.translation,
+                              measured.translation, w},
+        {pose(3.0), pose(3.0)}, "relative camera pose");
+    // A vehicle near level (roll and pitch away from the poles of the Euler angles).
+    const Eigen::Quaterniond level(Eigen::AngleAxisd(g(rng), Eigen::Vector3d::UnitZ()) *
+                                   Eigen::AngleAxisd(0.1 * g(rng), Eigen::Vector3d::UnitY()) *
+                                   Eigen::AngleAxisd(0.1 * g(rng), Eigen::Vector3d::UnitX()));
+    ExpectJacobiansAgree<mission::AttitudeDepthCost, 4, 7>(
+        mission::AttitudeDepthCost{30.0, 0.02, -0.03, 3.1, 0.01, 0.002, 0.002, 0.02},
+        {{level.x(), level.y(), level.z(), level.w(), g(rng), g(rng), 30 + g(rng)}}, "attitude and depth");
+    ExpectJacobiansAgree<mission::HorizontalCost, 2, 7>(
+        mission::HorizontalCost{Eigen::Vector2d(g(rng), g(rng)), Eigen::Vector2d(g(rng), g(rng)),
+                                Eigen::Matrix2d(w.topLeftCorner<2, 2>())},
+        {pose(3.0)}, "horizontal position");
+    // A point 2 m in front of a downward camera on a vehicle at the origin.
+    PinholeCamera cam;
+    cam.width = 640;
+    cam.height = 480;
+    cam.fx = 600;
+    cam.fy = 601;
+    cam.cx = 320;
+    cam.cy = 240;
+    cam.distortion = {-0.1, 0.02, 0.001, -0.0005, 0.003};
+    const Rigid3 right_from_left(Eigen::Quaterniond(Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitY())),
+                                 Eigen::Vector3d(-0.1, 0.001, 0.002));
+    const Rigid3 mount(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.3, 0, 0.4));
+    const Eigen::Vector3d x(0.2 * g(rng), 0.2 * g(rng), 2.4 + 0.1 * g(rng));
+    ExpectJacobiansAgree<mission::StereoTrackCost, 4, 7, 3>(
+        mission::StereoTrackCost{cam, cam, right_from_left.rotation, mount.rotation, right_from_left.translation,
+                                 mount.translation, Eigen::Vector4d(300, 250, 280, 251), 1.0},
+        {{0, 0, 0.01 * g(rng), 1, 0.01 * g(rng), 0.01 * g(rng), 0.01 * g(rng)}, {x.x(), x.y(), x.z()}},
+        "stereo track observation");
   }
 }
 
