@@ -60,6 +60,13 @@ loops:
   max_hypotheses: 20000       # hypotheses verified per round at most, the most probable first (>= 1)
   max_rounds: 4               # rounds of optimise, hypothesise, verify at most ([1, 100]); stops
                               # earlier when a round accepts no new loop
+  footprint_candidates: true  # candidates from the footprints' overlap probability (false:
+                              # appearance only, for navigation too poor to trust)
+  appearance: auto            # appearance-only candidates (bag of visual words): auto (missions
+                              # without navigation or altitude), always or never
+  vocabulary_words: 256       # visual words of the vocabulary (k-means), [16, 100000]
+  appearance_candidates: 5    # most similar images per image to test (>= 1)
+  appearance_min_similarity: 0.05  # cosine similarity of the tf-idf word vectors to test a pair, [0, 1]
   features: sift              # wide-baseline features: sift or orb
   max_features: 1500          # features per left image at most (>= 50)
   ratio: 0.8                  # Lowe's ratio test of descriptor matches, (0, 1)
@@ -79,7 +86,8 @@ optimize:                     # the mission pose graph (also used inside the loo
                               # travelled, [0.001, 1]
   dr_sigma_floor_m: 0.005     # ... at least this (m, (0, 10])
   dr_heading_sigma_deg: 0.2   # dead-reckoning increment: rotation sigma per increment (deg, (0, 90])
-  heading_sigma_floor_deg: 1  # absolute heading from the navigation: sigma at least (deg, (0, 180])
+  heading_sigma_floor_deg: 1  # absolute heading: white noise (deg, (0, 180]) on top of a compass
+                              # bias shared by every pair (prior: the median heading sigma)
   attitude_sigma_floor_deg: 0.1  # absolute roll and pitch: sigma at least (deg, (0, 90])
   depth_sigma_floor_m: 0.01   # absolute depth: sigma at least (m, (0, 100])
   use_fixes: true             # the accepted USBL/GPS fixes as absolute horizontal positions

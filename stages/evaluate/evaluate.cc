@@ -267,7 +267,19 @@ nlohmann::json LoopMetrics(const std::vector<TrajectoryRow>& gt, const std::vect
       ++false_loops;
     }
   }
+  // Per source: tested, accepted, and how many truly overlapping pairs it proposed.
+  nlohmann::json by_source = nlohmann::json::object();
+  for (const LoopClosure& l : loops) {
+    nlohmann::json& b = by_source[l.source];
+    if (b.is_null()) b = {{"tested", 0}, {"accepted", 0}, {"true_overlapping_tested", 0}};
+    b["tested"] = b["tested"].get<int>() + 1;
+    b["accepted"] = b["accepted"].get<int>() + (l.accepted ? 1 : 0);
+    if (l.to < n && FootprintOverlap(footprint[l.from], footprint[l.to]) >= min_overlap) {
+      b["true_overlapping_tested"] = b["true_overlapping_tested"].get<int>() + 1;
+    }
+  }
   return {{"hypotheses", loops.size()},
+          {"by_source", by_source},
           {"accepted", accepted},
           {"false_accepted", false_loops},
           {"inconsistent_accepted", inconsistent},

@@ -5,6 +5,7 @@
 #include <map>
 #include <mutex>
 #include <random>
+#include <functional>
 #include <set>
 
 #include <fmt/format.h>
@@ -44,6 +45,14 @@ bool LoopOptions::Check(std::string* why) const {
   if (max_hypotheses < 1) return fail("max_hypotheses: expected >= 1");
   if (max_rounds < 1 || max_rounds > 100) return fail("max_rounds: expected 1..100");
   if (features != "sift" && features != "orb") return fail("features '" + features + "': expected sift or orb");
+  if (appearance != "auto" && appearance != "always" && appearance != "never") {
+    return fail("appearance '" + appearance + "': expected auto, always or never");
+  }
+  if (vocabulary_words < 16 || vocabulary_words > 100000) return fail("vocabulary_words: expected 16..100000");
+  if (appearance_candidates < 1) return fail("appearance_candidates: expected >= 1");
+  if (!(appearance_min_similarity >= 0 && appearance_min_similarity <= 1)) {
+    return fail("appearance_min_similarity: expected [0, 1]");
+  }
   if (max_features < 50) return fail("max_features: expected >= 50");
   if (!(ratio > 0 && ratio < 1)) return fail(fmt::format("ratio: {} is outside (0, 1)", ratio));
   if (min_inliers < 6) return fail("min_inliers: expected >= 6");
@@ -61,6 +70,14 @@ void LoopOptions::Bind(OptionTable* t) {
   t->Add("min_separation", &min_separation, "pairs apart at least (2: every non-consecutive pair), >= 2");
   t->Add("max_hypotheses", &max_hypotheses, "hypotheses verified per round at most (the most probable first), >= 1");
   t->Add("max_rounds", &max_rounds, "rounds of optimise, hypothesise and verify at most, [1, 100]");
+  t->Add("appearance", &appearance,
+         "appearance-only candidates (bag of visual words): auto (without navigation or altitude) | always | never");
+  t->Add("footprint_candidates", &footprint_candidates,
+         "candidates from the footprints' overlap probability (false: appearance only)");
+  t->Add("vocabulary_words", &vocabulary_words, "visual words of the vocabulary (k-means), [16, 100000]");
+  t->Add("appearance_candidates", &appearance_candidates, "most similar images per image to test, >= 1");
+  t->Add("appearance_min_similarity", &appearance_min_similarity,
+         "cosine similarity of the tf-idf word vectors to test a pair, [0, 1]");
   t->Add("features", &features, "wide-baseline features: sift | orb");
   t->Add("max_features", &max_features, "features per left image at most, >= 50");
   t->Add("ratio", &ratio, "Lowe's ratio test of descriptor matches, (0, 1)");
@@ -231,6 +248,7 @@ class Verifier {
   }
 
   size_t cached() const { return views_.size(); }
+  const cv::Mat& Descriptors(int k) const { return views_.at(k).descriptors; }
 
  private:
   // The pair's rectified, high-passed images.
@@ -437,8 +455,61 @@ class Verifier {
 
 struct Hypothesis {
   int from = 0, to = 0;
-  double probability = 0;
+  double probability = NAN, similarity = NAN;
+  bool appearance = false;  // from the bag of words (else from the footprints)
 };
+
+// Appearance candidates: each image's most similar images (at least
+// `min_separation` apart) by the cosine of their tf-idf visual-word vectors,
+// the vocabulary from k-means over every image's descriptors.
+std::map<std::pair<int, int>, double> AppearanceCandidates(const LoopOptions& o, const std::vector<cv::Mat>& descriptors) {
+  const int n = static_cast<int>(descriptors.size());
+  cv::Mat all;
+  for (const cv::Mat& d : descriptors) {
+    if (!d.empty()) all.push_back(d);
+  }
+  std::map<std::pair<int, int>, double> out;
+  if (all.rows < o.vocabulary_words) return out;
+  if (all.type() != CV_32F) all.convertTo(all, CV_32F);  // ORB's bits as numbers: coarse, but k-means needs floats
+  // k-means on at most 50 000 descriptors (a fixed stride and seed: deterministic).
+  const int stride = std::max(1, all.rows / 50000);
+  cv::Mat sample;
+  for (int r = 0; r < all.rows; r += stride) sample.push_back(all.row(r));
+  cv::setRNGSeed(o.seed);
+  cv::BOWKMeansTrainer trainer(o.vocabulary_words, cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 1e-3),
+                               1, cv::KMEANS_PP_CENTERS);
+  trainer.add(sample);
+  const cv::Mat vocabulary = trainer.cluster();
+  cv::BOWImgDescriptorExtractor bow(cv::makePtr<cv::BFMatcher>(cv::NORM_L2));
+  bow.setVocabulary(vocabulary);
+  std::vector<Eigen::VectorXd> words(n, Eigen::VectorXd::Zero(o.vocabulary_words));
+  Eigen::VectorXd document_frequency = Eigen::VectorXd::Zero(o.vocabulary_words);
+  for (int k = 0; k < n; ++k) {
+    if (descriptors[k].empty()) continue;
+    cv::Mat d = descriptors[k], h;
+    if (d.type() != CV_32F) d.convertTo(d, CV_32F);
+    bow.compute(d, h);  // normalised word histogram
+    for (int w = 0; w < o.vocabulary_words; ++w) words[k][w] = h.at<float>(0, w);
+    for (int w = 0; w < o.vocabulary_words; ++w) document_frequency[w] += words[k][w] > 0;
+  }
+  for (int k = 0; k < n; ++k) {
+    for (int w = 0; w < o.vocabulary_words; ++w) words[k][w] *= std::log(n / std::max(1.0, document_frequency[w]));
+    if (words[k].norm() > 0) words[k].normalize();
+  }
+  for (int a = 0; a < n; ++a) {
+    std::vector<std::pair<double, int>> scored;
+    for (int b = 0; b < n; ++b) {
+      if (std::abs(a - b) >= o.min_separation) scored.emplace_back(words[a].dot(words[b]), b);
+    }
+    const size_t top = std::min<size_t>(scored.size(), static_cast<size_t>(o.appearance_candidates));
+    std::partial_sort(scored.begin(), scored.begin() + top, scored.end(), std::greater<>());
+    for (size_t q = 0; q < top; ++q) {
+      if (scored[q].first < o.appearance_min_similarity) break;
+      out[{std::min(a, scored[q].second), std::max(a, scored[q].second)}] = scored[q].first;
+    }
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -463,8 +534,13 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
   }
   LoopSummary summary;
   std::vector<LoopClosure> table;
-  if (!navigation || altitudes.empty()) {
-    spdlog::warn("loops: {}: no footprint hypotheses without navigation and altitude", ingest.PosePriors().string());
+  const bool footprints = options.footprint_candidates && navigation && !altitudes.empty();
+  const bool by_appearance = options.appearance == "always" || (options.appearance == "auto" && !footprints);
+  if (!footprints) {
+    if (options.footprint_candidates) {
+      spdlog::warn("loops: {}: no footprint hypotheses without navigation and altitude{}", ingest.PosePriors().string(),
+                   by_appearance ? "; candidates from appearance" : "");
+    }
   }
   std::nth_element(altitudes.begin(), altitudes.begin() + altitudes.size() / 2, altitudes.end());
   const double median_altitude = altitudes.empty() ? NAN : altitudes[altitudes.size() / 2];
@@ -475,13 +551,31 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
   std::set<std::pair<int, int>> tested;
   MissionGraphInput input = base;
   std::vector<Rigid3> estimate;
-  for (int round = 0; round < options.max_rounds && navigation && !altitudes.empty(); ++round) {
+  std::map<std::pair<int, int>, double> similar;  // appearance candidates and their similarity (round 0)
+  if (by_appearance) {
+    const Timer t_appearance;
+    std::set<int> every;
+    for (int a = 0; a < n; ++a) every.insert(a);
+    verifier.Prepare(every);
+    std::vector<cv::Mat> descriptors;
+    for (int a = 0; a < n; ++a) descriptors.push_back(verifier.Descriptors(a));
+    similar = AppearanceCandidates(options, descriptors);
+    summary.hypotheses_s += t_appearance.ElapsedSeconds();
+    spdlog::info("appearance: {} candidate pairs from a {}-word vocabulary ({:.1f} s)", similar.size(),
+                 options.vocabulary_words, t_appearance.ElapsedSeconds());
+  }
+  for (int round = 0; round < options.max_rounds && (footprints || (by_appearance && round == 0)); ++round) {
     // Optimise with the loops so far; candidates from a spatial index of the
     // footprint centres, within reach of the poses' uncertainty.
     std::vector<FootprintCamera> cams(n);
     std::vector<Hypothesis> hypotheses;
     const Timer t_optimize;
     auto candidates = [&](const MissionGraphResult& g) {
+      std::vector<std::pair<int, int>> out;
+      if (round == 0) {
+        for (const auto& [pair, score] : similar) out.push_back(pair);
+      }
+      if (!footprints) return out;
       cv::Mat centres(n, 2, CV_32F);
       std::vector<double> reach(n), sigma(n);
       double max_reach = 0, max_sigma = 0;
@@ -505,7 +599,6 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
         max_sigma = std::max(max_sigma, sigma[a]);
       }
       cv::flann::Index index(centres, cv::flann::KDTreeIndexParams(1));
-      std::vector<std::pair<int, int>> out;
       for (int a = 0; a < n; ++a) {
         const double r = reach[a] + max_reach + 4 * (sigma[a] + max_sigma);
         std::vector<int> found;
@@ -528,18 +621,30 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
     const Timer t_hypotheses;
     for (size_t c = 0; c < g.cross_pairs.size(); ++c) {
       const auto [a, b] = g.cross_pairs[c];
-      const double p = OverlapProbability(cams[a], cams[b], g.cross_covariance[c], k, width, height, options.min_overlap,
-                                          200, static_cast<unsigned>(options.seed));
-      if (p >= options.min_probability) hypotheses.push_back({a, b, p});
+      if (tested.count({a, b})) continue;
+      const double p = footprints ? OverlapProbability(cams[a], cams[b], g.cross_covariance[c], k, width, height,
+                                                       options.min_overlap, 200, static_cast<unsigned>(options.seed))
+                                  : NAN;
+      auto it = round == 0 ? similar.find({a, b}) : similar.end();
+      if (p >= options.min_probability) {
+        hypotheses.push_back({a, b, p, it == similar.end() ? NAN : it->second, false});
+      } else if (it != similar.end()) {
+        hypotheses.push_back({a, b, p, it->second, true});
+      }
     }
+    // The most probable first, then the most similar; the budget cuts the tail.
     std::sort(hypotheses.begin(), hypotheses.end(), [](const Hypothesis& x, const Hypothesis& y) {
-      return x.probability != y.probability ? x.probability > y.probability
-                                            : std::make_pair(x.from, x.to) < std::make_pair(y.from, y.to);
+      const double px = std::isfinite(x.probability) && !x.appearance ? x.probability : -1;
+      const double py = std::isfinite(y.probability) && !y.appearance ? y.probability : -1;
+      if (px != py) return px > py;
+      const double sx = std::isfinite(x.similarity) ? x.similarity : -1, sy = std::isfinite(y.similarity) ? y.similarity : -1;
+      if (sx != sy) return sx > sy;
+      return std::make_pair(x.from, x.to) < std::make_pair(y.from, y.to);
     });
     if (static_cast<int>(hypotheses.size()) > options.max_hypotheses) hypotheses.resize(options.max_hypotheses);
     summary.hypotheses_s += t_hypotheses.ElapsedSeconds();
-    spdlog::info("round {}: {} candidate pairs near each other, {} hypotheses with P(overlap >= {:.0f} %) >= {:.2f}", round,
-                 g.cross_pairs.size(), hypotheses.size(), 100 * options.min_overlap, options.min_probability);
+    spdlog::info("round {}: {} candidate pairs, {} hypotheses (P(overlap >= {:.0f} %) >= {:.2f}, or similar in appearance)",
+                 round, g.cross_pairs.size(), hypotheses.size(), 100 * options.min_overlap, options.min_probability);
     if (hypotheses.empty()) break;
     ++summary.rounds;
 
@@ -565,6 +670,8 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
         l.left_to = fs::path(pairs[hyp.to].left).filename().string();
         l.round = round;
         l.probability = hyp.probability;
+        l.similarity = hyp.similarity;
+        l.source = hyp.appearance ? "appearance" : "footprint";
         if (verifier.Measure(hyp.from, hyp.to, &l)) {
           Rigid3 predicted;
           Matrix6d predicted_covariance;

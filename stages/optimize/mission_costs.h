@@ -78,18 +78,31 @@ struct RelativeCost {
 };
 
 // Depth, roll, pitch and heading of the vehicle (R = Rz(h) Ry(p) Rx(r)).
+// The compass's errors are correlated over the survey: the measured heading
+// is the vehicle's plus a bias shared by every pair (its own parameter
+// block, with a prior), plus white noise of sigma_heading.
 struct AttitudeDepthCost {
   double depth_m, roll, pitch, heading;
   double sigma_depth, sigma_roll, sigma_pitch, sigma_heading;
 
   template <typename T>
-  bool operator()(const T* p, T* residual) const {
+  bool operator()(const T* p, const T* heading_bias, T* residual) const {
     const Eigen::Matrix<T, 3, 3> r = QuaternionOf(p).toRotationMatrix();
     const T s = r(2, 0) < T(-1) ? T(1) : (r(2, 0) > T(1) ? T(-1) : -r(2, 0));
     residual[0] = (p[6] - T(depth_m)) / T(sigma_depth);
     residual[1] = WrappedDifference(ceres::atan2(r(2, 1), r(2, 2)), roll) / T(sigma_roll);
     residual[2] = (ceres::asin(s) - T(pitch)) / T(sigma_pitch);
-    residual[3] = WrappedDifference(ceres::atan2(r(1, 0), r(0, 0)), heading) / T(sigma_heading);
+    residual[3] = WrappedDifference(ceres::atan2(r(1, 0), r(0, 0)) + heading_bias[0], heading) / T(sigma_heading);
+    return true;
+  }
+};
+
+// A zero-mean Gaussian prior on a scalar parameter.
+struct ScalarPriorCost {
+  double sigma;
+  template <typename T>
+  bool operator()(const T* x, T* residual) const {
+    residual[0] = x[0] / T(sigma);
     return true;
   }
 };

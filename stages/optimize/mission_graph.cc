@@ -53,7 +53,7 @@ void MissionGraphOptions::Bind(OptionTable* t) {
   t->Add("dr_heading_sigma_deg", &dr_heading_sigma_deg,
          "dead-reckoning increment: rotation sigma per increment (deg), (0, 90]");
   t->Add("heading_sigma_floor_deg", &heading_sigma_floor_deg,
-         "absolute heading from the navigation: sigma at least (deg), (0, 180]");
+         "absolute heading from the navigation: white noise on top of a compass bias shared by every pair (deg), (0, 180]");
   t->Add("attitude_sigma_floor_deg", &attitude_sigma_floor_deg,
          "absolute roll and pitch from the navigation: sigma at least (deg), (0, 90]");
   t->Add("depth_sigma_floor_m", &depth_sigma_floor_m, "absolute depth from the navigation: sigma at least (m), (0, 100]");
@@ -200,15 +200,29 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
 
   // Navigation factors.
   int fixes_used = 0;
+  // The compass bias shared by every pair's heading (its prior: the
+  // navigation's median heading sigma, which is mostly the bias's).
+  double heading_bias = 0;
   if (navigation) {
+    std::vector<double> sigmas;
+    for (const PosePrior& p : input.priors) sigmas.push_back(std::sqrt(std::max(p.covariance(5, 5), 0.0)));
+    std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
+    const double sigma_bias = std::max(sigmas[sigmas.size() / 2], 1e-4);
+    problem.AddParameterBlock(&heading_bias, 1);
+    factors.push_back({"compass bias",
+                       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ScalarPriorCost, 1, 1>(
+                                                    new ScalarPriorCost{sigma_bias}),
+                                                nullptr, &heading_bias),
+                       1});
     for (int k = 0; k < n; ++k) {
       const PosePrior& p = input.priors[k];
       auto sigma = [&](int s, double floor) { return std::max(std::sqrt(std::max(p.covariance(s, s), 0.0)), floor); };
-      auto* cost = new ceres::AutoDiffCostFunction<AttitudeDepthCost, 4, 7>(new AttitudeDepthCost{
+      auto* cost = new ceres::AutoDiffCostFunction<AttitudeDepthCost, 4, 7, 1>(new AttitudeDepthCost{
           p.position_ned_m.z(), p.rpy_rad[0], p.rpy_rad[1], p.rpy_rad[2], sigma(2, options.depth_sigma_floor_m),
           sigma(3, options.attitude_sigma_floor_deg * kDeg), sigma(4, options.attitude_sigma_floor_deg * kDeg),
-          sigma(5, options.heading_sigma_floor_deg * kDeg)});
-      factors.push_back({"navigation attitude and depth", problem.AddResidualBlock(cost, nullptr, pose_of(k)), 4});
+          options.heading_sigma_floor_deg * kDeg});
+      factors.push_back(
+          {"navigation attitude and depth", problem.AddResidualBlock(cost, nullptr, pose_of(k), &heading_bias), 4});
     }
     for (int k = 0; k + 1 < n; ++k) {
       const Rigid3 a = input.priors[k].WorldFromVehicle(), b = input.priors[k + 1].WorldFromVehicle();
@@ -386,6 +400,7 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
     auto* ordering = new ceres::ParameterBlockOrdering;
     for (size_t m = 0; m < points.size() / 3; ++m) ordering->AddElementToGroup(&points[3 * m], 0);
     for (int k = 0; k < n; ++k) ordering->AddElementToGroup(pose_of(k), 1);
+    if (navigation) ordering->AddElementToGroup(&heading_bias, 1);
     s.linear_solver_ordering.reset(ordering);
   }
   s.num_threads = options.threads;

@@ -311,7 +311,7 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
         }
       }
       (l.accepted ? p_acc : p_rej).push_back(l.probability);
-      if (std::isfinite(l.chi2)) {
+      if (std::isfinite(l.chi2) && std::isfinite(l.probability)) {
         c_t.push_back(l.probability);
         c_acc.push_back(l.chi2);
       }
@@ -319,8 +319,10 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
     SvgPlot chi2("Loop closures: chi-square of the measured vs predicted relative pose", "overlap probability",
                  "chi-square (6 dof)");
     chi2.AddPoints(c_t, c_acc, "#2ca02c", "measured");
+    const auto appearance = std::count_if(loops.begin(), loops.end(), [](const LoopClosure& l) { return l.source == "appearance"; });
     loops_html = "<h2>Loop closures</h2>\n<table>\n" +
-                 Row("hypotheses tested", std::to_string(loops.size())) +
+                 Row("hypotheses tested", fmt::format("{} ({} from the footprints' overlap probability, {} from appearance)",
+                                                      loops.size(), loops.size() - appearance, appearance)) +
                  Row("accepted", std::to_string(accepted)) + "</table>\n<div class=\"plots\">\n" +
                  chi2.Render(900, 300) + "</div>\n";
   }

@@ -174,6 +174,27 @@ TEST(Loops, TinySurveyLoopsAreTrueAndTheTrajectoryIsLoopClosed) {
   EXPECT_LT(worst, 1.0) << "px";
 }
 
+TEST(Loops, AppearanceOnlyCandidatesFindTrueLoops) {
+  // As for a mission whose navigation cannot be trusted: candidates from the
+  // bag of visual words alone.
+  const fs::path out = testing::FreshDir("Loops.Appearance") / "out";
+  fs::create_directories(out);
+  fs::copy(Odometered() / "work", out / "work", fs::copy_options::recursive);
+  fs::copy(Odometered() / "products", out / "products", fs::copy_options::recursive);
+  LoopOptions o;
+  o.footprint_candidates = false;
+  o.appearance_candidates = 10;
+  RunLoops(o, Workspace(out));
+  RunOptimize(MissionGraphOptions{}, Workspace(out));
+  const nlohmann::json j = Evaluate(out, "");
+  const nlohmann::json& loops = j["loops"];
+  ASSERT_TRUE(loops["by_source"].contains("appearance")) << loops.dump(1);
+  EXPECT_FALSE(loops["by_source"].contains("footprint"));
+  EXPECT_EQ(loops["false_accepted"].get<int>(), 0) << loops.dump(1);
+  EXPECT_GE(loops["recall"].get<double>(), 0.5) << loops.dump(1);
+  EXPECT_LT(j["trajectory"]["ate_aligned"]["rms_m"].get<double>(), 0.005);
+}
+
 TEST(Loops, DeterministicForASeedWhateverTheThreads) {
   const fs::path out = Odometered();
   LoopOptions one;

@@ -100,9 +100,10 @@ TEST(MissionCosts, JacobiansMatchNumericDifferentiation) {
     const Eigen::Quaterniond level(Eigen::AngleAxisd(g(rng), Eigen::Vector3d::UnitZ()) *
                                    Eigen::AngleAxisd(0.1 * g(rng), Eigen::Vector3d::UnitY()) *
                                    Eigen::AngleAxisd(0.1 * g(rng), Eigen::Vector3d::UnitX()));
-    ExpectJacobiansAgree<mission::AttitudeDepthCost, 4, 7>(
+    ExpectJacobiansAgree<mission::AttitudeDepthCost, 4, 7, 1>(
         mission::AttitudeDepthCost{30.0, 0.02, -0.03, 3.1, 0.01, 0.002, 0.002, 0.02},
-        {{level.x(), level.y(), level.z(), level.w(), g(rng), g(rng), 30 + g(rng)}}, "attitude and depth");
+        {{level.x(), level.y(), level.z(), level.w(), g(rng), g(rng), 30 + g(rng)}, {0.01 * g(rng)}},
+        "attitude and depth");
     ExpectJacobiansAgree<mission::HorizontalCost, 2, 7>(
         mission::HorizontalCost{Eigen::Vector2d(g(rng), g(rng)), Eigen::Vector2d(g(rng), g(rng)),
                                 Eigen::Matrix2d(w.topLeftCorner<2, 2>())},

@@ -28,6 +28,14 @@ struct LoopOptions {
   int min_separation = 2;          // pairs apart at least (2: every non-consecutive pair), >= 2
   int max_hypotheses = 20000;      // tested per round at most (the most probable first), >= 1
   int max_rounds = 4;              // optimise / hypothesise / verify rounds at most, >= 1
+  // Appearance-only candidates (a bag of visual words over the features:
+  // OpenCV's k-means vocabulary, tf-idf weighted, cosine similarity): auto =
+  // for missions without navigation or altitude, always, never.
+  std::string appearance = "auto";
+  bool footprint_candidates = true;    // false: appearance only (navigation too poor to trust)
+  int vocabulary_words = 256;          // [16, 100000]
+  int appearance_candidates = 5;       // most similar images per image, >= 1
+  double appearance_min_similarity = 0.05;  // [0, 1]
   // Verification.
   std::string features = "sift";   // sift | orb
   int max_features = 1500;         // per left image, >= 50

@@ -45,7 +45,10 @@ struct MissionGraphOptions {
   double dr_sigma_fraction = 0.02;  // [0.001, 1]
   double dr_sigma_floor_m = 0.005;  // (0, 10] m
   double dr_heading_sigma_deg = 0.2;  // (0, 90] deg per increment
-  // Absolute attitude and depth from the navigation, each sigma at least this.
+  // Absolute attitude and depth from the navigation, each sigma at least
+  // this. The heading is the vehicle's plus a compass bias shared by every
+  // pair (prior: the navigation's median heading sigma) plus white noise of
+  // heading_sigma_floor_deg.
   double heading_sigma_floor_deg = 1.0;   // (0, 180] deg
   double attitude_sigma_floor_deg = 0.1;  // (0, 90] deg (roll and pitch)
   double depth_sigma_floor_m = 0.01;      // (0, 100] m
