@@ -68,7 +68,7 @@ TEST(Report, LoopAndPoseGraphSectionsWhenTheStagesHaveRun) {
   RunLoops(LoopOptions{}, Workspace(out));
   RunOptimize(MissionGraphOptions{}, Workspace(out));
   const ReportSummary s = RunReport(ReportOptions{}, Workspace(out));
-  EXPECT_EQ(s.num_products, 8);  // + trajectory_odometry.csv, loops.csv, graph.g2o, trajectory.csv and .geojson
+  EXPECT_EQ(s.num_products, 10);  // + trajectory_odometry.csv, loops.csv, graph.g2o, trajectory.csv and .geojson, sparse_points.ply and .georef.json
   const std::string html = ReadTextFile(Workspace(out).Products().Report());
   for (const char* needle : {"<h2>Loop closures</h2>", "loop closures (accepted)", "optimised trajectory",
                              "<h2>Pose graph</h2>", "<th>loop closure</th>", "<th>reprojection</th>", "Reprojection errors",
