@@ -72,8 +72,9 @@ loops:
   ratio: 0.8                  # Lowe's ratio test of descriptor matches, (0, 1)
   min_inliers: 25             # registration inliers to accept a loop (>= 6)
   min_spread: 0.05            # inliers' bounding box over the image area to accept a loop, [0, 1]
-  gate_chi2: 22.46            # chi-square gate of the measured vs predicted relative pose
-                              # (6 dof, > 0; 22.46 = 0.999)
+  gate_chi2: 35.89            # chi-square gate of the measured vs predicted relative pose
+                              # (6 dof, > 0; 35.89 = 0.99999: at 0.999 the medium survey lost 85
+                              # true loops at 22.5-25, and no measured loop came above 35.9)
   sigma_px: 1.0               # wide-baseline feature position noise (px, > 0)
   refine: true                # refine each loop by KLT on corners from the coarse motion into the
                               # other pair's derotated image (true/false)

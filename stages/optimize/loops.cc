@@ -83,7 +83,7 @@ void LoopOptions::Bind(OptionTable* t) {
   t->Add("ratio", &ratio, "Lowe's ratio test of descriptor matches, (0, 1)");
   t->Add("min_inliers", &min_inliers, "registration inliers to accept a loop, >= 6");
   t->Add("min_spread", &min_spread, "inliers' bounding box over the image area to accept a loop, [0, 1]");
-  t->Add("gate_chi2", &gate_chi2, "chi-square gate of the measured vs predicted relative pose (6 dof; 22.46 = 0.999)");
+  t->Add("gate_chi2", &gate_chi2, "chi-square gate of the measured vs predicted relative pose (6 dof; 35.89 = 0.99999)");
   t->Add("sigma_px", &sigma_px, "wide-baseline feature position noise (px), > 0");
   t->Add("refine", &refine,
          "refine each loop by KLT on corners from the coarse motion into the other pair's derotated image");

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <ctime>
 
+#include <Eigen/Eigenvalues>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -334,6 +335,33 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
                                 f["count"].get<int>(), f["chi2"].get<double>() / std::max(1, f["dof"].get<int>()));
     }
     loops_html += "</table>\n";
+    // The optimised track with 2-sigma horizontal error ellipses (about 60 of them).
+    const std::vector<PosePrior> poses = ReadPosePriors(workspace.Optimize().Poses().string());
+    if (!poses.empty() && poses.front().has_prior) {
+      SvgPlot ellipses("Optimised trajectory with 2-sigma horizontal error ellipses", "east (m)", "north (m)", true);
+      std::vector<double> track_n, track_e;
+      for (const PosePrior& p : poses) {
+        track_n.push_back(p.position_ned_m.x());
+        track_e.push_back(p.position_ned_m.y());
+      }
+      ellipses.AddLine(track_e, track_n, "#1f77b4", "optimised trajectory");
+      const size_t step = std::max<size_t>(1, poses.size() / 60);
+      bool first = true;
+      for (size_t k = 0; k < poses.size(); k += step) {
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(poses[k].covariance.topLeftCorner<2, 2>());
+        const Eigen::Vector2d axes = 2.0 * es.eigenvalues().cwiseMax(0).cwiseSqrt();
+        std::vector<double> en, ee;
+        for (int a = 0; a <= 48; ++a) {
+          const double t = 2 * M_PI * a / 48;
+          const Eigen::Vector2d d = es.eigenvectors() * Eigen::Vector2d(axes.x() * std::cos(t), axes.y() * std::sin(t));
+          en.push_back(poses[k].position_ned_m.x() + d.x());
+          ee.push_back(poses[k].position_ned_m.y() + d.y());
+        }
+        ellipses.AddLine(ee, en, "#d62728", first ? "2-sigma (north, east)" : "");
+        first = false;
+      }
+      loops_html += "<div class=\"plots\">\n" + ellipses.Render(900, 500) + "</div>\n";
+    }
     const nlohmann::json& h = m["summary"]["reprojection_histogram_px"];
     if (h.is_array() && !h.empty()) {
       std::vector<double> x, y;

@@ -42,7 +42,7 @@ struct LoopOptions {
   double ratio = 0.8;              // Lowe's ratio test, (0, 1)
   int min_inliers = 25;            // >= 6
   double min_spread = 0.05;        // inliers' bounding box over the image area, [0, 1]
-  double gate_chi2 = 22.46;        // measured vs predicted relative pose, 6 dof (0.999), > 0
+  double gate_chi2 = 35.89;        // measured vs predicted relative pose, 6 dof (0.99999), > 0
   double sigma_px = 1.0;           // SIFT position noise (px), > 0
   // Refinement: corners tracked by KLT from the coarse (SIFT) motion into the
   // other pair's derotated image, and the motion estimated again from them.
