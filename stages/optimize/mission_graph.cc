@@ -137,6 +137,14 @@ Eigen::Matrix<double, 6, 1> RelativeError(const Rigid3& a, const Rigid3& b) {
 
 }  // namespace
 
+Matrix6d DeadReckoningCovariance(const MissionGraphOptions& options, const Rigid3& step) {
+  const double s_t = std::max(options.dr_sigma_floor_m, options.dr_sigma_fraction * step.translation.norm());
+  const double s_r = options.dr_heading_sigma_deg * kDeg;
+  Matrix6d cov = Matrix6d::Zero();
+  cov.diagonal() << s_r * s_r, s_r * s_r, s_r * s_r, s_t * s_t, s_t * s_t, s_t * s_t;
+  return cov;
+}
+
 void RelativeCameraPose(const Rigid3& vi, const Rigid3& vj, const Rigid3& mi, const Rigid3& mj, const Matrix6d& cii,
                         const Matrix6d& cjj, const Matrix6d& cij, Rigid3* to_in_from, Matrix6d* covariance) {
   auto relative = [&](const Rigid3& a, const Rigid3& b) { return (a * mi).Inverse() * (b * mj); };
@@ -227,11 +235,7 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
     for (int k = 0; k + 1 < n; ++k) {
       const Rigid3 a = input.priors[k].WorldFromVehicle(), b = input.priors[k + 1].WorldFromVehicle();
       const Rigid3 step = a.Inverse() * b;
-      const double s_t = std::max(options.dr_sigma_floor_m, options.dr_sigma_fraction * step.translation.norm());
-      const double s_r = options.dr_heading_sigma_deg * kDeg;
-      Matrix6d cov = Matrix6d::Zero();
-      cov.diagonal() << s_r * s_r, s_r * s_r, s_r * s_r, s_t * s_t, s_t * s_t, s_t * s_t;
-      add_relative("dead reckoning", k, k + 1, identity, identity, step, cov, nullptr);
+      add_relative("dead reckoning", k, k + 1, identity, identity, step, DeadReckoningCovariance(options, step), nullptr);
       linked[k] = true;
     }
     std::vector<double> times(n);

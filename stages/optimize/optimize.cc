@@ -136,14 +136,10 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   if (navigation) {
     for (int k = 0; k + 1 < n; ++k) {
       const Rigid3 step = input.priors[k].WorldFromVehicle().Inverse() * input.priors[k + 1].WorldFromVehicle();
-      const double s_t = std::max(options.dr_sigma_floor_m, options.dr_sigma_fraction * step.translation.norm());
-      const double s_r = options.dr_heading_sigma_deg * M_PI / 180;
-      Matrix6d cov = Matrix6d::Zero();
-      cov.diagonal() << s_r * s_r, s_r * s_r, s_r * s_r, s_t * s_t, s_t * s_t, s_t * s_t;
       Rigid3 camera_step;
       Matrix6d camera_cov;
       RelativeCameraPose(Rigid3(), step, input.vehicle_from_camera[k], input.vehicle_from_camera[k + 1], Matrix6d::Zero(),
-                         cov, Matrix6d::Zero(), &camera_step, &camera_cov);
+                         DeadReckoningCovariance(options, step), Matrix6d::Zero(), &camera_step, &camera_cov);
       add_edge(k, k + 1, camera_step, camera_cov);
     }
   } else {

@@ -136,6 +136,10 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
                                         const std::vector<Rigid3>& initial, const CrossPairsOf& cross_pairs_of,
                                         const std::string& source);
 
+// The covariance over (r, t) that the graph gives a dead-reckoning increment
+// `step` (vehicle k+1 in vehicle k): diagonal, per `options`.
+Eigen::Matrix<double, 6, 6> DeadReckoningCovariance(const MissionGraphOptions& options, const Rigid3& step);
+
 // The relative pose of the left cameras of pairs i and j (j in i's frame)
 // from the vehicle poses, and its 6x6 covariance over (r, t) (left
 // perturbation of the relative rotation) by first-order propagation of the
