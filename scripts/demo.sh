@@ -35,8 +35,14 @@ seamap demo done.
   products:                     $out/products
     report.html                 the QA report: open it in a browser first
     manifest.json               every product with its CRS, size and checksum
-    trajectory.csv              one row per image pair (vehicle and left-camera pose, sigmas)
+    trajectory.csv              the optimised trajectory, one row per image pair (vehicle and left-camera pose, sigmas)
     trajectory.geojson          WGS84 track and points: drag into QGIS, or open in any GeoJSON viewer
+    trajectory_navigation.*     the navigation's trajectory (before loop closure), for comparison
+    loops.csv                   every loop-closure hypothesis tested, with its decision
+    graph.g2o                   the pose graph of the left cameras (g2o_viewer)
+    sparse/                     the sparse model in COLMAP's text format (colmap gui --import_path ...)
+    sparse_points.ply           the bundle-adjusted points (UTM minus the offset in sparse_points.georef.json):
+                                open in CloudCompare or MeshLab
   stage work files:             $out/work/, job logs: $out/logs/, effective config: $out/run_config.yaml
 
 The report:                    chromium $out/products/report.html   (or any browser)
