@@ -57,19 +57,17 @@ Rigid3 SlidingWindow::Pose(int frame) const {
 
 bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
   if (poses_.size() < 2) return false;
-  // The poses (q, t each) and the offset as parameters in one array, in the
-  // window's order, like the points below: Ceres orders a group's blocks by
-  // address, and the poses' and the offset's own addresses differ from run
-  // to run (so would the rounding, and then the results).
+  // The poses (q, t each), the offset and the points as parameters in one
+  // array, in the window's order: Ceres orders a group's blocks (and its
+  // covariance the columns) by address, and separate allocations' or map
+  // nodes' addresses differ from run to run (so would the rounding, and then
+  // the results). The points are appended once chosen.
   std::vector<double> f(7 * poses_.size() + 1);
-  std::map<int, double*> pose_of;  // frame -> its q (t follows at +4)
   for (size_t k = 0; k < poses_.size(); ++k) {
     std::copy(poses_[k].q, poses_[k].q + 4, &f[7 * k]);
     std::copy(poses_[k].t, poses_[k].t + 3, &f[7 * k + 4]);
-    pose_of[poses_[k].frame] = &f[7 * k];
   }
-  double& offset = f.back();
-  offset = *offset_px;
+  f.back() = *offset_px;
   // The points: segments seen in two pairs or more, the longest first, but
   // every pair keeps its share (a pair seen only by short tracks, as in a
   // turn, must not be left unconstrained by longer tracks elsewhere).
@@ -96,6 +94,12 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
     if (!taken[k]) order.push_back(candidates[k].second);
   }
 
+  const size_t first_point = f.size();
+  f.resize(first_point + 3 * order.size());
+  std::map<int, double*> pose_of;  // frame -> its q (t follows at +4)
+  for (size_t k = 0; k < poses_.size(); ++k) pose_of[poses_[k].frame] = &f[7 * k];
+  double& offset = f[first_point - 1];
+
   const RectifiedStereo stereo = RectifiedStereo::Of(camera_, options_.sigma_px);
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
@@ -113,12 +117,8 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
     ceres::ResidualBlockId id;
   };
   std::vector<Block> blocks;
-  // The points as parameters in one array in the selection's order: Ceres
-  // orders a group's blocks by address, and map nodes' addresses differ from
-  // run to run (so would the rounding, and then the results).
-  std::vector<Eigen::Vector3d> points;
+  std::vector<double*> points;
   std::vector<int64_t> point_segment;
-  points.reserve(order.size());
   for (int64_t id : order) {
     Segment& s = segments_[id];
     if (!s.has_world) {
@@ -132,13 +132,14 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
       s.world = Rigid3(Eigen::Quaterniond(q[0], q[1], q[2], q[3]), Eigen::Vector3d(q[4], q[5], q[6])) * p;
       s.has_world = true;
     }
-    points.push_back(s.world);
+    points.push_back(&f[first_point + 3 * points.size()]);
+    Eigen::Map<Eigen::Vector3d>(points.back()) = s.world;
     point_segment.push_back(id);
     for (const auto& [frame, px] : s.observations) {
       double* q = pose_of[frame];
       blocks.push_back({id, frame,
                         problem.AddResidualBlock(StereoToCost::Create(stereo, px), MakeLoss(options_.loss, options_.loss_scale),
-                                                 q, q + 4, points.back().data(), &offset)});
+                                                 q, q + 4, points.back(), &offset)});
     }
   }
   if (options_.estimate_offset) {
@@ -151,7 +152,7 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_SCHUR;
   auto* ordering = new ceres::ParameterBlockOrdering;
-  for (Eigen::Vector3d& x : points) ordering->AddElementToGroup(x.data(), 0);
+  for (double* x : points) ordering->AddElementToGroup(x, 0);
   for (size_t k = 0; k < poses_.size(); ++k) {
     ordering->AddElementToGroup(&f[7 * k], 1);
     ordering->AddElementToGroup(&f[7 * k + 4], 1);
@@ -164,7 +165,7 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
   ceres::Solver::Summary summary;
   ceres::Solve(solver, &problem, &summary);
   if (!summary.IsSolutionUsable()) return false;
-  for (size_t k = 0; k < points.size(); ++k) segments_[point_segment[k]].world = points[k];
+  for (size_t k = 0; k < points.size(); ++k) segments_[point_segment[k]].world = Eigen::Map<const Eigen::Vector3d>(points[k]);
   for (size_t k = 0; k < poses_.size(); ++k) {
     std::copy(&f[7 * k], &f[7 * k + 4], poses_[k].q);
     std::copy(&f[7 * k + 4], &f[7 * k + 7], poses_[k].t);

@@ -170,8 +170,11 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
   if (n == 0) throw FormatError(source, "no image pairs: nothing to optimise");
   if (static_cast<int>(input.vehicle_from_camera.size()) != n) throw Error(source + ": one camera mount per pair expected");
   const bool navigation = input.priors.front().has_prior;
-  std::vector<double> poses(7 * static_cast<size_t>(n));
-  auto pose_of = [&](int k) { return &poses[7 * static_cast<size_t>(k)]; };
+  // Every parameter in one buffer: the poses, the compass bias, then the
+  // points. Ceres' covariance orders the blocks by their addresses, so one
+  // buffer in a fixed order keeps the covariances bit-identical from run to run.
+  std::vector<double> parameters(7 * static_cast<size_t>(n) + 1, 0.0);
+  auto pose_of = [&](int k) { return &parameters[7 * static_cast<size_t>(k)]; };
   for (int k = 0; k < n; ++k) {
     Rigid3 start;
     if (!initial.empty()) {
@@ -184,95 +187,10 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
     StorePose(start, pose_of(k));
   }
 
-  ceres::Problem::Options problem_options;
-  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
-  ceres::ProductManifold<ceres::EigenQuaternionManifold, ceres::EuclideanManifold<3>> manifold;
-  for (int k = 0; k < n; ++k) problem.AddParameterBlock(pose_of(k), 7, &manifold);
-
-  struct Factor {
-    std::string type;
-    ceres::ResidualBlockId id;
-    int dof;
-  };
-  std::vector<Factor> factors;
-  std::vector<bool> linked(static_cast<size_t>(std::max(0, n - 1)), false);  // pair k and k+1 connected
-  const Rigid3 identity;
-  auto add_relative = [&](const std::string& type, int i, int j, const Rigid3& mi, const Rigid3& mj, const Rigid3& m,
-                          const Matrix6d& cov, ceres::LossFunction* loss) {
-    if (i < 0 || j < 0 || i >= n || j >= n || i == j) {
-      throw FormatError(source, fmt::format("{} edge between pairs {} and {}: expected pairs 0..{}", type, i, j, n - 1));
-    }
-    factors.push_back({type, problem.AddResidualBlock(RelativeCost::Create(mi, mj, m, cov), loss, pose_of(i), pose_of(j)), 6});
-  };
-
-  // Navigation factors.
-  int fixes_used = 0;
-  // The compass bias shared by every pair's heading (its prior: the
-  // navigation's median heading sigma, which is mostly the bias's).
-  double heading_bias = 0;
-  if (navigation) {
-    std::vector<double> sigmas;
-    for (const PosePrior& p : input.priors) sigmas.push_back(std::sqrt(std::max(p.covariance(5, 5), 0.0)));
-    std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
-    const double sigma_bias = std::max(sigmas[sigmas.size() / 2], 1e-4);
-    problem.AddParameterBlock(&heading_bias, 1);
-    factors.push_back({"compass bias",
-                       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ScalarPriorCost, 1, 1>(
-                                                    new ScalarPriorCost{sigma_bias}),
-                                                nullptr, &heading_bias),
-                       1});
-    for (int k = 0; k < n; ++k) {
-      const PosePrior& p = input.priors[k];
-      auto sigma = [&](int s, double floor) { return std::max(std::sqrt(std::max(p.covariance(s, s), 0.0)), floor); };
-      auto* cost = new ceres::AutoDiffCostFunction<AttitudeDepthCost, 4, 7, 1>(new AttitudeDepthCost{
-          p.position_ned_m.z(), p.rpy_rad[0], p.rpy_rad[1], p.rpy_rad[2], sigma(2, options.depth_sigma_floor_m),
-          sigma(3, options.attitude_sigma_floor_deg * kDeg), sigma(4, options.attitude_sigma_floor_deg * kDeg),
-          options.heading_sigma_floor_deg * kDeg});
-      factors.push_back(
-          {"navigation attitude and depth", problem.AddResidualBlock(cost, nullptr, pose_of(k), &heading_bias), 4});
-    }
-    for (int k = 0; k + 1 < n; ++k) {
-      const Rigid3 a = input.priors[k].WorldFromVehicle(), b = input.priors[k + 1].WorldFromVehicle();
-      const Rigid3 step = a.Inverse() * b;
-      add_relative("dead reckoning", k, k + 1, identity, identity, step, DeadReckoningCovariance(options, step), nullptr);
-      linked[k] = true;
-    }
-    std::vector<double> times(n);
-    for (int k = 0; k < n; ++k) times[k] = input.priors[k].time_s;
-    if (options.use_fixes && !input.navigation.empty()) {
-      for (const PositionFix& f : input.fixes) {
-        if (!f.accepted) continue;
-        if (f.time_s < times.front() - 60 || f.time_s > times.back() + 60) continue;
-        const int k = static_cast<int>(std::min_element(times.begin(), times.end(),
-                                                        [&](double a, double b) {
-                                                          return std::abs(a - f.time_s) < std::abs(b - f.time_s);
-                                                        }) -
-                                       times.begin());
-        const Eigen::Vector3d offset =
-            NavigationAt(input.navigation, f.time_s) - NavigationAt(input.navigation, times[k]);
-        // The offset is dead reckoning over the gap: its error adds to the fix's.
-        const double s_dr = options.dr_sigma_fraction * offset.head<2>().norm();
-        const double s2 = f.sigma_h_m * f.sigma_h_m + s_dr * s_dr;
-        auto* cost = new ceres::AutoDiffCostFunction<HorizontalCost, 2, 7>(
-            new HorizontalCost{f.position_ned_m.head<2>(), offset.head<2>(), Whitening2(Eigen::Matrix2d::Identity() * s2)});
-        factors.push_back({"position fix", problem.AddResidualBlock(cost, nullptr, pose_of(k)), 2});
-        ++fixes_used;
-      }
-    }
-    if (fixes_used == 0) {
-      // Without fixes nothing else holds the horizontal position: the first
-      // pair's navigation prior does.
-      const PosePrior& p = input.priors.front();
-      auto* cost = new ceres::AutoDiffCostFunction<HorizontalCost, 2, 7>(new HorizontalCost{
-          p.position_ned_m.head<2>(), Eigen::Vector2d::Zero(), Whitening2(p.covariance.topLeftCorner<2, 2>())});
-      factors.push_back({"start position", problem.AddResidualBlock(cost, nullptr, pose_of(0)), 2});
-    }
-  }
-
-  // Visual odometry: the edges, or (bundle adjustment) the tracks they came from.
+  // The bundle adjustment's points, from the odometry's feature tracks.
   const bool bundle = options.bundle.enabled && !input.tracks.empty();
   std::vector<double> points;
+  std::vector<std::vector<const TrackObservation*>> kept;  // each point's observations
   std::vector<size_t> track_factor;  // factors[] index of each observation's block
   std::vector<MissionGraphResult::PointObservation> track_obs;  // the observation of each
   MissionGraphResult result;
@@ -284,7 +202,6 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
       }
       by_track[o.track].push_back(&o);
     }
-    std::vector<std::vector<const TrackObservation*>> kept;
     for (auto& [id, obs] : by_track) {
       // The point: the median of each observation's stereo triangulation at
       // the start poses; observations that do not see it (beyond the outlier
@@ -332,8 +249,100 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
       result.point_tracks.push_back(id);
       kept.push_back(seeing);
     }
+  }
+  parameters.insert(parameters.end(), points.begin(), points.end());
+  double* const heading_bias = &parameters[7 * static_cast<size_t>(n)];
+  auto point_of = [&](size_t m) { return &parameters[7 * static_cast<size_t>(n) + 1 + 3 * m]; };
+
+  ceres::Problem::Options problem_options;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  ceres::ProductManifold<ceres::EigenQuaternionManifold, ceres::EuclideanManifold<3>> manifold;
+  for (int k = 0; k < n; ++k) problem.AddParameterBlock(pose_of(k), 7, &manifold);
+
+  struct Factor {
+    std::string type;
+    ceres::ResidualBlockId id;
+    int dof;
+  };
+  std::vector<Factor> factors;
+  std::vector<bool> linked(static_cast<size_t>(std::max(0, n - 1)), false);  // pair k and k+1 connected
+  const Rigid3 identity;
+  auto add_relative = [&](const std::string& type, int i, int j, const Rigid3& mi, const Rigid3& mj, const Rigid3& m,
+                          const Matrix6d& cov, ceres::LossFunction* loss) {
+    if (i < 0 || j < 0 || i >= n || j >= n || i == j) {
+      throw FormatError(source, fmt::format("{} edge between pairs {} and {}: expected pairs 0..{}", type, i, j, n - 1));
+    }
+    factors.push_back({type, problem.AddResidualBlock(RelativeCost::Create(mi, mj, m, cov), loss, pose_of(i), pose_of(j)), 6});
+  };
+
+  // Navigation factors.
+  int fixes_used = 0;
+  // The compass bias shared by every pair's heading (its prior: the
+  // navigation's median heading sigma, which is mostly the bias's).
+  if (navigation) {
+    std::vector<double> sigmas;
+    for (const PosePrior& p : input.priors) sigmas.push_back(std::sqrt(std::max(p.covariance(5, 5), 0.0)));
+    std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
+    const double sigma_bias = std::max(sigmas[sigmas.size() / 2], 1e-4);
+    problem.AddParameterBlock(heading_bias, 1);
+    factors.push_back({"compass bias",
+                       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ScalarPriorCost, 1, 1>(
+                                                    new ScalarPriorCost{sigma_bias}),
+                                                nullptr, heading_bias),
+                       1});
+    for (int k = 0; k < n; ++k) {
+      const PosePrior& p = input.priors[k];
+      auto sigma = [&](int s, double floor) { return std::max(std::sqrt(std::max(p.covariance(s, s), 0.0)), floor); };
+      auto* cost = new ceres::AutoDiffCostFunction<AttitudeDepthCost, 4, 7, 1>(new AttitudeDepthCost{
+          p.position_ned_m.z(), p.rpy_rad[0], p.rpy_rad[1], p.rpy_rad[2], sigma(2, options.depth_sigma_floor_m),
+          sigma(3, options.attitude_sigma_floor_deg * kDeg), sigma(4, options.attitude_sigma_floor_deg * kDeg),
+          options.heading_sigma_floor_deg * kDeg});
+      factors.push_back(
+          {"navigation attitude and depth", problem.AddResidualBlock(cost, nullptr, pose_of(k), heading_bias), 4});
+    }
+    for (int k = 0; k + 1 < n; ++k) {
+      const Rigid3 a = input.priors[k].WorldFromVehicle(), b = input.priors[k + 1].WorldFromVehicle();
+      const Rigid3 step = a.Inverse() * b;
+      add_relative("dead reckoning", k, k + 1, identity, identity, step, DeadReckoningCovariance(options, step), nullptr);
+      linked[k] = true;
+    }
+    std::vector<double> times(n);
+    for (int k = 0; k < n; ++k) times[k] = input.priors[k].time_s;
+    if (options.use_fixes && !input.navigation.empty()) {
+      for (const PositionFix& f : input.fixes) {
+        if (!f.accepted) continue;
+        if (f.time_s < times.front() - 60 || f.time_s > times.back() + 60) continue;
+        const int k = static_cast<int>(std::min_element(times.begin(), times.end(),
+                                                        [&](double a, double b) {
+                                                          return std::abs(a - f.time_s) < std::abs(b - f.time_s);
+                                                        }) -
+                                       times.begin());
+        const Eigen::Vector3d offset =
+            NavigationAt(input.navigation, f.time_s) - NavigationAt(input.navigation, times[k]);
+        // The offset is dead reckoning over the gap: its error adds to the fix's.
+        const double s_dr = options.dr_sigma_fraction * offset.head<2>().norm();
+        const double s2 = f.sigma_h_m * f.sigma_h_m + s_dr * s_dr;
+        auto* cost = new ceres::AutoDiffCostFunction<HorizontalCost, 2, 7>(
+            new HorizontalCost{f.position_ned_m.head<2>(), offset.head<2>(), Whitening2(Eigen::Matrix2d::Identity() * s2)});
+        factors.push_back({"position fix", problem.AddResidualBlock(cost, nullptr, pose_of(k)), 2});
+        ++fixes_used;
+      }
+    }
+    if (fixes_used == 0) {
+      // Without fixes nothing else holds the horizontal position: the first
+      // pair's navigation prior does.
+      const PosePrior& p = input.priors.front();
+      auto* cost = new ceres::AutoDiffCostFunction<HorizontalCost, 2, 7>(new HorizontalCost{
+          p.position_ned_m.head<2>(), Eigen::Vector2d::Zero(), Whitening2(p.covariance.topLeftCorner<2, 2>())});
+      factors.push_back({"start position", problem.AddResidualBlock(cost, nullptr, pose_of(0)), 2});
+    }
+  }
+
+  // Visual odometry: the edges, or (bundle adjustment) the tracks they came from.
+  if (bundle) {
     for (size_t m = 0; m < kept.size(); ++m) {
-      double* x = &points[3 * m];
+      double* x = point_of(m);
       for (const TrackObservation* o : kept[m]) {
         const Rigid3& mount = input.vehicle_from_camera[o->pair];
         auto* cost = new ceres::AutoDiffCostFunction<StereoTrackCost, 4, 7, 3>(new StereoTrackCost{
@@ -402,9 +411,9 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
     s.linear_solver_type = options.bundle.solver == "iterative_schur" ? ceres::ITERATIVE_SCHUR : ceres::SPARSE_SCHUR;
     s.preconditioner_type = ceres::SCHUR_JACOBI;
     auto* ordering = new ceres::ParameterBlockOrdering;
-    for (size_t m = 0; m < points.size() / 3; ++m) ordering->AddElementToGroup(&points[3 * m], 0);
+    for (size_t m = 0; m < points.size() / 3; ++m) ordering->AddElementToGroup(point_of(m), 0);
     for (int k = 0; k < n; ++k) ordering->AddElementToGroup(pose_of(k), 1);
-    if (navigation) ordering->AddElementToGroup(&heading_bias, 1);
+    if (navigation) ordering->AddElementToGroup(heading_bias, 1);
     s.linear_solver_ordering.reset(ordering);
   }
   s.num_threads = options.threads;
@@ -474,7 +483,7 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
     }
     result.observations = static_cast<int>(track_factor.size());
     result.reprojection_rms_px = track_factor.empty() ? 0 : std::sqrt(sum2 / track_factor.size() / 2);
-    for (size_t m = 0; m < points.size() / 3; ++m) result.points.emplace_back(points[3 * m], points[3 * m + 1], points[3 * m + 2]);
+    for (size_t m = 0; m < points.size() / 3; ++m) result.points.emplace_back(point_of(m)[0], point_of(m)[1], point_of(m)[2]);
   }
   if (!loop_loss.empty()) reweight();
   result.termination = summary.message;
