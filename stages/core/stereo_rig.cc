@@ -215,14 +215,20 @@ StereoRectification ComputeRectification(const StereoRig& rig, double alpha) {
   return r;
 }
 
-void RectifyPair(const StereoRig& rig, const StereoRectification& rect, const cv::Mat& left, const cv::Mat& right,
-                 cv::Mat* left_rectified, cv::Mat* right_rectified) {
+RectificationMaps ComputeRectificationMaps(const StereoRig& rig, const StereoRectification& rect) {
   const cv::Size size(rect.rectified.width, rect.rectified.height);
-  cv::Mat map1x, map1y, map2x, map2y;
-  cv::initUndistortRectifyMap(CameraMatrixCv(rig.left), DistortionCv(rig.left), rect.R1, rect.P1, size, CV_32FC1, map1x, map1y);
-  cv::initUndistortRectifyMap(CameraMatrixCv(rig.right), DistortionCv(rig.right), rect.R2, rect.P2, size, CV_32FC1, map2x, map2y);
-  cv::remap(left, *left_rectified, map1x, map1y, cv::INTER_LINEAR);
-  cv::remap(right, *right_rectified, map2x, map2y, cv::INTER_LINEAR);
+  RectificationMaps m;
+  cv::initUndistortRectifyMap(CameraMatrixCv(rig.left), DistortionCv(rig.left), rect.R1, rect.P1, size, CV_32FC1,
+                              m.left_x, m.left_y);
+  cv::initUndistortRectifyMap(CameraMatrixCv(rig.right), DistortionCv(rig.right), rect.R2, rect.P2, size, CV_32FC1,
+                              m.right_x, m.right_y);
+  return m;
+}
+
+void RectifyPair(const RectificationMaps& maps, const cv::Mat& left, const cv::Mat& right, cv::Mat* left_rectified,
+                 cv::Mat* right_rectified) {
+  cv::remap(left, *left_rectified, maps.left_x, maps.left_y, cv::INTER_LINEAR);
+  cv::remap(right, *right_rectified, maps.right_x, maps.right_y, cv::INTER_LINEAR);
 }
 
 }  // namespace seamap

@@ -30,7 +30,6 @@
 #include "seamap/core/timer.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/manifest.h"
-#include "seamap/formats/rig.h"
 #include "seamap/geometry/rotation.h"
 
 namespace seamap {
@@ -145,7 +144,7 @@ struct StereoView {
 class Verifier {
  public:
   Verifier(const LoopOptions& options, const StereoRig& rig, const std::vector<ImagePair>& pairs)
-      : options_(options), rig_(rig), pairs_(pairs), rect_(ComputeRectification(rig)) {
+      : options_(options), pairs_(pairs), rect_(ComputeRectification(rig)), maps_(ComputeRectificationMaps(rig, rect_)) {
     camera_ = {rect_.rectified.fx, rect_.rectified.fy, rect_.rectified.cx, rect_.rectified.cy, rect_.baseline_m};
     s_rect_ = Rigid3(rect_.rect_left_from_left.rotation, Eigen::Vector3d::Zero());
   }
@@ -161,7 +160,7 @@ class Verifier {
     Progress progress("loop features", static_cast<int64_t>(todo.size()));
     cv::parallel_for_(cv::Range(0, static_cast<int>(todo.size())), [&](const cv::Range& range) {
       for (int t = range.start; t < range.end; ++t) {
-        made[t] = Extract(pairs_[todo[t]]);
+        made[t] = Extract(todo[t]);
         progress.Tick();
       }
     });
@@ -251,14 +250,19 @@ class Verifier {
   const cv::Mat& Descriptors(int k) const { return views_.at(k).descriptors; }
 
  private:
-  // The pair's rectified, high-passed images.
-  void Load(int k, cv::Mat* left, cv::Mat* right) const {
+  // Pair k's rectified grey images.
+  void Rectified(int k, cv::Mat* left, cv::Mat* right) const {
     const ImagePair& pair = pairs_[k];
     cv::Mat l = cv::imread(pair.left, cv::IMREAD_GRAYSCALE), r = cv::imread(pair.right, cv::IMREAD_GRAYSCALE);
     if (l.empty()) throw IoError(pair.left, "cannot read the image");
     if (r.empty()) throw IoError(pair.right, "cannot read the image");
+    RectifyPair(maps_, l, r, left, right);
+  }
+
+  // The same, high-passed (for KLT).
+  void Load(int k, cv::Mat* left, cv::Mat* right) const {
     cv::Mat lr, rr;
-    RectifyPair(rig_, rect_, l, r, &lr, &rr);
+    Rectified(k, &lr, &rr);
     HighPass(lr, 6.0, left);
     HighPass(rr, 6.0, right);
   }
@@ -366,12 +370,10 @@ class Verifier {
     return out;
   }
 
-  StereoView Extract(const ImagePair& pair) const {
-    cv::Mat left = cv::imread(pair.left, cv::IMREAD_GRAYSCALE), right = cv::imread(pair.right, cv::IMREAD_GRAYSCALE);
-    if (left.empty()) throw IoError(pair.left, "cannot read the image");
-    if (right.empty()) throw IoError(pair.right, "cannot read the image");
+  StereoView Extract(int index) const {
+    const ImagePair& pair = pairs_[index];
     cv::Mat l, r;
-    RectifyPair(rig_, rect_, left, right, &l, &r);
+    Rectified(index, &l, &r);
     cv::Ptr<cv::Feature2D> detector;
     if (options_.features == "sift") {
       // A low contrast threshold: seafloor imagery is low in contrast.
@@ -445,9 +447,9 @@ class Verifier {
   }
 
   const LoopOptions& options_;
-  const StereoRig& rig_;
   const std::vector<ImagePair>& pairs_;
   StereoRectification rect_;
+  RectificationMaps maps_;
   RectifiedCamera camera_;
   Rigid3 s_rect_;
   std::map<int, StereoView> views_;
@@ -520,8 +522,7 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
   const Timer timer;
   const IngestFiles ingest = workspace.Ingest();
   const MissionGraphInput base = LoadMissionGraphInput(workspace, false, false);
-  const RigFile rig = ReadRigFile(ingest.Rig().string());
-  const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
+  const std::vector<ImagePair>& pairs = base.pairs;
   const int n = static_cast<int>(pairs.size());
   const bool navigation = base.priors.front().has_prior;
   cv::setNumThreads(options.threads);
@@ -544,10 +545,10 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
   }
   std::nth_element(altitudes.begin(), altitudes.begin() + altitudes.size() / 2, altitudes.end());
   const double median_altitude = altitudes.empty() ? NAN : altitudes[altitudes.size() / 2];
-  const Eigen::Matrix3d k = rig.stereo.left.K();
-  const int width = rig.stereo.left.width, height = rig.stereo.left.height;
+  const Eigen::Matrix3d k = base.rig.left.K();
+  const int width = base.rig.left.width, height = base.rig.left.height;
 
-  Verifier verifier(options, rig.stereo, pairs);
+  Verifier verifier(options, base.rig, pairs);
   std::set<std::pair<int, int>> tested;
   MissionGraphInput input = base;
   std::vector<Rigid3> estimate;

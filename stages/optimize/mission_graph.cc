@@ -556,12 +556,13 @@ MissionGraphInput LoadMissionGraphInput(const Workspace& workspace, bool with_lo
   MissionGraphInput in;
   in.priors = ReadPosePriors(ingest.PosePriors().string());
   const RigFile rig = ReadRigFile(ingest.Rig().string());
-  const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
-  if (pairs.size() != in.priors.size()) {
-    throw FormatError(ingest.Images().string(),
-                     fmt::format("{} pairs but {} pose priors in {}", pairs.size(), in.priors.size(), ingest.PosePriors().string()));
+  in.pairs = ReadImageList(ingest.Images().string());
+  in.rig = rig.stereo;
+  if (in.pairs.size() != in.priors.size()) {
+    throw FormatError(ingest.Images().string(), fmt::format("{} pairs but {} pose priors in {}", in.pairs.size(),
+                                                            in.priors.size(), ingest.PosePriors().string()));
   }
-  for (const ImagePair& p : pairs) in.vehicle_from_camera.push_back(p.VehicleFromCamera(rig.vehicle_from_camera));
+  for (const ImagePair& p : in.pairs) in.vehicle_from_camera.push_back(p.VehicleFromCamera(rig.vehicle_from_camera));
   in.odometry = ReadOdometryEdges(workspace.Odometry().Edges().string());
   in.fixes = ReadFixes(ingest.Fixes().string());
   in.navigation = ReadPosePriors(ingest.Navigation().string());
@@ -570,7 +571,6 @@ MissionGraphInput LoadMissionGraphInput(const Workspace& workspace, bool with_lo
   }
   if (with_loops) in.loops = ReadLoopClosures(workspace.Products().Loops().string());
   if (with_tracks) {
-    in.rig = rig.stereo;
     in.tracks = ReadFeatureTracks(workspace.Odometry().Tracks().string());
   }
   return in;

@@ -20,7 +20,6 @@
 #include "seamap/formats/manifest.h"
 #include "seamap/formats/mission_info.h"
 #include "seamap/formats/pose_graph.h"
-#include "seamap/formats/rig.h"
 #include "seamap/formats/sparse_model.h"
 #include "seamap/formats/trajectory.h"
 #include "seamap/geo/geodesy.h"
@@ -62,7 +61,7 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   const Timer timer;
   const IngestFiles ingest = workspace.Ingest();
   const MissionGraphInput input = LoadMissionGraphInput(workspace, true, options.bundle.enabled);
-  const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
+  const std::vector<ImagePair>& pairs = input.pairs;
   const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());
   const int n = static_cast<int>(input.priors.size());
   const bool navigation = input.priors.front().has_prior;
@@ -149,7 +148,7 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   // The sparse model: the pairs' cameras and the bundle-adjusted points, each
   // coloured from the left image of its first observation.
   SparseModel model;
-  model.rig = ReadRigFile(ingest.Rig().string()).stereo;
+  model.rig = input.rig;
   for (int k = 0; k < n; ++k) {
     model.images.push_back({fs::path(pairs[k].left).filename().string(), fs::path(pairs[k].right).filename().string(),
                             rows[k].world_from_camera});

@@ -135,7 +135,7 @@ TEST(StereoRig, RectificationPutsCorrespondencesOnOneRow) {
   }
   // Remapping works on real image buffers.
   cv::Mat left(480, 640, CV_8UC1, cv::Scalar(100)), right = left.clone(), lr, rr;
-  RectifyPair(rig, rect, left, right, &lr, &rr);
+  RectifyPair(ComputeRectificationMaps(rig, rect), left, right, &lr, &rr);
   EXPECT_EQ(lr.size(), left.size());
   EXPECT_EQ(lr.at<uint8_t>(240, 320), 100);
 }

@@ -59,8 +59,15 @@ struct StereoRectification {
 // alpha as in cv::stereoRectify: 0 = only valid pixels, 1 = all source pixels.
 StereoRectification ComputeRectification(const StereoRig& rig, double alpha = 0.0);
 
+// The remap tables from the raw images into the rectified geometry (CV_32FC1),
+// computed once per rig and reused for every pair.
+struct RectificationMaps {
+  cv::Mat left_x, left_y, right_x, right_y;
+};
+RectificationMaps ComputeRectificationMaps(const StereoRig& rig, const StereoRectification& rectification);
+
 // Remaps a raw pair into the rectified geometry (bilinear).
-void RectifyPair(const StereoRig& rig, const StereoRectification& rectification, const cv::Mat& left,
-                 const cv::Mat& right, cv::Mat* left_rectified, cv::Mat* right_rectified);
+void RectifyPair(const RectificationMaps& maps, const cv::Mat& left, const cv::Mat& right, cv::Mat* left_rectified,
+                 cv::Mat* right_rectified);
 
 }  // namespace seamap

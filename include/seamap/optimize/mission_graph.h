@@ -16,6 +16,7 @@
 
 #include "seamap/camera/stereo_rig.h"
 #include "seamap/formats/fixes.h"
+#include "seamap/formats/image_list.h"
 #include "seamap/formats/loops.h"
 #include "seamap/formats/odometry.h"
 #include "seamap/formats/pose_priors.h"
@@ -77,8 +78,10 @@ struct MissionGraphInput {
   // Camera-only surveys: where odometry failed, the odometry-only
   // trajectory's step (world_from_camera per pair) bridges the gap weakly.
   std::vector<Rigid3> bridge_world_from_camera;
-  // For the bundle adjustment (empty: none): the stereo rig and every
-  // observation of the feature tracks (raw pixels, pair index).
+  // The image pairs and the stereo rig they were taken with, and (for the
+  // bundle adjustment; empty: none) every observation of the feature tracks
+  // (raw pixels, pair index).
+  std::vector<ImagePair> pairs;
   StereoRig rig;
   std::vector<TrackObservation> tracks;
 };
