@@ -90,7 +90,8 @@ void WriteTrajectoryGeojson(const std::vector<TrajectoryRow>& rows, const std::s
     const char* names[] = {"sigma_north_m", "sigma_east_m", "sigma_depth_m", "sigma_roll_rad", "sigma_pitch_rad",
                            "sigma_heading_rad"};
     for (int k = 0; k < 6; ++k) {
-      if (std::isfinite(r.sigma[k])) props[names[k]] = r.sigma[k];
+      // The CSV's 6 significant digits: more would be noise.
+      if (std::isfinite(r.sigma[k])) props[names[k]] = std::stod(FormatNumber(r.sigma[k], 6));
     }
     features.push_back({{"type", "Feature"}, {"geometry", {{"type", "Point"}, {"coordinates", coords}}},
                         {"properties", props}});
