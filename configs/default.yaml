@@ -70,6 +70,8 @@ loops:
   features: sift              # wide-baseline features: sift or orb
   max_features: 1500          # features per left image at most (>= 50)
   ratio: 0.8                  # Lowe's ratio test of descriptor matches, (0, 1)
+  guided: true                # match a feature only within 3 sigma of where the graph's predicted
+                              # relative pose puts it (true/false; small survey: recall 99.1 -> 100 %)
   min_inliers: 25             # registration inliers to accept a loop (>= 6)
   min_spread: 0.05            # inliers' bounding box over the image area to accept a loop, [0, 1]
   gate_chi2: 35.89            # chi-square gate of the measured vs predicted relative pose
@@ -79,6 +81,8 @@ loops:
   refine: true                # refine each loop by KLT on corners from the coarse motion into the
                               # other pair's derotated image (true/false)
   refined_sigma_px: 0.3       # position noise of the refined (KLT) correspondences (px, > 0)
+  track_points: 100           # each accepted loop's inlier points kept as tracks for the bundle
+                              # adjustment (evenly through the inliers), [0, 100000]
   threads: 2                  # threads of feature extraction and matching, [1, 256]
   seed: 1                     # seed of RANSAC and of the overlap probability's samples
 
@@ -97,13 +101,21 @@ optimize:                     # the mission pose graph (also used inside the loo
   max_iterations: 100         # Levenberg-Marquardt iterations per reweighting round, [1, 10000]
   threads: 1                  # threads of the solver and the covariance recovery, [1, 256]
   bundle_adjustment: true     # bundle-adjust the feature tracks (their observations replace the
-                              # odometry edges; the rig fixed)
+                              # odometry edges, the loops' points their loop edges)
   ba_sigma_px: 0.2            # bundle adjustment: pixel noise of a track observation (px, (0, 100])
   ba_huber_sigmas: 2          # bundle adjustment: Huber loss beyond this many sigmas, (0, 100]
   ba_outlier_chi2: 16.27      # bundle adjustment: observations beyond this chi-square (4 dof)
                               # after the first solve are dropped (> 0; 16.27 = 0.997)
   ba_solver: sparse_schur     # bundle adjustment: sparse_schur, or iterative_schur (Schur-Jacobi
                               # preconditioner) for large problems
+  ba_loop_sigma_px: 0.6       # bundle adjustment: pixel noise of a loop point's observation (KLT
+                              # across views; (0, 100]; small survey 1.06 mm at 0.3, 1.00 at 0.6 and 1.0)
+  ba_min_loop_points: 10      # bundle adjustment: a loop's points that replace its edge (fewer:
+                              # the edge stays, under DCS), [1, 100000]
+  ba_refine_rig: false        # bundle adjustment: refine the rig's right-from-left rotation and
+                              # baseline direction (its length holds the scale); for a rig whose
+                              # calibration is in doubt: toe-in is weakly observable over a level
+                              # seafloor (tiny survey: 0.1 deg off -> 0.01 deg)
 
 resources:                    # per job; threads locally, the request on a cluster
   ingest_cores: 1             # cores (>= 1)

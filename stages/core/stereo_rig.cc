@@ -215,6 +215,21 @@ StereoRectification ComputeRectification(const StereoRig& rig, double alpha) {
   return r;
 }
 
+Eigen::Vector2d RawLeftPixel(const StereoRig& rig, const StereoRectification& rect, const Eigen::Vector2d& p) {
+  const PinholeCamera& c = rect.rectified;
+  const Eigen::Vector3d ray_rect((p.x() - c.cx) / c.fx, (p.y() - c.cy) / c.fy, 1.0);
+  return rig.left.Project(rect.rect_left_from_left.rotation.inverse() * ray_rect);
+}
+
+Eigen::Vector2d RawRightPixel(const StereoRig& rig, const StereoRectification& rect, const Eigen::Vector2d& p) {
+  const PinholeCamera& c = rect.rectified;
+  const Eigen::Vector3d ray_rect((p.x() - c.cx) / c.fx, (p.y() - c.cy) / c.fy, 1.0);
+  Eigen::Matrix3d r2;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r2(i, j) = rect.R2.at<double>(i, j);
+  return rig.right.Project(r2.transpose() * ray_rect);
+}
+
 RectificationMaps ComputeRectificationMaps(const StereoRig& rig, const StereoRectification& rect) {
   const cv::Size size(rect.rectified.width, rect.rectified.height);
   RectificationMaps m;

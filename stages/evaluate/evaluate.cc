@@ -315,7 +315,10 @@ nlohmann::json PoseConsistency(const std::vector<TrajectoryRow>& gt, const std::
 nlohmann::json RunEvaluate(const EvaluateOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw OptionError(why);
-  const ProductFiles products{options.products};
+  // Absolute, without a trailing separator: its parent is the workspace.
+  fs::path products_dir = fs::absolute(options.products).lexically_normal();
+  if (products_dir.filename().empty()) products_dir = products_dir.parent_path();
+  const ProductFiles products{products_dir};
   const fs::path trajectory =
       !options.trajectory.empty()                   ? products.dir / options.trajectory
       : fs::exists(products.TrajectoryCsv())        ? products.TrajectoryCsv()

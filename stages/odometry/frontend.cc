@@ -72,21 +72,11 @@ FrontEnd::FrontEnd(const StereoRig& rig, const FrontEndOptions& options) : rig_(
 }
 
 Eigen::Vector2d FrontEnd::RawLeft(const Eigen::Vector2d& p) const {
-  if (identity_rectification_) return p;
-  const PinholeCamera& c = rectification_.rectified;
-  const Eigen::Vector3d ray_rect((p.x() - c.cx) / c.fx, (p.y() - c.cy) / c.fy, 1.0);
-  const Eigen::Vector3d ray = rectification_.rect_left_from_left.rotation.inverse() * ray_rect;
-  return rig_.left.Project(ray);
+  return identity_rectification_ ? p : RawLeftPixel(rig_, rectification_, p);
 }
 
 Eigen::Vector2d FrontEnd::RawRight(const Eigen::Vector2d& p) const {
-  if (identity_rectification_) return p;
-  const PinholeCamera& c = rectification_.rectified;
-  const Eigen::Vector3d ray_rect((p.x() - c.cx) / c.fx, (p.y() - c.cy) / c.fy, 1.0);
-  Eigen::Matrix3d r2;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) r2(i, j) = rectification_.R2.at<double>(i, j);
-  return rig_.right.Project(r2.transpose() * ray_rect);
+  return identity_rectification_ ? p : RawRightPixel(rig_, rectification_, p);
 }
 
 void FrontEnd::Rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, Frame* frame) const {

@@ -60,6 +60,7 @@ bool LoopOptions::Check(std::string* why) const {
   if (!(sigma_px > 0)) return fail("sigma_px: expected > 0 (px)");
   if (!(refined_sigma_px > 0)) return fail("refined_sigma_px: expected > 0 (px)");
   if (threads < 1 || threads > 256) return fail("threads: expected 1..256");
+  if (track_points < 0 || track_points > 100000) return fail("track_points: expected 0..100000");
   return graph.Check(why);
 }
 
@@ -80,6 +81,8 @@ void LoopOptions::Bind(OptionTable* t) {
   t->Add("features", &features, "wide-baseline features: sift | orb");
   t->Add("max_features", &max_features, "features per left image at most, >= 50");
   t->Add("ratio", &ratio, "Lowe's ratio test of descriptor matches, (0, 1)");
+  t->Add("guided", &guided,
+         "match a feature only within 3 sigma of where the graph's predicted relative pose puts it (true/false)");
   t->Add("min_inliers", &min_inliers, "registration inliers to accept a loop, >= 6");
   t->Add("min_spread", &min_spread, "inliers' bounding box over the image area to accept a loop, [0, 1]");
   t->Add("gate_chi2", &gate_chi2, "chi-square gate of the measured vs predicted relative pose (6 dof; 35.89 = 0.99999)");
@@ -87,6 +90,8 @@ void LoopOptions::Bind(OptionTable* t) {
   t->Add("refine", &refine,
          "refine each loop by KLT on corners from the coarse motion into the other pair's derotated image");
   t->Add("refined_sigma_px", &refined_sigma_px, "position noise of the refined (KLT) correspondences (px), > 0");
+  t->Add("track_points", &track_points,
+         "each accepted loop's inlier points kept as tracks for the bundle adjustment (evenly), [0, 100000]");
   t->Add("threads", &threads, "threads of feature extraction and matching, [1, 256]");
   t->Add("seed", &seed, "seed of RANSAC and of the probability's samples");
 }
@@ -141,10 +146,16 @@ struct StereoView {
   std::vector<TriangulatedPoint> point;
 };
 
+// A loop's inlier point: its raw observation (u_left, v_left, u_right,
+// v_right) in either pair.
+struct LoopPoint {
+  Eigen::Vector4d from, to;
+};
+
 class Verifier {
  public:
   Verifier(const LoopOptions& options, const StereoRig& rig, const std::vector<ImagePair>& pairs)
-      : options_(options), pairs_(pairs), rect_(ComputeRectification(rig)), maps_(ComputeRectificationMaps(rig, rect_)) {
+      : options_(options), pairs_(pairs), rig_(rig), rect_(ComputeRectification(rig)), maps_(ComputeRectificationMaps(rig, rect_)) {
     camera_ = {rect_.rectified.fx, rect_.rectified.fy, rect_.rectified.cx, rect_.rectified.cy, rect_.baseline_m};
     s_rect_ = Rigid3(rect_.rect_left_from_left.rotation, Eigen::Vector3d::Zero());
   }
@@ -168,8 +179,12 @@ class Verifier {
   }
 
   // Matches pair `from` to pair `to`; fills matches, inliers, spread and, on
-  // success, the raw left cameras' motion (to in from) with its covariance.
-  bool Measure(int from, int to, LoopClosure* loop) const {
+  // success, the raw left cameras' motion (to in from) with its covariance
+  // and up to options.track_points of the inliers. With options.guided, a
+  // feature's match is sought only within 3 sigma of where the predicted
+  // motion (raw left cameras, to in from, with its covariance) puts it.
+  bool Measure(int from, int to, const Rigid3& predicted, const Matrix6d& predicted_covariance, LoopClosure* loop,
+               std::vector<LoopPoint>* points) const {
     const StereoView& a = views_.at(from);
     const StereoView& b = views_.at(to);
     if (a.descriptors.rows < options_.min_inliers || b.descriptors.rows < options_.min_inliers) {
@@ -178,7 +193,27 @@ class Verifier {
     }
     cv::BFMatcher matcher(options_.features == "sift" ? cv::NORM_L2 : cv::NORM_HAMMING);
     std::vector<std::vector<cv::DMatch>> knn;
-    matcher.knnMatch(a.descriptors, b.descriptors, knn, 2);
+    if (options_.guided) {
+      const Rigid3 p = s_rect_ * predicted * s_rect_.Inverse();  // in the rectified frames
+      const Matrix6d c = RotateCovariance(predicted_covariance, s_rect_.RotationMatrix());
+      const double sigma_r = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c.topLeftCorner<3, 3>()).eigenvalues().maxCoeff());
+      const double sigma_t = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c.bottomRightCorner<3, 3>()).eigenvalues().maxCoeff());
+      const Eigen::Matrix3d r_to_from = p.RotationMatrix().transpose();
+      cv::Mat mask(a.descriptors.rows, b.descriptors.rows, CV_8U, cv::Scalar(0));
+      for (int i = 0; i < a.descriptors.rows; ++i) {
+        const Eigen::Vector3d x = r_to_from * (a.point[i].point - p.translation);
+        if (x.z() <= 0.05) continue;
+        const double u = camera_.fx * x.x() / x.z() + camera_.cx, v = camera_.fy * x.y() / x.z() + camera_.cy;
+        const double radius = 3 * camera_.fx * (sigma_t / x.z() + sigma_r) + 8;
+        for (int j = 0; j < b.descriptors.rows; ++j) {
+          const double du = b.observation[j].x() - u, dv = b.observation[j].y() - v;
+          mask.at<uchar>(i, j) = du * du + dv * dv <= radius * radius;
+        }
+      }
+      matcher.knnMatch(a.descriptors, b.descriptors, knn, 2, mask);
+    } else {
+      matcher.knnMatch(a.descriptors, b.descriptors, knn, 2);
+    }
     std::vector<Correspondence> c;
     for (const auto& m : knn) {
       if (m.size() < 2 || m[0].distance >= options_.ratio * m[1].distance) continue;
@@ -243,6 +278,16 @@ class Verifier {
     }
     loop->to_in_from = s_rect_.Inverse() * m.to_in_from * s_rect_;
     loop->covariance = RotateCovariance(m.covariance, s_rect_.RotationMatrix().transpose());
+    points->clear();
+    const size_t count = std::min(m.inlier_index.size(), static_cast<size_t>(options_.track_points));
+    auto raw = [&](const Eigen::Vector3d& o) {
+      const Eigen::Vector2d l = RawLeftPixel(rig_, rect_, o.head<2>()), r = RawRightPixel(rig_, rect_, {o.z(), o.y()});
+      return Eigen::Vector4d(l.x(), l.y(), r.x(), r.y());
+    };
+    for (size_t q = 0; q < count; ++q) {
+      const Correspondence& k = c[m.inlier_index[q * m.inlier_index.size() / count]];
+      points->push_back({raw(k.obs_from), raw(k.obs_to)});
+    }
     return true;
   }
 
@@ -448,6 +493,7 @@ class Verifier {
 
   const LoopOptions& options_;
   const std::vector<ImagePair>& pairs_;
+  StereoRig rig_;
   StereoRectification rect_;
   RectificationMaps maps_;
   RectifiedCamera camera_;
@@ -550,6 +596,7 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
 
   Verifier verifier(options, base.rig, pairs);
   std::set<std::pair<int, int>> tested;
+  std::map<std::pair<int, int>, std::vector<LoopPoint>> loop_points;  // accepted loops' inlier points
   MissionGraphInput input = base;
   std::vector<Rigid3> estimate;
   std::map<std::pair<int, int>, double> similar;  // appearance candidates and their similarity (round 0)
@@ -658,6 +705,7 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
     }
     verifier.Prepare(wanted);
     std::vector<LoopClosure> found(hypotheses.size());
+    std::vector<std::vector<LoopPoint>> found_points(hypotheses.size());
     std::map<std::pair<int, int>, size_t> cross_index;
     for (size_t c = 0; c < g.cross_pairs.size(); ++c) cross_index[g.cross_pairs[c]] = c;
     Progress progress("loop hypotheses", static_cast<int64_t>(hypotheses.size()));
@@ -673,12 +721,12 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
         l.probability = hyp.probability;
         l.similarity = hyp.similarity;
         l.source = hyp.appearance ? "appearance" : "footprint";
-        if (verifier.Measure(hyp.from, hyp.to, &l)) {
-          Rigid3 predicted;
-          Matrix6d predicted_covariance;
-          RelativeCameraPose(g.world_from_vehicle[hyp.from], g.world_from_vehicle[hyp.to], base.vehicle_from_camera[hyp.from],
-                             base.vehicle_from_camera[hyp.to], g.covariance[hyp.from], g.covariance[hyp.to],
-                             g.cross_covariance[cross_index.at({hyp.from, hyp.to})], &predicted, &predicted_covariance);
+        Rigid3 predicted;
+        Matrix6d predicted_covariance;
+        RelativeCameraPose(g.world_from_vehicle[hyp.from], g.world_from_vehicle[hyp.to], base.vehicle_from_camera[hyp.from],
+                           base.vehicle_from_camera[hyp.to], g.covariance[hyp.from], g.covariance[hyp.to],
+                           g.cross_covariance[cross_index.at({hyp.from, hyp.to})], &predicted, &predicted_covariance);
+        if (verifier.Measure(hyp.from, hyp.to, predicted, predicted_covariance, &l, &found_points[h])) {
           Eigen::Matrix<double, 6, 1> e;
           e.head<3>() = RotationVector(Eigen::Matrix3d(l.to_in_from.RotationMatrix() * predicted.RotationMatrix().transpose()));
           e.tail<3>() = l.to_in_from.translation - predicted.translation;
@@ -692,12 +740,14 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
     progress.Finish();
     summary.verification_s += t_verify.ElapsedSeconds();
     int accepted = 0;
-    for (const LoopClosure& l : found) {
+    for (size_t h = 0; h < found.size(); ++h) {
+      const LoopClosure& l = found[h];
       tested.insert({l.from, l.to});
       summary.hypotheses += 1;
       if (l.accepted) {
         ++accepted;
         input.loops.push_back(l);
+        loop_points[{l.from, l.to}] = std::move(found_points[h]);
       } else if (std::isfinite(l.chi2)) {
         ++summary.rejected_gate;
       } else {
@@ -720,6 +770,18 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
   StagingDir staging(files.dir);
   AtomicFile product(workspace.Products().Loops());
   WriteLoopClosures(table, product.temp_path().string());
+  // The loops' points as two-observation tracks, numbered in the table's order.
+  std::vector<TrackObservation> tracks;
+  int64_t track = 0;
+  for (const LoopClosure& l : table) {
+    if (!l.accepted) continue;
+    for (const LoopPoint& p : loop_points.at({l.from, l.to})) {
+      tracks.push_back({track, l.from, p.from[0], p.from[1], p.from[2], p.from[3]});
+      tracks.push_back({track, l.to, p.to[0], p.to[1], p.to[2], p.to[3]});
+      ++track;
+    }
+  }
+  WriteFeatureTracks(tracks, LoopsFiles{staging.path()}.Tracks().string());
   StageManifest manifest;
   manifest.stage = "loops";
   manifest.inputs = {ingest.Images(), ingest.Rig(), ingest.PosePriors(), ingest.Fixes(), ingest.Navigation(),
@@ -738,6 +800,7 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
                       {"optimize_s", summary.optimize_s},
                       {"hypotheses_s", summary.hypotheses_s},
                       {"verification_s", summary.verification_s},
+                      {"track_points", track},
                       {"loops_format_version", kLoopsFormatVersion}};
   manifest.wall_time_s = timer.ElapsedSeconds();
   WriteStageManifest(manifest, LoopsFiles{staging.path()}.Manifest());

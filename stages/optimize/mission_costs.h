@@ -132,13 +132,25 @@ struct StereoTrackCost {
   Eigen::Vector4d observed;  // u_left, v_left, u_right, v_right
   double sigma;
 
+  // The rig fixed.
   template <typename T>
   bool operator()(const T* pose, const T* point, T* residual) const {
+    return Residual<T>(pose, point, right_from_left_q.cast<T>(), right_from_left_t.cast<T>(), residual);
+  }
+  // The rig refined: its rotation (x y z w) and translation as parameters.
+  template <typename T>
+  bool operator()(const T* pose, const T* point, const T* rig_q, const T* rig_t, T* residual) const {
+    return Residual<T>(pose, point, QuaternionOf(rig_q), Eigen::Matrix<T, 3, 1>(rig_t[0], rig_t[1], rig_t[2]), residual);
+  }
+
+  template <typename T>
+  bool Residual(const T* pose, const T* point, const Eigen::Quaternion<T>& rig_q, const Eigen::Matrix<T, 3, 1>& rig_t,
+                T* residual) const {
     const Eigen::Quaternion<T> q = QuaternionOf(pose);
     const Eigen::Matrix<T, 3, 1> t(pose[4], pose[5], pose[6]), x(point[0], point[1], point[2]);
     const Eigen::Matrix<T, 3, 1> pv = q.conjugate() * (x - t);
     const Eigen::Matrix<T, 3, 1> pl = mount_q.conjugate().cast<T>() * (pv - mount_t.cast<T>());
-    const Eigen::Matrix<T, 3, 1> pr = right_from_left_q.cast<T>() * pl + right_from_left_t.cast<T>();
+    const Eigen::Matrix<T, 3, 1> pr = rig_q * pl + rig_t;
     if (pl.z() <= T(1e-6) || pr.z() <= T(1e-6)) return false;
     T ul, vl, ur, vr;
     DistortAndScale(left.fx, left.fy, left.cx, left.cy, left.distortion, pl.x() / pl.z(), pl.y() / pl.z(), &ul, &vl);

@@ -42,6 +42,8 @@ bool MissionGraphOptions::Check(std::string* why) const {
          in(max_iterations, 1, 10000, "max_iterations", "") && in(threads, 1, 256, "threads", "") &&
          in(bundle.sigma_px, 1e-6, 100, "ba_sigma_px", " px") && in(bundle.huber_sigmas, 1e-6, 100, "ba_huber_sigmas", "") &&
          in(bundle.outlier_chi2, 1e-6, 1e9, "ba_outlier_chi2", "") &&
+         in(bundle.min_loop_points, 1, 100000, "ba_min_loop_points", "") &&
+         in(bundle.loop_sigma_px, 1e-6, 100, "ba_loop_sigma_px", " px") &&
          (bundle.solver == "sparse_schur" || bundle.solver == "iterative_schur" ||
           (*why = "ba_solver '" + bundle.solver + "': expected sparse_schur or iterative_schur", false));
 }
@@ -69,6 +71,12 @@ void MissionGraphOptions::Bind(OptionTable* t) {
   t->Add("ba_outlier_chi2", &bundle.outlier_chi2,
          "bundle adjustment: observations beyond this chi-square (4 dof) after the first solve are dropped, > 0");
   t->Add("ba_solver", &bundle.solver, "bundle adjustment: sparse_schur | iterative_schur (Schur-Jacobi preconditioner)");
+  t->Add("ba_loop_sigma_px", &bundle.loop_sigma_px,
+         "bundle adjustment: pixel noise of a loop point's observation (the loops' KLT across views), (0, 100]");
+  t->Add("ba_min_loop_points", &bundle.min_loop_points,
+         "bundle adjustment: a loop's inlier points that replace its edge (fewer: the edge stays), [1, 100000]");
+  t->Add("ba_refine_rig", &bundle.refine_rig,
+         "bundle adjustment: refine the rig's right-from-left rotation and baseline direction (its length stays)");
 }
 
 namespace {
@@ -170,10 +178,12 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
   if (n == 0) throw FormatError(source, "no image pairs: nothing to optimise");
   if (static_cast<int>(input.vehicle_from_camera.size()) != n) throw Error(source + ": one camera mount per pair expected");
   const bool navigation = input.priors.front().has_prior;
-  // Every parameter in one buffer: the poses, the compass bias, then the
-  // points. Ceres' covariance orders the blocks by their addresses, so one
-  // buffer in a fixed order keeps the covariances bit-identical from run to run.
-  std::vector<double> parameters(7 * static_cast<size_t>(n) + 1, 0.0);
+  // Every parameter in one buffer: the poses, the compass bias, the rig's
+  // right-from-left (q, t), then the points. Ceres' covariance orders the
+  // blocks by their addresses, so one buffer in a fixed order keeps the
+  // covariances bit-identical from run to run.
+  const size_t first_point = 7 * static_cast<size_t>(n) + 8;
+  std::vector<double> parameters(first_point, 0.0);
   auto pose_of = [&](int k) { return &parameters[7 * static_cast<size_t>(k)]; };
   for (int k = 0; k < n; ++k) {
     Rigid3 start;
@@ -186,26 +196,49 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
     }
     StorePose(start, pose_of(k));
   }
+  StorePose(input.rig.right_from_left, &parameters[first_point - 7]);
 
   // The bundle adjustment's points, from the odometry's feature tracks.
   const bool bundle = options.bundle.enabled && !input.tracks.empty();
   std::vector<double> points;
   std::vector<std::vector<const TrackObservation*>> kept;  // each point's observations
+  std::vector<int> point_loop;  // per point: its loop's index in input.loops, or -1 (odometry)
   std::vector<size_t> track_factor;  // factors[] index of each observation's block
   std::vector<MissionGraphResult::PointObservation> track_obs;  // the observation of each
   MissionGraphResult result;
   if (bundle) {
-    std::map<int64_t, std::vector<const TrackObservation*>> by_track;
-    for (const TrackObservation& o : input.tracks) {
-      if (o.pair < 0 || o.pair >= n) {
-        throw FormatError(source, fmt::format("track {} observed in pair {}: expected pairs 0..{}", o.track, o.pair, n - 1));
+    // The tracks by (source, id): the odometry's, then the loops'.
+    std::map<std::pair<int, int64_t>, std::vector<const TrackObservation*>> by_track;
+    for (int from_loops = 0; from_loops < 2; ++from_loops) {
+      for (const TrackObservation& o : from_loops ? input.loop_tracks : input.tracks) {
+        if (o.pair < 0 || o.pair >= n) {
+          throw FormatError(source, fmt::format("{}track {} observed in pair {}: expected pairs 0..{}",
+                                                from_loops ? "loop " : "", o.track, o.pair, n - 1));
+        }
+        by_track[{from_loops, o.track}].push_back(&o);
       }
-      by_track[o.track].push_back(&o);
     }
-    for (auto& [id, obs] : by_track) {
+    std::map<std::pair<int, int>, int> loop_of;  // (from, to) -> accepted loop
+    for (size_t l = 0; l < input.loops.size(); ++l) {
+      if (input.loops[l].accepted) loop_of[{input.loops[l].from, input.loops[l].to}] = static_cast<int>(l);
+    }
+    for (auto& [key, obs] : by_track) {
+      const int64_t id = key.second;
+      int loop = -1;
+      if (key.first == 1) {
+        // A loop point: seen in its loop's two pairs.
+        std::set<int> seen;
+        for (const TrackObservation* o : obs) seen.insert(o->pair);
+        auto it = seen.size() == 2 ? loop_of.find({*seen.begin(), *seen.rbegin()}) : loop_of.end();
+        if (it == loop_of.end()) continue;  // a loop that is not accepted (or not this input's)
+        loop = it->second;
+      }
       // The point: the median of each observation's stereo triangulation at
-      // the start poses; observations that do not see it (beyond the outlier
-      // gate) are left out from the start.
+      // the start poses (of two, their mean); observations that do not see it
+      // (beyond the outlier gate) are left out from the start. A loop
+      // point's two views are as far apart as the start poses' error, and a
+      // rig to refine is off, so then the gate here is 5 times wider (a gross
+      // outlier's only).
       std::vector<Eigen::Vector3d> each;
       std::vector<const TrackObservation*> valid;
       for (const TrackObservation* o : obs) {
@@ -217,8 +250,8 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
         valid.push_back(o);
       }
       if (each.size() < 2) continue;
-      Eigen::Vector3d median;
-      for (int a = 0; a < 3; ++a) {
+      Eigen::Vector3d median = 0.5 * (each[0] + each[1]);
+      for (int a = 0; a < 3 && each.size() > 2; ++a) {
         std::vector<double> c;
         for (const Eigen::Vector3d& e : each) c.push_back(e[a]);
         std::nth_element(c.begin(), c.begin() + c.size() / 2, c.end());
@@ -231,10 +264,10 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
         const StereoTrackCost cost{input.rig.left, input.rig.right, input.rig.right_from_left.rotation, mount.rotation,
                                    input.rig.right_from_left.translation, mount.translation,
                                    Eigen::Vector4d(o->u_left_px, o->v_left_px, o->u_right_px, o->v_right_px),
-                                   options.bundle.sigma_px};
+                                   loop >= 0 ? options.bundle.loop_sigma_px : options.bundle.sigma_px};
         double r[4];
         if (!cost(pose_of(o->pair), median.data(), r) ||
-            r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3] > options.bundle.outlier_chi2) {
+            r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3] > options.bundle.outlier_chi2 * (loop >= 0 || options.bundle.refine_rig ? 25 : 1)) {
           ++result.observations_dropped;
           continue;
         }
@@ -246,19 +279,58 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
         continue;
       }
       for (int a = 0; a < 3; ++a) points.push_back(median[a]);
-      result.point_tracks.push_back(id);
+      result.point_tracks.push_back(key.first == 1 ? -1 - id : id);
       kept.push_back(seeing);
+      point_loop.push_back(loop);
     }
+  }
+  // A loop's points replace its edge when there are enough of them; else
+  // they are left out.
+  std::map<int, int> loop_points;
+  for (int l : point_loop) {
+    if (l >= 0) ++loop_points[l];
+  }
+  auto in_bundle = [&](int l) {
+    auto it = loop_points.find(l);
+    return it != loop_points.end() && it->second >= options.bundle.min_loop_points;
+  };
+  {
+    size_t w = 0;
+    for (size_t m = 0; m < kept.size(); ++m) {
+      if (point_loop[m] >= 0 && !in_bundle(point_loop[m])) {
+        result.observations_dropped += static_cast<int>(kept[m].size());
+        continue;
+      }
+      std::copy(&points[3 * m], &points[3 * m + 3], &points[3 * w]);
+      kept[w] = kept[m];
+      point_loop[w] = point_loop[m];
+      result.point_tracks[w] = result.point_tracks[m];
+      ++w;
+    }
+    points.resize(3 * w);
+    kept.resize(w);
+    point_loop.resize(w);
+    result.point_tracks.resize(w);
   }
   parameters.insert(parameters.end(), points.begin(), points.end());
   double* const heading_bias = &parameters[7 * static_cast<size_t>(n)];
-  auto point_of = [&](size_t m) { return &parameters[7 * static_cast<size_t>(n) + 1 + 3 * m]; };
+  double* const rig_q = &parameters[first_point - 7];
+  double* const rig_t = rig_q + 4;
+  auto point_of = [&](size_t m) { return &parameters[first_point + 3 * m]; };
+  const bool refine_rig = bundle && options.bundle.refine_rig;
+  auto sigma_of = [&](size_t m) { return point_loop[m] >= 0 ? options.bundle.loop_sigma_px : options.bundle.sigma_px; };
 
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
   ceres::ProductManifold<ceres::EigenQuaternionManifold, ceres::EuclideanManifold<3>> manifold;
   for (int k = 0; k < n; ++k) problem.AddParameterBlock(pose_of(k), 7, &manifold);
+  ceres::EigenQuaternionManifold rig_rotation;
+  ceres::SphereManifold<3> rig_direction;
+  if (refine_rig) {
+    problem.AddParameterBlock(rig_q, 4, &rig_rotation);
+    problem.AddParameterBlock(rig_t, 3, &rig_direction);
+  }
 
   struct Factor {
     std::string type;
@@ -345,22 +417,34 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
       double* x = point_of(m);
       for (const TrackObservation* o : kept[m]) {
         const Rigid3& mount = input.vehicle_from_camera[o->pair];
-        auto* cost = new ceres::AutoDiffCostFunction<StereoTrackCost, 4, 7, 3>(new StereoTrackCost{
+        auto* functor = new StereoTrackCost{
             input.rig.left, input.rig.right, input.rig.right_from_left.rotation, mount.rotation,
             input.rig.right_from_left.translation, mount.translation,
-            Eigen::Vector4d(o->u_left_px, o->v_left_px, o->u_right_px, o->v_right_px), options.bundle.sigma_px});
+            Eigen::Vector4d(o->u_left_px, o->v_left_px, o->u_right_px, o->v_right_px), sigma_of(m)};
+        auto* loss = new ceres::HuberLoss(options.bundle.huber_sigmas);
         track_factor.push_back(factors.size());
         track_obs.push_back({static_cast<int>(m), o->pair,
                              Eigen::Vector4d(o->u_left_px, o->v_left_px, o->u_right_px, o->v_right_px)});
-        factors.push_back({"reprojection",
-                           problem.AddResidualBlock(cost, new ceres::HuberLoss(options.bundle.huber_sigmas), pose_of(o->pair), x),
-                           4});
+        const std::string type = point_loop[m] >= 0 ? "loop reprojection" : "reprojection";
+        if (refine_rig) {
+          factors.push_back({type,
+                             problem.AddResidualBlock(new ceres::AutoDiffCostFunction<StereoTrackCost, 4, 7, 3, 4, 3>(functor),
+                                                      loss, pose_of(o->pair), x, rig_q, rig_t),
+                             4});
+        } else {
+          factors.push_back(
+              {type,
+               problem.AddResidualBlock(new ceres::AutoDiffCostFunction<StereoTrackCost, 4, 7, 3>(functor), loss,
+                                        pose_of(o->pair), x),
+               4});
+        }
       }
     }
-    // A pair and the next are linked when a track sees both.
-    for (const auto& obs : kept) {
+    // A pair and the next are linked when an odometry track sees both.
+    for (size_t m = 0; m < kept.size(); ++m) {
+      if (point_loop[m] >= 0) continue;
       std::set<int> seen;
-      for (const TrackObservation* o : obs) seen.insert(o->pair);
+      for (const TrackObservation* o : kept[m]) seen.insert(o->pair);
       for (int k : seen) {
         if (seen.count(k + 1)) linked[k] = true;
       }
@@ -392,10 +476,20 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
   }
   // Loop closures, each under its DCS weight (iteratively reweighted: the
   // DCS cost redescends, which a Ceres loss may not).
+  // A loop whose points are in the bundle adjustment has no edge.
   std::vector<ceres::LossFunctionWrapper*> loop_loss;
   std::vector<size_t> loop_factor;
-  for (const LoopClosure& l : input.loops) {
+  std::vector<int> loop_rank;  // per loop edge: its rank among the accepted loops
+  int accepted_loops = 0;
+  for (size_t index = 0; index < input.loops.size(); ++index) {
+    const LoopClosure& l = input.loops[index];
     if (!l.accepted) continue;
+    ++accepted_loops;
+    if (bundle && in_bundle(static_cast<int>(index))) {
+      ++result.loops_in_bundle;
+      continue;
+    }
+    loop_rank.push_back(accepted_loops - 1);
     loop_loss.push_back(new ceres::LossFunctionWrapper(nullptr, ceres::TAKE_OWNERSHIP));
     loop_factor.push_back(factors.size());
     add_relative("loop closure", l.from, l.to, input.vehicle_from_camera[l.from], input.vehicle_from_camera[l.to],
@@ -414,6 +508,10 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
     for (size_t m = 0; m < points.size() / 3; ++m) ordering->AddElementToGroup(point_of(m), 0);
     for (int k = 0; k < n; ++k) ordering->AddElementToGroup(pose_of(k), 1);
     if (navigation) ordering->AddElementToGroup(heading_bias, 1);
+    if (refine_rig) {
+      ordering->AddElementToGroup(rig_q, 1);
+      ordering->AddElementToGroup(rig_t, 1);
+    }
     s.linear_solver_ordering.reset(ordering);
   }
   s.num_threads = options.threads;
@@ -473,11 +571,11 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
       result.iterations += static_cast<int>(summary.iterations.size());
     }
     double sum2 = 0;
-    for (size_t f : track_factor) {
+    for (size_t q = 0; q < track_factor.size(); ++q) {
       double r[4];
       double cost = 0;
-      problem.EvaluateResidualBlock(factors[f].id, false, &cost, r, nullptr);
-      const double sigma = options.bundle.sigma_px;
+      problem.EvaluateResidualBlock(factors[track_factor[q]].id, false, &cost, r, nullptr);
+      const double sigma = sigma_of(result.point_observations[q].point);
       sum2 += (r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]) * sigma * sigma / 2;  // per image
       result.reprojection_errors_px.push_back(sigma * std::max(std::hypot(r[0], r[1]), std::hypot(r[2], r[3])));
     }
@@ -490,10 +588,14 @@ MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, cons
   result.solve_s = t_solve.ElapsedSeconds();
   if (summary.termination_type == ceres::FAILURE) throw Error(source + ": the pose graph did not converge: " + summary.message);
 
+  // Loops in the bundle adjustment: weight 1, no edge chi-square.
+  result.loop_weight.assign(accepted_loops, 1.0);
+  result.loop_chi2.assign(accepted_loops, NAN);
   for (size_t l = 0; l < loop_loss.size(); ++l) {
-    result.loop_weight.push_back(weight[l]);
-    result.loop_chi2.push_back(chi2_of(factors[loop_factor[l]]));
+    result.loop_weight[loop_rank[l]] = weight[l];
+    result.loop_chi2[loop_rank[l]] = chi2_of(factors[loop_factor[l]]);
   }
+  result.right_from_left = refine_rig ? LoadPose(rig_q) : input.rig.right_from_left;
   std::map<std::string, MissionGraphResult::FactorStatistics> stats;
   for (const Factor& f : factors) {
     if (f.id == nullptr) continue;  // dropped
@@ -572,6 +674,7 @@ MissionGraphInput LoadMissionGraphInput(const Workspace& workspace, bool with_lo
   if (with_loops) in.loops = ReadLoopClosures(workspace.Products().Loops().string());
   if (with_tracks) {
     in.tracks = ReadFeatureTracks(workspace.Odometry().Tracks().string());
+    if (with_loops) in.loop_tracks = ReadFeatureTracks(workspace.Loops().Tracks().string());
   }
   return in;
 }

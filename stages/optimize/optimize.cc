@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <set>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -20,6 +21,7 @@
 #include "seamap/formats/manifest.h"
 #include "seamap/formats/mission_info.h"
 #include "seamap/formats/pose_graph.h"
+#include "seamap/formats/rig.h"
 #include "seamap/formats/sparse_model.h"
 #include "seamap/formats/trajectory.h"
 #include "seamap/geo/geodesy.h"
@@ -73,7 +75,24 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   if (options.bundle.enabled && !input.tracks.empty()) {
     const double graph_s = g.solve_s + g.covariance_s;
     const int graph_iterations = g.iterations;
-    g = OptimizeMissionGraph(options, input, g.world_from_vehicle, nullptr, ingest.dir.string());
+    // A loop that the graph scaled down keeps its edge (under DCS): its
+    // points stay out of the adjustment.
+    MissionGraphInput bundle = input;
+    std::set<std::pair<int, int>> doubtful;
+    int rank = 0;
+    for (const LoopClosure& l : input.loops) {
+      if (l.accepted && g.loop_weight[rank++] < 0.5) doubtful.insert({l.from, l.to});
+    }
+    if (!doubtful.empty()) {
+      std::map<int64_t, std::set<int>> seen;
+      for (const TrackObservation& o : input.loop_tracks) seen[o.track].insert(o.pair);
+      bundle.loop_tracks.clear();
+      for (const TrackObservation& o : input.loop_tracks) {
+        const std::set<int>& s = seen[o.track];
+        if (!doubtful.count({*s.begin(), *s.rbegin()})) bundle.loop_tracks.push_back(o);
+      }
+    }
+    g = OptimizeMissionGraph(options, bundle, g.world_from_vehicle, nullptr, ingest.dir.string());
     g.solve_s += graph_s;
     g.iterations += graph_iterations;
   }
@@ -149,6 +168,7 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   // coloured from the left image of its first observation.
   SparseModel model;
   model.rig = input.rig;
+  model.rig.right_from_left = g.right_from_left;
   for (int k = 0; k < n; ++k) {
     model.images.push_back({fs::path(pairs[k].left).filename().string(), fs::path(pairs[k].right).filename().string(),
                             rows[k].world_from_camera});
@@ -195,6 +215,9 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   const ProductFiles products = workspace.Products();
   AtomicFile csv(products.TrajectoryCsv()), geojson(products.TrajectoryGeojson()), g2o(products.Graph());
   WritePosePriors(poses, staged.Poses().string());
+  RigFile rig = ReadRigFile(ingest.Rig().string());
+  rig.stereo.right_from_left = g.right_from_left;
+  WriteRigFile(rig, staged.Rig().string());
   WriteTrajectoryCsv(rows, csv.temp_path().string());
   WriteTrajectoryGeojson(rows, info.name, geojson.temp_path().string());
   WriteG2o(graph, g2o.temp_path().string());
@@ -202,13 +225,19 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   WriteSparsePly(model, frame.get(), info.utm, offset, products.SparsePly(), products.SparseGeoref());
   summary.wall_time_s = timer.ElapsedSeconds();
 
+  const double rig_rotation_change_deg =
+      RotationVector(Eigen::Matrix3d(g.right_from_left.RotationMatrix() * input.rig.right_from_left.RotationMatrix().transpose()))
+          .norm() * 180.0 / M_PI;
+  const double rig_direction_change_deg =
+      std::acos(std::clamp(g.right_from_left.translation.normalized().dot(input.rig.right_from_left.translation.normalized()),
+                           -1.0, 1.0)) * 180.0 / M_PI;
   StageManifest manifest;
   manifest.stage = "optimize";
   manifest.inputs = {ingest.Images(),           ingest.Rig(),
                      ingest.PosePriors(),       ingest.Fixes(),
                      ingest.Navigation(),       ingest.MissionInfo(),
                      workspace.Odometry().Edges(), workspace.Products().TrajectoryOdometry(),
-                     workspace.Products().Loops()};
+                     workspace.Products().Loops(), workspace.Loops().Tracks()};
   manifest.outputs = workspace.OptimizeOutputs();
   MissionGraphOptions effective = options;
   OptionTable table("optimize");
@@ -233,6 +262,10 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
                       {"reprojection_rms_px", g.reprojection_rms_px},
                       {"loops", summary.loops},
                       {"loops_downweighted", summary.loops_downweighted},
+                      {"loops_in_bundle", g.loops_in_bundle},
+                      {"rig_refined", options.bundle.refine_rig && options.bundle.enabled && !input.tracks.empty()},
+                      {"rig_rotation_change_deg", rig_rotation_change_deg},
+                      {"rig_baseline_direction_change_deg", rig_direction_change_deg},
                       {"iterations", summary.iterations},
                       {"solve_s", summary.solve_s},
                       {"covariance_s", summary.covariance_s},
@@ -250,8 +283,13 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
     spdlog::info("  {}: {} factors, chi-square {:.1f} over {} dof", f.type, f.count, f.chi2, f.dof);
   }
   if (!g.points.empty()) {
-    spdlog::info("bundle adjustment: {} points, {} observations ({} dropped), reprojection RMS {:.3f} px", g.points.size(),
-                 g.observations, g.observations_dropped, g.reprojection_rms_px);
+    spdlog::info("bundle adjustment: {} points, {} observations ({} dropped), reprojection RMS {:.3f} px; "
+                 "{} loops by their points",
+                 g.points.size(), g.observations, g.observations_dropped, g.reprojection_rms_px, g.loops_in_bundle);
+  }
+  if (options.bundle.refine_rig) {
+    spdlog::info("rig refined: rotation changed by {:.4f} deg, baseline direction by {:.4f} deg", rig_rotation_change_deg,
+                 rig_direction_change_deg);
   }
   spdlog::info("{} poses, {} loop closures ({} scaled down): {} iterations in {:.2f} s, covariances in {:.2f} s", n,
                summary.loops, summary.loops_downweighted, summary.iterations, summary.solve_s, summary.covariance_s);

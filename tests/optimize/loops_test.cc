@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include <map>
+#include <set>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -23,24 +24,24 @@
 #include "seamap/formats/trajectory.h"
 #include "seamap/ingest/ingest.h"
 #include "seamap/odometry/odometry.h"
+#include "seamap/geometry/rotation.h"
 #include "seamap/optimize/loops.h"
+#include "seamap/optimize/mission_graph.h"
 #include "seamap/optimize/optimize.h"
 #include "support/test_support.h"
 
 namespace seamap {
 namespace {
 
-// The tiny survey through ingest and odometry, once per test binary.
-const fs::path& Odometered() {
-  static const fs::path out = [] {
-    const fs::path o = testing::FreshDir("Loops.Tiny") / "out";
-    IngestOptions ingest;
-    ingest.mission = testing::TinySurvey().string();
-    RunIngest(ingest, Workspace(o));
-    RunOdometry(OdometryOptions{}, Workspace(o));
-    return o;
-  }();
-  return out;
+// The tiny survey through ingest and odometry in a folder of the test's own
+// (ctest runs the tests of this binary in parallel processes).
+fs::path Odometered(const std::string& name) {
+  const fs::path o = testing::FreshDir(name) / "out";
+  IngestOptions ingest;
+  ingest.mission = testing::TinySurvey().string();
+  RunIngest(ingest, Workspace(o));
+  RunOdometry(OdometryOptions{}, Workspace(o));
+  return o;
 }
 
 nlohmann::json Evaluate(const fs::path& out, const std::string& trajectory) {
@@ -52,7 +53,7 @@ nlohmann::json Evaluate(const fs::path& out, const std::string& trajectory) {
 }
 
 TEST(Loops, TinySurveyLoopsAreTrueAndTheTrajectoryIsLoopClosed) {
-  const fs::path out = Odometered();
+  const fs::path out = Odometered("Loops.Tiny");
   const LoopSummary s = RunLoops(LoopOptions{}, Workspace(out));
   EXPECT_GT(s.hypotheses, 0);
   RunOptimize(MissionGraphOptions{}, Workspace(out));
@@ -177,10 +178,7 @@ TEST(Loops, TinySurveyLoopsAreTrueAndTheTrajectoryIsLoopClosed) {
 TEST(Loops, AppearanceOnlyCandidatesFindTrueLoops) {
   // As for a mission whose navigation cannot be trusted: candidates from the
   // bag of visual words alone.
-  const fs::path out = testing::FreshDir("Loops.Appearance") / "out";
-  fs::create_directories(out);
-  fs::copy(Odometered() / "work", out / "work", fs::copy_options::recursive);
-  fs::copy(Odometered() / "products", out / "products", fs::copy_options::recursive);
+  const fs::path out = Odometered("Loops.Appearance");
   LoopOptions o;
   o.footprint_candidates = false;
   o.appearance_candidates = 10;
@@ -196,20 +194,77 @@ TEST(Loops, AppearanceOnlyCandidatesFindTrueLoops) {
 }
 
 TEST(Loops, DeterministicForASeedWhateverTheThreads) {
-  const fs::path out = Odometered();
+  const fs::path out = Odometered("Loops.Deterministic");
   LoopOptions one;
   one.threads = 1;
   RunLoops(one, Workspace(out));
   const std::string first = ReadTextFile(Workspace(out).Products().Loops());
+  const std::string first_tracks = ReadTextFile(Workspace(out).Loops().Tracks());
   RunLoops(LoopOptions{}, Workspace(out));
   EXPECT_EQ(ReadTextFile(Workspace(out).Products().Loops()), first);
+  EXPECT_EQ(ReadTextFile(Workspace(out).Loops().Tracks()), first_tracks);
+}
+
+// The bundle adjustment takes the loops' inlier points in place of their
+// edges, and with ba_refine_rig recovers a rig whose rotation is 0.1 deg off.
+TEST(Loops, BundleAdjustmentTakesTheLoopPointsAndRefinesTheRig) {
+  const fs::path out = Odometered("Loops.Bundle");
+  const LoopSummary s = RunLoops(LoopOptions{}, Workspace(out));
+  MissionGraphInput input = LoadMissionGraphInput(Workspace(out), true, true);
+  ASSERT_FALSE(input.loop_tracks.empty());
+  std::map<int64_t, std::set<int>> seen;
+  for (const TrackObservation& o : input.loop_tracks) seen[o.track].insert(o.pair);
+  std::set<std::pair<int, int>> accepted;
+  for (const LoopClosure& l : input.loops) {
+    if (l.accepted) accepted.insert({l.from, l.to});
+  }
+  for (const auto& [track, pairs] : seen) {
+    ASSERT_EQ(pairs.size(), 2u) << "loop track " << track;
+    EXPECT_TRUE(accepted.count({*pairs.begin(), *pairs.rbegin()})) << "loop track " << track;
+  }
+  const RigFile truth = ReadRigFile(Workspace(out).Ingest().Rig().string());
+  auto rotation_error_deg = [&](const Rigid3& r) {
+    return RotationVector(Eigen::Matrix3d(r.RotationMatrix() * truth.stereo.right_from_left.RotationMatrix().transpose()))
+               .norm() * 180 / M_PI;
+  };
+  MissionGraphOptions edges;
+  edges.bundle.enabled = false;
+  const MissionGraphResult start = OptimizeMissionGraph(edges, input, {}, nullptr, "tiny");
+  MissionGraphOptions bundle;
+  const MissionGraphResult fixed = OptimizeMissionGraph(bundle, input, start.world_from_vehicle, nullptr, "tiny");
+  EXPECT_EQ(fixed.loops_in_bundle, s.accepted);
+  bool loop_factors = false;
+  for (const auto& f : fixed.factors) loop_factors = loop_factors || (f.type == "loop reprojection" && f.count > 1000);
+  EXPECT_TRUE(loop_factors);
+  EXPECT_LT(fixed.reprojection_rms_px, 0.2);
+
+  // The rig turned by 0.1 deg about its baseline's normal (a disparity error).
+  const Eigen::Vector3d axis = truth.stereo.right_from_left.translation.normalized().cross(Eigen::Vector3d::UnitZ()).normalized();
+  input.rig.right_from_left.rotation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * M_PI / 180, axis)) * truth.stereo.right_from_left.rotation;
+  ASSERT_NEAR(rotation_error_deg(input.rig.right_from_left), 0.1, 1e-9);
+  const MissionGraphResult off = OptimizeMissionGraph(bundle, input, start.world_from_vehicle, nullptr, "tiny");
+  bundle.bundle.refine_rig = true;
+  const MissionGraphResult refined = OptimizeMissionGraph(bundle, input, start.world_from_vehicle, nullptr, "tiny");
+  // Toe-in is the rig's least observable angle over a level seafloor: the
+  // tiny survey (fx 300 px) pins it to about 0.01 deg.
+  EXPECT_LT(rotation_error_deg(refined.right_from_left), 0.02);
+  EXPECT_NEAR(refined.right_from_left.translation.norm(), truth.stereo.right_from_left.translation.norm(), 1e-9)
+      << "the baseline's length holds the scale";
+  // The poses against those with the true rig: the refined rig's far closer.
+  auto worst = [&](const MissionGraphResult& r) {
+    double w = 0;
+    for (size_t k = 0; k < fixed.world_from_vehicle.size(); ++k) {
+      w = std::max(w, (r.world_from_vehicle[k].translation - fixed.world_from_vehicle[k].translation).norm());
+    }
+    return w;
+  };
+  EXPECT_GT(worst(off), 0.05) << "m: a 0.1 deg toe-in error matters";
+  EXPECT_LT(worst(refined), 0.2 * worst(off)) << "m";
 }
 
 TEST(Loops, BadLoopTableIsNamedWithItsLine) {
-  const fs::path out = testing::FreshDir("Loops.Bad") / "out";
-  fs::create_directories(out);
-  fs::copy(Odometered() / "work", out / "work", fs::copy_options::recursive);
-  fs::copy(Odometered() / "products", out / "products", fs::copy_options::recursive);
+  const fs::path out = Odometered("Loops.Bad");
   const fs::path table = Workspace(out).Products().Loops();
   fs::remove(table);
   fs::remove(Workspace(out).Products().TrajectoryCsv());

@@ -71,7 +71,7 @@ TEST(Report, LoopAndPoseGraphSectionsWhenTheStagesHaveRun) {
   EXPECT_EQ(s.num_products, 10);  // + trajectory_odometry.csv, loops.csv, graph.g2o, trajectory.csv and .geojson, sparse_points.ply and .georef.json
   const std::string html = ReadTextFile(Workspace(out).Products().Report());
   for (const char* needle : {"<h2>Loop closures</h2>", "loop closures (accepted)", "optimised trajectory",
-                             "<h2>Pose graph</h2>", "<th>loop closure</th>", "<th>reprojection</th>", "Reprojection errors", "2-sigma (north, east)",
+                             "<h2>Pose graph</h2>", "<th>loop reprojection</th>", "<th>reprojection</th>", "Reprojection errors", "2-sigma (north, east)",
                              "<h3>loops</h3>", "<h3>optimize</h3>"}) {
     EXPECT_NE(html.find(needle), std::string::npos) << needle;
   }

@@ -66,6 +66,12 @@ struct RectificationMaps {
 };
 RectificationMaps ComputeRectificationMaps(const StereoRig& rig, const StereoRectification& rectification);
 
+// The raw (distorted) pixel of a rectified left or right image's pixel.
+Eigen::Vector2d RawLeftPixel(const StereoRig& rig, const StereoRectification& rectification,
+                             const Eigen::Vector2d& rectified);
+Eigen::Vector2d RawRightPixel(const StereoRig& rig, const StereoRectification& rectification,
+                              const Eigen::Vector2d& rectified);
+
 // Remaps a raw pair into the rectified geometry (bilinear).
 void RectifyPair(const RectificationMaps& maps, const cv::Mat& left, const cv::Mat& right, cv::Mat* left_rectified,
                  cv::Mat* right_rectified);

@@ -38,6 +38,9 @@ struct OdometryFiles {
 // Files of `seamap loops` (OUT/work/loops; the table is a product).
 struct LoopsFiles {
   fs::path dir;
+  // Each accepted loop's inlier points as two-observation tracks in its two
+  // pairs (raw pixels), for the bundle adjustment.
+  fs::path Tracks() const { return dir / "tracks.csv"; }       // formats/odometry.h
   fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
 };
 
@@ -46,6 +49,9 @@ struct OptimizeFiles {
   fs::path dir;
   // Per pair: the vehicle pose's full 6x6 covariance (pose_priors format).
   fs::path Poses() const { return dir / "poses.csv"; }          // formats/pose_priors.h
+  // The rig as the bundle adjustment left it (refined with ba_refine_rig,
+  // else ingest's), for the stages after optimize.
+  fs::path Rig() const { return dir / "rig.yaml"; }             // formats/rig.h
   fs::path Manifest() const { return dir / "manifest.json"; }   // formats/manifest.h
 };
 
@@ -112,10 +118,11 @@ class Workspace {
     return {Odometry().Edges(), Odometry().Tracks(), Odometry().Manifest(), Products().TrajectoryOdometry()};
   }
   // Every file `seamap loops` writes.
-  std::vector<fs::path> LoopsOutputs() const { return {Loops().Manifest(), Products().Loops()}; }
+  std::vector<fs::path> LoopsOutputs() const { return {Loops().Tracks(), Loops().Manifest(), Products().Loops()}; }
   // Every file `seamap optimize` writes.
   std::vector<fs::path> OptimizeOutputs() const {
     return {Optimize().Poses(),
+            Optimize().Rig(),
             Optimize().Manifest(),
             Products().TrajectoryCsv(),
             Products().TrajectoryGeojson(),

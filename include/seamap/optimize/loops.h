@@ -40,6 +40,9 @@ struct LoopOptions {
   std::string features = "sift";   // sift | orb
   int max_features = 1500;         // per left image, >= 50
   double ratio = 0.8;              // Lowe's ratio test, (0, 1)
+  // Guided matching: a feature's match sought only within 3 sigma of where
+  // the graph's predicted relative pose puts it (the ratio test among those).
+  bool guided = true;
   int min_inliers = 25;            // >= 6
   double min_spread = 0.05;        // inliers' bounding box over the image area, [0, 1]
   double gate_chi2 = 35.89;        // measured vs predicted relative pose, 6 dof (0.99999), > 0
@@ -48,6 +51,9 @@ struct LoopOptions {
   // other pair's derotated image, and the motion estimated again from them.
   bool refine = true;
   double refined_sigma_px = 0.3;   // KLT position noise (px), > 0
+  // Each accepted loop's inlier points kept as tracks for the bundle
+  // adjustment (evenly through the inliers), [0, 100000].
+  int track_points = 100;
   int threads = 2;                 // feature extraction and matching, [1, 256]
   int seed = 1;                    // RANSAC and the probability's samples
   MissionGraphOptions graph;       // the `optimize` section

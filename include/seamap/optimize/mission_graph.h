@@ -28,14 +28,21 @@ namespace seamap {
 class OptionTable;
 
 // The global bundle adjustment: the feature tracks' stereo observations (and
-// a 3D point per track) replace the odometry edges in the graph, the rig
-// fixed; the points are eliminated first (Schur complement).
+// a 3D point per track) replace the odometry edges in the graph, and the
+// loops' inlier points replace the loop edges (a loop with fewer than
+// min_loop_points left keeps its edge); the rig fixed or refined; the points
+// are eliminated first (Schur complement).
 struct BundleOptions {
   bool enabled = true;
   double sigma_px = 0.2;        // pixel noise of a track observation, (0, 100]
   double huber_sigmas = 2.0;    // Huber loss beyond this many sigmas, (0, 100]
   double outlier_chi2 = 16.27;  // observations (4 dof) beyond this after the first solve are dropped (0.997), > 0
   std::string solver = "sparse_schur";  // sparse_schur | iterative_schur (Schur-Jacobi preconditioner)
+  double loop_sigma_px = 0.6;   // pixel noise of a loop point's observation, (0, 100]
+  int min_loop_points = 10;     // a loop's points that replace its edge, [1, 100000]
+  // Refine the rig's right-from-left rotation and baseline direction (the
+  // baseline's length stays: it holds the scale).
+  bool refine_rig = false;
 };
 
 // Options of the mission graph (the `optimize` section; the loops stage uses the same).
@@ -84,6 +91,9 @@ struct MissionGraphInput {
   std::vector<ImagePair> pairs;
   StereoRig rig;
   std::vector<TrackObservation> tracks;
+  // The accepted loops' inlier points, each a track seen in its loop's two
+  // pairs (track ids of their own: they never join the odometry's).
+  std::vector<TrackObservation> loop_tracks;
 };
 
 struct MissionGraphResult {
@@ -94,8 +104,11 @@ struct MissionGraphResult {
   // The requested pairs (i, j) and their cross covariances cov(pose i, pose j).
   std::vector<std::pair<int, int>> cross_pairs;
   std::vector<Eigen::Matrix<double, 6, 6>> cross_covariance;
-  // Per accepted loop (input order): its final DCS weight s^2 and chi-square.
+  // Per accepted loop (input order): its final DCS weight s^2 and chi-square
+  // (a loop whose points are in the bundle adjustment: 1 and NaN).
   std::vector<double> loop_weight, loop_chi2;
+  int loops_in_bundle = 0;  // loops whose inlier points replaced their edge
+  Rigid3 right_from_left;   // the rig's (refined with bundle.refine_rig)
   // Chi-square of the factors at the optimum, summed per type, with their counts.
   struct FactorStatistics {
     std::string type;
@@ -106,8 +119,9 @@ struct MissionGraphResult {
   int iterations = 0;
   double solve_s = 0, covariance_s = 0;
   std::string termination;
-  // Bundle adjustment: the tracks' points (world frame) and their ids, the
-  // observations kept and dropped, the RMS reprojection error of those kept.
+  // Bundle adjustment: the tracks' points (world frame) and their ids (an
+  // odometry track's id; a loop track's id t as -1 - t), the observations
+  // kept and dropped, the RMS reprojection error of those kept.
   std::vector<Eigen::Vector3d> points;
   std::vector<int64_t> point_tracks;
   int observations = 0, observations_dropped = 0;
