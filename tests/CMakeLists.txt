@@ -38,6 +38,8 @@ target_include_directories(pose_graph_costs_test PRIVATE ${PROJECT_SOURCE_DIR}/s
 seamap_add_test(mission_graph_test LABEL unit SRCS optimize/mission_graph_test.cc DEPS seamap_optimize)
 seamap_add_test(loops_test LABEL stage FIXTURES tiny SRCS optimize/loops_test.cc
   DEPS seamap_optimize seamap_odometry seamap_ingest seamap_evaluate OpenMeshCore)
+seamap_add_test(disparity_test LABEL unit SRCS dense/disparity_test.cc DEPS seamap_dense)
+seamap_add_test(disparity_realdata_test LABEL realdata SRCS dense/disparity_realdata_test.cc DEPS seamap_dense)
 seamap_add_test(pose_graph_realdata_test LABEL realdata SRCS optimize/pose_graph_realdata_test.cc DEPS seamap_optimize)
 seamap_add_test(bundle_adjustment_test LABEL unit SRCS optimize/bundle_adjustment_test.cc DEPS seamap_optimize)
 seamap_add_test(bundle_adjustment_realdata_test LABEL realdata SRCS optimize/bundle_adjustment_realdata_test.cc

@@ -7,6 +7,7 @@
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
 #include "seamap/core/version.h"
+#include "seamap/dense/dense.h"
 #include "seamap/evaluate/evaluate.h"
 #include "seamap/ingest/ingest.h"
 #include "seamap/nav_decode/nav_decode.h"
@@ -43,6 +44,7 @@ int main(int argc, char** argv) {
   seamap::AddOptimizeCommand(&app);
   seamap::AddOptimizeGraphCommand(&app);
   seamap::AddBundleAdjustBalCommand(&app);
+  seamap::AddDisparityCommand(&app);
   seamap::AddRunCommand(&app);
 
   try {

@@ -1,0 +1,58 @@
+// Dense stereo on a rectified pair: OpenCV's semi-global matching with a
+// left-right consistency check, speckle filtering and NaN for invalid
+// pixels; and the Middlebury-style scores of a disparity map.
+#pragma once
+
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace seamap {
+
+class OptionTable;
+
+// Options of the dense matcher (the `dense` section).
+struct DisparityOptions {
+  int min_disparity = 0;       // px
+  int num_disparities = 64;    // px, a multiple of 16 in [16, 1024]
+  int block_size = 3;          // matching window (odd, 1..11)
+  std::string mode = "3way";   // sgbm (5 paths) | hh (8 paths) | 3way
+  double p1 = 8;               // smoothness penalties per channel and window pixel (P1 = p1 * cn * block^2)
+  double p2 = 32;              // ... for larger jumps, > p1
+  int uniqueness = 10;         // % margin of the best cost over the second, [0, 100]
+  double lr_max_diff_px = 1;   // left-right consistency: disagreement allowed (px; < 0: no check)
+  int speckle_window = 100;    // connected regions smaller than this are removed (px; 0: off)
+  double speckle_range_px = 1; // ... a region's disparity variation (px)
+  // Gaps along a row up to this wide (after the checks) take the smaller of
+  // the disparities at their two ends (the background's, as an occlusion's
+  // would be; 0: off), px.
+  int fill_gaps_px = 0;
+  // "opencv": OpenCV's StereoSGBM as its stereo_match sample sets it (block
+  // 3, P1 8 cn 9, P2 32 cn 9, pre-filter cap 63, uniqueness 10, speckle 100 /
+  // 32 px, disp12MaxDiff 1, 5 paths), the benchmarks' reference; "seamap": the options above.
+  std::string preset = "seamap";
+
+  bool Check(std::string* why) const;
+  void Bind(OptionTable* table);
+};
+
+// The disparity (x_left - x_right, px) of every left pixel of a rectified
+// pair (8-bit grey or colour, the same size), CV_32F, NaN where invalid.
+// Throws InputError for pairs of different sizes or types.
+cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const DisparityOptions& options);
+
+// Scores against a ground-truth disparity (0 or NaN = unknown): over the
+// known pixels that are not occluded (the right view's ground truth, when
+// given, agrees within 1 px at x - d), the fraction with an estimate
+// (density) and, of those, the fractions off by more than 1 and 2 px.
+struct DisparityScores {
+  int known = 0, estimated = 0;
+  double density = 0, bad1 = 0, bad2 = 0, mean_abs_error_px = 0;
+};
+DisparityScores ScoreDisparity(const cv::Mat& estimate, const cv::Mat& truth, const cv::Mat& truth_right = cv::Mat());
+
+// Reads a disparity map: a float TIFF as written by `seamap disparity`, or
+// an 8/16-bit ground truth divided by `scale` (Middlebury 2003: 4); 0 -> NaN.
+cv::Mat ReadDisparity(const std::string& path, double scale = 1.0);
+
+}  // namespace seamap

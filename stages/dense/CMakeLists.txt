@@ -1,0 +1,3 @@
+seamap_add_stage(dense
+  SRCS disparity.cc
+  COMMAND command.cc)

@@ -1,0 +1,208 @@
+#include "seamap/dense/disparity.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "seamap/core/error.h"
+#include "seamap/core/options.h"
+
+namespace seamap {
+
+bool DisparityOptions::Check(std::string* why) const {
+  auto fail = [&](const std::string& w) {
+    *why = w;
+    return false;
+  };
+  if (num_disparities < 16 || num_disparities > 1024 || num_disparities % 16 != 0) {
+    return fail(fmt::format("num_disparities: {} is not a multiple of 16 in [16, 1024]", num_disparities));
+  }
+  if (block_size < 1 || block_size > 11 || block_size % 2 == 0) {
+    return fail(fmt::format("block_size: {} is not odd in [1, 11]", block_size));
+  }
+  if (mode != "sgbm" && mode != "hh" && mode != "3way") return fail("mode '" + mode + "': expected sgbm, hh or 3way");
+  if (!(p1 > 0 && p2 > p1)) return fail(fmt::format("p1, p2: expected 0 < p1 < p2, found {} and {}", p1, p2));
+  if (uniqueness < 0 || uniqueness > 100) return fail(fmt::format("uniqueness: {} is outside [0, 100]", uniqueness));
+  if (speckle_window < 0) return fail("speckle_window: expected >= 0");
+  if (!(speckle_range_px > 0)) return fail("speckle_range_px: expected > 0");
+  if (fill_gaps_px < 0) return fail("fill_gaps_px: expected >= 0");
+  if (preset != "seamap" && preset != "opencv") return fail("preset '" + preset + "': expected seamap or opencv");
+  return true;
+}
+
+void DisparityOptions::Bind(OptionTable* t) {
+  t->Add("min_disparity", &min_disparity, "smallest disparity searched (px)");
+  t->Add("num_disparities", &num_disparities, "disparities searched (px), a multiple of 16 in [16, 1024]");
+  t->Add("block_size", &block_size, "matching window (px, odd, 1..11)");
+  t->Add("mode", &mode, "semi-global paths: sgbm (5) | hh (8) | 3way");
+  t->Add("p1", &p1, "smoothness penalty of 1 px jumps per channel and window pixel, > 0");
+  t->Add("p2", &p2, "smoothness penalty of larger jumps per channel and window pixel, > p1");
+  t->Add("uniqueness", &uniqueness, "margin (%) of the best matching cost over the second best, [0, 100]");
+  t->Add("lr_max_diff_px", &lr_max_diff_px, "left-right consistency: disagreement allowed (px; < 0: no check)");
+  t->Add("speckle_window", &speckle_window, "connected regions smaller than this are removed (px; 0: off)");
+  t->Add("speckle_range_px", &speckle_range_px, "disparity variation within a connected region (px), > 0");
+  t->Add("fill_gaps_px", &fill_gaps_px,
+         "row gaps up to this wide take the smaller disparity at their ends (px; 0: off)");
+  t->Add("preset", &preset, "seamap (these options) | opencv (OpenCV's stereo_match sample settings, the reference)");
+}
+
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+cv::Ptr<cv::StereoSGBM> Matcher(const DisparityOptions& o, int channels) {
+  if (o.preset == "opencv") {
+    const int w = 3;
+    auto m = cv::StereoSGBM::create(o.min_disparity, o.num_disparities, w, 8 * channels * w * w, 32 * channels * w * w,
+                                    1, 63, 10, 100, 32, cv::StereoSGBM::MODE_SGBM);
+    return m;
+  }
+  const int w = o.block_size;
+  const int mode = o.mode == "hh" ? cv::StereoSGBM::MODE_HH
+                   : o.mode == "3way" ? cv::StereoSGBM::MODE_SGBM_3WAY
+                                      : cv::StereoSGBM::MODE_SGBM;
+  // The left-right check is ours (on the full right-view disparity), the
+  // speckle filter too (in float disparities).
+  return cv::StereoSGBM::create(o.min_disparity, o.num_disparities, w, static_cast<int>(o.p1 * channels * w * w),
+                                static_cast<int>(o.p2 * channels * w * w), -1, 63, o.uniqueness, 0, 0, mode);
+}
+
+// SGBM's fixed-point output (16 x px) as float px, NaN where invalid.
+cv::Mat ToFloat(const cv::Mat& fixed, int min_disparity) {
+  cv::Mat out(fixed.size(), CV_32F);
+  for (int y = 0; y < fixed.rows; ++y) {
+    const int16_t* f = fixed.ptr<int16_t>(y);
+    float* o = out.ptr<float>(y);
+    for (int x = 0; x < fixed.cols; ++x) o[x] = f[x] < 16 * min_disparity ? kNaN : f[x] / 16.0f;
+  }
+  return out;
+}
+
+}  // namespace
+
+cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const DisparityOptions& o) {
+  if (left.empty() || right.empty() || left.size() != right.size() || left.type() != right.type()) {
+    throw Error(fmt::format("disparity: the left and right images differ ({}x{} type {} vs {}x{} type {}): expected a "
+                            "rectified pair of one size and type",
+                            left.cols, left.rows, left.type(), right.cols, right.rows, right.type()));
+  }
+  if (left.depth() != CV_8U) throw Error("disparity: expected 8-bit images");
+  const int channels = left.channels();
+  cv::Ptr<cv::StereoSGBM> matcher = Matcher(o, channels);
+  cv::Mat fixed;
+  matcher->compute(left, right, fixed);
+  cv::Mat d = ToFloat(fixed, o.min_disparity);
+  if (o.preset == "opencv") return d;
+
+  if (o.lr_max_diff_px >= 0) {
+    // The right view's disparity: the same matcher on the mirrored pair,
+    // padded by the disparity range (SGBM leaves its left margin unmatched,
+    // which would be the right view's right margin).
+    const int pad = o.min_disparity + o.num_disparities;
+    cv::Mat lf, rf, fixed_right;
+    cv::flip(right, lf, 1);
+    cv::flip(left, rf, 1);
+    cv::copyMakeBorder(lf, lf, 0, 0, pad, 0, cv::BORDER_REPLICATE);
+    cv::copyMakeBorder(rf, rf, 0, 0, pad, 0, cv::BORDER_REPLICATE);
+    matcher->compute(lf, rf, fixed_right);
+    fixed_right = fixed_right(cv::Rect(pad, 0, left.cols, left.rows)).clone();
+    cv::flip(fixed_right, fixed_right, 1);
+    const cv::Mat dr = ToFloat(fixed_right, o.min_disparity);
+    for (int y = 0; y < d.rows; ++y) {
+      float* l = d.ptr<float>(y);
+      const float* r = dr.ptr<float>(y);
+      for (int x = 0; x < d.cols; ++x) {
+        if (std::isnan(l[x])) continue;
+        const int xr = static_cast<int>(std::lround(x - l[x]));
+        if (xr < 0 || xr >= d.cols || std::isnan(r[xr]) || std::abs(r[xr] - l[x]) > o.lr_max_diff_px) l[x] = kNaN;
+      }
+    }
+  }
+  if (o.speckle_window > 0) {
+    // OpenCV's speckle filter on 1/16 px integers (NaN -> its new value).
+    cv::Mat s(d.size(), CV_16S);
+    const int16_t invalid = static_cast<int16_t>(16 * o.min_disparity - 16);
+    for (int y = 0; y < d.rows; ++y) {
+      for (int x = 0; x < d.cols; ++x) {
+        const float v = d.at<float>(y, x);
+        s.at<int16_t>(y, x) = std::isnan(v) ? invalid : static_cast<int16_t>(std::lround(16 * v));
+      }
+    }
+    cv::filterSpeckles(s, invalid, o.speckle_window, static_cast<int>(std::lround(16 * o.speckle_range_px)));
+    for (int y = 0; y < d.rows; ++y) {
+      for (int x = 0; x < d.cols; ++x) {
+        if (s.at<int16_t>(y, x) == invalid) d.at<float>(y, x) = kNaN;
+      }
+    }
+  }
+  if (o.fill_gaps_px > 0) {
+    for (int y = 0; y < d.rows; ++y) {
+      float* row = d.ptr<float>(y);
+      int last = -1;  // the last valid pixel
+      for (int x = 0; x < d.cols; ++x) {
+        if (std::isnan(row[x])) continue;
+        if (last >= 0 && x - last > 1 && x - last - 1 <= o.fill_gaps_px) {
+          const float fill = std::min(row[last], row[x]);
+          for (int g = last + 1; g < x; ++g) row[g] = fill;
+        }
+        last = x;
+      }
+    }
+  }
+  return d;
+}
+
+DisparityScores ScoreDisparity(const cv::Mat& estimate, const cv::Mat& truth, const cv::Mat& truth_right) {
+  if (estimate.size() != truth.size() || estimate.type() != CV_32F || truth.type() != CV_32F) {
+    throw Error("disparity scores: the estimate and the ground truth must be float maps of one size");
+  }
+  DisparityScores s;
+  int bad1 = 0, bad2 = 0;
+  double abs_sum = 0;
+  for (int y = 0; y < truth.rows; ++y) {
+    for (int x = 0; x < truth.cols; ++x) {
+      const float t = truth.at<float>(y, x);
+      if (!(t > 0)) continue;
+      if (!truth_right.empty()) {
+        const int xr = static_cast<int>(std::lround(x - t));
+        if (xr < 0 || xr >= truth.cols) continue;
+        const float tr = truth_right.at<float>(y, xr);
+        if (!(tr > 0) || std::abs(tr - t) > 1.0f) continue;  // occluded in the right view
+      }
+      ++s.known;
+      const float e = estimate.at<float>(y, x);
+      if (std::isnan(e)) continue;
+      ++s.estimated;
+      const double err = std::abs(e - t);
+      abs_sum += err;
+      bad1 += err > 1.0;
+      bad2 += err > 2.0;
+    }
+  }
+  if (s.known > 0) s.density = static_cast<double>(s.estimated) / s.known;
+  if (s.estimated > 0) {
+    s.bad1 = static_cast<double>(bad1) / s.estimated;
+    s.bad2 = static_cast<double>(bad2) / s.estimated;
+    s.mean_abs_error_px = abs_sum / s.estimated;
+  }
+  return s;
+}
+
+cv::Mat ReadDisparity(const std::string& path, double scale) {
+  const cv::Mat raw = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (raw.empty()) throw IoError(path, "cannot read the disparity image");
+  if (raw.channels() != 1) throw FormatError(path, "expected a one-band disparity image");
+  cv::Mat d;
+  raw.convertTo(d, CV_32F, raw.depth() == CV_32F || raw.depth() == CV_64F ? 1.0 : 1.0 / scale);
+  if (raw.depth() != CV_32F && raw.depth() != CV_64F) {
+    d.setTo(kNaN, raw == 0);
+  }
+  return d;
+}
+
+}  // namespace seamap
