@@ -121,11 +121,21 @@ TEST(MissionCosts, JacobiansMatchNumericDifferentiation) {
                                  Eigen::Vector3d(-0.1, 0.001, 0.002));
     const Rigid3 mount(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.3, 0, 0.4));
     const Eigen::Vector3d x(0.2 * g(rng), 0.2 * g(rng), 2.4 + 0.1 * g(rng));
+    const std::vector<double> vehicle = {0, 0, 0.01 * g(rng), 1, 0.01 * g(rng), 0.01 * g(rng), 0.01 * g(rng)};
     ExpectJacobiansAgree<mission::StereoTrackCost, 4, 7, 3>(
         mission::StereoTrackCost{cam, cam, right_from_left.rotation, mount.rotation, right_from_left.translation,
                                  mount.translation, Eigen::Vector4d(300, 250, 280, 251), 1.0},
-        {{0, 0, 0.01 * g(rng), 1, 0.01 * g(rng), 0.01 * g(rng), 0.01 * g(rng)}, {x.x(), x.y(), x.z()}},
-        "stereo track observation");
+        {vehicle, {x.x(), x.y(), x.z()}}, "stereo track observation");
+    // The same with the rig refined: its rotation (x y z w) and translation as parameters.
+    const Eigen::Quaterniond& q = right_from_left.rotation;
+    ExpectJacobiansAgree<mission::StereoTrackCost, 4, 7, 3, 4, 3>(
+        mission::StereoTrackCost{cam, cam, right_from_left.rotation, mount.rotation, right_from_left.translation,
+                                 mount.translation, Eigen::Vector4d(300, 250, 280, 251), 1.0},
+        {vehicle,
+         {x.x(), x.y(), x.z()},
+         {q.x(), q.y(), q.z(), q.w()},
+         {right_from_left.translation.x(), right_from_left.translation.y(), right_from_left.translation.z()}},
+        "stereo track observation, rig refined");
   }
 }
 
