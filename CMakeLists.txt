@@ -1,6 +1,6 @@
 # seamap: offline post-mission reconstruction for stereo-equipped survey vehicles.
 cmake_minimum_required(VERSION 3.22)
-project(seamap VERSION 0.1.0 LANGUAGES CXX)
+project(seamap VERSION 0.1.0 LANGUAGES C CXX)  # C: PCL's VTK finds MPI_C
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -18,6 +18,9 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d feature
 find_package(GeographicLib REQUIRED)
 find_package(OpenMesh REQUIRED)
 find_package(GDAL CONFIG REQUIRED)
+# PCL: point-cloud I/O (core) and filtering (dense); its headers stay in .cc files.
+# (Its config pulls in VTK, which needs MPI for C: hence LANGUAGES C above.)
+find_package(PCL 1.13 REQUIRED COMPONENTS common io kdtree search filters)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

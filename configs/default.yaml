@@ -117,6 +117,55 @@ optimize:                     # the mission pose graph (also used inside the loo
                               # calibration is in doubt: toe-in is weakly observable over a level
                               # seafloor (tiny survey: 0.1 deg off -> 0.01 deg)
 
+dense:                        # dense stereo of every pair (after optimize)
+  min_disparity: 0            # smallest disparity searched (px)
+  num_disparities: 64         # disparities searched (px), a multiple of 16 in [16, 1024]
+  block_size: 3               # matching window (px, odd, 1..11)
+  mode: 3way                  # semi-global paths: sgbm (5), hh (8) or 3way
+  p1: 8                       # smoothness penalty of 1 px jumps per channel and window pixel, > 0
+  p2: 32                      # smoothness penalty of larger jumps per channel and window pixel, > p1
+  uniqueness: 15              # margin (%) of the best matching cost over the second best, [0, 100]
+  lr_max_diff_px: 0.5         # left-right consistency: disagreement allowed (px; < 0: no check)
+  speckle_window: 200         # connected regions smaller than this are removed (px; 0: off)
+  speckle_range_px: 1         # disparity variation within a connected region (px), > 0
+  fill_gaps_px: 0             # row gaps up to this wide take the smaller disparity at their ends (px; 0: off)
+  subpixel_iterations: 3      # Lucas-Kanade subpixel refinement of each disparity (0..20; 0: SGBM's
+                              # parabola only; tiny survey DEM: median error 11.7 -> 7.6 mm)
+  subpixel_window: 11         # subpixel refinement window (px, odd, 3..21)
+  preset: seamap              # seamap (these options) or opencv (OpenCV's stereo_match settings)
+  min_range_m: 0.3            # points nearer the left camera are dropped (m, > 0)
+  max_range_m: 30             # points farther from the left camera are dropped (m, > min_range_m)
+  disparity_sigma_floor_px: 0.05  # added in quadrature to the refinement's disparity sigma (px, > 0)
+  disparity_sigma_px: 0.25    # disparity 1-sigma without subpixel refinement (px, > 0)
+  border_px: 4                # rectified image margin without points (px, >= 0)
+  voxel_gsd: 2                # PCL thinning: one point per voxel of this many ground sampling
+                              # distances (>= 0; 0: every matched pixel)
+  outlier_neighbours: 0       # PCL statistical outlier removal: neighbours (0: off, else >= 2; small
+                              # survey: 8 costs 3x the time for 2 % lower DEM RMS)
+  outlier_sigma: 3            # ... standard deviations above the mean neighbour distance (> 0)
+  chunk_pairs: 50             # pairs per chunk: one cloud file and one workflow job each (>= 1)
+  threads: 0                  # pairs matched in parallel (0: all cores)
+
+dem:                          # the DEM, hillshade and traversability (after dense)
+  cell_size_m: 0              # grid cell (m, >= 0; 0: cell_gsd times the median ground sampling distance)
+  cell_gsd: 3                 # cell in ground sampling distances when cell_size_m is 0 (> 0)
+  estimator: weighted         # per-cell elevation: weighted (1/sigma^2), median, mean, min or max
+  min_points: 3               # points a cell needs (>= 1)
+  sources: stereo             # elevation sources by priority, comma-separated: stereo (the dense
+                              # clouds), PATH@SIGMA_M (PLY/XYZ clouds in the mission's UTM CRS,
+                              # GeoTIFF DEMs in any CRS; SIGMA_M their 1-sigma in metres)
+  fusion: priority            # priority (the first source valid in a cell wins) or weighted
+                              # (inverse-variance mean of the valid sources)
+  median_filter_cells: 0      # salt-and-pepper: a cell more than 3 sigma from its window's median
+                              # takes the median (0: off, else odd 3..9)
+  fill_holes_cells: 0         # fill holes up to this many cells across from their rim (0: off, <= 100)
+  tile_cells: 1024            # tile edge (cells, 64..8192): memory is bounded by one tile
+  max_slope_deg: 20           # traversability: steeper cells are obstacles (deg, (0, 90))
+  max_roughness_m: 0.05       # traversability: rougher cells (residual RMS to the window's plane)
+                              # are obstacles (m, > 0)
+  window_cells: 5             # traversability: slope and roughness window (cells, odd 3..31)
+  preview_px: 2048            # longer side of the PNG preview (px, >= 64)
+
 resources:                    # per job; threads locally, the request on a cluster
   ingest_cores: 1             # cores (>= 1)
   ingest_mem_mb: 2000         # memory (MB, >= 100)
@@ -130,6 +179,12 @@ resources:                    # per job; threads locally, the request on a clust
   optimize_cores: 1           # cores (>= 1; optimize.threads uses them)
   optimize_mem_mb: 4000       # memory (MB, >= 100)
   optimize_time_min: 120      # wall-time limit (minutes, >= 1)
+  dense_cores: 2              # cores of each dense chunk job (>= 1; dense.threads uses them)
+  dense_mem_mb: 4000          # memory (MB, >= 100)
+  dense_time_min: 120         # wall-time limit (minutes, >= 1)
+  dem_cores: 1                # cores (>= 1)
+  dem_mem_mb: 4000            # memory (MB, >= 100; bounded by dem.tile_cells)
+  dem_time_min: 120           # wall-time limit (minutes, >= 1)
 
 cluster:
   retries: 2                  # resubmissions of a failed job before the run fails, [0, 10]

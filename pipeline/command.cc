@@ -21,7 +21,9 @@ void AddRunCommand(CLI::App* app) {
 
   CLI::App* files = app->add_subcommand("stage-files", "Print the files each stage writes (JSON; used by the workflow)");
   files->group("");  // internal: hidden from the help list
-  files->callback([] { std::cout << StageFiles().dump() << std::endl; });
+  auto dense_chunks = std::make_shared<int>(0);
+  files->add_option("--dense-chunks", *dense_chunks, "Chunks of the dense stage to list");
+  files->callback([dense_chunks] { std::cout << StageFiles(*dense_chunks).dump() << std::endl; });
 }
 
 }  // namespace seamap

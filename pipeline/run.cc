@@ -33,6 +33,12 @@ bool ResourceOptions::Check(std::string* why) const {
   if (optimize_cores < 1) return *why = "resources.optimize_cores: expected >= 1", false;
   if (optimize_mem_mb < 100) return *why = "resources.optimize_mem_mb: expected >= 100 (MB)", false;
   if (optimize_time_min < 1) return *why = "resources.optimize_time_min: expected >= 1 (minutes)", false;
+  if (dense_cores < 1) return *why = "resources.dense_cores: expected >= 1", false;
+  if (dense_mem_mb < 100) return *why = "resources.dense_mem_mb: expected >= 100 (MB)", false;
+  if (dense_time_min < 1) return *why = "resources.dense_time_min: expected >= 1 (minutes)", false;
+  if (dem_cores < 1) return *why = "resources.dem_cores: expected >= 1", false;
+  if (dem_mem_mb < 100) return *why = "resources.dem_mem_mb: expected >= 100 (MB)", false;
+  if (dem_time_min < 1) return *why = "resources.dem_time_min: expected >= 1 (minutes)", false;
   return true;
 }
 
@@ -49,6 +55,12 @@ void ResourceOptions::Bind(OptionTable* t) {
   t->Add("optimize_cores", &optimize_cores, "cores of the optimize job (>= 1)");
   t->Add("optimize_mem_mb", &optimize_mem_mb, "memory of the optimize job (MB, >= 100)");
   t->Add("optimize_time_min", &optimize_time_min, "wall-time limit of the optimize job (minutes, >= 1)");
+  t->Add("dense_cores", &dense_cores, "cores of each dense chunk job (>= 1)");
+  t->Add("dense_mem_mb", &dense_mem_mb, "memory of each dense chunk job (MB, >= 100)");
+  t->Add("dense_time_min", &dense_time_min, "wall-time limit of each dense chunk job (minutes, >= 1)");
+  t->Add("dem_cores", &dem_cores, "cores of the dem job (>= 1)");
+  t->Add("dem_mem_mb", &dem_mem_mb, "memory of the dem job (MB, >= 100)");
+  t->Add("dem_time_min", &dem_time_min, "wall-time limit of the dem job (minutes, >= 1)");
 }
 
 bool ClusterOptions::Check(std::string* why) const {
@@ -67,17 +79,21 @@ void ClusterOptions::Bind(OptionTable* t) {
 namespace {
 
 struct Tables {
-  OptionTable ingest{"ingest"}, odometry{"odometry"}, loops{"loops"}, optimize{"optimize"}, resources{"resources"},
-      cluster{"cluster"};
+  OptionTable ingest{"ingest"}, odometry{"odometry"}, loops{"loops"}, optimize{"optimize"}, dense{"dense"}, dem{"dem"},
+      resources{"resources"}, cluster{"cluster"};
   explicit Tables(RunConfig* c) {
     c->ingest.Bind(&ingest);
     c->odometry.Bind(&odometry);
     c->loops.Bind(&loops);
     c->optimize.Bind(&optimize);
+    c->dense.Bind(&dense);
+    c->dem.Bind(&dem);
     c->resources.Bind(&resources);
     c->cluster.Bind(&cluster);
   }
-  std::vector<const OptionTable*> All() const { return {&ingest, &odometry, &loops, &optimize, &resources, &cluster}; }
+  std::vector<const OptionTable*> All() const {
+    return {&ingest, &odometry, &loops, &optimize, &dense, &dem, &resources, &cluster};
+  }
   const OptionTable* Find(const std::string& section) const {
     for (const OptionTable* t : All()) {
       if (t->section() == section) return t;
@@ -93,7 +109,7 @@ struct Tables {
 };
 
 // The stages `--until` accepts, in workflow order.
-const char* const kStages[] = {"ingest", "odometry", "loops", "optimize", "report"};
+const char* const kStages[] = {"ingest", "odometry", "loops", "optimize", "dense", "dem", "report"};
 
 void EmitYaml(const nlohmann::json& j, YAML::Emitter* out) {
   if (j.is_object()) {
@@ -202,6 +218,8 @@ bool RunConfig::Check(std::string* why) const {
   if (!odometry.Check(why)) return *why = "odometry." + *why, false;
   if (!loops.Check(why)) return *why = "loops." + *why, false;
   if (!optimize.Check(why)) return *why = "optimize." + *why, false;
+  if (!dense.Check(why)) return *why = "dense." + *why, false;
+  if (!dem.Check(why)) return *why = "dem." + *why, false;
   return resources.Check(why) && cluster.Check(why);
 }
 
@@ -215,14 +233,16 @@ bool RunOptions::Check(std::string* why) const {
   }
   if (profile != "local" && profile != "slurm") return *why = "--profile '" + profile + "': expected local or slurm", false;
   if (!until.empty() && std::find(std::begin(kStages), std::end(kStages), until) == std::end(kStages)) {
-    return *why = "--until '" + until + "': expected a stage (ingest, odometry, loops, optimize, report)", false;
+    return *why = "--until '" + until + "': expected a stage (ingest, odometry, loops, optimize, dense, dem, report)", false;
   }
   return true;
 }
 
-nlohmann::json StageFiles() {
+nlohmann::json StageFiles(int dense_chunks) {
   // Relative to OUT (the workflow runs with --directory OUT).
   const Workspace relative(".");
+  nlohmann::json chunks = nlohmann::json::array();
+  for (int k = 0; k < dense_chunks; ++k) chunks.push_back(DenseFiles::ChunkId(k));
   auto list = [&](const std::vector<fs::path>& paths) {
     nlohmann::json out = nlohmann::json::array();
     for (const fs::path& p : paths) out.push_back(fs::relative(p, relative.root()).string());
@@ -232,6 +252,11 @@ nlohmann::json StageFiles() {
           {"odometry", {{"outputs", list(relative.OdometryOutputs())}}},
           {"loops", {{"outputs", list(relative.LoopsOutputs())}}},
           {"optimize", {{"outputs", list(relative.OptimizeOutputs())}}},
+          {"dense", {{"outputs", list({relative.Dense().Manifest()})},
+                     {"chunk_outputs", list({relative.Dense().dir / DenseFiles::CloudName("{chunk}"),
+                                             relative.Dense().dir / DenseFiles::CloudInfoName("{chunk}")})},
+                     {"chunks", chunks}}},
+          {"dem", {{"outputs", list(relative.DemOutputs())}}},
           {"report", {{"outputs", list(relative.ReportOutputs())}}}};
 }
 
@@ -260,7 +285,8 @@ void RunPipeline(const RunOptions& options) {
   effective["run"] = {{"mission", ingest.mission},
                       {"seamap", SelfPath()},
                       {"seamap_version", SeamapVersion()},
-                      {"profile", options.profile}};
+                      {"profile", options.profile},
+                      {"dense_chunks", DenseChunkCount(pairs, config.dense)}};
   YAML::Emitter yaml;
   yaml.SetDoublePrecision(17);
   EmitYaml(effective, &yaml);

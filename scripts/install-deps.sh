@@ -8,7 +8,8 @@ PACKAGES=(
   libeigen3-dev         # linear algebra, transforms
   libceres-dev          # nonlinear least squares (SuiteSparse CHOLMOD underneath)
   libopencv-dev         # images, calibration I/O, rectification
-  libopenmesh-dev       # meshes and point clouds: PLY/OBJ I/O, decimation
+  libopenmesh-dev       # meshes: PLY/OBJ I/O, decimation
+  libpcl-dev            # point clouds: PLY I/O, thinning, outlier removal
   libgeographiclib-dev  # geodesy: WGS84 <-> local NED <-> UTM
   libgdal-dev gdal-bin  # GeoTIFF, vector products, CRS
   libyaml-cpp-dev       # mission.yaml and run configs
@@ -20,8 +21,6 @@ PACKAGES=(
   slurm-wlm munge       # the test suite's single-node Slurm cluster (tests/slurm)
   chromium              # the test suite renders the QA report headless
 )
-# Only what the code links today: PCL (libpcl-dev) joins with the dense-cloud
-# stage that uses it.
 
 missing=()
 for p in "${PACKAGES[@]}"; do

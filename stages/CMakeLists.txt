@@ -3,6 +3,7 @@ seamap_add_library(seamap_core
     core/acfr.cc
     core/camera.cc
     core/csv.cc
+    core/dense_cloud.cc
     core/error.cc
     core/fixes.cc
     core/footprint.cc
@@ -39,8 +40,9 @@ seamap_add_library(seamap_core
     Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
     nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
   PRIVATE_DEPS
-    yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES} OpenMeshCore)
+    yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES} OpenMeshCore pcl_common pcl_io)
 target_include_directories(seamap_core PRIVATE ${GeographicLib_INCLUDE_DIRS})
+target_include_directories(seamap_core SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(seamap_core PRIVATE SEAMAP_VERSION="${PROJECT_VERSION}")
 
 # Shared subcommand helpers (CLI11), linked by every stage's command library.
@@ -54,3 +56,4 @@ add_subdirectory(nav_decode)
 add_subdirectory(odometry)
 add_subdirectory(optimize)
 add_subdirectory(dense)
+add_subdirectory(dem)

@@ -7,6 +7,7 @@
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
 #include "seamap/core/version.h"
+#include "seamap/dem/dem.h"
 #include "seamap/dense/dense.h"
 #include "seamap/evaluate/evaluate.h"
 #include "seamap/ingest/ingest.h"
@@ -44,6 +45,8 @@ int main(int argc, char** argv) {
   seamap::AddOptimizeCommand(&app);
   seamap::AddOptimizeGraphCommand(&app);
   seamap::AddBundleAdjustBalCommand(&app);
+  seamap::AddDenseCommand(&app);
+  seamap::AddDemCommand(&app);
   seamap::AddDisparityCommand(&app);
   seamap::AddRunCommand(&app);
 

@@ -1,8 +1,12 @@
 #include "seamap/formats/workspace.h"
 
+#include <fmt/format.h>
+
 #include "seamap/core/error.h"
 
 namespace seamap {
+
+std::string DenseFiles::ChunkId(int chunk) { return fmt::format("{:04d}", chunk); }
 
 Workspace::Workspace(fs::path root) : root_(NormalizedPath(root)) {}
 

@@ -31,6 +31,10 @@ bool DisparityOptions::Check(std::string* why) const {
   if (speckle_window < 0) return fail("speckle_window: expected >= 0");
   if (!(speckle_range_px > 0)) return fail("speckle_range_px: expected > 0");
   if (fill_gaps_px < 0) return fail("fill_gaps_px: expected >= 0");
+  if (subpixel_iterations < 0 || subpixel_iterations > 20) return fail("subpixel_iterations: expected 0..20");
+  if (subpixel_window < 3 || subpixel_window > 21 || subpixel_window % 2 == 0) {
+    return fail("subpixel_window: expected odd in 3..21");
+  }
   if (preset != "seamap" && preset != "opencv") return fail("preset '" + preset + "': expected seamap or opencv");
   return true;
 }
@@ -48,6 +52,9 @@ void DisparityOptions::Bind(OptionTable* t) {
   t->Add("speckle_range_px", &speckle_range_px, "disparity variation within a connected region (px), > 0");
   t->Add("fill_gaps_px", &fill_gaps_px,
          "row gaps up to this wide take the smaller disparity at their ends (px; 0: off)");
+  t->Add("subpixel_iterations", &subpixel_iterations,
+         "Lucas-Kanade subpixel refinement iterations of each disparity (0..20; 0: SGBM's parabola only)");
+  t->Add("subpixel_window", &subpixel_window, "subpixel refinement window (px, odd, 3..21)");
   t->Add("preset", &preset, "seamap (these options) | opencv (OpenCV's stereo_match sample settings, the reference)");
 }
 
@@ -83,9 +90,91 @@ cv::Mat ToFloat(const cv::Mat& fixed, int min_disparity) {
   return out;
 }
 
+// Lucas-Kanade along the rows: each disparity moves to the least squared
+// difference between its left window and the right image shifted by it,
+// with the window's brightness offset removed; invalid neighbours carry no
+// weight. Returns each disparity's 1-sigma from the final residuals.
+cv::Mat RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int iterations, int window, cv::Mat* d) {
+  cv::Mat l, r, rx;
+  if (left.channels() == 3) {
+    cv::cvtColor(left, l, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(right, r, cv::COLOR_BGR2GRAY);
+  } else {
+    l = left;
+    r = right;
+  }
+  l.convertTo(l, CV_32F);
+  r.convertTo(r, CV_32F);
+  cv::Sobel(r, rx, CV_32F, 1, 0, 3, 0.125);
+  const cv::Mat initial = d->clone();
+  cv::Mat mask(d->size(), CV_32F), disp(d->size(), CV_32F), map_x(d->size(), CV_32F), map_y(d->size(), CV_32F);
+  for (int y = 0; y < d->rows; ++y) {
+    for (int x = 0; x < d->cols; ++x) {
+      const float v = d->at<float>(y, x);
+      mask.at<float>(y, x) = std::isnan(v) ? 0.f : 1.f;
+      disp.at<float>(y, x) = std::isnan(v) ? 0.f : v;
+      map_y.at<float>(y, x) = static_cast<float>(y);
+    }
+  }
+  const cv::Size box(window, window);
+  auto mean = [&](const cv::Mat& m) {
+    cv::Mat out;
+    cv::boxFilter(m, out, CV_32F, box, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+    return out;
+  };
+  const cv::Mat weight = mean(mask);  // valid pixels per window
+  cv::Mat residual, gradient, sigma(d->size(), CV_32F, cv::Scalar(kNaN));
+  for (int it = 0; it <= iterations; ++it) {
+    for (int y = 0; y < d->rows; ++y) {
+      float* mx = map_x.ptr<float>(y);
+      const float* dp = disp.ptr<float>(y);
+      for (int x = 0; x < d->cols; ++x) mx[x] = x - dp[x];
+    }
+    cv::remap(r, residual, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    cv::remap(rx, gradient, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    residual = (l - residual).mul(mask);
+    gradient = gradient.mul(mask);
+    const cv::Mat sg = mean(gradient), sr = mean(residual), sgg = mean(gradient.mul(gradient)),
+                  sgr = mean(gradient.mul(residual));
+    const cv::Mat srr = it == iterations ? mean(residual.mul(residual)) : cv::Mat();
+    for (int y = 0; y < d->rows; ++y) {
+      const float *m = mask.ptr<float>(y), *wn = weight.ptr<float>(y), *g1 = sg.ptr<float>(y), *r1 = sr.ptr<float>(y),
+                  *g2p = sgg.ptr<float>(y), *grp = sgr.ptr<float>(y);
+      float* dp = disp.ptr<float>(y);
+      float* sp = sigma.ptr<float>(y);
+      for (int x = 0; x < d->cols; ++x) {
+        if (m[x] == 0) continue;
+        const double n = wn[x];
+        if (n < 3) continue;
+        // Sums over the window with the offset removed.
+        const double g2 = g2p[x] - double(g1[x]) * g1[x] / n;
+        const double gr = grp[x] - double(g1[x]) * r1[x] / n;
+        if (g2 < 1e-6 * n) continue;
+        if (it == iterations) {
+          // Residual variance after the fit (offset and shift: 2 dof) over the gradient energy.
+          const double rr = srr.at<float>(y, x) - double(r1[x]) * r1[x] / n - gr * gr / g2;
+          sp[x] = static_cast<float>(std::sqrt(std::max(rr, 0.0) / std::max(1.0, n - 2) / g2));
+          continue;
+        }
+        // L(x) = R(x - d - delta) ~ Rw - G delta.
+        dp[x] += static_cast<float>(std::clamp(-gr / g2, -0.5, 0.5));
+      }
+    }
+  }
+  for (int y = 0; y < d->rows; ++y) {
+    for (int x = 0; x < d->cols; ++x) {
+      if (mask.at<float>(y, x) == 0) continue;
+      const float v = disp.at<float>(y, x);
+      d->at<float>(y, x) = std::abs(v - initial.at<float>(y, x)) > 1.0f ? kNaN : v;
+      if (std::isnan(d->at<float>(y, x))) sigma.at<float>(y, x) = kNaN;
+    }
+  }
+  return sigma;
+}
+
 }  // namespace
 
-cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const DisparityOptions& o) {
+cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const DisparityOptions& o, cv::Mat* sigma_px) {
   if (left.empty() || right.empty() || left.size() != right.size() || left.type() != right.type()) {
     throw Error(fmt::format("disparity: the left and right images differ ({}x{} type {} vs {}x{} type {}): expected a "
                             "rectified pair of one size and type",
@@ -95,15 +184,28 @@ cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const Dispar
   const int channels = left.channels();
   cv::Ptr<cv::StereoSGBM> matcher = Matcher(o, channels);
   cv::Mat fixed;
-  matcher->compute(left, right, fixed);
+  if (o.preset == "opencv") {
+    matcher->compute(left, right, fixed);
+    if (sigma_px) *sigma_px = cv::Mat(left.size(), CV_32F, cv::Scalar(kNaN));
+    return ToFloat(fixed, o.min_disparity);
+  }
+  // SGBM leaves a left margin as wide as the disparity range unmatched; the
+  // pair padded by that much (edge pixels repeated) lets every pixel whose
+  // match lies inside the right image be matched (the left-right check
+  // removes those whose match falls in the padding).
+  const int pad = std::max(0, o.min_disparity + o.num_disparities);
+  {
+    cv::Mat lp, rp;
+    cv::copyMakeBorder(left, lp, 0, 0, pad, 0, cv::BORDER_REPLICATE);
+    cv::copyMakeBorder(right, rp, 0, 0, pad, 0, cv::BORDER_REPLICATE);
+    matcher->compute(lp, rp, fixed);
+    fixed = fixed(cv::Rect(pad, 0, left.cols, left.rows)).clone();
+  }
   cv::Mat d = ToFloat(fixed, o.min_disparity);
-  if (o.preset == "opencv") return d;
 
   if (o.lr_max_diff_px >= 0) {
     // The right view's disparity: the same matcher on the mirrored pair,
-    // padded by the disparity range (SGBM leaves its left margin unmatched,
-    // which would be the right view's right margin).
-    const int pad = o.min_disparity + o.num_disparities;
+    // padded in the same way.
     cv::Mat lf, rf, fixed_right;
     cv::flip(right, lf, 1);
     cv::flip(left, rf, 1);
@@ -139,6 +241,12 @@ cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const Dispar
         if (s.at<int16_t>(y, x) == invalid) d.at<float>(y, x) = kNaN;
       }
     }
+  }
+  if (o.subpixel_iterations > 0) {
+    const cv::Mat sigma = RefineSubpixel(left, right, o.subpixel_iterations, o.subpixel_window, &d);
+    if (sigma_px) *sigma_px = sigma;
+  } else if (sigma_px) {
+    *sigma_px = cv::Mat(d.size(), CV_32F, cv::Scalar(kNaN));
   }
   if (o.fill_gaps_px > 0) {
     for (int y = 0; y < d.rows; ++y) {

@@ -1,3 +1,3 @@
 seamap_add_stage(evaluate
-  SRCS evaluate.cc
+  SRCS dem_metrics.cc evaluate.cc
   COMMAND command.cc)

@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "dem_metrics.h"
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
 #include "seamap/camera/footprint.h"
@@ -354,6 +355,9 @@ nlohmann::json RunEvaluate(const EvaluateOptions& options) {
   }
   if (!gt_rows.empty() && trajectory == products.TrajectoryCsv() && fs::exists(workspace.Optimize().Poses())) {
     result["pose_consistency"] = PoseConsistency(gt_rows, ReadPosePriors(workspace.Optimize().Poses().string()));
+  }
+  if (!options.gt.empty() && fs::exists(products.Dem()) && fs::exists(GroundTruthFiles{options.gt}.Dem())) {
+    result["dem"] = DemMetrics(products.Dem(), GroundTruthFiles{options.gt}.Dem(), workspace);
   }
   return result;
 }

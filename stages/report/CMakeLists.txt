@@ -1,3 +1,4 @@
 seamap_add_stage(report
-  SRCS report.cc svg_plot.cc
-  COMMAND command.cc)
+  SRCS dem_section.cc report.cc svg_plot.cc
+  COMMAND command.cc
+  PRIVATE_DEPS GDAL::GDAL)

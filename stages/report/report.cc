@@ -23,6 +23,8 @@
 #include "seamap/formats/pose_priors.h"
 #include "seamap/formats/rig.h"
 #include "seamap/formats/trajectory.h"
+#include "dem_section.h"
+#include "seamap/geo/raster.h"
 #include "svg_plot.h"
 
 namespace seamap {
@@ -43,6 +45,7 @@ std::string UtcTime(double unix_s) {
 std::string Row(const std::string& key, const std::string& value) {
   return "<tr><th>" + Escape(key) + "</th><td>" + Escape(value) + "</td></tr>\n";
 }
+using report::DemSection;
 
 std::string JsonValueText(const nlohmann::json& v) {
   if (v.is_string()) return v.get<std::string>();
@@ -57,6 +60,12 @@ std::string ProductCrs(const fs::path& p, const MissionInfo& info) {
                                                              info.origin.longitude_deg)
                                                : "local (first left camera frame)";
   if (ext == ".geojson") return "EPSG:4326";
+  if (ext == ".tif") return fmt::format("EPSG:{}", RasterEpsg(p.string()));
+  if (ext == ".png") return "none (a preview)";
+  if (p.filename() == "sparse_points.ply" || p.filename() == "sparse_points.georef.json") {
+    return info.georeferenced ? fmt::format("EPSG:{} less the offset in sparse_points.georef.json", info.utm.Epsg())
+                              : local + " less the offset in sparse_points.georef.json";
+  }
   if (p.filename() == "loops.csv") return "none (relative poses between left cameras)";
   if (ext == ".g2o") return local + " (left cameras)";
   if (ext == ".csv") {
@@ -391,6 +400,9 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   std::vector<std::pair<std::string, nlohmann::json>> manifests = {{"ingest", ingest_manifest}};
   if (has_odometry) manifests.emplace_back("odometry", nlohmann::json::parse(ReadTextFile(odometry.Manifest())));
   if (has_loops) manifests.emplace_back("loops", nlohmann::json::parse(ReadTextFile(workspace.Loops().Manifest())));
+  for (const fs::path& m : {workspace.Dense().Manifest(), workspace.Dem().Manifest()}) {
+    if (optimized && fs::exists(m)) manifests.emplace_back(m.parent_path().filename().string(), nlohmann::json::parse(ReadTextFile(m)));
+  }
   if (optimized) {
     nlohmann::json m = nlohmann::json::parse(ReadTextFile(workspace.Optimize().Manifest()));
     m["summary"].erase("factors");  // its own table
@@ -436,7 +448,7 @@ th { font-weight: normal; color: #555; } .plots svg { margin: 0.5em 0; border: 1
 )" + summary + R"(<h2>Trajectory</h2>
 <div class="plots">
 )" + plan.Render(900, 640) + sigma.Render(900, 300) + depth_plot.Render(900, 300) + R"(</div>
-)" + nav_section + odometry_html + loops_html + R"(<h2>Stages</h2>
+)" + nav_section + odometry_html + loops_html + DemSection(workspace) + R"(<h2>Stages</h2>
 )" + stages + R"(<h2>Provenance</h2>
 )" + provenance + R"(</body></html>
 )";

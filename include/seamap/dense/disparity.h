@@ -19,14 +19,20 @@ struct DisparityOptions {
   std::string mode = "3way";   // sgbm (5 paths) | hh (8 paths) | 3way
   double p1 = 8;               // smoothness penalties per channel and window pixel (P1 = p1 * cn * block^2)
   double p2 = 32;              // ... for larger jumps, > p1
-  int uniqueness = 10;         // % margin of the best cost over the second, [0, 100]
-  double lr_max_diff_px = 1;   // left-right consistency: disagreement allowed (px; < 0: no check)
-  int speckle_window = 100;    // connected regions smaller than this are removed (px; 0: off)
+  int uniqueness = 15;         // % margin of the best cost over the second, [0, 100]
+  double lr_max_diff_px = 0.5;   // left-right consistency: disagreement allowed (px; < 0: no check)
+  int speckle_window = 200;    // connected regions smaller than this are removed (px; 0: off)
   double speckle_range_px = 1; // ... a region's disparity variation (px)
   // Gaps along a row up to this wide (after the checks) take the smaller of
   // the disparities at their two ends (the background's, as an occlusion's
   // would be; 0: off), px.
   int fill_gaps_px = 0;
+  // Subpixel refinement: Lucas-Kanade iterations of each disparity along the
+  // row (window `subpixel_window`, brightness offset removed; 0: SGBM's own
+  // parabola fit only). A refined disparity that moves by more than 1 px
+  // from SGBM's is dropped.
+  int subpixel_iterations = 3;  // [0, 20]
+  int subpixel_window = 11;     // odd, 3..21 (px)
   // "opencv": OpenCV's StereoSGBM as its stereo_match sample sets it (block
   // 3, P1 8 cn 9, P2 32 cn 9, pre-filter cap 63, uniqueness 10, speckle 100 /
   // 32 px, disp12MaxDiff 1, 5 paths), the benchmarks' reference; "seamap": the options above.
@@ -38,8 +44,11 @@ struct DisparityOptions {
 
 // The disparity (x_left - x_right, px) of every left pixel of a rectified
 // pair (8-bit grey or colour, the same size), CV_32F, NaN where invalid.
-// Throws InputError for pairs of different sizes or types.
-cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const DisparityOptions& options);
+// `sigma_px` (optional) receives each disparity's 1-sigma (px, CV_32F) from
+// the refinement: the window's residual noise over its gradient energy
+// (NaN without refinement). Throws Error for pairs of different sizes or types.
+cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const DisparityOptions& options,
+                         cv::Mat* sigma_px = nullptr);
 
 // Scores against a ground-truth disparity (0 or NaN = unknown): over the
 // known pixels that are not occluded (the right view's ground truth, when

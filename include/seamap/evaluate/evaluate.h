@@ -32,7 +32,9 @@ struct EvaluateOptions {
 //  "horizontal_consistency": {"count", "mean_nees_per_dof", "fraction_within_2sigma"}},
 //  "kitti": {"lengths_m", "segments", "translation_pct", "rotation_deg_per_m"},
 //  "odometry_edges": {"count", "ok", "mean_nees_per_dof", "translation_rms_m", "rotation_rms_deg"}}
-// (odometry_edges when OUT/work/odometry/edges.csv exists).
+// (odometry_edges when OUT/work/odometry/edges.csv exists), and
+// "dem" (stages/evaluate/dem_metrics.h) when OUT/products/dem.tif and the
+// true DEM exist.
 nlohmann::json RunEvaluate(const EvaluateOptions& options);
 
 }  // namespace seamap

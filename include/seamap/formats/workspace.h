@@ -55,6 +55,25 @@ struct OptimizeFiles {
   fs::path Manifest() const { return dir / "manifest.json"; }   // formats/manifest.h
 };
 
+// Files of `seamap dense` (OUT/work/dense): one cloud per chunk of pairs.
+struct DenseFiles {
+  fs::path dir;
+  // Chunk k's points (formats/dense_cloud.h) and sidecar: cloud_KKKK.ply, .json.
+  fs::path Cloud(int chunk) const { return dir / CloudName(ChunkId(chunk)); }
+  fs::path CloudInfo(int chunk) const { return dir / CloudInfoName(ChunkId(chunk)); }
+  // The names for a chunk id ("0007", or a workflow's "{chunk}" wildcard).
+  static std::string ChunkId(int chunk);
+  static std::string CloudName(const std::string& id) { return "cloud_" + id + ".ply"; }
+  static std::string CloudInfoName(const std::string& id) { return "cloud_" + id + ".json"; }
+  fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
+};
+
+// Files of `seamap dem` (OUT/work/dem).
+struct DemFiles {
+  fs::path dir;
+  fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
+};
+
 // Final deliverables (OUT/products).
 struct ProductFiles {
   fs::path dir;
@@ -71,6 +90,12 @@ struct ProductFiles {
   fs::path SparseGeoref() const { return dir / "sparse_points.georef.json"; }
   // Odometry alone (anchored at the first prior pose), for comparison.
   fs::path TrajectoryOdometry() const { return dir / "trajectory_odometry.csv"; }  // formats/trajectory.h
+  // The DEM (seamap dem): COG, bands elevation_m, sigma_m, count, source; its
+  // hillshade (COG and PNG preview) and traversability classes (COG).
+  fs::path Dem() const { return dir / "dem.tif"; }
+  fs::path DemHillshade() const { return dir / "dem_hillshade.tif"; }
+  fs::path DemPreview() const { return dir / "dem_hillshade.png"; }
+  fs::path Traversability() const { return dir / "traversability.tif"; }
   fs::path Report() const { return dir / "report.html"; }                    // the QA report (seamap report)
   fs::path Manifest() const { return dir / "manifest.json"; }                // every product: CRS, size, checksum
 };
@@ -110,6 +135,8 @@ class Workspace {
   OdometryFiles Odometry() const { return {StageDir("odometry")}; }
   LoopsFiles Loops() const { return {StageDir("loops")}; }
   OptimizeFiles Optimize() const { return {StageDir("optimize")}; }
+  DenseFiles Dense() const { return {StageDir("dense")}; }
+  DemFiles Dem() const { return {StageDir("dem")}; }
 
   // Every file `seamap ingest` writes (its work files and products).
   std::vector<fs::path> IngestOutputs() const;
@@ -132,6 +159,13 @@ class Workspace {
             Products().SparseDir() / "points3D.txt",
             Products().SparsePly(),
             Products().SparseGeoref()};
+  }
+  // Every file `seamap dense --chunk K` writes.
+  std::vector<fs::path> DenseChunkOutputs(int chunk) const { return {Dense().Cloud(chunk), Dense().CloudInfo(chunk)}; }
+  // Every file `seamap dem` writes.
+  std::vector<fs::path> DemOutputs() const {
+    return {Dem().Manifest(), Products().Dem(), Products().DemHillshade(), Products().DemPreview(),
+            Products().Traversability()};
   }
   // Every file `seamap report` writes.
   std::vector<fs::path> ReportOutputs() const { return {Products().Report(), Products().Manifest()}; }

@@ -32,4 +32,52 @@ void WriteGeoTiff(const GeoRaster& raster, const std::string& path);
 // Reads every band as CV_32F; throws IoError/InputError (e.g. no CRS).
 GeoRaster ReadGeoTiff(const std::string& path);
 
+// Band `band` (1-based) of the raster file `path`, in any CRS GDAL knows,
+// resampled (bilinear) onto the window (width x height cells) of `grid`
+// (its x0, y0, cell size and EPSG); NaN where the source has no data.
+// Throws IoError (unreadable), InputError (no CRS).
+cv::Mat WarpToGrid(const std::string& path, int band, const GeoRaster& grid, int width, int height);
+// The hillshade (GDAL's gdaldem: 8-bit, sun from 315 deg at 45 deg, edges
+// computed, 0 = no data) of band 1 of `dem_path`, as a COG (atomically).
+void WriteHillshadeCog(const std::string& dem_path, const std::string& path);
+
+// Band `band` (1-based) of a raster file resampled (GDAL's average) to at
+// most `max_size` pixels along its longer side, CV_32F, NaN = no data.
+cv::Mat ReadRasterOverview(const std::string& path, int band, int max_size);
+// The EPSG code of a raster file's CRS (0 when it has none or no code).
+int RasterEpsg(const std::string& path);
+// The bounding box (x_min, y_min, x_max, y_max) of a raster file in EPSG `epsg`.
+cv::Vec4d RasterExtent(const std::string& path, int epsg);
+
+// A large float raster on disk (tiled GeoTIFF, no compression), filled and
+// read by windows so that memory stays bounded by a window, then copied to a
+// Cloud Optimized GeoTIFF. The file is removed by the destructor.
+class GeoTiffScratch {
+ public:
+  // `grid` gives the georeferencing and band names (its bands are ignored);
+  // `byte`: unsigned 8-bit bands without a no-data value (else float, NaN).
+  GeoTiffScratch(const std::string& path, const GeoRaster& grid, int width, int height, bool byte = false);
+  ~GeoTiffScratch();
+  GeoTiffScratch(const GeoTiffScratch&) = delete;
+  GeoTiffScratch& operator=(const GeoTiffScratch&) = delete;
+
+  int Width() const { return width_; }
+  int Height() const { return height_; }
+  // Writes `bands` (CV_32F, one per band) at (col0, row0); the window must lie inside.
+  void Write(int col0, int row0, const std::vector<cv::Mat>& bands);
+  // Reads the window (col0, row0, w, h), NaN where it leaves the raster.
+  std::vector<cv::Mat> Read(int col0, int row0, int w, int h) const;
+  // Copies the raster to a COG at `path` (atomically; DEFLATE, NaN no-data).
+  void SaveCog(const std::string& path) const;
+  // The file (for GDAL tools; call Flush first).
+  const std::string& path() const { return path_; }
+  void Flush();
+
+ private:
+  std::string path_;
+  GeoRaster grid_;
+  int width_, height_;
+  void* dataset_;  // GDALDataset*
+};
+
 }  // namespace seamap

@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 
 #include "seamap/core/options.h"
+#include "seamap/dem/dem.h"
+#include "seamap/dense/dense.h"
 #include "seamap/ingest/ingest.h"
 #include "seamap/odometry/odometry.h"
 #include "seamap/optimize/loops.h"
@@ -31,6 +33,12 @@ struct ResourceOptions {
   int optimize_cores = 1;       // cores of the optimize job (optimize.threads), >= 1
   int optimize_mem_mb = 4000;   // memory of the optimize job (MB), >= 100
   int optimize_time_min = 120;  // wall-time limit of the optimize job (minutes), >= 1
+  int dense_cores = 2;          // cores of each dense chunk job (dense.threads), >= 1
+  int dense_mem_mb = 4000;      // memory of each dense chunk job (MB), >= 100
+  int dense_time_min = 120;     // wall-time limit of each dense chunk job (minutes), >= 1
+  int dem_cores = 1;            // cores of the dem job, >= 1
+  int dem_mem_mb = 4000;        // memory of the dem job (MB; bounded by dem.tile_cells), >= 100
+  int dem_time_min = 120;       // wall-time limit of the dem job (minutes), >= 1
 
   bool Check(std::string* why) const;
   void Bind(OptionTable* table);
@@ -52,6 +60,8 @@ struct RunConfig {
   OdometryOptions odometry;
   LoopOptions loops;             // its mission-graph options are the `optimize` section's
   MissionGraphOptions optimize;
+  DenseOptions dense;
+  DemOptions dem;
   ResourceOptions resources;
   ClusterOptions cluster;
 
@@ -82,8 +92,10 @@ struct RunOptions {
 void RunPipeline(const RunOptions& options);
 
 // The stage files the workflow declares, relative to OUT:
-// {"ingest": {"outputs": [...]}, "report": {...}} (from formats/workspace.h).
-nlohmann::json StageFiles();
+// {"ingest": {"outputs": [...]}, ..., "report": {...}} (from formats/workspace.h);
+// "dense" also has "chunk_outputs" (patterns with the wildcard {chunk}) and
+// "chunks" (the ids of `dense_chunks` chunks).
+nlohmann::json StageFiles(int dense_chunks = 0);
 
 }  // namespace seamap
 

@@ -1,0 +1,3 @@
+seamap_add_stage(dem
+  SRCS dem.cc grid.cc
+  COMMAND command.cc)

@@ -1,0 +1,405 @@
+#include "seamap/dense/dense.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/filters/uniform_sampling.h>
+#include <pcl/point_types.h>
+#include <spdlog/spdlog.h>
+
+#include "seamap/camera/stereo_rig.h"
+#include "seamap/core/error.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/options.h"
+#include "seamap/core/progress.h"
+#include "seamap/core/timer.h"
+#include "seamap/formats/dense_cloud.h"
+#include "seamap/formats/image_list.h"
+#include "seamap/formats/manifest.h"
+#include "seamap/formats/mission_info.h"
+#include "seamap/formats/pose_priors.h"
+#include "seamap/formats/rig.h"
+#include "seamap/geo/geodesy.h"
+
+namespace seamap {
+
+bool DenseOptions::Check(std::string* why) const {
+  if (!disparity.Check(why)) return false;
+  if (!(min_range_m > 0)) return *why = "min_range_m: expected > 0", false;
+  if (!(max_range_m > min_range_m)) return *why = "max_range_m: expected > min_range_m", false;
+  if (!(disparity_sigma_px > 0)) return *why = "disparity_sigma_px: expected > 0", false;
+  if (!(disparity_sigma_floor_px > 0)) return *why = "disparity_sigma_floor_px: expected > 0", false;
+  if (border_px < 0) return *why = "border_px: expected >= 0", false;
+  if (!(voxel_gsd >= 0)) return *why = "voxel_gsd: expected >= 0", false;
+  if (outlier_neighbours != 0 && outlier_neighbours < 2) return *why = "outlier_neighbours: expected 0 or >= 2", false;
+  if (!(outlier_sigma > 0)) return *why = "outlier_sigma: expected > 0", false;
+  if (chunk_pairs < 1) return *why = "chunk_pairs: expected >= 1", false;
+  if (threads < 0) return *why = "threads: expected >= 0", false;
+  return true;
+}
+
+void DenseOptions::Bind(OptionTable* t) {
+  disparity.Bind(t);
+  t->Add("min_range_m", &min_range_m, "points nearer the left camera are dropped (m, > 0)");
+  t->Add("max_range_m", &max_range_m, "points farther from the left camera are dropped (m, > min_range_m)");
+  t->Add("disparity_sigma_floor_px", &disparity_sigma_floor_px,
+         "added in quadrature to the subpixel refinement's disparity sigma (px, > 0)");
+  t->Add("disparity_sigma_px", &disparity_sigma_px, "disparity 1-sigma without subpixel refinement (px, > 0)");
+  t->Add("border_px", &border_px, "rectified image margin without points (px, >= 0)");
+  t->Add("voxel_gsd", &voxel_gsd, "thinning: one point per voxel of this many ground sampling distances (>= 0; 0: off)");
+  t->Add("outlier_neighbours", &outlier_neighbours, "statistical outlier removal: neighbours (0: off, else >= 2)");
+  t->Add("outlier_sigma", &outlier_sigma,
+         "statistical outlier removal: standard deviations above the mean neighbour distance (> 0)");
+  t->Add("chunk_pairs", &chunk_pairs, "pairs per chunk: one cloud file and one workflow job each (>= 1)");
+  t->Add("threads", &threads, "pairs matched in parallel (0: all cores)");
+}
+
+int DenseChunkCount(int pairs, const DenseOptions& options) {
+  return pairs <= 0 ? 0 : (pairs + options.chunk_pairs - 1) / options.chunk_pairs;
+}
+
+namespace {
+
+struct DenseInputs {
+  MissionInfo info;
+  RigFile rig;
+  std::vector<ImagePair> pairs;
+  std::vector<PosePrior> poses;
+  StereoRectification rect;
+  RectificationMaps maps;
+  std::unique_ptr<LocalNedFrame> frame;  // georeferenced surveys
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+};
+
+DenseInputs LoadInputs(const Workspace& workspace) {
+  const IngestFiles ingest = workspace.Ingest();
+  const OptimizeFiles optimize = workspace.Optimize();
+  DenseInputs in;
+  in.info = ReadMissionInfo(ingest.MissionInfo().string());
+  if (!fs::exists(optimize.Poses())) throw IoError(optimize.Poses().string(), "missing: run seamap optimize first");
+  in.rig = ReadRigFile(optimize.Rig().string());
+  in.pairs = ReadImageList(ingest.Images().string());
+  in.poses = ReadPosePriors(optimize.Poses().string());
+  if (in.poses.size() != in.pairs.size()) {
+    throw InputError(optimize.Poses().string(), 0,
+                     fmt::format("{} poses for the {} pairs of {}", in.poses.size(), in.pairs.size(),
+                                 ingest.Images().string()));
+  }
+  in.rect = ComputeRectification(in.rig.stereo);
+  in.maps = ComputeRectificationMaps(in.rig.stereo, in.rect);
+  if (in.info.georeferenced) {
+    in.frame = std::make_unique<LocalNedFrame>(in.info.origin);
+    const Eigen::Vector2d en = GeodeticToUtm(in.info.origin.latitude_deg, in.info.origin.longitude_deg, in.info.utm);
+    in.offset = Eigen::Vector3d(std::floor(en.x() / 1000) * 1000, std::floor(en.y() / 1000) * 1000, 0.0);
+  }
+  return in;
+}
+
+// Easting, northing, ellipsoidal height of a local NED point.
+Eigen::Vector3d NedToUtm(const DenseInputs& in, const Eigen::Vector3d& ned) {
+  const GeodeticPoint g = in.frame->ToGeodetic(ned);
+  const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, in.info.utm);
+  return {en.x(), en.y(), g.height_m};
+}
+
+struct PairResult {
+  DenseCloud cloud;
+  nlohmann::json stats;
+  long valid = 0, pixels = 0;
+};
+
+// One pair: rectify, match, triangulate, sigma, thin and clean.
+PairResult DensePair(const DenseOptions& o, const DenseInputs& in, int k) {
+  const ImagePair& pair = in.pairs[k];
+  const cv::Mat l = cv::imread(pair.left, cv::IMREAD_COLOR), r = cv::imread(pair.right, cv::IMREAD_COLOR);
+  if (l.empty()) throw IoError(pair.left, "cannot read the image");
+  if (r.empty()) throw IoError(pair.right, "cannot read the image");
+  if (l.cols != in.rig.stereo.left.width || l.rows != in.rig.stereo.left.height) {
+    throw InputError(pair.left, 0,
+                     fmt::format("{}x{} image, the rig is calibrated for {}x{}", l.cols, l.rows,
+                                 in.rig.stereo.left.width, in.rig.stereo.left.height));
+  }
+  cv::Mat lr, rr, lg, rg;
+  RectifyPair(in.maps, l, r, &lr, &rr);
+  cv::cvtColor(lr, lg, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(rr, rg, cv::COLOR_BGR2GRAY);
+  cv::Mat disparity_sigma;
+  const cv::Mat disparity = ComputeDisparity(lg, rg, o.disparity, &disparity_sigma);
+
+  const PinholeCamera& cam = in.rect.rectified;
+  const double fb = cam.fx * in.rect.baseline_m;
+  const Rigid3 world_from_left = in.poses[k].WorldFromVehicle() * pair.VehicleFromCamera(in.rig.vehicle_from_camera);
+  const Eigen::Matrix3d world_from_rect =
+      world_from_left.RotationMatrix() * in.rect.rect_left_from_left.RotationMatrix().transpose();
+  const Rigid3 vehicle_from_left = pair.VehicleFromCamera(in.rig.vehicle_from_camera);
+  // Height sensitivity to the pose state (north, east, depth, roll, pitch,
+  // heading): d up / d depth = -1; the angles by central differences of R.
+  Eigen::Matrix3d d_rotation[3];
+  for (int a = 0; a < 3; ++a) {
+    PosePrior plus = in.poses[k], minus = in.poses[k];
+    const double h = 1e-6;
+    plus.rpy_rad[a] += h;
+    minus.rpy_rad[a] -= h;
+    d_rotation[a] = (plus.WorldFromVehicle().RotationMatrix() - minus.WorldFromVehicle().RotationMatrix()) / (2 * h);
+  }
+  const Matrix6d& cov = in.poses[k].covariance;
+
+  struct Raw {
+    Eigen::Vector3d ned;
+    float sigma_disparity, sigma_pose;
+    cv::Vec3b bgr;
+  };
+  std::vector<Raw> raw;
+  raw.reserve(static_cast<size_t>(disparity.total()) / 2);
+  std::vector<float> ranges;
+  ranges.reserve(raw.capacity());
+  // Per pixel: p_world = A p_rect + t; its height's pose sensitivities are
+  // linear in p_rect too (precomputed rows).
+  const Eigen::Matrix3d left_from_rect = in.rect.rect_left_from_left.RotationMatrix().transpose();
+  const Eigen::Matrix3d world_a = world_from_left.RotationMatrix() * left_from_rect;
+  const Eigen::Vector3d world_t = world_from_left.translation;
+  const Eigen::Matrix3d vehicle_a = vehicle_from_left.RotationMatrix() * left_from_rect;
+  Eigen::Matrix<double, 3, 3> angle_rows;  // row a: d up / d angle_a = row . p_rect + angle_offsets[a]
+  Eigen::Vector3d angle_offsets;
+  for (int a = 0; a < 3; ++a) {
+    angle_rows.row(a) = -(d_rotation[a].row(2) * vehicle_a);
+    angle_offsets[a] = -d_rotation[a].row(2).dot(vehicle_from_left.translation);
+  }
+  const int b = o.border_px;
+  for (int v = b; v < disparity.rows - b; ++v) {
+    const float* dr = disparity.ptr<float>(v);
+    const float* sr = disparity_sigma.ptr<float>(v);
+    const cv::Vec3b* colour = lr.ptr<cv::Vec3b>(v);
+    for (int u = b; u < disparity.cols - b; ++u) {
+      const float d = dr[u];
+      if (!(d > 0)) continue;
+      const double z = fb / d;
+      if (z < o.min_range_m || z > o.max_range_m) continue;
+      const Eigen::Vector3d p_rect((u - cam.cx) * z / cam.fx, (v - cam.cy) * z / cam.fy, z);
+      const Eigen::Vector3d offset = world_a * p_rect;
+      const double sigma_d = std::isnan(sr[u]) ? o.disparity_sigma_px : std::hypot(sr[u], o.disparity_sigma_floor_px);
+      // d p / d disparity = -p / d (every coordinate scales with range).
+      const double s_disp = std::abs(offset.z()) / d * sigma_d;
+      Eigen::Matrix<double, 6, 1> g;
+      g << 0, 0, -1, angle_rows * p_rect + angle_offsets;
+      const double s_pose = std::sqrt(std::max(0.0, g.dot(cov * g)));
+      raw.push_back({offset + world_t, static_cast<float>(s_disp), static_cast<float>(s_pose), colour[u]});
+      ranges.push_back(static_cast<float>(p_rect.norm()));
+    }
+  }
+  PairResult result;
+  result.pixels = static_cast<long>(disparity.total());
+  result.valid = static_cast<long>(raw.size());
+  result.cloud.offset_m = in.offset;
+  double median_range = 0;
+  if (!ranges.empty()) {
+    std::nth_element(ranges.begin(), ranges.begin() + ranges.size() / 2, ranges.end());
+    median_range = ranges[ranges.size() / 2];
+  }
+  const double gsd = median_range / cam.fx;
+
+  // Local NED -> UTM is affine to well below a micrometre over a footprint.
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const Raw& p : raw) centre += p.ned;
+  if (!raw.empty()) centre /= static_cast<double>(raw.size());
+  Eigen::Vector3d f0 = centre;
+  Eigen::Matrix3d jacobian = Eigen::Matrix3d::Identity();
+  if (in.frame) {
+    f0 = NedToUtm(in, centre);
+    for (int a = 0; a < 3; ++a) {
+      const Eigen::Vector3d step = Eigen::Vector3d::Unit(a);
+      jacobian.col(a) = (NedToUtm(in, centre + step) - NedToUtm(in, centre - step)) / 2.0;
+    }
+  }
+  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
+  xyz->resize(raw.size());
+  for (size_t i = 0; i < raw.size(); ++i) {
+    const Eigen::Vector3d p = f0 + jacobian * (raw[i].ned - centre) - in.offset;
+    (*xyz)[i] = pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+  }
+
+  // PCL: one point per voxel (the one nearest its centre), then statistical
+  // outlier removal among those.
+  pcl::IndicesPtr kept(new pcl::Indices);
+  if (o.voxel_gsd > 0 && gsd > 0 && !raw.empty()) {
+    pcl::UniformSampling<pcl::PointXYZ> thin(true);
+    thin.setInputCloud(xyz);
+    thin.setRadiusSearch(o.voxel_gsd * gsd);
+    pcl::PointCloud<pcl::PointXYZ> unused;
+    thin.filter(unused);
+    std::vector<char> removed(raw.size(), 0);
+    for (int i : *thin.getRemovedIndices()) removed[static_cast<size_t>(i)] = 1;
+    for (size_t i = 0; i < raw.size(); ++i) {
+      if (!removed[i]) kept->push_back(static_cast<int>(i));
+    }
+  } else {
+    for (size_t i = 0; i < raw.size(); ++i) kept->push_back(static_cast<int>(i));
+  }
+  const size_t thinned = kept->size();
+  if (o.outlier_neighbours > 0 && kept->size() > static_cast<size_t>(o.outlier_neighbours)) {
+    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
+    sor.setInputCloud(xyz);
+    sor.setIndices(kept);
+    sor.setMeanK(o.outlier_neighbours);
+    sor.setStddevMulThresh(o.outlier_sigma);
+    pcl::Indices inliers;
+    sor.filter(inliers);
+    std::sort(inliers.begin(), inliers.end());
+    *kept = inliers;
+  }
+  DenseCloud& c = result.cloud;
+  for (int i : *kept) {
+    const Raw& p = raw[static_cast<size_t>(i)];
+    c.xyz.push_back((*xyz)[i].getVector3fMap());
+    c.rgb.push_back({p.bgr[2], p.bgr[1], p.bgr[0]});
+    c.sigma_m.push_back(std::sqrt(p.sigma_disparity * p.sigma_disparity + p.sigma_pose * p.sigma_pose));
+    c.sigma_pose_m.push_back(p.sigma_pose);
+    c.pair.push_back(pair.index);
+  }
+  result.stats = {{"pair", pair.index},
+                  {"valid", result.valid},
+                  {"density", result.pixels ? static_cast<double>(result.valid) / result.pixels : 0.0},
+                  {"thinned", thinned},
+                  {"points", c.size()},
+                  {"median_range_m", median_range},
+                  {"gsd_m", gsd}};
+  return result;
+}
+
+struct ChunkResult {
+  long points = 0, valid = 0, pixels = 0;
+};
+
+ChunkResult WriteChunk(const DenseOptions& o, const DenseInputs& in, const Workspace& workspace, int chunk) {
+  const int n = static_cast<int>(in.pairs.size());
+  const int first = chunk * o.chunk_pairs, last = std::min(n, first + o.chunk_pairs);
+  std::vector<PairResult> results(static_cast<size_t>(last - first));
+  const int threads = std::max(1, std::min(last - first, o.threads > 0 ? o.threads : static_cast<int>(
+                                                                                          std::thread::hardware_concurrency())));
+  std::atomic<int> next{first};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  Progress progress(fmt::format("dense chunk {} pairs", chunk), last - first);
+  auto work = [&] {
+    for (int k = next++; k < last; k = next++) {
+      try {
+        results[static_cast<size_t>(k - first)] = DensePair(o, in, k);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+        next = last;
+      }
+      progress.Tick();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  progress.Finish();
+  if (failure) std::rethrow_exception(failure);
+
+  DenseCloud cloud;
+  cloud.offset_m = in.offset;
+  nlohmann::json pairs = nlohmann::json::array();
+  ChunkResult summary;
+  for (const PairResult& r : results) {
+    cloud.Append(r.cloud);
+    pairs.push_back(r.stats);
+    summary.valid += r.valid;
+    summary.pixels += r.pixels;
+  }
+  summary.points = static_cast<long>(cloud.size());
+  nlohmann::json info = {{"chunk", chunk},
+                         {"first_pair", first},
+                         {"last_pair", last - 1},
+                         {"crs", in.info.georeferenced ? fmt::format("EPSG:{}", in.info.utm.Epsg()) : "none"},
+                         {"epsg", in.info.georeferenced ? in.info.utm.Epsg() : 0},
+                         {"axes", in.info.georeferenced
+                                      ? "x easting, y northing, z ellipsoidal height (m, up); add offset_m for the CRS"
+                                      : "the world frame (the first left camera's, m); add offset_m"},
+                         {"pairs", pairs}};
+  workspace.CreateDirectories();
+  fs::create_directories(workspace.Dense().dir);
+  WriteDenseCloud(cloud, info, workspace.Dense().Cloud(chunk).string(), workspace.Dense().CloudInfo(chunk).string());
+  spdlog::info("dense chunk {}: pairs {}..{}, {} points ({:.1f} % of pixels matched)", chunk, first, last - 1,
+               summary.points, summary.pixels ? 100.0 * summary.valid / summary.pixels : 0.0);
+  return summary;
+}
+
+void WriteDenseManifest(const DenseOptions& o, const Workspace& workspace, const DenseSummary& s) {
+  OptionTable table("dense");
+  DenseOptions copy = o;
+  copy.Bind(&table);
+  StageManifest manifest;
+  manifest.stage = "dense";
+  manifest.inputs = {workspace.Ingest().Images(), workspace.Optimize().Poses(), workspace.Optimize().Rig()};
+  for (int k = 0; k < s.chunks; ++k) {
+    for (const fs::path& p : workspace.DenseChunkOutputs(k)) manifest.outputs.push_back(p);
+  }
+  manifest.options = table.Values();
+  manifest.summary = {{"pairs", s.pairs}, {"chunks", s.chunks}, {"points", s.points}, {"mean_density", s.mean_density}};
+  manifest.wall_time_s = s.wall_time_s;
+  WriteStageManifest(manifest, workspace.Dense().Manifest());
+}
+
+}  // namespace
+
+DenseSummary RunDense(const DenseOptions& options, const Workspace& workspace, int chunk) {
+  LogStageHeading("dense");
+  const Timer timer;
+  const DenseInputs in = LoadInputs(workspace);
+  DenseSummary s;
+  s.pairs = static_cast<int>(in.pairs.size());
+  s.chunks = DenseChunkCount(s.pairs, options);
+  if (chunk >= s.chunks) {
+    throw OptionError(fmt::format("--chunk {}: the survey's {} pairs make {} chunks of {} (0..{})", chunk, s.pairs,
+                                  s.chunks, options.chunk_pairs, s.chunks - 1));
+  }
+  long valid = 0, pixels = 0;
+  for (int k = (chunk < 0 ? 0 : chunk); k < (chunk < 0 ? s.chunks : chunk + 1); ++k) {
+    const ChunkResult r = WriteChunk(options, in, workspace, k);
+    s.points += r.points;
+    valid += r.valid;
+    pixels += r.pixels;
+  }
+  s.mean_density = pixels ? static_cast<double>(valid) / pixels : 0.0;
+  s.wall_time_s = timer.ElapsedSeconds();
+  if (chunk < 0) WriteDenseManifest(options, workspace, s);
+  spdlog::info("dense: {} pairs, {} points, {:.2f} pairs/s", chunk < 0 ? s.pairs : std::min(options.chunk_pairs, s.pairs),
+               s.points, (chunk < 0 ? s.pairs : options.chunk_pairs) / std::max(1e-9, s.wall_time_s));
+  return s;
+}
+
+DenseSummary MergeDense(const DenseOptions& options, const Workspace& workspace) {
+  LogStageHeading("dense (merge)");
+  const Timer timer;
+  DenseSummary s;
+  s.pairs = static_cast<int>(ReadImageList(workspace.Ingest().Images().string()).size());
+  s.chunks = DenseChunkCount(s.pairs, options);
+  double valid = 0, pairs = 0;
+  for (int k = 0; k < s.chunks; ++k) {
+    const fs::path path = workspace.Dense().CloudInfo(k);
+    if (!fs::exists(path) || !fs::exists(workspace.Dense().Cloud(k))) {
+      throw IoError(path.string(), fmt::format("chunk {} of {} missing: run seamap dense --chunk {}", k, s.chunks, k));
+    }
+    const nlohmann::json info = ReadDenseCloudInfo(path.string());
+    s.points += info.value("points", 0L);
+    for (const auto& p : info["pairs"]) {
+      valid += p.value("density", 0.0);
+      pairs += 1;
+    }
+  }
+  s.mean_density = pairs > 0 ? valid / pairs : 0.0;
+  s.wall_time_s = timer.ElapsedSeconds();
+  WriteDenseManifest(options, workspace, s);
+  return s;
+}
+
+}  // namespace seamap

@@ -1,0 +1,126 @@
+#include "dem_section.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <cpl_string.h>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "seamap/core/fs.h"
+#include "seamap/formats/dense_cloud.h"
+#include "seamap/geo/raster.h"
+#include "svg_plot.h"
+
+namespace seamap::report {
+namespace {
+
+std::string ImgTag(const std::vector<uchar>& png, const std::string& alt) {
+  char* b64 = CPLBase64Encode(static_cast<int>(png.size()), png.data());
+  const std::string tag = "<img alt=\"" + Escape(alt) + "\" style=\"max-width:100%\" src=\"data:image/png;base64," +
+                          std::string(b64) + "\">";
+  CPLFree(b64);
+  return tag;
+}
+
+// Band values (NaN = no data) as a colour image between their 2nd and 98th
+// percentiles; the range goes into `range`.
+std::vector<uchar> ColourMap(const cv::Mat& values, cv::Vec2d* range) {
+  std::vector<float> v;
+  for (int r = 0; r < values.rows; ++r) {
+    for (int c = 0; c < values.cols; ++c) {
+      if (!std::isnan(values.at<float>(r, c))) v.push_back(values.at<float>(r, c));
+    }
+  }
+  cv::Mat out(values.size(), CV_8UC4, cv::Scalar(255, 255, 255, 0));
+  if (!v.empty()) {
+    std::sort(v.begin(), v.end());
+    const float lo = v[v.size() / 50], hi = std::max(lo + 1e-9f, v[v.size() * 49 / 50]);
+    *range = {lo, hi};
+    cv::Mat grey(values.size(), CV_8U, cv::Scalar(0)), colour;
+    for (int r = 0; r < values.rows; ++r) {
+      for (int c = 0; c < values.cols; ++c) {
+        const float x = values.at<float>(r, c);
+        if (!std::isnan(x)) grey.at<uint8_t>(r, c) = cv::saturate_cast<uint8_t>(255 * (x - lo) / (hi - lo));
+      }
+    }
+    cv::applyColorMap(grey, colour, cv::COLORMAP_VIRIDIS);
+    for (int r = 0; r < values.rows; ++r) {
+      for (int c = 0; c < values.cols; ++c) {
+        if (std::isnan(values.at<float>(r, c))) continue;
+        const cv::Vec3b b = colour.at<cv::Vec3b>(r, c);
+        out.at<cv::Vec4b>(r, c) = cv::Vec4b(b[0], b[1], b[2], 255);
+      }
+    }
+  }
+  std::vector<uchar> png;
+  cv::imencode(".png", out, png);
+  return png;
+}
+
+std::string Row(const std::string& key, const std::string& value) {
+  return "<tr><th>" + Escape(key) + "</th><td>" + Escape(value) + "</td></tr>\n";
+}
+
+}  // namespace
+
+std::string DemSection(const Workspace& workspace) {
+  const ProductFiles products = workspace.Products();
+  if (!fs::exists(workspace.Dem().Manifest()) || !fs::exists(products.Dem())) return "";
+  const nlohmann::json m = nlohmann::json::parse(ReadTextFile(workspace.Dem().Manifest()));
+  const nlohmann::json& s = m["summary"];
+  std::string html = "<h2>DEM</h2>\n<table>\n";
+  html += Row("grid", fmt::format("{} x {} cells of {:.3f} m, EPSG:{}", s.value("width", 0), s.value("height", 0),
+                                  s.value("cell_size_m", 0.0), s.value("epsg", 0)));
+  html += Row("cells with an elevation", fmt::format("{} from {} points", s.value("cells", 0L), s.value("points", 0L)));
+  if (s.contains("elevation_range_m") && s["elevation_range_m"][0].is_number()) {
+    html += Row("elevation range", fmt::format("{:.3f} .. {:.3f} m", s["elevation_range_m"][0].get<double>(),
+                                               s["elevation_range_m"][1].get<double>()));
+  }
+  html += Row("median sigma", fmt::format("{:.4f} m", s.value("median_sigma_m", 0.0)));
+  html += Row("estimator, fusion", s.value("estimator", "") + ", " + s.value("fusion", ""));
+  std::string per_source;
+  for (size_t k = 0; k < s["sources"].size(); ++k) {
+    per_source += fmt::format("{}{}: {} cells", k ? "; " : "", s["sources"][k].get<std::string>(),
+                              s["cells_per_source"][k].get<long>());
+  }
+  html += Row("sources", per_source);
+  html += Row("filled holes, median-filtered cells",
+              fmt::format("{}, {}", s.value("filled_cells", 0L), s.value("median_filtered_cells", 0L)));
+  html += Row("traversability (navigable, obstacle cells)",
+              fmt::format("{}, {}", s["traversability_cells"].value("navigable", 0L),
+                          s["traversability_cells"].value("obstacle", 0L)));
+  html += "</table>\n";
+  if (fs::exists(products.DemPreview())) {
+    const std::string bytes = ReadTextFile(products.DemPreview());
+    html += "<h3>Colour-relief hillshade (transparent: no data)</h3>\n" +
+            ImgTag(std::vector<uchar>(bytes.begin(), bytes.end()), "DEM hillshade") + "\n";
+  }
+  cv::Vec2d range(0, 0);
+  const std::vector<uchar> sigma = ColourMap(ReadRasterOverview(products.Dem().string(), 2, 900), &range);
+  html += fmt::format("<h3>Elevation sigma (viridis, {:.4f} .. {:.4f} m)</h3>\n", range[0], range[1]) +
+          ImgTag(sigma, "DEM sigma") + "\n";
+
+  // Stereo density per pair, from the dense clouds' sidecars.
+  const fs::path dense_manifest = workspace.Dense().Manifest();
+  if (fs::exists(dense_manifest)) {
+    const nlohmann::json dm = nlohmann::json::parse(ReadTextFile(dense_manifest));
+    std::vector<double> pair, density;
+    for (int k = 0; k < dm["summary"].value("chunks", 0); ++k) {
+      const fs::path info = workspace.Dense().CloudInfo(k);
+      if (!fs::exists(info)) continue;
+      for (const auto& p : ReadDenseCloudInfo(info.string())["pairs"]) {
+        pair.push_back(p.value("pair", 0));
+        density.push_back(100 * p.value("density", 0.0));
+      }
+    }
+    SvgPlot plot("Dense stereo: matched pixels per pair", "pair", "density (% of the image)");
+    plot.AddPoints(pair, density, "#1f77b4", "density");
+    html += "<div class=\"plots\">\n" + plot.Render(900, 300) + "</div>\n";
+  }
+  return html;
+}
+
+}  // namespace seamap::report
