@@ -129,8 +129,9 @@ dense:                        # dense stereo of every pair (after optimize)
   speckle_window: 200         # connected regions smaller than this are removed (px; 0: off)
   speckle_range_px: 1         # disparity variation within a connected region (px), > 0
   fill_gaps_px: 0             # row gaps up to this wide take the smaller disparity at their ends (px; 0: off)
-  subpixel_iterations: 3      # Lucas-Kanade subpixel refinement of each disparity (0..20; 0: SGBM's
-                              # parabola only; tiny survey DEM: median error 11.7 -> 7.6 mm)
+  subpixel_iterations: 1      # Lucas-Kanade subpixel refinement of each disparity (0..20; 0: SGBM's
+                              # parabola only; tiny survey DEM: RMS 16.6 -> 12.5 mm, 2 and 3
+                              # iterations 13.7 and 15.0 mm)
   subpixel_window: 11         # subpixel refinement window (px, odd, 3..21)
   preset: seamap              # seamap (these options) or opencv (OpenCV's stereo_match settings)
   min_range_m: 0.3            # points nearer the left camera are dropped (m, > 0)

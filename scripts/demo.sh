@@ -43,9 +43,12 @@ seamap demo done.
     sparse/                     the sparse model in COLMAP's text format (colmap gui --import_path ...)
     sparse_points.ply           the bundle-adjusted points (UTM minus the offset in sparse_points.georef.json):
                                 open in CloudCompare or MeshLab
-  stage work files:             $out/work/, job logs: $out/logs/, effective config: $out/run_config.yaml
+    dem.tif                     the DEM (COG: elevation, sigma, count, source; EPSG embedded): QGIS
+    dem_hillshade.tif, .png     its hillshade (COG) and a colour-relief preview
+    traversability.tif          navigable (1) / obstacle (2) / unknown (0) classes
+  stage work files:             $out/work/ (dense clouds: work/dense/cloud_*.ply), job logs: $out/logs/, effective config: $out/run_config.yaml
 
 The report:                    chromium $out/products/report.html   (or any browser)
-Open the true DEM in QGIS:      qgis $mission/gt/dem.tif $out/products/trajectory.geojson
-Trajectory error (JSON):        cat $out/evaluation.json   (seamap evaluate against the ground truth)
+Open the DEM in QGIS:           qgis $out/products/dem.tif $out/products/dem_hillshade.tif $out/products/trajectory.geojson
+Errors (JSON):                  cat $out/evaluation.json   (trajectory and DEM against the ground truth)
 MSG

@@ -169,7 +169,7 @@ void Gridder::Add(int source, double x, double y, float z, float sigma, float si
   iy_min_ = std::min(iy_min_, iy);
   iy_max_ = std::max(iy_max_, iy);
   ++points_;
-  if (++buffered_ >= (size_t{1} << 23)) Flush();
+  if (++buffered_ >= (size_t{1} << 23)) Flush();  // 160 MB of records
 }
 
 void Gridder::AddCloud(int source, const DenseCloud& cloud) {

@@ -130,8 +130,10 @@ cv::Mat RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int iterations
       const float* dp = disp.ptr<float>(y);
       for (int x = 0; x < d->cols; ++x) mx[x] = x - dp[x];
     }
-    cv::remap(r, residual, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-    cv::remap(rx, gradient, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    // Cubic: linear interpolation low-passes the right image at half-pixel
+    // shifts and pulls the disparities towards whole pixels.
+    cv::remap(r, residual, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_REPLICATE);
+    cv::remap(rx, gradient, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_REPLICATE);
     residual = (l - residual).mul(mask);
     gradient = gradient.mul(mask);
     const cv::Mat sg = mean(gradient), sr = mean(residual), sgg = mean(gradient.mul(gradient)),

@@ -15,6 +15,7 @@
 #include "seamap/formats/pose_priors.h"
 #include "seamap/formats/rig.h"
 #include "seamap/formats/trajectory.h"
+#include "seamap/formats/dense_cloud.h"
 #include "seamap/formats/workspace.h"
 #include "seamap/geometry/rotation.h"
 #include "support/test_support.h"
@@ -301,6 +302,48 @@ TEST(Formats, FixesRoundTripWithInnovations) {
   EXPECT_TRUE(std::isnan(back[1].mahalanobis2));
   std::ofstream(dir / "v1.csv") << "# seamap fixes v1\ntime_s,north_m,east_m,depth_m,sigma_h_m,accepted\n";
   EXPECT_THROW(ReadFixes((dir / "v1.csv").string()), FormatError);
+}
+
+TEST(DenseCloudFile, RoundTripAndRejections) {
+  const fs::path dir = testing::FreshDir("Formats.DenseCloud");
+  DenseCloud c;
+  c.offset_m = Eigen::Vector3d(576000, 5230000, 0);
+  for (int i = 0; i < 100; ++i) {
+    c.xyz.emplace_back(100.25f + i, 200.5f - i, -30.125f + 0.001f * i);
+    c.rgb.push_back({static_cast<uint8_t>(i), 7, 250});
+    c.sigma_m.push_back(0.01f + 0.0001f * i);
+    c.sigma_pose_m.push_back(0.002f);
+    c.pair.push_back(i / 10);
+  }
+  const std::string ply = (dir / "c.ply").string(), json = (dir / "c.json").string();
+  WriteDenseCloud(c, {{"epsg", 32755}}, ply, json);
+  nlohmann::json info;
+  const DenseCloud r = ReadDenseCloud(ply, json, &info);
+  EXPECT_EQ(info["epsg"], 32755);
+  EXPECT_EQ(info["points"], 100);
+  EXPECT_EQ(r.offset_m, c.offset_m);
+  EXPECT_EQ(r.xyz, c.xyz);
+  EXPECT_EQ(r.rgb, c.rgb);
+  EXPECT_EQ(r.sigma_m, c.sigma_m);
+  EXPECT_EQ(r.sigma_pose_m, c.sigma_pose_m);
+  EXPECT_EQ(r.pair, c.pair);
+  // A plain PLY reader sees x y z red green blue (PCL's own reader here).
+  const std::vector<Eigen::Vector3d> points = ReadPointFile(ply);
+  ASSERT_EQ(points.size(), 100u);
+  EXPECT_NEAR(points[3].x(), 103.25, 1e-5);
+  // Wrong version, a count that disagrees, a missing property.
+  nlohmann::json bad = nlohmann::json::parse(ReadTextFile(json));
+  bad["version"] = 99;
+  testing::WriteText(dir, "v99.json", bad.dump());
+  EXPECT_THROW(ReadDenseCloud(ply, (dir / "v99.json").string()), FormatError);
+  bad["version"] = kDenseCloudFormatVersion;
+  bad["points"] = 7;
+  testing::WriteText(dir, "n7.json", bad.dump());
+  testing::ExpectErrorAt([&] { ReadDenseCloud(ply, (dir / "n7.json").string()); }, ply, "says 7");
+  const fs::path xyz = testing::WriteText(dir, "p.xyz", "1 2 3\n\n# note\n4,5,6\n");
+  EXPECT_EQ(ReadPointFile(xyz.string()).size(), 2u);
+  testing::ExpectErrorAt([&] { ReadPointFile(testing::WriteText(dir, "q.xyz", "1 2\n").string()); },
+                         testing::At(dir / "q.xyz", 1), "expected three numbers");
 }
 
 }  // namespace

@@ -57,6 +57,31 @@ TEST(Disparity, SlopedPlaneToATenthOfAPixel) {
   }
 }
 
+TEST(Disparity, SubpixelRefinementLowersTheError) {
+  cv::Mat left, right, truth;
+  SlopedPair(&left, &right, &truth);
+  const cv::Rect inner(80, 10, 300, 220);
+  DisparityOptions sgbm_only;
+  sgbm_only.subpixel_iterations = 0;
+  cv::Mat sigma;
+  const cv::Mat refined = ComputeDisparity(left, right, DisparityOptions{}, &sigma);
+  const cv::Mat plain = ComputeDisparity(left, right, sgbm_only);
+  const DisparityScores r = ScoreDisparity(refined(inner).clone(), truth(inner).clone());
+  const DisparityScores p = ScoreDisparity(plain(inner).clone(), truth(inner).clone());
+  EXPECT_GT(r.density, 0.95);
+  // Measured: 0.094 -> 0.065 px (one iteration, window 11).
+  EXPECT_LT(r.mean_abs_error_px, 0.8 * p.mean_abs_error_px) << p.mean_abs_error_px;
+  // The refinement's sigma is of the order of its error.
+  std::vector<float> s;
+  for (int y = inner.y; y < inner.y + inner.height; ++y)
+    for (int x = inner.x; x < inner.x + inner.width; ++x)
+      if (!std::isnan(sigma.at<float>(y, x))) s.push_back(sigma.at<float>(y, x));
+  ASSERT_GT(s.size(), 1000u);
+  std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
+  EXPECT_GT(s[s.size() / 2], 0.001);
+  EXPECT_LT(s[s.size() / 2], 0.1);
+}
+
 TEST(Disparity, ScoresCountOcclusionDensityAndBadPixels) {
   cv::Mat truth(1, 6, CV_32F, cv::Scalar(2.0f)), estimate(1, 6, CV_32F);
   truth.at<float>(0, 0) = 0;  // unknown

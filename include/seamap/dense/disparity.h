@@ -31,7 +31,7 @@ struct DisparityOptions {
   // row (window `subpixel_window`, brightness offset removed; 0: SGBM's own
   // parabola fit only). A refined disparity that moves by more than 1 px
   // from SGBM's is dropped.
-  int subpixel_iterations = 3;  // [0, 20]
+  int subpixel_iterations = 1;  // [0, 20] (more iterations add noise: each pixel follows its window's mean)
   int subpixel_window = 11;     // odd, 3..21 (px)
   // "opencv": OpenCV's StereoSGBM as its stereo_match sample sets it (block
   // 3, P1 8 cn 9, P2 32 cn 9, pre-filter cap 63, uniqueness 10, speckle 100 /

@@ -1,0 +1,112 @@
+// seamap dense and seamap dem on the tiny simulated survey: the DEM against
+// the true seafloor (after the best horizontal shift: the survey's absolute
+// position is only as good as its two USBL fixes), its completeness and
+// sigma consistency; chunked runs equal to one run; bad input.
+#include <gtest/gtest.h>
+
+#include "seamap/core/error.h"
+#include "seamap/dem/dem.h"
+#include "seamap/dense/dense.h"
+#include "seamap/evaluate/evaluate.h"
+#include "seamap/formats/dense_cloud.h"
+#include "seamap/ingest/ingest.h"
+#include "seamap/odometry/odometry.h"
+#include "seamap/optimize/loops.h"
+#include "seamap/optimize/optimize.h"
+#include "support/test_support.h"
+
+namespace seamap {
+namespace {
+
+fs::path Optimized(const std::string& name) {
+  const fs::path out = testing::FreshDir(name) / "out";
+  IngestOptions ingest;
+  ingest.mission = testing::TinySurvey().string();
+  RunIngest(ingest, Workspace(out));
+  RunOdometry(OdometryOptions{}, Workspace(out));
+  RunLoops(LoopOptions{}, Workspace(out));
+  RunOptimize(MissionGraphOptions{}, Workspace(out));
+  return out;
+}
+
+TEST(Dense, TinySurveyDemMatchesTheTrueSeafloor) {
+  const fs::path out = Optimized("Dense.Tiny");
+  const DenseSummary d = RunDense(DenseOptions{}, Workspace(out));
+  EXPECT_EQ(d.pairs, 35);
+  EXPECT_EQ(d.chunks, 1);
+  EXPECT_GT(d.mean_density, 0.85);
+  const DemSummary s = RunDem(DemOptions{}, Workspace(out));
+  EXPECT_EQ(s.epsg, 32755);
+  EXPECT_NEAR(s.cell_size_m, 0.022, 0.003);  // 3 ground sampling distances at 2.2 m, f 300 px
+  EvaluateOptions e;
+  e.gt = (testing::TinySurvey() / "gt").string();
+  e.products = Workspace(out).Products().dir.string();
+  const nlohmann::json m = RunEvaluate(e)["dem"];
+  // Measured: 14.6 mm RMS (5 mm for the small survey at f 600 px), median 7.6 mm.
+  EXPECT_LT(m["aligned"]["rms_m"].get<double>(), 0.022) << m.dump(1);
+  EXPECT_LT(m["aligned"]["median_abs_m"].get<double>(), 0.011) << m.dump(1);
+  EXPECT_LT(std::abs(m["aligned"]["bias_m"].get<double>()), 0.005) << m.dump(1);
+  // The whole survey is offset by its georeferencing error (about 1.2 m here).
+  EXPECT_GT(m["raw"]["rms_m"].get<double>(), 0.05) << m.dump(1);
+  const double ratio = m["aligned"]["rms_error_over_sigma"].get<double>();
+  EXPECT_GT(ratio, 0.5) << m.dump(1);
+  EXPECT_LT(ratio, 2.5) << m.dump(1);
+  EXPECT_GT(m["completeness"]["fraction"].get<double>(), 0.95) << m.dump(1);
+}
+
+TEST(Dense, ChunkedRunsWriteTheSameCloudsAsOneRun) {
+  const fs::path out = Optimized("Dense.Chunks");
+  DenseOptions o;
+  o.chunk_pairs = 20;
+  RunDense(o, Workspace(out));
+  const DenseFiles files = Workspace(out).Dense();
+  const std::string c0 = ReadTextFile(files.Cloud(0)), c1 = ReadTextFile(files.Cloud(1));
+  fs::remove(files.Cloud(0));
+  fs::remove(files.CloudInfo(1));
+  RunDense(o, Workspace(out), 1);
+  testing::ExpectErrorAt([&] { MergeDense(o, Workspace(out)); }, files.CloudInfo(0).string(), "chunk 0 of 2 missing");
+  RunDense(o, Workspace(out), 0);
+  const DenseSummary s = MergeDense(o, Workspace(out));
+  EXPECT_EQ(s.chunks, 2);
+  EXPECT_EQ(ReadTextFile(files.Cloud(0)), c0);
+  EXPECT_EQ(ReadTextFile(files.Cloud(1)), c1);
+  const DenseCloud cloud = ReadDenseCloud(files.Cloud(1).string(), files.CloudInfo(1).string());
+  ASSERT_GT(cloud.size(), 1000u);
+  EXPECT_EQ(cloud.pair.front(), 20);
+  EXPECT_EQ(cloud.pair.back(), 34);
+  EXPECT_THROW(RunDense(o, Workspace(out), 2), OptionError);
+}
+
+TEST(Dense, NeedsTheOptimisedPosesAndReadableImages) {
+  const fs::path out = testing::FreshDir("Dense.Missing") / "out";
+  IngestOptions ingest;
+  ingest.mission = testing::TinySurvey().string();
+  RunIngest(ingest, Workspace(out));
+  testing::ExpectErrorAt([&] { RunDense(DenseOptions{}, Workspace(out)); }, "poses.csv", "run seamap optimize first");
+}
+
+TEST(DenseOptions, DefaultsPassAndEachConstraintFails) {
+  std::string why;
+  EXPECT_TRUE(DenseOptions{}.Check(&why)) << why;
+  const std::vector<std::pair<std::function<void(DenseOptions*)>, std::string>> cases = {
+      {[](DenseOptions* o) { o->min_range_m = 0; }, "min_range_m"},
+      {[](DenseOptions* o) { o->max_range_m = 0.1; }, "max_range_m"},
+      {[](DenseOptions* o) { o->disparity_sigma_floor_px = 0; }, "disparity_sigma_floor_px"},
+      {[](DenseOptions* o) { o->disparity_sigma_px = 0; }, "disparity_sigma_px"},
+      {[](DenseOptions* o) { o->border_px = -1; }, "border_px"},
+      {[](DenseOptions* o) { o->voxel_gsd = -1; }, "voxel_gsd"},
+      {[](DenseOptions* o) { o->outlier_neighbours = 1; }, "outlier_neighbours"},
+      {[](DenseOptions* o) { o->outlier_sigma = 0; }, "outlier_sigma"},
+      {[](DenseOptions* o) { o->chunk_pairs = 0; }, "chunk_pairs"},
+      {[](DenseOptions* o) { o->threads = -1; }, "threads"},
+      {[](DenseOptions* o) { o->disparity.subpixel_window = 4; }, "subpixel_window"}};
+  for (const auto& [breaks, key] : cases) {
+    DenseOptions o;
+    breaks(&o);
+    EXPECT_FALSE(o.Check(&why)) << key;
+    EXPECT_NE(why.find(key), std::string::npos) << why;
+  }
+}
+
+}  // namespace
+}  // namespace seamap
