@@ -167,6 +167,19 @@ dem:                          # the DEM, hillshade and traversability (after den
   window_cells: 5             # traversability: slope and roughness window (cells, odd 3..31)
   preview_px: 2048            # longer side of the PNG preview (px, >= 64)
 
+ortho:                        # the orthomosaic (after dem)
+  oversample: 3               # output cells per DEM cell along each axis (1..8; 3: the ground sampling
+                              # distance, the DEM cell being 3 of them by default)
+  views: 3                    # images blended per cell, the best first (1..16)
+  nadir_power: 8              # view weight: cos(off-nadir angle) to this power (>= 0), times the
+                              # image's sharpness (Laplacian) and the border feathering
+  feather: 0.15               # weights ramp up from the image border over this fraction of its size ((0, 0.5])
+  colour_correction: none     # none, or attenuation: each channel times exp(beta * (range - median
+                              # range)), beta fitted to log intensity against range over the survey
+  tile_cells: 1024            # tile edge (output cells, 64..8192)
+  cache_images: 128           # decoded images kept in memory (>= 4)
+  preview_px: 2048            # longer side of the PNG preview (px, >= 64)
+
 resources:                    # per job; threads locally, the request on a cluster
   ingest_cores: 1             # cores (>= 1)
   ingest_mem_mb: 2000         # memory (MB, >= 100)
@@ -186,6 +199,8 @@ resources:                    # per job; threads locally, the request on a clust
   dem_cores: 1                # cores (>= 1)
   dem_mem_mb: 4000            # memory (MB, >= 100; bounded by dem.tile_cells)
   dem_time_min: 120           # wall-time limit (minutes, >= 1)
+  ortho_mem_mb: 4000          # memory (MB, >= 100; a tile and the image cache)
+  ortho_time_min: 120         # wall-time limit (minutes, >= 1)
 
 cluster:
   retries: 2                  # resubmissions of a failed job before the run fails, [0, 10]

@@ -39,6 +39,8 @@ bool ResourceOptions::Check(std::string* why) const {
   if (dem_cores < 1) return *why = "resources.dem_cores: expected >= 1", false;
   if (dem_mem_mb < 100) return *why = "resources.dem_mem_mb: expected >= 100 (MB)", false;
   if (dem_time_min < 1) return *why = "resources.dem_time_min: expected >= 1 (minutes)", false;
+  if (ortho_mem_mb < 100) return *why = "resources.ortho_mem_mb: expected >= 100 (MB)", false;
+  if (ortho_time_min < 1) return *why = "resources.ortho_time_min: expected >= 1 (minutes)", false;
   return true;
 }
 
@@ -61,6 +63,8 @@ void ResourceOptions::Bind(OptionTable* t) {
   t->Add("dem_cores", &dem_cores, "cores of the dem job (>= 1)");
   t->Add("dem_mem_mb", &dem_mem_mb, "memory of the dem job (MB, >= 100)");
   t->Add("dem_time_min", &dem_time_min, "wall-time limit of the dem job (minutes, >= 1)");
+  t->Add("ortho_mem_mb", &ortho_mem_mb, "memory of the ortho job (MB, >= 100)");
+  t->Add("ortho_time_min", &ortho_time_min, "wall-time limit of the ortho job (minutes, >= 1)");
 }
 
 bool ClusterOptions::Check(std::string* why) const {
@@ -80,7 +84,7 @@ namespace {
 
 struct Tables {
   OptionTable ingest{"ingest"}, odometry{"odometry"}, loops{"loops"}, optimize{"optimize"}, dense{"dense"}, dem{"dem"},
-      resources{"resources"}, cluster{"cluster"};
+      ortho{"ortho"}, resources{"resources"}, cluster{"cluster"};
   explicit Tables(RunConfig* c) {
     c->ingest.Bind(&ingest);
     c->odometry.Bind(&odometry);
@@ -88,11 +92,12 @@ struct Tables {
     c->optimize.Bind(&optimize);
     c->dense.Bind(&dense);
     c->dem.Bind(&dem);
+    c->ortho.Bind(&ortho);
     c->resources.Bind(&resources);
     c->cluster.Bind(&cluster);
   }
   std::vector<const OptionTable*> All() const {
-    return {&ingest, &odometry, &loops, &optimize, &dense, &dem, &resources, &cluster};
+    return {&ingest, &odometry, &loops, &optimize, &dense, &dem, &ortho, &resources, &cluster};
   }
   const OptionTable* Find(const std::string& section) const {
     for (const OptionTable* t : All()) {
@@ -109,7 +114,7 @@ struct Tables {
 };
 
 // The stages `--until` accepts, in workflow order.
-const char* const kStages[] = {"ingest", "odometry", "loops", "optimize", "dense", "dem", "report"};
+const char* const kStages[] = {"ingest", "odometry", "loops", "optimize", "dense", "dem", "ortho", "report"};
 
 void EmitYaml(const nlohmann::json& j, YAML::Emitter* out) {
   if (j.is_object()) {
@@ -220,6 +225,7 @@ bool RunConfig::Check(std::string* why) const {
   if (!optimize.Check(why)) return *why = "optimize." + *why, false;
   if (!dense.Check(why)) return *why = "dense." + *why, false;
   if (!dem.Check(why)) return *why = "dem." + *why, false;
+  if (!ortho.Check(why)) return *why = "ortho." + *why, false;
   return resources.Check(why) && cluster.Check(why);
 }
 
@@ -233,7 +239,7 @@ bool RunOptions::Check(std::string* why) const {
   }
   if (profile != "local" && profile != "slurm") return *why = "--profile '" + profile + "': expected local or slurm", false;
   if (!until.empty() && std::find(std::begin(kStages), std::end(kStages), until) == std::end(kStages)) {
-    return *why = "--until '" + until + "': expected a stage (ingest, odometry, loops, optimize, dense, dem, report)", false;
+    return *why = "--until '" + until + "': expected a stage (ingest, odometry, loops, optimize, dense, dem, ortho, report)", false;
   }
   return true;
 }
@@ -257,6 +263,7 @@ nlohmann::json StageFiles(int dense_chunks) {
                                              relative.Dense().dir / DenseFiles::CloudInfoName("{chunk}")})},
                      {"chunks", chunks}}},
           {"dem", {{"outputs", list(relative.DemOutputs())}}},
+          {"ortho", {{"outputs", list(relative.OrthoOutputs())}}},
           {"report", {{"outputs", list(relative.ReportOutputs())}}}};
 }
 

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Dense stereo and DEM on the simulated small survey (seed 1), full pipeline:
+# Dense stereo, DEM and orthomosaic on the simulated small survey (seed 1), full pipeline:
 # the DEM against the true seafloor (vertical error RMS, median, 95th
 # percentile; raw and after the best horizontal shift), its sigma against the
 # measured error, completeness over the surveyed footprint; dense pairs/s and
-# gridding points/s on this machine; each stage's peak memory.
+# gridding points/s on this machine; the orthomosaic's coverage and the
+# disagreement of its two best views; each stage's peak memory.
 # Targets (issue 7): RMS <= 1 cm aligned, completeness >= 95 %, RMS/sigma in
 # [0.5, 2]; dense >= 4 pairs/s (640x480, 64 disparities), gridding >= 5 M points/s.
 # Prints figures; not part of ctest.
@@ -29,10 +30,12 @@ fi
 peak() { grep "Maximum resident" "$1" | awk '{printf "%.0f MB", $6 / 1024}'; }
 /usr/bin/time -v "$seamap" dense --out "$out" ${DENSE_ARGS:-} >"$work/dense.log" 2>&1
 /usr/bin/time -v "$seamap" dem --out "$out" ${DEM_ARGS:-} >"$work/dem.log" 2>&1
+/usr/bin/time -v "$seamap" ortho --out "$out" ${ORTHO_ARGS:-} >"$work/ortho.log" 2>&1
 "$seamap" -q evaluate --gt "$mission/gt" --products "$out/products" >"$work/evaluate.json"
 echo "seamap dense + dem, simulated $preset survey (seed 1), $(nproc) cores, $(date -u +%Y-%m-%d)"
 grep -o "dense: .*" "$work/dense.log" | sed "s/^/  /;s/\$/ (peak $(peak "$work/dense.log"))/"
 grep -o "dem: [0-9].*" "$work/dem.log" | sed "s/^/  /;s/\$/ (peak $(peak "$work/dem.log"))/"
+grep -o "ortho: [0-9].*" "$work/ortho.log" | sed "s/^/  /;s/\$/ (peak $(peak "$work/ortho.log"))/"
 /usr/bin/python3 - "$work/evaluate.json" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))["dem"]

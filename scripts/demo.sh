@@ -46,9 +46,10 @@ seamap demo done.
     dem.tif                     the DEM (COG: elevation, sigma, count, source; EPSG embedded): QGIS
     dem_hillshade.tif, .png     its hillshade (COG) and a colour-relief preview
     traversability.tif          navigable (1) / obstacle (2) / unknown (0) classes
+    ortho.tif, ortho.png        the orthomosaic (RGBA COG at the ground sampling distance) and its preview
   stage work files:             $out/work/ (dense clouds: work/dense/cloud_*.ply), job logs: $out/logs/, effective config: $out/run_config.yaml
 
 The report:                    chromium $out/products/report.html   (or any browser)
-Open the DEM in QGIS:           qgis $out/products/dem.tif $out/products/dem_hillshade.tif $out/products/trajectory.geojson
+Open the DEM in QGIS:           qgis $out/products/ortho.tif $out/products/dem.tif $out/products/trajectory.geojson
 Errors (JSON):                  cat $out/evaluation.json   (trajectory and DEM against the ground truth)
 MSG

@@ -14,6 +14,7 @@
 #include "seamap/nav_decode/nav_decode.h"
 #include "seamap/odometry/odometry.h"
 #include "seamap/optimize/bundle_adjustment.h"
+#include "seamap/ortho/ortho.h"
 #include "seamap/optimize/loops.h"
 #include "seamap/optimize/optimize.h"
 #include "seamap/optimize/pose_graph.h"
@@ -47,6 +48,7 @@ int main(int argc, char** argv) {
   seamap::AddBundleAdjustBalCommand(&app);
   seamap::AddDenseCommand(&app);
   seamap::AddDemCommand(&app);
+  seamap::AddOrthoCommand(&app);
   seamap::AddDisparityCommand(&app);
   seamap::AddRunCommand(&app);
 

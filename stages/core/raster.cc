@@ -80,7 +80,15 @@ void Georeference(GDALDataset* ds, const GeoRaster& grid, const std::string& pat
   for (int b = 0; b < ds->GetRasterCount(); ++b) {
     GDALRasterBand* band = ds->GetRasterBand(b + 1);
     if (nan_nodata) band->SetNoDataValue(std::nan(""));
-    if (b < static_cast<int>(grid.band_names.size())) band->SetDescription(grid.band_names[b].c_str());
+    if (b < static_cast<int>(grid.band_names.size())) {
+      const std::string& name = grid.band_names[b];
+      band->SetDescription(name.c_str());
+      // Colour bands are marked as such (QGIS shows them as an RGB image).
+      if (name == "red") band->SetColorInterpretation(GCI_RedBand);
+      if (name == "green") band->SetColorInterpretation(GCI_GreenBand);
+      if (name == "blue") band->SetColorInterpretation(GCI_BlueBand);
+      if (name == "alpha") band->SetColorInterpretation(GCI_AlphaBand);
+    }
   }
 }
 }  // namespace
@@ -306,7 +314,7 @@ cv::Vec4d RasterExtent(const std::string& path, int epsg) {
   return box;
 }
 
-GeoRaster ReadGeoTiff(const std::string& path) {
+GeoRaster ReadGeoTiffWindow(const std::string& path, const cv::Rect& window, cv::Size* size_out) {
   RegisterGdal();
   if (!fs::exists(path)) throw IoError(path, "does not exist");
   GDALDataset* ds = static_cast<GDALDataset*>(GDALOpen(path.c_str(), GA_ReadOnly));
@@ -322,27 +330,45 @@ GeoRaster ReadGeoTiff(const std::string& path) {
     GDALClose(ds);
     throw InputError(path, 0, "expected a north-up raster with square cells");
   }
-  r.x0 = gt[0];
-  r.y0 = gt[3];
   r.cell_size_m = gt[1];
+  r.x0 = gt[0] + window.x * gt[1];
+  r.y0 = gt[3] - window.y * gt[1];
   const char* code = srs->GetAuthorityCode(nullptr);
   r.epsg = code ? std::atoi(code) : 0;
   const int w = ds->GetRasterXSize(), h = ds->GetRasterYSize();
+  if (size_out) *size_out = cv::Size(w, h);
+  const cv::Rect inside = window & cv::Rect(0, 0, w, h);
   for (int b = 1; b <= ds->GetRasterCount(); ++b) {
     GDALRasterBand* band = ds->GetRasterBand(b);
-    cv::Mat m(h, w, CV_32F);
-    if (band->RasterIO(GF_Read, 0, 0, w, h, m.ptr<float>(), w, h, GDT_Float32, 0, 0) != CE_None) {
-      GDALClose(ds);
-      throw IoError(path, "read error in band " + std::to_string(b));
-    }
-    int has_nodata = 0;
-    const double nodata = band->GetNoDataValue(&has_nodata);
-    if (has_nodata && !std::isnan(nodata)) m.setTo(std::nan(""), m == static_cast<float>(nodata));
-    r.bands.push_back(m);
     r.band_names.push_back(band->GetDescription());
+    if (window.width <= 0 || window.height <= 0) continue;
+    cv::Mat m(window.height, window.width, CV_32F, cv::Scalar(std::nan("")));
+    if (inside.width > 0 && inside.height > 0) {
+      cv::Mat part(inside.height, inside.width, CV_32F);
+      if (band->RasterIO(GF_Read, inside.x, inside.y, inside.width, inside.height, part.ptr<float>(), inside.width,
+                         inside.height, GDT_Float32, 0, 0) != CE_None) {
+        GDALClose(ds);
+        throw IoError(path, "read error in band " + std::to_string(b));
+      }
+      int has_nodata = 0;
+      const double nodata = band->GetNoDataValue(&has_nodata);
+      if (has_nodata && !std::isnan(nodata)) part.setTo(std::nan(""), part == static_cast<float>(nodata));
+      part.copyTo(m(inside - window.tl()));
+    }
+    r.bands.push_back(m);
   }
   GDALClose(ds);
   return r;
+}
+
+GeoRaster ReadGeoTiffHeader(const std::string& path, cv::Size* size) {
+  return ReadGeoTiffWindow(path, cv::Rect(0, 0, 0, 0), size);
+}
+
+GeoRaster ReadGeoTiff(const std::string& path) {
+  cv::Size size;
+  ReadGeoTiffHeader(path, &size);
+  return ReadGeoTiffWindow(path, cv::Rect(0, 0, size.width, size.height));
 }
 
 }  // namespace seamap

@@ -98,6 +98,10 @@ std::string DemSection(const Workspace& workspace) {
     html += "<h3>Colour-relief hillshade (transparent: no data)</h3>\n" +
             ImgTag(std::vector<uchar>(bytes.begin(), bytes.end()), "DEM hillshade") + "\n";
   }
+  if (fs::exists(products.OrthoPreview())) {
+    const std::string bytes = ReadTextFile(products.OrthoPreview());
+    html += "<h3>Orthomosaic</h3>\n" + ImgTag(std::vector<uchar>(bytes.begin(), bytes.end()), "orthomosaic") + "\n";
+  }
   cv::Vec2d range(0, 0);
   const std::vector<uchar> sigma = ColourMap(ReadRasterOverview(products.Dem().string(), 2, 900), &range);
   html += fmt::format("<h3>Elevation sigma (viridis, {:.4f} .. {:.4f} m)</h3>\n", range[0], range[1]) +

@@ -400,7 +400,7 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   std::vector<std::pair<std::string, nlohmann::json>> manifests = {{"ingest", ingest_manifest}};
   if (has_odometry) manifests.emplace_back("odometry", nlohmann::json::parse(ReadTextFile(odometry.Manifest())));
   if (has_loops) manifests.emplace_back("loops", nlohmann::json::parse(ReadTextFile(workspace.Loops().Manifest())));
-  for (const fs::path& m : {workspace.Dense().Manifest(), workspace.Dem().Manifest()}) {
+  for (const fs::path& m : {workspace.Dense().Manifest(), workspace.Dem().Manifest(), workspace.Ortho().Manifest()}) {
     if (optimized && fs::exists(m)) manifests.emplace_back(m.parent_path().filename().string(), nlohmann::json::parse(ReadTextFile(m)));
   }
   if (optimized) {

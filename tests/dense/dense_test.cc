@@ -9,10 +9,12 @@
 #include "seamap/dense/dense.h"
 #include "seamap/evaluate/evaluate.h"
 #include "seamap/formats/dense_cloud.h"
+#include "seamap/geo/raster.h"
 #include "seamap/ingest/ingest.h"
 #include "seamap/odometry/odometry.h"
 #include "seamap/optimize/loops.h"
 #include "seamap/optimize/optimize.h"
+#include "seamap/ortho/ortho.h"
 #include "support/test_support.h"
 
 namespace seamap {
@@ -52,6 +54,21 @@ TEST(Dense, TinySurveyDemMatchesTheTrueSeafloor) {
   EXPECT_GT(ratio, 0.5) << m.dump(1);
   EXPECT_LT(ratio, 2.5) << m.dump(1);
   EXPECT_GT(m["completeness"]["fraction"].get<double>(), 0.95) << m.dump(1);
+
+  // The orthomosaic covers the DEM; where two images see a cell they agree
+  // (measured: 8.3 grey levels, median), less so over a DEM 30 cm off (11.5).
+  const OrthoSummary o = RunOrtho(OrthoOptions{}, Workspace(out));
+  EXPECT_GT(o.coverage, 0.99);
+  EXPECT_LT(o.view_disagreement, 12.0);
+  const GeoRaster ortho = ReadGeoTiff(Workspace(out).Products().Ortho().string());
+  ASSERT_EQ(ortho.bands.size(), 4u);
+  EXPECT_EQ(ortho.band_names[0], "red");
+  EXPECT_EQ(ortho.epsg, 32755);
+  GeoRaster dem = ReadGeoTiff(Workspace(out).Products().Dem().string());
+  dem.bands[0] -= 0.3;
+  WriteGeoTiff(dem, Workspace(out).Products().Dem().string());
+  const OrthoSummary off = RunOrtho(OrthoOptions{}, Workspace(out));
+  EXPECT_GT(off.view_disagreement, 1.3 * o.view_disagreement) << o.view_disagreement;
 }
 
 TEST(Dense, ChunkedRunsWriteTheSameCloudsAsOneRun) {
@@ -102,6 +119,26 @@ TEST(DenseOptions, DefaultsPassAndEachConstraintFails) {
       {[](DenseOptions* o) { o->disparity.subpixel_window = 4; }, "subpixel_window"}};
   for (const auto& [breaks, key] : cases) {
     DenseOptions o;
+    breaks(&o);
+    EXPECT_FALSE(o.Check(&why)) << key;
+    EXPECT_NE(why.find(key), std::string::npos) << why;
+  }
+}
+
+TEST(OrthoOptions, DefaultsPassAndEachConstraintFails) {
+  std::string why;
+  EXPECT_TRUE(OrthoOptions{}.Check(&why)) << why;
+  const std::vector<std::pair<std::function<void(OrthoOptions*)>, std::string>> cases = {
+      {[](OrthoOptions* o) { o->oversample = 0; }, "oversample"},
+      {[](OrthoOptions* o) { o->views = 0; }, "views"},
+      {[](OrthoOptions* o) { o->nadir_power = -1; }, "nadir_power"},
+      {[](OrthoOptions* o) { o->feather = 0.7; }, "feather"},
+      {[](OrthoOptions* o) { o->colour_correction = "auto"; }, "colour_correction"},
+      {[](OrthoOptions* o) { o->tile_cells = 1; }, "tile_cells"},
+      {[](OrthoOptions* o) { o->cache_images = 1; }, "cache_images"},
+      {[](OrthoOptions* o) { o->preview_px = 1; }, "preview_px"}};
+  for (const auto& [breaks, key] : cases) {
+    OrthoOptions o;
     breaks(&o);
     EXPECT_FALSE(o.Check(&why)) << key;
     EXPECT_NE(why.find(key), std::string::npos) << why;

@@ -74,6 +74,12 @@ struct DemFiles {
   fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
 };
 
+// Files of `seamap ortho` (OUT/work/ortho).
+struct OrthoFiles {
+  fs::path dir;
+  fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
+};
+
 // Final deliverables (OUT/products).
 struct ProductFiles {
   fs::path dir;
@@ -96,6 +102,9 @@ struct ProductFiles {
   fs::path DemHillshade() const { return dir / "dem_hillshade.tif"; }
   fs::path DemPreview() const { return dir / "dem_hillshade.png"; }
   fs::path Traversability() const { return dir / "traversability.tif"; }
+  // The orthomosaic (seamap ortho): RGBA COG on the DEM's grid, and a PNG preview.
+  fs::path Ortho() const { return dir / "ortho.tif"; }
+  fs::path OrthoPreview() const { return dir / "ortho.png"; }
   fs::path Report() const { return dir / "report.html"; }                    // the QA report (seamap report)
   fs::path Manifest() const { return dir / "manifest.json"; }                // every product: CRS, size, checksum
 };
@@ -137,6 +146,7 @@ class Workspace {
   OptimizeFiles Optimize() const { return {StageDir("optimize")}; }
   DenseFiles Dense() const { return {StageDir("dense")}; }
   DemFiles Dem() const { return {StageDir("dem")}; }
+  OrthoFiles Ortho() const { return {StageDir("ortho")}; }
 
   // Every file `seamap ingest` writes (its work files and products).
   std::vector<fs::path> IngestOutputs() const;
@@ -167,6 +177,8 @@ class Workspace {
     return {Dem().Manifest(), Products().Dem(), Products().DemHillshade(), Products().DemPreview(),
             Products().Traversability()};
   }
+  // Every file `seamap ortho` writes.
+  std::vector<fs::path> OrthoOutputs() const { return {Ortho().Manifest(), Products().Ortho(), Products().OrthoPreview()}; }
   // Every file `seamap report` writes.
   std::vector<fs::path> ReportOutputs() const { return {Products().Report(), Products().Manifest()}; }
   // The effective run configuration `seamap run` writes.

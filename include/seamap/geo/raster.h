@@ -31,6 +31,11 @@ struct GeoRaster {
 void WriteGeoTiff(const GeoRaster& raster, const std::string& path);
 // Reads every band as CV_32F; throws IoError/InputError (e.g. no CRS).
 GeoRaster ReadGeoTiff(const std::string& path);
+// The same for a window (NaN where it leaves the raster); x0, y0 are the
+// window's corner. `size` (optional) receives the whole raster's size.
+GeoRaster ReadGeoTiffWindow(const std::string& path, const cv::Rect& window, cv::Size* size = nullptr);
+// The raster's georeferencing and band names, no bands; `size` its size.
+GeoRaster ReadGeoTiffHeader(const std::string& path, cv::Size* size);
 
 // Band `band` (1-based) of the raster file `path`, in any CRS GDAL knows,
 // resampled (bilinear) onto the window (width x height cells) of `grid`

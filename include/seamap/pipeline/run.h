@@ -16,6 +16,7 @@
 #include "seamap/odometry/odometry.h"
 #include "seamap/optimize/loops.h"
 #include "seamap/optimize/mission_graph.h"
+#include "seamap/ortho/ortho.h"
 
 namespace seamap {
 
@@ -39,6 +40,8 @@ struct ResourceOptions {
   int dem_cores = 1;            // cores of the dem job, >= 1
   int dem_mem_mb = 4000;        // memory of the dem job (MB; bounded by dem.tile_cells), >= 100
   int dem_time_min = 120;       // wall-time limit of the dem job (minutes), >= 1
+  int ortho_mem_mb = 4000;      // memory of the ortho job (MB; a tile and the image cache), >= 100
+  int ortho_time_min = 120;     // wall-time limit of the ortho job (minutes), >= 1
 
   bool Check(std::string* why) const;
   void Bind(OptionTable* table);
@@ -62,6 +65,7 @@ struct RunConfig {
   MissionGraphOptions optimize;
   DenseOptions dense;
   DemOptions dem;
+  OrthoOptions ortho;
   ResourceOptions resources;
   ClusterOptions cluster;
 

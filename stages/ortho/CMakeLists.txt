@@ -1,0 +1,3 @@
+seamap_add_stage(ortho
+  SRCS ortho.cc
+  COMMAND command.cc)

@@ -1,0 +1,385 @@
+#include "seamap/ortho/ortho.h"
+
+#include <algorithm>
+#include <cmath>
+#include <list>
+#include <map>
+
+#include <Eigen/Dense>
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <spdlog/spdlog.h>
+
+#include "seamap/core/error.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/options.h"
+#include "seamap/core/progress.h"
+#include "seamap/core/timer.h"
+#include "seamap/formats/image_list.h"
+#include "seamap/formats/manifest.h"
+#include "seamap/formats/mission_info.h"
+#include "seamap/formats/pose_priors.h"
+#include "seamap/formats/rig.h"
+#include "seamap/geo/geodesy.h"
+#include "seamap/geo/raster.h"
+
+namespace seamap {
+
+bool OrthoOptions::Check(std::string* why) const {
+  if (oversample < 1 || oversample > 8) return *why = "oversample: expected 1..8", false;
+  if (views < 1 || views > 16) return *why = "views: expected 1..16", false;
+  if (!(nadir_power >= 0)) return *why = "nadir_power: expected >= 0", false;
+  if (!(feather > 0 && feather <= 0.5)) return *why = "feather: expected in (0, 0.5]", false;
+  if (colour_correction != "none" && colour_correction != "attenuation") {
+    return *why = "colour_correction '" + colour_correction + "': expected none or attenuation", false;
+  }
+  if (tile_cells < 64 || tile_cells > 8192) return *why = "tile_cells: expected 64..8192", false;
+  if (cache_images < 4) return *why = "cache_images: expected >= 4", false;
+  if (preview_px < 64) return *why = "preview_px: expected >= 64", false;
+  return true;
+}
+
+void OrthoOptions::Bind(OptionTable* t) {
+  t->Add("oversample", &oversample, "output cells per DEM cell along each axis (1..8)");
+  t->Add("views", &views, "images blended per cell, the best first (1..16)");
+  t->Add("nadir_power", &nadir_power, "view weight: cos(off-nadir angle) to this power (>= 0)");
+  t->Add("feather", &feather, "weights ramp up from the image border over this fraction of its size ((0, 0.5])");
+  t->Add("colour_correction", &colour_correction,
+         "none, or attenuation (per channel exp(beta * (range - median range)), beta fitted to the survey)");
+  t->Add("tile_cells", &tile_cells, "tile edge (output cells, 64..8192)");
+  t->Add("cache_images", &cache_images, "decoded images kept in memory (>= 4)");
+  t->Add("preview_px", &preview_px, "longer side of the PNG preview (px, >= 64)");
+}
+
+namespace {
+
+struct View {
+  Rigid3 left_from_world;
+  Eigen::Vector3d centre;      // NED
+  Eigen::Vector2d centre_utm;  // easting, northing
+  std::string path;
+};
+
+// Decoded left images with their sharpness, least recently used dropped.
+class ImageCache {
+ public:
+  ImageCache(const std::vector<View>& views, int capacity) : views_(views), capacity_(capacity) {}
+  struct Entry {
+    cv::Mat image;
+    double sharpness = 1;  // the grey image's Laplacian variance
+  };
+  const Entry& Get(int k) {
+    auto it = entries_.find(k);
+    if (it != entries_.end()) {
+      order_.remove(k);
+      order_.push_front(k);
+      return it->second;
+    }
+    Entry e;
+    e.image = cv::imread(views_[k].path, cv::IMREAD_COLOR);
+    if (e.image.empty()) throw IoError(views_[k].path, "cannot read the image");
+    cv::Mat grey, lap;
+    cv::cvtColor(e.image, grey, cv::COLOR_BGR2GRAY);
+    cv::Laplacian(grey, lap, CV_32F);
+    cv::Scalar mean, sd;
+    cv::meanStdDev(lap, mean, sd);
+    e.sharpness = std::max(1e-3, sd[0] * sd[0]);
+    if (static_cast<int>(entries_.size()) >= capacity_) {
+      entries_.erase(order_.back());
+      order_.pop_back();
+    }
+    order_.push_front(k);
+    return entries_.emplace(k, std::move(e)).first->second;
+  }
+
+ private:
+  const std::vector<View>& views_;
+  int capacity_;
+  std::map<int, Entry> entries_;
+  std::list<int> order_;
+};
+
+cv::Vec3f Bilinear(const cv::Mat& image, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  const double tx = x - x0, ty = y - y0;
+  cv::Vec3f out(0, 0, 0);
+  for (int dy = 0; dy <= 1; ++dy) {
+    for (int dx = 0; dx <= 1; ++dx) {
+      const int xx = std::clamp(x0 + dx, 0, image.cols - 1), yy = std::clamp(y0 + dy, 0, image.rows - 1);
+      const double w = (dx ? tx : 1 - tx) * (dy ? ty : 1 - ty);
+      const cv::Vec3b& p = image.at<cv::Vec3b>(yy, xx);
+      for (int c = 0; c < 3; ++c) out[c] += static_cast<float>(w * p[c]);
+    }
+  }
+  return out;
+}
+
+struct Sample {
+  cv::Vec3f bgr;
+  double weight, range;
+};
+
+}  // namespace
+
+OrthoSummary RunOrtho(const OrthoOptions& o, const Workspace& workspace) {
+  LogStageHeading("ortho");
+  const Timer timer;
+  const IngestFiles ingest = workspace.Ingest();
+  const ProductFiles products = workspace.Products();
+  const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());
+  if (!info.georeferenced) {
+    throw InputError(ingest.MissionInfo().string(), 0, "the survey is not georeferenced: an orthomosaic needs its CRS");
+  }
+  if (!fs::exists(products.Dem())) throw IoError(products.Dem().string(), "missing: run seamap dem first");
+  cv::Size dem_size;
+  const GeoRaster dem_header = ReadGeoTiffHeader(products.Dem().string(), &dem_size);
+  if (dem_header.epsg != info.utm.Epsg()) {
+    throw InputError(products.Dem().string(), 0,
+                     fmt::format("EPSG {} differs from the mission's {}", dem_header.epsg, info.utm.Epsg()));
+  }
+  const RigFile rig = ReadRigFile(workspace.Optimize().Rig().string());
+  const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
+  const std::vector<PosePrior> poses = ReadPosePriors(workspace.Optimize().Poses().string());
+  if (poses.size() != pairs.size()) {
+    throw InputError(workspace.Optimize().Poses().string(), 0,
+                     fmt::format("{} poses for {} pairs", poses.size(), pairs.size()));
+  }
+  const LocalNedFrame frame(info.origin);
+  const PinholeCamera& cam = rig.stereo.left;
+
+  // The DEM's lowest elevation bounds how far a camera sees.
+  const cv::Mat coarse = ReadRasterOverview(products.Dem().string(), 1, 256);
+  double min_elevation = 1e30;
+  for (int r = 0; r < coarse.rows; ++r)
+    for (int c = 0; c < coarse.cols; ++c)
+      if (!std::isnan(coarse.at<float>(r, c))) min_elevation = std::min(min_elevation, double(coarse.at<float>(r, c)));
+  std::vector<View> views;
+  double reach = 0;
+  const double half_diagonal = 0.5 * std::hypot(cam.width, cam.height) / cam.fx;
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    const Rigid3 world_from_left = poses[k].WorldFromVehicle() * pairs[k].VehicleFromCamera(rig.vehicle_from_camera);
+    const GeodeticPoint g = frame.ToGeodetic(world_from_left.translation);
+    const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, info.utm);
+    views.push_back({world_from_left.Inverse(), world_from_left.translation, en, pairs[k].left});
+    reach = std::max(reach, 1.5 * (g.height_m - min_elevation) * half_diagonal);
+  }
+
+  const double cell = dem_header.cell_size_m / o.oversample;
+  const int width = dem_size.width * o.oversample, height = dem_size.height * o.oversample;
+  GeoRaster grid = dem_header;
+  grid.cell_size_m = cell;
+  grid.band_names = {"red", "green", "blue", "alpha"};
+  workspace.CreateDirectories();
+  fs::create_directories(workspace.Ortho().dir);
+  GeoTiffScratch out((workspace.Ortho().dir / ".ortho.tmp.tif").string(), grid, width, height, true);
+  ImageCache cache(views, o.cache_images);
+
+  // UTM (x, y, h) -> local NED, affine over a tile (as in seamap dense).
+  auto to_ned = [&](const Eigen::Vector3d& utm) {
+    const Eigen::Vector2d ll = UtmToGeodetic(utm.head<2>(), info.utm);
+    return frame.ToNed({ll.x(), ll.y(), utm.z()});
+  };
+  const double feather_px = o.feather * std::min(cam.width, cam.height);
+  // Every view's sample of a world point, best weight first.
+  auto samples_of = [&](const Eigen::Vector3d& ned, const std::vector<int>& candidates, std::vector<Sample>* out_s) {
+    out_s->clear();
+    for (int k : candidates) {
+      const Eigen::Vector3d pc = views[k].left_from_world * ned;
+      if (pc.z() <= 0) continue;
+      const Eigen::Vector2d px = cam.Project(pc);
+      const double border = std::min({px.x() + 0.5, px.y() + 0.5, cam.width - 0.5 - px.x(), cam.height - 0.5 - px.y()});
+      if (border < 1) continue;
+      const Eigen::Vector3d ray = ned - views[k].centre;
+      const double cos_nadir = std::max(1e-3, ray.z() / ray.norm());
+      const ImageCache::Entry& e = cache.Get(k);
+      const double w = std::min(1.0, border / feather_px) * std::pow(cos_nadir, o.nadir_power) * std::sqrt(e.sharpness);
+      out_s->push_back({Bilinear(e.image, px.x(), px.y()), w, ray.norm()});
+    }
+    std::sort(out_s->begin(), out_s->end(), [](const Sample& a, const Sample& b) { return a.weight > b.weight; });
+  };
+  auto candidates_of = [&](double x0, double y0, double x1, double y1) {
+    std::vector<int> c;
+    for (size_t k = 0; k < views.size(); ++k) {
+      const Eigen::Vector2d& p = views[k].centre_utm;
+      if (p.x() + reach >= x0 && p.x() - reach <= x1 && p.y() + reach >= y0 && p.y() - reach <= y1) {
+        c.push_back(static_cast<int>(k));
+      }
+    }
+    return c;
+  };
+
+  // Attenuation: log(intensity_c) against range over a sparse sample of cells.
+  cv::Vec3d beta(0, 0, 0);
+  double median_range = 0;
+  if (o.colour_correction == "attenuation") {
+    std::vector<double> ranges;
+    Eigen::Matrix<double, 2, 2> ata = Eigen::Matrix2d::Zero();
+    Eigen::Matrix<double, 2, 3> atb = Eigen::Matrix<double, 2, 3>::Zero();
+    const double sx = dem_size.width / static_cast<double>(coarse.cols), sy = dem_size.height / static_cast<double>(coarse.rows);
+    std::vector<Sample> s;
+    for (int r = 0; r < coarse.rows; r += 2) {
+      for (int c = 0; c < coarse.cols; c += 2) {
+        const float h = coarse.at<float>(r, c);
+        if (std::isnan(h)) continue;
+        const double x = dem_header.x0 + (c + 0.5) * sx * dem_header.cell_size_m;
+        const double y = dem_header.y0 - (r + 0.5) * sy * dem_header.cell_size_m;
+        samples_of(to_ned({x, y, h}), candidates_of(x, y, x, y), &s);
+        for (const Sample& v : s) {
+          if (std::min({v.bgr[0], v.bgr[1], v.bgr[2]}) < 1) continue;
+          const Eigen::Vector2d a(1.0, v.range);
+          ata += a * a.transpose();
+          for (int ch = 0; ch < 3; ++ch) atb.col(ch) += a * std::log(v.bgr[ch]);
+          ranges.push_back(v.range);
+        }
+      }
+    }
+    if (ranges.size() > 100 && ata.determinant() > 1e-9) {
+      const Eigen::Matrix<double, 2, 3> fit = ata.ldlt().solve(atb);
+      for (int ch = 0; ch < 3; ++ch) beta[ch] = -fit(1, ch);  // log I = log J - beta r
+      std::nth_element(ranges.begin(), ranges.begin() + ranges.size() / 2, ranges.end());
+      median_range = ranges[ranges.size() / 2];
+    }
+    spdlog::info("ortho: attenuation per metre of range (b, g, r) {:.3f} {:.3f} {:.3f} about {:.2f} m", beta[0],
+                 beta[1], beta[2], median_range);
+  }
+
+  OrthoSummary summary;
+  summary.width = width;
+  summary.height = height;
+  long dem_cells = 0;
+  std::vector<float> disagreement;
+  const int t = o.tile_cells;
+  Progress progress("ortho tiles", static_cast<int64_t>((width + t - 1) / t) * ((height + t - 1) / t));
+  std::vector<Sample> s;
+  for (int r0 = 0; r0 < height; r0 += t) {
+    for (int c0 = 0; c0 < width; c0 += t) {
+      progress.Tick();
+      const cv::Rect tile(c0, r0, std::min(t, width - c0), std::min(t, height - r0));
+      // The DEM window under the tile, one cell of halo for interpolation.
+      const cv::Rect dem_window(c0 / o.oversample - 1, r0 / o.oversample - 1, tile.width / o.oversample + 3,
+                                tile.height / o.oversample + 3);
+      const GeoRaster dem = ReadGeoTiffWindow(products.Dem().string(), dem_window);
+      const double tx0 = grid.x0 + c0 * cell, ty1 = grid.y0 - r0 * cell;
+      const double tx1 = tx0 + tile.width * cell, ty0 = ty1 - tile.height * cell;
+      const std::vector<int> candidates = candidates_of(tx0, ty0, tx1, ty1);
+      std::vector<cv::Mat> bands(4);
+      for (cv::Mat& b : bands) b = cv::Mat(tile.height, tile.width, CV_32F, cv::Scalar(0));
+      if (!candidates.empty()) {
+        // Affine UTM -> NED about the tile's centre.
+        const Eigen::Vector3d centre(0.5 * (tx0 + tx1), 0.5 * (ty0 + ty1), min_elevation);
+        const Eigen::Vector3d n0 = to_ned(centre);
+        Eigen::Matrix3d jac;
+        for (int a = 0; a < 3; ++a) {
+          const Eigen::Vector3d step = Eigen::Vector3d::Unit(a);
+          jac.col(a) = (to_ned(centre + step) - to_ned(centre - step)) / 2.0;
+        }
+        // Candidates per block of 32 x 32 cells (a tile's list is long).
+        constexpr int kBlock = 32;
+        std::vector<int> block_candidates;
+        for (int r = 0; r < tile.height; ++r) {
+          for (int c = 0; c < tile.width; ++c) {
+            const double x = grid.CellX(c0 + c), y = grid.CellY(r0 + r);
+            if (c % kBlock == 0) {
+              const double bx0 = grid.x0 + (c0 + c) * cell, by1 = grid.y0 - (r0 + r - r % kBlock) * cell;
+              block_candidates.clear();
+              for (int k : candidates) {
+                const Eigen::Vector2d& p = views[k].centre_utm;
+                if (p.x() + reach >= bx0 && p.x() - reach <= bx0 + kBlock * cell && p.y() + reach >= by1 - kBlock * cell &&
+                    p.y() - reach <= by1) {
+                  block_candidates.push_back(k);
+                }
+              }
+            }
+            // The DEM at the cell: its own cell without oversampling, else bilinear.
+            double h;
+            if (o.oversample == 1) {
+              h = dem.bands[0].at<float>(r + 1, c + 1);
+            } else {
+              h = dem.Sample(0, x, y);
+              if (std::isnan(h)) {
+                const int dc = static_cast<int>(std::floor((x - dem.x0) / dem.cell_size_m)),
+                          dr = static_cast<int>(std::floor((dem.y0 - y) / dem.cell_size_m));
+                h = dem.bands[0].at<float>(std::clamp(dr, 0, dem.Height() - 1), std::clamp(dc, 0, dem.Width() - 1));
+              }
+            }
+            if (std::isnan(h)) continue;
+            if ((r0 + r) % o.oversample == 0 && (c0 + c) % o.oversample == 0) ++dem_cells;
+            const Eigen::Vector3d ned = n0 + jac * (Eigen::Vector3d(x, y, h) - centre);
+            samples_of(ned, block_candidates, &s);
+            if (s.empty()) continue;
+            if (s.size() >= 2 && ((r0 + r) * 7 + c0 + c) % 5 == 0) {
+              const float g0 = 0.114f * s[0].bgr[0] + 0.587f * s[0].bgr[1] + 0.299f * s[0].bgr[2];
+              const float g1 = 0.114f * s[1].bgr[0] + 0.587f * s[1].bgr[1] + 0.299f * s[1].bgr[2];
+              disagreement.push_back(std::abs(g0 - g1));
+            }
+            cv::Vec3d sum(0, 0, 0);
+            double sw = 0;
+            for (size_t v = 0; v < std::min(s.size(), static_cast<size_t>(o.views)); ++v) {
+              for (int ch = 0; ch < 3; ++ch) {
+                sum[ch] += s[v].weight * s[v].bgr[ch] * std::exp(beta[ch] * (s[v].range - median_range));
+              }
+              sw += s[v].weight;
+            }
+            bands[0].at<float>(r, c) = static_cast<float>(std::clamp(sum[2] / sw, 0.0, 255.0));
+            bands[1].at<float>(r, c) = static_cast<float>(std::clamp(sum[1] / sw, 0.0, 255.0));
+            bands[2].at<float>(r, c) = static_cast<float>(std::clamp(sum[0] / sw, 0.0, 255.0));
+            bands[3].at<float>(r, c) = 255;
+            ++summary.cells;
+          }
+        }
+      }
+      // (GDAL rounds to the byte bands.)
+      out.Write(tile.x, tile.y, bands);
+    }
+  }
+  progress.Finish();
+  out.Flush();
+  out.SaveCog(products.Ortho().string());
+  // The preview: the COG's bands resampled, alpha as transparency.
+  std::vector<cv::Mat> channels;
+  for (int b : {3, 2, 1, 4}) {
+    cv::Mat m = ReadRasterOverview(products.Ortho().string(), b, o.preview_px), m8;
+    m.convertTo(m8, CV_8U);
+    channels.push_back(m8);
+  }
+  cv::Mat preview;
+  cv::merge(channels, preview);
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", preview, png)) throw IoError(products.OrthoPreview().string(), "cannot encode the PNG");
+  AtomicFile file(products.OrthoPreview());
+  file.stream().write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+  file.Commit();
+
+  summary.coverage = dem_cells ? static_cast<double>(summary.cells) / (dem_cells * o.oversample * o.oversample) : 0.0;
+  if (!disagreement.empty()) {
+    std::nth_element(disagreement.begin(), disagreement.begin() + disagreement.size() / 2, disagreement.end());
+    summary.view_disagreement = disagreement[disagreement.size() / 2];
+  }
+  summary.wall_time_s = timer.ElapsedSeconds();
+  OptionTable table("ortho");
+  OrthoOptions copy = o;
+  copy.Bind(&table);
+  StageManifest manifest;
+  manifest.stage = "ortho";
+  manifest.inputs = {products.Dem(), ingest.Images(), workspace.Optimize().Poses(), workspace.Optimize().Rig()};
+  manifest.outputs = workspace.OrthoOutputs();
+  manifest.options = table.Values();
+  manifest.summary = {{"width", width},
+                      {"height", height},
+                      {"cell_size_m", cell},
+                      {"epsg", grid.epsg},
+                      {"cells", summary.cells},
+                      {"coverage", summary.coverage},
+                      {"view_disagreement_grey", summary.view_disagreement},
+                      {"attenuation_per_m_bgr", {beta[0], beta[1], beta[2]}}};
+  manifest.wall_time_s = summary.wall_time_s;
+  WriteStageManifest(manifest, workspace.Ortho().Manifest());
+  spdlog::info("ortho: {}x{} cells of {:.3f} m, {} coloured ({:.1f} % of the DEM's), two best views differ by {:.1f} "
+               "grey levels (median); {:.1f} s",
+               width, height, cell, summary.cells, 100 * summary.coverage, summary.view_disagreement,
+               summary.wall_time_s);
+  return summary;
+}
+
+}  // namespace seamap
