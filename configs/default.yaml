@@ -172,7 +172,7 @@ ortho:                        # the orthomosaic (after dem)
                               # distance, the DEM cell being 3 of them by default)
   views: 3                    # images blended per cell, the best first (1..16)
   nadir_power: 8              # view weight: cos(off-nadir angle) to this power (>= 0), times the
-                              # image's sharpness (Laplacian) and the border feathering
+                              # image's sharpness (Laplacian), 1/range^2 and the border feathering
   feather: 0.15               # weights ramp up from the image border over this fraction of its size ((0, 0.5])
   colour_correction: none     # none, or attenuation: each channel times exp(beta * (range - median
                               # range)), beta fitted to log intensity against range over the survey

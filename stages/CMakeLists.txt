@@ -4,6 +4,7 @@ seamap_add_library(seamap_core
     core/camera.cc
     core/csv.cc
     core/dense_cloud.cc
+    core/disparity_scores.cc
     core/error.cc
     core/fixes.cc
     core/footprint.cc

@@ -20,7 +20,15 @@ void AddEvaluateCommand(CLI::App* app) {
   sub->add_option("--loop-min-overlap", options->loop_min_overlap,
                   "Loop closures: true footprint overlap that makes a pair overlapping")
       ->capture_default_str();
-  sub->add_option("--products", options->products, "Products folder (OUT/products)")->required();
+  sub->add_option("--products", options->products, "Products folder (OUT/products)");
+  sub->add_option("--disparity", options->disparity,
+                  "Score a disparity map (float TIFF, NaN invalid) instead of products (with --disparity-gt)");
+  sub->add_option("--disparity-gt", options->disparity_gt, "Ground-truth disparity of the left image");
+  sub->add_option("--disparity-gt-right", options->disparity_gt_right,
+                  "Ground-truth disparity of the right image (to leave occluded pixels out)");
+  sub->add_option("--disparity-gt-scale", options->disparity_gt_scale,
+                  "Integer ground truth: disparity = value / scale (Middlebury 2003: 4)")
+      ->capture_default_str();
   sub->add_option("--segment", options->segment_m, "Relative error per this distance travelled (m)")->capture_default_str();
   sub->add_option("--output", *output, "Also write the JSON to this file");
   sub->callback([options, output] {

@@ -12,6 +12,7 @@
 #include <fmt/ranges.h>
 
 #include "dem_metrics.h"
+#include "seamap/camera/disparity_scores.h"
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
 #include "seamap/camera/footprint.h"
@@ -26,6 +27,11 @@
 namespace seamap {
 
 bool EvaluateOptions::Check(std::string* why) const {
+  if (!disparity.empty() || !disparity_gt.empty()) {
+    if (disparity.empty() || disparity_gt.empty()) return *why = "--disparity and --disparity-gt go together", false;
+    if (!(disparity_gt_scale > 0)) return *why = "--disparity-gt-scale: expected > 0", false;
+    return true;
+  }
   if (gt.empty() && kitti_poses.empty()) return *why = "--gt or --kitti-poses: ground truth is required", false;
   if (kitti_lengths_m.empty() || !std::all_of(kitti_lengths_m.begin(), kitti_lengths_m.end(), [](double l) { return l > 0; })) {
     return *why = "--kitti-lengths: expected positive lengths in metres", false;
@@ -316,6 +322,25 @@ nlohmann::json PoseConsistency(const std::vector<TrajectoryRow>& gt, const std::
 nlohmann::json RunEvaluate(const EvaluateOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw OptionError(why);
+  if (!options.disparity.empty()) {
+    const cv::Mat estimate = ReadDisparity(options.disparity);
+    const cv::Mat truth = ReadDisparity(options.disparity_gt, options.disparity_gt_scale);
+    const cv::Mat truth_right =
+        options.disparity_gt_right.empty() ? cv::Mat() : ReadDisparity(options.disparity_gt_right, options.disparity_gt_scale);
+    if (truth.size() != estimate.size()) {
+      throw InputError(options.disparity_gt, 0,
+                       fmt::format("{}x{} ground truth for a {}x{} disparity map", truth.cols, truth.rows,
+                                   estimate.cols, estimate.rows));
+    }
+    const DisparityScores s = ScoreDisparity(estimate, truth, truth_right);
+    return {{"disparity",
+             {{"known", s.known},
+              {"estimated", s.estimated},
+              {"density", s.density},
+              {"bad1", s.bad1},
+              {"bad2", s.bad2},
+              {"mean_abs_error_px", s.mean_abs_error_px}}}};
+  }
   // Absolute, without a trailing separator: its parent is the workspace.
   fs::path products_dir = fs::absolute(options.products).lexically_normal();
   if (products_dir.filename().empty()) products_dir = products_dir.parent_path();

@@ -193,7 +193,9 @@ OrthoSummary RunOrtho(const OrthoOptions& o, const Workspace& workspace) {
       const Eigen::Vector3d ray = ned - views[k].centre;
       const double cos_nadir = std::max(1e-3, ray.z() / ray.norm());
       const ImageCache::Entry& e = cache.Get(k);
-      const double w = std::min(1.0, border / feather_px) * std::pow(cos_nadir, o.nadir_power) * std::sqrt(e.sharpness);
+      // Nearer views resolve more: weight by the inverse square of the range too.
+      const double w = std::min(1.0, border / feather_px) * std::pow(cos_nadir, o.nadir_power) * std::sqrt(e.sharpness) /
+                       ray.squaredNorm();
       out_s->push_back({Bilinear(e.image, px.x(), px.y()), w, ray.norm()});
     }
     std::sort(out_s->begin(), out_s->end(), [](const Sample& a, const Sample& b) { return a.weight > b.weight; });

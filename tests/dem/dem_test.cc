@@ -73,6 +73,21 @@ DenseCloud GridCloud(int cols, int rows, const std::function<double(double, doub
   return c;
 }
 
+// The cloud without the points where `drop` (x, y from the area's corner, m) holds.
+DenseCloud Without(const DenseCloud& c, const std::function<bool(double, double)>& drop) {
+  DenseCloud out;
+  out.offset_m = c.offset_m;
+  for (size_t i = 0; i < c.size(); ++i) {
+    if (drop(c.xyz[i].x() + c.offset_m.x() - kX0, c.xyz[i].y() + c.offset_m.y() - kY0)) continue;
+    out.xyz.push_back(c.xyz[i]);
+    out.rgb.push_back(c.rgb[i]);
+    out.sigma_m.push_back(c.sigma_m[i]);
+    out.sigma_pose_m.push_back(c.sigma_pose_m[i]);
+    out.pair.push_back(c.pair[i]);
+  }
+  return out;
+}
+
 DemOptions Options() {
   DemOptions o;
   o.cell_size_m = kCell;
@@ -107,17 +122,7 @@ TEST(Dem, SlopedSeafloorIsExactAtEveryCell) {
 TEST(Dem, GeoTiffCarriesCrsNoDataAndBandNames) {
   // A hole in the middle: no data there.
   DenseCloud c = GridCloud(40, 40, [](double, double) { return -25.0; });
-  DenseCloud holed;
-  holed.offset_m = c.offset_m;
-  for (size_t i = 0; i < c.size(); ++i) {
-    const double x = c.xyz[i].x() + c.offset_m.x() - kX0, y = c.xyz[i].y() + c.offset_m.y() - kY0;
-    if (x > 0.3 && x < 0.5 && y > 0.3 && y < 0.5) continue;
-    holed.xyz.push_back(c.xyz[i]);
-    holed.rgb.push_back(c.rgb[i]);
-    holed.sigma_m.push_back(c.sigma_m[i]);
-    holed.sigma_pose_m.push_back(c.sigma_pose_m[i]);
-    holed.pair.push_back(c.pair[i]);
-  }
+  const DenseCloud holed = Without(c, [](double x, double y) { return x > 0.3 && x < 0.5 && y > 0.3 && y < 0.5; });
   const fs::path out = MakeWorkspace("Dem.GeoTiff", holed);
   RunDem(Options(), Workspace(out));
   const GeoRaster dem = Dem(out);
@@ -172,17 +177,10 @@ TEST(Dem, MedianFilterRemovesSpikesAndHoleFillingClosesSmallHolesOnly) {
     const double u = (x - kX0) / kCell;
     return (u > 10.5 && u < 11.0) ? -20.0 + 1.0 : -20.0;
   });
-  DenseCloud gapped;
-  gapped.offset_m = c.offset_m;
-  for (size_t i = 0; i < c.size(); ++i) {
-    const int col = static_cast<int>(std::floor((c.xyz[i].x() + c.offset_m.x() - kX0) / kCell));
-    if ((col >= 20 && col < 22) || (col >= 35 && col < 47)) continue;
-    gapped.xyz.push_back(c.xyz[i]);
-    gapped.rgb.push_back(c.rgb[i]);
-    gapped.sigma_m.push_back(c.sigma_m[i]);
-    gapped.sigma_pose_m.push_back(c.sigma_pose_m[i]);
-    gapped.pair.push_back(c.pair[i]);
-  }
+  const DenseCloud gapped = Without(c, [](double x, double) {
+    const int col = static_cast<int>(std::floor(x / kCell));
+    return (col >= 20 && col < 22) || (col >= 35 && col < 47);
+  });
   const fs::path out = MakeWorkspace("Dem.Filters", gapped);
   RunDem(Options(), Workspace(out));
   const GeoRaster raw = Dem(out);

@@ -1,5 +1,8 @@
 // Trajectory metrics on constructed trajectories with known errors.
+#include <cmath>
+
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "seamap/core/error.h"
 #include "seamap/evaluate/evaluate.h"
@@ -86,6 +89,30 @@ TEST(Evaluate, MissingInputsAndBadOptions) {
   EXPECT_TRUE(o.Check(&why));
   EXPECT_THROW(RunEvaluate(o), Error);
   o.segment_m = 0;
+  EXPECT_FALSE(o.Check(&why));
+}
+
+TEST(Evaluate, DisparityMapScoresAgainstAMiddleburyStyleTruth) {
+  const fs::path dir = testing::FreshDir("Evaluate.Disparity");
+  // Truth 20 px everywhere (8-bit, scale 4: value 80); the estimate is 20.5 on
+  // the left half, 23 (off by 3) on a quarter, and invalid on the rest.
+  cv::Mat truth(40, 40, CV_8U, cv::Scalar(80)), estimate(40, 40, CV_32F, cv::Scalar(std::nan("")));
+  estimate(cv::Rect(0, 0, 20, 40)).setTo(20.5);
+  estimate(cv::Rect(20, 0, 10, 40)).setTo(23.0);
+  ASSERT_TRUE(cv::imwrite((dir / "gt.png").string(), truth));
+  ASSERT_TRUE(cv::imwrite((dir / "d.tif").string(), estimate));
+  EvaluateOptions o;
+  o.disparity = (dir / "d.tif").string();
+  o.disparity_gt = (dir / "gt.png").string();
+  o.disparity_gt_scale = 4;
+  const nlohmann::json j = RunEvaluate(o)["disparity"];
+  EXPECT_EQ(j["known"], 1600);
+  EXPECT_EQ(j["estimated"], 1200);
+  EXPECT_NEAR(j["density"].get<double>(), 0.75, 1e-12);
+  EXPECT_NEAR(j["bad1"].get<double>(), 1.0 / 3, 1e-12);
+  EXPECT_NEAR(j["bad2"].get<double>(), 1.0 / 3, 1e-12);
+  o.disparity_gt.clear();
+  std::string why;
   EXPECT_FALSE(o.Check(&why));
 }
 

@@ -22,6 +22,11 @@ struct EvaluateOptions {
   // protocol over sub-segments of `kitti_lengths_m`.
   std::string kitti_poses;
   std::vector<double> kitti_lengths_m = {10, 20, 30, 40};
+  // A disparity map (float TIFF, NaN invalid) scored against a ground truth
+  // (Middlebury-style: disparity_gt_scale divides integer maps, 0 unknown;
+  // the right view's truth leaves occluded pixels out), instead of products.
+  std::string disparity, disparity_gt, disparity_gt_right;
+  double disparity_gt_scale = 1.0;
 
   bool Check(std::string* why) const;
 };
@@ -35,6 +40,8 @@ struct EvaluateOptions {
 // (odometry_edges when OUT/work/odometry/edges.csv exists), and
 // "dem" (stages/evaluate/dem_metrics.h) when OUT/products/dem.tif and the
 // true DEM exist.
+// With `disparity`: {"disparity": {"known", "estimated", "density", "bad1",
+// "bad2", "mean_abs_error_px"}} only.
 nlohmann::json RunEvaluate(const EvaluateOptions& options);
 
 }  // namespace seamap

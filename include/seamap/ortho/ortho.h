@@ -15,7 +15,7 @@ class OptionTable;
 struct OrthoOptions {
   int oversample = 3;          // output cells per DEM cell along each axis (1..8; 3: the DEM's 3 GSD cells at the GSD)
   int views = 3;               // images blended per cell, the best first (1..16)
-  double nadir_power = 8;      // view weight: cos(off-nadir angle)^this (>= 0)
+  double nadir_power = 8;      // view weight: cos(off-nadir angle)^this (>= 0), times sharpness and 1/range^2
   double feather = 0.15;       // weight ramps from 0 at the image border over this fraction of its size ((0, 0.5])
   // Underwater colour correction: none, or attenuation (each channel scaled
   // by exp(beta_c * (range - median range)), beta_c fitted to the survey's
