@@ -68,12 +68,13 @@ class ImageCache {
   struct Entry {
     cv::Mat image;
     double sharpness = 1;  // the grey image's Laplacian variance
+    std::list<int>::iterator position;  // in order_
   };
   const Entry& Get(int k) {
     auto it = entries_.find(k);
     if (it != entries_.end()) {
-      order_.remove(k);
-      order_.push_front(k);
+      // Most recently used first, in O(1): every cell asks for several views.
+      order_.splice(order_.begin(), order_, it->second.position);
       return it->second;
     }
     Entry e;
@@ -90,6 +91,7 @@ class ImageCache {
       order_.pop_back();
     }
     order_.push_front(k);
+    e.position = order_.begin();
     return entries_.emplace(k, std::move(e)).first->second;
   }
 
