@@ -1,5 +1,7 @@
 // The `seamap` executable: one subcommand per stage. Exceptions from the
 // stages are caught here, and only here, and turned into exit codes.
+#include <malloc.h>
+
 #include <cstdio>
 
 #include <CLI/CLI.hpp>
@@ -23,6 +25,14 @@
 #include "seamap/simulate/simulate.h"
 
 int main(int argc, char** argv) {
+  // The stages allocate and free image-sized buffers (OpenCV's matcher,
+  // remaps, point tiles) pair after pair. glibc serves blocks above its
+  // mmap threshold by a fresh mapping each time, and this machine's page
+  // faults made half the dense matcher's time (Middlebury cones: 123 ms a
+  // pair, 73 ms with the buffers kept in the heap). Blocks up to 32 MB come
+  // from the heap, and freed memory goes back to the system above 256 MB.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   seamap::InitLogging(0);
   CLI::App app("seamap: offline post-mission reconstruction from stereo imagery and navigation", "seamap");
   app.set_version_flag("--version", seamap::SeamapVersion());

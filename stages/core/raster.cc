@@ -41,14 +41,16 @@ void WriteGeoTiff(const GeoRaster& raster, const std::string& path) {
   if (!mem || !cog) throw IoError(path, "GDAL lacks the MEM or COG driver");
   GDALDataset* ds = mem->Create("", w, h, n, GDT_Float32, nullptr);
   if (!ds) throw IoError(path, std::string("GDAL cannot allocate the raster: ") + CPLGetLastErrorMsg());
-  double gt[6] = {raster.x0, raster.cell_size_m, 0.0, raster.y0, 0.0, -raster.cell_size_m};
-  ds->SetGeoTransform(gt);
-  OGRSpatialReference srs;
-  if (srs.importFromEPSG(raster.epsg) != OGRERR_NONE) {
-    GDALClose(ds);
-    throw IoError(path, "unknown EPSG code " + std::to_string(raster.epsg));
+  if (raster.epsg != 0) {
+    double gt[6] = {raster.x0, raster.cell_size_m, 0.0, raster.y0, 0.0, -raster.cell_size_m};
+    ds->SetGeoTransform(gt);
+    OGRSpatialReference srs;
+    if (srs.importFromEPSG(raster.epsg) != OGRERR_NONE) {
+      GDALClose(ds);
+      throw IoError(path, "unknown EPSG code " + std::to_string(raster.epsg));
+    }
+    ds->SetSpatialRef(&srs);
   }
-  ds->SetSpatialRef(&srs);
   for (int b = 0; b < n; ++b) {
     GDALRasterBand* band = ds->GetRasterBand(b + 1);
     cv::Mat m = raster.bands[b].isContinuous() ? raster.bands[b] : raster.bands[b].clone();

@@ -1,7 +1,10 @@
+#include <algorithm>
 #include <iostream>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
 
@@ -12,6 +15,7 @@
 #include "seamap/core/timer.h"
 #include "seamap/dense/dense.h"
 #include "seamap/dense/disparity.h"
+#include "seamap/geo/raster.h"
 
 namespace seamap {
 
@@ -49,8 +53,10 @@ void AddDisparityCommand(CLI::App* app) {
   struct Args {
     DisparityOptions options;
     OptionTable table{"dense"};
-    std::string left, right, output, gt, gt_right;
+    std::string left, right, output, confidence, gt, gt_right;
     double gt_scale = 1.0;
+    int repeat = 1;
+    int threads = 0;
     std::unique_ptr<TableFlags> flags;
   };
   auto a = std::make_shared<Args>();
@@ -60,25 +66,47 @@ void AddDisparityCommand(CLI::App* app) {
   sub->add_option("left", a->left, "Left (reference) rectified image")->required();
   sub->add_option("right", a->right, "Right rectified image")->required();
   sub->add_option("--output", a->output, "Disparity TIFF to write (float32 px, x_left - x_right; NaN = invalid)")->required();
+  sub->add_option("--confidence", a->confidence,
+                  "Confidence TIFF to write (float32 bands: sigma px, texture grey/px, left-right difference px)");
   sub->add_option("--gt", a->gt, "Ground-truth disparity of the left image (prints the scores as JSON)");
   sub->add_option("--gt-right", a->gt_right, "Ground-truth disparity of the right image (to leave occluded pixels out)");
   sub->add_option("--gt-scale", a->gt_scale, "Integer ground truth: disparity = value / scale (Middlebury 2003: 4)")
       ->capture_default_str();
+  sub->add_option("--repeat", a->repeat,
+                  "Match the pair this many times and report the median time (the first call pays OpenCV's set-up)")
+      ->capture_default_str();
+  sub->add_option("--threads", a->threads, "Worker threads of the matcher (0: all cores)")->capture_default_str();
   a->flags = std::make_unique<TableFlags>(sub, a->table);
   sub->callback([a] {
     a->flags->Apply();
     CheckOptionsOrThrow(a->options);
     if (!(a->gt_scale > 0)) throw OptionError("--gt-scale: expected > 0");
+    if (a->repeat < 1) throw OptionError("--repeat: expected >= 1");
+    if (a->threads < 0) throw OptionError("--threads: expected >= 0");
+    if (a->threads > 0) cv::setNumThreads(a->threads);
     const cv::Mat left = cv::imread(a->left, cv::IMREAD_COLOR), right = cv::imread(a->right, cv::IMREAD_COLOR);
     if (left.empty()) throw IoError(a->left, "cannot read the image");
     if (right.empty()) throw IoError(a->right, "cannot read the image");
-    const Timer timer;
-    const cv::Mat d = ComputeDisparity(left, right, a->options);
-    const double seconds = timer.ElapsedSeconds();
+    cv::Mat d;
+    DisparityConfidence confidence;
+    std::vector<double> times;
+    for (int i = 0; i < a->repeat; ++i) {
+      const Timer timer;
+      d = ComputeDisparity(left, right, a->options, &confidence);
+      times.push_back(timer.ElapsedSeconds());
+    }
+    std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
+    const double seconds = times[times.size() / 2];
     std::vector<uchar> bytes;
     if (!cv::imencode(".tiff", d, bytes)) throw IoError(a->output, "cannot encode the disparity as TIFF");
     AtomicFile out{fs::path(a->output)};
     out.stream().write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    if (!a->confidence.empty()) {
+      GeoRaster bands;  // image coordinates: epsg 0
+      bands.bands = {confidence.sigma_px, confidence.texture, confidence.lr_difference_px};
+      bands.band_names = {"sigma_px", "texture_grey_per_px", "lr_difference_px"};
+      WriteGeoTiff(bands, a->confidence);
+    }
     out.Commit();
     spdlog::info("{}x{} disparities in {:.3f} s ({} preset): {}", d.cols, d.rows, seconds, a->options.preset, a->output);
     if (!a->gt.empty()) {

@@ -129,8 +129,9 @@ PairResult DensePair(const DenseOptions& o, const DenseInputs& in, int k) {
   RectifyPair(in.maps, l, r, &lr, &rr);
   cv::cvtColor(lr, lg, cv::COLOR_BGR2GRAY);
   cv::cvtColor(rr, rg, cv::COLOR_BGR2GRAY);
-  cv::Mat disparity_sigma;
-  const cv::Mat disparity = ComputeDisparity(lg, rg, o.disparity, &disparity_sigma);
+  DisparityConfidence confidence;
+  const cv::Mat disparity = ComputeDisparity(lg, rg, o.disparity, &confidence);
+  const cv::Mat& disparity_sigma = confidence.sigma_px;
 
   const PinholeCamera& cam = in.rect.rectified;
   const double fb = cam.fx * in.rect.baseline_m;

@@ -25,7 +25,9 @@ bool DisparityOptions::Check(std::string* why) const {
   if (block_size < 1 || block_size > 11 || block_size % 2 == 0) {
     return fail(fmt::format("block_size: {} is not odd in [1, 11]", block_size));
   }
-  if (mode != "sgbm" && mode != "hh" && mode != "3way") return fail("mode '" + mode + "': expected sgbm, hh or 3way");
+  if (mode != "sgbm" && mode != "hh" && mode != "hh4" && mode != "3way") {
+    return fail("mode '" + mode + "': expected sgbm, hh, hh4 or 3way");
+  }
   if (!(p1 > 0 && p2 > p1)) return fail(fmt::format("p1, p2: expected 0 < p1 < p2, found {} and {}", p1, p2));
   if (uniqueness < 0 || uniqueness > 100) return fail(fmt::format("uniqueness: {} is outside [0, 100]", uniqueness));
   if (speckle_window < 0) return fail("speckle_window: expected >= 0");
@@ -71,6 +73,7 @@ cv::Ptr<cv::StereoSGBM> Matcher(const DisparityOptions& o, int channels) {
   }
   const int w = o.block_size;
   const int mode = o.mode == "hh" ? cv::StereoSGBM::MODE_HH
+                   : o.mode == "hh4" ? cv::StereoSGBM::MODE_HH4
                    : o.mode == "3way" ? cv::StereoSGBM::MODE_SGBM_3WAY
                                       : cv::StereoSGBM::MODE_SGBM;
   // The left-right check is ours (on the full right-view disparity), the
@@ -93,8 +96,10 @@ cv::Mat ToFloat(const cv::Mat& fixed, int min_disparity) {
 // Lucas-Kanade along the rows: each disparity moves to the least squared
 // difference between its left window and the right image shifted by it,
 // with the window's brightness offset removed; invalid neighbours carry no
-// weight. Returns each disparity's 1-sigma from the final residuals.
-cv::Mat RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int iterations, int window, cv::Mat* d) {
+// weight. Sets each disparity's 1-sigma from the residuals of the last
+// linearisation's fit, and its window's RMS gradient.
+void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int iterations, int window, cv::Mat* d,
+                    cv::Mat* sigma_out, cv::Mat* texture_out) {
   cv::Mat l, r, rx;
   if (left.channels() == 3) {
     cv::cvtColor(left, l, cv::COLOR_BGR2GRAY);
@@ -106,77 +111,89 @@ cv::Mat RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int iterations
   l.convertTo(l, CV_32F);
   r.convertTo(r, CV_32F);
   cv::Sobel(r, rx, CV_32F, 1, 0, 3, 0.125);
+  const int rows = d->rows, cols = d->cols;
   const cv::Mat initial = d->clone();
-  cv::Mat mask(d->size(), CV_32F), disp(d->size(), CV_32F), map_x(d->size(), CV_32F), map_y(d->size(), CV_32F);
-  for (int y = 0; y < d->rows; ++y) {
-    for (int x = 0; x < d->cols; ++x) {
-      const float v = d->at<float>(y, x);
-      mask.at<float>(y, x) = std::isnan(v) ? 0.f : 1.f;
-      disp.at<float>(y, x) = std::isnan(v) ? 0.f : v;
-      map_y.at<float>(y, x) = static_cast<float>(y);
-    }
+  cv::Mat map_x(d->size(), CV_32F), map_y(d->size(), CV_32F);
+  for (int y = 0; y < rows; ++y) {
+    float* my = map_y.ptr<float>(y);
+    for (int x = 0; x < cols; ++x) my[x] = static_cast<float>(y);
   }
-  const cv::Size box(window, window);
-  auto mean = [&](const cv::Mat& m) {
-    cv::Mat out;
-    cv::boxFilter(m, out, CV_32F, box, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
-    return out;
-  };
-  const cv::Mat weight = mean(mask);  // valid pixels per window
-  cv::Mat residual, gradient, sigma(d->size(), CV_32F, cv::Scalar(kNaN));
-  for (int it = 0; it <= iterations; ++it) {
-    for (int y = 0; y < d->rows; ++y) {
+  // Per pixel: mask, g, r, g^2, g r, r^2 (window sums by one box filter).
+  constexpr int kTerms = 6;
+  cv::Mat terms(d->size(), CV_32FC(kTerms)), sums, warped, gradient;
+  cv::Mat sigma(d->size(), CV_32F, cv::Scalar(kNaN)), texture(d->size(), CV_32F, cv::Scalar(kNaN));
+  for (int it = 0; it < iterations; ++it) {
+    for (int y = 0; y < rows; ++y) {
       float* mx = map_x.ptr<float>(y);
-      const float* dp = disp.ptr<float>(y);
-      for (int x = 0; x < d->cols; ++x) mx[x] = x - dp[x];
+      const float* dp = d->ptr<float>(y);
+      for (int x = 0; x < cols; ++x) mx[x] = std::isnan(dp[x]) ? static_cast<float>(x) : x - dp[x];
     }
     // Cubic: linear interpolation low-passes the right image at half-pixel
     // shifts and pulls the disparities towards whole pixels.
-    cv::remap(r, residual, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_REPLICATE);
+    cv::remap(r, warped, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_REPLICATE);
     cv::remap(rx, gradient, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_REPLICATE);
-    residual = (l - residual).mul(mask);
-    gradient = gradient.mul(mask);
-    const cv::Mat sg = mean(gradient), sr = mean(residual), sgg = mean(gradient.mul(gradient)),
-                  sgr = mean(gradient.mul(residual));
-    const cv::Mat srr = it == iterations ? mean(residual.mul(residual)) : cv::Mat();
-    for (int y = 0; y < d->rows; ++y) {
-      const float *m = mask.ptr<float>(y), *wn = weight.ptr<float>(y), *g1 = sg.ptr<float>(y), *r1 = sr.ptr<float>(y),
-                  *g2p = sgg.ptr<float>(y), *grp = sgr.ptr<float>(y);
-      float* dp = disp.ptr<float>(y);
-      float* sp = sigma.ptr<float>(y);
-      for (int x = 0; x < d->cols; ++x) {
-        if (m[x] == 0) continue;
-        const double n = wn[x];
-        if (n < 3) continue;
-        // Sums over the window with the offset removed.
-        const double g2 = g2p[x] - double(g1[x]) * g1[x] / n;
-        const double gr = grp[x] - double(g1[x]) * r1[x] / n;
-        if (g2 < 1e-6 * n) continue;
-        if (it == iterations) {
-          // Residual variance after the fit (offset and shift: 2 dof) over the gradient energy.
-          const double rr = srr.at<float>(y, x) - double(r1[x]) * r1[x] / n - gr * gr / g2;
-          sp[x] = static_cast<float>(std::sqrt(std::max(rr, 0.0) / std::max(1.0, n - 2) / g2));
+    for (int y = 0; y < rows; ++y) {
+      const float *dp = d->ptr<float>(y), *lp = l.ptr<float>(y), *wp = warped.ptr<float>(y),
+                  *gp = gradient.ptr<float>(y);
+      float* t = terms.ptr<float>(y);
+      for (int x = 0; x < cols; ++x, t += kTerms) {
+        if (std::isnan(dp[x])) {
+          std::fill(t, t + kTerms, 0.f);
           continue;
         }
+        const float g = gp[x], res = lp[x] - wp[x];
+        t[0] = 1.f;
+        t[1] = g;
+        t[2] = res;
+        t[3] = g * g;
+        t[4] = g * res;
+        t[5] = res * res;
+      }
+    }
+    cv::boxFilter(terms, sums, CV_32F, cv::Size(window, window), cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+    const bool last = it + 1 == iterations;
+    for (int y = 0; y < rows; ++y) {
+      float* dp = d->ptr<float>(y);
+      float* sp = sigma.ptr<float>(y);
+      float* tp = texture.ptr<float>(y);
+      const float* sm = sums.ptr<float>(y);
+      for (int x = 0; x < cols; ++x, sm += kTerms) {
+        if (std::isnan(dp[x])) continue;
+        const double n = sm[0];
+        if (n < 3) continue;
+        // Sums over the window with the offset removed.
+        const double g2 = sm[3] - double(sm[1]) * sm[1] / n;
+        const double gr = sm[4] - double(sm[1]) * sm[2] / n;
+        if (g2 < 1e-6 * n) continue;
         // L(x) = R(x - d - delta) ~ Rw - G delta.
         dp[x] += static_cast<float>(std::clamp(-gr / g2, -0.5, 0.5));
+        if (last) {
+          // Residual variance after the fit (offset and shift: 2 dof) over the gradient energy.
+          const double rr = sm[5] - double(sm[2]) * sm[2] / n - gr * gr / g2;
+          sp[x] = static_cast<float>(std::sqrt(std::max(rr, 0.0) / std::max(1.0, n - 2) / g2));
+          tp[x] = static_cast<float>(std::sqrt(g2 / n));
+        }
       }
     }
   }
-  for (int y = 0; y < d->rows; ++y) {
-    for (int x = 0; x < d->cols; ++x) {
-      if (mask.at<float>(y, x) == 0) continue;
-      const float v = disp.at<float>(y, x);
-      d->at<float>(y, x) = std::abs(v - initial.at<float>(y, x)) > 1.0f ? kNaN : v;
-      if (std::isnan(d->at<float>(y, x))) sigma.at<float>(y, x) = kNaN;
+  for (int y = 0; y < rows; ++y) {
+    float* dp = d->ptr<float>(y);
+    float* sp = sigma.ptr<float>(y);
+    float* tp = texture.ptr<float>(y);
+    const float* ip = initial.ptr<float>(y);
+    for (int x = 0; x < cols; ++x) {
+      if (!std::isnan(dp[x]) && std::abs(dp[x] - ip[x]) > 1.0f) dp[x] = kNaN;
+      if (std::isnan(dp[x])) sp[x] = tp[x] = kNaN;
     }
   }
-  return sigma;
+  *sigma_out = sigma;
+  *texture_out = texture;
 }
 
 }  // namespace
 
-cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const DisparityOptions& o, cv::Mat* sigma_px) {
+cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const DisparityOptions& o,
+                         DisparityConfidence* confidence) {
   if (left.empty() || right.empty() || left.size() != right.size() || left.type() != right.type()) {
     throw Error(fmt::format("disparity: the left and right images differ ({}x{} type {} vs {}x{} type {}): expected a "
                             "rectified pair of one size and type",
@@ -184,11 +201,14 @@ cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const Dispar
   }
   if (left.depth() != CV_8U) throw Error("disparity: expected 8-bit images");
   const int channels = left.channels();
-  cv::Ptr<cv::StereoSGBM> matcher = Matcher(o, channels);
-  cv::Mat fixed;
   if (o.preset == "opencv") {
-    matcher->compute(left, right, fixed);
-    if (sigma_px) *sigma_px = cv::Mat(left.size(), CV_32F, cv::Scalar(kNaN));
+    cv::Mat fixed;
+    Matcher(o, channels)->compute(left, right, fixed);
+    if (confidence) {
+      confidence->sigma_px = cv::Mat(left.size(), CV_32F, cv::Scalar(kNaN));
+      confidence->texture = confidence->sigma_px.clone();
+      confidence->lr_difference_px = confidence->sigma_px.clone();
+    }
     return ToFloat(fixed, o.min_disparity);
   }
   // SGBM leaves a left margin as wide as the disparity range unmatched; the
@@ -196,34 +216,42 @@ cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const Dispar
   // match lies inside the right image be matched (the left-right check
   // removes those whose match falls in the padding).
   const int pad = std::max(0, o.min_disparity + o.num_disparities);
-  {
-    cv::Mat lp, rp;
-    cv::copyMakeBorder(left, lp, 0, 0, pad, 0, cv::BORDER_REPLICATE);
-    cv::copyMakeBorder(right, rp, 0, 0, pad, 0, cv::BORDER_REPLICATE);
-    matcher->compute(lp, rp, fixed);
-    fixed = fixed(cv::Rect(pad, 0, left.cols, left.rows)).clone();
-  }
-  cv::Mat d = ToFloat(fixed, o.min_disparity);
-
-  if (o.lr_max_diff_px >= 0) {
-    // The right view's disparity: the same matcher on the mirrored pair,
-    // padded in the same way.
-    cv::Mat lf, rf, fixed_right;
-    cv::flip(right, lf, 1);
-    cv::flip(left, rf, 1);
-    cv::copyMakeBorder(lf, lf, 0, 0, pad, 0, cv::BORDER_REPLICATE);
-    cv::copyMakeBorder(rf, rf, 0, 0, pad, 0, cv::BORDER_REPLICATE);
-    matcher->compute(lf, rf, fixed_right);
-    fixed_right = fixed_right(cv::Rect(pad, 0, left.cols, left.rows)).clone();
-    cv::flip(fixed_right, fixed_right, 1);
-    const cv::Mat dr = ToFloat(fixed_right, o.min_disparity);
+  auto match = [&](const cv::Mat& a, const cv::Mat& b) {
+    cv::Mat ap, bp, out;
+    cv::copyMakeBorder(a, ap, 0, 0, pad, 0, cv::BORDER_REPLICATE);
+    cv::copyMakeBorder(b, bp, 0, 0, pad, 0, cv::BORDER_REPLICATE);
+    Matcher(o, channels)->compute(ap, bp, out);
+    return ToFloat(out(cv::Rect(pad, 0, a.cols, a.rows)), o.min_disparity);
+  };
+  // The right view's disparity (for the left-right check): the same matcher
+  // on the mirrored pair. The two run side by side (each one serial inside:
+  // OpenCV runs a nested parallel loop serially), which on 2 cores beats
+  // SGBM's own threading of each in turn.
+  cv::Mat d, dr;
+  const bool lr_check = o.lr_max_diff_px >= 0;
+  cv::parallel_for_(cv::Range(0, lr_check ? 2 : 1), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      if (i == 0) {
+        d = match(left, right);
+      } else {
+        cv::Mat lf, rf;
+        cv::flip(right, lf, 1);
+        cv::flip(left, rf, 1);
+        cv::flip(match(lf, rf), dr, 1);
+      }
+    }
+  });
+  cv::Mat lr_difference(d.size(), CV_32F, cv::Scalar(kNaN));
+  if (lr_check) {
     for (int y = 0; y < d.rows; ++y) {
       float* l = d.ptr<float>(y);
+      float* diff = lr_difference.ptr<float>(y);
       const float* r = dr.ptr<float>(y);
       for (int x = 0; x < d.cols; ++x) {
         if (std::isnan(l[x])) continue;
         const int xr = static_cast<int>(std::lround(x - l[x]));
-        if (xr < 0 || xr >= d.cols || std::isnan(r[xr]) || std::abs(r[xr] - l[x]) > o.lr_max_diff_px) l[x] = kNaN;
+        if (xr >= 0 && xr < d.cols && !std::isnan(r[xr])) diff[x] = std::abs(r[xr] - l[x]);
+        if (!(diff[x] <= o.lr_max_diff_px)) l[x] = kNaN;
       }
     }
   }
@@ -244,11 +272,9 @@ cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const Dispar
       }
     }
   }
+  cv::Mat sigma(d.size(), CV_32F, cv::Scalar(kNaN)), texture = sigma.clone();
   if (o.subpixel_iterations > 0) {
-    const cv::Mat sigma = RefineSubpixel(left, right, o.subpixel_iterations, o.subpixel_window, &d);
-    if (sigma_px) *sigma_px = sigma;
-  } else if (sigma_px) {
-    *sigma_px = cv::Mat(d.size(), CV_32F, cv::Scalar(kNaN));
+    RefineSubpixel(left, right, o.subpixel_iterations, o.subpixel_window, &d, &sigma, &texture);
   }
   if (o.fill_gaps_px > 0) {
     for (int y = 0; y < d.rows; ++y) {
@@ -263,6 +289,19 @@ cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const Dispar
         last = x;
       }
     }
+  }
+  if (confidence) {
+    // Measures of dropped disparities are NaN (gap-filled ones have none).
+    for (cv::Mat* m : {&sigma, &texture, &lr_difference}) {
+      for (int y = 0; y < d.rows; ++y) {
+        const float* dp = d.ptr<float>(y);
+        float* mp = m->ptr<float>(y);
+        for (int x = 0; x < d.cols; ++x) {
+          if (std::isnan(dp[x])) mp[x] = kNaN;
+        }
+      }
+    }
+    *confidence = {sigma, texture, lr_difference};
   }
   return d;
 }

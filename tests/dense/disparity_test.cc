@@ -63,8 +63,9 @@ TEST(Disparity, SubpixelRefinementLowersTheError) {
   const cv::Rect inner(80, 10, 300, 220);
   DisparityOptions sgbm_only;
   sgbm_only.subpixel_iterations = 0;
-  cv::Mat sigma;
-  const cv::Mat refined = ComputeDisparity(left, right, DisparityOptions{}, &sigma);
+  DisparityConfidence confidence;
+  const cv::Mat refined = ComputeDisparity(left, right, DisparityOptions{}, &confidence);
+  const cv::Mat& sigma = confidence.sigma_px;
   const cv::Mat plain = ComputeDisparity(left, right, sgbm_only);
   const DisparityScores r = ScoreDisparity(refined(inner).clone(), truth(inner).clone());
   const DisparityScores p = ScoreDisparity(plain(inner).clone(), truth(inner).clone());

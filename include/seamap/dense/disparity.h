@@ -44,12 +44,27 @@ struct DisparityOptions {
   void Bind(OptionTable* table);
 };
 
+// Each disparity's confidence (CV_32F maps of the left image, NaN where the
+// disparity is invalid or the measure was not made).
+struct DisparityConfidence {
+  // 1-sigma (px) of the subpixel fit: the window's residual noise over the
+  // curvature of its SSD matching cost at the minimum (Gauss-Newton:
+  // sigma^2 = s_r^2 / sum g^2). NaN without refinement.
+  cv::Mat sigma_px;
+  // Texture: RMS horizontal gradient of the right image over the window at
+  // the match (grey levels / px); the SSD cost's curvature per window pixel
+  // is twice its square. NaN without refinement.
+  cv::Mat texture;
+  // |left disparity - right view's disparity at the match| (px). NaN without
+  // the left-right check.
+  cv::Mat lr_difference_px;
+};
+
 // The disparity (x_left - x_right, px) of every left pixel of a rectified
 // pair (8-bit grey or colour, the same size), CV_32F, NaN where invalid.
-// `sigma_px` (optional) receives each disparity's 1-sigma (px, CV_32F) from
-// the refinement: the window's residual noise over its gradient energy
-// (NaN without refinement). Throws Error for pairs of different sizes or types.
+// `confidence` (optional) receives each disparity's confidence measures.
+// Throws Error for pairs of different sizes or types.
 cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const DisparityOptions& options,
-                         cv::Mat* sigma_px = nullptr);
+                         DisparityConfidence* confidence = nullptr);
 
 }  // namespace seamap

@@ -27,7 +27,8 @@ struct GeoRaster {
 };
 
 // Writes a Cloud Optimized GeoTIFF (DEFLATE, EPSG embedded, NaN no-data, band
-// descriptions), atomically. Throws IoError.
+// descriptions), atomically; epsg 0 writes an image raster (no CRS, no
+// georeferencing). Throws IoError.
 void WriteGeoTiff(const GeoRaster& raster, const std::string& path);
 // Reads every band as CV_32F; throws IoError/InputError (e.g. no CRS).
 GeoRaster ReadGeoTiff(const std::string& path);
