@@ -6,6 +6,10 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Link only the shared libraries a binary uses: PCL's and VTK's CMake
+# targets name some two hundred, and loading them all made every seamap
+# start-up take 0.4 s.
+add_link_options(LINKER:--as-needed)
 
 option(SEAMAP_BUILD_TESTS "Build the GoogleTest suite" ON)
 

@@ -124,9 +124,12 @@ dense:                        # dense stereo of every pair (after optimize)
   mode: 3way                  # semi-global paths: sgbm (5), hh (8) or 3way
   p1: 8                       # smoothness penalty of 1 px jumps per channel and window pixel, > 0
   p2: 32                      # smoothness penalty of larger jumps per channel and window pixel, > p1
-  uniqueness: 15              # margin (%) of the best matching cost over the second best, [0, 100]
-  lr_max_diff_px: 0.5         # left-right consistency: disagreement allowed (px; < 0: no check)
-  speckle_window: 200         # connected regions smaller than this are removed (px; 0: off)
+  uniqueness: 30              # margin (%) of the best matching cost over the second best, [0, 100]
+  lr_check: sgbm              # left-right consistency: sgbm (SGBM's own check in its one pass, whole
+                              # px) or full (a second pass on the mirrored pair, subpixel: twice the
+                              # time; Middlebury cones bad-2 1.69 -> 1.26 %, density 95.1 -> 92.7 %)
+  lr_max_diff_px: 1           # left-right disagreement allowed (px, > 0; sgbm rounds it up)
+  speckle_window: 400         # connected regions smaller than this are removed (px; 0: off)
   speckle_range_px: 1         # disparity variation within a connected region (px), > 0
   fill_gaps_px: 0             # row gaps up to this wide take the smaller disparity at their ends (px; 0: off)
   subpixel_iterations: 1      # Lucas-Kanade subpixel refinement of each disparity (0..20; 0: SGBM's
@@ -161,6 +164,8 @@ dem:                          # the DEM, hillshade and traversability (after den
                               # takes the median (0: off, else odd 3..9)
   fill_holes_cells: 0         # fill holes up to this many cells across from their rim (0: off, <= 100)
   tile_cells: 1024            # tile edge (cells, 64..8192): memory is bounded by one tile
+  buffer_mb: 1024             # points held in memory before they spill to tile files on disk (MB,
+                              # 16..65536; 20 bytes a point: the small survey's 27.6 M points fit)
   max_slope_deg: 20           # traversability: steeper cells are obstacles (deg, (0, 90))
   max_roughness_m: 0.05       # traversability: rougher cells (residual RMS to the window's plane)
                               # are obstacles (m, > 0)
@@ -197,7 +202,7 @@ resources:                    # per job; threads locally, the request on a clust
   dense_mem_mb: 4000          # memory (MB, >= 100)
   dense_time_min: 120         # wall-time limit (minutes, >= 1)
   dem_cores: 1                # cores (>= 1)
-  dem_mem_mb: 4000            # memory (MB, >= 100; bounded by dem.tile_cells)
+  dem_mem_mb: 4000            # memory (MB, >= 100; bounded by dem.buffer_mb and dem.tile_cells)
   dem_time_min: 120           # wall-time limit (minutes, >= 1)
   ortho_mem_mb: 4000          # memory (MB, >= 100; a tile and the image cache)
   ortho_time_min: 120         # wall-time limit (minutes, >= 1)

@@ -1,8 +1,12 @@
 // The `seamap` executable: one subcommand per stage. Exceptions from the
 // stages are caught here, and only here, and turned into exit codes.
 #include <malloc.h>
+#include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
@@ -24,13 +28,38 @@
 #include "seamap/report/report.h"
 #include "seamap/simulate/simulate.h"
 
+namespace {
+
+// The stages allocate and free image- and tile-sized buffers (OpenCV's
+// matcher, remaps, point tiles) pair after pair, and on virtual machines a
+// page fault is dear: they made half the dense matcher's time and most of
+// the DEM's gridding (seamap dem on the small survey: 824 000 faults).
+// glibc's malloc asks for transparent huge pages when its tunable
+// glibc.malloc.hugetlb=1 is set, which is read at start-up only: seamap
+// sets it and runs itself again, once (gridding 3.0 -> 12 M points/s, 14 000
+// faults). Only the stages that handle images and point clouds do it (a
+// start-up costs 0.3 s); where the re-run fails, seamap goes on as it is.
+void UseHugePages(int argc, char** argv) {
+  int command = 1;  // the subcommand: the first argument that is not a flag
+  while (command < argc && argv[command][0] == '-') ++command;
+  if (command == argc) return;
+  const std::string name = argv[command];
+  if (name != "dense" && name != "dem" && name != "ortho" && name != "disparity") return;
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  if (tunables && std::strstr(tunables, "glibc.malloc.hugetlb")) return;
+  std::string value = tunables && *tunables ? std::string(tunables) + ":" : std::string();
+  value += "glibc.malloc.hugetlb=1";
+  if (setenv("GLIBC_TUNABLES", value.c_str(), 1) != 0) return;
+  execv("/proc/self/exe", argv);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  // The stages allocate and free image-sized buffers (OpenCV's matcher,
-  // remaps, point tiles) pair after pair. glibc serves blocks above its
-  // mmap threshold by a fresh mapping each time, and this machine's page
-  // faults made half the dense matcher's time (Middlebury cones: 123 ms a
-  // pair, 73 ms with the buffers kept in the heap). Blocks up to 32 MB come
-  // from the heap, and freed memory goes back to the system above 256 MB.
+  UseHugePages(argc, argv);
+  // Blocks up to 32 MB come from the heap (not a fresh mapping each time),
+  // and freed memory goes back to the system above 256 MB (Middlebury cones:
+  // 123 ms a pair, 73 ms with the buffers kept in the heap).
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
   seamap::InitLogging(0);

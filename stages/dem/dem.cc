@@ -38,6 +38,7 @@ bool DemOptions::Check(std::string* why) const {
   }
   if (fill_holes_cells < 0 || fill_holes_cells > 100) return *why = "fill_holes_cells: expected 0..100", false;
   if (tile_cells < 64 || tile_cells > 8192) return *why = "tile_cells: expected 64..8192", false;
+  if (buffer_mb < 16 || buffer_mb > 65536) return *why = "buffer_mb: expected 16..65536", false;
   if (!(max_slope_deg > 0 && max_slope_deg < 90)) return *why = "max_slope_deg: expected in (0, 90)", false;
   if (!(max_roughness_m > 0)) return *why = "max_roughness_m: expected > 0 (m)", false;
   if (window_cells < 3 || window_cells > 31 || window_cells % 2 == 0) return *why = "window_cells: expected odd in 3..31", false;
@@ -57,6 +58,7 @@ void DemOptions::Bind(OptionTable* t) {
   t->Add("median_filter_cells", &median_filter_cells, "salt-and-pepper median window (0: off, else odd 3..9)");
   t->Add("fill_holes_cells", &fill_holes_cells, "fill holes up to this many cells across (0: off, <= 100)");
   t->Add("tile_cells", &tile_cells, "tile edge (cells, 64..8192): memory is bounded by one tile");
+  t->Add("buffer_mb", &buffer_mb, "points held in memory before they spill to tile files on disk (MB, 16..65536)");
   t->Add("max_slope_deg", &max_slope_deg, "traversability: steeper cells are obstacles (deg, (0, 90))");
   t->Add("max_roughness_m", &max_roughness_m, "traversability: rougher cells are obstacles (m, > 0)");
   t->Add("window_cells", &window_cells, "traversability: slope and roughness window (cells, odd 3..31)");
@@ -125,6 +127,7 @@ DemSummary RunDem(const DemOptions& options, const Workspace& workspace) {
   spec.cell_size_m = cell;
   spec.epsg = info.utm.Epsg();
   spec.tile_cells = options.tile_cells;
+  spec.buffer_points = static_cast<size_t>(options.buffer_mb) * (size_t{1} << 20) / dem::kBytesPerPoint;
   spec.estimator = options.estimator;
   spec.min_points = options.min_points;
   spec.fusion = options.fusion;

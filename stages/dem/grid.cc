@@ -74,20 +74,32 @@ bool ParseSources(const std::string& text, std::vector<Source>* sources, std::st
   return true;
 }
 
-CellEstimate EstimateCell(std::vector<CellPoint>& p, const std::string& estimator) {
+bool ParseEstimator(const std::string& name, Estimator* estimator) {
+  static const std::map<std::string, Estimator> kNames = {{"weighted", Estimator::kWeighted},
+                                                          {"median", Estimator::kMedian},
+                                                          {"mean", Estimator::kMean},
+                                                          {"min", Estimator::kMin},
+                                                          {"max", Estimator::kMax}};
+  const auto it = kNames.find(name);
+  if (it == kNames.end()) return false;
+  *estimator = it->second;
+  return true;
+}
+
+CellEstimate EstimateCell(std::vector<CellPoint>& p, Estimator estimator) {
   CellEstimate e;
   const size_t n = p.size();
   e.count = static_cast<int>(n);
   if (n == 0) return e;
   auto by_z = [](const CellPoint& a, const CellPoint& b) { return a.z < b.z; };
-  if (estimator == "min" || estimator == "max") {
-    const auto it = estimator == "min" ? std::min_element(p.begin(), p.end(), by_z)
+  if (estimator == Estimator::kMin || estimator == Estimator::kMax) {
+    const auto it = estimator == Estimator::kMin ? std::min_element(p.begin(), p.end(), by_z)
                                        : std::max_element(p.begin(), p.end(), by_z);
     e.z = it->z;
     e.sigma = it->sigma;
     return e;
   }
-  const bool weighted = estimator == "weighted";
+  const bool weighted = estimator == Estimator::kWeighted;
   auto weight = [&](const CellPoint& q) { return weighted ? 1.0 / (double(q.sigma) * q.sigma) : 1.0; };
   auto independent = [](const CellPoint& q) {
     return std::sqrt(std::max(0.0, double(q.sigma) * q.sigma - double(q.sigma_pose) * q.sigma_pose));
@@ -124,7 +136,7 @@ CellEstimate EstimateCell(std::vector<CellPoint>& p, const std::string& estimato
   }
   var /= sw * sw;
   double z = mean;
-  if (estimator == "median") {
+  if (estimator == Estimator::kMedian) {
     std::nth_element(p.begin(), p.begin() + n / 2, p.end(), by_z);
     z = p[n / 2].z;
     if (n % 2 == 0) z = 0.5 * (z + std::max_element(p.begin(), p.begin() + n / 2, by_z)->z);
@@ -169,7 +181,7 @@ void Gridder::Add(int source, double x, double y, float z, float sigma, float si
   iy_min_ = std::min(iy_min_, iy);
   iy_max_ = std::max(iy_max_, iy);
   ++points_;
-  if (++buffered_ >= (size_t{1} << 23)) Flush();  // 160 MB of records
+  if (++buffered_ >= spec_.buffer_points) Flush();
 }
 
 void Gridder::AddCloud(int source, const DenseCloud& cloud) {
@@ -213,16 +225,21 @@ void Gridder::Flush() {
   buffered_ = 0;
 }
 
-std::vector<Gridder::Record> Gridder::Load(Bin& bin) {
-  std::vector<Record> records(static_cast<size_t>(bin.count));
-  std::ifstream in(bin.file, std::ios::binary);
-  in.read(reinterpret_cast<char*>(records.data()), static_cast<std::streamsize>(records.size() * sizeof(Record)));
-  if (!in) throw IoError(bin.file.string(), "cannot read the tile's points back");
-  in.close();
-  std::error_code ec;
-  fs::remove(bin.file, ec);
-  bin.file.clear();
-  return records;
+void Gridder::Load(Bin& bin, std::vector<Record>* records) {
+  records->clear();
+  if (!bin.file.empty()) {
+    records->resize(static_cast<size_t>(bin.count));
+    std::ifstream in(bin.file, std::ios::binary);
+    in.read(reinterpret_cast<char*>(records->data()), static_cast<std::streamsize>(records->size() * sizeof(Record)));
+    if (!in) throw IoError(bin.file.string(), "cannot read the tile's points back");
+    in.close();
+    std::error_code ec;
+    fs::remove(bin.file, ec);
+    bin.file.clear();
+    bin.count = 0;
+  }
+  records->insert(records->end(), bin.buffer.begin(), bin.buffer.end());
+  std::vector<Record>().swap(bin.buffer);
 }
 
 namespace {
@@ -431,23 +448,27 @@ GridResult Gridder::Finish(const fs::path& dem_path, const fs::path& hillshade_p
   result.cells_per_source.assign(ns, 0);
   Progress progress("dem tiles", (tx1 - tx0 + 1) * (ty1 - ty0 + 1));
   std::vector<uint32_t> start(static_cast<size_t>(t * t + 1));
+  Estimator estimator = Estimator::kWeighted;
+  SEAMAP_CHECK(ParseEstimator(spec_.estimator, &estimator));
+  const bool priority = spec_.fusion == "priority";
+  std::vector<Record> records, sorted;  // reused from tile to tile
   for (int64_t ty = ty0; ty <= ty1; ++ty) {
     for (int64_t tx = tx0; tx <= tx1; ++tx) {
       progress.Tick();
       auto it = bins_.find({tx, ty});
       if (it == bins_.end() && !any_raster) continue;
       ++result.tiles;
-      std::vector<Record> records = it == bins_.end() ? std::vector<Record>() : Load(it->second);
+      records.clear();
+      if (it != bins_.end()) Load(it->second, &records);
       // Counting sort by tile-local cell.
       std::fill(start.begin(), start.end(), 0);
       for (const Record& r : records) ++start[(r.cell_and_source & 0x3FFFFFF) + 1];
       std::partial_sum(start.begin(), start.end(), start.begin());
-      std::vector<Record> sorted(records.size());
+      sorted.resize(records.size());
       {
         std::vector<uint32_t> next(start.begin(), start.end() - 1);
         for (const Record& r : records) sorted[next[r.cell_and_source & 0x3FFFFFF]++] = r;
       }
-      std::vector<Record>().swap(records);
       // Raster sources resampled onto this tile.
       GeoRaster tile_grid = grid;
       tile_grid.x0 = static_cast<double>(tx * t) * cell;
@@ -485,12 +506,12 @@ GridResult Gridder::Finish(const fs::path& dem_path, const fs::path& hillshade_p
           if (spec_.sources[s].raster) continue;
           estimates[s] = CellEstimate();
           if (static_cast<int>(per_source[s].size()) < spec_.min_points) continue;
-          estimates[s] = EstimateCell(per_source[s], spec_.estimator);
+          estimates[s] = EstimateCell(per_source[s], estimator);
           any = true;
         }
         if (!any) continue;
         float z = kNaN, sigma = kNaN, count = 0, source = kNaN;
-        if (spec_.fusion == "priority") {
+        if (priority) {
           for (size_t s = 0; s < ns; ++s) {
             if (estimates[s].count == 0 || std::isnan(estimates[s].z)) continue;
             z = estimates[s].z;
@@ -531,6 +552,7 @@ GridResult Gridder::Finish(const fs::path& dem_path, const fs::path& hillshade_p
   }
   progress.Finish();
   result.gridding_s = binning_s_ + gridding.ElapsedSeconds();
+  spdlog::debug("dem: binning {:.2f} s, estimation {:.2f} s", binning_s_, gridding.ElapsedSeconds());
 
   // Filters with a halo, on a second raster (so every tile reads unfiltered neighbours).
   std::unique_ptr<GeoTiffScratch> filtered;

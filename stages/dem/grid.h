@@ -1,7 +1,8 @@
-// The DEM's gridding engine: points binned to tile files on disk, each tile
-// estimated and fused on its own, neighbourhood filters with a halo, so that
-// memory is bounded by a tile whatever the survey's size, and the result is
-// the same for any tile size.
+// The DEM's gridding engine: points binned by tile (in memory up to a
+// budget, then spilled to tile files on disk), each tile estimated and fused
+// on its own, neighbourhood filters with a halo, so that memory is bounded
+// by the budget and a tile whatever the survey's size, and the result is the
+// same for any tile size and budget.
 #pragma once
 
 #include <cstdint>
@@ -29,10 +30,14 @@ struct Source {
 // "stereo, laser.tif@0.02, mb.xyz@0.1" -> sources; false with the reason.
 bool ParseSources(const std::string& text, std::vector<Source>* sources, std::string* why);
 
+// A binned point's size (the buffer's unit).
+constexpr size_t kBytesPerPoint = 20;
+
 struct GridSpec {
   double cell_size_m = 0.01;
   int epsg = 0;
   int tile_cells = 1024;
+  size_t buffer_points = size_t{1} << 25;  // held in memory before spilling to tile files
   std::string estimator = "weighted", fusion = "priority";
   int min_points = 3, median_filter_cells = 0, fill_holes_cells = 0, window_cells = 5, preview_px = 2048;
   double max_slope_deg = 20, max_roughness_m = 0.05;
@@ -60,7 +65,10 @@ struct CellEstimate {
   float z = NAN, sigma = NAN;
   int count = 0;
 };
-CellEstimate EstimateCell(std::vector<CellPoint>& points, const std::string& estimator);
+enum class Estimator { kWeighted, kMedian, kMean, kMin, kMax };
+// "weighted", "median", "mean", "min", "max"; false for anything else.
+bool ParseEstimator(const std::string& name, Estimator* estimator);
+CellEstimate EstimateCell(std::vector<CellPoint>& points, Estimator estimator);
 
 class Gridder {
  public:
@@ -83,6 +91,7 @@ class Gridder {
     float z, sigma, sigma_pose;
     int32_t group;
   };
+  static_assert(sizeof(Record) == kBytesPerPoint);
   struct Bin {
     std::vector<Record> buffer;
     fs::path file;
@@ -90,7 +99,8 @@ class Gridder {
   };
   void Add(int source, double x, double y, float z, float sigma, float sigma_pose, int32_t group);
   void Flush();
-  std::vector<Record> Load(Bin& bin);
+  // The bin's points (spilled and buffered), leaving it empty.
+  void Load(Bin& bin, std::vector<Record>* records);
 
   GridSpec spec_;
   fs::path dir_;

@@ -25,11 +25,11 @@ bool DisparityOptions::Check(std::string* why) const {
   if (block_size < 1 || block_size > 11 || block_size % 2 == 0) {
     return fail(fmt::format("block_size: {} is not odd in [1, 11]", block_size));
   }
-  if (mode != "sgbm" && mode != "hh" && mode != "hh4" && mode != "3way") {
-    return fail("mode '" + mode + "': expected sgbm, hh, hh4 or 3way");
-  }
+  if (mode != "sgbm" && mode != "hh" && mode != "3way") return fail("mode '" + mode + "': expected sgbm, hh or 3way");
   if (!(p1 > 0 && p2 > p1)) return fail(fmt::format("p1, p2: expected 0 < p1 < p2, found {} and {}", p1, p2));
   if (uniqueness < 0 || uniqueness > 100) return fail(fmt::format("uniqueness: {} is outside [0, 100]", uniqueness));
+  if (lr_check != "sgbm" && lr_check != "full") return fail("lr_check '" + lr_check + "': expected sgbm or full");
+  if (!(lr_max_diff_px > 0)) return fail("lr_max_diff_px: expected > 0");
   if (speckle_window < 0) return fail("speckle_window: expected >= 0");
   if (!(speckle_range_px > 0)) return fail("speckle_range_px: expected > 0");
   if (fill_gaps_px < 0) return fail("fill_gaps_px: expected >= 0");
@@ -49,7 +49,9 @@ void DisparityOptions::Bind(OptionTable* t) {
   t->Add("p1", &p1, "smoothness penalty of 1 px jumps per channel and window pixel, > 0");
   t->Add("p2", &p2, "smoothness penalty of larger jumps per channel and window pixel, > p1");
   t->Add("uniqueness", &uniqueness, "margin (%) of the best matching cost over the second best, [0, 100]");
-  t->Add("lr_max_diff_px", &lr_max_diff_px, "left-right consistency: disagreement allowed (px; < 0: no check)");
+  t->Add("lr_check", &lr_check,
+         "left-right consistency: sgbm (SGBM's own, in its one pass, whole px) | full (a second pass, subpixel; 2x time)");
+  t->Add("lr_max_diff_px", &lr_max_diff_px, "left-right disagreement allowed (px, > 0; sgbm rounds it up)");
   t->Add("speckle_window", &speckle_window, "connected regions smaller than this are removed (px; 0: off)");
   t->Add("speckle_range_px", &speckle_range_px, "disparity variation within a connected region (px), > 0");
   t->Add("fill_gaps_px", &fill_gaps_px,
@@ -73,13 +75,14 @@ cv::Ptr<cv::StereoSGBM> Matcher(const DisparityOptions& o, int channels) {
   }
   const int w = o.block_size;
   const int mode = o.mode == "hh" ? cv::StereoSGBM::MODE_HH
-                   : o.mode == "hh4" ? cv::StereoSGBM::MODE_HH4
                    : o.mode == "3way" ? cv::StereoSGBM::MODE_SGBM_3WAY
                                       : cv::StereoSGBM::MODE_SGBM;
-  // The left-right check is ours (on the full right-view disparity), the
-  // speckle filter too (in float disparities).
+  // The speckle filter is ours (in float disparities). SGBM's own
+  // left-right check is always on (OpenCV takes 1 px for anything smaller);
+  // lr_check "full" adds ours.
+  const int disp12 = std::max(1, static_cast<int>(std::ceil(o.lr_max_diff_px)));
   return cv::StereoSGBM::create(o.min_disparity, o.num_disparities, w, static_cast<int>(o.p1 * channels * w * w),
-                                static_cast<int>(o.p2 * channels * w * w), -1, 63, o.uniqueness, 0, 0, mode);
+                                static_cast<int>(o.p2 * channels * w * w), disp12, 63, o.uniqueness, 0, 0, mode);
 }
 
 // SGBM's fixed-point output (16 x px) as float px, NaN where invalid.
@@ -228,7 +231,7 @@ cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const Dispar
   // OpenCV runs a nested parallel loop serially), which on 2 cores beats
   // SGBM's own threading of each in turn.
   cv::Mat d, dr;
-  const bool lr_check = o.lr_max_diff_px >= 0;
+  const bool lr_check = o.lr_check == "full";
   cv::parallel_for_(cv::Range(0, lr_check ? 2 : 1), [&](const cv::Range& range) {
     for (int i = range.start; i < range.end; ++i) {
       if (i == 0) {

@@ -171,6 +171,43 @@ TEST(Dem, TiledAndUntiledGiveTheSameDem) {
   }
 }
 
+TEST(Dem, PointsSpilledToDiskGiveTheSameDemAsPointsInMemory) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 0.004);
+  const DenseCloud c = GridCloud(150, 90, [&](double x, double y) { return Plane(x, y) + noise(rng); });
+  const fs::path dir = testing::FreshDir("Dem.Spill");
+  std::vector<GeoRaster> dems;
+  for (const size_t buffer : {size_t{1} << 25, size_t{1000}}) {
+    dem::GridSpec spec;
+    spec.cell_size_m = kCell;
+    spec.epsg = kEpsg;
+    spec.tile_cells = 64;
+    spec.buffer_points = buffer;
+    spec.sources = {dem::Source{true, false, "", 0}};
+    const fs::path out = dir / std::to_string(buffer);
+    {
+      dem::Gridder g(spec, out / "work");
+      // In chunks, as the dense clouds come: 54 000 points through a buffer
+      // of 1 000 spill 54 times.
+      g.AddCloud(0, c);
+      g.Finish(out / "dem.tif", out / "hillshade.tif", out / "preview.png", out / "traversability.tif");
+      // No tile file is left behind.
+      for (const auto& e : fs::directory_iterator(out / "work")) {
+        EXPECT_EQ(e.path().filename().string().rfind(".bin_", 0), std::string::npos) << e.path();
+      }
+    }
+    dems.push_back(ReadGeoTiff((out / "dem.tif").string()));
+  }
+  ASSERT_EQ(dems[0].Width(), dems[1].Width());
+  for (size_t b = 0; b < dems[0].bands.size(); ++b) {
+    cv::Mat a = dems[0].bands[b].clone(), t = dems[1].bands[b].clone();
+    EXPECT_GT(cv::countNonZero(a == a), 10000) << "band " << b;
+    a.setTo(-999, a != a);
+    t.setTo(-999, t != t);
+    EXPECT_EQ(cv::countNonZero(a != t), 0) << "band " << b;
+  }
+}
+
 TEST(Dem, MedianFilterRemovesSpikesAndHoleFillingClosesSmallHolesOnly) {
   // A flat floor; one cell lifted by 1 m; a 2-cell and a 12-cell wide gap across the grid.
   DenseCloud c = GridCloud(60, 20, [](double x, double) {
@@ -203,23 +240,23 @@ TEST(Dem, EstimatorsAndSigmaOfPairs) {
   // Three pairs in a cell: 10, 11 and 30 (an outlier); sigma 1 each.
   std::vector<dem::CellPoint> p = {{10, 1, 0, 0}, {11, 1, 0, 1}, {30, 1, 0, 2}};
   std::vector<dem::CellPoint> q = p;
-  EXPECT_NEAR(dem::EstimateCell(q, "median").z, 11, 1e-6);
+  EXPECT_NEAR(dem::EstimateCell(q, dem::Estimator::kMedian).z, 11, 1e-6);
   q = p;
-  EXPECT_NEAR(dem::EstimateCell(q, "mean").z, 17, 1e-5);
+  EXPECT_NEAR(dem::EstimateCell(q, dem::Estimator::kMean).z, 17, 1e-5);
   q = p;
-  EXPECT_NEAR(dem::EstimateCell(q, "min").z, 10, 1e-6);
+  EXPECT_NEAR(dem::EstimateCell(q, dem::Estimator::kMin).z, 10, 1e-6);
   q = p;
-  EXPECT_NEAR(dem::EstimateCell(q, "max").z, 30, 1e-6);
+  EXPECT_NEAR(dem::EstimateCell(q, dem::Estimator::kMax).z, 30, 1e-6);
   // Independent pairs that agree: sigma / sqrt(n); one pair's many points: its sigma.
   std::vector<dem::CellPoint> agree = {{5, 0.2f, 0, 0}, {5, 0.2f, 0, 1}, {5, 0.2f, 0, 2}, {5, 0.2f, 0, 3}};
-  EXPECT_NEAR(dem::EstimateCell(agree, "weighted").sigma, 0.1, 1e-6);
+  EXPECT_NEAR(dem::EstimateCell(agree, dem::Estimator::kWeighted).sigma, 0.1, 1e-6);
   std::vector<dem::CellPoint> one_pair = {{5, 0.2f, 0, 7}, {5, 0.2f, 0, 7}, {5, 0.2f, 0, 7}, {5, 0.2f, 0, 7}};
-  EXPECT_NEAR(dem::EstimateCell(one_pair, "weighted").sigma, 0.2, 1e-6);
+  EXPECT_NEAR(dem::EstimateCell(one_pair, dem::Estimator::kWeighted).sigma, 0.2, 1e-6);
   // Scatter beyond the sigmas inflates; the pose part is not averaged away.
   std::vector<dem::CellPoint> scatter = {{0, 0.01f, 0, 0}, {1, 0.01f, 0, 1}};
-  EXPECT_GT(dem::EstimateCell(scatter, "weighted").sigma, 0.4);
+  EXPECT_GT(dem::EstimateCell(scatter, dem::Estimator::kWeighted).sigma, 0.4);
   std::vector<dem::CellPoint> pose = {{5, 0.05f, 0.05f, 0}, {5, 0.05f, 0.05f, 1}};
-  EXPECT_NEAR(dem::EstimateCell(pose, "weighted").sigma, 0.05, 1e-6);
+  EXPECT_NEAR(dem::EstimateCell(pose, dem::Estimator::kWeighted).sigma, 0.05, 1e-6);
 }
 
 TEST(Dem, FusionPoliciesOnConstructedSources) {
@@ -319,6 +356,7 @@ TEST(DemOptions, DefaultsPassAndEachConstraintFails) {
       {[](DemOptions* o) { o->median_filter_cells = 4; }, "median_filter_cells"},
       {[](DemOptions* o) { o->fill_holes_cells = -1; }, "fill_holes_cells"},
       {[](DemOptions* o) { o->tile_cells = 10; }, "tile_cells"},
+      {[](DemOptions* o) { o->buffer_mb = 8; }, "buffer_mb"},
       {[](DemOptions* o) { o->max_slope_deg = 90; }, "max_slope_deg"},
       {[](DemOptions* o) { o->max_roughness_m = 0; }, "max_roughness_m"},
       {[](DemOptions* o) { o->window_cells = 4; }, "window_cells"},

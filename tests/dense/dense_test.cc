@@ -116,7 +116,10 @@ TEST(DenseOptions, DefaultsPassAndEachConstraintFails) {
       {[](DenseOptions* o) { o->outlier_sigma = 0; }, "outlier_sigma"},
       {[](DenseOptions* o) { o->chunk_pairs = 0; }, "chunk_pairs"},
       {[](DenseOptions* o) { o->threads = -1; }, "threads"},
-      {[](DenseOptions* o) { o->disparity.subpixel_window = 4; }, "subpixel_window"}};
+      {[](DenseOptions* o) { o->disparity.subpixel_window = 4; }, "subpixel_window"},
+      {[](DenseOptions* o) { o->disparity.lr_check = "both"; }, "lr_check"},
+      {[](DenseOptions* o) { o->disparity.lr_max_diff_px = 0; }, "lr_max_diff_px"},
+      {[](DenseOptions* o) { o->disparity.mode = "hh4"; }, "mode"}};
   for (const auto& [breaks, key] : cases) {
     DenseOptions o;
     breaks(&o);

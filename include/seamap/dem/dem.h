@@ -30,6 +30,9 @@ struct DemOptions {
   int median_filter_cells = 0;  // salt-and-pepper: median of this odd window over the elevation (0: off, else 3..9)
   int fill_holes_cells = 0;     // holes up to this many cells across are filled from their rim (0: off)
   int tile_cells = 1024;        // tile edge (cells, >= 64): memory is bounded by one tile with its halo
+  // Points held in memory before they spill to per-tile files on disk (MB,
+  // 16..65536; 20 bytes a point): a survey within it never touches the disk.
+  int buffer_mb = 1024;
   // Traversability classes (1 navigable, 2 obstacle, 0 unknown): a cell is an
   // obstacle when the slope over a window exceeds max_slope_deg or the
   // residual RMS to the window's plane exceeds max_roughness_m.

@@ -21,9 +21,15 @@ struct DisparityOptions {
   std::string mode = "3way";   // sgbm (5 paths) | hh (8 paths) | 3way
   double p1 = 8;               // smoothness penalties per channel and window pixel (P1 = p1 * cn * block^2)
   double p2 = 32;              // ... for larger jumps, > p1
-  int uniqueness = 15;         // % margin of the best cost over the second, [0, 100]
-  double lr_max_diff_px = 0.5;   // left-right consistency: disagreement allowed (px; < 0: no check)
-  int speckle_window = 200;    // connected regions smaller than this are removed (px; 0: off)
+  int uniqueness = 30;         // % margin of the best cost over the second, [0, 100]
+  // Left-right consistency: "sgbm", SGBM's own check in its one pass (the
+  // right view's disparities from the same costs, a whole-pixel tolerance:
+  // lr_max_diff_px rounded up, at least 1); "full", a second SGBM pass on
+  // the mirrored pair and a subpixel tolerance on top of it (twice the time;
+  // Middlebury cones bad-2 1.69 -> 1.26 %, density 95.1 -> 92.7 %).
+  std::string lr_check = "sgbm";
+  double lr_max_diff_px = 1;   // disagreement allowed (px, > 0)
+  int speckle_window = 400;    // connected regions smaller than this are removed (px; 0: off)
   double speckle_range_px = 1; // ... a region's disparity variation (px)
   // Gaps along a row up to this wide (after the checks) take the smaller of
   // the disparities at their two ends (the background's, as an occlusion's
