@@ -185,6 +185,10 @@ ortho:                        # the orthomosaic (after dem)
   cache_images: 128           # decoded images kept in memory (>= 4)
   preview_px: 2048            # longer side of the PNG preview (px, >= 64)
 
+report:                       # the QA report (products/report.html) and manifest
+  reference_dem: ""           # reference elevation (GeoTIFF, any CRS; "": none): the report maps the
+                              # DEM's difference to it (e.g. a multibeam survey of the same site)
+
 resources:                    # per job; threads locally, the request on a cluster
   ingest_cores: 1             # cores (>= 1)
   ingest_mem_mb: 2000         # memory (MB, >= 100)

@@ -84,7 +84,7 @@ namespace {
 
 struct Tables {
   OptionTable ingest{"ingest"}, odometry{"odometry"}, loops{"loops"}, optimize{"optimize"}, dense{"dense"}, dem{"dem"},
-      ortho{"ortho"}, resources{"resources"}, cluster{"cluster"};
+      ortho{"ortho"}, report{"report"}, resources{"resources"}, cluster{"cluster"};
   explicit Tables(RunConfig* c) {
     c->ingest.Bind(&ingest);
     c->odometry.Bind(&odometry);
@@ -93,11 +93,12 @@ struct Tables {
     c->dense.Bind(&dense);
     c->dem.Bind(&dem);
     c->ortho.Bind(&ortho);
+    c->report.Bind(&report);
     c->resources.Bind(&resources);
     c->cluster.Bind(&cluster);
   }
   std::vector<const OptionTable*> All() const {
-    return {&ingest, &odometry, &loops, &optimize, &dense, &dem, &ortho, &resources, &cluster};
+    return {&ingest, &odometry, &loops, &optimize, &dense, &dem, &ortho, &report, &resources, &cluster};
   }
   const OptionTable* Find(const std::string& section) const {
     for (const OptionTable* t : All()) {
@@ -226,6 +227,7 @@ bool RunConfig::Check(std::string* why) const {
   if (!dense.Check(why)) return *why = "dense." + *why, false;
   if (!dem.Check(why)) return *why = "dem." + *why, false;
   if (!ortho.Check(why)) return *why = "ortho." + *why, false;
+  if (!report.Check(why)) return *why = "report." + *why, false;
   return resources.Check(why) && cluster.Check(why);
 }
 

@@ -22,9 +22,11 @@ rounds=7
 mkdir -p "$work"
 echo "dense stereo, Middlebury 2003 (non-occluded pixels), $(nproc) cores, $(date +%F), $rounds rounds"
 # Configurations: name and seamap disparity flags. "seamap" is the dense
-# stage's matcher (with its subpixel refinement, made for smooth seafloors),
-# "seamap-sgm" the same without the refinement.
-configs=("opencv:--preset opencv" "seamap:--preset seamap" "seamap-sgm:--preset seamap --subpixel-iterations 0")
+# stage's matcher (one SGBM pass with its own left-right check, subpixel
+# refinement made for smooth seafloors), "seamap-sgm" the same without the
+# refinement, "seamap-full" with the two-pass subpixel left-right check.
+configs=("opencv:--preset opencv" "seamap:--preset seamap" "seamap-sgm:--preset seamap --subpixel-iterations 0"
+  "seamap-full:--preset seamap --lr-check full --lr-max-diff-px 0.5")
 for threads in "${thread_counts[@]}"; do
   echo "matcher threads: $threads (OpenCV's 5-path SGBM is single-threaded)"
   printf "  %-7s %-11s %7s %7s %8s %9s %9s\n" scene matcher "bad1 %" "bad2 %" "density" "time ms" "x opencv"

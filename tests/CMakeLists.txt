@@ -40,7 +40,7 @@ seamap_add_test(loops_test LABEL stage FIXTURES tiny SRCS optimize/loops_test.cc
   DEPS seamap_optimize seamap_odometry seamap_ingest seamap_evaluate OpenMeshCore)
 seamap_add_test(disparity_test LABEL unit SRCS dense/disparity_test.cc DEPS seamap_dense)
 seamap_add_test(dense_test LABEL stage FIXTURES tiny SRCS dense/dense_test.cc
-  DEPS seamap_dense seamap_dem seamap_ortho seamap_evaluate seamap_optimize seamap_odometry seamap_ingest)
+  DEPS seamap_dense seamap_dem seamap_ortho seamap_evaluate seamap_report seamap_optimize seamap_odometry seamap_ingest)
 seamap_add_test(dem_test LABEL unit SRCS dem/dem_test.cc DEPS seamap_dem fmt::fmt)
 target_include_directories(dem_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/dem)
 seamap_add_test(disparity_realdata_test LABEL realdata SRCS dense/disparity_realdata_test.cc DEPS seamap_dense)

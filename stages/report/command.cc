@@ -1,13 +1,28 @@
+#include <CLI/CLI.hpp>
+
 #include "seamap/core/command.h"
+#include "seamap/core/options.h"
 #include "seamap/report/report.h"
 
 namespace seamap {
 
 void AddReportCommand(CLI::App* app) {
-  auto out = std::make_shared<std::string>();
+  struct Args {
+    ReportOptions options;
+    OptionTable table{"report"};
+    std::string out;
+    std::unique_ptr<TableFlags> flags;
+  };
+  auto a = std::make_shared<Args>();
+  a->options.Bind(&a->table);
   CLI::App* sub = app->add_subcommand("report", "Write the QA report (products/report.html) and the product manifest");
-  sub->add_option("--out", *out, "Output folder OUT of the run")->required();
-  sub->callback([out] { RunReport(ReportOptions{}, Workspace(*out)); });
+  sub->add_option("--out", a->out, "Output folder OUT of the run")->required();
+  a->flags = std::make_unique<TableFlags>(sub, a->table);
+  sub->callback([a] {
+    a->flags->Apply();
+    CheckOptionsOrThrow(a->options);
+    RunReport(a->options, Workspace(a->out));
+  });
 }
 
 }  // namespace seamap

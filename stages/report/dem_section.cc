@@ -64,9 +64,70 @@ std::string Row(const std::string& key, const std::string& value) {
   return "<tr><th>" + Escape(key) + "</th><td>" + Escape(value) + "</td></tr>\n";
 }
 
+// DEM minus reference on the DEM's overview grid (the reference resampled by
+// GDAL warp): a blue-white-red map, symmetric about 0 at the 98th percentile
+// of |difference|, and the difference's statistics.
+std::string DifferenceSection(const std::string& dem_path, const std::string& reference) {
+  cv::Size size;
+  GeoRaster grid = ReadGeoTiffHeader(dem_path, &size);
+  const cv::Mat dem = ReadRasterOverview(dem_path, 1, 900);
+  grid.cell_size_m *= static_cast<double>(size.width) / dem.cols;
+  const cv::Mat ref = WarpToGrid(reference, 1, grid, dem.cols, dem.rows);
+  cv::Mat diff(dem.size(), CV_32F, cv::Scalar(NAN));
+  std::vector<float> v, a;
+  long dem_cells = 0;
+  for (int r = 0; r < dem.rows; ++r) {
+    for (int c = 0; c < dem.cols; ++c) {
+      const float z = dem.at<float>(r, c), z_ref = ref.at<float>(r, c);
+      if (std::isnan(z)) continue;
+      ++dem_cells;
+      if (std::isnan(z_ref)) continue;
+      diff.at<float>(r, c) = z - z_ref;
+      v.push_back(z - z_ref);
+      a.push_back(std::abs(z - z_ref));
+    }
+  }
+  std::string html = "<h3>Difference to the reference DEM</h3>\n";
+  if (v.empty()) {
+    return html + "<p>" + Escape(reference) + " does not overlap the DEM.</p>\n";
+  }
+  double sum = 0, sum2 = 0;
+  for (const float d : v) {
+    sum += d;
+    sum2 += double(d) * d;
+  }
+  std::sort(v.begin(), v.end());
+  std::sort(a.begin(), a.end());
+  const float span = std::max(1e-6f, a[a.size() * 49 / 50]);
+  cv::Mat out(diff.size(), CV_8UC4, cv::Scalar(255, 255, 255, 0));
+  for (int r = 0; r < diff.rows; ++r) {
+    for (int c = 0; c < diff.cols; ++c) {
+      const float d = diff.at<float>(r, c);
+      if (std::isnan(d)) continue;
+      const double t = std::clamp(d / span, -1.0f, 1.0f);  // -1 blue, 0 white, +1 red
+      const auto fade = cv::saturate_cast<uint8_t>(255 * (1 - std::abs(t)));
+      out.at<cv::Vec4b>(r, c) = t < 0 ? cv::Vec4b(255, fade, fade, 255) : cv::Vec4b(fade, fade, 255, 255);
+    }
+  }
+  std::vector<uchar> png;
+  cv::imencode(".png", out, png);
+  const double n = static_cast<double>(v.size());
+  html += "<table>\n" + Row("reference", reference) +
+          Row("DEM cells it covers", fmt::format("{:.1f} % (overview cells of {:.3f} m)", 100.0 * n / dem_cells,
+                                                 grid.cell_size_m)) +
+          Row("DEM - reference", fmt::format("mean {:+.4f} m, median {:+.4f} m, RMS {:.4f} m, 95th percentile of "
+                                             "|difference| {:.4f} m",
+                                             sum / n, v[v.size() / 2], std::sqrt(sum2 / n), a[a.size() * 19 / 20])) +
+          "</table>\n<p>As the products are, without horizontal alignment: <code>seamap evaluate</code> finds the "
+          "best horizontal shift against a ground truth.</p>\n" +
+          fmt::format("<p>Blue: DEM below the reference; red: above (full colour at &plusmn;{:.4f} m).</p>\n", span) +
+          ImgTag(png, "DEM minus reference") + "\n";
+  return html;
+}
+
 }  // namespace
 
-std::string DemSection(const Workspace& workspace) {
+std::string DemSection(const Workspace& workspace, const std::string& reference_dem) {
   const ProductFiles products = workspace.Products();
   if (!fs::exists(workspace.Dem().Manifest()) || !fs::exists(products.Dem())) return "";
   const nlohmann::json m = nlohmann::json::parse(ReadTextFile(workspace.Dem().Manifest()));
@@ -106,6 +167,7 @@ std::string DemSection(const Workspace& workspace) {
   const std::vector<uchar> sigma = ColourMap(ReadRasterOverview(products.Dem().string(), 2, 900), &range);
   html += fmt::format("<h3>Elevation sigma (viridis, {:.4f} .. {:.4f} m)</h3>\n", range[0], range[1]) +
           ImgTag(sigma, "DEM sigma") + "\n";
+  if (!reference_dem.empty()) html += DifferenceSection(products.Dem().string(), reference_dem);
 
   // Stereo density per pair, from the dense clouds' sidecars.
   const fs::path dense_manifest = workspace.Dense().Manifest();

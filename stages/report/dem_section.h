@@ -10,6 +10,8 @@ namespace seamap::report {
 // "" before `seamap dem` has run; else the DEM's figures, its colour-relief
 // hillshade (coverage: transparent where there is no data), its sigma map and
 // the stereo density per pair, as self-contained HTML (images embedded).
-std::string DemSection(const Workspace& workspace);
+// `reference_dem` (optional): a reference elevation (GeoTIFF) whose
+// difference the section maps.
+std::string DemSection(const Workspace& workspace, const std::string& reference_dem);
 
 }  // namespace seamap::report

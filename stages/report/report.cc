@@ -24,6 +24,7 @@
 #include "seamap/formats/rig.h"
 #include "seamap/formats/trajectory.h"
 #include "dem_section.h"
+#include "seamap/core/options.h"
 #include "seamap/geo/raster.h"
 #include "svg_plot.h"
 
@@ -179,6 +180,21 @@ std::string NavigationSection(const std::vector<PosePrior>& nav, const std::vect
 }
 
 }  // namespace
+
+bool ReportOptions::Check(std::string* why) const {
+  if (!reference_dem.empty()) {
+    const std::string ext = fs::path(reference_dem).extension().string();
+    if (ext != ".tif" && ext != ".tiff") {
+      return *why = "reference_dem '" + reference_dem + "': expected a GeoTIFF (.tif, .tiff)", false;
+    }
+  }
+  return true;
+}
+
+void ReportOptions::Bind(OptionTable* t) {
+  t->Add("reference_dem", &reference_dem,
+         "reference elevation (GeoTIFF, any CRS; empty: none): the report maps the DEM's difference to it");
+}
 
 ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace) {
   LogStageHeading("report");
@@ -448,7 +464,7 @@ th { font-weight: normal; color: #555; } .plots svg { margin: 0.5em 0; border: 1
 )" + summary + R"(<h2>Trajectory</h2>
 <div class="plots">
 )" + plan.Render(900, 640) + sigma.Render(900, 300) + depth_plot.Render(900, 300) + R"(</div>
-)" + nav_section + odometry_html + loops_html + DemSection(workspace) + R"(<h2>Stages</h2>
+)" + nav_section + odometry_html + loops_html + DemSection(workspace, options.reference_dem) + R"(<h2>Stages</h2>
 )" + stages + R"(<h2>Provenance</h2>
 )" + provenance + R"(</body></html>
 )";

@@ -4,6 +4,8 @@
 // sigma consistency; chunked runs equal to one run; bad input.
 #include <gtest/gtest.h>
 
+#include <regex>
+
 #include "seamap/core/error.h"
 #include "seamap/dem/dem.h"
 #include "seamap/dense/dense.h"
@@ -15,6 +17,7 @@
 #include "seamap/optimize/loops.h"
 #include "seamap/optimize/optimize.h"
 #include "seamap/ortho/ortho.h"
+#include "seamap/report/report.h"
 #include "support/test_support.h"
 
 namespace seamap {
@@ -55,8 +58,32 @@ TEST(Dense, TinySurveyDemMatchesTheTrueSeafloor) {
   EXPECT_LT(ratio, 2.5) << m.dump(1);
   EXPECT_GT(m["completeness"]["fraction"].get<double>(), 0.95) << m.dump(1);
 
+  // The report's difference to a reference DEM: against the truth, the
+  // unaligned error evaluate measures (at the overview's cells); against the
+  // truth raised by 5 cm, 5 cm lower.
+  auto reported = [&](const std::string& reference) {
+    ReportOptions r;
+    r.reference_dem = reference;
+    RunReport(r, Workspace(out));
+    const std::string html = ReadTextFile(Workspace(out).Products().Report());
+    std::smatch match;
+    EXPECT_TRUE(std::regex_search(html, match, std::regex(R"(median ([-+0-9.]+) m, RMS ([0-9.]+) m)"))) << reference;
+    return std::pair{std::stod(match[1]), std::stod(match[2])};
+  };
+  const fs::path truth = testing::TinySurvey() / "gt" / "dem.tif";
+  const auto [median, rms] = reported(truth.string());
+  EXPECT_NEAR(rms, m["raw"]["rms_m"].get<double>(), 0.2 * m["raw"]["rms_m"].get<double>()) << m.dump(1);
+  GeoRaster raised = ReadGeoTiff(truth.string());
+  raised.bands[0] += 0.05;
+  const fs::path raised_path = out / "raised_truth.tif";
+  WriteGeoTiff(raised, raised_path.string());
+  EXPECT_NEAR(reported(raised_path.string()).first, median - 0.05, 0.001);
+  ReportOptions missing;
+  missing.reference_dem = (out / "none.tif").string();
+  EXPECT_THROW(RunReport(missing, Workspace(out)), IoError);
+
   // The orthomosaic covers the DEM; where two images see a cell they agree
-  // (measured: 8.3 grey levels, median), less so over a DEM 30 cm off (11.5).
+  // (measured: 8.1 grey levels, median), less so over a DEM 30 cm off (11.5).
   const OrthoSummary o = RunOrtho(OrthoOptions{}, Workspace(out));
   EXPECT_GT(o.coverage, 0.99);
   EXPECT_LT(o.view_disagreement, 12.0);

@@ -17,6 +17,7 @@
 #include "seamap/optimize/loops.h"
 #include "seamap/optimize/mission_graph.h"
 #include "seamap/ortho/ortho.h"
+#include "seamap/report/report.h"
 
 namespace seamap {
 
@@ -66,6 +67,7 @@ struct RunConfig {
   DenseOptions dense;
   DemOptions dem;
   OrthoOptions ortho;
+  ReportOptions report;
   ResourceOptions resources;
   ClusterOptions cluster;
 

@@ -9,8 +9,15 @@
 
 namespace seamap {
 
+class OptionTable;
+
 struct ReportOptions {
-  bool Check(std::string* why) const { return true; }
+  // A reference DEM (GeoTIFF, any CRS; "" for none): the report maps the
+  // DEM's difference to it and gives its statistics.
+  std::string reference_dem;
+
+  bool Check(std::string* why) const;
+  void Bind(OptionTable* table);
 };
 
 struct ReportSummary {
