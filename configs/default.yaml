@@ -185,6 +185,14 @@ ortho:                        # the orthomosaic (after dem)
   cache_images: 128           # decoded images kept in memory (>= 4)
   preview_px: 2048            # longer side of the PNG preview (px, >= 64)
 
+mesh:                         # the terrain mesh (after dem; coloured from the orthomosaic)
+  max_error_m: 0              # decimation bound: distance of any full-resolution vertex from the mesh
+                              # (m, >= 0; 0: max_error_sigma times the DEM's median sigma)
+  max_error_sigma: 1          # the bound in DEM median sigmas when max_error_m is 0 (> 0)
+  max_normal_change_deg: 60   # a collapse may turn a face's normal by at most this (deg, (0, 180])
+  tile_cells: 512             # tile edge (DEM cells, 16..8192): memory is bounded by one tile
+  threads: 0                  # tiles decimated in parallel (0: all cores; the mesh is the same)
+
 report:                       # the QA report (products/report.html) and manifest
   reference_dem: ""           # reference elevation (GeoTIFF, any CRS; "": none): the report maps the
                               # DEM's difference to it (e.g. a multibeam survey of the same site)
@@ -210,6 +218,9 @@ resources:                    # per job; threads locally, the request on a clust
   dem_time_min: 120           # wall-time limit (minutes, >= 1)
   ortho_mem_mb: 4000          # memory (MB, >= 100; a tile and the image cache)
   ortho_time_min: 120         # wall-time limit (minutes, >= 1)
+  mesh_cores: 2               # cores (>= 1)
+  mesh_mem_mb: 4000           # memory (MB, >= 100; a tile and the decimated mesh)
+  mesh_time_min: 120          # wall-time limit (minutes, >= 1)
 
 cluster:
   retries: 2                  # resubmissions of a failed job before the run fails, [0, 10]

@@ -41,6 +41,9 @@ bool ResourceOptions::Check(std::string* why) const {
   if (dem_time_min < 1) return *why = "resources.dem_time_min: expected >= 1 (minutes)", false;
   if (ortho_mem_mb < 100) return *why = "resources.ortho_mem_mb: expected >= 100 (MB)", false;
   if (ortho_time_min < 1) return *why = "resources.ortho_time_min: expected >= 1 (minutes)", false;
+  if (mesh_cores < 1) return *why = "resources.mesh_cores: expected >= 1", false;
+  if (mesh_mem_mb < 100) return *why = "resources.mesh_mem_mb: expected >= 100 (MB)", false;
+  if (mesh_time_min < 1) return *why = "resources.mesh_time_min: expected >= 1 (minutes)", false;
   return true;
 }
 
@@ -65,6 +68,9 @@ void ResourceOptions::Bind(OptionTable* t) {
   t->Add("dem_time_min", &dem_time_min, "wall-time limit of the dem job (minutes, >= 1)");
   t->Add("ortho_mem_mb", &ortho_mem_mb, "memory of the ortho job (MB, >= 100)");
   t->Add("ortho_time_min", &ortho_time_min, "wall-time limit of the ortho job (minutes, >= 1)");
+  t->Add("mesh_cores", &mesh_cores, "cores of the mesh job (>= 1)");
+  t->Add("mesh_mem_mb", &mesh_mem_mb, "memory of the mesh job (MB, >= 100)");
+  t->Add("mesh_time_min", &mesh_time_min, "wall-time limit of the mesh job (minutes, >= 1)");
 }
 
 bool ClusterOptions::Check(std::string* why) const {
@@ -84,7 +90,7 @@ namespace {
 
 struct Tables {
   OptionTable ingest{"ingest"}, odometry{"odometry"}, loops{"loops"}, optimize{"optimize"}, dense{"dense"}, dem{"dem"},
-      ortho{"ortho"}, report{"report"}, resources{"resources"}, cluster{"cluster"};
+      ortho{"ortho"}, mesh{"mesh"}, report{"report"}, resources{"resources"}, cluster{"cluster"};
   explicit Tables(RunConfig* c) {
     c->ingest.Bind(&ingest);
     c->odometry.Bind(&odometry);
@@ -93,12 +99,13 @@ struct Tables {
     c->dense.Bind(&dense);
     c->dem.Bind(&dem);
     c->ortho.Bind(&ortho);
+    c->mesh.Bind(&mesh);
     c->report.Bind(&report);
     c->resources.Bind(&resources);
     c->cluster.Bind(&cluster);
   }
   std::vector<const OptionTable*> All() const {
-    return {&ingest, &odometry, &loops, &optimize, &dense, &dem, &ortho, &report, &resources, &cluster};
+    return {&ingest, &odometry, &loops, &optimize, &dense, &dem, &ortho, &mesh, &report, &resources, &cluster};
   }
   const OptionTable* Find(const std::string& section) const {
     for (const OptionTable* t : All()) {
@@ -115,7 +122,7 @@ struct Tables {
 };
 
 // The stages `--until` accepts, in workflow order.
-const char* const kStages[] = {"ingest", "odometry", "loops", "optimize", "dense", "dem", "ortho", "report"};
+const char* const kStages[] = {"ingest", "odometry", "loops", "optimize", "dense", "dem", "ortho", "mesh", "report"};
 
 void EmitYaml(const nlohmann::json& j, YAML::Emitter* out) {
   if (j.is_object()) {
@@ -227,6 +234,7 @@ bool RunConfig::Check(std::string* why) const {
   if (!dense.Check(why)) return *why = "dense." + *why, false;
   if (!dem.Check(why)) return *why = "dem." + *why, false;
   if (!ortho.Check(why)) return *why = "ortho." + *why, false;
+  if (!mesh.Check(why)) return *why = "mesh." + *why, false;
   if (!report.Check(why)) return *why = "report." + *why, false;
   return resources.Check(why) && cluster.Check(why);
 }
@@ -241,7 +249,7 @@ bool RunOptions::Check(std::string* why) const {
   }
   if (profile != "local" && profile != "slurm") return *why = "--profile '" + profile + "': expected local or slurm", false;
   if (!until.empty() && std::find(std::begin(kStages), std::end(kStages), until) == std::end(kStages)) {
-    return *why = "--until '" + until + "': expected a stage (ingest, odometry, loops, optimize, dense, dem, ortho, report)", false;
+    return *why = "--until '" + until + "': expected a stage (ingest, odometry, loops, optimize, dense, dem, ortho, mesh, report)", false;
   }
   return true;
 }
@@ -266,6 +274,7 @@ nlohmann::json StageFiles(int dense_chunks) {
                      {"chunks", chunks}}},
           {"dem", {{"outputs", list(relative.DemOutputs())}}},
           {"ortho", {{"outputs", list(relative.OrthoOutputs())}}},
+          {"mesh", {{"outputs", list(relative.MeshOutputs())}}},
           {"report", {{"outputs", list(relative.ReportOutputs())}}}};
 }
 

@@ -16,6 +16,7 @@
 #include "seamap/dem/dem.h"
 #include "seamap/dense/dense.h"
 #include "seamap/evaluate/evaluate.h"
+#include "seamap/mesh/mesh.h"
 #include "seamap/ingest/ingest.h"
 #include "seamap/nav_decode/nav_decode.h"
 #include "seamap/odometry/odometry.h"
@@ -44,7 +45,7 @@ void UseHugePages(int argc, char** argv) {
   while (command < argc && argv[command][0] == '-') ++command;
   if (command == argc) return;
   const std::string name = argv[command];
-  if (name != "dense" && name != "dem" && name != "ortho" && name != "disparity") return;
+  if (name != "dense" && name != "dem" && name != "ortho" && name != "mesh" && name != "disparity") return;
   const char* tunables = std::getenv("GLIBC_TUNABLES");
   if (tunables && std::strstr(tunables, "glibc.malloc.hugetlb")) return;
   std::string value = tunables && *tunables ? std::string(tunables) + ":" : std::string();
@@ -88,6 +89,7 @@ int main(int argc, char** argv) {
   seamap::AddDenseCommand(&app);
   seamap::AddDemCommand(&app);
   seamap::AddOrthoCommand(&app);
+  seamap::AddMeshCommand(&app);
   seamap::AddDisparityCommand(&app);
   seamap::AddRunCommand(&app);
 

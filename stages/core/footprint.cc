@@ -13,7 +13,7 @@ std::vector<Eigen::Vector2d> Footprint(const Rigid3& world_from_camera, const Ei
   const Eigen::Matrix3d k_inverse = k.inverse();
   const Eigen::Vector3d c = world_from_camera.translation;
   std::vector<Eigen::Vector2d> polygon;
-  for (const Eigen::Vector2d corner : {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(width - 0.5, -0.5),
+  for (const Eigen::Vector2d& corner : {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(width - 0.5, -0.5),
                                        Eigen::Vector2d(width - 0.5, height - 0.5), Eigen::Vector2d(-0.5, height - 0.5)}) {
     const Eigen::Vector3d ray = world_from_camera.rotation * (k_inverse * corner.homogeneous());
     const double s = (floor_z - c.z()) / ray.z();

@@ -274,6 +274,27 @@ cv::Mat ReadRasterOverview(const std::string& path, int band, int max_size) {
   return m;
 }
 
+namespace {
+std::string Wkt(int epsg, bool esri) {
+  OGRSpatialReference srs;
+  if (srs.importFromEPSG(epsg) != OGRERR_NONE) throw Error("unknown EPSG code " + std::to_string(epsg));
+  if (esri) srs.morphToESRI();
+  const char* const wkt2[] = {"FORMAT=WKT2_2019", nullptr};
+  const char* const wkt1[] = {"FORMAT=WKT1_ESRI", nullptr};
+  char* text = nullptr;
+  if (srs.exportToWkt(&text, esri ? wkt1 : wkt2) != OGRERR_NONE || !text) {
+    CPLFree(text);
+    throw Error("GDAL cannot write EPSG:" + std::to_string(epsg) + " as WKT");
+  }
+  std::string out(text);
+  CPLFree(text);
+  return out;
+}
+}  // namespace
+
+std::string CrsWkt(int epsg) { return Wkt(epsg, false); }
+std::string EsriWkt(int epsg) { return Wkt(epsg, true); }
+
 int RasterEpsg(const std::string& path) {
   RegisterGdal();
   auto* ds = static_cast<GDALDataset*>(GDALOpen(path.c_str(), GA_ReadOnly));

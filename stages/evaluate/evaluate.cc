@@ -12,6 +12,7 @@
 #include <fmt/ranges.h>
 
 #include "dem_metrics.h"
+#include "mesh_metrics.h"
 #include "seamap/camera/disparity_scores.h"
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
@@ -383,6 +384,11 @@ nlohmann::json RunEvaluate(const EvaluateOptions& options) {
   }
   if (!options.gt.empty() && fs::exists(products.Dem()) && fs::exists(GroundTruthFiles{options.gt}.Dem())) {
     result["dem"] = DemMetrics(products.Dem(), GroundTruthFiles{options.gt}.Dem(), workspace);
+    if (fs::exists(products.Mesh()) && fs::exists(products.MeshGeoref())) {
+      const nlohmann::json& shift = result["dem"]["horizontal_shift_m"];
+      result["mesh"] = MeshMetrics(products.Mesh(), products.MeshGeoref(), GroundTruthFiles{options.gt}.Dem(),
+                                   shift[0].get<double>(), shift[1].get<double>());
+    }
   }
   return result;
 }

@@ -77,8 +77,8 @@ TEST(SeamapRun, UntilStopsAfterTheStage) {
   EXPECT_TRUE(fs::exists(Workspace(out).Products().TrajectoryNavigationCsv()));
   EXPECT_FALSE(fs::exists(Workspace(out).Products().TrajectoryCsv()));
   EXPECT_FALSE(fs::exists(Workspace(out).Products().Report()));
-  EXPECT_EQ(SeamapRun(TinySurvey(), out, "--until mesh", &log), 2) << log;
-  EXPECT_NE(log.find("--until 'mesh'"), std::string::npos) << log;
+  EXPECT_EQ(SeamapRun(TinySurvey(), out, "--until texture", &log), 2) << log;
+  EXPECT_NE(log.find("--until 'texture'"), std::string::npos) << log;
 }
 
 TEST(SeamapRun, ChangedInputFileRerunsIngest) {

@@ -80,6 +80,12 @@ struct OrthoFiles {
   fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
 };
 
+// Files of `seamap mesh` (OUT/work/mesh).
+struct MeshFiles {
+  fs::path dir;
+  fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
+};
+
 // Final deliverables (OUT/products).
 struct ProductFiles {
   fs::path dir;
@@ -105,6 +111,11 @@ struct ProductFiles {
   // The orthomosaic (seamap ortho): RGBA COG on the DEM's grid, and a PNG preview.
   fs::path Ortho() const { return dir / "ortho.tif"; }
   fs::path OrthoPreview() const { return dir / "ortho.png"; }
+  // The terrain mesh (seamap mesh): binary PLY (vertex colour and sigma), its
+  // georeferencing (CRS, WKT, offset) and the CRS as an ESRI .prj.
+  fs::path Mesh() const { return dir / "mesh.ply"; }
+  fs::path MeshGeoref() const { return dir / "mesh.georef.json"; }
+  fs::path MeshPrj() const { return dir / "mesh.prj"; }
   fs::path Report() const { return dir / "report.html"; }                    // the QA report (seamap report)
   fs::path Manifest() const { return dir / "manifest.json"; }                // every product: CRS, size, checksum
 };
@@ -147,6 +158,7 @@ class Workspace {
   DenseFiles Dense() const { return {StageDir("dense")}; }
   DemFiles Dem() const { return {StageDir("dem")}; }
   OrthoFiles Ortho() const { return {StageDir("ortho")}; }
+  MeshFiles Mesh() const { return {StageDir("mesh")}; }
 
   // Every file `seamap ingest` writes (its work files and products).
   std::vector<fs::path> IngestOutputs() const;
@@ -179,6 +191,10 @@ class Workspace {
   }
   // Every file `seamap ortho` writes.
   std::vector<fs::path> OrthoOutputs() const { return {Ortho().Manifest(), Products().Ortho(), Products().OrthoPreview()}; }
+  // Every file `seamap mesh` writes.
+  std::vector<fs::path> MeshOutputs() const {
+    return {Mesh().Manifest(), Products().Mesh(), Products().MeshGeoref(), Products().MeshPrj()};
+  }
   // Every file `seamap report` writes.
   std::vector<fs::path> ReportOutputs() const { return {Products().Report(), Products().Manifest()}; }
   // The effective run configuration `seamap run` writes.

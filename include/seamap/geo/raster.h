@@ -52,6 +52,10 @@ void WriteHillshadeCog(const std::string& dem_path, const std::string& path);
 cv::Mat ReadRasterOverview(const std::string& path, int band, int max_size);
 // The EPSG code of a raster file's CRS (0 when it has none or no code).
 int RasterEpsg(const std::string& path);
+// The CRS of an EPSG code as WKT2 (for sidecars) and as ESRI WKT (a .prj
+// file's content). Throws Error for an unknown code.
+std::string CrsWkt(int epsg);
+std::string EsriWkt(int epsg);
 // The bounding box (x_min, y_min, x_max, y_max) of a raster file in EPSG `epsg`.
 cv::Vec4d RasterExtent(const std::string& path, int epsg);
 

@@ -16,6 +16,7 @@
 #include "seamap/odometry/odometry.h"
 #include "seamap/optimize/loops.h"
 #include "seamap/optimize/mission_graph.h"
+#include "seamap/mesh/mesh.h"
 #include "seamap/ortho/ortho.h"
 #include "seamap/report/report.h"
 
@@ -43,6 +44,9 @@ struct ResourceOptions {
   int dem_time_min = 120;       // wall-time limit of the dem job (minutes), >= 1
   int ortho_mem_mb = 4000;      // memory of the ortho job (MB; a tile and the image cache), >= 100
   int ortho_time_min = 120;     // wall-time limit of the ortho job (minutes), >= 1
+  int mesh_cores = 2;           // cores of the mesh job, >= 1
+  int mesh_mem_mb = 4000;       // memory of the mesh job (MB; a tile and the decimated mesh), >= 100
+  int mesh_time_min = 120;      // wall-time limit of the mesh job (minutes), >= 1
 
   bool Check(std::string* why) const;
   void Bind(OptionTable* table);
@@ -67,6 +71,7 @@ struct RunConfig {
   DenseOptions dense;
   DemOptions dem;
   OrthoOptions ortho;
+  MeshOptions mesh;
   ReportOptions report;
   ResourceOptions resources;
   ClusterOptions cluster;

@@ -1,0 +1,53 @@
+// `seamap mesh`: the terrain mesh. The fused DEM triangulated on its grid
+// (a vertex per cell centre, two triangles per square of four), tile by
+// tile, each tile decimated by OpenMesh (quadric priority, a Hausdorff bound
+// on the distance to the full-resolution vertices, no normal flips) with its
+// tile-border vertices kept, so that the tiles stitch; vertices in the
+// mission's UTM CRS less a round offset, with the DEM's sigma and the
+// orthomosaic's colour.
+#pragma once
+
+#include <string>
+
+#include "seamap/formats/workspace.h"
+
+namespace seamap {
+
+class OptionTable;
+
+struct MeshOptions {
+  // Decimation bound: no full-resolution vertex is farther than this from
+  // the mesh (m, >= 0; 0: max_error_sigma times the DEM's median sigma).
+  double max_error_m = 0;
+  double max_error_sigma = 1.0;     // (> 0)
+  double max_normal_change_deg = 60;  // a collapse may turn a face's normal by at most this ((0, 180])
+  int tile_cells = 512;             // tile edge (DEM cells, 16..8192): memory is bounded by one tile
+  int threads = 0;                  // tiles decimated in parallel (0: all cores)
+
+  bool Check(std::string* why) const;
+  void Bind(OptionTable* table);
+};
+
+struct MeshSummary {
+  long vertices = 0, faces = 0;
+  long full_faces = 0;           // faces of the full-resolution grid mesh
+  int tiles = 0;
+  double max_error_m = 0;        // the decimation bound used
+  double wall_time_s = 0, faces_per_s = 0;  // full-resolution faces processed per second
+};
+
+// After `seamap dem` (and `seamap ortho` for colour): writes
+// OUT/products/mesh.ply (binary; vertex colour and sigma), mesh.georef.json,
+// mesh.prj and OUT/work/mesh/manifest.json. Throws IoError for a missing DEM,
+// InputError for a DEM without CRS or without elevations.
+MeshSummary RunMesh(const MeshOptions& options, const Workspace& workspace);
+
+}  // namespace seamap
+
+namespace CLI {
+class App;
+}
+namespace seamap {
+// Registers `seamap mesh`.
+void AddMeshCommand(CLI::App* app);
+}  // namespace seamap

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The terrain mesh on the simulated small survey (seed 1): seamap mesh after
+# the dense, dem and ortho stages of scripts/bench-dem.sh (run first if its
+# products are missing), timed with its peak memory, scored by seamap
+# evaluate: the distance to the true surface at vertices and face centroids
+# (raw and after the DEM's horizontal shift), the faces against the
+# full-resolution grid mesh's. Targets (issue 8): RMS <= 1 cm, at least 10x
+# fewer faces than the grid mesh. Prints figures; not part of ctest.
+# Usage: scripts/bench-mesh.sh [WORK_DIR] (default: build/bench-dem)
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+seamap="${BUILD_DIR:-$root/build}/seamap"
+work="${1:-$root/build/bench-dem}"
+preset="${SEAMAP_BENCH_PRESET:-small}"
+mission="$work/$preset" out="$work/$preset-out"
+if [ ! -f "$out/products/ortho.tif" ]; then "$root/scripts/bench-dem.sh" "$work"; fi
+/usr/bin/time -v "$seamap" mesh --out "$out" ${MESH_ARGS:-} >"$work/mesh.log" 2>&1
+"$seamap" -q evaluate --gt "$mission/gt" --products "$out/products" >"$work/evaluate-mesh.json"
+peak() { grep "Maximum resident" "$1" | awk '{printf "%.0f MB", $6 / 1024}'; }
+echo "seamap mesh, simulated $preset survey (seed 1), $(nproc) cores, $(date -u +%Y-%m-%d)"
+grep -o "mesh: [0-9].*" "$work/mesh.log" | sed "s/^/  /;s/\$/ (peak $(peak "$work/mesh.log"))/"
+/usr/bin/python3 - "$work/evaluate-mesh.json" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+d, m = j["dem"], j["mesh"]
+for name, s in (("mesh raw    ", m["raw"]), ("mesh aligned", m["aligned"])):
+    print(f"  {name} RMS {1000 * s['rms_m']:6.2f} mm, median |d| {1000 * s['median_abs_m']:6.2f} mm, "
+          f"p95 {1000 * s['p95_abs_m']:6.2f} mm, bias {1000 * s['bias_m']:+6.2f} mm ({s['count']} samples)")
+a = d["aligned"]
+print(f"  DEM aligned  RMS {1000 * a['rms_m']:6.2f} mm (the full-resolution grid mesh's vertices)")
+print(f"  {m['faces']} faces, {m['vertices']} vertices")
+PY

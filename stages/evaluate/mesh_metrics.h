@@ -1,0 +1,17 @@
+// The terrain mesh against the simulator's true DEM.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "seamap/core/fs.h"
+
+namespace seamap {
+
+// Distances from the mesh to the true surface (the truth's normal
+// distance: its vertical difference times the cosine of its slope) at every
+// vertex and face centroid: raw and after the horizontal shift (dx, dy) that
+// aligns the DEM the mesh was made from (DemMetrics'). `georef` is the
+// mesh's sidecar (its offset).
+nlohmann::json MeshMetrics(const fs::path& mesh, const fs::path& georef, const fs::path& truth, double dx, double dy);
+
+}  // namespace seamap

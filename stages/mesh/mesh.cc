@@ -1,0 +1,344 @@
+#include "seamap/mesh/mesh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <exception>
+#include <map>
+#include <thread>
+#include <vector>
+
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
+#include <OpenMesh/Tools/Decimater/ModAspectRatioT.hh>
+#include <OpenMesh/Tools/Decimater/ModHausdorffT.hh>
+#include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
+#include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "seamap/core/error.h"
+#include "seamap/core/fs.h"
+#include "seamap/core/logging.h"
+#include "seamap/core/options.h"
+#include "seamap/core/progress.h"
+#include "seamap/core/timer.h"
+#include "seamap/formats/manifest.h"
+#include "seamap/formats/mission_info.h"
+#include "seamap/geo/raster.h"
+
+namespace seamap {
+
+bool MeshOptions::Check(std::string* why) const {
+  if (!(max_error_m >= 0)) return *why = "max_error_m: expected >= 0 (m)", false;
+  if (!(max_error_sigma > 0)) return *why = "max_error_sigma: expected > 0", false;
+  if (!(max_normal_change_deg > 0 && max_normal_change_deg <= 180)) {
+    return *why = "max_normal_change_deg: expected in (0, 180]", false;
+  }
+  if (tile_cells < 16 || tile_cells > 8192) return *why = "tile_cells: expected 16..8192", false;
+  if (threads < 0) return *why = "threads: expected >= 0 (0: all cores)", false;
+  return true;
+}
+
+void MeshOptions::Bind(OptionTable* t) {
+  t->Add("max_error_m", &max_error_m,
+         "decimation bound: distance of any full-resolution vertex from the mesh (m, >= 0; 0: max_error_sigma times "
+         "the DEM's median sigma)");
+  t->Add("max_error_sigma", &max_error_sigma, "the bound in DEM median sigmas when max_error_m is 0 (> 0)");
+  t->Add("max_normal_change_deg", &max_normal_change_deg,
+         "a collapse may turn a face's normal by at most this (deg, (0, 180])");
+  t->Add("tile_cells", &tile_cells, "tile edge (DEM cells, 16..8192): memory is bounded by one tile");
+  t->Add("threads", &threads, "tiles decimated in parallel (0: all cores)");
+}
+
+namespace {
+
+using Mesh = OpenMesh::TriMesh_ArrayKernelT<>;
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// The DEM's median sigma, from its overview.
+double MedianSigma(const std::string& dem) {
+  const cv::Mat s = ReadRasterOverview(dem, 2, 1024);
+  std::vector<float> v;
+  for (int r = 0; r < s.rows; ++r)
+    for (int c = 0; c < s.cols; ++c)
+      if (std::isfinite(s.at<float>(r, c)) && s.at<float>(r, c) > 0) v.push_back(s.at<float>(r, c));
+  if (v.empty()) return std::nan("");
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// One tile's grid mesh over `window` (DEM cells; vertices at their centres),
+// decimated; vertices on the window's border and on the data's boundary are
+// kept. `cell` receives each vertex's DEM cell index (row * width + col).
+struct TileMesh {
+  Mesh mesh;
+  OpenMesh::VPropHandleT<long> cell;
+  long full_faces = 0;
+};
+
+void BuildTile(const GeoRaster& win, const cv::Rect& window, int raster_width, const Eigen::Vector2d& offset,
+               double tolerance, double max_normal_change_deg, TileMesh* t) {
+  Mesh& mesh = t->mesh;
+  mesh.add_property(t->cell);
+  const cv::Mat& z = win.bands[0];
+  std::vector<Mesh::VertexHandle> grid(static_cast<size_t>(window.area()));
+  for (int r = 0; r < window.height; ++r) {
+    for (int c = 0; c < window.width; ++c) {
+      const float h = z.at<float>(r, c);
+      if (std::isnan(h)) continue;
+      const double x = win.CellX(c) - offset.x(), y = win.CellY(r) - offset.y();
+      const auto v = mesh.add_vertex(Mesh::Point(static_cast<float>(x), static_cast<float>(y), h));
+      mesh.property(t->cell, v) = static_cast<long>(window.y + r) * raster_width + window.x + c;
+      grid[static_cast<size_t>(r) * window.width + c] = v;
+    }
+  }
+  auto at = [&](int c, int r) { return grid[static_cast<size_t>(r) * window.width + c]; };
+  // Two triangles per square, counter-clockwise seen from above (x east, y
+  // north, rows southwards), split along the same diagonal everywhere.
+  for (int r = 0; r + 1 < window.height; ++r) {
+    for (int c = 0; c + 1 < window.width; ++c) {
+      const Mesh::VertexHandle v00 = at(c, r), v01 = at(c + 1, r), v10 = at(c, r + 1), v11 = at(c + 1, r + 1);
+      // (A face OpenMesh refuses, at a vertex where the data pinch, is left out.)
+      if (v00.is_valid() && v10.is_valid() && v01.is_valid() && mesh.add_face(v00, v10, v01).is_valid()) {
+        ++t->full_faces;
+      }
+      if (v01.is_valid() && v10.is_valid() && v11.is_valid() && mesh.add_face(v01, v10, v11).is_valid()) {
+        ++t->full_faces;
+      }
+    }
+  }
+  mesh.request_vertex_status();
+  mesh.request_edge_status();
+  mesh.request_halfedge_status();
+  mesh.request_face_status();
+  mesh.request_face_normals();
+  mesh.update_face_normals();
+  for (int r = 0; r < window.height; ++r) {
+    for (int c = 0; c < window.width; ++c) {
+      const Mesh::VertexHandle v = at(c, r);
+      if (!v.is_valid()) continue;
+      // The border and the next row in: the faces between them stay the
+      // grid's, so that no decimated face reaches along the border (where it
+      // could overlap the neighbouring tile's across a gap in the data).
+      const bool border = r <= 1 || c <= 1 || r + 2 >= window.height || c + 2 >= window.width;
+      if (border || mesh.is_boundary(v) || mesh.is_isolated(v)) mesh.status(v).set_locked(true);
+    }
+  }
+  using Decimater = OpenMesh::Decimater::DecimaterT<Mesh>;
+  Decimater decimater(mesh);
+  OpenMesh::Decimater::ModQuadricT<Mesh>::Handle quadric;
+  OpenMesh::Decimater::ModHausdorffT<Mesh>::Handle hausdorff;
+  OpenMesh::Decimater::ModNormalFlippingT<Mesh>::Handle flipping;
+  // No slivers: a degenerate face along a tile border would overlap the
+  // neighbouring tile's faces.
+  OpenMesh::Decimater::ModAspectRatioT<Mesh>::Handle aspect;
+  decimater.add(aspect);
+  decimater.module(aspect).set_aspect_ratio(30.f);
+  decimater.add(quadric);
+  decimater.add(hausdorff);
+  decimater.add(flipping);
+  decimater.module(quadric).unset_max_err();  // the priority
+  decimater.module(hausdorff).set_tolerance(static_cast<float>(tolerance));
+  decimater.module(flipping).set_max_normal_deviation(max_normal_change_deg);
+  if (!decimater.initialize()) throw Error("mesh: OpenMesh's decimater did not initialise");
+  decimater.decimate();
+  mesh.garbage_collection();
+}
+
+void WriteText(const fs::path& path, const std::string& text) {
+  AtomicFile f(path);
+  f.stream() << text;
+  f.Commit();
+}
+
+}  // namespace
+
+MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
+  LogStageHeading("mesh");
+  const Timer timer;
+  const IngestFiles ingest = workspace.Ingest();
+  const ProductFiles products = workspace.Products();
+  const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());
+  if (!info.georeferenced) {
+    throw InputError(ingest.MissionInfo().string(), 0, "the survey is not georeferenced: a terrain mesh needs its CRS");
+  }
+  if (!fs::exists(products.Dem())) throw IoError(products.Dem().string(), "missing: run seamap dem first");
+  cv::Size size;
+  const GeoRaster header = ReadGeoTiffHeader(products.Dem().string(), &size);
+  if (header.epsg != info.utm.Epsg()) {
+    throw InputError(products.Dem().string(), 0,
+                     fmt::format("EPSG {} differs from the mission's {}", header.epsg, info.utm.Epsg()));
+  }
+  const double median_sigma = MedianSigma(products.Dem().string());
+  const double tolerance = o.max_error_m > 0 ? o.max_error_m : o.max_error_sigma * median_sigma;
+  if (!(tolerance > 0)) {
+    throw InputError(products.Dem().string(), 0,
+                     "no elevation with a sigma: the DEM is empty (or set mesh.max_error_m for a DEM without sigma)");
+  }
+  // Vertices less a round offset (km), so that float32 keeps sub-millimetre.
+  const Eigen::Vector2d offset(std::floor(header.x0 / 1000) * 1000,
+                               std::floor((header.y0 - size.height * header.cell_size_m) / 1000) * 1000);
+  const bool colour = fs::exists(products.Ortho());
+  cv::Size ortho_size;
+  const GeoRaster ortho_header = colour ? ReadGeoTiffHeader(products.Ortho().string(), &ortho_size) : GeoRaster();
+
+  Mesh out;
+  out.request_vertex_colors();
+  OpenMesh::VPropHandleT<float> sigma;
+  out.add_property(sigma, "sigma");
+  out.property(sigma).set_persistent(true);
+  std::map<long, Mesh::VertexHandle> shared;  // tile-border vertices already in `out`, by DEM cell
+  MeshSummary summary;
+  summary.max_error_m = tolerance;
+  const int t = o.tile_cells;
+  const int tiles_x = std::max(1, (size.width - 1 + t - 1) / t), tiles_y = std::max(1, (size.height - 1 + t - 1) / t);
+  Progress progress("mesh tiles", static_cast<int64_t>(tiles_x) * tiles_y);
+  // Tiles are decimated `threads` at a time, then merged in tile order (the
+  // same mesh for any thread count).
+  const int threads = std::max(1, o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency()));
+  const int num_tiles = tiles_x * tiles_y;
+  for (int batch = 0; batch < num_tiles; batch += threads) {
+    const int n = std::min(threads, num_tiles - batch);
+    std::vector<TileMesh> built(static_cast<size_t>(n));
+    std::vector<GeoRaster> wins(static_cast<size_t>(n));
+    std::vector<cv::Rect> windows(static_cast<size_t>(n));
+    std::vector<std::exception_ptr> errors(static_cast<size_t>(n));
+    auto work = [&](int i) {
+      try {
+        const int tx = (batch + i) % tiles_x, ty = (batch + i) / tiles_x;
+        // Tiles share their border row and column of vertices.
+        windows[i] = cv::Rect(tx * t, ty * t, t + 1, t + 1) & cv::Rect(0, 0, size.width, size.height);
+        wins[i] = ReadGeoTiffWindow(products.Dem().string(), windows[i]);
+        BuildTile(wins[i], windows[i], size.width, offset, tolerance, o.max_normal_change_deg, &built[i]);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int i = 1; i < n; ++i) pool.emplace_back(work, i);
+    work(0);
+    for (std::thread& th : pool) th.join();
+    for (const std::exception_ptr& e : errors) {
+      if (e) std::rethrow_exception(e);
+    }
+    for (int i = 0; i < n; ++i) {
+      progress.Tick();
+      const int tx = (batch + i) % tiles_x, ty = (batch + i) / tiles_x;
+      TileMesh& tile = built[i];
+      const GeoRaster& win = wins[i];
+      const cv::Rect& window = windows[i];
+      summary.full_faces += tile.full_faces;
+      if (tile.mesh.n_faces() == 0) continue;
+      ++summary.tiles;
+      // The orthomosaic over the tile, for the vertices' colours.
+      GeoRaster ortho_win;
+      cv::Rect ortho_rect;
+      if (colour) {
+        const double k = header.cell_size_m / ortho_header.cell_size_m;
+        ortho_rect = cv::Rect(static_cast<int>(std::floor(window.x * k)), static_cast<int>(std::floor(window.y * k)),
+                              static_cast<int>(std::ceil(window.width * k)) + 1,
+                              static_cast<int>(std::ceil(window.height * k)) + 1) &
+                     cv::Rect(0, 0, ortho_size.width, ortho_size.height);
+        ortho_win = ReadGeoTiffWindow(products.Ortho().string(), ortho_rect);
+      }
+      std::vector<Mesh::VertexHandle> map(tile.mesh.n_vertices());
+      for (const Mesh::VertexHandle v : tile.mesh.vertices()) {
+        if (tile.mesh.is_isolated(v)) continue;
+        const long cell = tile.mesh.property(tile.cell, v);
+        const int col = static_cast<int>(cell % size.width), row = static_cast<int>(cell / size.width);
+        const bool border = col == window.x || row == window.y || col == window.x + window.width - 1 ||
+                            row == window.y + window.height - 1;
+        if (border) {
+          const auto it = shared.find(cell);
+          if (it != shared.end()) {
+            map[v.idx()] = it->second;
+            continue;
+          }
+        }
+        const Mesh::VertexHandle w = out.add_vertex(tile.mesh.point(v));
+        out.property(sigma, w) = win.bands[1].at<float>(row - window.y, col - window.x);
+        Mesh::Color rgb(128, 128, 128);
+        if (colour) {
+          const Mesh::Point& p = tile.mesh.point(v);
+          const int oc = static_cast<int>(std::floor((p[0] + offset.x() - ortho_win.x0) / ortho_win.cell_size_m));
+          const int orow = static_cast<int>(std::floor((ortho_win.y0 - (p[1] + offset.y())) / ortho_win.cell_size_m));
+          if (oc >= 0 && orow >= 0 && oc < ortho_win.Width() && orow < ortho_win.Height() &&
+              ortho_win.bands[3].at<float>(orow, oc) > 0) {
+            rgb = Mesh::Color(cv::saturate_cast<uint8_t>(ortho_win.bands[0].at<float>(orow, oc)),
+                              cv::saturate_cast<uint8_t>(ortho_win.bands[1].at<float>(orow, oc)),
+                              cv::saturate_cast<uint8_t>(ortho_win.bands[2].at<float>(orow, oc)));
+          }
+        }
+        out.set_color(w, rgb);
+        map[v.idx()] = w;
+        if (border) shared[cell] = w;
+      }
+      for (const Mesh::FaceHandle f : tile.mesh.faces()) {
+        std::vector<Mesh::VertexHandle> corners;
+        for (const Mesh::VertexHandle v : tile.mesh.fv_range(f)) corners.push_back(map[v.idx()]);
+        if (!out.add_face(corners).is_valid()) {
+          throw Error(fmt::format("mesh: tile ({}, {}) does not stitch to its neighbours", tx, ty));
+        }
+      }
+    }
+  }
+  progress.Finish();
+  summary.vertices = static_cast<long>(out.n_vertices());
+  summary.faces = static_cast<long>(out.n_faces());
+  if (summary.faces == 0) throw InputError(products.Dem().string(), 0, "no elevations to mesh: the DEM is empty");
+
+  // The products: PLY, georeferencing sidecar and .prj.
+  workspace.CreateDirectories();
+  fs::create_directories(workspace.Mesh().dir);
+  {
+    AtomicFile ply(products.Mesh());
+    const OpenMesh::IO::Options options = OpenMesh::IO::Options::Binary | OpenMesh::IO::Options::VertexColor |
+                                          OpenMesh::IO::Options::Custom;
+    if (!OpenMesh::IO::write_mesh(out, ply.stream(), ".ply", options)) {
+      throw IoError(products.Mesh().string(), "PLY write failed");
+    }
+    ply.Commit();
+  }
+  const nlohmann::json georef = {
+      {"crs", fmt::format("EPSG:{}", header.epsg)},
+      {"crs_name", "WGS 84 / UTM zone " + info.utm.Name()},
+      {"crs_wkt", CrsWkt(header.epsg)},
+      {"offset_m", {offset.x(), offset.y(), 0.0}},
+      {"axes", "x easting, y northing, z ellipsoidal height (m, up; the seafloor below sea level is negative); add "
+               "offset_m for the CRS"},
+      {"vertex_properties", "x y z (float32), red green blue (uint8), sigma (float32: the DEM's 1-sigma, m)"},
+      {"vertices", summary.vertices},
+      {"faces", summary.faces},
+      {"max_error_m", tolerance}};
+  WriteText(products.MeshGeoref(), georef.dump(2) + "\n");
+  WriteText(products.MeshPrj(), EsriWkt(header.epsg) + "\n");
+
+  summary.wall_time_s = timer.ElapsedSeconds();
+  summary.faces_per_s = summary.full_faces / std::max(1e-9, summary.wall_time_s);
+  OptionTable table("mesh");
+  MeshOptions copy = o;
+  copy.Bind(&table);
+  StageManifest manifest;
+  manifest.stage = "mesh";
+  manifest.inputs = {products.Dem()};
+  if (colour) manifest.inputs.push_back(products.Ortho());
+  manifest.outputs = workspace.MeshOutputs();
+  manifest.options = table.Values();
+  manifest.summary = {{"vertices", summary.vertices},   {"faces", summary.faces},
+                      {"full_faces", summary.full_faces}, {"tiles", summary.tiles},
+                      {"max_error_m", tolerance},         {"dem_median_sigma_m", median_sigma},
+                      {"coloured", colour},               {"offset_m", {offset.x(), offset.y(), 0.0}}};
+  manifest.wall_time_s = summary.wall_time_s;
+  WriteStageManifest(manifest, workspace.Mesh().Manifest());
+  spdlog::info("mesh: {} faces ({:.1f}x fewer than the grid's {}), {} vertices, {} tiles, bound {:.4f} m; {:.0f} faces/s, "
+               "{:.1f} s",
+               summary.faces, double(summary.full_faces) / summary.faces, summary.full_faces, summary.vertices,
+               summary.tiles, tolerance, summary.faces_per_s, summary.wall_time_s);
+  return summary;
+}
+
+}  // namespace seamap
