@@ -40,7 +40,7 @@ seamap_add_test(loops_test LABEL stage FIXTURES tiny SRCS optimize/loops_test.cc
   DEPS seamap_optimize seamap_odometry seamap_ingest seamap_evaluate OpenMeshCore)
 seamap_add_test(disparity_test LABEL unit SRCS dense/disparity_test.cc DEPS seamap_dense)
 seamap_add_test(dense_test LABEL stage FIXTURES tiny SRCS dense/dense_test.cc
-  DEPS seamap_dense seamap_dem seamap_ortho seamap_evaluate seamap_report seamap_optimize seamap_odometry seamap_ingest)
+  DEPS seamap_dense seamap_dem seamap_ortho seamap_evaluate seamap_mesh seamap_report seamap_optimize seamap_odometry seamap_ingest)
 seamap_add_test(dem_test LABEL unit SRCS dem/dem_test.cc DEPS seamap_dem fmt::fmt)
 seamap_add_test(mesh_test LABEL unit SRCS mesh/mesh_test.cc DEPS seamap_mesh OpenMeshCore pcl_io)
 target_include_directories(mesh_test SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})

@@ -16,6 +16,7 @@
 #include "seamap/odometry/odometry.h"
 #include "seamap/optimize/loops.h"
 #include "seamap/optimize/optimize.h"
+#include "seamap/mesh/mesh.h"
 #include "seamap/ortho/ortho.h"
 #include "seamap/report/report.h"
 #include "support/test_support.h"
@@ -91,6 +92,15 @@ TEST(Dense, TinySurveyDemMatchesTheTrueSeafloor) {
   ASSERT_EQ(ortho.bands.size(), 4u);
   EXPECT_EQ(ortho.band_names[0], "red");
   EXPECT_EQ(ortho.epsg, 32755);
+
+  // The terrain mesh from the DEM: close to the true seafloor (aligned by
+  // the DEM's shift), many times fewer faces than the grid's.
+  const MeshSummary mesh = RunMesh(MeshOptions{}, Workspace(out));
+  EXPECT_GT(mesh.full_faces, 5 * mesh.faces) << mesh.faces;  // measured: 7.7x
+  const nlohmann::json mm = RunEvaluate(e)["mesh"];
+  EXPECT_LT(mm["aligned"]["rms_m"].get<double>(), 1.2 * m["aligned"]["rms_m"].get<double>()) << mm.dump(1);
+  EXPECT_LT(std::abs(mm["aligned"]["bias_m"].get<double>()), 0.005) << mm.dump(1);
+
   GeoRaster dem = ReadGeoTiff(Workspace(out).Products().Dem().string());
   dem.bands[0] -= 0.3;
   WriteGeoTiff(dem, Workspace(out).Products().Dem().string());

@@ -136,9 +136,9 @@ TEST(Mesh, DecimationKeepsItsErrorBoundOnAnAnalyticSurface) {
   EXPECT_LT(worst, 1.1 * o.max_error_m) << worst;
   EXPECT_GT(worst, 0.3 * o.max_error_m) << worst;  // the budget is used
   EXPECT_LT(s.faces * 10, s.full_faces) << s.faces;
-  // The default bound: one DEM median sigma (5 mm).
+  // The default bound: 1.5 DEM median sigmas (7.5 mm).
   const MeshSummary d = RunMesh(MeshOptions{}, Workspace(out));
-  EXPECT_NEAR(d.max_error_m, 0.005, 1e-6);
+  EXPECT_NEAR(d.max_error_m, 0.0075, 1e-6);
   EXPECT_LT(d.faces, s.faces);
 }
 
