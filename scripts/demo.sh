@@ -47,9 +47,12 @@ seamap demo done.
     dem_hillshade.tif, .png     its hillshade (COG) and a colour-relief preview
     traversability.tif          navigable (1) / obstacle (2) / unknown (0) classes
     ortho.tif, ortho.png        the orthomosaic (RGBA COG at the ground sampling distance) and its preview
+    mesh.ply                    the terrain mesh (vertex colour and sigma; UTM minus the offset in mesh.georef.json,
+                                CRS also in mesh.prj): open in MeshLab or CloudCompare
   stage work files:             $out/work/ (dense clouds: work/dense/cloud_*.ply), job logs: $out/logs/, effective config: $out/run_config.yaml
 
 The report:                    chromium $out/products/report.html   (or any browser)
 Open the DEM in QGIS:           qgis $out/products/ortho.tif $out/products/dem.tif $out/products/trajectory.geojson
-Errors (JSON):                  cat $out/evaluation.json   (trajectory and DEM against the ground truth)
+The mesh:                       meshlab $out/products/mesh.ply   (or CloudCompare)
+Errors (JSON):                  cat $out/evaluation.json   (trajectory, DEM and mesh against the ground truth)
 MSG
