@@ -72,8 +72,8 @@ double MedianSigma(const std::string& dem) {
 }
 
 // One tile's grid mesh over `window` (DEM cells; vertices at their centres),
-// decimated; vertices on the window's border and on the data's boundary are
-// kept. `cell` receives each vertex's DEM cell index (row * width + col).
+// decimated; vertices on the window's two outer rows and columns and on the
+// data's boundary are kept. `cell` receives each vertex's DEM cell index (row * width + col).
 struct TileMesh {
   Mesh mesh;
   OpenMesh::VPropHandleT<long> cell;

@@ -208,7 +208,6 @@ TEST(Mesh, TiledAndUntiledMeshesAgree) {
 }
 
 TEST(Mesh, BadInputIsRefusedWithTheReason) {
-  const fs::path none = testing::FreshDir("Mesh.Bad") / "out";
   {
     const fs::path out = MakeWorkspace("Mesh.NoDem");
     fs::remove(Workspace(out).Products().Dem());
