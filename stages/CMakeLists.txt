@@ -2,6 +2,7 @@ seamap_add_library(seamap_core
   SRCS
     core/acfr.cc
     core/camera.cc
+    core/camera_views.cc
     core/csv.cc
     core/dense_cloud.cc
     core/disparity_scores.cc

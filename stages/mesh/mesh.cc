@@ -1,6 +1,7 @@
 #include "seamap/mesh/mesh.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <exception>
@@ -16,6 +17,11 @@
 #include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 #include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <pcl/TextureMesh.h>
+#include <pcl/conversions.h>
+#include <pcl/io/obj_io.h>
+#include <pcl/point_types.h>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
@@ -25,9 +31,12 @@
 #include "seamap/core/options.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
+#include "seamap/formats/camera_views.h"
 #include "seamap/formats/manifest.h"
 #include "seamap/formats/mission_info.h"
+#include "seamap/geo/geodesy.h"
 #include "seamap/geo/raster.h"
+#include "texture.h"
 
 namespace seamap {
 
@@ -39,6 +48,13 @@ bool MeshOptions::Check(std::string* why) const {
   }
   if (tile_cells < 16 || tile_cells > 8192) return *why = "tile_cells: expected 16..8192", false;
   if (threads < 0) return *why = "threads: expected >= 0 (0: all cores)", false;
+  if (!(texel_scale > 0 && texel_scale <= 1)) return *why = "texel_scale: expected in (0, 1]", false;
+  if (atlas_max_px < 256 || atlas_max_px > 16384) return *why = "atlas_max_px: expected 256..16384", false;
+  if (!(view_smoothness >= 0)) return *why = "view_smoothness: expected >= 0", false;
+  if (colour_correction != "ortho" && colour_correction != "none") {
+    return *why = "colour_correction '" + colour_correction + "': expected ortho or none", false;
+  }
+  if (preview_px < 64 || preview_px > 8192) return *why = "preview_px: expected 64..8192", false;
   return true;
 }
 
@@ -50,7 +66,15 @@ void MeshOptions::Bind(OptionTable* t) {
   t->Add("max_normal_change_deg", &max_normal_change_deg,
          "a collapse may turn a face's normal by at most this (deg, (0, 180])");
   t->Add("tile_cells", &tile_cells, "tile edge (DEM cells, 16..8192): memory is bounded by one tile");
-  t->Add("threads", &threads, "tiles decimated in parallel (0: all cores)");
+  t->Add("threads", &threads, "tiles decimated and views textured in parallel (0: all cores)");
+  t->Add("texel_scale", &texel_scale, "texels per image pixel at most ((0, 1]; smaller when the atlas would not fit)");
+  t->Add("atlas_max_px", &atlas_max_px, "longest side of the texture atlas (px, 256..16384)");
+  t->Add("view_smoothness", &view_smoothness,
+         "label smoothing: cost of a neighbour textured from another view, against -log(score ratio) (>= 0)");
+  t->Add("level_seams", &level_seams, "level colours at chart seams (gain per chart, per-vertex blending)");
+  t->Add("colour_correction", &colour_correction,
+         "ortho (the orthomosaic's fitted underwater attenuation, from its manifest) or none");
+  t->Add("preview_px", &preview_px, "width of the rendered preview PNG (px, 64..8192)");
 }
 
 namespace {
@@ -70,6 +94,29 @@ double MedianSigma(const std::string& dem) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];
 }
+
+// Keeps the decimated mesh a height field, as the DEM is: a collapse is
+// refused when a face around the removed vertex would fold over (its
+// footprint turn clockwise) or stand steeper than about 87 degrees.
+template <class MeshT>
+class ModHeightFieldT : public OpenMesh::Decimater::ModBaseT<MeshT> {
+ public:
+  DECIMATING_MODULE(ModHeightFieldT, MeshT, HeightField);
+  explicit ModHeightFieldT(MeshT& mesh) : Base(mesh, true) {}
+  float collapse_priority(const CollapseInfo& ci) override {
+    constexpr float kMinUp = 0.05f;  // the unit normal's least upward component
+    const Mesh& m = Base::mesh();
+    for (const auto fh : m.vf_range(ci.v0)) {
+      if (fh == ci.fl || fh == ci.fr) continue;
+      std::array<typename Mesh::Point, 3> p;
+      int j = 0;
+      for (const auto v : m.fv_range(fh)) p[j++] = v == ci.v0 ? ci.p1 : m.point(v);
+      const typename Mesh::Normal n = (p[1] - p[0]) % (p[2] - p[0]);
+      if (!(n[2] > kMinUp * n.norm())) return Base::ILLEGAL_COLLAPSE;
+    }
+    return Base::LEGAL_COLLAPSE;
+  }
+};
 
 // One tile's grid mesh over `window` (DEM cells; vertices at their centres),
 // decimated; vertices on the window's two outer rows and columns and on the
@@ -141,6 +188,8 @@ void BuildTile(const GeoRaster& win, const cv::Rect& window, int raster_width, c
   decimater.add(quadric);
   decimater.add(hausdorff);
   decimater.add(flipping);
+  ModHeightFieldT<Mesh>::Handle height_field;
+  decimater.add(height_field);
   decimater.module(quadric).unset_max_err();  // the priority
   decimater.module(hausdorff).set_tolerance(static_cast<float>(tolerance));
   decimater.module(flipping).set_max_normal_deviation(max_normal_change_deg);
@@ -153,6 +202,67 @@ void WriteText(const fs::path& path, const std::string& text) {
   AtomicFile f(path);
   f.stream() << text;
   f.Commit();
+}
+
+void WritePng(const fs::path& path, const cv::Mat& image) {
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", image, png)) throw IoError(path.string(), "cannot encode the PNG");
+  AtomicFile file(path);
+  file.stream().write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+  file.Commit();
+}
+
+// The textured mesh through PCL's OBJ writer (OBJ + MTL naming the atlas):
+// written in a scratch folder beside the products, then renamed into place.
+void WriteTexturedObj(Mesh& mesh, const std::vector<std::array<int, 3>>& faces, const mesh::TextureResult& texture,
+                      const ProductFiles& products) {
+  mesh.request_vertex_normals();
+  mesh.update_normals();
+  pcl::PointCloud<pcl::PointNormal> cloud;
+  cloud.reserve(mesh.n_vertices());
+  for (const Mesh::VertexHandle v : mesh.vertices()) {
+    pcl::PointNormal p;
+    const Mesh::Point& x = mesh.point(v);
+    const Mesh::Normal& n = mesh.normal(v);
+    p.x = x[0], p.y = x[1], p.z = x[2];
+    p.normal_x = n[0], p.normal_y = n[1], p.normal_z = n[2];
+    cloud.push_back(p);
+  }
+  pcl::TextureMesh tm;
+  pcl::toPCLPointCloud2(cloud, tm.cloud);
+  std::vector<pcl::Vertices> polygons(faces.size()), corners(faces.size());
+  std::vector<Eigen::Vector2f, Eigen::aligned_allocator<Eigen::Vector2f>> uv;
+  uv.reserve(3 * faces.size());
+  for (size_t f = 0; f < faces.size(); ++f) {
+    polygons[f].vertices.assign(faces[f].begin(), faces[f].end());
+    corners[f].vertices = {static_cast<int>(3 * f), static_cast<int>(3 * f + 1), static_cast<int>(3 * f + 2)};
+    for (int j = 0; j < 3; ++j) uv.push_back(texture.uv[f][j]);
+  }
+  tm.tex_polygons.push_back(std::move(polygons));
+  tm.tex_coordinates.push_back(std::move(uv));
+  tm.tex_coord_indices.push_back(std::move(corners));
+  pcl::TexMaterial material;
+  material.tex_name = "seamap_texture";
+  material.tex_file = products.MeshTexture().filename().string();
+  material.tex_Ka = {1, 1, 1};
+  material.tex_Kd = {1, 1, 1};
+  material.tex_Ks = {0, 0, 0};
+  material.tex_d = 1;
+  material.tex_Ns = 0;
+  material.tex_illum = 1;
+  tm.tex_materials.push_back(material);
+  const fs::path scratch = products.dir / ".mesh-obj.tmp";
+  fs::remove_all(scratch);
+  fs::create_directories(scratch);
+  const fs::path obj = scratch / products.MeshObj().filename();
+  if (pcl::io::saveOBJFile(obj.string(), tm, 9) != 0) throw IoError(obj.string(), "OBJ write failed");
+  if (!cv::imwrite((scratch / products.MeshTexture().filename()).string(), texture.atlas)) {
+    throw IoError(products.MeshTexture().string(), "PNG write failed");
+  }
+  for (const fs::path& p : {products.MeshTexture(), products.MeshMtl(), products.MeshObj()}) {
+    fs::rename(scratch / p.filename(), p);
+  }
+  fs::remove_all(scratch);
 }
 
 }  // namespace
@@ -291,6 +401,54 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   summary.faces = static_cast<long>(out.n_faces());
   if (summary.faces == 0) throw InputError(products.Dem().string(), 0, "no elevations to mesh: the DEM is empty");
 
+  // The texture, from the views at their optimised poses (vertices in the
+  // mission's NED frame, exactly: UTM -> geodetic -> NED per vertex).
+  PinholeCamera camera;
+  const std::vector<CameraView> views = ReadLeftCameraViews(workspace, &camera);
+  const LocalNedFrame frame(info.origin);
+  std::vector<Eigen::Vector3d> ned(out.n_vertices()), local(out.n_vertices());
+  for (const Mesh::VertexHandle v : out.vertices()) {
+    const Mesh::Point& p = out.point(v);
+    local[v.idx()] = Eigen::Vector3d(p[0], p[1], p[2]);
+    const Eigen::Vector2d ll = UtmToGeodetic(Eigen::Vector2d(p[0] + offset.x(), p[1] + offset.y()), info.utm);
+    ned[v.idx()] = frame.ToNed({ll.x(), ll.y(), p[2]});
+  }
+  std::vector<std::array<int, 3>> faces;
+  faces.reserve(out.n_faces());
+  for (const Mesh::FaceHandle f : out.faces()) {
+    std::array<int, 3> t{};
+    int j = 0;
+    for (const Mesh::VertexHandle v : out.fv_range(f)) t[j++] = v.idx();
+    faces.push_back(t);
+  }
+  mesh::TextureSettings ts;
+  ts.texel_scale = o.texel_scale;
+  ts.atlas_max_px = o.atlas_max_px;
+  ts.smoothness = o.view_smoothness;
+  ts.level_seams = o.level_seams;
+  ts.threads = threads;
+  if (o.colour_correction == "ortho") {
+    const fs::path m = workspace.Ortho().Manifest();
+    if (!fs::exists(m)) {
+      throw IoError(m.string(), "missing: run seamap ortho first (or set mesh.colour_correction: none)");
+    }
+    const nlohmann::json j = nlohmann::json::parse(ReadTextFile(m));
+    const nlohmann::json& summary_json = j.at("summary");
+    if (!summary_json.contains("attenuation_per_m_bgr") || !summary_json.contains("attenuation_median_range_m")) {
+      throw FormatError(m.string(), "expected summary.attenuation_per_m_bgr and attenuation_median_range_m");
+    }
+    for (int ch = 0; ch < 3; ++ch) ts.attenuation_bgr_per_m[ch] = summary_json["attenuation_per_m_bgr"][ch].get<double>();
+    ts.attenuation_median_range_m = summary_json["attenuation_median_range_m"].get<double>();
+  }
+  const mesh::TextureResult texture = mesh::TextureFaces(ned, faces, camera, views, ts);
+  summary.textured_faces = texture.textured_faces;
+  summary.charts = texture.charts;
+  summary.atlas_width = texture.atlas.cols;
+  summary.atlas_height = texture.atlas.rows;
+  summary.texel_scale = texture.texel_scale;
+  summary.seam_step_raw = texture.seam_step_raw;
+  summary.seam_step_levelled = texture.seam_step_levelled;
+
   // The products: PLY, georeferencing sidecar and .prj.
   workspace.CreateDirectories();
   fs::create_directories(workspace.Mesh().dir);
@@ -303,6 +461,9 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
     }
     ply.Commit();
   }
+  WriteTexturedObj(out, faces, texture, products);
+  double exaggeration = 1;
+  WritePng(products.MeshPreview(), mesh::RenderPreview(local, faces, texture, o.preview_px, &exaggeration));
   const nlohmann::json georef = {
       {"crs", fmt::format("EPSG:{}", header.epsg)},
       {"crs_name", "WGS 84 / UTM zone " + info.utm.Name()},
@@ -313,7 +474,12 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
       {"vertex_properties", "x y z (float32), red green blue (uint8), sigma (float32: the DEM's 1-sigma, m)"},
       {"vertices", summary.vertices},
       {"faces", summary.faces},
-      {"max_error_m", tolerance}};
+      {"max_error_m", tolerance},
+      {"texture", {{"obj", products.MeshObj().filename().string()},
+                   {"atlas", products.MeshTexture().filename().string()},
+                   {"atlas_px", {texture.atlas.cols, texture.atlas.rows}},
+                   {"textured_faces", texture.textured_faces},
+                   {"untextured", "faces no view sees: all three corners on one grey texel (zero UV area)"}}}};
   WriteText(products.MeshGeoref(), georef.dump(2) + "\n");
   WriteText(products.MeshPrj(), EsriWkt(header.epsg) + "\n");
 
@@ -324,16 +490,29 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   copy.Bind(&table);
   StageManifest manifest;
   manifest.stage = "mesh";
-  manifest.inputs = {products.Dem()};
+  manifest.inputs = {products.Dem(), ingest.Images(), workspace.Optimize().Poses(), workspace.Optimize().Rig()};
   if (colour) manifest.inputs.push_back(products.Ortho());
+  if (o.colour_correction == "ortho") manifest.inputs.push_back(workspace.Ortho().Manifest());
   manifest.outputs = workspace.MeshOutputs();
   manifest.options = table.Values();
   manifest.summary = {{"vertices", summary.vertices},   {"faces", summary.faces},
                       {"full_faces", summary.full_faces}, {"tiles", summary.tiles},
                       {"max_error_m", tolerance},         {"dem_median_sigma_m", median_sigma},
-                      {"coloured", colour},               {"offset_m", {offset.x(), offset.y(), 0.0}}};
+                      {"coloured", colour},               {"offset_m", {offset.x(), offset.y(), 0.0}},
+                      {"textured_faces", summary.textured_faces},
+                      {"textured_fraction", double(summary.textured_faces) / summary.faces},
+                      {"charts", summary.charts},
+                      {"atlas_px", {summary.atlas_width, summary.atlas_height}},
+                      {"texel_scale", summary.texel_scale},
+                      {"seam_step_raw_grey", summary.seam_step_raw},
+                      {"seam_step_levelled_grey", summary.seam_step_levelled},
+                      {"preview_exaggeration", exaggeration}};
   manifest.wall_time_s = summary.wall_time_s;
   WriteStageManifest(manifest, workspace.Mesh().Manifest());
+  spdlog::info("mesh: texture {:.2f} % of faces from {} charts, atlas {}x{} at {:.2f} texels/px, seam step {:.1f} -> "
+               "{:.1f} grey",
+               100.0 * summary.textured_faces / summary.faces, summary.charts, summary.atlas_width,
+               summary.atlas_height, summary.texel_scale, summary.seam_step_raw, summary.seam_step_levelled);
   spdlog::info("mesh: {} faces ({:.1f}x fewer than the grid's {}), {} vertices, {} tiles, bound {:.4f} m; {:.0f} faces/s, "
                "{:.1f} s",
                summary.faces, double(summary.full_faces) / summary.faces, summary.full_faces, summary.vertices,

@@ -16,11 +16,9 @@
 #include "seamap/core/options.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
-#include "seamap/formats/image_list.h"
+#include "seamap/formats/camera_views.h"
 #include "seamap/formats/manifest.h"
 #include "seamap/formats/mission_info.h"
-#include "seamap/formats/pose_priors.h"
-#include "seamap/formats/rig.h"
 #include "seamap/geo/geodesy.h"
 #include "seamap/geo/raster.h"
 
@@ -140,15 +138,9 @@ OrthoSummary RunOrtho(const OrthoOptions& o, const Workspace& workspace) {
     throw InputError(products.Dem().string(), 0,
                      fmt::format("EPSG {} differs from the mission's {}", dem_header.epsg, info.utm.Epsg()));
   }
-  const RigFile rig = ReadRigFile(workspace.Optimize().Rig().string());
-  const std::vector<ImagePair> pairs = ReadImageList(ingest.Images().string());
-  const std::vector<PosePrior> poses = ReadPosePriors(workspace.Optimize().Poses().string());
-  if (poses.size() != pairs.size()) {
-    throw InputError(workspace.Optimize().Poses().string(), 0,
-                     fmt::format("{} poses for {} pairs", poses.size(), pairs.size()));
-  }
+  PinholeCamera cam;
+  const std::vector<CameraView> cameras = ReadLeftCameraViews(workspace, &cam);
   const LocalNedFrame frame(info.origin);
-  const PinholeCamera& cam = rig.stereo.left;
 
   // The DEM's lowest elevation bounds how far a camera sees.
   const cv::Mat coarse = ReadRasterOverview(products.Dem().string(), 1, 256);
@@ -159,11 +151,10 @@ OrthoSummary RunOrtho(const OrthoOptions& o, const Workspace& workspace) {
   std::vector<View> views;
   double reach = 0;
   const double half_diagonal = 0.5 * std::hypot(cam.width, cam.height) / cam.fx;
-  for (size_t k = 0; k < pairs.size(); ++k) {
-    const Rigid3 world_from_left = poses[k].WorldFromVehicle() * pairs[k].VehicleFromCamera(rig.vehicle_from_camera);
-    const GeodeticPoint g = frame.ToGeodetic(world_from_left.translation);
+  for (const CameraView& v : cameras) {
+    const GeodeticPoint g = frame.ToGeodetic(v.centre);
     const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, info.utm);
-    views.push_back({world_from_left.Inverse(), world_from_left.translation, en, pairs[k].left});
+    views.push_back({v.camera_from_world, v.centre, en, v.image});
     reach = std::max(reach, 1.5 * (g.height_m - min_elevation) * half_diagonal);
   }
 
@@ -376,7 +367,8 @@ OrthoSummary RunOrtho(const OrthoOptions& o, const Workspace& workspace) {
                       {"cells", summary.cells},
                       {"coverage", summary.coverage},
                       {"view_disagreement_grey", summary.view_disagreement},
-                      {"attenuation_per_m_bgr", {beta[0], beta[1], beta[2]}}};
+                      {"attenuation_per_m_bgr", {beta[0], beta[1], beta[2]}},
+                      {"attenuation_median_range_m", median_range}};
   manifest.wall_time_s = summary.wall_time_s;
   WriteStageManifest(manifest, workspace.Ortho().Manifest());
   spdlog::info("ortho: {}x{} cells of {:.3f} m, {} coloured ({:.1f} % of the DEM's), two best views differ by {:.1f} "

@@ -116,6 +116,11 @@ struct ProductFiles {
   fs::path Mesh() const { return dir / "mesh.ply"; }
   fs::path MeshGeoref() const { return dir / "mesh.georef.json"; }
   fs::path MeshPrj() const { return dir / "mesh.prj"; }
+  // The textured mesh: OBJ, its material and one texture atlas; a rendered preview.
+  fs::path MeshObj() const { return dir / "mesh.obj"; }
+  fs::path MeshMtl() const { return dir / "mesh.mtl"; }
+  fs::path MeshTexture() const { return dir / "mesh_texture.png"; }
+  fs::path MeshPreview() const { return dir / "mesh_preview.png"; }
   fs::path Report() const { return dir / "report.html"; }                    // the QA report (seamap report)
   fs::path Manifest() const { return dir / "manifest.json"; }                // every product: CRS, size, checksum
 };
@@ -193,7 +198,8 @@ class Workspace {
   std::vector<fs::path> OrthoOutputs() const { return {Ortho().Manifest(), Products().Ortho(), Products().OrthoPreview()}; }
   // Every file `seamap mesh` writes.
   std::vector<fs::path> MeshOutputs() const {
-    return {Mesh().Manifest(), Products().Mesh(), Products().MeshGeoref(), Products().MeshPrj()};
+    return {Mesh().Manifest(),      Products().Mesh(),    Products().MeshGeoref(),  Products().MeshPrj(),
+            Products().MeshObj(),   Products().MeshMtl(), Products().MeshTexture(), Products().MeshPreview()};
   }
   // Every file `seamap report` writes.
   std::vector<fs::path> ReportOutputs() const { return {Products().Report(), Products().Manifest()}; }

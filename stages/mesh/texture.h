@@ -1,0 +1,89 @@
+// The mesh's texture: each face coloured from its best view, seen without
+// occlusion; the views chosen smoothly over the mesh, so that faces of one
+// view form charts; the charts cut from their images and packed into one
+// atlas; the seams between charts levelled (a colour gain per chart, fitted to
+// the colours both sides show at the seam vertices, then per-vertex
+// corrections that blend the rest away); optionally the underwater colour
+// correction of the orthomosaic.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "seamap/camera/camera.h"
+#include "seamap/formats/camera_views.h"
+
+namespace seamap::mesh {
+
+struct TextureSettings {
+  double texel_scale = 1;        // texels per image pixel at most ((0, 1])
+  int atlas_max_px = 8192;       // longest atlas side; texels are scaled down until the charts fit
+  double smoothness = 1;         // label smoothing: cost of a neighbour in another view, in -log(score ratio)
+  int visibility_downsample = 4; // depth buffer pixels per image pixel along each axis
+  double depth_tolerance_m = 0.01;  // a face is hidden when something is this much nearer (plus the depth buffer's slack)
+  bool level_seams = true;
+  Eigen::Vector3d attenuation_bgr_per_m = Eigen::Vector3d::Zero();  // colour *= exp(beta * (range - median))
+  double attenuation_median_range_m = 0;
+  int threads = 1;
+};
+
+struct TextureResult {
+  cv::Mat atlas;                                   // 8-bit BGR
+  // Per face corner, OBJ's convention (u right, v up, in [0, 1]). A face no
+  // view sees has all three corners on one grey texel (zero UV area).
+  std::vector<std::array<Eigen::Vector2f, 3>> uv;
+  std::vector<int> face_view;                      // the view per face, -1: none
+  long textured_faces = 0;
+  int charts = 0;
+  double texel_scale = 0;                          // texels per image pixel, as used
+  // Median |colour difference| (mean of B, G, R) across chart seams at edge
+  // midpoints, before and after levelling.
+  double seam_step_raw = 0, seam_step_levelled = 0;
+};
+
+// `vertices` in the views' world frame (NED), `faces` counter-clockwise seen
+// from their front (as in any right-handed frame: x east, y north, z up). Throws
+// IoError naming an image that cannot be read.
+TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
+                           const PinholeCamera& camera, const std::vector<CameraView>& views,
+                           const TextureSettings& settings);
+
+// Calls fn(x, y, b0, b1, b2) for each pixel of a width x height raster whose
+// centre (x + 0.5, y + 0.5 in the coordinates of a, b, c) lies in the triangle,
+// with its barycentric coordinates.
+template <class Fn>
+void RasterTriangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c, int width, int height,
+                    Fn&& fn) {
+  const double area = (b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y());
+  if (!(std::abs(area) > 1e-12)) return;
+  const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}) - 0.5)));
+  const int x1 = std::min(width - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}) - 0.5)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}) - 0.5)));
+  const int y1 = std::min(height - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}) - 0.5)));
+  for (int y = y0; y <= y1; ++y) {
+    const double py = y + 0.5;
+    for (int x = x0; x <= x1; ++x) {
+      const double px = x + 0.5;
+      const double w0 = ((b.x() - px) * (c.y() - py) - (c.x() - px) * (b.y() - py)) / area;
+      const double w1 = ((c.x() - px) * (a.y() - py) - (a.x() - px) * (c.y() - py)) / area;
+      const double w2 = 1 - w0 - w1;
+      if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+      fn(x, y, w0, w1, w2);
+    }
+  }
+}
+
+// An oblique view of the textured mesh (orthographic, from the south-south-
+// west, 50 degrees above the horizon, lit from the north-west), `vertices` in
+// x east, y north, z up; relief exaggerated by `*exaggeration` (chosen so
+// that it shows: 1..5). Pixels the mesh does not cover are white.
+cv::Mat RenderPreview(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
+                      const TextureResult& texture, int width_px, double* exaggeration);
+
+}  // namespace seamap::mesh
