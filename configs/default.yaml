@@ -185,7 +185,7 @@ ortho:                        # the orthomosaic (after dem)
   cache_images: 128           # decoded images kept in memory (>= 4)
   preview_px: 2048            # longer side of the PNG preview (px, >= 64)
 
-mesh:                         # the terrain mesh (after dem; coloured from the orthomosaic)
+mesh:                         # the terrain mesh (after dem and ortho): PLY, textured OBJ, preview
   max_error_m: 0              # decimation bound: distance of any full-resolution vertex from the mesh
                               # (m, >= 0; 0: max_error_sigma times the DEM's median sigma)
   max_error_sigma: 1.5        # the bound in DEM median sigmas when max_error_m is 0 (> 0; small
@@ -193,7 +193,17 @@ mesh:                         # the terrain mesh (after dem; coloured from the o
                               # 10.6x, 9.2 mm; 2 -> 15.7x, 9.9 mm)
   max_normal_change_deg: 60   # a collapse may turn a face's normal by at most this (deg, (0, 180])
   tile_cells: 512             # tile edge (DEM cells, 16..8192): memory is bounded by one tile
-  threads: 0                  # tiles decimated in parallel (0: all cores; the mesh is the same)
+  threads: 0                  # tiles decimated and views textured in parallel (0: all cores; the
+                              # mesh is the same)
+  texel_scale: 1              # texels per image pixel at most ((0, 1]; smaller when the charts would
+                              # not fit the atlas)
+  atlas_max_px: 8192          # longest side of the texture atlas (px, 256..16384; small survey: 8192 x
+                              # 4028 at 1 texel per pixel)
+  view_smoothness: 1          # label smoothing: cost of a neighbour textured from another view, against
+                              # -log(score ratio) (>= 0; 0: every face its best view, more charts)
+  level_seams: true           # level colours at chart seams: a gain per chart, then per-vertex blending
+  colour_correction: ortho    # ortho (the orthomosaic's fitted underwater attenuation) or none
+  preview_px: 1600            # width of the rendered preview PNG (px, 64..8192)
 
 report:                       # the QA report (products/report.html) and manifest
   reference_dem: ""           # reference elevation (GeoTIFF, any CRS; "": none): the report maps the

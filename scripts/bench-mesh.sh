@@ -4,8 +4,9 @@
 # products are missing), timed with its peak memory, scored by seamap
 # evaluate: the distance to the true surface at vertices and face centroids
 # (raw and after the DEM's horizontal shift), the faces against the
-# full-resolution grid mesh's. Targets (issue 8): RMS <= 1 cm, at least 10x
-# fewer faces than the grid mesh. Prints figures; not part of ctest.
+# full-resolution grid mesh's, the texture's completeness and seam levelling.
+# Targets (issue 8): RMS <= 1 cm, at least 10x fewer faces than the grid mesh,
+# >= 98 % of faces textured. Prints figures; not part of ctest.
 # Usage: scripts/bench-mesh.sh [WORK_DIR] (default: build/bench-dem)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -18,6 +19,7 @@ if [ ! -f "$out/products/ortho.tif" ]; then "$root/scripts/bench-dem.sh" "$work"
 "$seamap" -q evaluate --gt "$mission/gt" --products "$out/products" >"$work/evaluate-mesh.json"
 peak() { grep "Maximum resident" "$1" | awk '{printf "%.0f MB", $6 / 1024}'; }
 echo "seamap mesh, simulated $preset survey (seed 1), $(nproc) cores, $(date -u +%Y-%m-%d)"
+grep -o "mesh: texture.*" "$work/mesh.log" | sed "s/^/  /"
 grep -o "mesh: [0-9].*" "$work/mesh.log" | sed "s/^/  /;s/\$/ (peak $(peak "$work/mesh.log"))/"
 /usr/bin/python3 - "$work/evaluate-mesh.json" <<'PY'
 import json, sys
@@ -29,4 +31,7 @@ for name, s in (("mesh raw    ", m["raw"]), ("mesh aligned", m["aligned"])):
 a = d["aligned"]
 print(f"  DEM aligned  RMS {1000 * a['rms_m']:6.2f} mm (the full-resolution grid mesh's vertices)")
 print(f"  {m['faces']} faces, {m['vertices']} vertices")
+t = m["texture"]
+print(f"  textured: {100 * t['textured_fraction']:.2f} % of faces ({t['textured_faces']}), "
+      f"{100 * t['textured_area_fraction']:.2f} % of the surface")
 PY

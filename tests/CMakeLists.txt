@@ -44,6 +44,7 @@ seamap_add_test(dense_test LABEL stage FIXTURES tiny SRCS dense/dense_test.cc
 seamap_add_test(dem_test LABEL unit SRCS dem/dem_test.cc DEPS seamap_dem fmt::fmt)
 seamap_add_test(mesh_test LABEL unit SRCS mesh/mesh_test.cc DEPS seamap_mesh OpenMeshCore pcl_io)
 target_include_directories(mesh_test SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_include_directories(mesh_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/mesh)
 target_include_directories(dem_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/dem)
 seamap_add_test(disparity_realdata_test LABEL realdata SRCS dense/disparity_realdata_test.cc DEPS seamap_dense)
 seamap_add_test(pose_graph_realdata_test LABEL realdata SRCS optimize/pose_graph_realdata_test.cc DEPS seamap_optimize)

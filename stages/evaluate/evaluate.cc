@@ -386,7 +386,7 @@ nlohmann::json RunEvaluate(const EvaluateOptions& options) {
     result["dem"] = DemMetrics(products.Dem(), GroundTruthFiles{options.gt}.Dem(), workspace);
     if (fs::exists(products.Mesh()) && fs::exists(products.MeshGeoref())) {
       const nlohmann::json& shift = result["dem"]["horizontal_shift_m"];
-      result["mesh"] = MeshMetrics(products.Mesh(), products.MeshGeoref(), GroundTruthFiles{options.gt}.Dem(),
+      result["mesh"] = MeshMetrics(products.Mesh(), products.MeshGeoref(), products.MeshObj(), GroundTruthFiles{options.gt}.Dem(),
                                    shift[0].get<double>(), shift[1].get<double>());
     }
   }

@@ -35,8 +35,40 @@ nlohmann::json Stats(std::vector<double> d) {
 
 }  // namespace
 
-nlohmann::json MeshMetrics(const fs::path& mesh_path, const fs::path& georef, const fs::path& truth_path, double dx,
-                           double dy) {
+// Faces of the OBJ with a texture, by count and by area.
+nlohmann::json TextureCompleteness(const fs::path& obj) {
+  if (!fs::exists(obj)) return nullptr;
+  Mesh mesh;
+  mesh.request_halfedge_texcoords2D();
+  OpenMesh::IO::Options options = OpenMesh::IO::Options::FaceTexCoord;
+  if (!OpenMesh::IO::read_mesh(mesh, obj.string(), options) || !options.check(OpenMesh::IO::Options::FaceTexCoord)) {
+    throw IoError(obj.string(), "cannot read the textured mesh (expected texture coordinates)");
+  }
+  long textured = 0;
+  double area = 0, textured_area = 0;
+  for (const Mesh::FaceHandle f : mesh.faces()) {
+    std::vector<Mesh::TexCoord2D> t;
+    std::vector<Mesh::Point> p;
+    for (const Mesh::HalfedgeHandle h : mesh.fh_range(f)) {
+      t.push_back(mesh.texcoord2D(h));
+      p.push_back(mesh.point(mesh.to_vertex_handle(h)));
+    }
+    const double a = 0.5 * ((p[1] - p[0]) % (p[2] - p[0])).norm();
+    const double uv = (t[1][0] - t[0][0]) * (t[2][1] - t[0][1]) - (t[2][0] - t[0][0]) * (t[1][1] - t[0][1]);
+    area += a;
+    if (uv != 0) {
+      ++textured;
+      textured_area += a;
+    }
+  }
+  return {{"faces", mesh.n_faces()},
+          {"textured_faces", textured},
+          {"textured_fraction", mesh.n_faces() ? double(textured) / mesh.n_faces() : 0.0},
+          {"textured_area_fraction", area > 0 ? textured_area / area : 0.0}};
+}
+
+nlohmann::json MeshMetrics(const fs::path& mesh_path, const fs::path& georef, const fs::path& obj,
+                           const fs::path& truth_path, double dx, double dy) {
   Mesh mesh;
   if (!OpenMesh::IO::read_mesh(mesh, mesh_path.string())) throw IoError(mesh_path.string(), "cannot read the mesh");
   const nlohmann::json g = nlohmann::json::parse(ReadTextFile(georef));
@@ -76,7 +108,8 @@ nlohmann::json MeshMetrics(const fs::path& mesh_path, const fs::path& georef, co
           {"samples", "vertices and face centroids; distance along the true surface's normal"},
           {"raw", Stats(distances(0, 0))},
           {"horizontal_shift_m", {dx, dy}},
-          {"aligned", Stats(distances(dx, dy))}};
+          {"aligned", Stats(distances(dx, dy))},
+          {"texture", TextureCompleteness(obj)}};
 }
 
 }  // namespace seamap

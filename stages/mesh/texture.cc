@@ -487,32 +487,51 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
   std::iota(by_vertex.begin(), by_vertex.end(), 0);
   std::stable_sort(by_vertex.begin(), by_vertex.end(),
                    [&](int a, int b) { return samples[a].vertex < samples[b].vertex; });
+  constexpr double kMaxLogStep = 0.4;
   if (s.level_seams && num_charts > 1) {
-    constexpr double kPrior = 10;  // grey levels per unit of gain
+    // In logarithms, so that the fit does not shrink every gain: per seam
+    // vertex (log g_a + log y_a - log g_b - log y_b)^2, and (log g_a)^2 per
+    // chart; reweighted (Cauchy, 5 %) so that a texture edge the two views
+    // sample a little apart does not count as light.
+    constexpr double kScale = 0.05;
     for (int ch = 0; ch < 3; ++ch) {
-      std::vector<Eigen::Triplet<double>> t;
-      Eigen::VectorXd rhs = Eigen::VectorXd::Zero(num_charts);
-      for (int c = 0; c < num_charts; ++c) {
-        t.emplace_back(c, c, kPrior * kPrior);
-        rhs[c] = kPrior * kPrior;
-      }
+      std::vector<std::array<double, 3>> pairs;  // chart a, chart b, log y_a - log y_b
       for (size_t i = 0; i + 1 < by_vertex.size(); ++i) {
         const VertexSample &a = samples[by_vertex[i]], &b = samples[by_vertex[i + 1]];
         if (a.vertex != b.vertex) continue;
-        // (g_a y_a - g_b y_b)^2
-        const double ya = a.Corrected()[ch], yb = b.Corrected()[ch];
-        t.emplace_back(a.chart, a.chart, ya * ya);
-        t.emplace_back(b.chart, b.chart, yb * yb);
-        t.emplace_back(a.chart, b.chart, -ya * yb);
-        t.emplace_back(b.chart, a.chart, -ya * yb);
+        const double d = std::log(std::max(1.f, a.Corrected()[ch])) - std::log(std::max(1.f, b.Corrected()[ch]));
+        // (Colours 50 % apart are different surface, not different light.)
+        if (std::abs(d) <= kMaxLogStep) pairs.push_back({double(a.chart), double(b.chart), d});
       }
-      Eigen::SparseMatrix<double> normal_matrix(num_charts, num_charts);
-      normal_matrix.setFromTriplets(t.begin(), t.end());
-      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(normal_matrix);
-      if (solver.info() != Eigen::Success) break;
-      const Eigen::VectorXd g = solver.solve(rhs);
-      for (int c = 0; c < num_charts; ++c) gain[c][ch] = std::clamp(g[c], 0.5, 2.0);
+      Eigen::VectorXd log_gain = Eigen::VectorXd::Zero(num_charts);
+      for (int iteration = 0; iteration < 4; ++iteration) {
+        std::vector<Eigen::Triplet<double>> t;
+        Eigen::VectorXd rhs = Eigen::VectorXd::Zero(num_charts);
+        for (int c = 0; c < num_charts; ++c) t.emplace_back(c, c, 1.0);
+        for (const auto& [fa, fb, d] : pairs) {
+          const int a = static_cast<int>(fa), b = static_cast<int>(fb);
+          const double r = (log_gain[a] - log_gain[b] + d) / kScale;
+          const double w = iteration == 0 ? 1.0 : 1 / (1 + r * r);
+          t.emplace_back(a, a, w);
+          t.emplace_back(b, b, w);
+          t.emplace_back(a, b, -w);
+          t.emplace_back(b, a, -w);
+          rhs[a] -= w * d;
+          rhs[b] += w * d;
+        }
+        Eigen::SparseMatrix<double> normal_matrix(num_charts, num_charts);
+        normal_matrix.setFromTriplets(t.begin(), t.end());
+        Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(normal_matrix);
+        if (solver.info() != Eigen::Success) break;
+        log_gain = solver.solve(rhs);
+      }
+      for (int c = 0; c < num_charts; ++c) gain[c][ch] = std::clamp(std::exp(log_gain[c]), 0.5, 2.0);
     }
+  }
+  {
+    double lo = 1e9, hi = -1e9;
+    for (const cv::Vec3d& g : gain) lo = std::min({lo, g[0], g[1], g[2]}), hi = std::max({hi, g[0], g[1], g[2]});
+    spdlog::debug("texture: chart gains in [{:.3f}, {:.3f}]", lo, hi);
   }
   // Per (chart, vertex): the offset that levels the seams.
   std::vector<cv::Vec3f> offset(samples.size(), cv::Vec3f(0, 0, 0));
@@ -525,13 +544,21 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
         for (int ch = 0; ch < 3; ++ch) mean[ch] += gain[v.chart][ch] * v.Corrected()[ch];
         ++j;
       }
-      if (j - i >= 2) {
-        mean /= static_cast<double>(j - i);
+      mean /= static_cast<double>(std::max<size_t>(1, j - i));
+      bool agree = true;
+      for (size_t q = i; q < j; ++q) {
+        const VertexSample& v = samples[by_vertex[q]];
+        for (int ch = 0; ch < 3; ++ch) {
+          const double y = gain[v.chart][ch] * v.Corrected()[ch];
+          agree = agree && std::abs(std::log(std::max(1.0, y)) - std::log(std::max(1.0, mean[ch]))) <= kMaxLogStep / 4;
+        }
+      }
+      if (j - i >= 2 && agree) {
         for (size_t q = i; q < j; ++q) {
           const VertexSample& v = samples[by_vertex[q]];
           for (int ch = 0; ch < 3; ++ch) {
             offset[by_vertex[q]][ch] =
-                static_cast<float>(std::clamp(mean[ch] - gain[v.chart][ch] * v.Corrected()[ch], -40.0, 40.0));
+                static_cast<float>(mean[ch] - gain[v.chart][ch] * v.Corrected()[ch]);
           }
         }
       }
@@ -621,6 +648,7 @@ cv::Mat RenderPreview(const std::vector<Eigen::Vector3d>& vertices, const std::v
   const int height_px = std::max(16, static_cast<int>(std::ceil((s_hi.y() - s_lo.y()) * k + 2 * margin * width_px)));
   cv::Mat image(height_px, width_px, CV_8UC3, cv::Scalar(255, 255, 255));
   cv::Mat depth(height_px, width_px, CV_32F, cv::Scalar(kInf));
+  cv::Mat lit(height_px, width_px, CV_32FC3, cv::Scalar(0, 0, 0));
   auto to_px = [&](const Eigen::Vector3d& q) {
     return Eigen::Vector2d(margin * width_px + (q.x() - s_lo.x()) * k, height_px - margin * width_px - (q.y() - s_lo.y()) * k);
   };
@@ -642,10 +670,31 @@ cv::Mat RenderPreview(const std::vector<Eigen::Vector3d>& vertices, const std::v
       const double u = w0 * uv[0].x() + w1 * uv[1].x() + w2 * uv[2].x();
       const double v = w0 * uv[0].y() + w1 * uv[1].y() + w2 * uv[2].y();
       const cv::Vec3f colour = Bilinear(atlas, u * atlas.cols - 0.5, (1 - v) * atlas.rows - 0.5);
-      cv::Vec3b& out = image.at<cv::Vec3b>(y, x);
-      for (int ch = 0; ch < 3; ++ch) out[ch] = cv::saturate_cast<uint8_t>(colour[ch] * shade);
+      cv::Vec3f& out = lit.at<cv::Vec3f>(y, x);
+      for (int ch = 0; ch < 3; ++ch) out[ch] = static_cast<float>(colour[ch] * shade);
     });
   }
+  // Levels stretched so that the 99th percentile of the mesh's brightest
+  // channel is near white (seafloor images are dark), at most 4x.
+  std::vector<float> bright;
+  for (int y = 0; y < height_px; ++y)
+    for (int x = 0; x < width_px; ++x)
+      if (std::isfinite(depth.at<float>(y, x))) {
+        const cv::Vec3f& c = lit.at<cv::Vec3f>(y, x);
+        bright.push_back(std::max({c[0], c[1], c[2]}));
+      }
+  double stretch = 1;
+  if (!bright.empty()) {
+    std::nth_element(bright.begin(), bright.begin() + bright.size() * 99 / 100, bright.end());
+    stretch = std::clamp(240.0 / std::max(1.f, bright[bright.size() * 99 / 100]), 1.0, 4.0);
+  }
+  for (int y = 0; y < height_px; ++y)
+    for (int x = 0; x < width_px; ++x)
+      if (std::isfinite(depth.at<float>(y, x))) {
+        const cv::Vec3f& c = lit.at<cv::Vec3f>(y, x);
+        cv::Vec3b& out = image.at<cv::Vec3b>(y, x);
+        for (int ch = 0; ch < 3; ++ch) out[ch] = cv::saturate_cast<uint8_t>(c[ch] * stretch);
+      }
   return image;
 }
 

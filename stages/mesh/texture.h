@@ -82,7 +82,8 @@ void RasterTriangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Ei
 // An oblique view of the textured mesh (orthographic, from the south-south-
 // west, 50 degrees above the horizon, lit from the north-west), `vertices` in
 // x east, y north, z up; relief exaggerated by `*exaggeration` (chosen so
-// that it shows: 1..5). Pixels the mesh does not cover are white.
+// that it shows: 1..5), levels stretched for dark seafloor images. Pixels
+// the mesh does not cover are white.
 cv::Mat RenderPreview(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
                       const TextureResult& texture, int width_px, double* exaggeration);
 

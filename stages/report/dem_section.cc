@@ -189,4 +189,32 @@ std::string DemSection(const Workspace& workspace, const std::string& reference_
   return html;
 }
 
+std::string MeshSection(const Workspace& workspace) {
+  const fs::path manifest = workspace.Mesh().Manifest();
+  if (!fs::exists(manifest)) return "";
+  const nlohmann::json s = nlohmann::json::parse(ReadTextFile(manifest))["summary"];
+  const ProductFiles products = workspace.Products();
+  const long faces = s.value("faces", 0L), full = s.value("full_faces", 0L);
+  std::string html = "<h2>Terrain mesh</h2>\n<table>\n";
+  html += Row("faces, vertices", fmt::format("{} ({:.1f}x fewer than the DEM's grid mesh of {}), {}", faces,
+                                             faces ? double(full) / faces : 0.0, full, s.value("vertices", 0L)));
+  html += Row("decimation bound", fmt::format("{:.1f} mm ({:.2f} DEM median sigmas)", 1000 * s.value("max_error_m", 0.0),
+                                              s.value("max_error_m", 0.0) / std::max(1e-12, s.value("dem_median_sigma_m", 1.0))));
+  html += Row("textured faces", fmt::format("{:.2f} % ({} charts; atlas {} x {} px at {:.2f} texels per image pixel)",
+                                            100 * s.value("textured_fraction", 0.0), s.value("charts", 0),
+                                            s["atlas_px"][0].get<int>(), s["atlas_px"][1].get<int>(),
+                                            s.value("texel_scale", 0.0)));
+  html += Row("colour step across chart seams", fmt::format("{:.1f} grey levels raw, {:.1f} levelled (median)",
+                                                            s.value("seam_step_raw_grey", 0.0),
+                                                            s.value("seam_step_levelled_grey", 0.0)));
+  html += "</table>\n";
+  if (fs::exists(products.MeshPreview())) {
+    const std::string bytes = ReadTextFile(products.MeshPreview());
+    html += fmt::format("<h3>Textured mesh from the south-south-west, 50&deg; up (relief exaggerated {:.1f}x)</h3>\n",
+                        s.value("preview_exaggeration", 1.0)) +
+            ImgTag(std::vector<uchar>(bytes.begin(), bytes.end()), "textured mesh") + "\n";
+  }
+  return html;
+}
+
 }  // namespace seamap::report

@@ -14,4 +14,8 @@ namespace seamap::report {
 // difference the section maps.
 std::string DemSection(const Workspace& workspace, const std::string& reference_dem);
 
+// "" before `seamap mesh` has run; else the mesh's figures (faces, bound,
+// texture completeness, seam levelling) and its rendered preview.
+std::string MeshSection(const Workspace& workspace);
+
 }  // namespace seamap::report

@@ -47,6 +47,7 @@ std::string Row(const std::string& key, const std::string& value) {
   return "<tr><th>" + Escape(key) + "</th><td>" + Escape(value) + "</td></tr>\n";
 }
 using report::DemSection;
+using report::MeshSection;
 
 std::string JsonValueText(const nlohmann::json& v) {
   if (v.is_string()) return v.get<std::string>();
@@ -464,7 +465,7 @@ th { font-weight: normal; color: #555; } .plots svg { margin: 0.5em 0; border: 1
 )" + summary + R"(<h2>Trajectory</h2>
 <div class="plots">
 )" + plan.Render(900, 640) + sigma.Render(900, 300) + depth_plot.Render(900, 300) + R"(</div>
-)" + nav_section + odometry_html + loops_html + DemSection(workspace, options.reference_dem) + R"(<h2>Stages</h2>
+)" + nav_section + odometry_html + loops_html + DemSection(workspace, options.reference_dem) + MeshSection(workspace) + R"(<h2>Stages</h2>
 )" + stages + R"(<h2>Provenance</h2>
 )" + provenance + R"(</body></html>
 )";

@@ -100,6 +100,10 @@ TEST(Dense, TinySurveyDemMatchesTheTrueSeafloor) {
   const nlohmann::json mm = RunEvaluate(e)["mesh"];
   EXPECT_LT(mm["aligned"]["rms_m"].get<double>(), 1.2 * m["aligned"]["rms_m"].get<double>()) << mm.dump(1);
   EXPECT_LT(std::abs(mm["aligned"]["bias_m"].get<double>()), 0.005) << mm.dump(1);
+  // Textured from the images: nearly every face, seams levelled.
+  EXPECT_GE(mm["texture"]["textured_fraction"].get<double>(), 0.98) << mm.dump(1);
+  EXPECT_EQ(mm["texture"]["textured_faces"].get<long>(), mesh.textured_faces);
+  EXPECT_LT(mesh.seam_step_levelled, 0.7 * mesh.seam_step_raw) << mesh.seam_step_raw;
 
   GeoRaster dem = ReadGeoTiff(Workspace(out).Products().Dem().string());
   dem.bands[0] -= 0.3;

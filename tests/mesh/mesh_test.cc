@@ -1,7 +1,9 @@
-// seamap mesh on constructed DEMs: the decimation's error bound on an
-// analytic surface, the georeferencing (offset, CRS) read back, the PLY
-// through OpenMesh's and PCL's readers, a tiled mesh against an untiled one,
-// and bad input.
+// seamap mesh on constructed DEMs seen by constructed cameras: the
+// decimation's error bound on an analytic surface, the georeferencing
+// (offset, CRS) read back, the PLY and the textured OBJ through OpenMesh's
+// and PCL's readers, the texture against the pattern the images show, the
+// choice of an unoccluded view, a tiled mesh against an untiled one, and bad
+// input.
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -10,14 +12,24 @@
 #include <nlohmann/json.hpp>
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <pcl/PolygonMesh.h>
+#include <pcl/TextureMesh.h>
+#include <pcl/io/obj_io.h>
 #include <pcl/io/ply_io.h>
 
 #include "seamap/core/error.h"
+#include "seamap/formats/image_list.h"
 #include "seamap/formats/mission_info.h"
+#include "seamap/formats/pose_priors.h"
+#include "seamap/formats/rig.h"
+#include "seamap/geo/geodesy.h"
 #include "seamap/geo/raster.h"
+#include "seamap/geometry/rotation.h"
 #include "seamap/mesh/mesh.h"
 #include "support/test_support.h"
+#include "texture.h"
 
 namespace seamap {
 namespace {
@@ -34,8 +46,102 @@ double Surface(double x, double y) {
   return -30.0 + 0.15 * std::sin(u / 0.5) * std::cos(v / 0.4) + 0.05 * u;
 }
 
+// What the images show: 25 cm squares, red and blue (BGR).
+cv::Vec3b Pattern(double x, double y) {
+  const long i = static_cast<long>(std::floor((x - kX0) / 0.25)) + static_cast<long>(std::floor((y - kY0) / 0.25));
+  return i % 2 ? cv::Vec3b(60, 60, 200) : cv::Vec3b(220, 160, 40);
+}
+// Distance to the nearest square edge.
+double PatternEdgeDistance(double x, double y) {
+  auto d = [](double v) { const double f = v / 0.25 - std::floor(v / 0.25); return 0.25 * std::min(f, 1 - f); };
+  return std::min(d(x - kX0), d(y - kY0));
+}
+
+PinholeCamera TestCamera() {
+  PinholeCamera c;
+  c.width = 320, c.height = 240, c.fx = c.fy = 250, c.cx = 159.5, c.cy = 119.5;
+  return c;
+}
+
+// Twelve nadir cameras 2 m above the surface, image x east and y south,
+// rendered by ray casting the analytic surface (UTM through an affine map of
+// NED about each camera's nadir point), written as the optimised poses and
+// rig with the image list.
+void WriteViews(const Workspace& w, const MissionInfo& info) {
+  const PinholeCamera cam = TestCamera();
+  const LocalNedFrame frame(info.origin);
+  auto ned_of = [&](double x, double y, double h) {
+    const Eigen::Vector2d ll = UtmToGeodetic({x, y}, info.utm);
+    return frame.ToNed({ll.x(), ll.y(), h});
+  };
+  auto utm_of = [&](const Eigen::Vector3d& ned) {
+    const GeodeticPoint g = frame.ToGeodetic(ned);
+    const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, info.utm);
+    return Eigen::Vector3d(en.x(), en.y(), g.height_m);
+  };
+  fs::create_directories(w.Optimize().dir);
+  const fs::path images = w.Ingest().dir.parent_path().parent_path() / "images";
+  fs::create_directories(images);
+  RigFile rig;
+  rig.stereo.left = rig.stereo.right = cam;
+  rig.stereo.right_from_left.translation = Eigen::Vector3d(-0.1, 0, 0);
+  WriteRigFile(rig, w.Optimize().Rig().string());
+  std::vector<PosePrior> poses;
+  std::vector<ImagePair> pairs;
+  const double cx = kX0 + 0.5 * kWidth * kCell, cy = kY0 - 0.5 * kHeight * kCell;
+  for (const double dn : {-1.3, 0.0, 1.3}) {
+    for (const double de : {-2.4, -0.8, 0.8, 2.4}) {
+      PosePrior p;
+      p.index = static_cast<int>(poses.size());
+      p.time_s = p.index;
+      const double x = cx + de, y = cy + dn;
+      p.position_ned_m = ned_of(x, y, Surface(x, y) + 2.0);
+      p.rpy_rad = Eigen::Vector3d(0, 0, M_PI / 2);
+      const Rigid3 world_from_camera = p.WorldFromVehicle();
+      // NED -> (x, y, h), affine about the nadir point.
+      const Eigen::Vector3d n0 = p.position_ned_m + Eigen::Vector3d(0, 0, 2);
+      const Eigen::Vector3d u0 = utm_of(n0);
+      Eigen::Matrix3d jac;
+      for (int a = 0; a < 3; ++a) {
+        jac.col(a) = (utm_of(n0 + Eigen::Vector3d::Unit(a)) - utm_of(n0 - Eigen::Vector3d::Unit(a))) / 2;
+      }
+      cv::Mat image(cam.height, cam.width, CV_8UC3);
+      for (int v = 0; v < cam.height; ++v) {
+        for (int u = 0; u < cam.width; ++u) {
+          const Eigen::Vector3d ray = world_from_camera.rotation * Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1);
+          double t = 2.0 / ray.z();
+          Eigen::Vector3d q;
+          for (int it = 0; it < 8; ++it) {
+            q = u0 + jac * (p.position_ned_m + t * ray - n0);
+            const double dh_dt = jac.row(2).dot(ray);
+            t -= (q.z() - Surface(q.x(), q.y())) / dh_dt;
+          }
+          image.at<cv::Vec3b>(v, u) = Pattern(q.x(), q.y());
+        }
+      }
+      const fs::path file = images / ("view" + std::to_string(p.index) + ".png");
+      cv::imwrite(file.string(), image);
+      ImagePair pair;
+      pair.index = p.index;
+      pair.time_s = p.time_s;
+      pair.left = pair.right = fs::absolute(file).string();
+      pairs.push_back(pair);
+      poses.push_back(p);
+    }
+  }
+  WritePosePriors(poses, w.Optimize().Poses().string());
+  WriteImageList(pairs, w.Ingest().Images().string());
+}
+
+// Mesh options for these workspaces: no orthomosaic, so no colour correction.
+MeshOptions Options() {
+  MeshOptions o;
+  o.colour_correction = "none";
+  return o;
+}
+
 // A georeferenced workspace whose DEM is `height` over the grid (NaN where
-// `hole` holds), sigma 5 mm.
+// `hole` holds), sigma 5 mm, with the cameras of WriteViews.
 fs::path MakeWorkspace(const std::string& name, const std::function<bool(int, int)>& hole = nullptr,
                        int epsg = kEpsg) {
   const fs::path out = testing::FreshDir(name) / "out";
@@ -61,6 +167,7 @@ fs::path MakeWorkspace(const std::string& name, const std::function<bool(int, in
   dem.bands = {z, s, cv::Mat(kHeight, kWidth, CV_32F, cv::Scalar(4)), cv::Mat(kHeight, kWidth, CV_32F, cv::Scalar(0))};
   dem.band_names = {"elevation_m", "sigma_m", "count", "source"};
   WriteGeoTiff(dem, w.Products().Dem().string());
+  WriteViews(w, info);
   return out;
 }
 
@@ -123,7 +230,7 @@ std::pair<double, double> MaxError(const cv::Mat& z) {
 
 TEST(Mesh, DecimationKeepsItsErrorBoundOnAnAnalyticSurface) {
   const fs::path out = MakeWorkspace("Mesh.Bound");
-  MeshOptions o;
+  MeshOptions o = Options();
   o.max_error_m = 0.004;
   const MeshSummary s = RunMesh(o, Workspace(out));
   EXPECT_EQ(s.full_faces, 2L * (kWidth - 1) * (kHeight - 1));
@@ -137,14 +244,14 @@ TEST(Mesh, DecimationKeepsItsErrorBoundOnAnAnalyticSurface) {
   EXPECT_GT(worst, 0.3 * o.max_error_m) << worst;  // the budget is used
   EXPECT_LT(s.faces * 10, s.full_faces) << s.faces;
   // The default bound: 1.5 DEM median sigmas (7.5 mm).
-  const MeshSummary d = RunMesh(MeshOptions{}, Workspace(out));
+  const MeshSummary d = RunMesh(Options(), Workspace(out));
   EXPECT_NEAR(d.max_error_m, 0.0075, 1e-6);
   EXPECT_LT(d.faces, s.faces);
 }
 
 TEST(Mesh, GeoreferencingOffsetAndCrsRoundTrip) {
   const fs::path out = MakeWorkspace("Mesh.Georef");
-  RunMesh(MeshOptions{}, Workspace(out));
+  RunMesh(Options(), Workspace(out));
   const Eigen::Vector3d offset = Offset(out);
   EXPECT_EQ(offset.x(), 576000.0);
   EXPECT_EQ(offset.y(), 5230000.0);
@@ -179,7 +286,7 @@ TEST(Mesh, GeoreferencingOffsetAndCrsRoundTrip) {
 TEST(Mesh, TiledAndUntiledMeshesAgree) {
   // A hole, so that tiles meet data boundaries too.
   const fs::path out = MakeWorkspace("Mesh.Tiles", [](int c, int r) { return std::hypot(c - 140, r - 90) < 12; });
-  MeshOptions o;
+  MeshOptions o = Options();
   o.max_error_m = 0.004;
   o.tile_cells = 4096;
   const MeshSummary one = RunMesh(o, Workspace(out));
@@ -207,20 +314,146 @@ TEST(Mesh, TiledAndUntiledMeshesAgree) {
   EXPECT_LT(tiled.faces, 3 * one.faces) << one.faces;
 }
 
+TEST(Mesh, TextureShowsWhatTheImagesShowWhereTheyShowIt) {
+  const fs::path out = MakeWorkspace("Mesh.Texture");
+  const MeshSummary s = RunMesh(Options(), Workspace(out));
+  EXPECT_GE(s.textured_faces, 0.98 * s.faces) << s.textured_faces << " of " << s.faces;
+  const ProductFiles p = Workspace(out).Products();
+  // PCL reads the OBJ: its faces, one material naming the atlas.
+  pcl::TextureMesh tm;
+  ASSERT_EQ(pcl::io::loadOBJFile(p.MeshObj().string(), tm), 0);
+  ASSERT_EQ(tm.tex_polygons.size(), 1u);
+  EXPECT_EQ(static_cast<long>(tm.tex_polygons[0].size()), s.faces);
+  ASSERT_EQ(tm.tex_materials.size(), 1u);
+  EXPECT_EQ(fs::path(tm.tex_materials[0].tex_file).filename(), "mesh_texture.png");
+  // OpenMesh reads it with its texture coordinates.
+  Mesh m;
+  m.request_halfedge_texcoords2D();
+  OpenMesh::IO::Options options = OpenMesh::IO::Options::FaceTexCoord;
+  ASSERT_TRUE(OpenMesh::IO::read_mesh(m, p.MeshObj().string(), options));
+  EXPECT_TRUE(options.check(OpenMesh::IO::Options::FaceTexCoord));
+  EXPECT_EQ(static_cast<long>(m.n_faces()), s.faces);
+  const cv::Mat atlas = cv::imread(p.MeshTexture().string());
+  ASSERT_FALSE(atlas.empty());
+  EXPECT_EQ(atlas.cols, s.atlas_width);
+  const Eigen::Vector3d offset = Offset(out);
+  long checked = 0, right = 0, untextured = 0;
+  for (const Mesh::FaceHandle f : m.faces()) {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    std::vector<Eigen::Vector2d> uv;
+    for (const Mesh::HalfedgeHandle h : m.fh_range(f)) {
+      const Mesh::Point& q = m.point(m.to_vertex_handle(h));
+      centre += Eigen::Vector3d(q[0], q[1], q[2]) / 3;
+      const Mesh::TexCoord2D t = m.texcoord2D(h);
+      ASSERT_TRUE(t[0] >= 0 && t[0] <= 1 && t[1] >= 0 && t[1] <= 1) << t[0] << " " << t[1];
+      uv.emplace_back(t[0] * atlas.cols, (1 - t[1]) * atlas.rows);
+    }
+    const double area = (uv[1] - uv[0]).x() * (uv[2] - uv[0]).y() - (uv[2] - uv[0]).x() * (uv[1] - uv[0]).y();
+    if (area == 0) {
+      ++untextured;
+      continue;
+    }
+    const Eigen::Vector2d c = (uv[0] + uv[1] + uv[2]) / 3;
+    const double x = centre.x() + offset.x(), y = centre.y() + offset.y();
+    if (PatternEdgeDistance(x, y) < 0.03) continue;
+    ++checked;
+    const cv::Vec3b got = atlas.at<cv::Vec3b>(static_cast<int>(c.y()), static_cast<int>(c.x()));
+    const cv::Vec3b want = Pattern(x, y);
+    int worst = 0;
+    for (int ch = 0; ch < 3; ++ch) worst = std::max(worst, std::abs(got[ch] - want[ch]));
+    right += worst < 40;
+  }
+  EXPECT_EQ(untextured, s.faces - s.textured_faces);
+  EXPECT_GT(checked, s.faces / 4);
+  // The views agree here: levelling must not make their seams worse.
+  EXPECT_LT(s.seam_step_levelled, s.seam_step_raw + 1.0);
+  EXPECT_GT(right, 0.98 * checked) << right << " of " << checked;
+  // The preview shows the mesh.
+  const cv::Mat preview = cv::imread(p.MeshPreview().string());
+  ASSERT_FALSE(preview.empty());
+  EXPECT_EQ(preview.cols, Options().preview_px);
+  cv::Mat grey;
+  cv::cvtColor(preview, grey, cv::COLOR_BGR2GRAY);
+  EXPECT_GT(cv::countNonZero(grey < 250), preview.total() / 4);
+}
+
+// Ground (20 x 20 cells over 2 m) and, optionally, a plate 1 m above it over
+// east 0.2..0.8 m; view 0 is nearer and would see the face at the origin
+// through the plate, view 1 sees it past the plate.
+std::vector<int> ViewsOfTheOrigin(bool plate) {
+  std::vector<Eigen::Vector3d> v;
+  std::vector<std::array<int, 3>> f;
+  auto quad = [&](int a, int b, int c, int d) {  // a (n, e), b (n, e+), c (n+, e), d (n+, e+): faces up
+    f.push_back({a, b, c});
+    f.push_back({c, b, d});
+  };
+  constexpr int kN = 20;
+  for (int i = 0; i <= kN; ++i)
+    for (int j = 0; j <= kN; ++j) v.emplace_back(-1 + 2.0 * i / kN, -1 + 2.0 * j / kN, 0);
+  for (int i = 0; i < kN; ++i)
+    for (int j = 0; j < kN; ++j) quad(i * (kN + 1) + j, i * (kN + 1) + j + 1, (i + 1) * (kN + 1) + j, (i + 1) * (kN + 1) + j + 1);
+  const int target = 2 * (kN / 2 * kN + kN / 2);  // the first face of the cell at the origin
+  if (plate) {
+    const int base = static_cast<int>(v.size());
+    for (const double n : {-1.0, 1.0})
+      for (const double e : {0.2, 0.8}) v.emplace_back(n, e, -1);
+    quad(base, base + 1, base + 2, base + 3);
+  }
+  const fs::path dir = testing::FreshDir(plate ? "MeshTexture.Plate" : "MeshTexture.NoPlate");
+  const PinholeCamera cam = TestCamera();
+  std::vector<CameraView> views;
+  for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0, 1.25, -2.5), Eigen::Vector3d(0, -2, -4)}) {
+    const Eigen::Vector3d z = (-eye).normalized();
+    const Eigen::Vector3d x = Eigen::Vector3d::UnitX().cross(z).normalized();
+    Eigen::Matrix3d r;
+    r.row(0) = x;
+    r.row(1) = z.cross(x);
+    r.row(2) = z;
+    cv::Mat image(cam.height, cam.width, CV_8UC3);
+    cv::randu(image, 0, 255);
+    const fs::path file = dir / ("view" + std::to_string(views.size()) + ".png");
+    cv::imwrite(file.string(), image);
+    views.push_back({Rigid3(r, -r * eye), eye, file.string()});
+  }
+  const mesh::TextureResult t = mesh::TextureFaces(v, f, cam, views, mesh::TextureSettings{});
+  return {t.face_view[target], t.face_view[target + 1]};
+}
+
+TEST(MeshTexture, AFaceHiddenFromTheBestViewTakesAnotherView) {
+  EXPECT_EQ(ViewsOfTheOrigin(false), std::vector<int>({0, 0}));
+  EXPECT_EQ(ViewsOfTheOrigin(true), std::vector<int>({1, 1}));
+}
+
 TEST(Mesh, BadInputIsRefusedWithTheReason) {
   {
     const fs::path out = MakeWorkspace("Mesh.NoDem");
     fs::remove(Workspace(out).Products().Dem());
-    testing::ExpectErrorAt([&] { RunMesh(MeshOptions{}, Workspace(out)); }, "dem.tif", "run seamap dem first");
+    testing::ExpectErrorAt([&] { RunMesh(Options(), Workspace(out)); }, "dem.tif", "run seamap dem first");
   }
   {
     const fs::path out = MakeWorkspace("Mesh.Empty", [](int, int) { return true; });
-    testing::ExpectErrorAt([&] { RunMesh(MeshOptions{}, Workspace(out)); }, "dem.tif", "empty");
+    testing::ExpectErrorAt([&] { RunMesh(Options(), Workspace(out)); }, "dem.tif", "empty");
   }
   {
     const fs::path out = MakeWorkspace("Mesh.NoCrs", nullptr, 0);
-    EXPECT_THROW(RunMesh(MeshOptions{}, Workspace(out)), InputError);
+    EXPECT_THROW(RunMesh(Options(), Workspace(out)), InputError);
     EXPECT_FALSE(fs::exists(Workspace(out).Products().Mesh()));
+  }
+  {
+    const fs::path out = MakeWorkspace("Mesh.NoImage");
+    fs::remove(out / "images" / "view5.png");
+    testing::ExpectErrorAt([&] { RunMesh(Options(), Workspace(out)); }, "view5.png", "cannot read the image");
+    EXPECT_FALSE(fs::exists(Workspace(out).Products().Mesh()));
+    EXPECT_FALSE(fs::exists(Workspace(out).Products().MeshObj()));
+  }
+  {
+    const fs::path out = MakeWorkspace("Mesh.NoPoses");
+    fs::remove(Workspace(out).Optimize().Poses());
+    testing::ExpectErrorAt([&] { RunMesh(Options(), Workspace(out)); }, "poses.csv", "");
+  }
+  {
+    const fs::path out = MakeWorkspace("Mesh.NoOrtho");
+    testing::ExpectErrorAt([&] { RunMesh(MeshOptions{}, Workspace(out)); }, "manifest.json", "run seamap ortho first");
   }
   std::string why;
   EXPECT_TRUE(MeshOptions{}.Check(&why)) << why;
@@ -237,6 +470,13 @@ TEST(Mesh, BadInputIsRefusedWithTheReason) {
   bad = MeshOptions{};
   bad.max_error_m = -1;
   EXPECT_FALSE(bad.Check(&why));
+  bad = MeshOptions{};
+  bad.texel_scale = 1.5;
+  EXPECT_FALSE(bad.Check(&why));
+  bad = MeshOptions{};
+  bad.colour_correction = "auto";
+  EXPECT_FALSE(bad.Check(&why));
+  EXPECT_NE(why.find("colour_correction"), std::string::npos);
 }
 
 }  // namespace
