@@ -189,8 +189,8 @@ mesh:                         # the terrain mesh (after dem and ortho): PLY, tex
   max_error_m: 0              # decimation bound: distance of any full-resolution vertex from the mesh
                               # (m, >= 0; 0: max_error_sigma times the DEM's median sigma)
   max_error_sigma: 1.5        # the bound in DEM median sigmas when max_error_m is 0 (> 0; small
-                              # survey: 1 -> 6.3x fewer faces than the grid, RMS 8.3 mm; 1.5 ->
-                              # 10.6x, 9.2 mm; 2 -> 15.7x, 9.9 mm)
+                              # survey: 1 -> 6.1x fewer faces than the grid, RMS 8.3 mm; 1.5 ->
+                              # 10.2x, 9.1 mm; 2 -> 15.1x, 9.8 mm)
   max_normal_change_deg: 60   # a collapse may turn a face's normal by at most this (deg, (0, 180])
   tile_cells: 512             # tile edge (DEM cells, 16..8192): memory is bounded by one tile
   threads: 0                  # tiles decimated and views textured in parallel (0: all cores; the

@@ -19,8 +19,8 @@ struct MeshOptions {
   // Decimation bound: no full-resolution vertex is farther than this from
   // the mesh (m, >= 0; 0: max_error_sigma times the DEM's median sigma).
   double max_error_m = 0;
-  // (> 0; small survey: 1 -> 6.3x fewer faces than the grid, mesh RMS 8.3 mm;
-  // 1.5 -> 10.6x, 9.2 mm; 2 -> 15.7x, 9.9 mm)
+  // (> 0; small survey: 1 -> 6.1x fewer faces than the grid, mesh RMS 8.3 mm;
+  // 1.5 -> 10.2x, 9.1 mm; 2 -> 15.1x, 9.8 mm)
   double max_error_sigma = 1.5;
   double max_normal_change_deg = 60;  // a collapse may turn a face's normal by at most this ((0, 180])
   int tile_cells = 512;             // tile edge (DEM cells, 16..8192): memory is bounded by one tile
