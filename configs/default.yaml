@@ -204,6 +204,8 @@ mesh:                         # the terrain mesh (after dem and ortho): PLY, tex
   level_seams: true           # level colours at chart seams: a gain per chart, then per-vertex blending
   colour_correction: ortho    # ortho (the orthomosaic's fitted underwater attenuation) or none
   preview_px: 1600            # width of the rendered preview PNG (px, 64..8192)
+  lod_tile_cells: 256         # levels of detail (products/tiles/): the finest level's tile edge (DEM
+                              # cells, 16..8192); each coarser level doubles it and the geometric error
 
 report:                       # the QA report (products/report.html) and manifest
   reference_dem: ""           # reference elevation (GeoTIFF, any CRS; "": none): the report maps the

@@ -1,5 +1,4 @@
 seamap_add_stage(mesh
-  SRCS mesh.cc texture.cc
+  SRCS mesh.cc texture.cc decimate.cc lod.cc
   COMMAND command.cc
-  PRIVATE_DEPS OpenMeshCore OpenMeshTools pcl_common pcl_io)
-target_include_directories(seamap_mesh SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  PRIVATE_DEPS OpenMeshCore OpenMeshTools)

@@ -11,17 +11,8 @@
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
-#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
-#include <OpenMesh/Tools/Decimater/ModAspectRatioT.hh>
-#include <OpenMesh/Tools/Decimater/ModHausdorffT.hh>
-#include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
-#include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
-#include <pcl/TextureMesh.h>
-#include <pcl/conversions.h>
-#include <pcl/io/obj_io.h>
-#include <pcl/point_types.h>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
@@ -36,6 +27,8 @@
 #include "seamap/formats/mission_info.h"
 #include "seamap/geo/geodesy.h"
 #include "seamap/geo/raster.h"
+#include "decimate.h"
+#include "lod.h"
 #include "texture.h"
 
 namespace seamap {
@@ -55,6 +48,7 @@ bool MeshOptions::Check(std::string* why) const {
     return *why = "colour_correction '" + colour_correction + "': expected ortho or none", false;
   }
   if (preview_px < 64 || preview_px > 8192) return *why = "preview_px: expected 64..8192", false;
+  if (lod_tile_cells < 16 || lod_tile_cells > 8192) return *why = "lod_tile_cells: expected 16..8192", false;
   return true;
 }
 
@@ -75,6 +69,8 @@ void MeshOptions::Bind(OptionTable* t) {
   t->Add("colour_correction", &colour_correction,
          "ortho (the orthomosaic's fitted underwater attenuation, from its manifest) or none");
   t->Add("preview_px", &preview_px, "width of the rendered preview PNG (px, 64..8192)");
+  t->Add("lod_tile_cells", &lod_tile_cells,
+         "levels of detail: the finest level's tile edge (DEM cells, 16..8192); each coarser level doubles it");
 }
 
 namespace {
@@ -94,29 +90,6 @@ double MedianSigma(const std::string& dem) {
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2];
 }
-
-// Keeps the decimated mesh a height field, as the DEM is: a collapse is
-// refused when a face around the removed vertex would fold over (its
-// footprint turn clockwise) or stand steeper than about 87 degrees.
-template <class MeshT>
-class ModHeightFieldT : public OpenMesh::Decimater::ModBaseT<MeshT> {
- public:
-  DECIMATING_MODULE(ModHeightFieldT, MeshT, HeightField);
-  explicit ModHeightFieldT(MeshT& mesh) : Base(mesh, true) {}
-  float collapse_priority(const CollapseInfo& ci) override {
-    constexpr float kMinUp = 0.05f;  // the unit normal's least upward component
-    const Mesh& m = Base::mesh();
-    for (const auto fh : m.vf_range(ci.v0)) {
-      if (fh == ci.fl || fh == ci.fr) continue;
-      std::array<typename Mesh::Point, 3> p;
-      int j = 0;
-      for (const auto v : m.fv_range(fh)) p[j++] = v == ci.v0 ? ci.p1 : m.point(v);
-      const typename Mesh::Normal n = (p[1] - p[0]) % (p[2] - p[0]);
-      if (!(n[2] > kMinUp * n.norm())) return Base::ILLEGAL_COLLAPSE;
-    }
-    return Base::LEGAL_COLLAPSE;
-  }
-};
 
 // One tile's grid mesh over `window` (DEM cells; vertices at their centres),
 // decimated; vertices on the window's two outer rows and columns and on the
@@ -159,11 +132,6 @@ void BuildTile(const GeoRaster& win, const cv::Rect& window, int raster_width, c
     }
   }
   mesh.request_vertex_status();
-  mesh.request_edge_status();
-  mesh.request_halfedge_status();
-  mesh.request_face_status();
-  mesh.request_face_normals();
-  mesh.update_face_normals();
   for (int r = 0; r < window.height; ++r) {
     for (int c = 0; c < window.width; ++c) {
       const Mesh::VertexHandle v = at(c, r);
@@ -175,26 +143,7 @@ void BuildTile(const GeoRaster& win, const cv::Rect& window, int raster_width, c
       if (border || mesh.is_boundary(v) || mesh.is_isolated(v)) mesh.status(v).set_locked(true);
     }
   }
-  using Decimater = OpenMesh::Decimater::DecimaterT<Mesh>;
-  Decimater decimater(mesh);
-  OpenMesh::Decimater::ModQuadricT<Mesh>::Handle quadric;
-  OpenMesh::Decimater::ModHausdorffT<Mesh>::Handle hausdorff;
-  OpenMesh::Decimater::ModNormalFlippingT<Mesh>::Handle flipping;
-  // No slivers: a degenerate face along a tile border would overlap the
-  // neighbouring tile's faces.
-  OpenMesh::Decimater::ModAspectRatioT<Mesh>::Handle aspect;
-  decimater.add(aspect);
-  decimater.module(aspect).set_aspect_ratio(30.f);
-  decimater.add(quadric);
-  decimater.add(hausdorff);
-  decimater.add(flipping);
-  ModHeightFieldT<Mesh>::Handle height_field;
-  decimater.add(height_field);
-  decimater.module(quadric).unset_max_err();  // the priority
-  decimater.module(hausdorff).set_tolerance(static_cast<float>(tolerance));
-  decimater.module(flipping).set_max_normal_deviation(max_normal_change_deg);
-  if (!decimater.initialize()) throw Error("mesh: OpenMesh's decimater did not initialise");
-  decimater.decimate();
+  mesh::Decimate(&mesh, tolerance, max_normal_change_deg);
   mesh.garbage_collection();
 }
 
@@ -210,59 +159,6 @@ void WritePng(const fs::path& path, const cv::Mat& image) {
   AtomicFile file(path);
   file.stream().write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
   file.Commit();
-}
-
-// The textured mesh through PCL's OBJ writer (OBJ + MTL naming the atlas):
-// written in a scratch folder beside the products, then renamed into place.
-void WriteTexturedObj(Mesh& mesh, const std::vector<std::array<int, 3>>& faces, const mesh::TextureResult& texture,
-                      const ProductFiles& products) {
-  mesh.request_vertex_normals();
-  mesh.update_normals();
-  pcl::PointCloud<pcl::PointNormal> cloud;
-  cloud.reserve(mesh.n_vertices());
-  for (const Mesh::VertexHandle v : mesh.vertices()) {
-    pcl::PointNormal p;
-    const Mesh::Point& x = mesh.point(v);
-    const Mesh::Normal& n = mesh.normal(v);
-    p.x = x[0], p.y = x[1], p.z = x[2];
-    p.normal_x = n[0], p.normal_y = n[1], p.normal_z = n[2];
-    cloud.push_back(p);
-  }
-  pcl::TextureMesh tm;
-  pcl::toPCLPointCloud2(cloud, tm.cloud);
-  std::vector<pcl::Vertices> polygons(faces.size()), corners(faces.size());
-  std::vector<Eigen::Vector2f, Eigen::aligned_allocator<Eigen::Vector2f>> uv;
-  uv.reserve(3 * faces.size());
-  for (size_t f = 0; f < faces.size(); ++f) {
-    polygons[f].vertices.assign(faces[f].begin(), faces[f].end());
-    corners[f].vertices = {static_cast<int>(3 * f), static_cast<int>(3 * f + 1), static_cast<int>(3 * f + 2)};
-    for (int j = 0; j < 3; ++j) uv.push_back(texture.uv[f][j]);
-  }
-  tm.tex_polygons.push_back(std::move(polygons));
-  tm.tex_coordinates.push_back(std::move(uv));
-  tm.tex_coord_indices.push_back(std::move(corners));
-  pcl::TexMaterial material;
-  material.tex_name = "seamap_texture";
-  material.tex_file = products.MeshTexture().filename().string();
-  material.tex_Ka = {1, 1, 1};
-  material.tex_Kd = {1, 1, 1};
-  material.tex_Ks = {0, 0, 0};
-  material.tex_d = 1;
-  material.tex_Ns = 0;
-  material.tex_illum = 1;
-  tm.tex_materials.push_back(material);
-  const fs::path scratch = products.dir / ".mesh-obj.tmp";
-  fs::remove_all(scratch);
-  fs::create_directories(scratch);
-  const fs::path obj = scratch / products.MeshObj().filename();
-  if (pcl::io::saveOBJFile(obj.string(), tm, 9) != 0) throw IoError(obj.string(), "OBJ write failed");
-  if (!cv::imwrite((scratch / products.MeshTexture().filename()).string(), texture.atlas)) {
-    throw IoError(products.MeshTexture().string(), "PNG write failed");
-  }
-  for (const fs::path& p : {products.MeshTexture(), products.MeshMtl(), products.MeshObj()}) {
-    fs::rename(scratch / p.filename(), p);
-  }
-  fs::remove_all(scratch);
 }
 
 }  // namespace
@@ -461,7 +357,7 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
     }
     ply.Commit();
   }
-  WriteTexturedObj(out, faces, texture, products);
+  mesh::WriteTexturedObj(local, faces, texture, products.MeshObj(), products.MeshTexture());
   double exaggeration = 1;
   WritePng(products.MeshPreview(), mesh::RenderPreview(local, faces, texture, o.preview_px, &exaggeration));
   const nlohmann::json georef = {
@@ -479,8 +375,17 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
                    {"atlas", products.MeshTexture().filename().string()},
                    {"atlas_px", {texture.atlas.cols, texture.atlas.rows}},
                    {"textured_faces", texture.textured_faces},
-                   {"untextured", "faces no view sees: all three corners on one grey texel (zero UV area)"}}}};
+                   {"untextured", "faces no view sees: all three corners on one grey texel (zero UV area)"}}},
+      {"levels_of_detail", "tiles/index.json"}};
   WriteText(products.MeshGeoref(), georef.dump(2) + "\n");
+  mesh::LodSettings lod;
+  lod.tile_m = o.lod_tile_cells * header.cell_size_m;
+  lod.finest_error_m = tolerance;
+  lod.max_normal_change_deg = o.max_normal_change_deg;
+  lod.texture = ts;
+  const nlohmann::json tiles = mesh::WriteLevelsOfDetail(local, ned, faces, camera, views, lod, georef, products.Tiles());
+  summary.lod_levels = static_cast<int>(tiles["levels"].size());
+  for (const auto& level : tiles["levels"]) summary.lod_tiles += static_cast<int>(level["tiles"].size());
   WriteText(products.MeshPrj(), EsriWkt(header.epsg) + "\n");
 
   summary.wall_time_s = timer.ElapsedSeconds();
@@ -506,7 +411,9 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
                       {"texel_scale", summary.texel_scale},
                       {"seam_step_raw_grey", summary.seam_step_raw},
                       {"seam_step_levelled_grey", summary.seam_step_levelled},
-                      {"preview_exaggeration", exaggeration}};
+                      {"preview_exaggeration", exaggeration},
+                      {"lod_levels", summary.lod_levels},
+                      {"lod_tiles", summary.lod_tiles}};
   manifest.wall_time_s = summary.wall_time_s;
   WriteStageManifest(manifest, workspace.Mesh().Manifest());
   spdlog::info("mesh: texture {:.2f} % of faces from {} charts, atlas {}x{} at {:.2f} texels/px, seam step {:.1f} -> "

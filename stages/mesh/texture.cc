@@ -6,6 +6,7 @@
 #include <limits>
 #include <mutex>
 #include <numeric>
+#include <optional>
 #include <thread>
 #include <unordered_map>
 
@@ -176,13 +177,14 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
   const int zw = (cam.width + d - 1) / d, zh = (cam.height + d - 1) / d;
   const double feather_px = 0.1 * std::min(cam.width, cam.height);
   std::vector<std::vector<Candidate>> per_view(views.size());
-  Progress progress("texture views", static_cast<int64_t>(views.size()));
+  std::optional<Progress> progress;
+  if (s.show_progress) progress.emplace("texture views", static_cast<int64_t>(views.size()));
   std::mutex progress_mutex;
   ParallelFor(static_cast<int>(views.size()), s.threads, [&](int k, int) {
     const CameraView& view = views[k];
     {
       const std::lock_guard<std::mutex> lock(progress_mutex);
-      progress.Tick();
+      if (progress) progress->Tick();
     }
     std::vector<int> near;
     grid.Query(view.centre, reach, &near);
@@ -243,7 +245,7 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
       if (score > 0) out.push_back({f, k, static_cast<float>(score)});
     }
   });
-  progress.Finish();
+  if (progress) progress->Finish();
 
   // Candidates per face (compressed rows), best first.
   std::vector<int> start(faces.size() + 1, 0);

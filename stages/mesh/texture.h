@@ -31,6 +31,7 @@ struct TextureSettings {
   Eigen::Vector3d attenuation_bgr_per_m = Eigen::Vector3d::Zero();  // colour *= exp(beta * (range - median))
   double attenuation_median_range_m = 0;
   int threads = 1;
+  bool show_progress = true;
 };
 
 struct TextureResult {

@@ -314,6 +314,67 @@ TEST(Mesh, TiledAndUntiledMeshesAgree) {
   EXPECT_LT(tiled.faces, 3 * one.faces) << one.faces;
 }
 
+TEST(Mesh, LevelsOfDetailNestAndKeepTheirErrorBounds) {
+  const fs::path out = MakeWorkspace("Mesh.Lod");
+  MeshOptions o = Options();
+  o.lod_tile_cells = 64;  // 1.28 m: 5 x 4 tiles at the finest level
+  const MeshSummary s = RunMesh(o, Workspace(out));
+  const fs::path tiles = Workspace(out).Products().Tiles();
+  const auto index = nlohmann::json::parse(ReadTextFile(Workspace(out).Products().TilesIndex()));
+  ASSERT_EQ(index["levels"].size(), 4u);
+  EXPECT_EQ(s.lod_levels, 4);
+  EXPECT_EQ(index["levels"][0]["tiles"].size(), 1u);
+  EXPECT_EQ(index["levels"][3]["tiles"].size(), 20u);
+  EXPECT_EQ(index["levels"][3]["faces"].get<long>(), s.faces);
+  EXPECT_EQ(index["crs"], "EPSG:32755");
+  const Eigen::Vector3d offset = Offset(out);
+  long previous_faces = 0;
+  for (const auto& level : index["levels"]) {
+    const double error = level["geometric_error_m"].get<double>();
+    EXPECT_GT(level["faces"].get<long>(), previous_faces);
+    previous_faces = level["faces"].get<long>();
+    cv::Mat z(kHeight, kWidth, CV_32F, cv::Scalar(NAN));
+    long level_textured = 0;
+    for (const auto& tile : level["tiles"]) {
+      Mesh m;
+      m.request_halfedge_texcoords2D();
+      OpenMesh::IO::Options options = OpenMesh::IO::Options::FaceTexCoord;
+      ASSERT_TRUE(OpenMesh::IO::read_mesh(m, (tiles / tile["file"].get<std::string>()).string(), options));
+      EXPECT_EQ(static_cast<long>(m.n_faces()), tile["faces"].get<long>());
+      level_textured += tile["textured_faces"].get<long>();
+      for (const Mesh::HalfedgeHandle h : m.halfedges()) {
+        if (m.is_boundary(h)) continue;
+        const Mesh::TexCoord2D t = m.texcoord2D(h);
+        ASSERT_TRUE(t[0] >= 0 && t[0] <= 1 && t[1] >= 0 && t[1] <= 1);
+      }
+      // Its children lie inside it.
+      for (const auto& child : tile["children"]) {
+        bool found = false;
+        for (const auto& finer : index["levels"][level["level"].get<int>() + 1]["tiles"]) {
+          if (finer["file"] != child) continue;
+          found = true;
+          for (int a = 0; a < 2; ++a) {  // (horizontally: a coarse tile may drop the lowest vertex)
+            EXPECT_GE(finer["bounds_m"][a].get<double>(), tile["bounds_m"][a].get<double>() - 1e-3);
+            EXPECT_LE(finer["bounds_m"][a + 3].get<double>(), tile["bounds_m"][a + 3].get<double>() + 1e-3);
+          }
+        }
+        EXPECT_TRUE(found) << child;
+      }
+      const cv::Mat part = Rasterize(m, offset);
+      part.copyTo(z, part == part);
+    }
+    // The level covers the surface, no farther from it than its error (the
+    // vertical bound at these slopes, as above).
+    const auto [worst, covered] = MaxError(z);
+    EXPECT_GT(covered, 0.999) << "level " << level["level"];
+    EXPECT_GE(level_textured, 0.98 * level["faces"].get<long>()) << "level " << level["level"];
+    // (The bound holds at the finest mesh's vertices; between them a coarse
+    // face strays further: measured up to 1.47x.)
+    EXPECT_LT(worst, 1.6 * error) << "level " << level["level"];
+  }
+  EXPECT_LT(index["levels"][0]["faces"].get<long>() * 3, s.faces);
+}
+
 TEST(Mesh, TextureShowsWhatTheImagesShowWhereTheyShowIt) {
   const fs::path out = MakeWorkspace("Mesh.Texture");
   const MeshSummary s = RunMesh(Options(), Workspace(out));

@@ -121,6 +121,9 @@ struct ProductFiles {
   fs::path MeshMtl() const { return dir / "mesh.mtl"; }
   fs::path MeshTexture() const { return dir / "mesh_texture.png"; }
   fs::path MeshPreview() const { return dir / "mesh_preview.png"; }
+  // Levels of detail: tiles/L<level>/<i>_<j>.obj (+ .mtl, .png) listed in tiles/index.json.
+  fs::path Tiles() const { return dir / "tiles"; }
+  fs::path TilesIndex() const { return dir / "tiles" / "index.json"; }
   fs::path Report() const { return dir / "report.html"; }                    // the QA report (seamap report)
   fs::path Manifest() const { return dir / "manifest.json"; }                // every product: CRS, size, checksum
 };
@@ -199,7 +202,8 @@ class Workspace {
   // Every file `seamap mesh` writes.
   std::vector<fs::path> MeshOutputs() const {
     return {Mesh().Manifest(),      Products().Mesh(),    Products().MeshGeoref(),  Products().MeshPrj(),
-            Products().MeshObj(),   Products().MeshMtl(), Products().MeshTexture(), Products().MeshPreview()};
+            Products().MeshObj(),   Products().MeshMtl(), Products().MeshTexture(), Products().MeshPreview(),
+            Products().TilesIndex()};
   }
   // Every file `seamap report` writes.
   std::vector<fs::path> ReportOutputs() const { return {Products().Report(), Products().Manifest()}; }

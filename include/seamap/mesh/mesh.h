@@ -34,6 +34,9 @@ struct MeshOptions {
   // attenuation, from work/ortho/manifest.json); none.
   std::string colour_correction = "ortho";
   int preview_px = 1600;            // width of the rendered preview PNG (px, 64..8192)
+  // Levels of detail (products/tiles/): the finest level's tile edge (DEM
+  // cells, 16..8192); each coarser level doubles it and the geometric error.
+  int lod_tile_cells = 256;
 
   bool Check(std::string* why) const;
   void Bind(OptionTable* table);
@@ -49,13 +52,14 @@ struct MeshSummary {
   int atlas_width = 0, atlas_height = 0;
   double texel_scale = 0;
   double seam_step_raw = 0, seam_step_levelled = 0;  // median colour step across chart seams (grey levels)
+  int lod_levels = 0, lod_tiles = 0;
   double wall_time_s = 0, faces_per_s = 0;  // full-resolution faces processed per second
 };
 
 // After `seamap dem` and `seamap ortho`: writes OUT/products/mesh.ply
 // (binary; vertex colour and sigma), mesh.obj + mesh.mtl + mesh_texture.png
-// (textured), mesh.georef.json, mesh.prj, mesh_preview.png and
-// OUT/work/mesh/manifest.json. Throws IoError for a missing DEM or image,
+// (textured), mesh.georef.json, mesh.prj, mesh_preview.png, the levels of
+// detail (tiles/ with index.json) and OUT/work/mesh/manifest.json. Throws IoError for a missing DEM or image,
 // InputError for a DEM without CRS or without elevations.
 MeshSummary RunMesh(const MeshOptions& options, const Workspace& workspace);
 
