@@ -49,10 +49,13 @@ seamap demo done.
     ortho.tif, ortho.png        the orthomosaic (RGBA COG at the ground sampling distance) and its preview
     mesh.ply                    the terrain mesh (vertex colour and sigma; UTM minus the offset in mesh.georef.json,
                                 CRS also in mesh.prj): open in MeshLab or CloudCompare
+    mesh.obj, .mtl, _texture.png the same mesh textured from the images (open mesh.obj in MeshLab)
+    mesh_preview.png            a rendered view of the textured mesh
+    tiles/                      levels of detail for paging viewers (tiles/index.json)
   stage work files:             $out/work/ (dense clouds: work/dense/cloud_*.ply), job logs: $out/logs/, effective config: $out/run_config.yaml
 
 The report:                    chromium $out/products/report.html   (or any browser)
 Open the DEM in QGIS:           qgis $out/products/ortho.tif $out/products/dem.tif $out/products/trajectory.geojson
-The mesh:                       meshlab $out/products/mesh.ply   (or CloudCompare)
+The mesh:                       meshlab $out/products/mesh.obj   (textured; or mesh.ply in CloudCompare)
 Errors (JSON):                  cat $out/evaluation.json   (trajectory, DEM and mesh against the ground truth)
 MSG

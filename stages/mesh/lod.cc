@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 #include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/System/omstream.hh>
 #include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
 
@@ -31,6 +32,8 @@ void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::v
                        static_cast<float>(vertices[v].z()));
   };
   for (size_t v = 0; v < vertices.size(); ++v) handle.push_back(m.add_vertex(point(static_cast<int>(v))));
+  std::vector<std::pair<Mesh::FaceHandle, std::array<Mesh::VertexHandle, 3>>> added;
+  added.reserve(faces.size());
   for (size_t f = 0; f < faces.size(); ++f) {
     std::array<Mesh::VertexHandle, 3> c = {handle[faces[f][0]], handle[faces[f][1]], handle[faces[f][2]]};
     Mesh::FaceHandle fh = m.add_face(c[0], c[1], c[2]);
@@ -42,6 +45,12 @@ void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::v
       if (!fh.is_valid()) throw Error("mesh: a degenerate face cannot be written to " + obj.string());
     }
     m.set_color(fh, Mesh::Color(255, 255, 255));  // one material: the atlas
+    added.push_back({fh, c});
+  }
+  // Every halfedge's (the writer lists the boundary's too), then the faces'.
+  for (const Mesh::HalfedgeHandle h : m.halfedges()) m.set_texcoord2D(h, Mesh::TexCoord2D(0, 0));
+  for (size_t f = 0; f < faces.size(); ++f) {
+    const auto& [fh, c] = added[f];
     for (const Mesh::HalfedgeHandle h : m.fh_range(fh)) {
       const Mesh::VertexHandle to = m.to_vertex_handle(h);
       for (int j = 0; j < 3; ++j) {
@@ -56,6 +65,7 @@ void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::v
   const fs::path mtl = fs::path(obj).replace_extension(".mtl");
   const OpenMesh::IO::Options options =
       OpenMesh::IO::Options::FaceTexCoord | OpenMesh::IO::Options::FaceColor | OpenMesh::IO::Options::VertexNormal;
+  omlog().disable();  // (OpenMesh's writer logs every file on stdout)
   if (!OpenMesh::IO::write_mesh(m, (scratch / obj.filename()).string(), options, 9)) {
     throw IoError(obj.string(), "OBJ write failed");
   }

@@ -63,7 +63,18 @@ std::string ProductCrs(const fs::path& p, const MissionInfo& info) {
                                                : "local (first left camera frame)";
   if (ext == ".geojson") return "EPSG:4326";
   if (ext == ".tif") return fmt::format("EPSG:{}", RasterEpsg(p.string()));
-  if (ext == ".png") return "none (a preview)";
+  const std::string name = p.filename().string();
+  const bool in_tiles = p.parent_path().parent_path().filename() == "tiles" || p.parent_path().filename() == "tiles";
+  if (ext == ".png") {
+    return name == "mesh_texture.png" || in_tiles ? "none (a texture atlas)" : "none (a preview)";
+  }
+  if (ext == ".mtl") return "none (a material)";
+  const std::string utm = info.georeferenced ? fmt::format("EPSG:{}", info.utm.Epsg()) : local;
+  if (in_tiles) return utm + " less the offset in tiles/index.json";
+  if (name == "mesh.prj") return utm;
+  if (name == "mesh.ply" || name == "mesh.obj" || name == "mesh.georef.json") {
+    return utm + " less the offset in mesh.georef.json";
+  }
   if (p.filename() == "sparse_points.ply" || p.filename() == "sparse_points.georef.json") {
     return info.georeferenced ? fmt::format("EPSG:{} less the offset in sparse_points.georef.json", info.utm.Epsg())
                               : local + " less the offset in sparse_points.georef.json";
@@ -474,14 +485,15 @@ th { font-weight: normal; color: #555; } .plots svg { margin: 0.5em 0; border: 1
   // The product manifest: every file in products/ with its CRS, size and checksum.
   nlohmann::json list = nlohmann::json::array();
   std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(products.dir)) {
-    if (e.is_regular_file() && e.path() != products.Manifest() && e.path().filename().string()[0] != '.') {
+  for (const auto& e : fs::recursive_directory_iterator(products.dir)) {
+    const std::string rel = fs::relative(e.path(), products.dir).generic_string();
+    if (e.is_regular_file() && e.path() != products.Manifest() && rel[0] != '.' && rel.find("/.") == std::string::npos) {
       files.push_back(e.path());
     }
   }
   std::sort(files.begin(), files.end());
   for (const fs::path& p : files) {
-    list.push_back({{"path", p.filename().string()},
+    list.push_back({{"path", fs::relative(p, products.dir).generic_string()},
                     {"bytes", fs::file_size(p)},
                     {"fnv1a64", FileChecksum(p)},
                     {"crs", ProductCrs(p, info)}});

@@ -1,6 +1,8 @@
 // `seamap report` on the tiny survey: a self-contained page with the mission
 // summary, plots, stages and provenance; a product manifest whose sizes and
 // checksums are those of the files; a screenshot in headless Chromium.
+#include <algorithm>
+
 #include <gtest/gtest.h>
 
 #include <regex>
@@ -68,7 +70,11 @@ TEST(Report, LoopAndPoseGraphSectionsWhenTheStagesHaveRun) {
   RunLoops(LoopOptions{}, Workspace(out));
   RunOptimize(MissionGraphOptions{}, Workspace(out));
   const ReportSummary s = RunReport(ReportOptions{}, Workspace(out));
-  EXPECT_EQ(s.num_products, 10);  // + trajectory_odometry.csv, loops.csv, graph.g2o, trajectory.csv and .geojson, sparse_points.ply and .georef.json
+  // + trajectory_odometry.csv, loops.csv, graph.g2o, trajectory.csv and .geojson, sparse_points.ply and
+  // .georef.json, and the three files of sparse/ (the manifest lists the product folders' files too)
+  EXPECT_EQ(s.num_products, 13);
+  const auto listed = nlohmann::json::parse(ReadTextFile(Workspace(out).Products().Manifest()))["products"];
+  EXPECT_TRUE(std::any_of(listed.begin(), listed.end(), [](const nlohmann::json& p) { return p["path"] == "sparse/points3D.txt"; }));
   const std::string html = ReadTextFile(Workspace(out).Products().Report());
   for (const char* needle : {"<h2>Loop closures</h2>", "loop closures (accepted)", "optimised trajectory",
                              "<h2>Pose graph</h2>", "<th>loop reprojection</th>", "<th>reprojection</th>", "Reprojection errors", "2-sigma (north, east)",
