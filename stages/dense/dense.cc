@@ -136,8 +136,6 @@ PairResult DensePair(const DenseOptions& o, const DenseInputs& in, int k) {
   const PinholeCamera& cam = in.rect.rectified;
   const double fb = cam.fx * in.rect.baseline_m;
   const Rigid3 world_from_left = in.poses[k].WorldFromVehicle() * pair.VehicleFromCamera(in.rig.vehicle_from_camera);
-  const Eigen::Matrix3d world_from_rect =
-      world_from_left.RotationMatrix() * in.rect.rect_left_from_left.RotationMatrix().transpose();
   const Rigid3 vehicle_from_left = pair.VehicleFromCamera(in.rig.vehicle_from_camera);
   // Height sensitivity to the pose state (north, east, depth, roll, pitch,
   // heading): d up / d depth = -1; the angles by central differences of R.
