@@ -12,6 +12,7 @@ seamap_add_library(seamap_core
     core/fs.cc
     core/geodesy.cc
     core/highpass.cc
+    core/image.cc
     core/image_list.cc
     core/logging.cc
     core/loops_file.cc

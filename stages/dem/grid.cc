@@ -7,11 +7,11 @@
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
 #include "seamap/core/error.h"
+#include "seamap/core/image.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
 #include "seamap/geo/raster.h"
@@ -404,11 +404,7 @@ void WritePreview(const cv::Mat& elevation, const cv::Mat& shade, const fs::path
       }
     }
   }
-  std::vector<uchar> bytes;
-  if (!cv::imencode(".png", out, bytes)) throw IoError(path.string(), "cannot encode the PNG");
-  AtomicFile file(path);
-  file.stream().write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-  file.Commit();
+  WritePngAtomic(path, out);
 }
 
 }  // namespace

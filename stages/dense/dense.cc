@@ -1,9 +1,7 @@
 #include "seamap/dense/dense.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <thread>
 
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
@@ -17,6 +15,7 @@
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
 #include "seamap/core/options.h"
+#include "seamap/core/parallel.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
 #include "seamap/formats/dense_cloud.h"
@@ -279,30 +278,12 @@ ChunkResult WriteChunk(const DenseOptions& o, const DenseInputs& in, const Works
   const int n = static_cast<int>(in.pairs.size());
   const int first = chunk * o.chunk_pairs, last = std::min(n, first + o.chunk_pairs);
   std::vector<PairResult> results(static_cast<size_t>(last - first));
-  const int threads = std::max(1, std::min(last - first, o.threads > 0 ? o.threads : static_cast<int>(
-                                                                                          std::thread::hardware_concurrency())));
-  std::atomic<int> next{first};
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
   Progress progress(fmt::format("dense chunk {} pairs", chunk), last - first);
-  auto work = [&] {
-    for (int k = next++; k < last; k = next++) {
-      try {
-        results[static_cast<size_t>(k - first)] = DensePair(o, in, k);
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-        next = last;
-      }
-      progress.Tick();
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (std::thread& t : pool) t.join();
+  ParallelFor(last - first, ThreadCount(o.threads), [&](int i, int) {
+    results[static_cast<size_t>(i)] = DensePair(o, in, first + i);
+    progress.Tick();
+  });
   progress.Finish();
-  if (failure) std::rethrow_exception(failure);
 
   DenseCloud cloud;
   cloud.offset_m = in.offset;

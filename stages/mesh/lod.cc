@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <limits>
 #include <map>
+#include <numeric>
 #include <set>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <OpenMesh/Core/IO/MeshIO.hh>
@@ -19,7 +22,8 @@
 namespace seamap::mesh {
 
 void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
-                      const TextureResult& texture, const fs::path& obj, const fs::path& png) {
+                      const std::vector<std::array<Eigen::Vector2f, 3>>& uv, const std::vector<int>& face_map,
+                      const std::vector<std::string>& maps, const fs::path& obj) {
   Mesh m;
   m.request_halfedge_texcoords2D();
   m.request_face_colors();
@@ -32,9 +36,22 @@ void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::v
                        static_cast<float>(vertices[v].z()));
   };
   for (size_t v = 0; v < vertices.size(); ++v) handle.push_back(m.add_vertex(point(static_cast<int>(v))));
+  // OpenMesh writes a material per face colour: the colour carries the
+  // texture map's index (read back from its material file below).
+  auto colour_of = [](int map) {
+    return Mesh::Color(static_cast<uint8_t>(map & 255), static_cast<uint8_t>((map >> 8) & 255),
+                       static_cast<uint8_t>((map >> 16) & 255));
+  };
+  // Faces grouped by material (one usemtl each: readers such as PCL's make
+  // a material of every usemtl line).
+  std::vector<int> order(faces.size());
+  std::iota(order.begin(), order.end(), 0);
+  if (!face_map.empty()) {
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return face_map[a] < face_map[b]; });
+  }
   std::vector<std::pair<Mesh::FaceHandle, std::array<Mesh::VertexHandle, 3>>> added;
   added.reserve(faces.size());
-  for (size_t f = 0; f < faces.size(); ++f) {
+  for (const int f : order) {
     std::array<Mesh::VertexHandle, 3> c = {handle[faces[f][0]], handle[faces[f][1]], handle[faces[f][2]]};
     Mesh::FaceHandle fh = m.add_face(c[0], c[1], c[2]);
     if (!fh.is_valid()) {
@@ -44,24 +61,28 @@ void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::v
       fh = m.add_face(c[0], c[1], c[2]);
       if (!fh.is_valid()) throw Error("mesh: a degenerate face cannot be written to " + obj.string());
     }
-    m.set_color(fh, Mesh::Color(255, 255, 255));  // one material: the atlas
+    m.set_color(fh, colour_of(face_map.empty() ? 0 : face_map[f]));
     added.push_back({fh, c});
   }
   // Every halfedge's (the writer lists the boundary's too), then the faces'.
   for (const Mesh::HalfedgeHandle h : m.halfedges()) m.set_texcoord2D(h, Mesh::TexCoord2D(0, 0));
-  for (size_t f = 0; f < faces.size(); ++f) {
-    const auto& [fh, c] = added[f];
+  for (size_t i = 0; i < order.size(); ++i) {
+    const int f = order[i];
+    const auto& [fh, c] = added[i];
     for (const Mesh::HalfedgeHandle h : m.fh_range(fh)) {
       const Mesh::VertexHandle to = m.to_vertex_handle(h);
       for (int j = 0; j < 3; ++j) {
-        if (c[j] == to) m.set_texcoord2D(h, Mesh::TexCoord2D(texture.uv[f][j].x(), texture.uv[f][j].y()));
+        if (c[j] == to) m.set_texcoord2D(h, Mesh::TexCoord2D(uv[f][j].x(), uv[f][j].y()));
       }
     }
   }
+  added.clear();
+  added.shrink_to_fit();
   m.update_normals();
-  const fs::path scratch = obj.parent_path() / ("." + obj.stem().string() + ".tmp");
-  fs::remove_all(scratch);
-  fs::create_directories(scratch);
+  // (A folder of its own for OpenMesh's two files, removed on the way out;
+  // never committed.)
+  const StagingDir scratch_dir(obj.parent_path() / ("." + obj.stem().string() + ".scratch"));
+  const fs::path& scratch = scratch_dir.path();
   const fs::path mtl = fs::path(obj).replace_extension(".mtl");
   const OpenMesh::IO::Options options =
       OpenMesh::IO::Options::FaceTexCoord | OpenMesh::IO::Options::FaceColor | OpenMesh::IO::Options::VertexNormal;
@@ -69,39 +90,58 @@ void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::v
   if (!OpenMesh::IO::write_mesh(m, (scratch / obj.filename()).string(), options, 9)) {
     throw IoError(obj.string(), "OBJ write failed");
   }
-  // OpenMesh 9.0 names the material (mat0) but cannot give it a texture map,
-  // and calls its material file <stem>.mat: the material file is ours, and
-  // the OBJ's mtllib line names it.
+  // OpenMesh 9.0 names the materials (mat<k>, with the face colour as Kd)
+  // but cannot give them a texture map, and calls its material file
+  // <stem>.mat: the material file is ours, and the OBJ's mtllib line names it.
+  const fs::path theirs = scratch / (obj.stem().string() + ".mat");
+  std::string materials = "# seamap mesh texture\n";
   {
-    std::string text = ReadTextFile(scratch / obj.filename());
-    const std::string theirs = "mtllib " + obj.stem().string() + ".mat\n";
-    const size_t at = text.find(theirs);
-    if (at == std::string::npos || at > 200) throw Error("mesh: OpenMesh's OBJ has no mtllib line: " + obj.string());
-    text.replace(at, theirs.size(), "mtllib " + mtl.filename().string() + "\n");
-    AtomicFile file(scratch / obj.filename());
-    file.stream() << text;
-    file.Commit();
+    std::istringstream in(ReadTextFile(theirs));
+    std::string line, name;
+    while (std::getline(in, line)) {
+      std::istringstream fields(line);
+      std::string key;
+      fields >> key;
+      if (key == "newmtl") fields >> name;
+      if (key != "Kd") continue;
+      double rgb[3] = {0, 0, 0};
+      fields >> rgb[0] >> rgb[1] >> rgb[2];
+      const int map = static_cast<int>(std::lround(rgb[0] * 255)) | static_cast<int>(std::lround(rgb[1] * 255)) << 8 |
+                      static_cast<int>(std::lround(rgb[2] * 255)) << 16;
+      if (name.empty() || map < 0 || map >= static_cast<int>(maps.size())) {
+        throw Error("mesh: OpenMesh's material file is not as expected: " + theirs.string());
+      }
+      materials += fmt::format("newmtl {}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {}\n", name, maps[map]);
+      name.clear();
+    }
   }
   {
-    AtomicFile file(scratch / mtl.filename());
-    file.stream() << "# seamap mesh texture\nnewmtl mat0\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd "
-                  << png.filename().string() << "\n";
-    file.Commit();
+    // (Streamed: the survey's OBJ is large.)
+    std::ifstream in(scratch / obj.filename(), std::ios::binary);
+    AtomicFile out(obj);
+    const std::string wanted = "mtllib " + theirs.filename().string();
+    std::string line;
+    bool found = false;
+    for (int i = 0; i < 10 && !found && std::getline(in, line); ++i) {
+      found = line == wanted;
+      out.stream() << (found ? "mtllib " + mtl.filename().string() : line) << "\n";
+    }
+    if (!found) throw Error("mesh: OpenMesh's OBJ has no mtllib line: " + obj.string());
+    out.stream() << in.rdbuf();
+    WriteFileAtomic(mtl, materials);
+    out.Commit();
   }
-  if (!cv::imwrite((scratch / png.filename()).string(), texture.atlas)) throw IoError(png.string(), "PNG write failed");
-  fs::rename(scratch / png.filename(), png);
-  fs::rename(scratch / mtl.filename(), mtl);
-  fs::rename(scratch / obj.filename(), obj);
-  fs::remove_all(scratch);
 }
 
-nlohmann::json WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, const std::vector<Eigen::Vector3d>& ned,
-                                   const std::vector<std::array<int, 3>>& faces, const PinholeCamera& camera,
-                                   const std::vector<CameraView>& views, const LodSettings& s,
-                                   const nlohmann::json& georef, const fs::path& dir) {
-  const fs::path scratch = dir.parent_path() / ("." + dir.filename().string() + ".tmp");
-  fs::remove_all(scratch);
-  fs::create_directories(scratch);
+LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, const std::vector<Eigen::Vector3d>& ned,
+                              const std::vector<std::array<int, 3>>& faces, const PinholeCamera& camera,
+                              const std::vector<CameraView>& views, const LodSettings& s, const nlohmann::json& georef,
+                              const fs::path& dir, PreviewRenderer* preview) {
+  LodResult result;
+  result.face_tile.assign(faces.size(), 0);
+  result.uv.resize(faces.size());
+  result.texel_scale = s.texture.texel_scale;
+  double seam_raw = 0, seam_levelled = 0;
   double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0;
   for (const Eigen::Vector3d& v : vertices) {
     x0 = std::min(x0, v.x()), y0 = std::min(y0, v.y()), x1 = std::max(x1, v.x()), y1 = std::max(y1, v.y());
@@ -135,11 +175,10 @@ nlohmann::json WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices,
     const double tolerance = s.finest_error_m * ((1 << k) - 1);
     TextureSettings ts = s.texture;
     ts.texel_scale = s.texture.texel_scale / (1 << k);
-    ts.atlas_max_px = std::min(s.texture.atlas_max_px, 4096);
     ts.show_progress = false;
     nlohmann::json tiles = nlohmann::json::array();
     long level_faces = 0;
-    fs::create_directories(scratch / fmt::format("L{}", level));
+    fs::create_directories(dir / fmt::format("L{}", level));
     for (const auto& [key, members] : groups) {
       progress.Tick();
       // The tile's part of the finest mesh; a face OpenMesh refuses (two
@@ -147,6 +186,8 @@ nlohmann::json WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices,
       Mesh m;
       OpenMesh::VPropHandleT<int> original;
       m.add_property(original);
+      OpenMesh::FPropHandleT<int> source;  // the finest level's faces: the mesh's face
+      m.add_property(source);
       std::map<int, Mesh::VertexHandle> handle;
       auto add = [&](int v) {
         const auto it = handle.find(v);
@@ -157,9 +198,14 @@ nlohmann::json WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices,
         m.property(original, h) = v;
         return handle[v] = h;
       };
-      std::vector<std::array<int, 3>> kept;
+      std::vector<int> kept;
       for (const int f : members) {
-        if (!m.add_face(add(faces[f][0]), add(faces[f][1]), add(faces[f][2])).is_valid()) kept.push_back(faces[f]);
+        const Mesh::FaceHandle h = m.add_face(add(faces[f][0]), add(faces[f][1]), add(faces[f][2]));
+        if (h.is_valid()) {
+          m.property(source, h) = f;
+        } else {
+          kept.push_back(f);
+        }
       }
       if (k > 0) {
         m.request_vertex_status();
@@ -171,6 +217,7 @@ nlohmann::json WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices,
       }
       std::vector<Eigen::Vector3d> tv, tn;
       std::vector<std::array<int, 3>> tf;
+      std::vector<int> tf_source;
       std::map<int, int> index;  // original vertex -> tile vertex
       auto tile_vertex = [&](int v) {
         const auto it = index.find(v);
@@ -184,11 +231,35 @@ nlohmann::json WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices,
         int j = 0;
         for (const Mesh::VertexHandle v : m.fv_range(f)) c[j++] = tile_vertex(m.property(original, v));
         tf.push_back(c);
+        tf_source.push_back(m.property(source, f));
       }
-      for (const std::array<int, 3>& f : kept) tf.push_back({tile_vertex(f[0]), tile_vertex(f[1]), tile_vertex(f[2])});
+      for (const int f : kept) {
+        tf.push_back({tile_vertex(faces[f][0]), tile_vertex(faces[f][1]), tile_vertex(faces[f][2])});
+        tf_source.push_back(f);
+      }
       const TextureResult texture = TextureFaces(tn, tf, camera, views, ts);
       const std::string name = fmt::format("L{}/{}_{}", level, key.first, key.second);
-      WriteTexturedObj(tv, tf, texture, scratch / (name + ".obj"), scratch / (name + ".png"));
+      if (!cv::imwrite((dir / (name + ".png")).string(), texture.atlas)) {
+        throw IoError((dir / (name + ".png")).string(), "PNG write failed");
+      }
+      WriteTexturedObj(tv, tf, texture.uv, {}, {fs::path(name).filename().string() + ".png"}, dir / (name + ".obj"));
+      if (k == 0) {
+        // The finest tiles' textures are the mesh's.
+        const int atlas = static_cast<int>(result.atlases.size());
+        result.atlases.push_back(name + ".png");
+        for (size_t q = 0; q < tf.size(); ++q) {
+          result.face_tile[tf_source[q]] = atlas;
+          result.uv[tf_source[q]] = texture.uv[q];
+        }
+        result.textured_faces += texture.textured_faces;
+        result.charts += texture.charts;
+        result.largest_atlas_width = std::max(result.largest_atlas_width, texture.atlas.cols);
+        result.largest_atlas_height = std::max(result.largest_atlas_height, texture.atlas.rows);
+        result.texel_scale = std::min(result.texel_scale, texture.texel_scale);
+        seam_raw += texture.seam_step_raw * static_cast<double>(tf.size());
+        seam_levelled += texture.seam_step_levelled * static_cast<double>(tf.size());
+        if (preview) preview->Draw(tv, tf, texture);
+      }
       Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
       for (const Eigen::Vector3d& v : tv) lo = lo.cwiseMin(v + offset), hi = hi.cwiseMax(v + offset);
       nlohmann::json children = nlohmann::json::array();
@@ -234,14 +305,11 @@ nlohmann::json WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices,
                  "viewer, exceeds the screen's tolerance"},
       {"origin_m", {x0 + offset.x(), y0 + offset.y()}},
       {"levels", level_list}};
-  {
-    AtomicFile file(scratch / "index.json");
-    file.stream() << index.dump(1) << "\n";
-    file.Commit();
-  }
-  fs::remove_all(dir);
-  fs::rename(scratch, dir);
-  return index;
+  WriteFileAtomic(dir / "index.json", index.dump(1) + "\n");
+  result.seam_step_raw = seam_raw / std::max<size_t>(1, faces.size());
+  result.seam_step_levelled = seam_levelled / std::max<size_t>(1, faces.size());
+  result.index = std::move(index);
+  return result;
 }
 
 }  // namespace seamap::mesh

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -17,11 +18,14 @@
 
 namespace seamap::mesh {
 
-// `obj` with its .mtl beside it naming `png` (the atlas), through OpenMesh's
-// OBJ writer (vertices with normals, per-corner texture coordinates); written
-// in a scratch folder beside `obj`, then renamed.
+// `obj` with its .mtl beside it, through OpenMesh's OBJ writer: vertices
+// with normals, per-corner texture coordinates `uv`, and per face a material
+// whose texture map is maps[face_map[f]] (a file relative to obj's folder;
+// `face_map` empty: all faces maps[0]). Written in a scratch folder beside
+// `obj`, then renamed.
 void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
-                      const TextureResult& texture, const fs::path& obj, const fs::path& png);
+                      const std::vector<std::array<Eigen::Vector2f, 3>>& uv, const std::vector<int>& face_map,
+                      const std::vector<std::string>& maps, const fs::path& obj);
 
 struct LodSettings {
   double tile_m = 0;              // the finest level's tile edge (m, > 0)
@@ -30,15 +34,36 @@ struct LodSettings {
   TextureSettings texture;        // the finest level's; coarser levels halve texel_scale per level
 };
 
-// Writes `dir` (replacing it): L<level>/<i>_<j>.obj (+ .mtl, .png) and
-// index.json. Level L-1 (the finest) is the mesh itself cut by face
-// centroid; level l is decimated from the finest mesh within its tile (tile
-// edges kept, so that neighbours meet without cracks) to 2^(L-1-l) times the
-// finest bound. `vertices` as in the products (UTM less `offset`), `ned`
-// the same in the views' frame. Returns the index.
-nlohmann::json WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, const std::vector<Eigen::Vector3d>& ned,
-                                   const std::vector<std::array<int, 3>>& faces, const PinholeCamera& camera,
-                                   const std::vector<CameraView>& views, const LodSettings& settings,
-                                   const nlohmann::json& georef, const fs::path& dir);
+struct LodResult {
+  nlohmann::json index;
+  // The finest level's texture of every face of the mesh: its tile (an index
+  // into `atlases`, files relative to the tiles folder) and its corners'
+  // coordinates in that tile's atlas.
+  std::vector<int> face_tile;
+  std::vector<std::array<Eigen::Vector2f, 3>> uv;
+  std::vector<std::string> atlases;
+  // The finest level's texture: textured faces and charts (sums over its
+  // tiles), the largest atlas, the smallest texel scale used, and the seam
+  // steps (the tiles' median steps, averaged weighted by their faces).
+  long textured_faces = 0;
+  int charts = 0;
+  int largest_atlas_width = 0, largest_atlas_height = 0;
+  double texel_scale = 0;
+  double seam_step_raw = 0, seam_step_levelled = 0;
+};
+
+// Fills `dir` (a new, empty folder; the caller renames it into place) with
+// L<level>/<i>_<j>.obj (+ .mtl, .png) and index.json. Level L-1 (the finest)
+// is the mesh itself cut by face centroid; level l is decimated from the
+// finest mesh within its tile (tile edges kept, so that neighbours meet
+// without cracks) to 2^(L-1-l) times the finest bound. Every tile is textured
+// on its own, so memory is bounded by a tile (and the finest tiles' textures
+// are the whole mesh's). `vertices` as in the products (UTM less `offset`),
+// `ned` the same in the views' frame. The finest tiles are also drawn into
+// `preview`.
+LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, const std::vector<Eigen::Vector3d>& ned,
+                              const std::vector<std::array<int, 3>>& faces, const PinholeCamera& camera,
+                              const std::vector<CameraView>& views, const LodSettings& settings,
+                              const nlohmann::json& georef, const fs::path& dir, PreviewRenderer* preview);
 
 }  // namespace seamap::mesh

@@ -6,18 +6,18 @@
 #include <limits>
 #include <exception>
 #include <map>
-#include <thread>
 #include <vector>
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
+#include "seamap/core/image.h"
+#include "seamap/core/parallel.h"
 #include "seamap/core/logging.h"
 #include "seamap/core/options.h"
 #include "seamap/core/progress.h"
@@ -147,20 +147,6 @@ void BuildTile(const GeoRaster& win, const cv::Rect& window, int raster_width, c
   mesh.garbage_collection();
 }
 
-void WriteText(const fs::path& path, const std::string& text) {
-  AtomicFile f(path);
-  f.stream() << text;
-  f.Commit();
-}
-
-void WritePng(const fs::path& path, const cv::Mat& image) {
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", image, png)) throw IoError(path.string(), "cannot encode the PNG");
-  AtomicFile file(path);
-  file.stream().write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-  file.Commit();
-}
-
 }  // namespace
 
 MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
@@ -205,32 +191,20 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   Progress progress("mesh tiles", static_cast<int64_t>(tiles_x) * tiles_y);
   // Tiles are decimated `threads` at a time, then merged in tile order (the
   // same mesh for any thread count).
-  const int threads = std::max(1, o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency()));
+  const int threads = ThreadCount(o.threads);
   const int num_tiles = tiles_x * tiles_y;
   for (int batch = 0; batch < num_tiles; batch += threads) {
     const int n = std::min(threads, num_tiles - batch);
     std::vector<TileMesh> built(static_cast<size_t>(n));
     std::vector<GeoRaster> wins(static_cast<size_t>(n));
     std::vector<cv::Rect> windows(static_cast<size_t>(n));
-    std::vector<std::exception_ptr> errors(static_cast<size_t>(n));
-    auto work = [&](int i) {
-      try {
-        const int tx = (batch + i) % tiles_x, ty = (batch + i) / tiles_x;
-        // Tiles share their border row and column of vertices.
-        windows[i] = cv::Rect(tx * t, ty * t, t + 1, t + 1) & cv::Rect(0, 0, size.width, size.height);
-        wins[i] = ReadGeoTiffWindow(products.Dem().string(), windows[i]);
-        BuildTile(wins[i], windows[i], size.width, offset, tolerance, o.max_normal_change_deg, &built[i]);
-      } catch (...) {
-        errors[i] = std::current_exception();
-      }
-    };
-    std::vector<std::thread> pool;
-    for (int i = 1; i < n; ++i) pool.emplace_back(work, i);
-    work(0);
-    for (std::thread& th : pool) th.join();
-    for (const std::exception_ptr& e : errors) {
-      if (e) std::rethrow_exception(e);
-    }
+    ParallelFor(n, threads, [&](int i, int) {
+      const int tx = (batch + i) % tiles_x, ty = (batch + i) / tiles_x;
+      // Tiles share their border row and column of vertices.
+      windows[i] = cv::Rect(tx * t, ty * t, t + 1, t + 1) & cv::Rect(0, 0, size.width, size.height);
+      wins[i] = ReadGeoTiffWindow(products.Dem().string(), windows[i]);
+      BuildTile(wins[i], windows[i], size.width, offset, tolerance, o.max_normal_change_deg, &built[i]);
+    });
     for (int i = 0; i < n; ++i) {
       progress.Tick();
       const int tx = (batch + i) % tiles_x, ty = (batch + i) / tiles_x;
@@ -297,26 +271,43 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   summary.faces = static_cast<long>(out.n_faces());
   if (summary.faces == 0) throw InputError(products.Dem().string(), 0, "no elevations to mesh: the DEM is empty");
 
-  // The texture, from the views at their optimised poses (vertices in the
-  // mission's NED frame, exactly: UTM -> geodetic -> NED per vertex).
-  PinholeCamera camera;
-  const std::vector<CameraView> views = ReadLeftCameraViews(workspace, &camera);
+  // The PLY, held back (uncommitted) until everything else is written.
+  AtomicFile ply(products.Mesh());
+  {
+    const OpenMesh::IO::Options options = OpenMesh::IO::Options::Binary | OpenMesh::IO::Options::VertexColor |
+                                          OpenMesh::IO::Options::Custom;
+    if (!OpenMesh::IO::write_mesh(out, ply.stream(), ".ply", options)) {
+      throw IoError(products.Mesh().string(), "PLY write failed");
+    }
+  }
+  // From here on the mesh is plain arrays, in the products' frame (local)
+  // and in the mission's NED frame (exactly: UTM -> geodetic -> NED per
+  // vertex) for the views.
   const LocalNedFrame frame(info.origin);
   std::vector<Eigen::Vector3d> ned(out.n_vertices()), local(out.n_vertices());
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   for (const Mesh::VertexHandle v : out.vertices()) {
     const Mesh::Point& p = out.point(v);
     local[v.idx()] = Eigen::Vector3d(p[0], p[1], p[2]);
+    lo = lo.cwiseMin(local[v.idx()]), hi = hi.cwiseMax(local[v.idx()]);
     const Eigen::Vector2d ll = UtmToGeodetic(Eigen::Vector2d(p[0] + offset.x(), p[1] + offset.y()), info.utm);
     ned[v.idx()] = frame.ToNed({ll.x(), ll.y(), p[2]});
   }
   std::vector<std::array<int, 3>> faces;
   faces.reserve(out.n_faces());
   for (const Mesh::FaceHandle f : out.faces()) {
-    std::array<int, 3> t{};
+    std::array<int, 3> corners{};
     int j = 0;
-    for (const Mesh::VertexHandle v : out.fv_range(f)) t[j++] = v.idx();
-    faces.push_back(t);
+    for (const Mesh::VertexHandle v : out.fv_range(f)) corners[j++] = v.idx();
+    faces.push_back(corners);
   }
+  out = Mesh();
+  shared.clear();
+
+  // The texture, from the views at their optimised poses, tile by tile with
+  // the levels of detail: the finest tiles' atlases are the mesh's.
+  PinholeCamera camera;
+  const std::vector<CameraView> views = ReadLeftCameraViews(workspace, &camera);
   mesh::TextureSettings ts;
   ts.texel_scale = o.texel_scale;
   ts.atlas_max_px = o.atlas_max_px;
@@ -336,57 +327,64 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
     for (int ch = 0; ch < 3; ++ch) ts.attenuation_bgr_per_m[ch] = summary_json["attenuation_per_m_bgr"][ch].get<double>();
     ts.attenuation_median_range_m = summary_json["attenuation_median_range_m"].get<double>();
   }
-  const mesh::TextureResult texture = mesh::TextureFaces(ned, faces, camera, views, ts);
-  summary.textured_faces = texture.textured_faces;
-  summary.charts = texture.charts;
-  summary.atlas_width = texture.atlas.cols;
-  summary.atlas_height = texture.atlas.rows;
-  summary.texel_scale = texture.texel_scale;
-  summary.seam_step_raw = texture.seam_step_raw;
-  summary.seam_step_levelled = texture.seam_step_levelled;
-
-  // The products: PLY, georeferencing sidecar and .prj.
-  workspace.CreateDirectories();
-  fs::create_directories(workspace.Mesh().dir);
-  {
-    AtomicFile ply(products.Mesh());
-    const OpenMesh::IO::Options options = OpenMesh::IO::Options::Binary | OpenMesh::IO::Options::VertexColor |
-                                          OpenMesh::IO::Options::Custom;
-    if (!OpenMesh::IO::write_mesh(out, ply.stream(), ".ply", options)) {
-      throw IoError(products.Mesh().string(), "PLY write failed");
-    }
-    ply.Commit();
-  }
-  mesh::WriteTexturedObj(local, faces, texture, products.MeshObj(), products.MeshTexture());
-  double exaggeration = 1;
-  WritePng(products.MeshPreview(), mesh::RenderPreview(local, faces, texture, o.preview_px, &exaggeration));
-  const nlohmann::json georef = {
+  const nlohmann::json georef_base = {
       {"crs", fmt::format("EPSG:{}", header.epsg)},
       {"crs_name", "WGS 84 / UTM zone " + info.utm.Name()},
       {"crs_wkt", CrsWkt(header.epsg)},
       {"offset_m", {offset.x(), offset.y(), 0.0}},
       {"axes", "x easting, y northing, z ellipsoidal height (m, up; the seafloor below sea level is negative); add "
-               "offset_m for the CRS"},
-      {"vertex_properties", "x y z (float32), red green blue (uint8), sigma (float32: the DEM's 1-sigma, m)"},
-      {"vertices", summary.vertices},
-      {"faces", summary.faces},
-      {"max_error_m", tolerance},
-      {"texture", {{"obj", products.MeshObj().filename().string()},
-                   {"atlas", products.MeshTexture().filename().string()},
-                   {"atlas_px", {texture.atlas.cols, texture.atlas.rows}},
-                   {"textured_faces", texture.textured_faces},
-                   {"untextured", "faces no view sees: all three corners on one grey texel (zero UV area)"}}},
-      {"levels_of_detail", "tiles/index.json"}};
-  WriteText(products.MeshGeoref(), georef.dump(2) + "\n");
+               "offset_m for the CRS"}};
+  workspace.CreateDirectories();
+  fs::create_directories(workspace.Mesh().dir);
   mesh::LodSettings lod;
   lod.tile_m = o.lod_tile_cells * header.cell_size_m;
   lod.finest_error_m = tolerance;
   lod.max_normal_change_deg = o.max_normal_change_deg;
   lod.texture = ts;
-  const nlohmann::json tiles = mesh::WriteLevelsOfDetail(local, ned, faces, camera, views, lod, georef, products.Tiles());
-  summary.lod_levels = static_cast<int>(tiles["levels"].size());
-  for (const auto& level : tiles["levels"]) summary.lod_tiles += static_cast<int>(level["tiles"].size());
-  WriteText(products.MeshPrj(), EsriWkt(header.epsg) + "\n");
+  mesh::PreviewRenderer preview(lo, hi, o.preview_px);
+  StagingDir tiles_dir(products.Tiles());
+  const mesh::LodResult lods =
+      mesh::WriteLevelsOfDetail(local, ned, faces, camera, views, lod, georef_base, tiles_dir.path(), &preview);
+  ned = {};
+  summary.textured_faces = lods.textured_faces;
+  summary.charts = lods.charts;
+  summary.atlases = static_cast<int>(lods.atlases.size());
+  summary.atlas_width = lods.largest_atlas_width;
+  summary.atlas_height = lods.largest_atlas_height;
+  summary.texel_scale = lods.texel_scale;
+  summary.seam_step_raw = lods.seam_step_raw;
+  summary.seam_step_levelled = lods.seam_step_levelled;
+  summary.lod_levels = static_cast<int>(lods.index["levels"].size());
+  for (const auto& level : lods.index["levels"]) summary.lod_tiles += static_cast<int>(level["tiles"].size());
+
+  // The products: the textured OBJ (its materials the finest tiles'
+  // atlases), the preview, the georeferencing sidecar and .prj, the tiles
+  // and the PLY.
+  std::vector<std::string> maps;
+  for (const std::string& atlas : lods.atlases) {
+    maps.push_back((products.Tiles().filename() / atlas).generic_string());
+  }
+  mesh::WriteTexturedObj(local, faces, lods.uv, lods.face_tile, maps, products.MeshObj());
+  WritePngAtomic(products.MeshPreview(), preview.Image());
+  nlohmann::json georef = georef_base;
+  georef["vertex_properties"] =
+      "x y z (float32), red green blue (uint8), sigma (float32: the DEM's 1-sigma, m)";
+  georef["vertices"] = summary.vertices;
+  georef["faces"] = summary.faces;
+  georef["max_error_m"] = tolerance;
+  georef["texture"] = {
+      {"obj", products.MeshObj().filename().string()},
+      {"atlases", fmt::format("{}/L{}/<i>_<j>.png: the finest level of detail's tile atlases, one material each",
+                              products.Tiles().filename().string(), lods.index["levels"].back()["level"].get<int>())},
+      {"materials", summary.atlases},
+      {"largest_atlas_px", {summary.atlas_width, summary.atlas_height}},
+      {"textured_faces", summary.textured_faces},
+      {"untextured", "faces no view sees: all three corners on one grey texel (zero UV area)"}};
+  georef["levels_of_detail"] = products.Tiles().filename().string() + "/index.json";
+  WriteFileAtomic(products.MeshGeoref(), georef.dump(2) + "\n");
+  WriteFileAtomic(products.MeshPrj(), EsriWkt(header.epsg) + "\n");
+  tiles_dir.Commit();
+  ply.Commit();
 
   summary.wall_time_s = timer.ElapsedSeconds();
   summary.faces_per_s = summary.full_faces / std::max(1e-9, summary.wall_time_s);
@@ -407,18 +405,19 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
                       {"textured_faces", summary.textured_faces},
                       {"textured_fraction", double(summary.textured_faces) / summary.faces},
                       {"charts", summary.charts},
-                      {"atlas_px", {summary.atlas_width, summary.atlas_height}},
+                      {"atlases", summary.atlases},
+                      {"largest_atlas_px", {summary.atlas_width, summary.atlas_height}},
                       {"texel_scale", summary.texel_scale},
                       {"seam_step_raw_grey", summary.seam_step_raw},
                       {"seam_step_levelled_grey", summary.seam_step_levelled},
-                      {"preview_exaggeration", exaggeration},
+                      {"preview_exaggeration", preview.exaggeration()},
                       {"lod_levels", summary.lod_levels},
                       {"lod_tiles", summary.lod_tiles}};
   manifest.wall_time_s = summary.wall_time_s;
   WriteStageManifest(manifest, workspace.Mesh().Manifest());
-  spdlog::info("mesh: texture {:.2f} % of faces from {} charts, atlas {}x{} at {:.2f} texels/px, seam step {:.1f} -> "
-               "{:.1f} grey",
-               100.0 * summary.textured_faces / summary.faces, summary.charts, summary.atlas_width,
+  spdlog::info("mesh: texture {:.2f} % of faces from {} charts in {} tile atlases (largest {}x{}, at least {:.2f} "
+               "texels/px), seam step {:.1f} -> {:.1f} grey",
+               100.0 * summary.textured_faces / summary.faces, summary.charts, summary.atlases, summary.atlas_width,
                summary.atlas_height, summary.texel_scale, summary.seam_step_raw, summary.seam_step_levelled);
   spdlog::info("mesh: {} faces ({:.1f}x fewer than the grid's {}), {} vertices, {} tiles, bound {:.4f} m; {:.0f} faces/s, "
                "{:.1f} s",

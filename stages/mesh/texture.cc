@@ -1,13 +1,11 @@
 #include "texture.h"
 
-#include <atomic>
 #include <cmath>
 #include <exception>
 #include <limits>
 #include <mutex>
 #include <numeric>
 #include <optional>
-#include <thread>
 #include <unordered_map>
 
 #include <Eigen/Dense>
@@ -17,6 +15,8 @@
 #include <spdlog/spdlog.h>
 
 #include "seamap/core/error.h"
+#include "seamap/core/image.h"
+#include "seamap/core/parallel.h"
 #include "seamap/core/progress.h"
 
 namespace seamap::mesh {
@@ -54,55 +54,17 @@ class FaceGrid {
   std::unordered_map<uint64_t, std::vector<int>> bins_;
 };
 
-// Runs fn(i) for i in [0, n) on `threads` threads; rethrows the first error.
-template <class Fn>
-void ParallelFor(int n, int threads, Fn&& fn) {
-  std::atomic<int> next{0};
-  std::vector<std::exception_ptr> errors(static_cast<size_t>(std::max(1, threads)));
-  auto worker = [&](int w) {
-    try {
-      for (int i = next++; i < n; i = next++) fn(i, w);
-    } catch (...) {
-      errors[w] = std::current_exception();
-      next = n;
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int w = 1; w < threads; ++w) pool.emplace_back(worker, w);
-  worker(0);
-  for (std::thread& t : pool) t.join();
-  for (const std::exception_ptr& e : errors) {
-    if (e) std::rethrow_exception(e);
-  }
-}
-
 cv::Mat ReadImage(const std::string& path, int flags) {
   cv::Mat image = cv::imread(path, flags);
   if (image.empty()) throw IoError(path, "cannot read the image (needed for the mesh texture)");
   return image;
 }
 
-cv::Vec3f Bilinear(const cv::Mat& image, double x, double y) {
-  x = std::clamp(x, 0.0, image.cols - 1.0);
-  y = std::clamp(y, 0.0, image.rows - 1.0);
-  const int x0 = std::min(static_cast<int>(x), image.cols - 2 < 0 ? 0 : image.cols - 2);
-  const int y0 = std::min(static_cast<int>(y), image.rows - 2 < 0 ? 0 : image.rows - 2);
-  const int x1 = std::min(x0 + 1, image.cols - 1), y1 = std::min(y0 + 1, image.rows - 1);
-  const double tx = x - x0, ty = y - y0;
-  const cv::Vec3b &a = image.at<cv::Vec3b>(y0, x0), &b = image.at<cv::Vec3b>(y0, x1), &c = image.at<cv::Vec3b>(y1, x0),
-                  &d = image.at<cv::Vec3b>(y1, x1);
-  cv::Vec3f out;
-  for (int ch = 0; ch < 3; ++ch) {
-    out[ch] = static_cast<float>((1 - ty) * ((1 - tx) * a[ch] + tx * b[ch]) + ty * ((1 - tx) * c[ch] + tx * d[ch]));
-  }
-  return out;
-}
-
 // The mean of a 3 x 3 window about an image point (pixel centres at integers).
 cv::Vec3f WindowMean(const cv::Mat& image, const Eigen::Vector2f& p) {
   cv::Vec3f sum(0, 0, 0);
   for (int dy = -1; dy <= 1; ++dy)
-    for (int dx = -1; dx <= 1; ++dx) sum += Bilinear(image, p.x() + dx, p.y() + dy);
+    for (int dx = -1; dx <= 1; ++dx) sum += BilinearBgr(image, p.x() + dx, p.y() + dy);
   return sum / 9.f;
 }
 
@@ -471,8 +433,8 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
         return result.uv[face][0];
       };
       const Eigen::Vector2f uf = 0.5f * (uv_in(f, a) + uv_in(f, b)), ug = 0.5f * (uv_in(g, a) + uv_in(g, b));
-      const cv::Vec3f cf = Bilinear(atlas, uf.x() * width - 0.5, (1 - uf.y()) * height - 0.5);
-      const cv::Vec3f cg = Bilinear(atlas, ug.x() * width - 0.5, (1 - ug.y()) * height - 0.5);
+      const cv::Vec3f cf = BilinearBgr(atlas, uf.x() * width - 0.5, (1 - uf.y()) * height - 0.5);
+      const cv::Vec3f cg = BilinearBgr(atlas, ug.x() * width - 0.5, (1 - ug.y()) * height - 0.5);
       steps.push_back((std::abs(cf[0] - cg[0]) + std::abs(cf[1] - cg[1]) + std::abs(cf[2] - cg[2])) / 3);
     }
     return Median(steps);
@@ -621,68 +583,79 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
   return result;
 }
 
-cv::Mat RenderPreview(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
-                      const TextureResult& texture, int width_px, double* exaggeration) {
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = Eigen::Vector3d::Constant(-1e30);
-  for (const Eigen::Vector3d& v : vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+PreviewRenderer::PreviewRenderer(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, int width_px) {
   const double extent = std::max(hi.x() - lo.x(), hi.y() - lo.y());
   const double relief = std::max(hi.z() - lo.z(), 1e-6);
-  const double e = std::clamp(0.15 * extent / relief, 1.0, 5.0);
-  *exaggeration = e;
-  const Eigen::Vector3d centre = 0.5 * (lo + hi);
+  exaggeration_ = std::clamp(0.15 * extent / relief, 1.0, 5.0);
+  centre_ = 0.5 * (lo + hi);
   constexpr double kPi = 3.14159265358979323846;
   const double az = 200 * kPi / 180, el = 50 * kPi / 180;
-  const Eigen::Vector3d to_eye(std::sin(az) * std::cos(el), std::cos(az) * std::cos(el), std::sin(el));
-  const Eigen::Vector3d forward = -to_eye;
-  const Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d up = right.cross(forward);
-  const Eigen::Vector3d light = Eigen::Vector3d(-1, 1, 1.2).normalized();
-  std::vector<Eigen::Vector3d> screen(vertices.size());  // (right, up, depth)
-  Eigen::Vector2d s_lo(1e30, 1e30), s_hi(-1e30, -1e30);
-  for (size_t i = 0; i < vertices.size(); ++i) {
-    Eigen::Vector3d p = vertices[i] - centre;
-    p.z() *= e;
-    screen[i] = Eigen::Vector3d(p.dot(right), p.dot(up), p.dot(forward));
-    s_lo = s_lo.cwiseMin(screen[i].head<2>()), s_hi = s_hi.cwiseMax(screen[i].head<2>());
+  to_eye_ = Eigen::Vector3d(std::sin(az) * std::cos(el), std::cos(az) * std::cos(el), std::sin(el));
+  forward_ = -to_eye_;
+  right_ = forward_.cross(Eigen::Vector3d::UnitZ()).normalized();
+  up_ = right_.cross(forward_);
+  light_ = Eigen::Vector3d(-1, 1, 1.2).normalized();
+  // The box's corners on the screen.
+  screen_lo_ = Eigen::Vector2d(1e30, 1e30);
+  Eigen::Vector2d screen_hi(-1e30, -1e30);
+  for (int corner = 0; corner < 8; ++corner) {
+    Eigen::Vector3d p((corner & 1 ? hi : lo).x(), (corner & 2 ? hi : lo).y(), (corner & 4 ? hi : lo).z());
+    p -= centre_;
+    p.z() *= exaggeration_;
+    const Eigen::Vector2d q(p.dot(right_), p.dot(up_));
+    screen_lo_ = screen_lo_.cwiseMin(q), screen_hi = screen_hi.cwiseMax(q);
   }
-  const double margin = 0.04;
-  const double k = width_px * (1 - 2 * margin) / std::max(s_hi.x() - s_lo.x(), 1e-9);
-  const int height_px = std::max(16, static_cast<int>(std::ceil((s_hi.y() - s_lo.y()) * k + 2 * margin * width_px)));
-  cv::Mat image(height_px, width_px, CV_8UC3, cv::Scalar(255, 255, 255));
-  cv::Mat depth(height_px, width_px, CV_32F, cv::Scalar(kInf));
-  cv::Mat lit(height_px, width_px, CV_32FC3, cv::Scalar(0, 0, 0));
-  auto to_px = [&](const Eigen::Vector3d& q) {
-    return Eigen::Vector2d(margin * width_px + (q.x() - s_lo.x()) * k, height_px - margin * width_px - (q.y() - s_lo.y()) * k);
-  };
+  margin_px_ = 0.04 * width_px;
+  scale_ = (width_px - 2 * margin_px_) / std::max(screen_hi.x() - screen_lo_.x(), 1e-9);
+  const int height_px = std::max(16, static_cast<int>(std::ceil((screen_hi.y() - screen_lo_.y()) * scale_ + 2 * margin_px_)));
+  depth_ = cv::Mat(height_px, width_px, CV_32F, cv::Scalar(kInf));
+  lit_ = cv::Mat(height_px, width_px, CV_32FC3, cv::Scalar(0, 0, 0));
+}
+
+Eigen::Vector3d PreviewRenderer::ScreenPoint(const Eigen::Vector3d& v) const {
+  Eigen::Vector3d p = v - centre_;
+  p.z() *= exaggeration_;
+  return Eigen::Vector3d(margin_px_ + (p.dot(right_) - screen_lo_.x()) * scale_,
+                         depth_.rows - margin_px_ - (p.dot(up_) - screen_lo_.y()) * scale_, p.dot(forward_));
+}
+
+void PreviewRenderer::Draw(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
+                           const TextureResult& texture) {
+  std::vector<Eigen::Vector3d> screen(vertices.size());
+  for (size_t i = 0; i < vertices.size(); ++i) screen[i] = ScreenPoint(vertices[i]);
   const cv::Mat& atlas = texture.atlas;
   for (size_t f = 0; f < faces.size(); ++f) {
     const std::array<int, 3>& t = faces[f];
     Eigen::Vector3d a = vertices[t[0]], b = vertices[t[1]], c = vertices[t[2]];
-    a.z() *= e, b.z() *= e, c.z() *= e;
+    a.z() *= exaggeration_, b.z() *= exaggeration_, c.z() *= exaggeration_;
     const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
-    if (n.dot(to_eye) <= 0) continue;
-    const double shade = 0.45 + 0.55 * std::max(0.0, n.dot(light));
-    const Eigen::Vector2d pa = to_px(screen[t[0]]), pb = to_px(screen[t[1]]), pc = to_px(screen[t[2]]);
+    if (n.dot(to_eye_) <= 0) continue;
+    const double shade = 0.45 + 0.55 * std::max(0.0, n.dot(light_));
     const std::array<Eigen::Vector2f, 3>& uv = texture.uv[f];
-    RasterTriangle(pa, pb, pc, width_px, height_px, [&](int x, int y, double w0, double w1, double w2) {
-      const float z = static_cast<float>(w0 * screen[t[0]].z() + w1 * screen[t[1]].z() + w2 * screen[t[2]].z());
-      float& dz = depth.at<float>(y, x);
-      if (z >= dz) return;
-      dz = z;
-      const double u = w0 * uv[0].x() + w1 * uv[1].x() + w2 * uv[2].x();
-      const double v = w0 * uv[0].y() + w1 * uv[1].y() + w2 * uv[2].y();
-      const cv::Vec3f colour = Bilinear(atlas, u * atlas.cols - 0.5, (1 - v) * atlas.rows - 0.5);
-      cv::Vec3f& out = lit.at<cv::Vec3f>(y, x);
-      for (int ch = 0; ch < 3; ++ch) out[ch] = static_cast<float>(colour[ch] * shade);
-    });
+    RasterTriangle(screen[t[0]].head<2>(), screen[t[1]].head<2>(), screen[t[2]].head<2>(), depth_.cols, depth_.rows,
+                   [&](int x, int y, double w0, double w1, double w2) {
+                     const float z = static_cast<float>(w0 * screen[t[0]].z() + w1 * screen[t[1]].z() +
+                                                        w2 * screen[t[2]].z());
+                     float& dz = depth_.at<float>(y, x);
+                     if (z >= dz) return;
+                     dz = z;
+                     const double u = w0 * uv[0].x() + w1 * uv[1].x() + w2 * uv[2].x();
+                     const double v = w0 * uv[0].y() + w1 * uv[1].y() + w2 * uv[2].y();
+                     const cv::Vec3f colour = BilinearBgr(atlas, u * atlas.cols - 0.5, (1 - v) * atlas.rows - 0.5);
+                     cv::Vec3f& out = lit_.at<cv::Vec3f>(y, x);
+                     for (int ch = 0; ch < 3; ++ch) out[ch] = static_cast<float>(colour[ch] * shade);
+                   });
   }
+}
+
+cv::Mat PreviewRenderer::Image() const {
   // Levels stretched so that the 99th percentile of the mesh's brightest
   // channel is near white (seafloor images are dark), at most 4x.
   std::vector<float> bright;
-  for (int y = 0; y < height_px; ++y)
-    for (int x = 0; x < width_px; ++x)
-      if (std::isfinite(depth.at<float>(y, x))) {
-        const cv::Vec3f& c = lit.at<cv::Vec3f>(y, x);
+  for (int y = 0; y < depth_.rows; ++y)
+    for (int x = 0; x < depth_.cols; ++x)
+      if (std::isfinite(depth_.at<float>(y, x))) {
+        const cv::Vec3f& c = lit_.at<cv::Vec3f>(y, x);
         bright.push_back(std::max({c[0], c[1], c[2]}));
       }
   double stretch = 1;
@@ -690,10 +663,11 @@ cv::Mat RenderPreview(const std::vector<Eigen::Vector3d>& vertices, const std::v
     std::nth_element(bright.begin(), bright.begin() + bright.size() * 99 / 100, bright.end());
     stretch = std::clamp(240.0 / std::max(1.f, bright[bright.size() * 99 / 100]), 1.0, 4.0);
   }
-  for (int y = 0; y < height_px; ++y)
-    for (int x = 0; x < width_px; ++x)
-      if (std::isfinite(depth.at<float>(y, x))) {
-        const cv::Vec3f& c = lit.at<cv::Vec3f>(y, x);
+  cv::Mat image(depth_.rows, depth_.cols, CV_8UC3, cv::Scalar(255, 255, 255));
+  for (int y = 0; y < depth_.rows; ++y)
+    for (int x = 0; x < depth_.cols; ++x)
+      if (std::isfinite(depth_.at<float>(y, x))) {
+        const cv::Vec3f& c = lit_.at<cv::Vec3f>(y, x);
         cv::Vec3b& out = image.at<cv::Vec3b>(y, x);
         for (int ch = 0; ch < 3; ++ch) out[ch] = cv::saturate_cast<uint8_t>(c[ch] * stretch);
       }

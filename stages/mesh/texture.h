@@ -23,7 +23,7 @@ namespace seamap::mesh {
 
 struct TextureSettings {
   double texel_scale = 1;        // texels per image pixel at most ((0, 1])
-  int atlas_max_px = 8192;       // longest atlas side; texels are scaled down until the charts fit
+  int atlas_max_px = 4096;       // longest atlas side; texels are scaled down until the charts fit
   double smoothness = 1;         // label smoothing: cost of a neighbour in another view, in -log(score ratio)
   int visibility_downsample = 4; // depth buffer pixels per image pixel along each axis
   double depth_tolerance_m = 0.01;  // a face is hidden when something is this much nearer (plus the depth buffer's slack)
@@ -80,12 +80,27 @@ void RasterTriangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Ei
   }
 }
 
-// An oblique view of the textured mesh (orthographic, from the south-south-
-// west, 50 degrees above the horizon, lit from the north-west), `vertices` in
-// x east, y north, z up; relief exaggerated by `*exaggeration` (chosen so
-// that it shows: 1..5), levels stretched for dark seafloor images. Pixels
-// the mesh does not cover are white.
-cv::Mat RenderPreview(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
-                      const TextureResult& texture, int width_px, double* exaggeration);
+// An oblique view of a textured mesh (orthographic, from the south-south-
+// west, 50 degrees above the horizon, lit from the north-west), drawn part by
+// part (each part with its own texture) into one z-buffer; vertices in x
+// east, y north, z up. Relief is exaggerated (1..5x, so that it shows);
+// levels are stretched for dark seafloor images; pixels the mesh does not
+// cover are white.
+class PreviewRenderer {
+ public:
+  // For a mesh within the box [lo, hi].
+  PreviewRenderer(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, int width_px);
+  void Draw(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
+            const TextureResult& texture);
+  cv::Mat Image() const;
+  double exaggeration() const { return exaggeration_; }
+
+ private:
+  Eigen::Vector3d ScreenPoint(const Eigen::Vector3d& v) const;  // (x px, y px, depth)
+  Eigen::Vector3d centre_, to_eye_, right_, up_, forward_, light_;
+  Eigen::Vector2d screen_lo_;
+  double exaggeration_ = 1, scale_ = 1, margin_px_ = 0;
+  cv::Mat depth_, lit_;
+};
 
 }  // namespace seamap::mesh

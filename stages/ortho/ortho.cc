@@ -12,6 +12,7 @@
 #include <spdlog/spdlog.h>
 
 #include "seamap/core/error.h"
+#include "seamap/core/image.h"
 #include "seamap/core/logging.h"
 #include "seamap/core/options.h"
 #include "seamap/core/progress.h"
@@ -100,21 +101,6 @@ class ImageCache {
   std::list<int> order_;
 };
 
-cv::Vec3f Bilinear(const cv::Mat& image, double x, double y) {
-  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  const double tx = x - x0, ty = y - y0;
-  cv::Vec3f out(0, 0, 0);
-  for (int dy = 0; dy <= 1; ++dy) {
-    for (int dx = 0; dx <= 1; ++dx) {
-      const int xx = std::clamp(x0 + dx, 0, image.cols - 1), yy = std::clamp(y0 + dy, 0, image.rows - 1);
-      const double w = (dx ? tx : 1 - tx) * (dy ? ty : 1 - ty);
-      const cv::Vec3b& p = image.at<cv::Vec3b>(yy, xx);
-      for (int c = 0; c < 3; ++c) out[c] += static_cast<float>(w * p[c]);
-    }
-  }
-  return out;
-}
-
 struct Sample {
   cv::Vec3f bgr;
   double weight, range;
@@ -189,7 +175,7 @@ OrthoSummary RunOrtho(const OrthoOptions& o, const Workspace& workspace) {
       // Nearer views resolve more: weight by the inverse square of the range too.
       const double w = std::min(1.0, border / feather_px) * std::pow(cos_nadir, o.nadir_power) * std::sqrt(e.sharpness) /
                        ray.squaredNorm();
-      out_s->push_back({Bilinear(e.image, px.x(), px.y()), w, ray.norm()});
+      out_s->push_back({BilinearBgr(e.image, px.x(), px.y()), w, ray.norm()});
     }
     std::sort(out_s->begin(), out_s->end(), [](const Sample& a, const Sample& b) { return a.weight > b.weight; });
   };
@@ -340,11 +326,7 @@ OrthoSummary RunOrtho(const OrthoOptions& o, const Workspace& workspace) {
   }
   cv::Mat preview;
   cv::merge(channels, preview);
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", preview, png)) throw IoError(products.OrthoPreview().string(), "cannot encode the PNG");
-  AtomicFile file(products.OrthoPreview());
-  file.stream().write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-  file.Commit();
+  WritePngAtomic(products.OrthoPreview(), preview);
 
   summary.coverage = dem_cells ? static_cast<double>(summary.cells) / (dem_cells * o.oversample * o.oversample) : 0.0;
   if (!disagreement.empty()) {

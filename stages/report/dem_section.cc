@@ -200,11 +200,13 @@ std::string MeshSection(const Workspace& workspace) {
                                              faces ? double(full) / faces : 0.0, full, s.value("vertices", 0L)));
   html += Row("decimation bound", fmt::format("{:.1f} mm ({:.2f} DEM median sigmas)", 1000 * s.value("max_error_m", 0.0),
                                               s.value("max_error_m", 0.0) / std::max(1e-12, s.value("dem_median_sigma_m", 1.0))));
-  html += Row("textured faces", fmt::format("{:.2f} % ({} charts; atlas {} x {} px at {:.2f} texels per image pixel)",
-                                            100 * s.value("textured_fraction", 0.0), s.value("charts", 0),
-                                            s["atlas_px"][0].get<int>(), s["atlas_px"][1].get<int>(),
-                                            s.value("texel_scale", 0.0)));
-  html += Row("colour step across chart seams", fmt::format("{:.1f} grey levels raw, {:.1f} levelled (median)",
+  html += Row("textured faces",
+              fmt::format("{:.2f} % ({} charts in {} tile atlases, the largest {} x {} px; at least {:.2f} texels per "
+                          "image pixel)",
+                          100 * s.value("textured_fraction", 0.0), s.value("charts", 0), s.value("atlases", 0),
+                          s["largest_atlas_px"][0].get<int>(), s["largest_atlas_px"][1].get<int>(),
+                          s.value("texel_scale", 0.0)));
+  html += Row("colour step across chart seams", fmt::format("{:.1f} grey levels raw, {:.1f} levelled (median in each tile)",
                                                             s.value("seam_step_raw_grey", 0.0),
                                                             s.value("seam_step_levelled_grey", 0.0)));
   html += "</table>\n";

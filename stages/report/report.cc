@@ -66,7 +66,7 @@ std::string ProductCrs(const fs::path& p, const MissionInfo& info) {
   const std::string name = p.filename().string();
   const bool in_tiles = p.parent_path().parent_path().filename() == "tiles" || p.parent_path().filename() == "tiles";
   if (ext == ".png") {
-    return name == "mesh_texture.png" || in_tiles ? "none (a texture atlas)" : "none (a preview)";
+    return in_tiles ? "none (a texture atlas)" : "none (a preview)";
   }
   if (ext == ".mtl") return "none (a material)";
   const std::string utm = info.georeferenced ? fmt::format("EPSG:{}", info.utm.Epsg()) : local;

@@ -380,28 +380,45 @@ TEST(Mesh, TextureShowsWhatTheImagesShowWhereTheyShowIt) {
   const MeshSummary s = RunMesh(Options(), Workspace(out));
   EXPECT_GE(s.textured_faces, 0.98 * s.faces) << s.textured_faces << " of " << s.faces;
   const ProductFiles p = Workspace(out).Products();
-  // PCL reads the OBJ: its faces, one material naming the atlas.
+  // PCL reads the OBJ: its faces, one material per finest tile, naming the
+  // tile's atlas.
+  const nlohmann::json index = nlohmann::json::parse(ReadTextFile(p.TilesIndex()));
+  const nlohmann::json& finest = index["levels"].back()["tiles"];
+  ASSERT_EQ(s.atlases, static_cast<int>(finest.size()));
+  ASSERT_GT(s.atlases, 1);  // (the texture is tiled here)
   pcl::TextureMesh tm;
   ASSERT_EQ(pcl::io::loadOBJFile(p.MeshObj().string(), tm), 0);
-  ASSERT_EQ(tm.tex_polygons.size(), 1u);
-  EXPECT_EQ(static_cast<long>(tm.tex_polygons[0].size()), s.faces);
-  ASSERT_EQ(tm.tex_materials.size(), 1u);
-  EXPECT_EQ(fs::path(tm.tex_materials[0].tex_file).filename(), "mesh_texture.png");
-  // OpenMesh reads it with its texture coordinates.
+  ASSERT_EQ(tm.tex_materials.size(), finest.size());
+  long pcl_faces = 0;
+  for (const auto& polygons : tm.tex_polygons) pcl_faces += static_cast<long>(polygons.size());
+  EXPECT_EQ(pcl_faces, s.faces);
+  for (const pcl::TexMaterial& material : tm.tex_materials) {
+    EXPECT_TRUE(fs::exists(p.dir / material.tex_file)) << material.tex_file;
+  }
+  // OpenMesh reads it with its texture coordinates and each face's texture.
   Mesh m;
   m.request_halfedge_texcoords2D();
+  m.request_face_texture_index();
   OpenMesh::IO::Options options = OpenMesh::IO::Options::FaceTexCoord;
   ASSERT_TRUE(OpenMesh::IO::read_mesh(m, p.MeshObj().string(), options));
   EXPECT_TRUE(options.check(OpenMesh::IO::Options::FaceTexCoord));
   EXPECT_EQ(static_cast<long>(m.n_faces()), s.faces);
-  const cv::Mat atlas = cv::imread(p.MeshTexture().string());
-  ASSERT_FALSE(atlas.empty());
-  EXPECT_EQ(atlas.cols, s.atlas_width);
+  OpenMesh::MPropHandleT<std::map<int, std::string>> mapping;
+  ASSERT_TRUE(m.get_property_handle(mapping, "TextureMapping"));
+  std::map<int, cv::Mat> atlases;
+  for (const auto& [id, file] : m.property(mapping)) {
+    atlases[id] = cv::imread((p.dir / file).string());
+    ASSERT_FALSE(atlases[id].empty()) << file;
+    EXPECT_LE(std::max(atlases[id].cols, atlases[id].rows), s.atlas_width > s.atlas_height ? s.atlas_width : s.atlas_height);
+  }
+  EXPECT_EQ(atlases.size(), finest.size());
   const Eigen::Vector3d offset = Offset(out);
   long checked = 0, right = 0, untextured = 0;
   for (const Mesh::FaceHandle f : m.faces()) {
     Eigen::Vector3d centre = Eigen::Vector3d::Zero();
     std::vector<Eigen::Vector2d> uv;
+    ASSERT_TRUE(atlases.count(m.texture_index(f))) << m.texture_index(f);
+    const cv::Mat& atlas = atlases[m.texture_index(f)];
     for (const Mesh::HalfedgeHandle h : m.fh_range(f)) {
       const Mesh::Point& q = m.point(m.to_vertex_handle(h));
       centre += Eigen::Vector3d(q[0], q[1], q[2]) / 3;

@@ -116,10 +116,9 @@ struct ProductFiles {
   fs::path Mesh() const { return dir / "mesh.ply"; }
   fs::path MeshGeoref() const { return dir / "mesh.georef.json"; }
   fs::path MeshPrj() const { return dir / "mesh.prj"; }
-  // The textured mesh: OBJ, its material and one texture atlas; a rendered preview.
+  // The textured mesh: OBJ and its materials (the finest tiles' atlases); a rendered preview.
   fs::path MeshObj() const { return dir / "mesh.obj"; }
   fs::path MeshMtl() const { return dir / "mesh.mtl"; }
-  fs::path MeshTexture() const { return dir / "mesh_texture.png"; }
   fs::path MeshPreview() const { return dir / "mesh_preview.png"; }
   // Levels of detail: tiles/L<level>/<i>_<j>.obj (+ .mtl, .png) listed in tiles/index.json.
   fs::path Tiles() const { return dir / "tiles"; }
@@ -202,7 +201,7 @@ class Workspace {
   // Every file `seamap mesh` writes.
   std::vector<fs::path> MeshOutputs() const {
     return {Mesh().Manifest(),      Products().Mesh(),    Products().MeshGeoref(),  Products().MeshPrj(),
-            Products().MeshObj(),   Products().MeshMtl(), Products().MeshTexture(), Products().MeshPreview(),
+            Products().MeshObj(),   Products().MeshMtl(), Products().MeshPreview(),
             Products().TilesIndex()};
   }
   // Every file `seamap report` writes.

@@ -25,9 +25,10 @@ struct MeshOptions {
   double max_normal_change_deg = 60;  // a collapse may turn a face's normal by at most this ((0, 180])
   int tile_cells = 512;             // tile edge (DEM cells, 16..8192): memory is bounded by one tile
   int threads = 0;                  // tiles decimated (and views textured) in parallel (0: all cores)
-  // Texture: each face from its best unoccluded view, charts packed into one atlas.
-  double texel_scale = 1;           // texels per image pixel at most ((0, 1]); smaller if the atlas would not fit
-  int atlas_max_px = 8192;          // longest side of the atlas (px, 256..16384)
+  // Texture: each face from its best unoccluded view, charts packed into an
+  // atlas per tile of the finest level of detail.
+  double texel_scale = 1;           // texels per image pixel at most ((0, 1]); smaller if a tile's atlas would not fit
+  int atlas_max_px = 4096;          // longest side of a tile's atlas (px, 256..16384)
   double view_smoothness = 1;       // label smoothing: fewer, larger charts against the best view per face (>= 0)
   bool level_seams = true;          // gains per chart and per-vertex blending at chart seams
   // ortho: the orthomosaic's underwater colour correction (its fitted
@@ -49,18 +50,22 @@ struct MeshSummary {
   double max_error_m = 0;        // the decimation bound used
   long textured_faces = 0;
   int charts = 0;
-  int atlas_width = 0, atlas_height = 0;
-  double texel_scale = 0;
-  double seam_step_raw = 0, seam_step_levelled = 0;  // median colour step across chart seams (grey levels)
+  int atlases = 0;                          // the finest tiles' atlases (the OBJ's materials)
+  int atlas_width = 0, atlas_height = 0;    // the largest
+  double texel_scale = 0;                   // the smallest used
+  // Median colour step across chart seams (grey levels), per finest tile,
+  // averaged weighted by the tiles' faces.
+  double seam_step_raw = 0, seam_step_levelled = 0;
   int lod_levels = 0, lod_tiles = 0;
   double wall_time_s = 0, faces_per_s = 0;  // full-resolution faces processed per second
 };
 
 // After `seamap dem` and `seamap ortho`: writes OUT/products/mesh.ply
-// (binary; vertex colour and sigma), mesh.obj + mesh.mtl + mesh_texture.png
-// (textured), mesh.georef.json, mesh.prj, mesh_preview.png, the levels of
-// detail (tiles/ with index.json) and OUT/work/mesh/manifest.json. Throws IoError for a missing DEM or image,
-// InputError for a DEM without CRS or without elevations.
+// (binary; vertex colour and sigma), mesh.obj + mesh.mtl (textured by the
+// finest tiles' atlases), mesh.georef.json, mesh.prj, mesh_preview.png, the
+// levels of detail (tiles/ with index.json) and OUT/work/mesh/manifest.json.
+// Throws IoError for a missing DEM or image, InputError for a DEM without
+// CRS or without elevations.
 MeshSummary RunMesh(const MeshOptions& options, const Workspace& workspace);
 
 }  // namespace seamap
