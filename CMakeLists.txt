@@ -24,7 +24,7 @@ find_package(OpenMesh REQUIRED)
 find_package(GDAL CONFIG REQUIRED)
 # PCL: point-cloud I/O (core) and filtering (dense); its headers stay in .cc files.
 # (Its config pulls in VTK, which needs MPI for C: hence LANGUAGES C above.)
-find_package(PCL 1.13 REQUIRED COMPONENTS common io kdtree search filters)
+find_package(PCL 1.13 REQUIRED COMPONENTS common io kdtree search filters features surface)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

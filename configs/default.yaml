@@ -186,26 +186,37 @@ ortho:                        # the orthomosaic (after dem)
   preview_px: 2048            # longer side of the PNG preview (px, >= 64)
 
 mesh:                         # the terrain mesh (after dem and ortho): PLY, textured OBJ, preview
+  surface: dem                # dem (the DEM's grid mesh, decimated: a height field) or points (PCL
+                              # Poisson surface of the dense clouds, tile by tile, trimmed: full 3-D,
+                              # for overhangs and steep structure)
+  points_voxel_m: 0           # surface points: one point per voxel (m, >= 0; 0: the DEM's cell)
+  points_trim_m: 0            # surface points: faces with a corner farther than this from every
+                              # point are dropped (m, >= 0; 0: twice the voxel)
+  poisson_depth: 0            # surface points: Poisson octree depth (0: from the voxel and the tile;
+                              # 5..14)
   max_error_m: 0              # decimation bound: distance of any full-resolution vertex from the mesh
                               # (m, >= 0; 0: max_error_sigma times the DEM's median sigma)
   max_error_sigma: 1.5        # the bound in DEM median sigmas when max_error_m is 0 (> 0; small
                               # survey: 1 -> 6.1x fewer faces than the grid, RMS 8.3 mm; 1.5 ->
                               # 10.2x, 9.1 mm; 2 -> 15.1x, 9.8 mm)
   max_normal_change_deg: 60   # a collapse may turn a face's normal by at most this (deg, (0, 180])
-  tile_cells: 512             # tile edge (DEM cells, 16..8192): memory is bounded by one tile
+  tile_cells: 512             # tile edge (DEM cells, 16..8192) for decimation (and the points'
+                              # surface): memory is bounded by one tile
   threads: 0                  # tiles decimated and views textured in parallel (0: all cores; the
                               # mesh is the same)
-  texel_scale: 1              # texels per image pixel at most ((0, 1]; smaller when the charts would
-                              # not fit the atlas)
-  atlas_max_px: 8192          # longest side of the texture atlas (px, 256..16384; small survey: 8192 x
-                              # 4028 at 1 texel per pixel)
+  texel_scale: 1              # texels per image pixel at most ((0, 1]; smaller when a tile's charts
+                              # would not fit its atlas)
+  atlas_max_px: 4096          # longest side of a tile's texture atlas (px, 256..16384; one atlas per
+                              # tile of the finest level of detail; small survey: 2048 x 1084 at most,
+                              # at 1 texel per pixel)
   view_smoothness: 1          # label smoothing: cost of a neighbour textured from another view, against
                               # -log(score ratio) (>= 0; 0: every face its best view, more charts)
   level_seams: true           # level colours at chart seams: a gain per chart, then per-vertex blending
   colour_correction: ortho    # ortho (the orthomosaic's fitted underwater attenuation) or none
   preview_px: 1600            # width of the rendered preview PNG (px, 64..8192)
   lod_tile_cells: 256         # levels of detail (products/tiles/): the finest level's tile edge (DEM
-                              # cells, 16..8192); each coarser level doubles it and the geometric error
+                              # cells, 16..8192), also the texture's tile; each coarser level doubles
+                              # it and the geometric error
 
 report:                       # the QA report (products/report.html) and manifest
   reference_dem: ""           # reference elevation (GeoTIFF, any CRS; "": none): the report maps the

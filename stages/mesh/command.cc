@@ -16,8 +16,9 @@ void AddMeshCommand(CLI::App* app) {
   auto a = std::make_shared<Args>();
   a->options.Bind(&a->table);
   CLI::App* sub = app->add_subcommand(
-      "mesh", "The terrain mesh (after dem): the DEM triangulated and decimated to a bound, georeferenced PLY");
-  sub->add_option("--out", a->out, "Output folder OUT of seamap dem (writes OUT/products/mesh.ply, .georef.json, .prj)")
+      "mesh", "The terrain mesh (after dem and ortho): the DEM's grid (or the dense clouds' Poisson surface) decimated to "
+              "a bound; georeferenced PLY, textured OBJ, levels of detail, preview");
+  sub->add_option("--out", a->out, "Output folder OUT of seamap dem (writes OUT/products/mesh.*, tiles/)")
       ->required();
   a->flags = std::make_unique<TableFlags>(sub, a->table);
   sub->callback([a] {

@@ -38,7 +38,7 @@ class ModHeightFieldT : public OpenMesh::Decimater::ModBaseT<MeshT> {
 
 }  // namespace
 
-void Decimate(Mesh* mesh, double tolerance_m, double max_normal_change_deg) {
+void Decimate(Mesh* mesh, double tolerance_m, double max_normal_change_deg, bool height_field_only) {
   mesh->request_vertex_status();
   mesh->request_edge_status();
   mesh->request_halfedge_status();
@@ -59,7 +59,7 @@ void Decimate(Mesh* mesh, double tolerance_m, double max_normal_change_deg) {
   decimater.add(quadric);
   decimater.add(hausdorff);
   decimater.add(flipping);
-  decimater.add(height_field);
+  if (height_field_only) decimater.add(height_field);
   decimater.module(quadric).unset_max_err();  // the priority
   decimater.module(hausdorff).set_tolerance(static_cast<float>(tolerance_m));
   decimater.module(flipping).set_max_normal_deviation(max_normal_change_deg);

@@ -161,6 +161,7 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
                                georef["offset_m"][2].get<double>());
   nlohmann::json level_list = nlohmann::json::array();
   std::set<std::pair<int, int>> finer;  // the next finer level's tiles
+  std::map<std::pair<int, int>, std::vector<std::array<int, 3>>> finer_faces;  // and their faces
   int64_t total_tiles = 0;
   for (int k = 0; k < levels; ++k) {
     std::set<std::pair<int, int>> keys;
@@ -170,19 +171,42 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
   Progress progress("mesh levels of detail", total_tiles);
   for (int k = 0; k < levels; ++k) {  // k: levels above the finest
     const int level = levels - 1 - k;
-    std::map<std::pair<int, int>, std::vector<int>> groups;
-    for (size_t f = 0; f < faces.size(); ++f) groups[{tile_of[f].first >> k, tile_of[f].second >> k}].push_back(static_cast<int>(f));
-    const double tolerance = s.finest_error_m * ((1 << k) - 1);
+    // Each tile's faces (vertices of the finest mesh) with, at the finest
+    // level, the mesh's face: the finest level cuts the mesh, each coarser
+    // tile joins its children's (decimated) faces.
+    struct Group {
+      std::vector<std::array<int, 3>> faces;
+      std::vector<int> source;
+    };
+    std::map<std::pair<int, int>, Group> groups;
+    if (k == 0) {
+      for (size_t f = 0; f < faces.size(); ++f) {
+        Group& g = groups[tile_of[f]];
+        g.faces.push_back(faces[f]);
+        g.source.push_back(static_cast<int>(f));
+      }
+    } else {
+      for (auto& [child, child_faces] : finer_faces) {
+        Group& g = groups[{child.first >> 1, child.second >> 1}];
+        g.faces.insert(g.faces.end(), child_faces.begin(), child_faces.end());
+        g.source.resize(g.faces.size(), -1);
+        std::vector<std::array<int, 3>>().swap(child_faces);
+      }
+    }
+    finer_faces.clear();
+    // The finer level is within (2^(k-1) - 1) finest bounds of the finest
+    // mesh; a step of 2^(k-1) more keeps this level within 2^k - 1.
+    const double tolerance = k == 0 ? 0 : s.finest_error_m * (1 << (k - 1));
     TextureSettings ts = s.texture;
     ts.texel_scale = s.texture.texel_scale / (1 << k);
     ts.show_progress = false;
     nlohmann::json tiles = nlohmann::json::array();
     long level_faces = 0;
     fs::create_directories(dir / fmt::format("L{}", level));
-    for (const auto& [key, members] : groups) {
+    for (const auto& [key, group] : groups) {
       progress.Tick();
-      // The tile's part of the finest mesh; a face OpenMesh refuses (two
-      // faces meeting at a vertex only, at a tile corner) stays as it is.
+      // The tile's faces; a face OpenMesh refuses (two faces meeting at a
+      // vertex only, at a tile corner) stays as it is.
       Mesh m;
       OpenMesh::VPropHandleT<int> original;
       m.add_property(original);
@@ -198,13 +222,14 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
         m.property(original, h) = v;
         return handle[v] = h;
       };
-      std::vector<int> kept;
-      for (const int f : members) {
-        const Mesh::FaceHandle h = m.add_face(add(faces[f][0]), add(faces[f][1]), add(faces[f][2]));
+      std::vector<int> kept;  // indices into group.faces
+      for (size_t q = 0; q < group.faces.size(); ++q) {
+        const std::array<int, 3>& f = group.faces[q];
+        const Mesh::FaceHandle h = m.add_face(add(f[0]), add(f[1]), add(f[2]));
         if (h.is_valid()) {
-          m.property(source, h) = f;
+          m.property(source, h) = group.source[q];
         } else {
-          kept.push_back(f);
+          kept.push_back(static_cast<int>(q));
         }
       }
       if (k > 0) {
@@ -212,12 +237,13 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
         for (const Mesh::VertexHandle v : m.vertices()) {
           if (m.is_boundary(v) || m.is_isolated(v)) m.status(v).set_locked(true);
         }
-        Decimate(&m, tolerance, s.max_normal_change_deg);
+        Decimate(&m, tolerance, s.max_normal_change_deg, s.height_field);
         m.garbage_collection();
       }
       std::vector<Eigen::Vector3d> tv, tn;
       std::vector<std::array<int, 3>> tf;
       std::vector<int> tf_source;
+      std::vector<std::array<int, 3>>& global = finer_faces[key];  // for the next coarser level
       std::map<int, int> index;  // original vertex -> tile vertex
       auto tile_vertex = [&](int v) {
         const auto it = index.find(v);
@@ -227,16 +253,24 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
         return index[v] = static_cast<int>(tv.size()) - 1;
       };
       for (const Mesh::FaceHandle f : m.faces()) {
-        std::array<int, 3> c{};
+        std::array<int, 3> c{}, g{};
         int j = 0;
-        for (const Mesh::VertexHandle v : m.fv_range(f)) c[j++] = tile_vertex(m.property(original, v));
+        for (const Mesh::VertexHandle v : m.fv_range(f)) {
+          g[j] = m.property(original, v);
+          c[j] = tile_vertex(g[j]);
+          ++j;
+        }
         tf.push_back(c);
+        global.push_back(g);
         tf_source.push_back(m.property(source, f));
       }
-      for (const int f : kept) {
-        tf.push_back({tile_vertex(faces[f][0]), tile_vertex(faces[f][1]), tile_vertex(faces[f][2])});
-        tf_source.push_back(f);
+      for (const int q : kept) {
+        const std::array<int, 3>& f = group.faces[q];
+        tf.push_back({tile_vertex(f[0]), tile_vertex(f[1]), tile_vertex(f[2])});
+        global.push_back(f);
+        tf_source.push_back(group.source[q]);
       }
+      m = Mesh();
       const TextureResult texture = TextureFaces(tn, tf, camera, views, ts);
       const std::string name = fmt::format("L{}/{}_{}", level, key.first, key.second);
       if (!cv::imwrite((dir / (name + ".png")).string(), texture.atlas)) {

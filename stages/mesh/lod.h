@@ -31,6 +31,7 @@ struct LodSettings {
   double tile_m = 0;              // the finest level's tile edge (m, > 0)
   double finest_error_m = 0;      // the finest level's bound (the mesh's own, against the DEM)
   double max_normal_change_deg = 60;
+  bool height_field = true;       // the mesh is a height field (the DEM's): coarser levels stay one
   TextureSettings texture;        // the finest level's; coarser levels halve texel_scale per level
 };
 
@@ -54,11 +55,12 @@ struct LodResult {
 
 // Fills `dir` (a new, empty folder; the caller renames it into place) with
 // L<level>/<i>_<j>.obj (+ .mtl, .png) and index.json. Level L-1 (the finest)
-// is the mesh itself cut by face centroid; level l is decimated from the
-// finest mesh within its tile (tile edges kept, so that neighbours meet
-// without cracks) to 2^(L-1-l) times the finest bound. Every tile is textured
-// on its own, so memory is bounded by a tile (and the finest tiles' textures
-// are the whole mesh's). `vertices` as in the products (UTM less `offset`),
+// is the mesh itself cut by face centroid; a tile of level l joins its four
+// children's faces and decimates them (the tile's edges kept, so that
+// neighbours meet without cracks) by 2^(L-2-l) finest bounds, which keeps it
+// within (2^(L-1-l) - 1) finest bounds of the finest mesh's vertices. Every
+// tile is decimated and textured on its own, so memory is bounded by a tile
+// (and the finest tiles' textures are the whole mesh's). `vertices` as in the products (UTM less `offset`),
 // `ned` the same in the views' frame. The finest tiles are also drawn into
 // `preview`.
 LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, const std::vector<Eigen::Vector3d>& ned,

@@ -23,11 +23,13 @@
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
 #include "seamap/formats/camera_views.h"
+#include "seamap/formats/dense_cloud.h"
 #include "seamap/formats/manifest.h"
 #include "seamap/formats/mission_info.h"
 #include "seamap/geo/geodesy.h"
 #include "seamap/geo/raster.h"
 #include "decimate.h"
+#include "points_surface.h"
 #include "lod.h"
 #include "texture.h"
 
@@ -49,6 +51,12 @@ bool MeshOptions::Check(std::string* why) const {
   }
   if (preview_px < 64 || preview_px > 8192) return *why = "preview_px: expected 64..8192", false;
   if (lod_tile_cells < 16 || lod_tile_cells > 8192) return *why = "lod_tile_cells: expected 16..8192", false;
+  if (surface != "dem" && surface != "points") return *why = "surface '" + surface + "': expected dem or points", false;
+  if (!(points_voxel_m >= 0)) return *why = "points_voxel_m: expected >= 0 (m; 0: the DEM's cell)", false;
+  if (!(points_trim_m >= 0)) return *why = "points_trim_m: expected >= 0 (m; 0: twice the voxel)", false;
+  if (poisson_depth != 0 && (poisson_depth < 5 || poisson_depth > 14)) {
+    return *why = "poisson_depth: expected 0 (from the voxel) or 5..14", false;
+  }
   return true;
 }
 
@@ -61,14 +69,22 @@ void MeshOptions::Bind(OptionTable* t) {
          "a collapse may turn a face's normal by at most this (deg, (0, 180])");
   t->Add("tile_cells", &tile_cells, "tile edge (DEM cells, 16..8192): memory is bounded by one tile");
   t->Add("threads", &threads, "tiles decimated and views textured in parallel (0: all cores)");
-  t->Add("texel_scale", &texel_scale, "texels per image pixel at most ((0, 1]; smaller when the atlas would not fit)");
-  t->Add("atlas_max_px", &atlas_max_px, "longest side of the texture atlas (px, 256..16384)");
+  t->Add("texel_scale", &texel_scale, "texels per image pixel at most ((0, 1]; smaller when a tile's atlas would not fit)");
+  t->Add("atlas_max_px", &atlas_max_px,
+         "longest side of a tile's texture atlas (px, 256..16384; one per tile of the finest level of detail)");
   t->Add("view_smoothness", &view_smoothness,
          "label smoothing: cost of a neighbour textured from another view, against -log(score ratio) (>= 0)");
   t->Add("level_seams", &level_seams, "level colours at chart seams (gain per chart, per-vertex blending)");
   t->Add("colour_correction", &colour_correction,
          "ortho (the orthomosaic's fitted underwater attenuation, from its manifest) or none");
   t->Add("preview_px", &preview_px, "width of the rendered preview PNG (px, 64..8192)");
+  t->Add("surface", &surface,
+         "dem (the DEM's grid, decimated: a height field) or points (Poisson surface of the dense clouds: full 3-D, "
+         "for overhangs and steep structure)");
+  t->Add("points_voxel_m", &points_voxel_m, "surface points: the clouds thinned to one point per voxel (m, >= 0; 0: the DEM's cell)");
+  t->Add("points_trim_m", &points_trim_m,
+         "surface points: faces with a corner farther than this from every point are dropped (m, >= 0; 0: twice the voxel)");
+  t->Add("poisson_depth", &poisson_depth, "surface points: Poisson octree depth (0: from the voxel and tile; 5..14)");
   t->Add("lod_tile_cells", &lod_tile_cells,
          "levels of detail: the finest level's tile edge (DEM cells, 16..8192); each coarser level doubles it");
 }
@@ -143,8 +159,136 @@ void BuildTile(const GeoRaster& win, const cv::Rect& window, int raster_width, c
       if (border || mesh.is_boundary(v) || mesh.is_isolated(v)) mesh.status(v).set_locked(true);
     }
   }
-  mesh::Decimate(&mesh, tolerance, max_normal_change_deg);
+  mesh::Decimate(&mesh, tolerance, max_normal_change_deg, /*height_field_only=*/true);
   mesh.garbage_collection();
+}
+
+// The DEM's grid mesh, tile by tile: each tile triangulated and decimated
+// (`threads` at a time), then merged in tile order (the same mesh for any
+// thread count) into `out`, stitched by the tiles' shared border vertices;
+// vertex colours from the orthomosaic when there is one.
+void BuildGridSurface(const MeshOptions& o, const ProductFiles& products, const cv::Size& size,
+                      const GeoRaster& header, const Eigen::Vector2d& offset, double tolerance, int threads,
+                      Mesh* out, OpenMesh::VPropHandleT<float> sigma, MeshSummary* summary) {
+  const bool colour = fs::exists(products.Ortho());
+  cv::Size ortho_size;
+  const GeoRaster ortho_header = colour ? ReadGeoTiffHeader(products.Ortho().string(), &ortho_size) : GeoRaster();
+  std::map<long, Mesh::VertexHandle> shared;  // tile-border vertices already in `out`, by DEM cell
+  const int t = o.tile_cells;
+  const int tiles_x = std::max(1, (size.width - 1 + t - 1) / t), tiles_y = std::max(1, (size.height - 1 + t - 1) / t);
+  Progress progress("mesh tiles", static_cast<int64_t>(tiles_x) * tiles_y);
+  // Tiles are decimated `threads` at a time, then merged in tile order (the
+  // same mesh for any thread count).
+  const int num_tiles = tiles_x * tiles_y;
+  for (int batch = 0; batch < num_tiles; batch += threads) {
+    const int n = std::min(threads, num_tiles - batch);
+    std::vector<TileMesh> built(static_cast<size_t>(n));
+    std::vector<GeoRaster> wins(static_cast<size_t>(n));
+    std::vector<cv::Rect> windows(static_cast<size_t>(n));
+    ParallelFor(n, threads, [&](int i, int) {
+      const int tx = (batch + i) % tiles_x, ty = (batch + i) / tiles_x;
+      // Tiles share their border row and column of vertices.
+      windows[i] = cv::Rect(tx * t, ty * t, t + 1, t + 1) & cv::Rect(0, 0, size.width, size.height);
+      wins[i] = ReadGeoTiffWindow(products.Dem().string(), windows[i]);
+      BuildTile(wins[i], windows[i], size.width, offset, tolerance, o.max_normal_change_deg, &built[i]);
+    });
+    for (int i = 0; i < n; ++i) {
+      progress.Tick();
+      const int tx = (batch + i) % tiles_x, ty = (batch + i) / tiles_x;
+      TileMesh& tile = built[i];
+      const GeoRaster& win = wins[i];
+      const cv::Rect& window = windows[i];
+      summary->full_faces += tile.full_faces;
+      if (tile.mesh.n_faces() == 0) continue;
+      ++summary->tiles;
+      // The orthomosaic over the tile, for the vertices' colours.
+      GeoRaster ortho_win;
+      cv::Rect ortho_rect;
+      if (colour) {
+        const double k = header.cell_size_m / ortho_header.cell_size_m;
+        ortho_rect = cv::Rect(static_cast<int>(std::floor(window.x * k)), static_cast<int>(std::floor(window.y * k)),
+                              static_cast<int>(std::ceil(window.width * k)) + 1,
+                              static_cast<int>(std::ceil(window.height * k)) + 1) &
+                     cv::Rect(0, 0, ortho_size.width, ortho_size.height);
+        ortho_win = ReadGeoTiffWindow(products.Ortho().string(), ortho_rect);
+      }
+      std::vector<Mesh::VertexHandle> map(tile.mesh.n_vertices());
+      for (const Mesh::VertexHandle v : tile.mesh.vertices()) {
+        if (tile.mesh.is_isolated(v)) continue;
+        const long cell = tile.mesh.property(tile.cell, v);
+        const int col = static_cast<int>(cell % size.width), row = static_cast<int>(cell / size.width);
+        const bool border = col == window.x || row == window.y || col == window.x + window.width - 1 ||
+                            row == window.y + window.height - 1;
+        if (border) {
+          const auto it = shared.find(cell);
+          if (it != shared.end()) {
+            map[v.idx()] = it->second;
+            continue;
+          }
+        }
+        const Mesh::VertexHandle w = out->add_vertex(tile.mesh.point(v));
+        out->property(sigma, w) = win.bands[1].at<float>(row - window.y, col - window.x);
+        Mesh::Color rgb(128, 128, 128);
+        if (colour) {
+          const Mesh::Point& p = tile.mesh.point(v);
+          const int oc = static_cast<int>(std::floor((p[0] + offset.x() - ortho_win.x0) / ortho_win.cell_size_m));
+          const int orow = static_cast<int>(std::floor((ortho_win.y0 - (p[1] + offset.y())) / ortho_win.cell_size_m));
+          if (oc >= 0 && orow >= 0 && oc < ortho_win.Width() && orow < ortho_win.Height() &&
+              ortho_win.bands[3].at<float>(orow, oc) > 0) {
+            rgb = Mesh::Color(cv::saturate_cast<uint8_t>(ortho_win.bands[0].at<float>(orow, oc)),
+                              cv::saturate_cast<uint8_t>(ortho_win.bands[1].at<float>(orow, oc)),
+                              cv::saturate_cast<uint8_t>(ortho_win.bands[2].at<float>(orow, oc)));
+          }
+        }
+        out->set_color(w, rgb);
+        map[v.idx()] = w;
+        if (border) shared[cell] = w;
+      }
+      for (const Mesh::FaceHandle f : tile.mesh.faces()) {
+        std::vector<Mesh::VertexHandle> corners;
+        for (const Mesh::VertexHandle v : tile.mesh.fv_range(f)) corners.push_back(map[v.idx()]);
+        if (!out->add_face(corners).is_valid()) {
+          throw Error(fmt::format("mesh: tile ({}, {}) does not stitch to its neighbours", tx, ty));
+        }
+      }
+    }
+  }
+  progress.Finish();
+}
+
+// The dense clouds' full-3-D surface (mesh.surface: points).
+mesh::PointSurfaceStats BuildPointSurface(const MeshOptions& o, const Workspace& workspace, const MissionInfo& info,
+                                          const LocalNedFrame& frame, const std::vector<CameraView>& views,
+                                          const GeoRaster& header, const Eigen::Vector2d& offset, double tolerance,
+                                          int threads, Mesh* out, OpenMesh::VPropHandleT<float> sigma) {
+  const fs::path manifest = workspace.Dense().Manifest();
+  if (!fs::exists(manifest)) throw IoError(manifest.string(), "missing: run seamap dense first (mesh.surface: points)");
+  const int chunks = nlohmann::json::parse(ReadTextFile(manifest))["summary"].value("chunks", 0);
+  std::vector<fs::path> clouds, infos;
+  for (int k = 0; k < chunks; ++k) {
+    clouds.push_back(workspace.Dense().Cloud(k));
+    infos.push_back(workspace.Dense().CloudInfo(k));
+    const int epsg = ReadDenseCloudInfo(infos.back().string()).value("epsg", 0);
+    if (epsg != info.utm.Epsg()) {
+      throw FormatError(infos.back().string(), fmt::format("EPSG {} differs from the mission's {}", epsg, info.utm.Epsg()));
+    }
+  }
+  // Each pair's left camera centre, in the mesh's frame.
+  std::vector<Eigen::Vector3d> centres;
+  for (const CameraView& v : views) {
+    const GeodeticPoint g = frame.ToGeodetic(v.centre);
+    const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, info.utm);
+    centres.emplace_back(en.x() - offset.x(), en.y() - offset.y(), g.height_m);
+  }
+  mesh::PointSurfaceSettings ps;
+  ps.voxel_m = o.points_voxel_m > 0 ? o.points_voxel_m : header.cell_size_m;
+  ps.trim_m = o.points_trim_m > 0 ? o.points_trim_m : 2 * ps.voxel_m;
+  ps.tile_m = o.tile_cells * header.cell_size_m;
+  ps.depth = o.poisson_depth;
+  ps.tolerance_m = tolerance;
+  ps.max_normal_change_deg = o.max_normal_change_deg;
+  ps.threads = threads;
+  return mesh::BuildPointSurface(clouds, infos, Eigen::Vector3d(offset.x(), offset.y(), 0), centres, ps, out, sigma);
 }
 
 }  // namespace
@@ -174,99 +318,27 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   // Vertices less a round offset (km), so that float32 keeps sub-millimetre.
   const Eigen::Vector2d offset(std::floor(header.x0 / 1000) * 1000,
                                std::floor((header.y0 - size.height * header.cell_size_m) / 1000) * 1000);
-  const bool colour = fs::exists(products.Ortho());
-  cv::Size ortho_size;
-  const GeoRaster ortho_header = colour ? ReadGeoTiffHeader(products.Ortho().string(), &ortho_size) : GeoRaster();
+  const bool colour = o.surface == "dem" && fs::exists(products.Ortho());
 
   Mesh out;
   out.request_vertex_colors();
   OpenMesh::VPropHandleT<float> sigma;
   out.add_property(sigma, "sigma");
   out.property(sigma).set_persistent(true);
-  std::map<long, Mesh::VertexHandle> shared;  // tile-border vertices already in `out`, by DEM cell
   MeshSummary summary;
   summary.max_error_m = tolerance;
-  const int t = o.tile_cells;
-  const int tiles_x = std::max(1, (size.width - 1 + t - 1) / t), tiles_y = std::max(1, (size.height - 1 + t - 1) / t);
-  Progress progress("mesh tiles", static_cast<int64_t>(tiles_x) * tiles_y);
-  // Tiles are decimated `threads` at a time, then merged in tile order (the
-  // same mesh for any thread count).
   const int threads = ThreadCount(o.threads);
-  const int num_tiles = tiles_x * tiles_y;
-  for (int batch = 0; batch < num_tiles; batch += threads) {
-    const int n = std::min(threads, num_tiles - batch);
-    std::vector<TileMesh> built(static_cast<size_t>(n));
-    std::vector<GeoRaster> wins(static_cast<size_t>(n));
-    std::vector<cv::Rect> windows(static_cast<size_t>(n));
-    ParallelFor(n, threads, [&](int i, int) {
-      const int tx = (batch + i) % tiles_x, ty = (batch + i) / tiles_x;
-      // Tiles share their border row and column of vertices.
-      windows[i] = cv::Rect(tx * t, ty * t, t + 1, t + 1) & cv::Rect(0, 0, size.width, size.height);
-      wins[i] = ReadGeoTiffWindow(products.Dem().string(), windows[i]);
-      BuildTile(wins[i], windows[i], size.width, offset, tolerance, o.max_normal_change_deg, &built[i]);
-    });
-    for (int i = 0; i < n; ++i) {
-      progress.Tick();
-      const int tx = (batch + i) % tiles_x, ty = (batch + i) / tiles_x;
-      TileMesh& tile = built[i];
-      const GeoRaster& win = wins[i];
-      const cv::Rect& window = windows[i];
-      summary.full_faces += tile.full_faces;
-      if (tile.mesh.n_faces() == 0) continue;
-      ++summary.tiles;
-      // The orthomosaic over the tile, for the vertices' colours.
-      GeoRaster ortho_win;
-      cv::Rect ortho_rect;
-      if (colour) {
-        const double k = header.cell_size_m / ortho_header.cell_size_m;
-        ortho_rect = cv::Rect(static_cast<int>(std::floor(window.x * k)), static_cast<int>(std::floor(window.y * k)),
-                              static_cast<int>(std::ceil(window.width * k)) + 1,
-                              static_cast<int>(std::ceil(window.height * k)) + 1) &
-                     cv::Rect(0, 0, ortho_size.width, ortho_size.height);
-        ortho_win = ReadGeoTiffWindow(products.Ortho().string(), ortho_rect);
-      }
-      std::vector<Mesh::VertexHandle> map(tile.mesh.n_vertices());
-      for (const Mesh::VertexHandle v : tile.mesh.vertices()) {
-        if (tile.mesh.is_isolated(v)) continue;
-        const long cell = tile.mesh.property(tile.cell, v);
-        const int col = static_cast<int>(cell % size.width), row = static_cast<int>(cell / size.width);
-        const bool border = col == window.x || row == window.y || col == window.x + window.width - 1 ||
-                            row == window.y + window.height - 1;
-        if (border) {
-          const auto it = shared.find(cell);
-          if (it != shared.end()) {
-            map[v.idx()] = it->second;
-            continue;
-          }
-        }
-        const Mesh::VertexHandle w = out.add_vertex(tile.mesh.point(v));
-        out.property(sigma, w) = win.bands[1].at<float>(row - window.y, col - window.x);
-        Mesh::Color rgb(128, 128, 128);
-        if (colour) {
-          const Mesh::Point& p = tile.mesh.point(v);
-          const int oc = static_cast<int>(std::floor((p[0] + offset.x() - ortho_win.x0) / ortho_win.cell_size_m));
-          const int orow = static_cast<int>(std::floor((ortho_win.y0 - (p[1] + offset.y())) / ortho_win.cell_size_m));
-          if (oc >= 0 && orow >= 0 && oc < ortho_win.Width() && orow < ortho_win.Height() &&
-              ortho_win.bands[3].at<float>(orow, oc) > 0) {
-            rgb = Mesh::Color(cv::saturate_cast<uint8_t>(ortho_win.bands[0].at<float>(orow, oc)),
-                              cv::saturate_cast<uint8_t>(ortho_win.bands[1].at<float>(orow, oc)),
-                              cv::saturate_cast<uint8_t>(ortho_win.bands[2].at<float>(orow, oc)));
-          }
-        }
-        out.set_color(w, rgb);
-        map[v.idx()] = w;
-        if (border) shared[cell] = w;
-      }
-      for (const Mesh::FaceHandle f : tile.mesh.faces()) {
-        std::vector<Mesh::VertexHandle> corners;
-        for (const Mesh::VertexHandle v : tile.mesh.fv_range(f)) corners.push_back(map[v.idx()]);
-        if (!out.add_face(corners).is_valid()) {
-          throw Error(fmt::format("mesh: tile ({}, {}) does not stitch to its neighbours", tx, ty));
-        }
-      }
-    }
+  PinholeCamera camera;
+  const std::vector<CameraView> views = ReadLeftCameraViews(workspace, &camera);
+  const LocalNedFrame frame(info.origin);
+  if (o.surface == "dem") {
+    BuildGridSurface(o, products, size, header, offset, tolerance, threads, &out, sigma, &summary);
+  } else {
+    const mesh::PointSurfaceStats points = BuildPointSurface(o, workspace, info, frame, views, header, offset, tolerance, threads, &out, sigma);
+    summary.full_faces = points.poisson_faces - points.trimmed_faces;
+    summary.points_used = points.points_used;
+    summary.tiles = points.tiles;
   }
-  progress.Finish();
   summary.vertices = static_cast<long>(out.n_vertices());
   summary.faces = static_cast<long>(out.n_faces());
   if (summary.faces == 0) throw InputError(products.Dem().string(), 0, "no elevations to mesh: the DEM is empty");
@@ -283,7 +355,6 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   // From here on the mesh is plain arrays, in the products' frame (local)
   // and in the mission's NED frame (exactly: UTM -> geodetic -> NED per
   // vertex) for the views.
-  const LocalNedFrame frame(info.origin);
   std::vector<Eigen::Vector3d> ned(out.n_vertices()), local(out.n_vertices());
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   for (const Mesh::VertexHandle v : out.vertices()) {
@@ -302,12 +373,9 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
     faces.push_back(corners);
   }
   out = Mesh();
-  shared.clear();
 
   // The texture, from the views at their optimised poses, tile by tile with
   // the levels of detail: the finest tiles' atlases are the mesh's.
-  PinholeCamera camera;
-  const std::vector<CameraView> views = ReadLeftCameraViews(workspace, &camera);
   mesh::TextureSettings ts;
   ts.texel_scale = o.texel_scale;
   ts.atlas_max_px = o.atlas_max_px;
@@ -340,6 +408,7 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   lod.tile_m = o.lod_tile_cells * header.cell_size_m;
   lod.finest_error_m = tolerance;
   lod.max_normal_change_deg = o.max_normal_change_deg;
+  lod.height_field = o.surface == "dem";
   lod.texture = ts;
   mesh::PreviewRenderer preview(lo, hi, o.preview_px);
   StagingDir tiles_dir(products.Tiles());
@@ -367,8 +436,11 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   mesh::WriteTexturedObj(local, faces, lods.uv, lods.face_tile, maps, products.MeshObj());
   WritePngAtomic(products.MeshPreview(), preview.Image());
   nlohmann::json georef = georef_base;
+  georef["surface"] = o.surface;
   georef["vertex_properties"] =
-      "x y z (float32), red green blue (uint8), sigma (float32: the DEM's 1-sigma, m)";
+      o.surface == "dem" ? "x y z (float32), red green blue (uint8: the orthomosaic's), sigma (float32: the DEM's 1-sigma, m)"
+                         : "x y z (float32), red green blue (uint8: the nearest dense point's), sigma (float32: the "
+                           "nearest dense point's 1-sigma, m)";
   georef["vertices"] = summary.vertices;
   georef["faces"] = summary.faces;
   georef["max_error_m"] = tolerance;
@@ -394,11 +466,13 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   StageManifest manifest;
   manifest.stage = "mesh";
   manifest.inputs = {products.Dem(), ingest.Images(), workspace.Optimize().Poses(), workspace.Optimize().Rig()};
+  if (o.surface == "points") manifest.inputs.push_back(workspace.Dense().Manifest());
   if (colour) manifest.inputs.push_back(products.Ortho());
   if (o.colour_correction == "ortho") manifest.inputs.push_back(workspace.Ortho().Manifest());
   manifest.outputs = workspace.MeshOutputs();
   manifest.options = table.Values();
-  manifest.summary = {{"vertices", summary.vertices},   {"faces", summary.faces},
+  manifest.summary = {{"surface", o.surface},             {"points_used", summary.points_used},
+                      {"vertices", summary.vertices},   {"faces", summary.faces},
                       {"full_faces", summary.full_faces}, {"tiles", summary.tiles},
                       {"max_error_m", tolerance},         {"dem_median_sigma_m", median_sigma},
                       {"coloured", colour},               {"offset_m", {offset.x(), offset.y(), 0.0}},

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <functional>
+#include <random>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -20,6 +21,8 @@
 #include <pcl/io/ply_io.h>
 
 #include "seamap/core/error.h"
+#include "seamap/core/fs.h"
+#include "seamap/formats/dense_cloud.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/mission_info.h"
 #include "seamap/formats/pose_priors.h"
@@ -455,6 +458,152 @@ TEST(Mesh, TextureShowsWhatTheImagesShowWhereTheyShowIt) {
   EXPECT_GT(cv::countNonZero(grey < 250), preview.total() / 4);
 }
 
+// The full-3-D surface (surface: points) over the rolling seafloor and a
+// plate 0.45..0.55 m above it (an overhang no height field holds), from
+// constructed dense clouds: the ground and the plate's top seen from the
+// nadir cameras, its underside from a camera below it looking up.
+constexpr double kPlateX0 = 2.0, kPlateX1 = 3.2, kPlateY0 = 1.2, kPlateY1 = 2.4;  // from (kX0, kY0 - 4 m)
+double PlateBottom(double x, double y) { return Surface(x, y) + 0.45; }
+double PlateTop(double x, double y) { return Surface(x, y) + 0.55; }
+bool UnderPlate(double x, double y) {
+  const double u = x - kX0, v = y - (kY0 - kHeight * kCell);
+  return u >= kPlateX0 && u <= kPlateX1 && v >= kPlateY0 && v <= kPlateY1;
+}
+
+fs::path MakePointsWorkspace(const std::string& name) {
+  const fs::path out = MakeWorkspace(name);
+  const Workspace w(out);
+  const MissionInfo info = ReadMissionInfo(w.Ingest().MissionInfo().string());
+  // A 13th camera 0.1 m above the ground under the plate's centre, looking up.
+  std::vector<PosePrior> poses = ReadPosePriors(w.Optimize().Poses().string());
+  std::vector<ImagePair> pairs = ReadImageList(w.Ingest().Images().string());
+  const LocalNedFrame frame(info.origin);
+  const double px = kX0 + 0.5 * (kPlateX0 + kPlateX1), py = kY0 - kHeight * kCell + 0.5 * (kPlateY0 + kPlateY1);
+  PosePrior below = poses.back();
+  below.index = static_cast<int>(poses.size());
+  below.time_s = below.index;
+  const Eigen::Vector2d ll = UtmToGeodetic({px, py}, info.utm);
+  below.position_ned_m = frame.ToNed({ll.x(), ll.y(), Surface(px, py) + 0.1});
+  below.rpy_rad = Eigen::Vector3d(M_PI, 0, M_PI / 2);
+  poses.push_back(below);
+  ImagePair pair = pairs.back();
+  pair.index = below.index;
+  pairs.push_back(pair);
+  WritePosePriors(poses, w.Optimize().Poses().string());
+  WriteImageList(pairs, w.Ingest().Images().string());
+  // The clouds (1 cm spacing, 2 mm noise); each point's pair: the camera above it, or the one below.
+  std::vector<Eigen::Vector2d> above;
+  for (int k = 0; k < 12; ++k) {
+    const GeodeticPoint g = frame.ToGeodetic(poses[k].position_ned_m);
+    above.push_back(GeodeticToUtm(g.latitude_deg, g.longitude_deg, info.utm));
+  }
+  DenseCloud cloud;
+  cloud.offset_m = Eigen::Vector3d(576000, 5230000, 0);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 0.002);
+  auto add = [&](double x, double y, double z, int pair_index) {
+    cloud.xyz.emplace_back(static_cast<float>(x - cloud.offset_m.x()), static_cast<float>(y - cloud.offset_m.y()),
+                           static_cast<float>(z + noise(rng)));
+    cloud.rgb.push_back({128, 128, 128});
+    cloud.sigma_m.push_back(0.004f);
+    cloud.sigma_pose_m.push_back(0.001f);
+    cloud.pair.push_back(pair_index);
+  };
+  auto nearest_above = [&](double x, double y) {
+    int best = 0;
+    for (int k = 1; k < 12; ++k) {
+      if ((above[k] - Eigen::Vector2d(x, y)).norm() < (above[best] - Eigen::Vector2d(x, y)).norm()) best = k;
+    }
+    return best;
+  };
+  for (double u = 0.005; u < kWidth * kCell; u += 0.01) {
+    for (double v = 0.005; v < kHeight * kCell; v += 0.01) {
+      const double x = kX0 + u, y = kY0 - kHeight * kCell + v;
+      add(x, y, Surface(x, y), nearest_above(x, y));
+      if (UnderPlate(x, y)) {
+        add(x, y, PlateTop(x, y), nearest_above(x, y));
+        add(x, y, PlateBottom(x, y), below.index);
+      }
+    }
+  }
+  fs::create_directories(w.Dense().dir);
+  WriteDenseCloud(cloud, {{"chunk", 0}, {"epsg", kEpsg}}, w.Dense().Cloud(0).string(), w.Dense().CloudInfo(0).string());
+  WriteFileAtomic(w.Dense().Manifest(), nlohmann::json({{"stage", "dense"}, {"summary", {{"chunks", 1}}}}).dump());
+  return out;
+}
+
+// Distance from a point to the constructed scene: the ground (vertically)
+// or the plate's surface (a box 0.45..0.55 m above the ground, in (east,
+// north, height above the ground)).
+double SceneDistance(double x, double y, double z) {
+  const double h = z - Surface(x, y);
+  const double u = x - kX0, v = y - (kY0 - kHeight * kCell);
+  const double dx = std::max({kPlateX0 - u, 0.0, u - kPlateX1}), dy = std::max({kPlateY0 - v, 0.0, v - kPlateY1});
+  const double dh = std::max({0.45 - h, 0.0, h - 0.55});
+  double plate = std::sqrt(dx * dx + dy * dy + dh * dh);
+  if (plate == 0) plate = std::min({u - kPlateX0, kPlateX1 - u, v - kPlateY0, kPlateY1 - v, h - 0.45, 0.55 - h});
+  return std::min(std::abs(h), plate);
+}
+
+TEST(Mesh, PointSurfaceHoldsAnOverhangTrimmedToThePoints) {
+  const fs::path out = MakePointsWorkspace("Mesh.Points");
+  MeshOptions o = Options();
+  o.surface = "points";
+  o.tile_cells = 128;  // 2.56 m: the plate straddles tiles
+  const MeshSummary s = RunMesh(o, Workspace(out));
+  EXPECT_GT(s.tiles, 2);
+  const Mesh m = ReadMesh(out);
+  EXPECT_EQ(static_cast<long>(m.n_faces()), s.faces);
+  const Eigen::Vector3d offset = Offset(out);
+  // Every vertex near the scene: away from the plate's rim (its unseen
+  // sides, which Poisson rounds) within a few millimetres (2 mm noise), at
+  // the rim within 3 cm, and all within the trim (4 cm) of a point.
+  // (Untrimmed, Poisson's surface is closed: a blob about the survey.)
+  std::vector<double> d, rim;
+  for (const Mesh::VertexHandle v : m.vertices()) {
+    const Mesh::Point& p = m.point(v);
+    const double x = p[0] + offset.x(), y = p[1] + offset.y();
+    const double u = x - kX0, w = y - (kY0 - kHeight * kCell);
+    const bool at_rim = std::min({std::abs(u - kPlateX0), std::abs(u - kPlateX1), std::abs(w - kPlateY0),
+                                  std::abs(w - kPlateY1)}) < 0.08 &&
+                        p[2] - Surface(x, y) > 0.2;
+    (at_rim ? rim : d).push_back(SceneDistance(x, y, p[2]));
+  }
+  std::sort(d.begin(), d.end());
+  std::sort(rim.begin(), rim.end());
+  ASSERT_FALSE(d.empty());
+  ASSERT_FALSE(rim.empty());
+  EXPECT_LT(d[d.size() * 95 / 100], 0.005) << "p95";
+  EXPECT_LT(d.back(), 0.045) << "max";
+  EXPECT_LT(rim.back(), 0.03) << "rim max";
+  // The overhang: under the plate the mesh has three layers (ground, the
+  // plate's underside facing down, its top facing up) over most of it.
+  Mesh n = m;
+  n.request_face_normals();
+  n.update_face_normals();
+  double ground = 0, underside = 0, top = 0, plate_area = (kPlateX1 - kPlateX0) * (kPlateY1 - kPlateY0);
+  for (const Mesh::FaceHandle f : n.faces()) {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const Mesh::VertexHandle v : n.fv_range(f)) {
+      const Mesh::Point& p = n.point(v);
+      c += Eigen::Vector3d(p[0] + offset.x(), p[1] + offset.y(), p[2]) / 3;
+    }
+    if (!UnderPlate(c.x(), c.y())) continue;
+    const double area = n.calc_face_area(f) * std::abs(n.normal(f)[2]);  // horizontal projection
+    const double nz = n.normal(f)[2];
+    if (std::abs(c.z() - Surface(c.x(), c.y())) < 0.02 && nz > 0.5) ground += area;
+    if (std::abs(c.z() - PlateBottom(c.x(), c.y())) < 0.02 && nz < -0.5) underside += area;
+    if (std::abs(c.z() - PlateTop(c.x(), c.y())) < 0.02 && nz > 0.5) top += area;
+  }
+  EXPECT_GT(ground, 0.9 * plate_area) << ground;
+  EXPECT_GT(underside, 0.9 * plate_area) << underside;
+  EXPECT_GT(top, 0.9 * plate_area) << top;
+  // The textured OBJ and the levels of detail follow.
+  // (The ground under the plate and most of its underside no camera sees.)
+  EXPECT_GT(s.textured_faces, 0.8 * s.faces) << s.textured_faces << " of " << s.faces;
+  EXPECT_GE(s.lod_levels, 2);
+}
+
 // Ground (20 x 20 cells over 2 m) and, optionally, a plate 1 m above it over
 // east 0.2..0.8 m; view 0 is nearer and would see the face at the origin
 // through the plate, view 1 sees it past the plate.
@@ -533,6 +682,13 @@ TEST(Mesh, BadInputIsRefusedWithTheReason) {
     const fs::path out = MakeWorkspace("Mesh.NoOrtho");
     testing::ExpectErrorAt([&] { RunMesh(MeshOptions{}, Workspace(out)); }, "manifest.json", "run seamap ortho first");
   }
+  {
+    const fs::path out = MakeWorkspace("Mesh.NoClouds");
+    MeshOptions o = Options();
+    o.surface = "points";
+    testing::ExpectErrorAt([&] { RunMesh(o, Workspace(out)); }, "manifest.json", "run seamap dense first");
+    EXPECT_FALSE(fs::exists(Workspace(out).Products().Mesh()));
+  }
   std::string why;
   EXPECT_TRUE(MeshOptions{}.Check(&why)) << why;
   MeshOptions bad;
@@ -555,6 +711,16 @@ TEST(Mesh, BadInputIsRefusedWithTheReason) {
   bad.colour_correction = "auto";
   EXPECT_FALSE(bad.Check(&why));
   EXPECT_NE(why.find("colour_correction"), std::string::npos);
+  bad = MeshOptions{};
+  bad.surface = "mesh";
+  EXPECT_FALSE(bad.Check(&why));
+  EXPECT_NE(why.find("surface"), std::string::npos);
+  bad = MeshOptions{};
+  bad.poisson_depth = 3;
+  EXPECT_FALSE(bad.Check(&why));
+  bad = MeshOptions{};
+  bad.points_trim_m = -1;
+  EXPECT_FALSE(bad.Check(&why));
 }
 
 }  // namespace

@@ -38,6 +38,13 @@ struct MeshOptions {
   // Levels of detail (products/tiles/): the finest level's tile edge (DEM
   // cells, 16..8192); each coarser level doubles it and the geometric error.
   int lod_tile_cells = 256;
+  // The surface: dem (the DEM's grid mesh, decimated: a height field) or
+  // points (PCL's Poisson reconstruction of the dense clouds, tile by tile,
+  // trimmed to where points are: full 3-D, for overhangs and steep structure).
+  std::string surface = "dem";
+  double points_voxel_m = 0;  // points: one per voxel (m, >= 0; 0: the DEM's cell)
+  double points_trim_m = 0;   // points: faces farther than this from every point are dropped (m; 0: 2 voxels)
+  int poisson_depth = 0;      // points: octree depth (0: from the voxel and the tile; 5..14)
 
   bool Check(std::string* why) const;
   void Bind(OptionTable* table);
@@ -45,7 +52,8 @@ struct MeshOptions {
 
 struct MeshSummary {
   long vertices = 0, faces = 0;
-  long full_faces = 0;           // faces of the full-resolution grid mesh
+  long full_faces = 0;           // faces before decimation: the full-resolution grid mesh's (or the trimmed Poisson surface's)
+  long points_used = 0;          // surface points: dense points reconstructed (thinned, in the tiles and their margins)
   int tiles = 0;
   double max_error_m = 0;        // the decimation bound used
   long textured_faces = 0;
