@@ -244,7 +244,8 @@ resources:                    # per job; threads locally, the request on a clust
   ortho_mem_mb: 4000          # memory (MB, >= 100; a tile and the image cache)
   ortho_time_min: 120         # wall-time limit (minutes, >= 1)
   mesh_cores: 2               # cores (>= 1)
-  mesh_mem_mb: 4000           # memory (MB, >= 100; a tile and the decimated mesh)
+  mesh_mem_mb: 4000           # memory (MB, >= 100; a few tiles, and the mesh as arrays; measured peaks:
+                              # small survey 330 MB, medium 694 MB)
   mesh_time_min: 120          # wall-time limit (minutes, >= 1)
 
 cluster:

@@ -3,7 +3,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <map>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 #include <fmt/format.h>
 #include <pcl/filters/uniform_sampling.h>
@@ -50,6 +54,32 @@ std::vector<int> Thin(const std::vector<Eigen::Vector3f>& xyz, const std::vector
   }
   return kept;
 }
+
+// PCL's Poisson (PoissonRecon 4) prints its marching cubes' diagnostics
+// ("Vertex pair not in list") on stdout with printf: silenced while it runs
+// (seamap logs on stderr).
+class StdoutSilenced {
+ public:
+  StdoutSilenced() {
+    std::fflush(stdout);
+    saved_ = dup(STDOUT_FILENO);
+    const int null = open("/dev/null", O_WRONLY);
+    if (saved_ >= 0 && null >= 0) dup2(null, STDOUT_FILENO);
+    if (null >= 0) close(null);
+  }
+  ~StdoutSilenced() {
+    std::fflush(stdout);
+    if (saved_ >= 0) {
+      dup2(saved_, STDOUT_FILENO);
+      close(saved_);
+    }
+  }
+  StdoutSilenced(const StdoutSilenced&) = delete;
+  StdoutSilenced& operator=(const StdoutSilenced&) = delete;
+
+ private:
+  int saved_ = -1;
+};
 
 }  // namespace
 
@@ -140,15 +170,20 @@ PointSurfaceStats BuildPointSurface(const std::vector<fs::path>& clouds, const s
       extent = (b - a).maxCoeff();
     }
     pcl::Poisson<pcl::PointNormal> poisson;
-    const int depth = s.depth > 0 ? s.depth
-                                  : std::clamp(static_cast<int>(std::ceil(std::log2(1.25 * extent / s.voxel_m))), 5, 12);
+    // Octree nodes of about two voxels (Poisson's cube is 1.25 times the
+    // points' extent), at least 4 points each: stereo noise is averaged.
+    const int depth =
+        s.depth > 0 ? s.depth : std::clamp(static_cast<int>(std::ceil(std::log2(1.25 * extent / (2 * s.voxel_m)))), 5, 12);
     poisson.setDepth(depth);
-    poisson.setSamplesPerNode(2);
+    poisson.setSamplesPerNode(12);
     poisson.setThreads(s.threads);
     poisson.setInputCloud(oriented);
     pcl::PointCloud<pcl::PointNormal> surface;
     std::vector<pcl::Vertices> polygons;
-    poisson.reconstruct(surface, polygons);
+    {
+      const StdoutSilenced quiet;
+      poisson.reconstruct(surface, polygons);
+    }
     stats.poisson_faces += static_cast<long>(polygons.size());
     // Vertices within trim_m of a point; their colour and sigma the nearest point's.
     std::vector<int> nearest(surface.size(), -1);

@@ -17,7 +17,7 @@ struct PointSurfaceSettings {
   double voxel_m = 0.01;   // the clouds thinned to one point per voxel (m)
   double tile_m = 5;       // reconstructed one tile (plus a margin) at a time (m)
   double trim_m = 0.02;    // a face with a corner farther than this from every point is dropped (m)
-  int depth = 0;           // Poisson octree depth (0: enough for the voxel over the tile and margin)
+  int depth = 0;           // Poisson octree depth (0: nodes of about two voxels over the tile and margin)
   double tolerance_m = 0.01, max_normal_change_deg = 60;  // decimation, as the grid mesh's
   int threads = 1;         // tiles reconstructed in parallel
 };
