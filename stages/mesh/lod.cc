@@ -237,6 +237,9 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
         for (const Mesh::VertexHandle v : m.vertices()) {
           if (m.is_boundary(v) || m.is_isolated(v)) m.status(v).set_locked(true);
         }
+        for (const int q : kept) {  // (the refused faces' corners stay, so that those faces stay in place)
+          for (const int v : group.faces[q]) m.status(handle.at(v)).set_locked(true);
+        }
         Decimate(&m, tolerance, s.max_normal_change_deg, s.height_field);
         m.garbage_collection();
       }

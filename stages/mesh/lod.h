@@ -21,8 +21,8 @@ namespace seamap::mesh {
 // `obj` with its .mtl beside it, through OpenMesh's OBJ writer: vertices
 // with normals, per-corner texture coordinates `uv`, and per face a material
 // whose texture map is maps[face_map[f]] (a file relative to obj's folder;
-// `face_map` empty: all faces maps[0]). Written in a scratch folder beside
-// `obj`, then renamed.
+// `face_map` empty: all faces maps[0]). Each file is written atomically; the
+// pair is not (callers write into a staging folder).
 void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
                       const std::vector<std::array<Eigen::Vector2f, 3>>& uv, const std::vector<int>& face_map,
                       const std::vector<std::string>& maps, const fs::path& obj);

@@ -335,7 +335,7 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
     BuildGridSurface(o, products, size, header, offset, tolerance, threads, &out, sigma, &summary);
   } else {
     const mesh::PointSurfaceStats points = BuildPointSurface(o, workspace, info, frame, views, header, offset, tolerance, threads, &out, sigma);
-    summary.full_faces = points.poisson_faces - points.trimmed_faces;
+    summary.full_faces = points.surface_faces;
     summary.points_used = points.points_used;
     summary.tiles = points.tiles;
   }
@@ -427,14 +427,16 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   for (const auto& level : lods.index["levels"]) summary.lod_tiles += static_cast<int>(level["tiles"].size());
 
   // The products: the textured OBJ (its materials the finest tiles'
-  // atlases), the preview, the georeferencing sidecar and .prj, the tiles
-  // and the PLY.
+  // atlases), the preview, the georeferencing sidecar and .prj, written in
+  // a scratch folder and renamed into place once all are written, after the
+  // tiles, with the PLY last.
+  const StagingDir scratch(products.dir / ".mesh");  // (never committed: removed on the way out)
   std::vector<std::string> maps;
   for (const std::string& atlas : lods.atlases) {
     maps.push_back((products.Tiles().filename() / atlas).generic_string());
   }
-  mesh::WriteTexturedObj(local, faces, lods.uv, lods.face_tile, maps, products.MeshObj());
-  WritePngAtomic(products.MeshPreview(), preview.Image());
+  mesh::WriteTexturedObj(local, faces, lods.uv, lods.face_tile, maps, scratch.path() / products.MeshObj().filename());
+  WritePngAtomic(scratch.path() / products.MeshPreview().filename(), preview.Image());
   nlohmann::json georef = georef_base;
   georef["surface"] = o.surface;
   georef["vertex_properties"] =
@@ -453,9 +455,13 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
       {"textured_faces", summary.textured_faces},
       {"untextured", "faces no view sees: all three corners on one grey texel (zero UV area)"}};
   georef["levels_of_detail"] = products.Tiles().filename().string() + "/index.json";
-  WriteFileAtomic(products.MeshGeoref(), georef.dump(2) + "\n");
-  WriteFileAtomic(products.MeshPrj(), EsriWkt(header.epsg) + "\n");
+  WriteFileAtomic(scratch.path() / products.MeshGeoref().filename(), georef.dump(2) + "\n");
+  WriteFileAtomic(scratch.path() / products.MeshPrj().filename(), EsriWkt(header.epsg) + "\n");
   tiles_dir.Commit();
+  for (const fs::path& file : {products.MeshMtl(), products.MeshObj(), products.MeshPreview(), products.MeshGeoref(),
+                               products.MeshPrj()}) {
+    fs::rename(scratch.path() / file.filename(), file);
+  }
   ply.Commit();
 
   summary.wall_time_s = timer.ElapsedSeconds();

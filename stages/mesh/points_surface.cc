@@ -38,9 +38,28 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr ToPcl(const std::vector<Eigen::Vector3f>& xy
 }
 
 // The members of `which` PCL keeps at one per voxel (the point nearest the
-// voxel's centre).
+// voxel's centre). (PCL 1.13's UniformSampling indexes voxels with an int:
+// a set whose box holds more voxels than that is split along its longest
+// side first.)
 std::vector<int> Thin(const std::vector<Eigen::Vector3f>& xyz, const std::vector<int>& which, double voxel) {
   if (which.empty()) return {};
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
+  for (const int i : which) lo = lo.cwiseMin(xyz[i]), hi = hi.cwiseMax(xyz[i]);
+  const Eigen::Vector3d cells = ((hi - lo).cast<double>() / voxel).array() + 2;
+  if (cells.prod() > 1e9) {
+    int axis = 0;
+    (hi - lo).maxCoeff(&axis);
+    const float middle = 0.5f * (lo[axis] + hi[axis]);
+    std::vector<int> low, high;
+    for (const int i : which) (xyz[i][axis] < middle ? low : high).push_back(i);
+    if (!low.empty() && !high.empty()) {
+      std::vector<int> kept = Thin(xyz, low, voxel);
+      const std::vector<int> more = Thin(xyz, high, voxel);
+      kept.insert(kept.end(), more.begin(), more.end());
+      std::sort(kept.begin(), kept.end());
+      return kept;
+    }
+  }
   pcl::UniformSampling<pcl::PointXYZ> thin(true);
   thin.setInputCloud(ToPcl(xyz, which));
   thin.setRadiusSearch(voxel);
@@ -217,6 +236,7 @@ PointSurfaceStats BuildPointSurface(const std::vector<fs::path>& clouds, const s
             centroid.y() < core_hi.y())) {
         continue;  // (the neighbouring tile's)
       }
+      ++stats.surface_faces;
       std::array<Mesh::VertexHandle, 3> c;
       for (int j = 0; j < 3; ++j) {
         const auto v = poly.vertices[j];
@@ -251,10 +271,10 @@ PointSurfaceStats BuildPointSurface(const std::vector<fs::path>& clouds, const s
     }
   }
   progress.Finish();
-  spdlog::info("mesh: surface from {} dense points ({} after thinning to {:.3f} m) in {} tiles: {} Poisson faces, {} "
-               "trimmed (no point within {:.3f} m), {} kept after decimation",
+  spdlog::info("mesh: surface from {} dense points ({} after thinning to {:.3f} m, in {} tiles with their margins): {} "
+               "Poisson faces, {} trimmed (no point within {:.3f} m), {} in the tiles, {} after decimation",
                stats.points_read, stats.points_used, s.voxel_m, stats.tiles, stats.poisson_faces,
-               stats.trimmed_faces, s.trim_m, stats.faces);
+               stats.trimmed_faces, s.trim_m, stats.surface_faces, stats.faces);
   if (stats.faces == 0) throw InputError(clouds[0].string(), 0, "the dense points make no surface to mesh");
   return stats;
 }

@@ -24,7 +24,9 @@ struct PointSurfaceSettings {
 
 struct PointSurfaceStats {
   long points_read = 0, points_used = 0;  // read from the clouds; left after thinning
-  long poisson_faces = 0, trimmed_faces = 0, faces = 0;  // reconstructed; dropped by the trim; kept (decimated)
+  // Reconstructed (tiles with margins); dropped by the trim; in the tiles
+  // (the surface before decimation); kept (decimated).
+  long poisson_faces = 0, trimmed_faces = 0, surface_faces = 0, faces = 0;
   int tiles = 0;
 };
 
