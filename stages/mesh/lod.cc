@@ -5,7 +5,6 @@
 #include <fstream>
 #include <limits>
 #include <map>
-#include <numeric>
 #include <set>
 #include <sstream>
 
@@ -20,10 +19,17 @@
 #include "seamap/core/progress.h"
 
 namespace seamap::mesh {
+namespace {
+
+std::string Material(const std::string& name, const std::string& map) {
+  return fmt::format("newmtl {}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {}\n", name, map);
+}
+
+}  // namespace
 
 void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
-                      const std::vector<std::array<Eigen::Vector2f, 3>>& uv, const std::vector<int>& face_map,
-                      const std::vector<std::string>& maps, const fs::path& obj) {
+                      const std::vector<std::array<Eigen::Vector2f, 3>>& uv, const std::string& map,
+                      const fs::path& obj) {
   Mesh m;
   m.request_halfedge_texcoords2D();
   m.request_face_colors();
@@ -36,22 +42,9 @@ void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::v
                        static_cast<float>(vertices[v].z()));
   };
   for (size_t v = 0; v < vertices.size(); ++v) handle.push_back(m.add_vertex(point(static_cast<int>(v))));
-  // OpenMesh writes a material per face colour: the colour carries the
-  // texture map's index (read back from its material file below).
-  auto colour_of = [](int map) {
-    return Mesh::Color(static_cast<uint8_t>(map & 255), static_cast<uint8_t>((map >> 8) & 255),
-                       static_cast<uint8_t>((map >> 16) & 255));
-  };
-  // Faces grouped by material (one usemtl each: readers such as PCL's make
-  // a material of every usemtl line).
-  std::vector<int> order(faces.size());
-  std::iota(order.begin(), order.end(), 0);
-  if (!face_map.empty()) {
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return face_map[a] < face_map[b]; });
-  }
   std::vector<std::pair<Mesh::FaceHandle, std::array<Mesh::VertexHandle, 3>>> added;
   added.reserve(faces.size());
-  for (const int f : order) {
+  for (size_t f = 0; f < faces.size(); ++f) {
     std::array<Mesh::VertexHandle, 3> c = {handle[faces[f][0]], handle[faces[f][1]], handle[faces[f][2]]};
     Mesh::FaceHandle fh = m.add_face(c[0], c[1], c[2]);
     if (!fh.is_valid()) {
@@ -61,14 +54,13 @@ void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::v
       fh = m.add_face(c[0], c[1], c[2]);
       if (!fh.is_valid()) throw Error("mesh: a degenerate face cannot be written to " + obj.string());
     }
-    m.set_color(fh, colour_of(face_map.empty() ? 0 : face_map[f]));
+    m.set_color(fh, Mesh::Color(255, 255, 255));  // one material: the atlas
     added.push_back({fh, c});
   }
   // Every halfedge's (the writer lists the boundary's too), then the faces'.
   for (const Mesh::HalfedgeHandle h : m.halfedges()) m.set_texcoord2D(h, Mesh::TexCoord2D(0, 0));
-  for (size_t i = 0; i < order.size(); ++i) {
-    const int f = order[i];
-    const auto& [fh, c] = added[i];
+  for (size_t f = 0; f < faces.size(); ++f) {
+    const auto& [fh, c] = added[f];
     for (const Mesh::HalfedgeHandle h : m.fh_range(fh)) {
       const Mesh::VertexHandle to = m.to_vertex_handle(h);
       for (int j = 0; j < 3; ++j) {
@@ -76,8 +68,6 @@ void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::v
       }
     }
   }
-  added.clear();
-  added.shrink_to_fit();
   m.update_normals();
   // (A folder of its own for OpenMesh's two files, removed on the way out;
   // never committed.)
@@ -90,47 +80,71 @@ void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::v
   if (!OpenMesh::IO::write_mesh(m, (scratch / obj.filename()).string(), options, 9)) {
     throw IoError(obj.string(), "OBJ write failed");
   }
-  // OpenMesh 9.0 names the materials (mat<k>, with the face colour as Kd)
-  // but cannot give them a texture map, and calls its material file
-  // <stem>.mat: the material file is ours, and the OBJ's mtllib line names it.
-  const fs::path theirs = scratch / (obj.stem().string() + ".mat");
-  std::string materials = "# seamap mesh texture\n";
-  {
-    std::istringstream in(ReadTextFile(theirs));
-    std::string line, name;
-    while (std::getline(in, line)) {
-      std::istringstream fields(line);
-      std::string key;
-      fields >> key;
-      if (key == "newmtl") fields >> name;
-      if (key != "Kd") continue;
-      double rgb[3] = {0, 0, 0};
-      fields >> rgb[0] >> rgb[1] >> rgb[2];
-      const int map = static_cast<int>(std::lround(rgb[0] * 255)) | static_cast<int>(std::lround(rgb[1] * 255)) << 8 |
-                      static_cast<int>(std::lround(rgb[2] * 255)) << 16;
-      if (name.empty() || map < 0 || map >= static_cast<int>(maps.size())) {
-        throw Error("mesh: OpenMesh's material file is not as expected: " + theirs.string());
-      }
-      materials += fmt::format("newmtl {}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {}\n", name, maps[map]);
-      name.clear();
-    }
-  }
-  {
-    // (Streamed: the survey's OBJ is large.)
-    std::ifstream in(scratch / obj.filename(), std::ios::binary);
-    AtomicFile out(obj);
-    const std::string wanted = "mtllib " + theirs.filename().string();
+  // OpenMesh 9.0 names the material (mat0) but cannot give it a texture map,
+  // and calls its material file <stem>.mat: the material file is ours, and
+  // the OBJ's mtllib line names it.
+  std::string text = ReadTextFile(scratch / obj.filename());
+  const std::string theirs = "mtllib " + obj.stem().string() + ".mat\n";
+  const size_t at = text.find(theirs);
+  if (at == std::string::npos || at > 200) throw Error("mesh: OpenMesh's OBJ has no mtllib line: " + obj.string());
+  text.replace(at, theirs.size(), "mtllib " + mtl.filename().string() + "\n");
+  WriteFileAtomic(mtl, "# seamap mesh texture\n" + Material("mat0", map));
+  WriteFileAtomic(obj, text);
+}
+
+void JoinTileObjs(const std::vector<fs::path>& tiles, const std::vector<std::string>& maps, const fs::path& obj) {
+  const fs::path mtl = fs::path(obj).replace_extension(".mtl");
+  AtomicFile out(obj);
+  std::ostream& o = out.stream();
+  o << "# seamap mesh: " << tiles.size() << " tiles, each its own material\nmtllib " << mtl.filename().string() << "\n";
+  std::string materials = "# seamap mesh texture: the finest tiles' atlases\n";
+  long offset[3] = {0, 0, 0}, count[3] = {0, 0, 0};  // v, vt, vn
+  for (size_t k = 0; k < tiles.size(); ++k) {
+    std::ifstream in(tiles[k]);
+    if (!in) throw IoError(tiles[k].string(), "cannot read the tile's OBJ");
+    const std::string name = fmt::format("tile{}", k);
+    materials += Material(name, maps[k]);
     std::string line;
-    bool found = false;
-    for (int i = 0; i < 10 && !found && std::getline(in, line); ++i) {
-      found = line == wanted;
-      out.stream() << (found ? "mtllib " + mtl.filename().string() : line) << "\n";
+    long lineno = 0;
+    while (std::getline(in, line)) {
+      ++lineno;
+      if (line.rfind("v ", 0) == 0) {
+        ++count[0];
+      } else if (line.rfind("vt ", 0) == 0) {
+        ++count[1];
+      } else if (line.rfind("vn ", 0) == 0) {
+        ++count[2];
+      } else if (line.rfind("usemtl ", 0) == 0) {
+        line = "usemtl " + name;
+      } else if (line.rfind("f ", 0) == 0) {
+        // Each corner v/vt/vn, indices from 1 within the tile: shifted by
+        // the earlier tiles' counts.
+        std::istringstream corners(line.substr(2));
+        std::string corner, shifted = "f";
+        while (corners >> corner) {
+          shifted += ' ';
+          size_t start = 0;
+          for (int part = 0; part < 3 && start <= corner.size(); ++part) {
+            const size_t end = std::min(corner.find('/', start), corner.size());
+            if (end > start) {
+              const long index = std::stol(corner.substr(start, end - start));
+              if (index < 1) throw FormatError(tiles[k].string(), fmt::format("line {}: expected 1-based indices", lineno));
+              shifted += std::to_string(index + offset[part]);
+            }
+            if (end < corner.size()) shifted += '/';
+            start = end + 1;
+          }
+        }
+        line = shifted;
+      } else {
+        continue;  // (comments, mtllib)
+      }
+      o << line << '\n';
     }
-    if (!found) throw Error("mesh: OpenMesh's OBJ has no mtllib line: " + obj.string());
-    out.stream() << in.rdbuf();
-    WriteFileAtomic(mtl, materials);
-    out.Commit();
+    for (int i = 0; i < 3; ++i) offset[i] = count[i];
   }
+  WriteFileAtomic(mtl, materials);
+  out.Commit();
 }
 
 LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, const std::vector<Eigen::Vector3d>& ned,
@@ -138,8 +152,6 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
                               const std::vector<CameraView>& views, const LodSettings& s, const nlohmann::json& georef,
                               const fs::path& dir, PreviewRenderer* preview) {
   LodResult result;
-  result.face_tile.assign(faces.size(), 0);
-  result.uv.resize(faces.size());
   result.texel_scale = s.texture.texel_scale;
   double seam_raw = 0, seam_levelled = 0;
   double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0;
@@ -171,25 +183,15 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
   Progress progress("mesh levels of detail", total_tiles);
   for (int k = 0; k < levels; ++k) {  // k: levels above the finest
     const int level = levels - 1 - k;
-    // Each tile's faces (vertices of the finest mesh) with, at the finest
-    // level, the mesh's face: the finest level cuts the mesh, each coarser
-    // tile joins its children's (decimated) faces.
-    struct Group {
-      std::vector<std::array<int, 3>> faces;
-      std::vector<int> source;
-    };
-    std::map<std::pair<int, int>, Group> groups;
+    // Each tile's faces (vertices of the finest mesh): the finest level
+    // cuts the mesh, each coarser tile joins its children's (decimated) faces.
+    std::map<std::pair<int, int>, std::vector<std::array<int, 3>>> groups;
     if (k == 0) {
-      for (size_t f = 0; f < faces.size(); ++f) {
-        Group& g = groups[tile_of[f]];
-        g.faces.push_back(faces[f]);
-        g.source.push_back(static_cast<int>(f));
-      }
+      for (size_t f = 0; f < faces.size(); ++f) groups[tile_of[f]].push_back(faces[f]);
     } else {
       for (auto& [child, child_faces] : finer_faces) {
-        Group& g = groups[{child.first >> 1, child.second >> 1}];
-        g.faces.insert(g.faces.end(), child_faces.begin(), child_faces.end());
-        g.source.resize(g.faces.size(), -1);
+        std::vector<std::array<int, 3>>& g = groups[{child.first >> 1, child.second >> 1}];
+        g.insert(g.end(), child_faces.begin(), child_faces.end());
         std::vector<std::array<int, 3>>().swap(child_faces);
       }
     }
@@ -210,8 +212,6 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
       Mesh m;
       OpenMesh::VPropHandleT<int> original;
       m.add_property(original);
-      OpenMesh::FPropHandleT<int> source;  // the finest level's faces: the mesh's face
-      m.add_property(source);
       std::map<int, Mesh::VertexHandle> handle;
       auto add = [&](int v) {
         const auto it = handle.find(v);
@@ -222,15 +222,10 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
         m.property(original, h) = v;
         return handle[v] = h;
       };
-      std::vector<int> kept;  // indices into group.faces
-      for (size_t q = 0; q < group.faces.size(); ++q) {
-        const std::array<int, 3>& f = group.faces[q];
-        const Mesh::FaceHandle h = m.add_face(add(f[0]), add(f[1]), add(f[2]));
-        if (h.is_valid()) {
-          m.property(source, h) = group.source[q];
-        } else {
-          kept.push_back(static_cast<int>(q));
-        }
+      std::vector<int> kept;  // indices into group
+      for (size_t q = 0; q < group.size(); ++q) {
+        const std::array<int, 3>& f = group[q];
+        if (!m.add_face(add(f[0]), add(f[1]), add(f[2])).is_valid()) kept.push_back(static_cast<int>(q));
       }
       if (k > 0) {
         m.request_vertex_status();
@@ -238,14 +233,13 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
           if (m.is_boundary(v) || m.is_isolated(v)) m.status(v).set_locked(true);
         }
         for (const int q : kept) {  // (the refused faces' corners stay, so that those faces stay in place)
-          for (const int v : group.faces[q]) m.status(handle.at(v)).set_locked(true);
+          for (const int v : group[q]) m.status(handle.at(v)).set_locked(true);
         }
         Decimate(&m, tolerance, s.max_normal_change_deg, s.height_field);
         m.garbage_collection();
       }
       std::vector<Eigen::Vector3d> tv, tn;
       std::vector<std::array<int, 3>> tf;
-      std::vector<int> tf_source;
       std::vector<std::array<int, 3>>& global = finer_faces[key];  // for the next coarser level
       std::map<int, int> index;  // original vertex -> tile vertex
       auto tile_vertex = [&](int v) {
@@ -265,13 +259,11 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
         }
         tf.push_back(c);
         global.push_back(g);
-        tf_source.push_back(m.property(source, f));
       }
       for (const int q : kept) {
-        const std::array<int, 3>& f = group.faces[q];
+        const std::array<int, 3>& f = group[q];
         tf.push_back({tile_vertex(f[0]), tile_vertex(f[1]), tile_vertex(f[2])});
         global.push_back(f);
-        tf_source.push_back(group.source[q]);
       }
       m = Mesh();
       const TextureResult texture = TextureFaces(tn, tf, camera, views, ts);
@@ -279,15 +271,10 @@ LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, cons
       if (!cv::imwrite((dir / (name + ".png")).string(), texture.atlas)) {
         throw IoError((dir / (name + ".png")).string(), "PNG write failed");
       }
-      WriteTexturedObj(tv, tf, texture.uv, {}, {fs::path(name).filename().string() + ".png"}, dir / (name + ".obj"));
+      WriteTexturedObj(tv, tf, texture.uv, fs::path(name).filename().string() + ".png", dir / (name + ".obj"));
       if (k == 0) {
         // The finest tiles' textures are the mesh's.
-        const int atlas = static_cast<int>(result.atlases.size());
         result.atlases.push_back(name + ".png");
-        for (size_t q = 0; q < tf.size(); ++q) {
-          result.face_tile[tf_source[q]] = atlas;
-          result.uv[tf_source[q]] = texture.uv[q];
-        }
         result.textured_faces += texture.textured_faces;
         result.charts += texture.charts;
         result.largest_atlas_width = std::max(result.largest_atlas_width, texture.atlas.cols);

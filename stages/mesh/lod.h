@@ -18,14 +18,19 @@
 
 namespace seamap::mesh {
 
-// `obj` with its .mtl beside it, through OpenMesh's OBJ writer: vertices
-// with normals, per-corner texture coordinates `uv`, and per face a material
-// whose texture map is maps[face_map[f]] (a file relative to obj's folder;
-// `face_map` empty: all faces maps[0]). Each file is written atomically; the
-// pair is not (callers write into a staging folder).
+// `obj` with its .mtl beside it (naming `map`, the atlas, relative to obj's
+// folder), through OpenMesh's OBJ writer: vertices with normals, per-corner
+// texture coordinates `uv`. Each file is written atomically.
 void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
-                      const std::vector<std::array<Eigen::Vector2f, 3>>& uv, const std::vector<int>& face_map,
-                      const std::vector<std::string>& maps, const fs::path& obj);
+                      const std::vector<std::array<Eigen::Vector2f, 3>>& uv, const std::string& map,
+                      const fs::path& obj);
+
+// The whole mesh's OBJ from its tiles' OBJs (as WriteTexturedObj writes
+// them), streamed, so that memory is one line: `obj` and its .mtl, one
+// material per tile (tile<k>, whose map is maps[k], relative to obj's
+// folder), the tiles' vertices one after the other (a vertex on a tile
+// edge appears in each of its tiles). Throws IoError/FormatError naming a tile.
+void JoinTileObjs(const std::vector<fs::path>& tiles, const std::vector<std::string>& maps, const fs::path& obj);
 
 struct LodSettings {
   double tile_m = 0;              // the finest level's tile edge (m, > 0)
@@ -37,12 +42,7 @@ struct LodSettings {
 
 struct LodResult {
   nlohmann::json index;
-  // The finest level's texture of every face of the mesh: its tile (an index
-  // into `atlases`, files relative to the tiles folder) and its corners'
-  // coordinates in that tile's atlas.
-  std::vector<int> face_tile;
-  std::vector<std::array<Eigen::Vector2f, 3>> uv;
-  std::vector<std::string> atlases;
+  std::vector<std::string> atlases;  // the finest tiles' atlases (L<n>/<i>_<j>.png; the OBJ beside each)
   // The finest level's texture: textured faces and charts (sums over its
   // tiles), the largest atlas, the smallest texel scale used, and the seam
   // steps (the tiles' median steps, averaged weighted by their faces).

@@ -432,10 +432,14 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   // tiles, with the PLY last.
   const StagingDir scratch(products.dir / ".mesh");  // (never committed: removed on the way out)
   std::vector<std::string> maps;
+  std::vector<fs::path> tile_objs;
   for (const std::string& atlas : lods.atlases) {
     maps.push_back((products.Tiles().filename() / atlas).generic_string());
+    tile_objs.push_back(fs::path(tiles_dir.path() / atlas).replace_extension(".obj"));
   }
-  mesh::WriteTexturedObj(local, faces, lods.uv, lods.face_tile, maps, scratch.path() / products.MeshObj().filename());
+  local = {};
+  faces = {};
+  mesh::JoinTileObjs(tile_objs, maps, scratch.path() / products.MeshObj().filename());
   WritePngAtomic(scratch.path() / products.MeshPreview().filename(), preview.Image());
   nlohmann::json georef = georef_base;
   georef["surface"] = o.surface;
