@@ -4,6 +4,7 @@
 #include <fstream>
 #include <sstream>
 
+#include <fmt/format.h>
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/ply_io.h>
 
@@ -199,6 +200,23 @@ std::vector<Eigen::Vector3d> ReadPointFile(const std::string& path) {
   }
   if (points.empty()) throw InputError(path, 0, "no points");
   return points;
+}
+
+DenseChunks ReadDenseChunks(const Workspace& workspace, int epsg) {
+  const fs::path manifest = workspace.Dense().Manifest();
+  if (!fs::exists(manifest)) throw IoError(manifest.string(), "missing: run seamap dense first");
+  const int chunks = nlohmann::json::parse(ReadTextFile(manifest))["summary"].value("chunks", 0);
+  DenseChunks d;
+  for (int k = 0; k < chunks; ++k) {
+    d.clouds.push_back(workspace.Dense().Cloud(k));
+    d.cloud_infos.push_back(workspace.Dense().CloudInfo(k));
+    d.infos.push_back(ReadDenseCloudInfo(d.cloud_infos.back().string()));
+    const int got = d.infos.back().value("epsg", 0);
+    if (got != epsg) {
+      throw FormatError(d.cloud_infos.back().string(), fmt::format("EPSG {} differs from the mission's {}", got, epsg));
+    }
+  }
+  return d;
 }
 
 }  // namespace seamap

@@ -97,25 +97,11 @@ DemSummary RunDem(const DemOptions& options, const Workspace& workspace) {
 
   // The dense clouds: one per chunk, all of them (seamap dense's manifest
   // names them).
-  std::vector<fs::path> clouds, cloud_infos;
-  std::vector<nlohmann::json> infos;
   const bool stereo = std::any_of(sources.begin(), sources.end(), [](const dem::Source& s) { return s.stereo; });
-  if (stereo) {
-    const fs::path manifest = workspace.Dense().Manifest();
-    if (!fs::exists(manifest)) throw IoError(manifest.string(), "missing: run seamap dense first");
-    const nlohmann::json m = nlohmann::json::parse(ReadTextFile(manifest));
-    const int chunks = m["summary"].value("chunks", 0);
-    for (int k = 0; k < chunks; ++k) {
-      clouds.push_back(workspace.Dense().Cloud(k));
-      cloud_infos.push_back(workspace.Dense().CloudInfo(k));
-      infos.push_back(ReadDenseCloudInfo(cloud_infos.back().string()));
-      if (infos.back().value("epsg", 0) != info.utm.Epsg()) {
-        throw FormatError(cloud_infos.back().string(),
-                          fmt::format("EPSG {} differs from the mission's {}", infos.back().value("epsg", 0),
-                                      info.utm.Epsg()));
-      }
-    }
-  }
+  const DenseChunks chunks = stereo ? ReadDenseChunks(workspace, info.utm.Epsg()) : DenseChunks();
+  const std::vector<fs::path>& clouds = chunks.clouds;
+  const std::vector<fs::path>& cloud_infos = chunks.cloud_infos;
+  const std::vector<nlohmann::json>& infos = chunks.infos;
   double cell = options.cell_size_m;
   const double gsd = MedianGsd(infos);
   if (cell <= 0) {

@@ -261,18 +261,7 @@ mesh::PointSurfaceStats BuildPointSurface(const MeshOptions& o, const Workspace&
                                           const LocalNedFrame& frame, const std::vector<CameraView>& views,
                                           const GeoRaster& header, const Eigen::Vector2d& offset, double tolerance,
                                           int threads, Mesh* out, OpenMesh::VPropHandleT<float> sigma) {
-  const fs::path manifest = workspace.Dense().Manifest();
-  if (!fs::exists(manifest)) throw IoError(manifest.string(), "missing: run seamap dense first (mesh.surface: points)");
-  const int chunks = nlohmann::json::parse(ReadTextFile(manifest))["summary"].value("chunks", 0);
-  std::vector<fs::path> clouds, infos;
-  for (int k = 0; k < chunks; ++k) {
-    clouds.push_back(workspace.Dense().Cloud(k));
-    infos.push_back(workspace.Dense().CloudInfo(k));
-    const int epsg = ReadDenseCloudInfo(infos.back().string()).value("epsg", 0);
-    if (epsg != info.utm.Epsg()) {
-      throw FormatError(infos.back().string(), fmt::format("EPSG {} differs from the mission's {}", epsg, info.utm.Epsg()));
-    }
-  }
+  const DenseChunks chunks = ReadDenseChunks(workspace, info.utm.Epsg());
   // Each pair's left camera centre, in the mesh's frame.
   std::vector<Eigen::Vector3d> centres;
   for (const CameraView& v : views) {
@@ -288,7 +277,7 @@ mesh::PointSurfaceStats BuildPointSurface(const MeshOptions& o, const Workspace&
   ps.tolerance_m = tolerance;
   ps.max_normal_change_deg = o.max_normal_change_deg;
   ps.threads = threads;
-  return mesh::BuildPointSurface(clouds, infos, Eigen::Vector3d(offset.x(), offset.y(), 0), centres, ps, out, sigma);
+  return mesh::BuildPointSurface(chunks.clouds, chunks.cloud_infos, Eigen::Vector3d(offset.x(), offset.y(), 0), centres, ps, out, sigma);
 }
 
 }  // namespace

@@ -15,6 +15,9 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "seamap/core/fs.h"
+#include "seamap/formats/workspace.h"
+
 namespace seamap {
 
 struct DenseCloud {
@@ -41,6 +44,16 @@ void WriteDenseCloud(const DenseCloud& cloud, nlohmann::json info, const std::st
 DenseCloud ReadDenseCloud(const std::string& ply_path, const std::string& info_path, nlohmann::json* info = nullptr);
 // The sidecar alone.
 nlohmann::json ReadDenseCloudInfo(const std::string& info_path);
+
+// seamap dense's chunks, as its manifest (work/dense/manifest.json) names
+// them: each cloud, its sidecar and the sidecar read. Throws IoError when the
+// manifest is missing ("run seamap dense first"), FormatError naming a
+// sidecar whose EPSG is not `epsg`.
+struct DenseChunks {
+  std::vector<fs::path> clouds, cloud_infos;
+  std::vector<nlohmann::json> infos;
+};
+DenseChunks ReadDenseChunks(const Workspace& workspace, int epsg);
 
 // An external point cloud (multibeam, laser) in CRS coordinates: a PLY with
 // x, y, z vertex properties (float or double), or an XYZ text file (three
