@@ -200,8 +200,10 @@ mesh:                         # the terrain mesh (after dem and ortho): PLY, tex
                               # survey: 1 -> 6.1x fewer faces than the grid, RMS 8.3 mm; 1.5 ->
                               # 10.2x, 9.1 mm; 2 -> 15.1x, 9.8 mm)
   max_normal_change_deg: 60   # a collapse may turn a face's normal by at most this (deg, (0, 180])
-  tile_cells: 512             # tile edge (DEM cells, 16..8192) for decimation (and the points'
-                              # surface): memory is bounded by one tile
+  tile_cells: 512             # build tile edge (DEM cells, 16..8192; rounded up to lod_tile_cells
+                              # times a power of two): the grid (or the points' Poisson surface)
+                              # is built and decimated a tile at a time; memory is bounded by four
+                              # such tiles
   threads: 0                  # tiles decimated and views textured in parallel (0: all cores; the
                               # mesh is the same)
   texel_scale: 1              # texels per image pixel at most ((0, 1]; smaller when a tile's charts

@@ -5,6 +5,9 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <memory>
+#include <optional>
+#include <unordered_map>
 #include <set>
 #include <sstream>
 
@@ -16,6 +19,7 @@
 
 #include "decimate.h"
 #include "seamap/core/error.h"
+#include "seamap/core/parallel.h"
 #include "seamap/core/progress.h"
 
 namespace seamap::mesh {
@@ -147,193 +151,332 @@ void JoinTileObjs(const std::vector<fs::path>& tiles, const std::vector<std::str
   out.Commit();
 }
 
-LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, const std::vector<Eigen::Vector3d>& ned,
-                              const std::vector<std::array<int, 3>>& faces, const PinholeCamera& camera,
-                              const std::vector<CameraView>& views, const LodSettings& s, const nlohmann::json& georef,
-                              const fs::path& dir, PreviewRenderer* preview) {
-  LodResult result;
-  result.texel_scale = s.texture.texel_scale;
-  double seam_raw = 0, seam_levelled = 0;
-  double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0;
-  for (const Eigen::Vector3d& v : vertices) {
-    x0 = std::min(x0, v.x()), y0 = std::min(y0, v.y()), x1 = std::max(x1, v.x()), y1 = std::max(y1, v.y());
+namespace {
+
+// A tile's faces as its parent takes them: its vertices (with their ids,
+// equal for one vertex in several tiles) and faces.
+struct Piece {
+  std::vector<Eigen::Vector3d> xyz;
+  std::vector<long> id;
+  std::vector<std::array<int, 3>> faces;
+};
+
+// A build tile's surface with each face's finest tile.
+struct Cut {
+  SurfacePatch patch;
+  std::vector<std::pair<int, int>> fine;
+};
+
+class TileTree {
+ public:
+  TileTree(const TileGrid& grid, const PatchBuilder& build, const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& to_ned,
+           const PinholeCamera& camera, const std::vector<CameraView>& views, const LodSettings& s,
+           const Eigen::Vector3d& offset, const fs::path& dir, PreviewRenderer* preview, PlyStream* ply)
+      : grid_(grid), build_(build), to_ned_(to_ned), camera_(camera), views_(views), s_(s), offset_(offset), dir_(dir),
+        preview_(preview), ply_(ply) {
+    while (std::max(grid.nx, grid.ny) > (1 << top_)) ++top_;
+    if (grid.build_level > top_) throw Error("mesh: the build tiles are larger than the survey's tile tree");
+    levels_.resize(static_cast<size_t>(top_) + 1);
+    written_.resize(levels_.size());
+    const int b = 1 << grid.build_level;
+    progress_ = std::make_unique<Progress>(
+        "mesh tiles", static_cast<int64_t>((grid.nx + b - 1) / b) * ((grid.ny + b - 1) / b));
   }
-  const double t = s.tile_m;
-  const int nx = std::max(1, static_cast<int>(std::ceil((x1 - x0) / t))), ny = std::max(1, static_cast<int>(std::ceil((y1 - y0) / t)));
-  int levels = 1;
-  while (std::max(nx, ny) > (1 << (levels - 1))) ++levels;
-  // The finest tile of each face: column i from the west, row j from the south.
-  std::vector<std::pair<int, int>> tile_of(faces.size());
-  for (size_t f = 0; f < faces.size(); ++f) {
-    const Eigen::Vector3d c = (vertices[faces[f][0]] + vertices[faces[f][1]] + vertices[faces[f][2]]) / 3;
-    tile_of[f] = {std::clamp(static_cast<int>((c.x() - x0) / t), 0, nx - 1),
-                  std::clamp(static_cast<int>((c.y() - y0) / t), 0, ny - 1)};
-  }
-  const Eigen::Vector3d offset(georef["offset_m"][0].get<double>(), georef["offset_m"][1].get<double>(),
-                               georef["offset_m"][2].get<double>());
-  nlohmann::json level_list = nlohmann::json::array();
-  std::set<std::pair<int, int>> finer;  // the next finer level's tiles
-  std::map<std::pair<int, int>, std::vector<std::array<int, 3>>> finer_faces;  // and their faces
-  int64_t total_tiles = 0;
-  for (int k = 0; k < levels; ++k) {
-    std::set<std::pair<int, int>> keys;
-    for (const auto& ij : tile_of) keys.insert({ij.first >> k, ij.second >> k});
-    total_tiles += static_cast<int64_t>(keys.size());
-  }
-  Progress progress("mesh levels of detail", total_tiles);
-  for (int k = 0; k < levels; ++k) {  // k: levels above the finest
-    const int level = levels - 1 - k;
-    // Each tile's faces (vertices of the finest mesh): the finest level
-    // cuts the mesh, each coarser tile joins its children's (decimated) faces.
-    std::map<std::pair<int, int>, std::vector<std::array<int, 3>>> groups;
-    if (k == 0) {
-      for (size_t f = 0; f < faces.size(); ++f) groups[tile_of[f]].push_back(faces[f]);
-    } else {
-      for (auto& [child, child_faces] : finer_faces) {
-        std::vector<std::array<int, 3>>& g = groups[{child.first >> 1, child.second >> 1}];
-        g.insert(g.end(), child_faces.begin(), child_faces.end());
-        std::vector<std::array<int, 3>>().swap(child_faces);
-      }
+
+  LodResult Run(const nlohmann::json& georef) {
+    result_.texel_scale = s_.texture.texel_scale;
+    Walk(top_, 0, 0, nullptr);
+    progress_->Finish();
+    if (ply_->faces() == 0) return std::move(result_);  // (nothing to index: the caller refuses the input)
+    nlohmann::json level_list = nlohmann::json::array();
+    for (int level = 0; level <= top_; ++level) {
+      const int k = top_ - level;
+      level_list.push_back({{"level", level},
+                            {"tile_m", grid_.tile_m * (1 << k)},
+                            {"geometric_error_m", s_.finest_error_m * (1 << k)},
+                            {"texel_scale", s_.texture.texel_scale / (1 << k)},
+                            {"faces", levels_[level].faces},
+                            {"tiles", levels_[level].tiles}});
+      spdlog::info("mesh: level {} of detail: {} tiles of {:.2f} m, {} faces, geometric error {:.4f} m", level,
+                   levels_[level].tiles.size(), grid_.tile_m * (1 << k), levels_[level].faces,
+                   s_.finest_error_m * (1 << k));
     }
-    finer_faces.clear();
+    nlohmann::json index = {
+        {"format", "seamap tiles 2"},
+        {"crs", georef["crs"]},
+        {"crs_wkt", georef["crs_wkt"]},
+        {"offset_m", georef["offset_m"]},
+        {"axes", georef["axes"]},
+        {"tiles", "L<level>/<i>_<j>.obj (+ .mtl, .png): column i from the west, row j from the north, from origin_m "
+                  "(the north-west corner); level 0 is the coarsest, each level halves the tile edge and the "
+                  "geometric error; a tile's children are the next level's tiles inside it: (2i + a, 2j + b), a "
+                  "and b in {0, 1}"},
+        {"paging", "start at level 0; replace a tile by its children while its geometric error, seen from the "
+                   "viewer, exceeds the screen's tolerance"},
+        {"origin_m", {grid_.origin.x() + offset_.x(), grid_.origin.y() + offset_.y()}},
+        {"levels", level_list}};
+    WriteFileAtomic(dir_ / "index.json", index.dump(1) + "\n");
+    const long finest_faces = levels_.back().faces;
+    result_.seam_step_raw = seam_raw_ / std::max<long>(1, finest_faces);
+    result_.seam_step_levelled = seam_levelled_ / std::max<long>(1, finest_faces);
+    result_.vertices = ply_->vertices();
+    result_.faces = ply_->faces();
+    result_.index = std::move(index);
+    return std::move(result_);
+  }
+
+ private:
+  struct Level {
+    nlohmann::json tiles = nlohmann::json::array();
+    long faces = 0;
+  };
+
+  bool InGrid(int k, int i, int j) const { return i * (1 << k) < grid_.nx && j * (1 << k) < grid_.ny; }
+
+  // Build tile (bi, bj), its faces' finest tiles, and its vertices and
+  // faces written to the PLY.
+  Cut Build(int bi, int bj) const {
+    Cut cut;
+    cut.patch = build_(bi, bj);
+    const SurfacePatch& p = cut.patch;
+    const int b = 1 << grid_.build_level;
+    cut.fine.reserve(p.faces.size());
+    for (const std::array<int, 3>& f : p.faces) {
+      const Eigen::Vector3d c = (p.xyz[f[0]] + p.xyz[f[1]] + p.xyz[f[2]]) / 3;
+      cut.fine.emplace_back(
+          std::clamp(static_cast<int>(std::floor((c.x() - grid_.origin.x()) / grid_.tile_m)), bi * b,
+                     std::min(grid_.nx, (bi + 1) * b) - 1),
+          std::clamp(static_cast<int>(std::floor((grid_.origin.y() - c.y()) / grid_.tile_m)), bj * b,
+                     std::min(grid_.ny, (bj + 1) * b) - 1));
+    }
+    return cut;
+  }
+
+  void WritePly(const SurfacePatch& p) {
+    std::vector<long> index(p.xyz.size(), -1);
+    for (size_t v = 0; v < p.xyz.size(); ++v) {
+      if (p.shared_by[v] > 1) {
+        const auto it = shared_.find(p.id[v]);
+        if (it != shared_.end()) {
+          index[v] = it->second.first;
+          if (++it->second.second >= p.shared_by[v]) shared_.erase(it);  // (no other tile holds it)
+          continue;
+        }
+      }
+      index[v] = ply_->AddVertex(p.xyz[v].cast<float>(), p.rgb[v], p.sigma[v]);
+      if (p.shared_by[v] > 1) shared_[p.id[v]] = {index[v], 1};
+    }
+    for (const std::array<int, 3>& f : p.faces) ply_->AddFace({index[f[0]], index[f[1]], index[f[2]]});
+    result_.full_faces += p.full_faces;
+    result_.build_tiles += p.faces.empty() ? 0 : 1;
+  }
+
+  // Tile (i, j) of the level k above the finest: its piece for the parent
+  // (empty when it has no faces). `cut`: the build tile holding it, when
+  // k is at or below the build level.
+  Piece Walk(int k, int i, int j, const Cut* cut) {
+    if (!InGrid(k, i, j)) return {};
+    const int m = grid_.build_level;
+    std::optional<Cut> own;
+    if (k == m && cut == nullptr) {  // (the root is a build tile)
+      own = Build(i, j);
+      progress_->Tick();
+      WritePly(own->patch);
+      cut = &*own;
+    }
+    Piece piece;
+    if (k == 0) {
+      std::unordered_map<int, int> local;
+      const SurfacePatch& p = cut->patch;
+      for (size_t f = 0; f < p.faces.size(); ++f) {
+        if (cut->fine[f] != std::make_pair(i, j)) continue;
+        std::array<int, 3> c{};
+        for (int q = 0; q < 3; ++q) {
+          const auto [it, added] = local.emplace(p.faces[f][q], static_cast<int>(piece.xyz.size()));
+          if (added) piece.xyz.push_back(p.xyz[p.faces[f][q]]), piece.id.push_back(p.id[p.faces[f][q]]);
+          c[q] = it->second;
+        }
+        piece.faces.push_back(c);
+      }
+    } else {
+      std::array<Piece, 4> children;
+      if (k == m + 1) {
+        // The (up to four) build tiles, built at once.
+        std::array<std::optional<Cut>, 4> built;
+        std::vector<int> present;
+        for (int c = 0; c < 4; ++c)
+          if (InGrid(k - 1, 2 * i + c % 2, 2 * j + c / 2)) present.push_back(c);
+        ParallelFor(static_cast<int>(present.size()), s_.threads, [&](int q, int) {
+          const int c = present[q];
+          built[c] = Build(2 * i + c % 2, 2 * j + c / 2);
+        });
+        for (const int c : present) {
+          progress_->Tick();
+          WritePly(built[c]->patch);
+        }
+        for (const int c : present) {
+          children[c] = Walk(k - 1, 2 * i + c % 2, 2 * j + c / 2, &*built[c]);
+          built[c].reset();
+        }
+      } else {
+        for (int c = 0; c < 4; ++c) children[c] = Walk(k - 1, 2 * i + c % 2, 2 * j + c / 2, cut);
+      }
+      own.reset();
+      piece = Join(k, &children);
+    }
+    if (piece.faces.empty()) return piece;
+    WriteTile(k, i, j, piece);
+    return piece;
+  }
+
+  // The children's faces joined (a vertex in two children once) and
+  // decimated, the tile's edges kept.
+  Piece Join(int k, std::array<Piece, 4>* children) const {
+    Mesh m;
+    OpenMesh::VPropHandleT<int> original;
+    m.add_property(original);
+    Piece all;
+    std::unordered_map<long, int> by_id;
+    std::vector<std::array<int, 3>> faces;
+    for (Piece& child : *children) {
+      for (const std::array<int, 3>& f : child.faces) {
+        std::array<int, 3> c{};
+        for (int q = 0; q < 3; ++q) {
+          const auto [it, added] = by_id.emplace(child.id[f[q]], static_cast<int>(all.xyz.size()));
+          if (added) all.xyz.push_back(child.xyz[f[q]]), all.id.push_back(child.id[f[q]]);
+          c[q] = it->second;
+        }
+        faces.push_back(c);
+      }
+      child = Piece();
+    }
+    if (faces.empty()) return {};
+    std::vector<Mesh::VertexHandle> handle(all.xyz.size());
+    auto add = [&](int v) {
+      if (!handle[v].is_valid()) {
+        handle[v] = m.add_vertex(Mesh::Point(static_cast<float>(all.xyz[v].x()), static_cast<float>(all.xyz[v].y()),
+                                             static_cast<float>(all.xyz[v].z())));
+        m.property(original, handle[v]) = v;
+      }
+      return handle[v];
+    };
+    // A face OpenMesh refuses (two faces meeting at a vertex only, at a tile
+    // corner) stays as it is, with its corners.
+    std::vector<int> refused;
+    for (size_t q = 0; q < faces.size(); ++q) {
+      const std::array<int, 3>& f = faces[q];
+      if (!m.add_face(add(f[0]), add(f[1]), add(f[2])).is_valid()) refused.push_back(static_cast<int>(q));
+    }
+    m.request_vertex_status();
+    for (const Mesh::VertexHandle v : m.vertices()) {
+      if (m.is_boundary(v) || m.is_isolated(v)) m.status(v).set_locked(true);
+    }
+    for (const int q : refused)
+      for (const int v : faces[q]) m.status(handle[v]).set_locked(true);
     // The finer level is within (2^(k-1) - 1) finest bounds of the finest
     // mesh; a step of 2^(k-1) more keeps this level within 2^k - 1.
-    const double tolerance = k == 0 ? 0 : s.finest_error_m * (1 << (k - 1));
-    TextureSettings ts = s.texture;
-    ts.texel_scale = s.texture.texel_scale / (1 << k);
-    ts.show_progress = false;
-    nlohmann::json tiles = nlohmann::json::array();
-    long level_faces = 0;
-    fs::create_directories(dir / fmt::format("L{}", level));
-    for (const auto& [key, group] : groups) {
-      progress.Tick();
-      // The tile's faces; a face OpenMesh refuses (two faces meeting at a
-      // vertex only, at a tile corner) stays as it is.
-      Mesh m;
-      OpenMesh::VPropHandleT<int> original;
-      m.add_property(original);
-      std::map<int, Mesh::VertexHandle> handle;
-      auto add = [&](int v) {
-        const auto it = handle.find(v);
-        if (it != handle.end()) return it->second;
-        const Mesh::VertexHandle h =
-            m.add_vertex(Mesh::Point(static_cast<float>(vertices[v].x()), static_cast<float>(vertices[v].y()),
-                                     static_cast<float>(vertices[v].z())));
-        m.property(original, h) = v;
-        return handle[v] = h;
-      };
-      std::vector<int> kept;  // indices into group
-      for (size_t q = 0; q < group.size(); ++q) {
-        const std::array<int, 3>& f = group[q];
-        if (!m.add_face(add(f[0]), add(f[1]), add(f[2])).is_valid()) kept.push_back(static_cast<int>(q));
+    Decimate(&m, s_.finest_error_m * (1 << (k - 1)), s_.max_normal_change_deg, s_.height_field);
+    m.garbage_collection();
+    Piece piece;
+    std::vector<int> local(all.xyz.size(), -1);
+    auto keep = [&](int v) {
+      if (local[v] < 0) {
+        local[v] = static_cast<int>(piece.xyz.size());
+        piece.xyz.push_back(all.xyz[v]);
+        piece.id.push_back(all.id[v]);
       }
-      if (k > 0) {
-        m.request_vertex_status();
-        for (const Mesh::VertexHandle v : m.vertices()) {
-          if (m.is_boundary(v) || m.is_isolated(v)) m.status(v).set_locked(true);
-        }
-        for (const int q : kept) {  // (the refused faces' corners stay, so that those faces stay in place)
-          for (const int v : group[q]) m.status(handle.at(v)).set_locked(true);
-        }
-        Decimate(&m, tolerance, s.max_normal_change_deg, s.height_field);
-        m.garbage_collection();
-      }
-      std::vector<Eigen::Vector3d> tv, tn;
-      std::vector<std::array<int, 3>> tf;
-      std::vector<std::array<int, 3>>& global = finer_faces[key];  // for the next coarser level
-      std::map<int, int> index;  // original vertex -> tile vertex
-      auto tile_vertex = [&](int v) {
-        const auto it = index.find(v);
-        if (it != index.end()) return it->second;
-        tv.push_back(vertices[v]);
-        tn.push_back(ned[v]);
-        return index[v] = static_cast<int>(tv.size()) - 1;
-      };
-      for (const Mesh::FaceHandle f : m.faces()) {
-        std::array<int, 3> c{}, g{};
-        int j = 0;
-        for (const Mesh::VertexHandle v : m.fv_range(f)) {
-          g[j] = m.property(original, v);
-          c[j] = tile_vertex(g[j]);
-          ++j;
-        }
-        tf.push_back(c);
-        global.push_back(g);
-      }
-      for (const int q : kept) {
-        const std::array<int, 3>& f = group[q];
-        tf.push_back({tile_vertex(f[0]), tile_vertex(f[1]), tile_vertex(f[2])});
-        global.push_back(f);
-      }
-      m = Mesh();
-      const TextureResult texture = TextureFaces(tn, tf, camera, views, ts);
-      const std::string name = fmt::format("L{}/{}_{}", level, key.first, key.second);
-      if (!cv::imwrite((dir / (name + ".png")).string(), texture.atlas)) {
-        throw IoError((dir / (name + ".png")).string(), "PNG write failed");
-      }
-      WriteTexturedObj(tv, tf, texture.uv, fs::path(name).filename().string() + ".png", dir / (name + ".obj"));
-      if (k == 0) {
-        // The finest tiles' textures are the mesh's.
-        result.atlases.push_back(name + ".png");
-        result.textured_faces += texture.textured_faces;
-        result.charts += texture.charts;
-        result.largest_atlas_width = std::max(result.largest_atlas_width, texture.atlas.cols);
-        result.largest_atlas_height = std::max(result.largest_atlas_height, texture.atlas.rows);
-        result.texel_scale = std::min(result.texel_scale, texture.texel_scale);
-        seam_raw += texture.seam_step_raw * static_cast<double>(tf.size());
-        seam_levelled += texture.seam_step_levelled * static_cast<double>(tf.size());
-        if (preview) preview->Draw(tv, tf, texture);
-      }
-      Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
-      for (const Eigen::Vector3d& v : tv) lo = lo.cwiseMin(v + offset), hi = hi.cwiseMax(v + offset);
-      nlohmann::json children = nlohmann::json::array();
-      for (int a = 0; a < 2 && k > 0; ++a) {
-        for (int b = 0; b < 2; ++b) {
-          const std::pair<int, int> child(2 * key.first + a, 2 * key.second + b);
-          if (finer.count(child)) children.push_back(fmt::format("L{}/{}_{}.obj", level + 1, child.first, child.second));
-        }
-      }
-      tiles.push_back({{"file", name + ".obj"},
-                       {"i", key.first},
-                       {"j", key.second},
-                       {"bounds_m", {lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z()}},
-                       {"faces", tf.size()},
-                       {"textured_faces", texture.textured_faces},
-                       {"atlas_px", {texture.atlas.cols, texture.atlas.rows}},
-                       {"children", children}});
-      level_faces += static_cast<long>(tf.size());
+      return local[v];
+    };
+    for (const Mesh::FaceHandle f : m.faces()) {
+      std::array<int, 3> c{};
+      int q = 0;
+      for (const Mesh::VertexHandle v : m.fv_range(f)) c[q++] = keep(m.property(original, v));
+      piece.faces.push_back(c);
     }
-    finer.clear();
-    for (const auto& g : groups) finer.insert(g.first);
-    level_list.push_back({{"level", level},
-                          {"tile_m", t * (1 << k)},
-                          {"geometric_error_m", s.finest_error_m * (1 << k)},
-                          {"texel_scale", ts.texel_scale},
-                          {"faces", level_faces},
-                          {"tiles", tiles}});
-    spdlog::info("mesh: level {} of detail: {} tiles of {:.2f} m, {} faces, geometric error {:.4f} m", level,
-                 tiles.size(), t * (1 << k), level_faces, s.finest_error_m * (1 << k));
+    for (const int q : refused) piece.faces.push_back({keep(faces[q][0]), keep(faces[q][1]), keep(faces[q][2])});
+    return piece;
   }
-  progress.Finish();
-  std::reverse(level_list.begin(), level_list.end());
-  nlohmann::json index = {
-      {"format", "seamap tiles 1"},
-      {"crs", georef["crs"]},
-      {"crs_wkt", georef["crs_wkt"]},
-      {"offset_m", georef["offset_m"]},
-      {"axes", georef["axes"]},
-      {"tiles", "L<level>/<i>_<j>.obj (+ .mtl, .png): column i from the west, row j from the south; level 0 is "
-                "the coarsest, each level halves the tile edge and the geometric error; a tile's children are "
-                "the next level's tiles inside it"},
-      {"paging", "start at level 0; replace a tile by its children while its geometric error, seen from the "
-                 "viewer, exceeds the screen's tolerance"},
-      {"origin_m", {x0 + offset.x(), y0 + offset.y()}},
-      {"levels", level_list}};
-  WriteFileAtomic(dir / "index.json", index.dump(1) + "\n");
-  result.seam_step_raw = seam_raw / std::max<size_t>(1, faces.size());
-  result.seam_step_levelled = seam_levelled / std::max<size_t>(1, faces.size());
-  result.index = std::move(index);
-  return result;
+
+  // The tile's OBJ, atlas and index entry.
+  void WriteTile(int k, int i, int j, const Piece& piece) {
+    const int level = top_ - k;
+    std::vector<Eigen::Vector3d> ned(piece.xyz.size());
+    for (size_t v = 0; v < ned.size(); ++v) ned[v] = to_ned_(piece.xyz[v]);
+    TextureSettings ts = s_.texture;
+    ts.texel_scale = s_.texture.texel_scale / (1 << k);
+    ts.show_progress = false;
+    const TextureResult texture = TextureFaces(ned, piece.faces, camera_, views_, ts);
+    const std::string name = fmt::format("L{}/{}_{}", level, i, j);
+    fs::create_directories(dir_ / fmt::format("L{}", level));
+    if (!cv::imwrite((dir_ / (name + ".png")).string(), texture.atlas)) {
+      throw IoError((dir_ / (name + ".png")).string(), "PNG write failed");
+    }
+    WriteTexturedObj(piece.xyz, piece.faces, texture.uv, fs::path(name).filename().string() + ".png",
+                     dir_ / (name + ".obj"));
+    const long faces = static_cast<long>(piece.faces.size());
+    if (k == 0) {  // (the finest tiles' textures are the mesh's)
+      result_.atlases.push_back(name + ".png");
+      result_.textured_faces += texture.textured_faces;
+      result_.charts += texture.charts;
+      result_.largest_atlas_width = std::max(result_.largest_atlas_width, texture.atlas.cols);
+      result_.largest_atlas_height = std::max(result_.largest_atlas_height, texture.atlas.rows);
+      result_.texel_scale = std::min(result_.texel_scale, texture.texel_scale);
+      seam_raw_ += texture.seam_step_raw * static_cast<double>(faces);
+      seam_levelled_ += texture.seam_step_levelled * static_cast<double>(faces);
+      if (preview_) preview_->Draw(piece.xyz, piece.faces, texture);
+    }
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (const Eigen::Vector3d& v : piece.xyz) lo = lo.cwiseMin(v + offset_), hi = hi.cwiseMax(v + offset_);
+    nlohmann::json children = nlohmann::json::array();
+    for (int b = 0; b < 2 && k > 0; ++b) {
+      for (int a = 0; a < 2; ++a) {
+        const std::pair<int, int> child(2 * i + a, 2 * j + b);
+        if (written_[level + 1].count(child)) {
+          children.push_back(fmt::format("L{}/{}_{}.obj", level + 1, child.first, child.second));
+        }
+      }
+    }
+    written_[level].insert({i, j});
+    levels_[level].tiles.push_back({{"file", name + ".obj"},
+                                    {"i", i},
+                                    {"j", j},
+                                    {"bounds_m", {lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z()}},
+                                    {"faces", faces},
+                                    {"textured_faces", texture.textured_faces},
+                                    {"atlas_px", {texture.atlas.cols, texture.atlas.rows}},
+                                    {"children", children}});
+    levels_[level].faces += faces;
+  }
+
+  const TileGrid grid_;
+  const PatchBuilder& build_;
+  const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& to_ned_;
+  const PinholeCamera& camera_;
+  const std::vector<CameraView>& views_;
+  const LodSettings s_;
+  const Eigen::Vector3d offset_;
+  const fs::path dir_;
+  PreviewRenderer* preview_;
+  PlyStream* ply_;
+  int top_ = 0;
+  std::unique_ptr<Progress> progress_;
+  std::vector<Level> levels_;                         // by level (0: the coarsest)
+  std::vector<std::set<std::pair<int, int>>> written_;  // the tiles written, by level
+  std::unordered_map<long, std::pair<long, int>> shared_;  // edge vertex id -> (PLY index, build tiles seen)
+  LodResult result_;
+  double seam_raw_ = 0, seam_levelled_ = 0;
+};
+
+}  // namespace
+
+LodResult BuildTileTree(const TileGrid& grid, const PatchBuilder& build,
+                        const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& to_ned,
+                        const PinholeCamera& camera, const std::vector<CameraView>& views, const LodSettings& settings,
+                        const nlohmann::json& georef, const fs::path& dir, PreviewRenderer* preview, PlyStream* ply) {
+  const Eigen::Vector3d offset(georef["offset_m"][0].get<double>(), georef["offset_m"][1].get<double>(),
+                               georef["offset_m"][2].get<double>());
+  TileTree tree(grid, build, to_ned, camera, views, settings, offset, dir, preview, ply);
+  return tree.Run(georef);
 }
 
 }  // namespace seamap::mesh

@@ -5,6 +5,8 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -14,6 +16,7 @@
 #include "seamap/camera/camera.h"
 #include "seamap/core/fs.h"
 #include "seamap/formats/camera_views.h"
+#include "ply_stream.h"
 #include "texture.h"
 
 namespace seamap::mesh {
@@ -32,17 +35,50 @@ void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::v
 // edge appears in each of its tiles). Throws IoError/FormatError naming a tile.
 void JoinTileObjs(const std::vector<fs::path>& tiles, const std::vector<std::string>& maps, const fs::path& obj);
 
+// The tiles' layout. The finest level's tiles are squares of `tile_m` from
+// the north-west corner `origin` (UTM less the offset), column i eastwards
+// and row j southwards, nx by ny of them. The surface is built in tiles
+// `build_level` levels above the finest (squares of tile_m * 2^build_level),
+// each cut by face centroid into the finest tiles it holds.
+struct TileGrid {
+  Eigen::Vector2d origin = Eigen::Vector2d::Zero();
+  double tile_m = 0;
+  int nx = 1, ny = 1;
+  int build_level = 0;
+};
+
+// One build tile's surface, vertices in the products' frame (UTM less the
+// offset). A vertex on a build tile's edge is in each tile that holds it,
+// with the same id and position: `shared_by` is how many build tiles hold
+// it (1 inside a tile); ids are unique across the survey otherwise.
+struct SurfacePatch {
+  std::vector<Eigen::Vector3d> xyz;
+  std::vector<long> id;
+  std::vector<uint8_t> shared_by;
+  std::vector<std::array<uint8_t, 3>> rgb;
+  std::vector<float> sigma;
+  std::vector<std::array<int, 3>> faces;  // counter-clockwise seen from their front
+  long full_faces = 0;                    // the surface's faces before decimation (for the summary)
+};
+
+// Builds build tile (bi, bj); called for up to four tiles at once from
+// different threads.
+using PatchBuilder = std::function<SurfacePatch(int bi, int bj)>;
+
 struct LodSettings {
-  double tile_m = 0;              // the finest level's tile edge (m, > 0)
-  double finest_error_m = 0;      // the finest level's bound (the mesh's own, against the DEM)
+  double finest_error_m = 0;      // the finest level's bound (the mesh's own, against its source)
   double max_normal_change_deg = 60;
   bool height_field = true;       // the mesh is a height field (the DEM's): coarser levels stay one
   TextureSettings texture;        // the finest level's; coarser levels halve texel_scale per level
+  int threads = 1;                // build tiles built at once
 };
 
 struct LodResult {
   nlohmann::json index;
   std::vector<std::string> atlases;  // the finest tiles' atlases (L<n>/<i>_<j>.png; the OBJ beside each)
+  long vertices = 0, faces = 0;      // the mesh's (the PLY's: each vertex once)
+  long full_faces = 0;               // the build tiles' faces before decimation
+  int build_tiles = 0;               // build tiles with faces
   // The finest level's texture: textured faces and charts (sums over its
   // tiles), the largest atlas, the smallest texel scale used, and the seam
   // steps (the tiles' median steps, averaged weighted by their faces).
@@ -53,19 +89,22 @@ struct LodResult {
   double seam_step_raw = 0, seam_step_levelled = 0;
 };
 
-// Fills `dir` (a new, empty folder; the caller renames it into place) with
-// L<level>/<i>_<j>.obj (+ .mtl, .png) and index.json. Level L-1 (the finest)
-// is the mesh itself cut by face centroid; a tile of level l joins its four
-// children's faces and decimates them (the tile's edges kept, so that
-// neighbours meet without cracks) by 2^(L-2-l) finest bounds, which keeps it
-// within (2^(L-1-l) - 1) finest bounds of the finest mesh's vertices. Every
-// tile is decimated and textured on its own, so memory is bounded by a tile
-// (and the finest tiles' textures are the whole mesh's). `vertices` as in the products (UTM less `offset`),
-// `ned` the same in the views' frame. The finest tiles are also drawn into
-// `preview`.
-LodResult WriteLevelsOfDetail(const std::vector<Eigen::Vector3d>& vertices, const std::vector<Eigen::Vector3d>& ned,
-                              const std::vector<std::array<int, 3>>& faces, const PinholeCamera& camera,
-                              const std::vector<CameraView>& views, const LodSettings& settings,
-                              const nlohmann::json& georef, const fs::path& dir, PreviewRenderer* preview);
+// The mesh, its levels of detail and its PLY, a tile at a time: a quadtree
+// walked depth first, so that memory holds at most four build tiles and a
+// few tiles of each level, never the survey. Each build tile goes to `ply`
+// (its edge vertices once) as it is built. Fills `dir` (a new, empty
+// folder; the caller renames it into place) with L<level>/<i>_<j>.obj (+
+// .mtl, .png) and index.json. The finest level is the build tiles cut by
+// face centroid; a tile of a coarser level joins its four children's
+// faces and decimates them (the tile's edges kept, so that neighbours meet
+// without cracks) by 2^(k-1) finest bounds at k levels above the finest,
+// which keeps it within (2^k - 1) finest bounds of the finest mesh's
+// vertices. Every tile is textured on its own (the finest tiles' textures
+// are the mesh's) from views located by `to_ned` (products' frame -> the
+// views' NED), and the finest tiles are drawn into `preview`.
+LodResult BuildTileTree(const TileGrid& grid, const PatchBuilder& build,
+                        const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& to_ned,
+                        const PinholeCamera& camera, const std::vector<CameraView>& views, const LodSettings& settings,
+                        const nlohmann::json& georef, const fs::path& dir, PreviewRenderer* preview, PlyStream* ply);
 
 }  // namespace seamap::mesh

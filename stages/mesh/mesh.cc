@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <climits>
 #include <cmath>
 #include <limits>
 #include <exception>
@@ -31,6 +32,7 @@
 #include "decimate.h"
 #include "points_surface.h"
 #include "lod.h"
+#include "ply_stream.h"
 #include "texture.h"
 
 namespace seamap {
@@ -67,7 +69,9 @@ void MeshOptions::Bind(OptionTable* t) {
   t->Add("max_error_sigma", &max_error_sigma, "the bound in DEM median sigmas when max_error_m is 0 (> 0)");
   t->Add("max_normal_change_deg", &max_normal_change_deg,
          "a collapse may turn a face's normal by at most this (deg, (0, 180])");
-  t->Add("tile_cells", &tile_cells, "tile edge (DEM cells, 16..8192): memory is bounded by one tile");
+  t->Add("tile_cells", &tile_cells,
+         "build tile edge (DEM cells, 16..8192; rounded up to lod_tile_cells times a power of two): memory is "
+         "bounded by four such tiles");
   t->Add("threads", &threads, "tiles decimated and views textured in parallel (0: all cores)");
   t->Add("texel_scale", &texel_scale, "texels per image pixel at most ((0, 1]; smaller when a tile's atlas would not fit)");
   t->Add("atlas_max_px", &atlas_max_px,
@@ -163,121 +167,91 @@ void BuildTile(const GeoRaster& win, const cv::Rect& window, int raster_width, c
   mesh.garbage_collection();
 }
 
-// The DEM's grid mesh, tile by tile: each tile triangulated and decimated
-// (`threads` at a time), then merged in tile order (the same mesh for any
-// thread count) into `out`, stitched by the tiles' shared border vertices;
-// vertex colours from the orthomosaic when there is one.
-void BuildGridSurface(const MeshOptions& o, const ProductFiles& products, const cv::Size& size,
-                      const GeoRaster& header, const Eigen::Vector2d& offset, double tolerance, int threads,
-                      Mesh* out, OpenMesh::VPropHandleT<float> sigma, MeshSummary* summary) {
-  const bool colour = fs::exists(products.Ortho());
-  cv::Size ortho_size;
-  const GeoRaster ortho_header = colour ? ReadGeoTiffHeader(products.Ortho().string(), &ortho_size) : GeoRaster();
-  std::map<long, Mesh::VertexHandle> shared;  // tile-border vertices already in `out`, by DEM cell
-  const int t = o.tile_cells;
-  const int tiles_x = std::max(1, (size.width - 1 + t - 1) / t), tiles_y = std::max(1, (size.height - 1 + t - 1) / t);
-  Progress progress("mesh tiles", static_cast<int64_t>(tiles_x) * tiles_y);
-  // Tiles are decimated `threads` at a time, then merged in tile order (the
-  // same mesh for any thread count).
-  const int num_tiles = tiles_x * tiles_y;
-  for (int batch = 0; batch < num_tiles; batch += threads) {
-    const int n = std::min(threads, num_tiles - batch);
-    std::vector<TileMesh> built(static_cast<size_t>(n));
-    std::vector<GeoRaster> wins(static_cast<size_t>(n));
-    std::vector<cv::Rect> windows(static_cast<size_t>(n));
-    ParallelFor(n, threads, [&](int i, int) {
-      const int tx = (batch + i) % tiles_x, ty = (batch + i) / tiles_x;
-      // Tiles share their border row and column of vertices.
-      windows[i] = cv::Rect(tx * t, ty * t, t + 1, t + 1) & cv::Rect(0, 0, size.width, size.height);
-      wins[i] = ReadGeoTiffWindow(products.Dem().string(), windows[i]);
-      BuildTile(wins[i], windows[i], size.width, offset, tolerance, o.max_normal_change_deg, &built[i]);
-    });
-    for (int i = 0; i < n; ++i) {
-      progress.Tick();
-      const int tx = (batch + i) % tiles_x, ty = (batch + i) / tiles_x;
-      TileMesh& tile = built[i];
-      const GeoRaster& win = wins[i];
-      const cv::Rect& window = windows[i];
-      summary->full_faces += tile.full_faces;
-      if (tile.mesh.n_faces() == 0) continue;
-      ++summary->tiles;
-      // The orthomosaic over the tile, for the vertices' colours.
-      GeoRaster ortho_win;
-      cv::Rect ortho_rect;
-      if (colour) {
-        const double k = header.cell_size_m / ortho_header.cell_size_m;
-        ortho_rect = cv::Rect(static_cast<int>(std::floor(window.x * k)), static_cast<int>(std::floor(window.y * k)),
-                              static_cast<int>(std::ceil(window.width * k)) + 1,
-                              static_cast<int>(std::ceil(window.height * k)) + 1) &
-                     cv::Rect(0, 0, ortho_size.width, ortho_size.height);
-        ortho_win = ReadGeoTiffWindow(products.Ortho().string(), ortho_rect);
-      }
-      std::vector<Mesh::VertexHandle> map(tile.mesh.n_vertices());
-      for (const Mesh::VertexHandle v : tile.mesh.vertices()) {
-        if (tile.mesh.is_isolated(v)) continue;
-        const long cell = tile.mesh.property(tile.cell, v);
-        const int col = static_cast<int>(cell % size.width), row = static_cast<int>(cell / size.width);
-        const bool border = col == window.x || row == window.y || col == window.x + window.width - 1 ||
-                            row == window.y + window.height - 1;
-        if (border) {
-          const auto it = shared.find(cell);
-          if (it != shared.end()) {
-            map[v.idx()] = it->second;
-            continue;
-          }
-        }
-        const Mesh::VertexHandle w = out->add_vertex(tile.mesh.point(v));
-        out->property(sigma, w) = win.bands[1].at<float>(row - window.y, col - window.x);
-        Mesh::Color rgb(128, 128, 128);
-        if (colour) {
-          const Mesh::Point& p = tile.mesh.point(v);
-          const int oc = static_cast<int>(std::floor((p[0] + offset.x() - ortho_win.x0) / ortho_win.cell_size_m));
-          const int orow = static_cast<int>(std::floor((ortho_win.y0 - (p[1] + offset.y())) / ortho_win.cell_size_m));
-          if (oc >= 0 && orow >= 0 && oc < ortho_win.Width() && orow < ortho_win.Height() &&
-              ortho_win.bands[3].at<float>(orow, oc) > 0) {
-            rgb = Mesh::Color(cv::saturate_cast<uint8_t>(ortho_win.bands[0].at<float>(orow, oc)),
-                              cv::saturate_cast<uint8_t>(ortho_win.bands[1].at<float>(orow, oc)),
-                              cv::saturate_cast<uint8_t>(ortho_win.bands[2].at<float>(orow, oc)));
-          }
-        }
-        out->set_color(w, rgb);
-        map[v.idx()] = w;
-        if (border) shared[cell] = w;
-      }
-      for (const Mesh::FaceHandle f : tile.mesh.faces()) {
-        std::vector<Mesh::VertexHandle> corners;
-        for (const Mesh::VertexHandle v : tile.mesh.fv_range(f)) corners.push_back(map[v.idx()]);
-        if (!out->add_face(corners).is_valid()) {
-          throw Error(fmt::format("mesh: tile ({}, {}) does not stitch to its neighbours", tx, ty));
+// The DEM's grid mesh over build tile (bi, bj), a square of `cells` DEM
+// cells (plus the next tile's first row and column, which the tiles share),
+// decimated; vertex colours from the orthomosaic when there is one (`ortho`
+// empty: grey).
+mesh::SurfacePatch GridPatch(const std::string& dem, const std::string& ortho, const cv::Size& size, int cells,
+                             const Eigen::Vector2d& offset, double tolerance, double max_normal_change_deg, int bi,
+                             int bj) {
+  const cv::Rect window = cv::Rect(bi * cells, bj * cells, cells + 1, cells + 1) & cv::Rect(0, 0, size.width, size.height);
+  const GeoRaster win = ReadGeoTiffWindow(dem, window);
+  TileMesh tile;
+  BuildTile(win, window, size.width, offset, tolerance, max_normal_change_deg, &tile);
+  mesh::SurfacePatch patch;
+  patch.full_faces = tile.full_faces;
+  if (tile.mesh.n_faces() == 0) return patch;
+  // How many build tiles hold a vertex line (tiles share their edges).
+  const int last_x = (size.width - 2) / cells, last_y = (size.height - 2) / cells;  // (the last tiles' indices)
+  auto holders = [&](int cell, int last) { return (cell % cells == 0 && cell > 0 && cell / cells <= last) ? 2 : 1; };
+  std::vector<int> index(tile.mesh.n_vertices(), -1);
+  for (const Mesh::VertexHandle v : tile.mesh.vertices()) {
+    if (tile.mesh.is_isolated(v)) continue;
+    const long cell = tile.mesh.property(tile.cell, v);
+    const int col = static_cast<int>(cell % size.width), row = static_cast<int>(cell / size.width);
+    const Mesh::Point& p = tile.mesh.point(v);
+    index[v.idx()] = static_cast<int>(patch.xyz.size());
+    patch.xyz.emplace_back(p[0], p[1], p[2]);
+    patch.id.push_back(cell);
+    patch.shared_by.push_back(static_cast<uint8_t>(holders(col, last_x) * holders(row, last_y)));
+    patch.sigma.push_back(win.bands[1].at<float>(row - window.y, col - window.x));
+  }
+  for (const Mesh::FaceHandle f : tile.mesh.faces()) {
+    std::array<int, 3> c{};
+    int j = 0;
+    for (const Mesh::VertexHandle v : tile.mesh.fv_range(f)) c[j++] = index[v.idx()];
+    patch.faces.push_back(c);
+  }
+  // The vertices' colours: the orthomosaic's pixel under each, read in
+  // strips of rows (the whole window, as floats, would be several times the
+  // tile's mesh).
+  patch.rgb.assign(patch.xyz.size(), {128, 128, 128});
+  if (!ortho.empty()) {
+    cv::Size ortho_size;
+    const GeoRaster oh = ReadGeoTiffHeader(ortho, &ortho_size);
+    std::vector<cv::Point> px(patch.xyz.size());
+    int row0 = INT_MAX, row1 = INT_MIN, col0 = INT_MAX, col1 = INT_MIN;
+    for (size_t v = 0; v < px.size(); ++v) {
+      px[v] = cv::Point(static_cast<int>(std::floor((patch.xyz[v].x() + offset.x() - oh.x0) / oh.cell_size_m)),
+                        static_cast<int>(std::floor((oh.y0 - (patch.xyz[v].y() + offset.y())) / oh.cell_size_m)));
+      row0 = std::min(row0, px[v].y), row1 = std::max(row1, px[v].y);
+      col0 = std::min(col0, px[v].x), col1 = std::max(col1, px[v].x);
+    }
+    constexpr int kStrip = 128;
+    for (int start = row0; start <= row1; start += kStrip) {
+      const cv::Rect rect = cv::Rect(col0, start, col1 - col0 + 1, kStrip) & cv::Rect(0, 0, ortho_size.width, ortho_size.height);
+      if (rect.empty()) continue;
+      const GeoRaster strip = ReadGeoTiffWindow(ortho, rect);
+      for (size_t v = 0; v < px.size(); ++v) {
+        if (!rect.contains(px[v])) continue;
+        const int c = px[v].x - rect.x, r = px[v].y - rect.y;
+        if (strip.bands[3].at<float>(r, c) > 0) {
+          for (int ch = 0; ch < 3; ++ch) patch.rgb[v][ch] = cv::saturate_cast<uint8_t>(strip.bands[ch].at<float>(r, c));
         }
       }
     }
   }
-  progress.Finish();
+  return patch;
 }
 
-// The dense clouds' full-3-D surface (mesh.surface: points).
-mesh::PointSurfaceStats BuildPointSurface(const MeshOptions& o, const Workspace& workspace, const MissionInfo& info,
-                                          const LocalNedFrame& frame, const std::vector<CameraView>& views,
-                                          const GeoRaster& header, const Eigen::Vector2d& offset, double tolerance,
-                                          int threads, Mesh* out, OpenMesh::VPropHandleT<float> sigma) {
-  const DenseChunks chunks = ReadDenseChunks(workspace, info.utm.Epsg());
-  // Each pair's left camera centre, in the mesh's frame.
-  std::vector<Eigen::Vector3d> centres;
-  for (const CameraView& v : views) {
-    const GeodeticPoint g = frame.ToGeodetic(v.centre);
-    const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, info.utm);
-    centres.emplace_back(en.x() - offset.x(), en.y() - offset.y(), g.height_m);
+// The box the mesh lies in (products' frame), from the DEM's overview: the
+// preview is framed by it before any tile is drawn.
+void DemBox(const std::string& dem, const GeoRaster& header, const cv::Size& size, const Eigen::Vector2d& offset,
+            Eigen::Vector3d* lo, Eigen::Vector3d* hi) {
+  const cv::Mat z = ReadRasterOverview(dem, 1, 1024);
+  const double sx = double(size.width) / z.cols, sy = double(size.height) / z.rows;
+  *lo = Eigen::Vector3d::Constant(1e300), *hi = -*lo;
+  for (int r = 0; r < z.rows; ++r) {
+    for (int c = 0; c < z.cols; ++c) {
+      const float h = z.at<float>(r, c);
+      if (!std::isfinite(h)) continue;
+      for (int corner = 0; corner < 4; ++corner) {
+        const Eigen::Vector3d p(header.x0 + (c + corner % 2) * sx * header.cell_size_m - offset.x(),
+                                header.y0 - (r + corner / 2) * sy * header.cell_size_m - offset.y(), h);
+        *lo = lo->cwiseMin(p), *hi = hi->cwiseMax(p);
+      }
+    }
   }
-  mesh::PointSurfaceSettings ps;
-  ps.voxel_m = o.points_voxel_m > 0 ? o.points_voxel_m : header.cell_size_m;
-  ps.trim_m = o.points_trim_m > 0 ? o.points_trim_m : 2 * ps.voxel_m;
-  ps.tile_m = o.tile_cells * header.cell_size_m;
-  ps.depth = o.poisson_depth;
-  ps.tolerance_m = tolerance;
-  ps.max_normal_change_deg = o.max_normal_change_deg;
-  ps.threads = threads;
-  return mesh::BuildPointSurface(chunks.clouds, chunks.cloud_infos, Eigen::Vector3d(offset.x(), offset.y(), 0), centres, ps, out, sigma);
 }
 
 }  // namespace
@@ -309,59 +283,24 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
                                std::floor((header.y0 - size.height * header.cell_size_m) / 1000) * 1000);
   const bool colour = o.surface == "dem" && fs::exists(products.Ortho());
 
-  Mesh out;
-  out.request_vertex_colors();
-  OpenMesh::VPropHandleT<float> sigma;
-  out.add_property(sigma, "sigma");
-  out.property(sigma).set_persistent(true);
-  MeshSummary summary;
-  summary.max_error_m = tolerance;
   const int threads = ThreadCount(o.threads);
   PinholeCamera camera;
   const std::vector<CameraView> views = ReadLeftCameraViews(workspace, &camera);
   const LocalNedFrame frame(info.origin);
-  if (o.surface == "dem") {
-    BuildGridSurface(o, products, size, header, offset, tolerance, threads, &out, sigma, &summary);
-  } else {
-    const mesh::PointSurfaceStats points = BuildPointSurface(o, workspace, info, frame, views, header, offset, tolerance, threads, &out, sigma);
-    summary.full_faces = points.surface_faces;
-    summary.points_used = points.points_used;
-    summary.tiles = points.tiles;
-  }
-  summary.vertices = static_cast<long>(out.n_vertices());
-  summary.faces = static_cast<long>(out.n_faces());
-  if (summary.faces == 0) throw InputError(products.Dem().string(), 0, "no elevations to mesh: the DEM is empty");
 
-  // The PLY, held back (uncommitted) until everything else is written.
-  AtomicFile ply(products.Mesh());
-  {
-    const OpenMesh::IO::Options options = OpenMesh::IO::Options::Binary | OpenMesh::IO::Options::VertexColor |
-                                          OpenMesh::IO::Options::Custom;
-    if (!OpenMesh::IO::write_mesh(out, ply.stream(), ".ply", options)) {
-      throw IoError(products.Mesh().string(), "PLY write failed");
-    }
-  }
-  // From here on the mesh is plain arrays, in the products' frame (local)
-  // and in the mission's NED frame (exactly: UTM -> geodetic -> NED per
-  // vertex) for the views.
-  std::vector<Eigen::Vector3d> ned(out.n_vertices()), local(out.n_vertices());
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
-  for (const Mesh::VertexHandle v : out.vertices()) {
-    const Mesh::Point& p = out.point(v);
-    local[v.idx()] = Eigen::Vector3d(p[0], p[1], p[2]);
-    lo = lo.cwiseMin(local[v.idx()]), hi = hi.cwiseMax(local[v.idx()]);
-    const Eigen::Vector2d ll = UtmToGeodetic(Eigen::Vector2d(p[0] + offset.x(), p[1] + offset.y()), info.utm);
-    ned[v.idx()] = frame.ToNed({ll.x(), ll.y(), p[2]});
-  }
-  std::vector<std::array<int, 3>> faces;
-  faces.reserve(out.n_faces());
-  for (const Mesh::FaceHandle f : out.faces()) {
-    std::array<int, 3> corners{};
-    int j = 0;
-    for (const Mesh::VertexHandle v : out.fv_range(f)) corners[j++] = v.idx();
-    faces.push_back(corners);
-  }
-  out = Mesh();
+  // The tiles: the finest level of detail's squares of lod_tile_cells from
+  // the first DEM cell's centre (the grid's first vertex), built in squares
+  // of tile_cells (or one square over the survey, when that is smaller).
+  mesh::TileGrid grid;
+  grid.origin = Eigen::Vector2d(header.x0 + 0.5 * header.cell_size_m - offset.x(),
+                                header.y0 - 0.5 * header.cell_size_m - offset.y());
+  grid.tile_m = o.lod_tile_cells * header.cell_size_m;
+  grid.nx = std::max(1, (size.width - 1 + o.lod_tile_cells - 1) / o.lod_tile_cells);
+  grid.ny = std::max(1, (size.height - 1 + o.lod_tile_cells - 1) / o.lod_tile_cells);
+  int top = 0;
+  while (std::max(grid.nx, grid.ny) > (1 << top)) ++top;
+  while ((o.lod_tile_cells << grid.build_level) < o.tile_cells && grid.build_level < top) ++grid.build_level;
+  const int build_cells = o.lod_tile_cells << grid.build_level;
 
   // The texture, from the views at their optimised poses, tile by tile with
   // the levels of detail: the finest tiles' atlases are the mesh's.
@@ -393,17 +332,68 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
                "offset_m for the CRS"}};
   workspace.CreateDirectories();
   fs::create_directories(workspace.Mesh().dir);
+  // Scratch (never committed: removed on the way out): the PLY's parts, the
+  // points' tile files, then the products written before they are renamed
+  // into place.
+  const StagingDir scratch(products.dir / ".mesh");
+  mesh::PlyStream ply(products.Mesh(), scratch.path());
   mesh::LodSettings lod;
-  lod.tile_m = o.lod_tile_cells * header.cell_size_m;
   lod.finest_error_m = tolerance;
   lod.max_normal_change_deg = o.max_normal_change_deg;
   lod.height_field = o.surface == "dem";
   lod.texture = ts;
+  lod.threads = threads;
+  Eigen::Vector3d lo, hi;
+  DemBox(products.Dem().string(), header, size, offset, &lo, &hi);
   mesh::PreviewRenderer preview(lo, hi, o.preview_px);
+  auto to_ned = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector2d ll = UtmToGeodetic(Eigen::Vector2d(p.x() + offset.x(), p.y() + offset.y()), info.utm);
+    return frame.ToNed({ll.x(), ll.y(), p.z()});
+  };
   StagingDir tiles_dir(products.Tiles());
-  const mesh::LodResult lods =
-      mesh::WriteLevelsOfDetail(local, ned, faces, camera, views, lod, georef_base, tiles_dir.path(), &preview);
-  ned = {};
+  MeshSummary summary;
+  summary.max_error_m = tolerance;
+  mesh::LodResult lods;
+  if (o.surface == "dem") {
+    const std::string dem = products.Dem().string(), ortho = colour ? products.Ortho().string() : "";
+    const mesh::PatchBuilder build = [&](int bi, int bj) {
+      return GridPatch(dem, ortho, size, build_cells, offset, tolerance, o.max_normal_change_deg, bi, bj);
+    };
+    lods = mesh::BuildTileTree(grid, build, to_ned, camera, views, lod, georef_base, tiles_dir.path(), &preview, &ply);
+  } else {
+    const DenseChunks chunks = ReadDenseChunks(workspace, info.utm.Epsg());
+    std::vector<Eigen::Vector3d> centres;  // each pair's left camera centre, in the mesh's frame
+    for (const CameraView& v : views) {
+      const GeodeticPoint g = frame.ToGeodetic(v.centre);
+      const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, info.utm);
+      centres.emplace_back(en.x() - offset.x(), en.y() - offset.y(), g.height_m);
+    }
+    mesh::PointSurfaceSettings ps;
+    ps.voxel_m = o.points_voxel_m > 0 ? o.points_voxel_m : header.cell_size_m;
+    ps.trim_m = o.points_trim_m > 0 ? o.points_trim_m : 2 * ps.voxel_m;
+    ps.depth = o.poisson_depth;
+    ps.tolerance_m = tolerance;
+    ps.max_normal_change_deg = o.max_normal_change_deg;
+    ps.threads = threads;
+    mesh::PointSurface points(chunks.clouds, chunks.cloud_infos, Eigen::Vector3d(offset.x(), offset.y(), 0), centres,
+                              grid, ps, scratch.path());
+    const mesh::PatchBuilder build = [&](int bi, int bj) { return points.Patch(bi, bj); };
+    lod.threads = 1;  // (one Poisson at a time, each on every thread)
+    lods = mesh::BuildTileTree(grid, build, to_ned, camera, views, lod, georef_base, tiles_dir.path(), &preview, &ply);
+    const mesh::PointSurfaceStats st = points.stats();
+    summary.points_used = st.points_used;
+    spdlog::info("mesh: surface from {} dense points ({} after thinning to {:.3f} m, in {} tiles with their margins): "
+                 "{} Poisson faces, {} trimmed (no point within {:.3f} m), {} in the tiles, {} after decimation",
+                 st.points_read, st.points_used, ps.voxel_m, st.tiles, st.poisson_faces, st.trimmed_faces, ps.trim_m,
+                 st.surface_faces, st.faces);
+    if (lods.faces == 0) throw InputError(points.source(), 0, "the dense points make no surface to mesh");
+  }
+  summary.vertices = lods.vertices;
+  summary.faces = lods.faces;
+  summary.full_faces = lods.full_faces;
+  summary.tiles = lods.build_tiles;
+  if (summary.faces == 0) throw InputError(products.Dem().string(), 0, "no elevations to mesh: the DEM is empty");
+  ply.Finish();
   summary.textured_faces = lods.textured_faces;
   summary.charts = lods.charts;
   summary.atlases = static_cast<int>(lods.atlases.size());
@@ -417,17 +407,14 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
 
   // The products: the textured OBJ (its materials the finest tiles'
   // atlases), the preview, the georeferencing sidecar and .prj, written in
-  // a scratch folder and renamed into place once all are written, after the
-  // tiles, with the PLY last.
-  const StagingDir scratch(products.dir / ".mesh");  // (never committed: removed on the way out)
+  // the scratch folder and renamed into place once all are written, after
+  // the tiles, with the PLY last.
   std::vector<std::string> maps;
   std::vector<fs::path> tile_objs;
   for (const std::string& atlas : lods.atlases) {
     maps.push_back((products.Tiles().filename() / atlas).generic_string());
     tile_objs.push_back(fs::path(tiles_dir.path() / atlas).replace_extension(".obj"));
   }
-  local = {};
-  faces = {};
   mesh::JoinTileObjs(tile_objs, maps, scratch.path() / products.MeshObj().filename());
   WritePngAtomic(scratch.path() / products.MeshPreview().filename(), preview.Image());
   nlohmann::json georef = georef_base;

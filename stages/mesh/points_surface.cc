@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <map>
 
 #include <fcntl.h>
@@ -17,7 +19,6 @@
 #include <spdlog/spdlog.h>
 
 #include "seamap/core/error.h"
-#include "seamap/core/progress.h"
 #include "seamap/formats/dense_cloud.h"
 
 namespace seamap::mesh {
@@ -102,181 +103,230 @@ class StdoutSilenced {
 
 }  // namespace
 
-PointSurfaceStats BuildPointSurface(const std::vector<fs::path>& clouds, const std::vector<fs::path>& cloud_infos,
-                                    const Eigen::Vector3d& offset, const std::vector<Eigen::Vector3d>& pair_centres,
-                                    const PointSurfaceSettings& s, Mesh* out, OpenMesh::VPropHandleT<float> sigma) {
-  PointSurfaceStats stats;
-  // 1. The clouds, each thinned to one point per voxel.
-  Points pts;
+namespace {
+
+// A point in a tile's bucket file: x y z (float32), r g b, sigma (float32), pair (int32).
+constexpr size_t kRecord = 23;
+
+void PutRecord(const Eigen::Vector3f& xyz, const std::array<uint8_t, 3>& rgb, float sigma, int32_t pair, std::string* out) {
+  char r[kRecord];
+  std::memcpy(r, xyz.data(), 12);
+  std::memcpy(r + 12, rgb.data(), 3);
+  std::memcpy(r + 15, &sigma, 4);
+  std::memcpy(r + 19, &pair, 4);
+  out->append(r, kRecord);
+}
+
+}  // namespace
+
+PointSurface::PointSurface(const std::vector<fs::path>& clouds, const std::vector<fs::path>& cloud_infos,
+                           const Eigen::Vector3d& offset, const std::vector<Eigen::Vector3d>& pair_centres,
+                           const TileGrid& grid, const PointSurfaceSettings& s, const fs::path& scratch_dir)
+    : centres_(pair_centres), grid_(grid), s_(s), scratch_(scratch_dir) {
+  source_ = clouds.empty() ? "work/dense" : clouds[0].string();
+  const int b = 1 << grid.build_level;
+  bx_ = (grid.nx + b - 1) / b, by_ = (grid.ny + b - 1) / b;
+  const double side = grid.tile_m * b, margin = 0.1 * side + 4 * s.voxel_m;
+  // The clouds, each thinned to one point per voxel and sorted into the
+  // build tiles' bucket files (a tile and its margin).
+  long kept_total = 0;
   for (size_t k = 0; k < clouds.size(); ++k) {
     const DenseCloud c = ReadDenseCloud(clouds[k].string(), cloud_infos[k].string());
-    stats.points_read += static_cast<long>(c.size());
+    stats_.points_read += static_cast<long>(c.size());
     const Eigen::Vector3f shift = (c.offset_m - offset).cast<float>();
     std::vector<Eigen::Vector3f> xyz(c.size());
     std::vector<int> all(c.size());
     for (size_t i = 0; i < c.size(); ++i) xyz[i] = c.xyz[i] + shift, all[i] = static_cast<int>(i);
+    std::map<std::pair<int, int>, std::string> buffers;
     for (const int i : Thin(xyz, all, s.voxel_m)) {
       if (c.pair[i] < 0 || c.pair[i] >= static_cast<int>(pair_centres.size())) {
         throw FormatError(clouds[k].string(), fmt::format("point {}: pair {} is not in the image list ({} pairs)", i,
                                                           c.pair[i], pair_centres.size()));
       }
-      pts.xyz.push_back(xyz[i]);
-      pts.rgb.push_back(c.rgb[i]);
-      pts.sigma.push_back(c.sigma_m[i]);
-      pts.pair.push_back(c.pair[i]);
+      ++kept_total;
+      const Eigen::Vector3f& p = xyz[i];
+      const double east = p.x() - grid.origin.x(), south = grid.origin.y() - p.y();
+      const int i0 = std::clamp(static_cast<int>(std::floor((east - margin) / side)), 0, bx_ - 1);
+      const int i1 = std::clamp(static_cast<int>(std::floor((east + margin) / side)), 0, bx_ - 1);
+      const int j0 = std::clamp(static_cast<int>(std::floor((south - margin) / side)), 0, by_ - 1);
+      const int j1 = std::clamp(static_cast<int>(std::floor((south + margin) / side)), 0, by_ - 1);
+      for (int a = i0; a <= i1; ++a)
+        for (int bb = j0; bb <= j1; ++bb) PutRecord(p, c.rgb[i], c.sigma_m[i], c.pair[i], &buffers[{a, bb}]);
+    }
+    for (const auto& [key, bytes] : buffers) {
+      std::ofstream out(Bucket(key.first, key.second), std::ios::binary | std::ios::app);
+      out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+      if (!out) throw IoError(Bucket(key.first, key.second).string(), "cannot write the points' tile file");
     }
   }
-  if (pts.xyz.empty()) throw InputError(clouds.empty() ? "work/dense" : clouds[0].string(), 0, "no dense points to mesh");
+  if (kept_total == 0) throw InputError(source_, 0, "no dense points to mesh");
+}
 
-  // 2. Tiles: the points within the tile and a margin, thinned again (the
-  // clouds overlap), with normals facing their cameras; Poisson; trimmed to
-  // the points and cropped to the tile.
-  Eigen::Vector2f lo(1e30f, 1e30f), hi(-1e30f, -1e30f);
-  for (const Eigen::Vector3f& p : pts.xyz) lo = lo.cwiseMin(p.head<2>()), hi = hi.cwiseMax(p.head<2>());
-  const double t = s.tile_m, margin = 0.1 * t + 4 * s.voxel_m;
-  const int nx = std::max(1, static_cast<int>(std::ceil((hi.x() - lo.x()) / t))),
-            ny = std::max(1, static_cast<int>(std::ceil((hi.y() - lo.y()) / t)));
-  std::map<std::pair<int, int>, std::vector<int>> members;  // tile -> points within it and its margin
-  for (size_t i = 0; i < pts.xyz.size(); ++i) {
-    const Eigen::Vector3f& p = pts.xyz[i];
-    const int i0 = std::max(0, static_cast<int>(std::floor((p.x() - lo.x() - margin) / t)));
-    const int i1 = std::min(nx - 1, static_cast<int>(std::floor((p.x() - lo.x() + margin) / t)));
-    const int j0 = std::max(0, static_cast<int>(std::floor((p.y() - lo.y() - margin) / t)));
-    const int j1 = std::min(ny - 1, static_cast<int>(std::floor((p.y() - lo.y() + margin) / t)));
-    for (int a = i0; a <= i1; ++a)
-      for (int b = j0; b <= j1; ++b) members[{a, b}].push_back(static_cast<int>(i));
-  }
-  Progress progress("mesh point tiles", static_cast<int64_t>(members.size()));
-  for (auto& [key, which_all] : members) {
-    progress.Tick();
-    const std::vector<int> which = Thin(pts.xyz, which_all, s.voxel_m);
-    std::vector<int>().swap(which_all);
-    const Eigen::Vector2f core_lo = lo + Eigen::Vector2f(key.first * t, key.second * t);
-    const Eigen::Vector2f core_hi = core_lo + Eigen::Vector2f(t, t);
-    bool any_in_core = false;
-    for (const int i : which) {
-      const Eigen::Vector2f q = pts.xyz[i].head<2>();
-      any_in_core = any_in_core || (q.x() >= core_lo.x() && q.y() >= core_lo.y() && q.x() < core_hi.x() && q.y() < core_hi.y());
-    }
-    if (which.size() < 16 || !any_in_core) continue;
-    ++stats.tiles;
-    stats.points_used += static_cast<long>(which.size());
-    const pcl::PointCloud<pcl::PointXYZ>::Ptr cloud = ToPcl(pts.xyz, which);
-    pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
-    tree->setInputCloud(cloud);
-    pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> estimate(s.threads);
-    estimate.setInputCloud(cloud);
-    estimate.setSearchMethod(tree);
-    estimate.setKSearch(16);
-    pcl::PointCloud<pcl::Normal> normals;
-    estimate.compute(normals);
-    pcl::PointCloud<pcl::PointNormal>::Ptr oriented(new pcl::PointCloud<pcl::PointNormal>);
-    for (size_t q = 0; q < which.size(); ++q) {
-      Eigen::Vector3f n = normals[q].getNormalVector3fMap();
-      if (!n.allFinite() || n.norm() < 0.5f) continue;
-      const Eigen::Vector3f p = pts.xyz[which[q]];
-      if (n.dot(pair_centres[pts.pair[which[q]]].cast<float>() - p) < 0) n = -n;
-      pcl::PointNormal pn;
-      pn.getVector3fMap() = p;
-      pn.getNormalVector3fMap() = n;
-      oriented->push_back(pn);
-    }
-    if (oriented->size() < 16) continue;
-    float extent = 0;
-    {
-      Eigen::Vector3f a = Eigen::Vector3f::Constant(1e30f), b = -a;
-      for (const pcl::PointNormal& p : *oriented) a = a.cwiseMin(p.getVector3fMap()), b = b.cwiseMax(p.getVector3fMap());
-      extent = (b - a).maxCoeff();
-    }
-    pcl::Poisson<pcl::PointNormal> poisson;
-    // Octree nodes of about two voxels (Poisson's cube is 1.25 times the
-    // points' extent), at least 4 points each: stereo noise is averaged.
-    const int depth =
-        s.depth > 0 ? s.depth : std::clamp(static_cast<int>(std::ceil(std::log2(1.25 * extent / (2 * s.voxel_m)))), 5, 12);
-    poisson.setDepth(depth);
-    poisson.setSamplesPerNode(12);
-    poisson.setThreads(s.threads);
-    poisson.setInputCloud(oriented);
-    pcl::PointCloud<pcl::PointNormal> surface;
-    std::vector<pcl::Vertices> polygons;
-    {
-      const StdoutSilenced quiet;
-      poisson.reconstruct(surface, polygons);
-    }
-    stats.poisson_faces += static_cast<long>(polygons.size());
-    // Vertices within trim_m of a point; their colour and sigma the nearest point's.
-    std::vector<int> nearest(surface.size(), -1);
-    {
-      pcl::Indices k(1);
-      std::vector<float> d2(1);
-      for (size_t v = 0; v < surface.size(); ++v) {
-        pcl::PointXYZ q;
-        q.getVector3fMap() = surface[v].getVector3fMap();
-        if (tree->nearestKSearch(q, 1, k, d2) == 1 && d2[0] <= s.trim_m * s.trim_m) nearest[v] = which[k[0]];
-      }
-    }
-    Mesh m;
-    m.request_vertex_colors();
-    OpenMesh::VPropHandleT<float> tile_sigma;
-    m.add_property(tile_sigma);
-    std::vector<Mesh::VertexHandle> handle(surface.size());
-    for (const pcl::Vertices& poly : polygons) {
-      if (poly.vertices.size() != 3) continue;
-      bool keep = true;
-      Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
-      for (const auto v : poly.vertices) {
-        keep = keep && nearest[v] >= 0;
-        centroid += surface[v].getVector3fMap() / 3;
-      }
-      if (!keep) {
-        ++stats.trimmed_faces;
-        continue;
-      }
-      if (!(centroid.x() >= core_lo.x() && centroid.y() >= core_lo.y() && centroid.x() < core_hi.x() &&
-            centroid.y() < core_hi.y())) {
-        continue;  // (the neighbouring tile's)
-      }
-      ++stats.surface_faces;
-      std::array<Mesh::VertexHandle, 3> c;
-      for (int j = 0; j < 3; ++j) {
-        const auto v = poly.vertices[j];
-        if (!handle[v].is_valid()) {
-          const Eigen::Vector3f p = surface[v].getVector3fMap();
-          handle[v] = m.add_vertex(Mesh::Point(p.x(), p.y(), p.z()));
-          const int near = nearest[v];
-          m.set_color(handle[v], Mesh::Color(pts.rgb[near][0], pts.rgb[near][1], pts.rgb[near][2]));
-          m.property(tile_sigma, handle[v]) = pts.sigma[near];
-        }
-        c[j] = handle[v];
-      }
-      m.add_face(c[0], c[1], c[2]);  // (a face that would make the mesh non-manifold is left out)
-    }
-    m.request_vertex_status();
-    for (const Mesh::VertexHandle v : m.vertices()) {
-      if (m.is_boundary(v) || m.is_isolated(v)) m.status(v).set_locked(true);
-    }
-    Decimate(&m, s.tolerance_m, s.max_normal_change_deg, /*height_field=*/false);
-    m.garbage_collection();
-    std::vector<Mesh::VertexHandle> to(m.n_vertices());
-    for (const Mesh::VertexHandle v : m.vertices()) {
-      if (m.is_isolated(v)) continue;
-      to[v.idx()] = out->add_vertex(m.point(v));
-      out->set_color(to[v.idx()], m.color(v));
-      out->property(sigma, to[v.idx()]) = m.property(tile_sigma, v);
-    }
-    for (const Mesh::FaceHandle f : m.faces()) {
-      std::vector<Mesh::VertexHandle> corners;
-      for (const Mesh::VertexHandle v : m.fv_range(f)) corners.push_back(to[v.idx()]);
-      if (out->add_face(corners).is_valid()) ++stats.faces;
+fs::path PointSurface::Bucket(int bi, int bj) const { return scratch_ / fmt::format("points_{}_{}.bin", bi, bj); }
+
+PointSurfaceStats PointSurface::stats() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return stats_;
+}
+
+SurfacePatch PointSurface::Patch(int bi, int bj) {
+  SurfacePatch patch;
+  PointSurfaceStats st;
+  // The tile's points (within its margin), thinned again (the clouds overlap).
+  Points pts;
+  {
+    const fs::path file = Bucket(bi, bj);
+    if (!fs::exists(file)) return patch;
+    const std::string bytes = ReadTextFile(file);
+    fs::remove(file);
+    const size_t n = bytes.size() / kRecord;
+    pts.xyz.resize(n), pts.rgb.resize(n), pts.sigma.resize(n), pts.pair.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      const char* r = bytes.data() + i * kRecord;
+      std::memcpy(pts.xyz[i].data(), r, 12);
+      std::memcpy(pts.rgb[i].data(), r + 12, 3);
+      std::memcpy(&pts.sigma[i], r + 15, 4);
+      std::memcpy(&pts.pair[i], r + 19, 4);
     }
   }
-  progress.Finish();
-  spdlog::info("mesh: surface from {} dense points ({} after thinning to {:.3f} m, in {} tiles with their margins): {} "
-               "Poisson faces, {} trimmed (no point within {:.3f} m), {} in the tiles, {} after decimation",
-               stats.points_read, stats.points_used, s.voxel_m, stats.tiles, stats.poisson_faces,
-               stats.trimmed_faces, s.trim_m, stats.surface_faces, stats.faces);
-  if (stats.faces == 0) throw InputError(clouds[0].string(), 0, "the dense points make no surface to mesh");
-  return stats;
+  std::vector<int> all(pts.xyz.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  const std::vector<int> which = Thin(pts.xyz, all, s_.voxel_m);
+  // The tile's core (the outer tiles reach out to every point).
+  const double side = grid_.tile_m * (1 << grid_.build_level), inf = 1e30;
+  const Eigen::Vector2f core_lo(bi == 0 ? -inf : grid_.origin.x() + bi * side,
+                                bj == by_ - 1 ? -inf : grid_.origin.y() - (bj + 1) * side);
+  const Eigen::Vector2f core_hi(bi == bx_ - 1 ? inf : grid_.origin.x() + (bi + 1) * side,
+                                bj == 0 ? inf : grid_.origin.y() - bj * side);
+  auto in_core = [&](const Eigen::Vector3f& q) {
+    return q.x() >= core_lo.x() && q.y() >= core_lo.y() && q.x() < core_hi.x() && q.y() < core_hi.y();
+  };
+  bool any_in_core = false;
+  for (const int i : which) any_in_core = any_in_core || in_core(pts.xyz[i]);
+  if (which.size() < 16 || !any_in_core) return patch;
+  st.points_used = static_cast<long>(which.size());
+  const pcl::PointCloud<pcl::PointXYZ>::Ptr cloud = ToPcl(pts.xyz, which);
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+  tree->setInputCloud(cloud);
+  pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> estimate(s_.threads);
+  estimate.setInputCloud(cloud);
+  estimate.setSearchMethod(tree);
+  estimate.setKSearch(16);
+  pcl::PointCloud<pcl::Normal> normals;
+  estimate.compute(normals);
+  pcl::PointCloud<pcl::PointNormal>::Ptr oriented(new pcl::PointCloud<pcl::PointNormal>);
+  for (size_t q = 0; q < which.size(); ++q) {
+    Eigen::Vector3f n = normals[q].getNormalVector3fMap();
+    if (!n.allFinite() || n.norm() < 0.5f) continue;
+    const Eigen::Vector3f p = pts.xyz[which[q]];
+    if (n.dot(centres_[pts.pair[which[q]]].cast<float>() - p) < 0) n = -n;
+    pcl::PointNormal pn;
+    pn.getVector3fMap() = p;
+    pn.getNormalVector3fMap() = n;
+    oriented->push_back(pn);
+  }
+  if (oriented->size() < 16) return patch;
+  float extent = 0;
+  {
+    Eigen::Vector3f a = Eigen::Vector3f::Constant(1e30f), b = -a;
+    for (const pcl::PointNormal& p : *oriented) a = a.cwiseMin(p.getVector3fMap()), b = b.cwiseMax(p.getVector3fMap());
+    extent = (b - a).maxCoeff();
+  }
+  pcl::Poisson<pcl::PointNormal> poisson;
+  // Octree nodes of about two voxels (Poisson's cube is 1.25 times the
+  // points' extent), at least 4 points each: stereo noise is averaged.
+  const int depth =
+      s_.depth > 0 ? s_.depth : std::clamp(static_cast<int>(std::ceil(std::log2(1.25 * extent / (2 * s_.voxel_m)))), 5, 12);
+  poisson.setDepth(depth);
+  poisson.setSamplesPerNode(12);
+  poisson.setThreads(s_.threads);
+  poisson.setInputCloud(oriented);
+  pcl::PointCloud<pcl::PointNormal> surface;
+  std::vector<pcl::Vertices> polygons;
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);  // (stdout is the process's)
+    const StdoutSilenced quiet;
+    poisson.reconstruct(surface, polygons);
+  }
+  oriented.reset();
+  st.poisson_faces = static_cast<long>(polygons.size());
+  // Vertices within trim_m of a point; their colour and sigma the nearest point's.
+  std::vector<int> nearest(surface.size(), -1);
+  {
+    pcl::Indices k(1);
+    std::vector<float> d2(1);
+    for (size_t v = 0; v < surface.size(); ++v) {
+      pcl::PointXYZ q;
+      q.getVector3fMap() = surface[v].getVector3fMap();
+      if (tree->nearestKSearch(q, 1, k, d2) == 1 && d2[0] <= s_.trim_m * s_.trim_m) nearest[v] = which[k[0]];
+    }
+  }
+  Mesh m;
+  OpenMesh::VPropHandleT<int> point;  // the nearest point
+  m.add_property(point);
+  std::vector<Mesh::VertexHandle> handle(surface.size());
+  for (const pcl::Vertices& poly : polygons) {
+    if (poly.vertices.size() != 3) continue;
+    bool keep = true;
+    Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
+    for (const auto v : poly.vertices) {
+      keep = keep && nearest[v] >= 0;
+      centroid += surface[v].getVector3fMap() / 3;
+    }
+    if (!keep) {
+      ++st.trimmed_faces;
+      continue;
+    }
+    if (!in_core(centroid)) continue;  // (the neighbouring tile's)
+    ++st.surface_faces;
+    std::array<Mesh::VertexHandle, 3> c;
+    for (int j = 0; j < 3; ++j) {
+      const auto v = poly.vertices[j];
+      if (!handle[v].is_valid()) {
+        const Eigen::Vector3f p = surface[v].getVector3fMap();
+        handle[v] = m.add_vertex(Mesh::Point(p.x(), p.y(), p.z()));
+        m.property(point, handle[v]) = nearest[v];
+      }
+      c[j] = handle[v];
+    }
+    m.add_face(c[0], c[1], c[2]);  // (a face that would make the mesh non-manifold is left out)
+  }
+  m.request_vertex_status();
+  for (const Mesh::VertexHandle v : m.vertices()) {
+    if (m.is_boundary(v) || m.is_isolated(v)) m.status(v).set_locked(true);
+  }
+  Decimate(&m, s_.tolerance_m, s_.max_normal_change_deg, /*height_field=*/false);
+  m.garbage_collection();
+  const long base = (static_cast<long>(bj) * bx_ + bi) << 32;  // (ids unique across tiles)
+  std::vector<int> to(m.n_vertices(), -1);
+  for (const Mesh::VertexHandle v : m.vertices()) {
+    if (m.is_isolated(v)) continue;
+    to[v.idx()] = static_cast<int>(patch.xyz.size());
+    const Mesh::Point& p = m.point(v);
+    const int near = m.property(point, v);
+    patch.xyz.emplace_back(p[0], p[1], p[2]);
+    patch.id.push_back(base + to[v.idx()]);
+    patch.shared_by.push_back(1);
+    patch.rgb.push_back(pts.rgb[near]);
+    patch.sigma.push_back(pts.sigma[near]);
+  }
+  for (const Mesh::FaceHandle f : m.faces()) {
+    std::array<int, 3> c{};
+    int j = 0;
+    for (const Mesh::VertexHandle v : m.fv_range(f)) c[j++] = to[v.idx()];
+    patch.faces.push_back(c);
+  }
+  patch.full_faces = st.surface_faces;
+  st.faces = static_cast<long>(patch.faces.size());
+  st.tiles = 1;
+  const std::lock_guard<std::mutex> lock(mutex_);
+  stats_.points_used += st.points_used;
+  stats_.poisson_faces += st.poisson_faces;
+  stats_.trimmed_faces += st.trimmed_faces;
+  stats_.surface_faces += st.surface_faces;
+  stats_.faces += st.faces;
+  stats_.tiles += st.tiles;
+  return patch;
 }
 
 }  // namespace seamap::mesh

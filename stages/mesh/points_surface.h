@@ -4,40 +4,67 @@
 // trimmed to where points support it and decimated like the grid mesh.
 #pragma once
 
+#include <mutex>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "decimate.h"
+#include "lod.h"
 #include "seamap/core/fs.h"
 
 namespace seamap::mesh {
 
 struct PointSurfaceSettings {
   double voxel_m = 0.01;   // the clouds thinned to one point per voxel (m)
-  double tile_m = 5;       // reconstructed one tile (plus a margin) at a time (m)
   double trim_m = 0.02;    // a face with a corner farther than this from every point is dropped (m)
   int depth = 0;           // Poisson octree depth (0: nodes of about two voxels over the tile and margin)
   double tolerance_m = 0.01, max_normal_change_deg = 60;  // decimation, as the grid mesh's
-  int threads = 1;         // tiles reconstructed in parallel
+  int threads = 1;         // threads per tile (normals, Poisson)
 };
 
 struct PointSurfaceStats {
-  long points_read = 0, points_used = 0;  // read from the clouds; left after thinning
+  long points_read = 0, points_used = 0;  // read from the clouds; reconstructed (thinned, tiles with their margins)
   // Reconstructed (tiles with margins); dropped by the trim; in the tiles
   // (the surface before decimation); kept (decimated).
   long poisson_faces = 0, trimmed_faces = 0, surface_faces = 0, faces = 0;
   int tiles = 0;
 };
 
-// Adds the surface to `out` (vertex colours requested; `sigma` a vertex
-// property: the nearest point's sigma), vertices in the clouds' CRS less
-// `offset`. `pair_centres[k]`: image pair k's left camera centre in the same
-// frame, which orients the normals (a point faces the camera that saw it).
-// Tiles meet along their edges without being stitched. Throws
-// IoError/FormatError naming a cloud, InputError when no points remain.
-PointSurfaceStats BuildPointSurface(const std::vector<fs::path>& clouds, const std::vector<fs::path>& cloud_infos,
-                                    const Eigen::Vector3d& offset, const std::vector<Eigen::Vector3d>& pair_centres,
-                                    const PointSurfaceSettings& settings, Mesh* out, OpenMesh::VPropHandleT<float> sigma);
+// The surface, one build tile at a time. The constructor reads the clouds
+// one by one, thins each and sorts its points into the build tiles (each
+// with a margin of a tenth of a tile and 4 voxels), in files in
+// `scratch_dir`: memory holds one cloud, then one tile. `grid`'s build
+// tiles are squares of grid.tile_m * 2^grid.build_level (the outer ones
+// reach out to hold every point). Vertices in the clouds' CRS less
+// `offset`; `pair_centres[k]`: image pair k's left camera centre in the
+// same frame, which orients the normals (a point faces the camera that saw
+// it). Throws IoError/FormatError naming a cloud, InputError when no
+// points remain.
+class PointSurface {
+ public:
+  PointSurface(const std::vector<fs::path>& clouds, const std::vector<fs::path>& cloud_infos,
+               const Eigen::Vector3d& offset, const std::vector<Eigen::Vector3d>& pair_centres, const TileGrid& grid,
+               const PointSurfaceSettings& settings, const fs::path& scratch_dir);
+  // Build tile (bi, bj): Poisson of its points and margin, trimmed to the
+  // points, cropped to the tile, decimated; colour and sigma the nearest
+  // point's. Tiles meet along their edges without being stitched.
+  // Thread-safe; each tile once.
+  SurfacePatch Patch(int bi, int bj);
+  PointSurfaceStats stats() const;  // (after the patches)
+  const std::string& source() const { return source_; }  // (for messages: the first cloud)
+
+ private:
+  fs::path Bucket(int bi, int bj) const;
+  std::vector<Eigen::Vector3d> centres_;
+  TileGrid grid_;
+  int bx_ = 1, by_ = 1;  // build tiles
+  PointSurfaceSettings s_;
+  fs::path scratch_;
+  std::string source_;
+  mutable std::mutex mutex_;
+  PointSurfaceStats stats_;
+};
 
 }  // namespace seamap::mesh

@@ -291,10 +291,11 @@ TEST(Mesh, TiledAndUntiledMeshesAgree) {
   const fs::path out = MakeWorkspace("Mesh.Tiles", [](int c, int r) { return std::hypot(c - 140, r - 90) < 12; });
   MeshOptions o = Options();
   o.max_error_m = 0.004;
-  o.tile_cells = 4096;
+  o.lod_tile_cells = 64;
+  o.tile_cells = 4096;  // (one build tile: the whole survey)
   const MeshSummary one = RunMesh(o, Workspace(out));
   const cv::Mat z_one = Rasterize(ReadMesh(out), Offset(out));
-  o.tile_cells = 100;
+  o.tile_cells = 100;  // (rounded up to 64 times a power of two: 128)
   const MeshSummary tiled = RunMesh(o, Workspace(out));
   EXPECT_EQ(tiled.tiles, 6);
   const Mesh m = ReadMesh(out);
@@ -312,7 +313,7 @@ TEST(Mesh, TiledAndUntiledMeshesAgree) {
       if (!std::isnan(z_one.at<float>(r, c))) worst = std::max(worst, double(std::abs(z_one.at<float>(r, c) - z_tiled.at<float>(r, c))));
   EXPECT_LT(worst, 2.2 * o.max_error_m);
   // Tile borders keep two rows of the grid's faces: more faces, the more so
-  // for small tiles (measured: 8 188 against 4 272 with 100-cell tiles;
+  // for small tiles (measured: 8 218 against 4 272 with 128-cell tiles;
   // 512-cell tiles are the default).
   EXPECT_LT(tiled.faces, 3 * one.faces) << one.faces;
 }
@@ -549,7 +550,8 @@ TEST(Mesh, PointSurfaceHoldsAnOverhangTrimmedToThePoints) {
   const fs::path out = MakePointsWorkspace("Mesh.Points");
   MeshOptions o = Options();
   o.surface = "points";
-  o.tile_cells = 128;  // 2.56 m: the plate straddles tiles
+  o.lod_tile_cells = 128;
+  o.tile_cells = 128;  // 2.56 m: the plate straddles build tiles
   const MeshSummary s = RunMesh(o, Workspace(out));
   EXPECT_GT(s.tiles, 2);
   const Mesh m = ReadMesh(out);

@@ -23,7 +23,9 @@ struct MeshOptions {
   // 1.5 -> 10.2x, 9.1 mm; 2 -> 15.1x, 9.8 mm)
   double max_error_sigma = 1.5;
   double max_normal_change_deg = 60;  // a collapse may turn a face's normal by at most this ((0, 180])
-  int tile_cells = 512;             // tile edge (DEM cells, 16..8192): memory is bounded by one tile
+  // Build tile edge (DEM cells, 16..8192; rounded up to lod_tile_cells
+  // times a power of two): memory is bounded by four such tiles.
+  int tile_cells = 512;
   int threads = 0;                  // tiles decimated (and views textured) in parallel (0: all cores)
   // Texture: each face from its best unoccluded view, charts packed into an
   // atlas per tile of the finest level of detail.
