@@ -219,6 +219,18 @@ class TileTree {
     const long finest_faces = levels_.back().faces;
     result_.seam_step_raw = seam_raw_ / std::max<long>(1, finest_faces);
     result_.seam_step_levelled = seam_levelled_ / std::max<long>(1, finest_faces);
+    auto quantile = [&](const std::array<long, 2560>& h, double q) {
+      long seen = 0;
+      for (int b = 0; b < 2560; ++b)
+        if ((seen += h[b]) >= q * result_.tile_seam_vertices) return (b + 0.5) / 10;
+      return 0.0;
+    };
+    if (result_.tile_seam_vertices > 0) {
+      result_.tile_seam_step_raw = quantile(seam_raw_hist_, 0.5);
+      result_.tile_seam_step_levelled = quantile(seam_levelled_hist_, 0.5);
+      result_.tile_seam_step_raw_p90 = quantile(seam_raw_hist_, 0.9);
+      result_.tile_seam_step_levelled_p90 = quantile(seam_levelled_hist_, 0.9);
+    }
     result_.vertices = ply_->vertices();
     result_.faces = ply_->faces();
     result_.index = std::move(index);
@@ -329,6 +341,19 @@ class TileTree {
     return piece;
   }
 
+  // The piece's vertices on its boundary (an edge of one face).
+  static std::vector<char> BoundaryVertices(const Piece& piece) {
+    std::unordered_map<long, int> edges;
+    const long n = static_cast<long>(piece.xyz.size());
+    for (const std::array<int, 3>& f : piece.faces)
+      for (int q = 0; q < 3; ++q) ++edges[std::min(f[q], f[(q + 1) % 3]) * n + std::max(f[q], f[(q + 1) % 3])];
+    std::vector<char> boundary(piece.xyz.size(), 0);
+    for (const auto& [edge, count] : edges) {
+      if (count == 1) boundary[edge / n] = boundary[edge % n] = 1;
+    }
+    return boundary;
+  }
+
   // The children's faces joined (a vertex in two children once) and
   // decimated, the tile's edges kept.
   Piece Join(int k, std::array<Piece, 4>* children) const {
@@ -405,7 +430,36 @@ class TileTree {
     TextureSettings ts = s_.texture;
     ts.texel_scale = s_.texture.texel_scale / (1 << k);
     ts.show_progress = false;
-    const TextureResult texture = TextureFaces(ned, piece.faces, camera_, views_, ts);
+    // The finest tiles are levelled to the colours their neighbours, done
+    // before them, gave the vertices they share.
+    std::vector<char> boundary;
+    std::vector<cv::Vec3f> anchors;
+    if (k == 0) {
+      boundary = BoundaryVertices(piece);
+      anchors.assign(piece.xyz.size(), cv::Vec3f(-1, -1, -1));
+      for (size_t v = 0; v < piece.xyz.size(); ++v) {
+        if (!boundary[v]) continue;
+        const auto it = edge_colours_.find(piece.id[v]);
+        if (it != edge_colours_.end()) anchors[v] = it->second.second;
+      }
+    }
+    const TextureResult texture = TextureFaces(ned, piece.faces, camera_, views_, ts, &anchors);
+    for (size_t v = 0; v < boundary.size(); ++v) {
+      if (!boundary[v] || texture.vertex_levelled[v][0] < 0) continue;
+      const auto it = edge_colours_.find(piece.id[v]);
+      if (it == edge_colours_.end()) {
+        edge_colours_[piece.id[v]] = {texture.vertex_raw[v], texture.vertex_levelled[v]};
+        continue;
+      }
+      auto step = [](const cv::Vec3f& a, const cv::Vec3f& b) {
+        return (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3;
+      };
+      auto bin = [](double x) { return std::clamp(static_cast<int>(x * 10), 0, 2559); };
+      ++seam_raw_hist_[bin(step(texture.vertex_raw[v], it->second.first))];
+      ++seam_levelled_hist_[bin(step(texture.vertex_levelled[v], it->second.second))];
+      ++result_.tile_seam_vertices;
+      edge_colours_.erase(it);  // (a third tile at a corner starts again)
+    }
     const std::string name = fmt::format("L{}/{}_{}", level, i, j);
     fs::create_directories(dir_ / fmt::format("L{}", level));
     if (!cv::imwrite((dir_ / (name + ".png")).string(), texture.atlas)) {
@@ -463,6 +517,10 @@ class TileTree {
   std::vector<Level> levels_;                         // by level (0: the coarsest)
   std::vector<std::set<std::pair<int, int>>> written_;  // the tiles written, by level
   std::unordered_map<long, std::pair<long, int>> shared_;  // edge vertex id -> (PLY index, build tiles seen)
+  // A finest tile's boundary vertex -> its colours (raw, levelled), until a
+  // neighbour takes them as anchors.
+  std::unordered_map<long, std::pair<cv::Vec3f, cv::Vec3f>> edge_colours_;
+  std::array<long, 2560> seam_raw_hist_{}, seam_levelled_hist_{};  // tile seam steps, 0.1 grey bins
   LodResult result_;
   double seam_raw_ = 0, seam_levelled_ = 0;
 };

@@ -402,6 +402,11 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   summary.texel_scale = lods.texel_scale;
   summary.seam_step_raw = lods.seam_step_raw;
   summary.seam_step_levelled = lods.seam_step_levelled;
+  summary.tile_seam_vertices = lods.tile_seam_vertices;
+  summary.tile_seam_step_raw = lods.tile_seam_step_raw;
+  summary.tile_seam_step_levelled = lods.tile_seam_step_levelled;
+  summary.tile_seam_step_raw_p90 = lods.tile_seam_step_raw_p90;
+  summary.tile_seam_step_levelled_p90 = lods.tile_seam_step_levelled_p90;
   summary.lod_levels = static_cast<int>(lods.index["levels"].size());
   for (const auto& level : lods.index["levels"]) summary.lod_tiles += static_cast<int>(level["tiles"].size());
 
@@ -470,15 +475,23 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
                       {"texel_scale", summary.texel_scale},
                       {"seam_step_raw_grey", summary.seam_step_raw},
                       {"seam_step_levelled_grey", summary.seam_step_levelled},
+                      {"tile_seam_vertices", summary.tile_seam_vertices},
+                      {"tile_seam_step_raw_grey", summary.tile_seam_step_raw},
+                      {"tile_seam_step_levelled_grey", summary.tile_seam_step_levelled},
+                      {"tile_seam_step_raw_p90_grey", summary.tile_seam_step_raw_p90},
+                      {"tile_seam_step_levelled_p90_grey", summary.tile_seam_step_levelled_p90},
                       {"preview_exaggeration", preview.exaggeration()},
                       {"lod_levels", summary.lod_levels},
                       {"lod_tiles", summary.lod_tiles}};
   manifest.wall_time_s = summary.wall_time_s;
   WriteStageManifest(manifest, workspace.Mesh().Manifest());
   spdlog::info("mesh: texture {:.2f} % of faces from {} charts in {} tile atlases (largest {}x{}, at least {:.2f} "
-               "texels/px), seam step {:.1f} -> {:.1f} grey",
+               "texels/px), seam step {:.1f} -> {:.1f} grey; across tile edges {:.1f} -> {:.1f} grey (90th percentile "
+               "{:.1f} -> {:.1f}, {} vertices)",
                100.0 * summary.textured_faces / summary.faces, summary.charts, summary.atlases, summary.atlas_width,
-               summary.atlas_height, summary.texel_scale, summary.seam_step_raw, summary.seam_step_levelled);
+               summary.atlas_height, summary.texel_scale, summary.seam_step_raw, summary.seam_step_levelled,
+               summary.tile_seam_step_raw, summary.tile_seam_step_levelled, summary.tile_seam_step_raw_p90,
+               summary.tile_seam_step_levelled_p90, summary.tile_seam_vertices);
   spdlog::info("mesh: {} faces ({:.1f}x fewer than the grid's {}), {} vertices, {} tiles, bound {:.4f} m; {:.0f} faces/s, "
                "{:.1f} s",
                summary.faces, double(summary.full_faces) / summary.faces, summary.full_faces, summary.vertices,

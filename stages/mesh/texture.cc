@@ -109,7 +109,11 @@ int Pack(std::vector<Chart>* charts, int width, int reserved) {
 }  // namespace
 
 TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
-                           const PinholeCamera& cam, const std::vector<CameraView>& views, const TextureSettings& s) {
+                           const PinholeCamera& cam, const std::vector<CameraView>& views, const TextureSettings& s,
+                           const std::vector<cv::Vec3f>* anchors) {
+  auto anchor_of = [&](int v) -> const cv::Vec3f* {
+    return anchors && !anchors->empty() && (*anchors)[v][0] >= 0 ? &(*anchors)[v] : nullptr;
+  };
   const int num_faces = static_cast<int>(faces.size());
   TextureResult result;
   result.uv.resize(faces.size());
@@ -452,12 +456,17 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
   std::stable_sort(by_vertex.begin(), by_vertex.end(),
                    [&](int a, int b) { return samples[a].vertex < samples[b].vertex; });
   constexpr double kMaxLogStep = 0.4;
-  if (s.level_seams && num_charts > 1) {
+  bool anchored = false;
+  if (anchors) {
+    for (const VertexSample& v : samples) anchored = anchored || anchor_of(v.vertex);
+  }
+  if (s.level_seams && (num_charts > 1 || anchored)) {
     // In logarithms, so that the fit does not shrink every gain: per seam
-    // vertex (log g_a + log y_a - log g_b - log y_b)^2, and (log g_a)^2 per
-    // chart; reweighted (Cauchy, 5 %) so that a texture edge the two views
-    // sample a little apart does not count as light.
-    constexpr double kScale = 0.05;
+    // vertex (log g_a + log y_a - log g_b - log y_b)^2, per anchored vertex
+    // (log g_a + log y_a - log anchor)^2, and (log g_a)^2 per chart;
+    // reweighted (Cauchy, 5 %) so that a texture edge the two views sample a
+    // little apart does not count as light.
+    constexpr double kScale = 0.05, kAnchorWeight = 4;
     for (int ch = 0; ch < 3; ++ch) {
       std::vector<std::array<double, 3>> pairs;  // chart a, chart b, log y_a - log y_b
       for (size_t i = 0; i + 1 < by_vertex.size(); ++i) {
@@ -466,6 +475,13 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
         const double d = std::log(std::max(1.f, a.Corrected()[ch])) - std::log(std::max(1.f, b.Corrected()[ch]));
         // (Colours 50 % apart are different surface, not different light.)
         if (std::abs(d) <= kMaxLogStep) pairs.push_back({double(a.chart), double(b.chart), d});
+      }
+      std::vector<std::array<double, 2>> fixed;  // chart, log y - log anchor
+      for (const VertexSample& v : samples) {
+        const cv::Vec3f* anchor = anchor_of(v.vertex);
+        if (!anchor) continue;
+        const double d = std::log(std::max(1.f, v.Corrected()[ch])) - std::log(std::max(1.f, (*anchor)[ch]));
+        if (std::abs(d) <= kMaxLogStep) fixed.push_back({double(v.chart), d});
       }
       Eigen::VectorXd log_gain = Eigen::VectorXd::Zero(num_charts);
       for (int iteration = 0; iteration < 4; ++iteration) {
@@ -482,6 +498,15 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
           t.emplace_back(b, a, -w);
           rhs[a] -= w * d;
           rhs[b] += w * d;
+        }
+        for (const auto& [fa, d] : fixed) {
+          // (Weighted up: the anchor is what the neighbouring tile shows
+          // already, so the chart must come to it.)
+          const int a = static_cast<int>(fa);
+          const double r = (log_gain[a] + d) / kScale;
+          const double w = kAnchorWeight * (iteration == 0 ? 1.0 : 1 / (1 + r * r));
+          t.emplace_back(a, a, w);
+          rhs[a] -= w * d;
         }
         Eigen::SparseMatrix<double> normal_matrix(num_charts, num_charts);
         normal_matrix.setFromTriplets(t.begin(), t.end());
@@ -509,15 +534,21 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
         ++j;
       }
       mean /= static_cast<double>(std::max<size_t>(1, j - i));
+      const cv::Vec3f* anchor = anchor_of(samples[by_vertex[i]].vertex);
+      if (anchor) mean = cv::Vec3d((*anchor)[0], (*anchor)[1], (*anchor)[2]);
       bool agree = true;
       for (size_t q = i; q < j; ++q) {
         const VertexSample& v = samples[by_vertex[q]];
         for (int ch = 0; ch < 3; ++ch) {
           const double y = gain[v.chart][ch] * v.Corrected()[ch];
-          agree = agree && std::abs(std::log(std::max(1.0, y)) - std::log(std::max(1.0, mean[ch]))) <= kMaxLogStep / 4;
+          // (Charts of one tile must agree closely, or they show different
+          // surface; a neighbouring tile's colour is met up to the
+          // largest step the gains accept.)
+          agree = agree && std::abs(std::log(std::max(1.0, y)) - std::log(std::max(1.0, mean[ch]))) <=
+                               (anchor ? kMaxLogStep : kMaxLogStep / 4);
         }
       }
-      if (j - i >= 2 && agree) {
+      if ((j - i >= 2 || anchor) && agree) {
         for (size_t q = i; q < j; ++q) {
           const VertexSample& v = samples[by_vertex[q]];
           for (int ch = 0; ch < 3; ++ch) {
@@ -558,27 +589,57 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
       const auto it = std::lower_bound(first, last, vertex, [](const VertexSample& a, int v) { return a.vertex < v; });
       return static_cast<int>(it - samples.begin());
     };
-    for (const int f : chart.faces) {
-      std::array<cv::Vec3f, 3> m, o;
-      std::array<Eigen::Vector2d, 3> t;
-      for (int j = 0; j < 3; ++j) {
-        const int q = sample_of(faces[f][j]);
-        for (int ch = 0; ch < 3; ++ch) m[j][ch] = static_cast<float>(gain[c][ch]) * samples[q].attenuation[ch];
-        o[j] = offset[q];
-        t[j] = atlas_point(chart, corner_px[f][j]) - Eigen::Vector2d(chart.rect.x, chart.rect.y);
-      }
-      RasterTriangle(t[0], t[1], t[2], dst.cols, dst.rows, [&](int x, int y, double w0, double w1, double w2) {
-        const cv::Vec3b& in = raw.at<cv::Vec3b>(y, x);
-        cv::Vec3b& out = dst.at<cv::Vec3b>(y, x);
-        for (int ch = 0; ch < 3; ++ch) {
-          const double mul = w0 * m[0][ch] + w1 * m[1][ch] + w2 * m[2][ch];
-          const double add = w0 * o[0][ch] + w1 * o[1][ch] + w2 * o[2][ch];
-          out[ch] = cv::saturate_cast<uint8_t>(in[ch] * mul + add);
+    // The faces' texels, then (grown by 1.5 texels) the gutter's next to
+    // them, which a viewer's bilinear filter reads at the chart's edge.
+    cv::Mat covered(dst.size(), CV_8U, cv::Scalar(0));
+    for (const bool gutter : {false, true}) {
+      for (const int f : chart.faces) {
+        std::array<cv::Vec3f, 3> m, o;
+        std::array<Eigen::Vector2d, 3> t;
+        for (int j = 0; j < 3; ++j) {
+          const int q = sample_of(faces[f][j]);
+          for (int ch = 0; ch < 3; ++ch) m[j][ch] = static_cast<float>(gain[c][ch]) * samples[q].attenuation[ch];
+          o[j] = offset[q];
+          t[j] = atlas_point(chart, corner_px[f][j]) - Eigen::Vector2d(chart.rect.x, chart.rect.y);
         }
-      });
+        RasterTriangle(
+            t[0], t[1], t[2], dst.cols, dst.rows,
+            [&](int x, int y, double w0, double w1, double w2) {
+              if (gutter && covered.at<uint8_t>(y, x) == 1) return;
+              const cv::Vec3b& in = raw.at<cv::Vec3b>(y, x);
+              cv::Vec3b& out = dst.at<cv::Vec3b>(y, x);
+              for (int ch = 0; ch < 3; ++ch) {
+                const double mul = w0 * m[0][ch] + w1 * m[1][ch] + w2 * m[2][ch];
+                const double add = w0 * o[0][ch] + w1 * o[1][ch] + w2 * o[2][ch];
+                out[ch] = cv::saturate_cast<uint8_t>(in[ch] * mul + add);
+              }
+              if (!gutter) covered.at<uint8_t>(y, x) = 1;
+            },
+            gutter ? 1.5 : 0);
+      }
     }
   });
   result.seam_step_levelled = seam_step();
+  // The vertices' colours, before and after levelling.
+  result.vertex_raw.assign(vertices.size(), cv::Vec3f(-1, -1, -1));
+  result.vertex_levelled.assign(vertices.size(), cv::Vec3f(-1, -1, -1));
+  for (size_t i = 0; i < by_vertex.size();) {
+    size_t j = i;
+    cv::Vec3d raw(0, 0, 0), levelled(0, 0, 0);
+    while (j < by_vertex.size() && samples[by_vertex[j]].vertex == samples[by_vertex[i]].vertex) {
+      const VertexSample& v = samples[by_vertex[j]];
+      for (int ch = 0; ch < 3; ++ch) {
+        raw[ch] += v.Corrected()[ch];
+        levelled[ch] += gain[v.chart][ch] * v.Corrected()[ch] + offset[by_vertex[j]][ch];
+      }
+      ++j;
+    }
+    const int vertex = samples[by_vertex[i]].vertex;
+    const double n = static_cast<double>(j - i);
+    result.vertex_raw[vertex] = cv::Vec3f(raw / n);
+    result.vertex_levelled[vertex] = cv::Vec3f(levelled / n);
+    i = j;
+  }
   result.atlas = atlas;
   return result;
 }

@@ -46,35 +46,50 @@ struct TextureResult {
   // Median |colour difference| (mean of B, G, R) across chart seams at edge
   // midpoints, before and after levelling.
   double seam_step_raw = 0, seam_step_levelled = 0;
+  // Per vertex: its colour (BGR) before and after levelling, the views'
+  // about it (mean over its charts); negative where no chart holds it.
+  std::vector<cv::Vec3f> vertex_raw, vertex_levelled;
 };
 
 // `vertices` in the views' world frame (NED), `faces` counter-clockwise seen
-// from their front (as in any right-handed frame: x east, y north, z up). Throws
-// IoError naming an image that cannot be read.
+// from their front (as in any right-handed frame: x east, y north, z up).
+// `anchors` (optional, per vertex; negative: none): colours the levelling
+// matches (a neighbouring tile's levelled colours at the vertices the tiles
+// share). Throws IoError naming an image that cannot be read.
 TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
                            const PinholeCamera& camera, const std::vector<CameraView>& views,
-                           const TextureSettings& settings);
+                           const TextureSettings& settings, const std::vector<cv::Vec3f>* anchors = nullptr);
 
 // Calls fn(x, y, b0, b1, b2) for each pixel of a width x height raster whose
 // centre (x + 0.5, y + 0.5 in the coordinates of a, b, c) lies in the triangle,
-// with its barycentric coordinates.
+// with its barycentric coordinates; with `grow_px` > 0, also for the pixels
+// whose centre is within grow_px outside it (their coordinates clamped to
+// the triangle).
 template <class Fn>
 void RasterTriangle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c, int width, int height,
-                    Fn&& fn) {
+                    Fn&& fn, double grow_px = 0) {
   const double area = (b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y());
   if (!(std::abs(area) > 1e-12)) return;
-  const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}) - 0.5)));
-  const int x1 = std::min(width - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}) - 0.5)));
-  const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}) - 0.5)));
-  const int y1 = std::min(height - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}) - 0.5)));
+  // Each coordinate's value at grow_px outside its opposite edge.
+  const double g0 = -grow_px * (c - b).norm() / std::abs(area), g1 = -grow_px * (a - c).norm() / std::abs(area),
+               g2 = -grow_px * (b - a).norm() / std::abs(area);
+  const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}) - 0.5 - grow_px)));
+  const int x1 = std::min(width - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}) - 0.5 + grow_px)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}) - 0.5 - grow_px)));
+  const int y1 = std::min(height - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}) - 0.5 + grow_px)));
   for (int y = y0; y <= y1; ++y) {
     const double py = y + 0.5;
     for (int x = x0; x <= x1; ++x) {
       const double px = x + 0.5;
-      const double w0 = ((b.x() - px) * (c.y() - py) - (c.x() - px) * (b.y() - py)) / area;
-      const double w1 = ((c.x() - px) * (a.y() - py) - (a.x() - px) * (c.y() - py)) / area;
-      const double w2 = 1 - w0 - w1;
-      if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+      double w0 = ((b.x() - px) * (c.y() - py) - (c.x() - px) * (b.y() - py)) / area;
+      double w1 = ((c.x() - px) * (a.y() - py) - (a.x() - px) * (c.y() - py)) / area;
+      double w2 = 1 - w0 - w1;
+      if (w0 < g0 || w1 < g1 || w2 < g2) continue;
+      if (w0 < 0 || w1 < 0 || w2 < 0) {
+        w0 = std::max(w0, 0.0), w1 = std::max(w1, 0.0), w2 = std::max(w2, 0.0);
+        const double sum = w0 + w1 + w2;
+        w0 /= sum, w1 /= sum, w2 /= sum;
+      }
       fn(x, y, w0, w1, w2);
     }
   }

@@ -4,9 +4,11 @@
 // and PCL's readers, the texture against the pattern the images show, the
 // choice of an unoccluded view, a tiled mesh against an untiled one, and bad
 // input.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <functional>
+#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -22,6 +24,7 @@
 
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
+#include "seamap/core/image.h"
 #include "seamap/formats/dense_cloud.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/mission_info.h"
@@ -457,6 +460,75 @@ TEST(Mesh, TextureShowsWhatTheImagesShowWhereTheyShowIt) {
   cv::Mat grey;
   cv::cvtColor(preview, grey, cv::COLOR_BGR2GRAY);
   EXPECT_GT(cv::countNonZero(grey < 250), preview.total() / 4);
+}
+
+// The colour steps across the finest tiles' edges, as a viewer shows them:
+// at each vertex two tiles share, each tile's atlas sampled at the vertex's
+// texture coordinate (mean over the tile's faces there, away from the
+// pattern's edges), the mean |difference| of B, G, R.
+std::vector<double> TileEdgeSteps(const fs::path& out) {
+  const ProductFiles p = Workspace(out).Products();
+  const nlohmann::json index = nlohmann::json::parse(ReadTextFile(p.TilesIndex()));
+  const Eigen::Vector3d offset = Offset(out);
+  std::map<std::pair<long, long>, std::vector<cv::Vec3d>> colours;  // position (0.1 mm) -> a colour per tile
+  for (const auto& tile : index["levels"].back()["tiles"]) {
+    const fs::path obj = p.Tiles() / tile["file"].get<std::string>();
+    const cv::Mat atlas = cv::imread(fs::path(obj).replace_extension(".png").string());
+    Mesh m;
+    m.request_halfedge_texcoords2D();
+    OpenMesh::IO::Options options = OpenMesh::IO::Options::FaceTexCoord;
+    EXPECT_TRUE(OpenMesh::IO::read_mesh(m, obj.string(), options));
+    std::map<std::pair<long, long>, std::pair<cv::Vec3d, int>> here;
+    for (const Mesh::HalfedgeHandle h : m.halfedges()) {
+      if (m.is_boundary(h)) continue;
+      const Mesh::Point& q = m.point(m.to_vertex_handle(h));
+      if (PatternEdgeDistance(q[0] + offset.x(), q[1] + offset.y()) < 0.03) continue;
+      const Mesh::TexCoord2D t = m.texcoord2D(h);
+      const cv::Vec3f c = BilinearBgr(atlas, t[0] * atlas.cols - 0.5, (1 - t[1]) * atlas.rows - 0.5);
+      auto& [sum, n] = here[{std::lround(q[0] * 1e4), std::lround(q[1] * 1e4)}];
+      sum += cv::Vec3d(c[0], c[1], c[2]);
+      ++n;
+    }
+    for (const auto& [key, sum_n] : here) colours[key].push_back(sum_n.first / sum_n.second);
+  }
+  std::vector<double> steps;
+  for (const auto& [key, c] : colours) {
+    if (c.size() == 2) steps.push_back((std::abs(c[0][0] - c[1][0]) + std::abs(c[0][1] - c[1][1]) + std::abs(c[0][2] - c[1][2])) / 3);
+  }
+  std::sort(steps.begin(), steps.end());
+  return steps;
+}
+
+TEST(Mesh, TileEdgesAreLevelledToTheirNeighbours) {
+  // Each view 0.75..1.3 times as bright as the pattern: tiles textured from
+  // different views meet with a step unless levelled together.
+  const fs::path out = MakeWorkspace("Mesh.TileSeams");
+  for (int k = 0; k < 12; ++k) {
+    const fs::path file = out / "images" / ("view" + std::to_string(k) + ".png");
+    cv::Mat image = cv::imread(file.string());
+    ASSERT_FALSE(image.empty()) << file;
+    image.convertTo(image, -1, 0.75 + 0.05 * k);
+    cv::imwrite(file.string(), image);
+  }
+  MeshOptions o = Options();
+  o.lod_tile_cells = 64;  // 20 tiles at the finest level
+  o.level_seams = false;
+  const MeshSummary alone = RunMesh(o, Workspace(out));
+  const std::vector<double> before = TileEdgeSteps(out);
+  o.level_seams = true;
+  const MeshSummary levelled = RunMesh(o, Workspace(out));
+  const std::vector<double> after = TileEdgeSteps(out);
+  ASSERT_GT(before.size(), 40u);
+  ASSERT_GT(after.size(), 40u);
+  const double before_p90 = before[before.size() * 9 / 10], after_p90 = after[after.size() * 9 / 10];
+  // (Measured: 90th percentile 14.2 grey levels unlevelled, 0.25 levelled,
+  // at 59 shared vertices.)
+  EXPECT_GT(before_p90, 8) << "the views' gains show";
+  EXPECT_LT(after_p90, 0.3 * before_p90) << before_p90;
+  // The stage's own figures say the same.
+  EXPECT_GT(levelled.tile_seam_vertices, 200);
+  EXPECT_EQ(alone.tile_seam_step_raw_p90, alone.tile_seam_step_levelled_p90);
+  EXPECT_LT(levelled.tile_seam_step_levelled_p90, 0.3 * levelled.tile_seam_step_raw_p90);
 }
 
 // The full-3-D surface (surface: points) over the rolling seafloor and a

@@ -66,6 +66,11 @@ struct MeshSummary {
   // Median colour step across chart seams (grey levels), per finest tile,
   // averaged weighted by the tiles' faces.
   double seam_step_raw = 0, seam_step_levelled = 0;
+  // The same across the finest tiles' edges, at the vertices two tiles
+  // share: each tile levelled alone, and to its neighbours' colours.
+  long tile_seam_vertices = 0;
+  double tile_seam_step_raw = 0, tile_seam_step_levelled = 0;  // medians
+  double tile_seam_step_raw_p90 = 0, tile_seam_step_levelled_p90 = 0;  // 90th percentiles
   int lod_levels = 0, lod_tiles = 0;
   double wall_time_s = 0, faces_per_s = 0;  // full-resolution faces processed per second
 };
