@@ -246,9 +246,9 @@ resources:                    # per job; threads locally, the request on a clust
   ortho_mem_mb: 4000          # memory (MB, >= 100; a tile and the image cache)
   ortho_time_min: 120         # wall-time limit (minutes, >= 1)
   mesh_cores: 2               # cores (>= 1)
-  mesh_mem_mb: 4000           # memory (MB, >= 100; a few tiles, and the merged mesh for the PLY;
-                              # measured peaks: small survey 341 MB, medium 463 MB; surface points,
-                              # small survey: 1.2 GB)
+  mesh_mem_mb: 4000           # memory (MB, >= 100; four build tiles, not the survey; measured
+                              # peaks: small survey 370 MB, medium 440 MB; surface points, small
+                              # survey: 1.15 GB)
   mesh_time_min: 120          # wall-time limit (minutes, >= 1)
 
 cluster:

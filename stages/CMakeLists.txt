@@ -34,6 +34,7 @@ seamap_add_library(seamap_core
     core/sparse_model.cc
     core/stereo_motion.cc
     core/stereo_rig.cc
+    core/thinning.cc
     core/trajectory.cc
     core/triangulation.cc
     core/version.cc
@@ -43,7 +44,7 @@ seamap_add_library(seamap_core
     Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
     nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
   PRIVATE_DEPS
-    yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES} OpenMeshCore pcl_common pcl_io)
+    yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES} OpenMeshCore pcl_common pcl_io pcl_filters)
 target_include_directories(seamap_core PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_include_directories(seamap_core SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(seamap_core PRIVATE SEAMAP_VERSION="${PROJECT_VERSION}")

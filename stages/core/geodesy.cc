@@ -63,4 +63,15 @@ Eigen::Vector2d UtmToGeodetic(const Eigen::Vector2d& en, const UtmZone& zone) {
   return {lat, lon};
 }
 
+Eigen::Vector3d NedToUtm(const LocalNedFrame& frame, const UtmZone& zone, const Eigen::Vector3d& ned) {
+  const GeodeticPoint g = frame.ToGeodetic(ned);
+  const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, zone);
+  return {en.x(), en.y(), g.height_m};
+}
+
+Eigen::Vector3d UtmToNed(const LocalNedFrame& frame, const UtmZone& zone, const Eigen::Vector3d& enh) {
+  const Eigen::Vector2d ll = UtmToGeodetic(enh.head<2>(), zone);
+  return frame.ToNed({ll.x(), ll.y(), enh.z()});
+}
+
 }  // namespace seamap

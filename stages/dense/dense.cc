@@ -7,7 +7,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <pcl/filters/statistical_outlier_removal.h>
-#include <pcl/filters/uniform_sampling.h>
 #include <pcl/point_types.h>
 #include <spdlog/spdlog.h>
 
@@ -25,6 +24,7 @@
 #include "seamap/formats/pose_priors.h"
 #include "seamap/formats/rig.h"
 #include "seamap/geo/geodesy.h"
+#include "seamap/geometry/thinning.h"
 
 namespace seamap {
 
@@ -101,11 +101,6 @@ DenseInputs LoadInputs(const Workspace& workspace) {
 }
 
 // Easting, northing, ellipsoidal height of a local NED point.
-Eigen::Vector3d NedToUtm(const DenseInputs& in, const Eigen::Vector3d& ned) {
-  const GeodeticPoint g = in.frame->ToGeodetic(ned);
-  const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, in.info.utm);
-  return {en.x(), en.y(), g.height_m};
-}
 
 struct PairResult {
   DenseCloud cloud;
@@ -209,10 +204,10 @@ PairResult DensePair(const DenseOptions& o, const DenseInputs& in, int k) {
   Eigen::Vector3d f0 = centre;
   Eigen::Matrix3d jacobian = Eigen::Matrix3d::Identity();
   if (in.frame) {
-    f0 = NedToUtm(in, centre);
+    f0 = NedToUtm(*in.frame, in.info.utm, centre);
     for (int a = 0; a < 3; ++a) {
       const Eigen::Vector3d step = Eigen::Vector3d::Unit(a);
-      jacobian.col(a) = (NedToUtm(in, centre + step) - NedToUtm(in, centre - step)) / 2.0;
+      jacobian.col(a) = (NedToUtm(*in.frame, in.info.utm, centre + step) - NedToUtm(*in.frame, in.info.utm, centre - step)) / 2.0;
     }
   }
   pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
@@ -226,16 +221,11 @@ PairResult DensePair(const DenseOptions& o, const DenseInputs& in, int k) {
   // outlier removal among those.
   pcl::IndicesPtr kept(new pcl::Indices);
   if (o.voxel_gsd > 0 && gsd > 0 && !raw.empty()) {
-    pcl::UniformSampling<pcl::PointXYZ> thin(true);
-    thin.setInputCloud(xyz);
-    thin.setRadiusSearch(o.voxel_gsd * gsd);
-    pcl::PointCloud<pcl::PointXYZ> unused;
-    thin.filter(unused);
-    std::vector<char> removed(raw.size(), 0);
-    for (int i : *thin.getRemovedIndices()) removed[static_cast<size_t>(i)] = 1;
-    for (size_t i = 0; i < raw.size(); ++i) {
-      if (!removed[i]) kept->push_back(static_cast<int>(i));
-    }
+    std::vector<Eigen::Vector3f> points(raw.size());
+    std::vector<int> all(raw.size());
+    for (size_t i = 0; i < raw.size(); ++i) points[i] = (*xyz)[i].getVector3fMap(), all[i] = static_cast<int>(i);
+    const std::vector<int> thinned_indices = ThinToVoxels(points, all, o.voxel_gsd * gsd);
+    kept->assign(thinned_indices.begin(), thinned_indices.end());
   } else {
     for (size_t i = 0; i < raw.size(); ++i) kept->push_back(static_cast<int>(i));
   }

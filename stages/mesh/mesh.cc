@@ -347,8 +347,7 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   DemBox(products.Dem().string(), header, size, offset, &lo, &hi);
   mesh::PreviewRenderer preview(lo, hi, o.preview_px);
   auto to_ned = [&](const Eigen::Vector3d& p) {
-    const Eigen::Vector2d ll = UtmToGeodetic(Eigen::Vector2d(p.x() + offset.x(), p.y() + offset.y()), info.utm);
-    return frame.ToNed({ll.x(), ll.y(), p.z()});
+    return UtmToNed(frame, info.utm, p + Eigen::Vector3d(offset.x(), offset.y(), 0));
   };
   StagingDir tiles_dir(products.Tiles());
   MeshSummary summary;
@@ -364,9 +363,7 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
     const DenseChunks chunks = ReadDenseChunks(workspace, info.utm.Epsg());
     std::vector<Eigen::Vector3d> centres;  // each pair's left camera centre, in the mesh's frame
     for (const CameraView& v : views) {
-      const GeodeticPoint g = frame.ToGeodetic(v.centre);
-      const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, info.utm);
-      centres.emplace_back(en.x() - offset.x(), en.y() - offset.y(), g.height_m);
+      centres.push_back(NedToUtm(frame, info.utm, v.centre) - Eigen::Vector3d(offset.x(), offset.y(), 0));
     }
     mesh::PointSurfaceSettings ps;
     ps.voxel_m = o.points_voxel_m > 0 ? o.points_voxel_m : header.cell_size_m;

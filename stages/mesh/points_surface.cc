@@ -12,7 +12,6 @@
 #include <unistd.h>
 
 #include <fmt/format.h>
-#include <pcl/filters/uniform_sampling.h>
 #include <pcl/features/normal_3d_omp.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/surface/poisson.h>
@@ -20,6 +19,7 @@
 
 #include "seamap/core/error.h"
 #include "seamap/formats/dense_cloud.h"
+#include "seamap/geometry/thinning.h"
 
 namespace seamap::mesh {
 namespace {
@@ -36,43 +36,6 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr ToPcl(const std::vector<Eigen::Vector3f>& xy
   c->resize(which.size());
   for (size_t i = 0; i < which.size(); ++i) (*c)[i].getVector3fMap() = xyz[static_cast<size_t>(which[i])];
   return c;
-}
-
-// The members of `which` PCL keeps at one per voxel (the point nearest the
-// voxel's centre). (PCL 1.13's UniformSampling indexes voxels with an int:
-// a set whose box holds more voxels than that is split along its longest
-// side first.)
-std::vector<int> Thin(const std::vector<Eigen::Vector3f>& xyz, const std::vector<int>& which, double voxel) {
-  if (which.empty()) return {};
-  Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
-  for (const int i : which) lo = lo.cwiseMin(xyz[i]), hi = hi.cwiseMax(xyz[i]);
-  const Eigen::Vector3d cells = ((hi - lo).cast<double>() / voxel).array() + 2;
-  if (cells.prod() > 1e9) {
-    int axis = 0;
-    (hi - lo).maxCoeff(&axis);
-    const float middle = 0.5f * (lo[axis] + hi[axis]);
-    std::vector<int> low, high;
-    for (const int i : which) (xyz[i][axis] < middle ? low : high).push_back(i);
-    if (!low.empty() && !high.empty()) {
-      std::vector<int> kept = Thin(xyz, low, voxel);
-      const std::vector<int> more = Thin(xyz, high, voxel);
-      kept.insert(kept.end(), more.begin(), more.end());
-      std::sort(kept.begin(), kept.end());
-      return kept;
-    }
-  }
-  pcl::UniformSampling<pcl::PointXYZ> thin(true);
-  thin.setInputCloud(ToPcl(xyz, which));
-  thin.setRadiusSearch(voxel);
-  pcl::PointCloud<pcl::PointXYZ> unused;
-  thin.filter(unused);
-  std::vector<char> removed(which.size(), 0);
-  for (const int i : *thin.getRemovedIndices()) removed[static_cast<size_t>(i)] = 1;
-  std::vector<int> kept;
-  for (size_t i = 0; i < which.size(); ++i) {
-    if (!removed[i]) kept.push_back(which[i]);
-  }
-  return kept;
 }
 
 // PCL's Poisson (PoissonRecon 4) prints its marching cubes' diagnostics
@@ -138,7 +101,7 @@ PointSurface::PointSurface(const std::vector<fs::path>& clouds, const std::vecto
     std::vector<int> all(c.size());
     for (size_t i = 0; i < c.size(); ++i) xyz[i] = c.xyz[i] + shift, all[i] = static_cast<int>(i);
     std::map<std::pair<int, int>, std::string> buffers;
-    for (const int i : Thin(xyz, all, s.voxel_m)) {
+    for (const int i : ThinToVoxels(xyz, all, s.voxel_m)) {
       if (c.pair[i] < 0 || c.pair[i] >= static_cast<int>(pair_centres.size())) {
         throw FormatError(clouds[k].string(), fmt::format("point {}: pair {} is not in the image list ({} pairs)", i,
                                                           c.pair[i], pair_centres.size()));
@@ -191,7 +154,7 @@ SurfacePatch PointSurface::Patch(int bi, int bj) {
   }
   std::vector<int> all(pts.xyz.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-  const std::vector<int> which = Thin(pts.xyz, all, s_.voxel_m);
+  const std::vector<int> which = ThinToVoxels(pts.xyz, all, s_.voxel_m);
   // The tile's core (the outer tiles reach out to every point).
   const double side = grid_.tile_m * (1 << grid_.build_level), inf = 1e30;
   const Eigen::Vector2f core_lo(bi == 0 ? -inf : grid_.origin.x() + bi * side,

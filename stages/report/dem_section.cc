@@ -209,6 +209,14 @@ std::string MeshSection(const Workspace& workspace) {
   html += Row("colour step across chart seams", fmt::format("{:.1f} grey levels raw, {:.1f} levelled (median in each tile)",
                                                             s.value("seam_step_raw_grey", 0.0),
                                                             s.value("seam_step_levelled_grey", 0.0)));
+  if (s.value("tile_seam_vertices", 0L) > 0) {
+    html += Row("colour step across tile edges",
+                fmt::format("90th percentile {:.1f} grey levels raw, {:.1f} levelled (median {:.1f}, {:.1f}) at {} "
+                            "shared vertices",
+                            s.value("tile_seam_step_raw_p90_grey", 0.0), s.value("tile_seam_step_levelled_p90_grey", 0.0),
+                            s.value("tile_seam_step_raw_grey", 0.0), s.value("tile_seam_step_levelled_grey", 0.0),
+                            s.value("tile_seam_vertices", 0L)));
+  }
   html += "</table>\n";
   if (fs::exists(products.MeshPreview())) {
     const std::string bytes = ReadTextFile(products.MeshPreview());

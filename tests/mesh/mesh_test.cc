@@ -80,11 +80,7 @@ void WriteViews(const Workspace& w, const MissionInfo& info) {
     const Eigen::Vector2d ll = UtmToGeodetic({x, y}, info.utm);
     return frame.ToNed({ll.x(), ll.y(), h});
   };
-  auto utm_of = [&](const Eigen::Vector3d& ned) {
-    const GeodeticPoint g = frame.ToGeodetic(ned);
-    const Eigen::Vector2d en = GeodeticToUtm(g.latitude_deg, g.longitude_deg, info.utm);
-    return Eigen::Vector3d(en.x(), en.y(), g.height_m);
-  };
+  auto utm_of = [&](const Eigen::Vector3d& ned) { return NedToUtm(frame, info.utm, ned); };
   fs::create_directories(w.Optimize().dir);
   const fs::path images = w.Ingest().dir.parent_path().parent_path() / "images";
   fs::create_directories(images);

@@ -52,4 +52,9 @@ Eigen::Vector2d GeodeticToUtm(double latitude_deg, double longitude_deg, const U
 // Latitude/longitude (deg) of a UTM easting/northing in `zone`.
 Eigen::Vector2d UtmToGeodetic(const Eigen::Vector2d& easting_northing_m, const UtmZone& zone);
 
+// A point of `frame` as (easting, northing, ellipsoidal height) in `zone`
+// (m), and back: exact, through geodetic coordinates.
+Eigen::Vector3d NedToUtm(const LocalNedFrame& frame, const UtmZone& zone, const Eigen::Vector3d& ned_m);
+Eigen::Vector3d UtmToNed(const LocalNedFrame& frame, const UtmZone& zone, const Eigen::Vector3d& enh_m);
+
 }  // namespace seamap

@@ -45,7 +45,7 @@ struct ResourceOptions {
   int ortho_mem_mb = 4000;      // memory of the ortho job (MB; a tile and the image cache), >= 100
   int ortho_time_min = 120;     // wall-time limit of the ortho job (minutes), >= 1
   int mesh_cores = 2;           // cores of the mesh job, >= 1
-  int mesh_mem_mb = 4000;       // memory of the mesh job (MB; a tile and the decimated mesh), >= 100
+  int mesh_mem_mb = 4000;       // memory of the mesh job (MB; four build tiles, not the survey), >= 100
   int mesh_time_min = 120;      // wall-time limit of the mesh job (minutes), >= 1
 
   bool Check(std::string* why) const;
