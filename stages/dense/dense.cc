@@ -100,8 +100,6 @@ DenseInputs LoadInputs(const Workspace& workspace) {
   return in;
 }
 
-// Easting, northing, ellipsoidal height of a local NED point.
-
 struct PairResult {
   DenseCloud cloud;
   nlohmann::json stats;

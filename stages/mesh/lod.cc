@@ -19,6 +19,7 @@
 
 #include "decimate.h"
 #include "seamap/core/error.h"
+#include "seamap/core/image.h"
 #include "seamap/core/parallel.h"
 #include "seamap/core/progress.h"
 
@@ -159,12 +160,16 @@ struct Piece {
   std::vector<Eigen::Vector3d> xyz;
   std::vector<long> id;
   std::vector<std::array<int, 3>> faces;
+  std::vector<uint8_t> holders;  // (finest tiles) how many finest tiles hold each vertex
 };
 
-// A build tile's surface with each face's finest tile.
+// A build tile's surface with each face's finest tile, and how many finest
+// tiles hold each vertex (in this build tile, times the build tiles that
+// hold it: the tiles' lattice is the same in each).
 struct Cut {
   SurfacePatch patch;
   std::vector<std::pair<int, int>> fine;
+  std::vector<uint8_t> holders;
 };
 
 class TileTree {
@@ -261,6 +266,16 @@ class TileTree {
           std::clamp(static_cast<int>(std::floor((grid_.origin.y() - c.y()) / grid_.tile_m)), bj * b,
                      std::min(grid_.ny, (bj + 1) * b) - 1));
     }
+    std::vector<std::array<std::pair<int, int>, 4>> seen(p.xyz.size());
+    std::vector<uint8_t> count(p.xyz.size(), 0);
+    for (size_t f = 0; f < p.faces.size(); ++f) {
+      for (const int v : p.faces[f]) {
+        if (std::find(seen[v].begin(), seen[v].begin() + count[v], cut.fine[f]) != seen[v].begin() + count[v]) continue;
+        if (count[v] < 4) seen[v][count[v]++] = cut.fine[f];
+      }
+    }
+    cut.holders.resize(p.xyz.size());
+    for (size_t v = 0; v < p.xyz.size(); ++v) cut.holders[v] = static_cast<uint8_t>(std::min(4, count[v] * p.shared_by[v]));
     return cut;
   }
 
@@ -305,7 +320,11 @@ class TileTree {
         std::array<int, 3> c{};
         for (int q = 0; q < 3; ++q) {
           const auto [it, added] = local.emplace(p.faces[f][q], static_cast<int>(piece.xyz.size()));
-          if (added) piece.xyz.push_back(p.xyz[p.faces[f][q]]), piece.id.push_back(p.id[p.faces[f][q]]);
+          if (added) {
+            piece.xyz.push_back(p.xyz[p.faces[f][q]]);
+            piece.id.push_back(p.id[p.faces[f][q]]);
+            piece.holders.push_back(cut->holders[p.faces[f][q]]);
+          }
           c[q] = it->second;
         }
         piece.faces.push_back(c);
@@ -339,6 +358,27 @@ class TileTree {
     if (piece.faces.empty()) return piece;
     WriteTile(k, i, j, piece);
     return piece;
+  }
+
+  // Each vertex's colour as the tile's atlas shows it: the atlas sampled at
+  // its texture coordinate in each face around it, averaged (negative where
+  // no textured face holds it).
+  static std::vector<cv::Vec3f> VertexColoursShown(const Piece& piece, const TextureResult& texture) {
+    std::vector<cv::Vec4f> sum(piece.xyz.size(), cv::Vec4f(0, 0, 0, 0));
+    const cv::Mat& atlas = texture.atlas;
+    for (size_t f = 0; f < piece.faces.size(); ++f) {
+      if (texture.face_view[f] < 0) continue;
+      for (int q = 0; q < 3; ++q) {
+        const Eigen::Vector2f& t = texture.uv[f][q];
+        const cv::Vec3f c = BilinearBgr(atlas, t.x() * atlas.cols - 0.5, (1 - t.y()) * atlas.rows - 0.5);
+        sum[piece.faces[f][q]] += cv::Vec4f(c[0], c[1], c[2], 1);
+      }
+    }
+    std::vector<cv::Vec3f> shown(piece.xyz.size(), cv::Vec3f(-1, -1, -1));
+    for (size_t v = 0; v < sum.size(); ++v) {
+      if (sum[v][3] > 0) shown[v] = cv::Vec3f(sum[v][0], sum[v][1], sum[v][2]) / sum[v][3];
+    }
+    return shown;
   }
 
   // The piece's vertices on its boundary (an edge of one face).
@@ -431,34 +471,38 @@ class TileTree {
     ts.texel_scale = s_.texture.texel_scale / (1 << k);
     ts.show_progress = false;
     // The finest tiles are levelled to the colours their neighbours, done
-    // before them, gave the vertices they share.
+    // before them, gave the vertices they share (those on the tile's
+    // boundary that another finest tile holds).
     std::vector<char> boundary;
     std::vector<cv::Vec3f> anchors;
     if (k == 0) {
       boundary = BoundaryVertices(piece);
       anchors.assign(piece.xyz.size(), cv::Vec3f(-1, -1, -1));
       for (size_t v = 0; v < piece.xyz.size(); ++v) {
+        boundary[v] = boundary[v] && piece.holders[v] > 1;
         if (!boundary[v]) continue;
         const auto it = edge_colours_.find(piece.id[v]);
-        if (it != edge_colours_.end()) anchors[v] = it->second.second;
+        if (it != edge_colours_.end() && it->second.levelled[0] >= 0) anchors[v] = it->second.levelled;
       }
     }
     const TextureResult texture = TextureFaces(ned, piece.faces, camera_, views_, ts, &anchors);
+    const std::vector<cv::Vec3f> shown = k == 0 ? VertexColoursShown(piece, texture) : std::vector<cv::Vec3f>();
     for (size_t v = 0; v < boundary.size(); ++v) {
-      if (!boundary[v] || texture.vertex_levelled[v][0] < 0) continue;
-      const auto it = edge_colours_.find(piece.id[v]);
-      if (it == edge_colours_.end()) {
-        edge_colours_[piece.id[v]] = {texture.vertex_raw[v], texture.vertex_levelled[v]};
-        continue;
+      if (!boundary[v]) continue;
+      const auto [it, first] = edge_colours_.emplace(piece.id[v], EdgeColour());
+      EdgeColour& e = it->second;
+      if (first || e.levelled[0] < 0) {  // (the first tile to colour it)
+        e.raw = texture.vertex_raw[v], e.levelled = texture.vertex_levelled[v], e.shown = shown[v];
+      } else if (texture.vertex_levelled[v][0] >= 0) {
+        auto step = [](const cv::Vec3f& a, const cv::Vec3f& b) {
+          return (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3;
+        };
+        auto bin = [](double x) { return std::clamp(static_cast<int>(x * 10), 0, 2559); };
+        ++seam_raw_hist_[bin(step(texture.vertex_raw[v], e.raw))];
+        ++seam_levelled_hist_[bin(step(shown[v], e.shown))];
+        ++result_.tile_seam_vertices;
       }
-      auto step = [](const cv::Vec3f& a, const cv::Vec3f& b) {
-        return (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3;
-      };
-      auto bin = [](double x) { return std::clamp(static_cast<int>(x * 10), 0, 2559); };
-      ++seam_raw_hist_[bin(step(texture.vertex_raw[v], it->second.first))];
-      ++seam_levelled_hist_[bin(step(texture.vertex_levelled[v], it->second.second))];
-      ++result_.tile_seam_vertices;
-      edge_colours_.erase(it);  // (a third tile at a corner starts again)
+      if (++e.seen >= piece.holders[v]) edge_colours_.erase(it);  // (every tile that holds it is done)
     }
     const std::string name = fmt::format("L{}/{}_{}", level, i, j);
     fs::create_directories(dir_ / fmt::format("L{}", level));
@@ -517,9 +561,14 @@ class TileTree {
   std::vector<Level> levels_;                         // by level (0: the coarsest)
   std::vector<std::set<std::pair<int, int>>> written_;  // the tiles written, by level
   std::unordered_map<long, std::pair<long, int>> shared_;  // edge vertex id -> (PLY index, build tiles seen)
-  // A finest tile's boundary vertex -> its colours (raw, levelled), until a
-  // neighbour takes them as anchors.
-  std::unordered_map<long, std::pair<cv::Vec3f, cv::Vec3f>> edge_colours_;
+  // A vertex finest tiles share -> the first tile's colours there (the
+  // image's, levelled, as its atlas shows it), until every tile that holds
+  // it is done.
+  struct EdgeColour {
+    cv::Vec3f raw, levelled = cv::Vec3f(-1, -1, -1), shown;
+    int seen = 0;
+  };
+  std::unordered_map<long, EdgeColour> edge_colours_;
   std::array<long, 2560> seam_raw_hist_{}, seam_levelled_hist_{};  // tile seam steps, 0.1 grey bins
   LodResult result_;
   double seam_raw_ = 0, seam_levelled_ = 0;

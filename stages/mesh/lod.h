@@ -87,9 +87,10 @@ struct LodResult {
   int largest_atlas_width = 0, largest_atlas_height = 0;
   double texel_scale = 0;
   double seam_step_raw = 0, seam_step_levelled = 0;
-  // Across the finest tiles' edges: the median colour step (grey levels,
-  // mean of B, G, R) at the vertices two tiles share, each tile levelled
-  // alone (raw) and with its neighbours' colours as anchors (levelled).
+  // Across the finest tiles' edges: the colour step (grey levels, mean of
+  // B, G, R) at the vertices tiles share against the first tile's colour
+  // there: the images' colours (raw) and the atlases' texels (levelled, as
+  // a viewer shows them); medians and 90th percentiles.
   long tile_seam_vertices = 0;
   double tile_seam_step_raw = 0, tile_seam_step_levelled = 0;
   double tile_seam_step_raw_p90 = 0, tile_seam_step_levelled_p90 = 0;  // (their 90th percentiles)

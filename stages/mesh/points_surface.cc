@@ -119,6 +119,7 @@ PointSurface::PointSurface(const std::vector<fs::path>& clouds, const std::vecto
     for (const auto& [key, bytes] : buffers) {
       std::ofstream out(Bucket(key.first, key.second), std::ios::binary | std::ios::app);
       out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+      out.close();
       if (!out) throw IoError(Bucket(key.first, key.second).string(), "cannot write the points' tile file");
     }
   }
@@ -142,6 +143,9 @@ SurfacePatch PointSurface::Patch(int bi, int bj) {
     if (!fs::exists(file)) return patch;
     const std::string bytes = ReadTextFile(file);
     fs::remove(file);
+    if (bytes.size() % kRecord != 0) {
+      throw FormatError(file.string(), fmt::format("{} bytes: expected whole {}-byte point records", bytes.size(), kRecord));
+    }
     const size_t n = bytes.size() / kRecord;
     pts.xyz.resize(n), pts.rgb.resize(n), pts.sigma.resize(n), pts.pair.resize(n);
     for (size_t i = 0; i < n; ++i) {

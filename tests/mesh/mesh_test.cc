@@ -517,14 +517,15 @@ TEST(Mesh, TileEdgesAreLevelledToTheirNeighbours) {
   ASSERT_GT(before.size(), 40u);
   ASSERT_GT(after.size(), 40u);
   const double before_p90 = before[before.size() * 9 / 10], after_p90 = after[after.size() * 9 / 10];
-  // (Measured: 90th percentile 14.2 grey levels unlevelled, 0.25 levelled,
-  // at 59 shared vertices.)
+  // (Measured: 90th percentile 14.2 grey levels unlevelled, 0.33 levelled,
+  // at 59 shared vertices away from the pattern's edges; the stage's own
+  // figures, at all 236: 18.6 and 0.6.)
   EXPECT_GT(before_p90, 8) << "the views' gains show";
   EXPECT_LT(after_p90, 0.3 * before_p90) << before_p90;
   // The stage's own figures say the same.
   EXPECT_GT(levelled.tile_seam_vertices, 200);
-  EXPECT_EQ(alone.tile_seam_step_raw_p90, alone.tile_seam_step_levelled_p90);
-  EXPECT_LT(levelled.tile_seam_step_levelled_p90, 0.3 * levelled.tile_seam_step_raw_p90);
+  EXPECT_GT(alone.tile_seam_step_levelled_p90, 8);
+  EXPECT_LT(levelled.tile_seam_step_levelled_p90, 0.3 * alone.tile_seam_step_levelled_p90);
 }
 
 // The full-3-D surface (surface: points) over the rolling seafloor and a
