@@ -247,7 +247,7 @@ resources:                    # per job; threads locally, the request on a clust
   ortho_time_min: 120         # wall-time limit (minutes, >= 1)
   mesh_cores: 2               # cores (>= 1)
   mesh_mem_mb: 4000           # memory (MB, >= 100; four build tiles, not the survey; measured
-                              # peaks: small survey 370 MB, medium 440 MB; surface points, small
+                              # peaks: small survey 373 MB, medium 435 MB; surface points, small
                               # survey: 1.15 GB)
   mesh_time_min: 120          # wall-time limit (minutes, >= 1)
 
