@@ -4,9 +4,7 @@
 #include <array>
 #include <climits>
 #include <cmath>
-#include <limits>
 #include <exception>
-#include <map>
 #include <vector>
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
@@ -96,8 +94,6 @@ void MeshOptions::Bind(OptionTable* t) {
 namespace {
 
 using Mesh = OpenMesh::TriMesh_ArrayKernelT<>;
-
-constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 // The DEM's median sigma, from its overview.
 double MedianSigma(const std::string& dem) {
