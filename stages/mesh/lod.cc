@@ -177,8 +177,7 @@ class TileTree {
            const PinholeCamera& camera, const std::vector<CameraView>& views, const LodSettings& s,
            const Eigen::Vector3d& offset, const fs::path& dir, PreviewRenderer* preview, PlyStream* ply)
       : grid_(grid), build_(build), to_ned_(to_ned), camera_(camera), views_(views), s_(s), offset_(offset), dir_(dir),
-        preview_(preview), ply_(ply) {
-    while (std::max(grid.nx, grid.ny) > (1 << top_)) ++top_;
+        preview_(preview), ply_(ply), top_(grid.TopLevel()) {
     if (grid.build_level > top_) throw Error("mesh: the build tiles are larger than the survey's tile tree");
     levels_.resize(static_cast<size_t>(top_) + 1);
     written_.resize(levels_.size());
@@ -555,7 +554,7 @@ class TileTree {
   const fs::path dir_;
   PreviewRenderer* preview_;
   PlyStream* ply_;
-  int top_ = 0;
+  const int top_;
   std::unique_ptr<Progress> progress_;
   std::vector<Level> levels_;                         // by level (0: the coarsest)
   std::vector<std::set<std::pair<int, int>>> written_;  // the tiles written, by level

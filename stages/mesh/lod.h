@@ -4,6 +4,7 @@
 // texture atlas, and an index a viewer pages by.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -45,6 +46,12 @@ struct TileGrid {
   double tile_m = 0;
   int nx = 1, ny = 1;
   int build_level = 0;
+  // Levels above the finest of the one tile that covers the survey.
+  int TopLevel() const {
+    int top = 0;
+    while (std::max(nx, ny) > (1 << top)) ++top;
+    return top;
+  }
 };
 
 // One build tile's surface, vertices in the products' frame (UTM less the

@@ -293,9 +293,7 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   grid.tile_m = o.lod_tile_cells * header.cell_size_m;
   grid.nx = std::max(1, (size.width - 1 + o.lod_tile_cells - 1) / o.lod_tile_cells);
   grid.ny = std::max(1, (size.height - 1 + o.lod_tile_cells - 1) / o.lod_tile_cells);
-  int top = 0;
-  while (std::max(grid.nx, grid.ny) > (1 << top)) ++top;
-  while ((o.lod_tile_cells << grid.build_level) < o.tile_cells && grid.build_level < top) ++grid.build_level;
+  while ((o.lod_tile_cells << grid.build_level) < o.tile_cells && grid.build_level < grid.TopLevel()) ++grid.build_level;
   const int build_cells = o.lod_tile_cells << grid.build_level;
 
   // The texture, from the views at their optimised poses, tile by tile with
