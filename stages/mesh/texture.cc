@@ -591,17 +591,24 @@ TextureResult TextureFaces(const std::vector<Eigen::Vector3d>& vertices, const s
     };
     // The faces' texels, then (grown by 1.5 texels) the gutter's next to
     // them, which a viewer's bilinear filter reads at the chart's edge.
+    struct Corners {
+      std::array<cv::Vec3f, 3> m, o;  // per corner: the gain (with attenuation) and the offset
+      std::array<Eigen::Vector2d, 3> t;  // in the chart's patch
+    };
+    std::vector<Corners> corners(chart.faces.size());
+    for (size_t i = 0; i < chart.faces.size(); ++i) {
+      const int f = chart.faces[i];
+      for (int j = 0; j < 3; ++j) {
+        const int q = sample_of(faces[f][j]);
+        for (int ch = 0; ch < 3; ++ch) corners[i].m[j][ch] = static_cast<float>(gain[c][ch]) * samples[q].attenuation[ch];
+        corners[i].o[j] = offset[q];
+        corners[i].t[j] = atlas_point(chart, corner_px[f][j]) - Eigen::Vector2d(chart.rect.x, chart.rect.y);
+      }
+    }
     cv::Mat covered(dst.size(), CV_8U, cv::Scalar(0));
     for (const bool gutter : {false, true}) {
-      for (const int f : chart.faces) {
-        std::array<cv::Vec3f, 3> m, o;
-        std::array<Eigen::Vector2d, 3> t;
-        for (int j = 0; j < 3; ++j) {
-          const int q = sample_of(faces[f][j]);
-          for (int ch = 0; ch < 3; ++ch) m[j][ch] = static_cast<float>(gain[c][ch]) * samples[q].attenuation[ch];
-          o[j] = offset[q];
-          t[j] = atlas_point(chart, corner_px[f][j]) - Eigen::Vector2d(chart.rect.x, chart.rect.y);
-        }
+      for (const Corners& corner : corners) {
+        const auto& [m, o, t] = corner;
         RasterTriangle(
             t[0], t[1], t[2], dst.cols, dst.rows,
             [&](int x, int y, double w0, double w1, double w2) {
