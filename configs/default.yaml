@@ -163,9 +163,10 @@ dem:                          # the DEM, hillshade and traversability (after den
   median_filter_cells: 0      # salt-and-pepper: a cell more than 3 sigma from its window's median
                               # takes the median (0: off, else odd 3..9)
   fill_holes_cells: 0         # fill holes up to this many cells across from their rim (0: off, <= 100)
-  tile_cells: 1024            # tile edge (cells, 64..8192): memory is bounded by one tile
-  buffer_mb: 1024             # points held in memory before they spill to tile files on disk (MB,
-                              # 16..65536; 20 bytes a point: the small survey's 27.6 M points fit)
+  tile_cells: 1024            # tile edge (cells, 64..8192): one workflow job per tile (seamap run);
+                              # memory is bounded by one tile with its halo
+  buffer_mb: 1024             # points a bin job holds in memory between appends to its tiles' files
+                              # (MB, 16..65536; 20 bytes a point; one bin job per dense chunk)
   max_slope_deg: 20           # traversability: steeper cells are obstacles (deg, (0, 90))
   max_roughness_m: 0.05       # traversability: rougher cells (residual RMS to the window's plane)
                               # are obstacles (m, > 0)
@@ -240,9 +241,9 @@ resources:                    # per job; threads locally, the request on a clust
   dense_cores: 2              # cores of each dense chunk job (>= 1; dense.threads uses them)
   dense_mem_mb: 4000          # memory (MB, >= 100)
   dense_time_min: 120         # wall-time limit (minutes, >= 1)
-  dem_cores: 1                # cores (>= 1)
-  dem_mem_mb: 4000            # memory (MB, >= 100; bounded by dem.buffer_mb and dem.tile_cells)
-  dem_time_min: 120           # wall-time limit (minutes, >= 1)
+  dem_mem_mb: 4000            # memory of each dem job: bin, tile, merge (MB, >= 100; bounded by
+                              # dem.buffer_mb and dem.tile_cells)
+  dem_time_min: 120           # wall-time limit of each dem job (minutes, >= 1)
   ortho_mem_mb: 4000          # memory (MB, >= 100; a tile and the image cache)
   ortho_time_min: 120         # wall-time limit (minutes, >= 1)
   mesh_cores: 2               # cores (>= 1)

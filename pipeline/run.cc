@@ -36,7 +36,6 @@ bool ResourceOptions::Check(std::string* why) const {
   if (dense_cores < 1) return *why = "resources.dense_cores: expected >= 1", false;
   if (dense_mem_mb < 100) return *why = "resources.dense_mem_mb: expected >= 100 (MB)", false;
   if (dense_time_min < 1) return *why = "resources.dense_time_min: expected >= 1 (minutes)", false;
-  if (dem_cores < 1) return *why = "resources.dem_cores: expected >= 1", false;
   if (dem_mem_mb < 100) return *why = "resources.dem_mem_mb: expected >= 100 (MB)", false;
   if (dem_time_min < 1) return *why = "resources.dem_time_min: expected >= 1 (minutes)", false;
   if (ortho_mem_mb < 100) return *why = "resources.ortho_mem_mb: expected >= 100 (MB)", false;
@@ -63,9 +62,8 @@ void ResourceOptions::Bind(OptionTable* t) {
   t->Add("dense_cores", &dense_cores, "cores of each dense chunk job (>= 1)");
   t->Add("dense_mem_mb", &dense_mem_mb, "memory of each dense chunk job (MB, >= 100)");
   t->Add("dense_time_min", &dense_time_min, "wall-time limit of each dense chunk job (minutes, >= 1)");
-  t->Add("dem_cores", &dem_cores, "cores of the dem job (>= 1)");
-  t->Add("dem_mem_mb", &dem_mem_mb, "memory of the dem job (MB, >= 100)");
-  t->Add("dem_time_min", &dem_time_min, "wall-time limit of the dem job (minutes, >= 1)");
+  t->Add("dem_mem_mb", &dem_mem_mb, "memory of each dem job: bin, tile, merge (MB, >= 100)");
+  t->Add("dem_time_min", &dem_time_min, "wall-time limit of each dem job (minutes, >= 1)");
   t->Add("ortho_mem_mb", &ortho_mem_mb, "memory of the ortho job (MB, >= 100)");
   t->Add("ortho_time_min", &ortho_time_min, "wall-time limit of the ortho job (minutes, >= 1)");
   t->Add("mesh_cores", &mesh_cores, "cores of the mesh job (>= 1)");
@@ -132,6 +130,10 @@ void EmitYaml(const nlohmann::json& j, YAML::Emitter* out) {
       EmitYaml(*it, out);
     }
     *out << YAML::EndMap;
+  } else if (j.is_array()) {
+    *out << YAML::BeginSeq;
+    for (const nlohmann::json& v : j) EmitYaml(v, out);
+    *out << YAML::EndSeq;
   } else if (j.is_boolean()) {
     *out << j.get<bool>();
   } else if (j.is_number_integer()) {
@@ -272,7 +274,10 @@ nlohmann::json StageFiles(int dense_chunks) {
                      {"chunk_outputs", list({relative.Dense().dir / DenseFiles::CloudName("{chunk}"),
                                              relative.Dense().dir / DenseFiles::CloudInfoName("{chunk}")})},
                      {"chunks", chunks}}},
-          {"dem", {{"outputs", list(relative.DemOutputs())}}},
+          {"dem", {{"outputs", list(relative.DemOutputs())},
+                   {"bin_output", list({relative.Dem().Bin("{bin}")})},
+                   {"plan", list({relative.Dem().Plan()})},
+                   {"tile_outputs", list({relative.Dem().Tile("{tile}"), relative.Dem().TileInfo("{tile}")})}}},
           {"ortho", {{"outputs", list(relative.OrthoOutputs())}}},
           {"mesh", {{"outputs", list(relative.MeshOutputs())}}},
           {"report", {{"outputs", list(relative.ReportOutputs())}}}};
@@ -300,11 +305,24 @@ void RunPipeline(const RunOptions& options) {
   // elsewhere): a job orphaned by a killed run may still be finishing.
   const RunLock lock(workspace.root() / ".seamap-run.lock");
   nlohmann::json effective = config.Values();
+  const int dense_chunks = DenseChunkCount(pairs, config.dense);
+  // The DEM's bins (one job each) and the files each reads, relative to OUT
+  // as the workflow runs there; external sources as configured.
+  nlohmann::json dem_bins = nlohmann::json::object();
+  for (const auto& [id, files] : DemBins(config.dem, workspace, dense_chunks)) {
+    nlohmann::json inputs = nlohmann::json::array();
+    for (const fs::path& f : files) {
+      const fs::path relative = f.lexically_relative(workspace.root());
+      inputs.push_back(!relative.empty() && *relative.begin() != ".." ? relative.string() : f.string());
+    }
+    dem_bins[id] = inputs;
+  }
   effective["run"] = {{"mission", ingest.mission},
                       {"seamap", SelfPath()},
                       {"seamap_version", SeamapVersion()},
                       {"profile", options.profile},
-                      {"dense_chunks", DenseChunkCount(pairs, config.dense)}};
+                      {"dense_chunks", dense_chunks},
+                      {"dem_bins", dem_bins}};
   YAML::Emitter yaml;
   yaml.SetDoublePrecision(17);
   EmitYaml(effective, &yaml);
@@ -350,7 +368,7 @@ void RunPipeline(const RunOptions& options) {
   FILE* pipe = popen((cmd + " 2>&1").c_str(), "r");
   if (!pipe) throw IoError("snakemake", "cannot start (is Debian's snakemake installed?)");
   const std::regex steps(R"((\d+) of (\d+) steps \(([\d.]+)%\) done)");
-  const std::regex rule(R"(^(local)?rule (\w+):)");
+  const std::regex rule(R"(^(local)?(rule|checkpoint) (\w+):)");
   const std::regex error_rule(R"(^Error in rule (\w+):)");
   const std::regex log_line(R"(^\s+log: (\S+))");
   const std::regex stage_line(R"(^\[\d\d:\d\d:\d\d )");
@@ -366,7 +384,7 @@ void RunPipeline(const RunOptions& options) {
       spdlog::info("seamap run: {}/{} jobs done", m[1].str(), m[2].str());
     } else if (std::regex_search(line, m, rule)) {
       in_error = false;
-      if (m[2] != "all") spdlog::info("seamap run: {} {}", options.dry_run ? "would run" : "running", m[2].str());
+      if (m[3] != "all") spdlog::info("seamap run: {} {}", options.dry_run ? "would run" : "running", m[3].str());
     } else if (std::regex_search(line, m, error_rule)) {
       failed_rule = m[1];
       in_error = true;

@@ -30,11 +30,25 @@ fi
 peak() { grep "Maximum resident" "$1" | awk '{printf "%.0f MB", $6 / 1024}'; }
 /usr/bin/time -v "$seamap" dense --out "$out" ${DENSE_ARGS:-} >"$work/dense.log" 2>&1
 /usr/bin/time -v "$seamap" dem --out "$out" ${DEM_ARGS:-} >"$work/dem.log" 2>&1
+# The DEM again as the workflow's jobs (seamap run): the bins, then the
+# tiles, each a process, $(nproc) at a time; the products must be the same bytes.
+mkdir -p "$work/dem-alone" && cp "$out/products/"{dem.tif,traversability.tif} "$work/dem-alone/"
+jobs_start=$(date +%s%N)
+ls "$out/work/dense/" | sed -n 's/^cloud_\([0-9]*\)\.ply$/chunk_\1/p' |
+  xargs -P "$(nproc)" -I{} "$seamap" -q dem --out "$out" ${DEM_ARGS:-} --bin {}
+"$seamap" -q dem --out "$out" ${DEM_ARGS:-} --plan
+/usr/bin/python3 -c "import json,sys; print('\n'.join(json.load(open(sys.argv[1]))['tile_ids']))" "$out/work/dem/plan.json" |
+  xargs -P "$(nproc)" -I{} "$seamap" -q dem --out "$out" ${DEM_ARGS:-} --tile {}
+"$seamap" -q dem --out "$out" ${DEM_ARGS:-} --merge
+jobs_ms=$(( ($(date +%s%N) - jobs_start) / 1000000 ))
+same=identical
+for f in dem.tif traversability.tif; do cmp -s "$out/products/$f" "$work/dem-alone/$f" || same=DIFFERENT; done
 /usr/bin/time -v "$seamap" ortho --out "$out" ${ORTHO_ARGS:-} >"$work/ortho.log" 2>&1
 "$seamap" -q evaluate --gt "$mission/gt" --products "$out/products" >"$work/evaluate.json"
 echo "seamap dense + dem, simulated $preset survey (seed 1), $(nproc) cores, $(date -u +%Y-%m-%d)"
 grep -o "dense: .*" "$work/dense.log" | sed "s/^/  /;s/\$/ (peak $(peak "$work/dense.log"))/"
 grep -o "dem: [0-9].*" "$work/dem.log" | sed "s/^/  /;s/\$/ (peak $(peak "$work/dem.log"))/"
+echo "  dem alone $(grep -o 'Elapsed.*: .*' "$work/dem.log" | awk '{print $NF}') (m:ss); as the workflow's jobs, $(nproc) at a time: $((jobs_ms / 1000)).$(( (jobs_ms % 1000) / 100 )) s, products $same"
 grep -o "ortho: [0-9].*" "$work/ortho.log" | sed "s/^/  /;s/\$/ (peak $(peak "$work/ortho.log"))/"
 /usr/bin/python3 - "$work/evaluate.json" <<'PY'
 import json, sys

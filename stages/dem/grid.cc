@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <numeric>
+#include <set>
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
@@ -70,7 +71,7 @@ bool ParseSources(const std::string& text, std::vector<Source>* sources, std::st
     sources->push_back(s);
   }
   if (sources->empty()) return *why = "sources: expected at least one source (stereo, PATH@SIGMA_M)", false;
-  if (sources->size() > 63) return *why = "sources: at most 63", false;
+  if (sources->size() > 32) return *why = "sources: at most 32", false;
   return true;
 }
 
@@ -150,104 +151,256 @@ CellEstimate EstimateCell(std::vector<CellPoint>& p, Estimator estimator) {
   return e;
 }
 
-Gridder::Gridder(const GridSpec& spec, const fs::path& work_dir) : spec_(spec), dir_(work_dir) {
-  SEAMAP_CHECK(spec.cell_size_m > 0 && spec.tile_cells >= 1 && spec.tile_cells <= 8192);
-  fs::create_directories(dir_);
+std::string TileKey::Id() const { return fmt::format("{}_{}", tx, ty); }
+
+bool ParseTileId(const std::string& id, TileKey* key) {
+  long long tx = 0, ty = 0;
+  int used = 0;
+  if (std::sscanf(id.c_str(), "%lld_%lld%n", &tx, &ty, &used) != 2 || used != static_cast<int>(id.size())) return false;
+  *key = {tx, ty};
+  return key->Id() == id;
 }
 
-Gridder::~Gridder() {
-  std::error_code ec;
-  for (auto& [key, bin] : bins_) {
-    if (!bin.file.empty()) fs::remove(bin.file, ec);
+int HaloCells(const GridSpec& spec) {
+  return spec.fill_holes_cells + spec.median_filter_cells / 2 + spec.window_cells / 2;
+}
+
+namespace {
+
+constexpr const char* kBinFormat = "seamap dem bin";
+constexpr const char* kPlanFormat = "seamap dem plan";
+
+nlohmann::json ReadJson(const fs::path& path) {
+  try {
+    return nlohmann::json::parse(ReadTextFile(path));
+  } catch (const nlohmann::json::exception& e) {
+    throw FormatError(path.string(), std::string("not valid JSON: ") + e.what());
   }
 }
 
-void Gridder::Add(int source, double x, double y, float z, float sigma, float sigma_pose, int32_t group) {
+// The settings a bin and a plan are made with; a mismatch means a rerun.
+nlohmann::json Lattice(const GridSpec& spec) {
+  return {{"cell_size_m", spec.cell_size_m}, {"tile_cells", spec.tile_cells}, {"halo_cells", HaloCells(spec)}};
+}
+
+void CheckLattice(const nlohmann::json& j, const GridSpec& spec, const fs::path& path, const char* what) {
+  const nlohmann::json want = Lattice(spec);
+  for (const auto& [key, value] : want.items()) {
+    if (!j.contains(key) || j[key] != value) {
+      throw FormatError(path.string(), fmt::format("this {} was made with {} {}, not {}: rerun seamap dem", what, key,
+                                                   j.contains(key) ? j[key].dump() : "(none)", value.dump()));
+    }
+  }
+}
+
+}  // namespace
+
+Binner::Binner(const GridSpec& spec, int source, const fs::path& dir)
+    : spec_(spec), source_(source), halo_(HaloCells(spec)), staging_(dir) {
+  SEAMAP_CHECK(spec.cell_size_m > 0 && spec.tile_cells >= 1 && spec.tile_cells <= 8192);
+  SEAMAP_CHECK(source >= 0 && source < 32);
+}
+
+Binner::~Binner() = default;
+
+void Binner::Put(Bin& bin, const TileKey& key, int64_t ix, int64_t iy, BinRecord r) {
+  const int64_t t = spec_.tile_cells, e = t + 2 * halo_;
+  r.cell = static_cast<uint32_t>((ix - (key.tx * t - halo_)) + e * (iy - (key.ty * t - halo_)));
+  bin.buffer.push_back(r);
+  if (++buffered_ >= spec_.buffer_points) Flush();
+}
+
+void Binner::Add(double x, double y, float z, float sigma, float sigma_pose, int32_t group) {
   const int64_t t = spec_.tile_cells;
   const auto ix = static_cast<int64_t>(std::floor(x / spec_.cell_size_m));
   const auto iy = static_cast<int64_t>(std::floor(y / spec_.cell_size_m));
-  const int64_t tx = FloorDiv(ix, t), ty = FloorDiv(iy, t);
-  const auto local = static_cast<uint32_t>((ix - tx * t) + t * (iy - ty * t));
-  // Consecutive points mostly fall in one tile: skip the map lookup then.
-  if (!last_bin_ || tx != last_tx_ || ty != last_ty_) {
-    last_bin_ = &bins_[{tx, ty}];
-    last_tx_ = tx;
-    last_ty_ = ty;
-  }
-  Bin& bin = *last_bin_;
-  bin.buffer.push_back({local | (static_cast<uint32_t>(source) << 26), z, sigma, sigma_pose, group});
   ix_min_ = std::min(ix_min_, ix);
   ix_max_ = std::max(ix_max_, ix);
   iy_min_ = std::min(iy_min_, iy);
   iy_max_ = std::max(iy_max_, iy);
   ++points_;
-  if (++buffered_ >= spec_.buffer_points) Flush();
+  const BinRecord r{0, z, sigma, sigma_pose, group};
+  // The tiles whose area with its halo holds the cell: mostly one.
+  const int64_t tx0 = FloorDiv(ix - halo_, t), tx1 = FloorDiv(ix + halo_, t);
+  const int64_t ty0 = FloorDiv(iy - halo_, t), ty1 = FloorDiv(iy + halo_, t);
+  if (tx0 == tx1 && ty0 == ty1) {
+    // Consecutive points mostly fall in one tile: skip the map lookup then.
+    const TileKey key{tx0, ty0};
+    if (!last_bin_ || !(key == last_key_)) {
+      last_bin_ = &bins_[key];
+      last_key_ = key;
+    }
+    Put(*last_bin_, key, ix, iy, r);
+    return;
+  }
+  for (int64_t ty = ty0; ty <= ty1; ++ty) {
+    for (int64_t tx = tx0; tx <= tx1; ++tx) Put(bins_[{tx, ty}], {tx, ty}, ix, iy, r);
+  }
 }
 
-void Gridder::AddCloud(int source, const DenseCloud& cloud) {
+void Binner::AddCloud(const DenseCloud& cloud) {
   const Timer timer;
   for (size_t i = 0; i < cloud.size(); ++i) {
-    Add(source, cloud.xyz[i].x() + cloud.offset_m.x(), cloud.xyz[i].y() + cloud.offset_m.y(),
+    Add(cloud.xyz[i].x() + cloud.offset_m.x(), cloud.xyz[i].y() + cloud.offset_m.y(),
         static_cast<float>(cloud.xyz[i].z() + cloud.offset_m.z()), cloud.sigma_m[i], cloud.sigma_pose_m[i],
         cloud.pair[i]);
   }
-  binning_s_ += timer.ElapsedSeconds();
+  seconds_ += timer.ElapsedSeconds();
 }
 
-void Gridder::AddPoints(int source, const std::vector<Eigen::Vector3d>& points, double sigma_m) {
+void Binner::AddPoints(const std::vector<Eigen::Vector3d>& points, double sigma_m) {
   const Timer timer;
   for (const Eigen::Vector3d& p : points) {
-    Add(source, p.x(), p.y(), static_cast<float>(p.z()), static_cast<float>(sigma_m), 0.f, -1);
+    Add(p.x(), p.y(), static_cast<float>(p.z()), static_cast<float>(sigma_m), 0.f, -1);
   }
-  binning_s_ += timer.ElapsedSeconds();
+  seconds_ += timer.ElapsedSeconds();
 }
 
-void Gridder::AddRasterExtent(int source, const cv::Vec4d& box) {
-  (void)source;
-  const double c = spec_.cell_size_m;
-  ix_min_ = std::min(ix_min_, static_cast<int64_t>(std::floor(box[0] / c)));
-  iy_min_ = std::min(iy_min_, static_cast<int64_t>(std::floor(box[1] / c)));
-  ix_max_ = std::max(ix_max_, static_cast<int64_t>(std::ceil(box[2] / c)) - 1);
-  iy_max_ = std::max(iy_max_, static_cast<int64_t>(std::ceil(box[3] / c)) - 1);
-}
-
-void Gridder::Flush() {
+void Binner::Flush() {
   for (auto& [key, bin] : bins_) {
     if (bin.buffer.empty()) continue;
-    if (bin.file.empty()) bin.file = dir_ / fmt::format(".bin_{}_{}.tmp", key.first, key.second);
-    std::ofstream out(bin.file, std::ios::binary | std::ios::app);
+    const fs::path file = staging_.path() / (key.Id() + ".bin");
+    std::ofstream out(file, std::ios::binary | std::ios::app);
     out.write(reinterpret_cast<const char*>(bin.buffer.data()),
-              static_cast<std::streamsize>(bin.buffer.size() * sizeof(Record)));
-    if (!out) throw IoError(bin.file.string(), "cannot write the tile's points");
+              static_cast<std::streamsize>(bin.buffer.size() * sizeof(BinRecord)));
+    out.close();
+    if (!out) throw IoError(file.string(), "cannot write the tile's points");
     bin.count += static_cast<long>(bin.buffer.size());
-    std::vector<Record>().swap(bin.buffer);
+    std::vector<BinRecord>().swap(bin.buffer);
   }
   buffered_ = 0;
 }
 
-void Gridder::Load(Bin& bin, std::vector<Record>* records) {
-  records->clear();
-  if (!bin.file.empty()) {
-    records->resize(static_cast<size_t>(bin.count));
-    std::ifstream in(bin.file, std::ios::binary);
-    in.read(reinterpret_cast<char*>(records->data()), static_cast<std::streamsize>(records->size() * sizeof(Record)));
-    if (!in) throw IoError(bin.file.string(), "cannot read the tile's points back");
-    in.close();
-    std::error_code ec;
-    fs::remove(bin.file, ec);
-    bin.file.clear();
-    bin.count = 0;
+void Binner::Finish() {
+  const Timer timer;
+  Flush();
+  nlohmann::json tiles = nlohmann::json::array();
+  for (const auto& [key, bin] : bins_) tiles.push_back({key.tx, key.ty, bin.count});
+  nlohmann::json index = Lattice(spec_);
+  index["format"] = kBinFormat;
+  index["source"] = source_;
+  index["points"] = points_;
+  if (points_ > 0) index["extent_cells"] = {ix_min_, iy_min_, ix_max_, iy_max_};
+  index["tiles"] = tiles;
+  index["seconds"] = seconds_ + timer.ElapsedSeconds();
+  WriteFileAtomic(staging_.path() / "index.json", index.dump(1) + "\n");
+  staging_.Commit();
+}
+
+GridPlan PlanGrid(const GridSpec& spec, const std::vector<fs::path>& bins,
+                  const std::vector<std::optional<cv::Vec4d>>& raster_extents) {
+  GridPlan plan;
+  plan.cell_size_m = spec.cell_size_m;
+  plan.epsg = spec.epsg;
+  plan.tile_cells = spec.tile_cells;
+  plan.halo = HaloCells(spec);
+  plan.bins = bins;
+  int64_t ix_min = INT64_MAX, ix_max = INT64_MIN, iy_min = INT64_MAX, iy_max = INT64_MIN;
+  std::set<TileKey> tiles;
+  for (const fs::path& dir : bins) {
+    const fs::path path = dir / "index.json";
+    if (!fs::exists(path)) throw IoError(path.string(), "missing: the bin's job did not finish (rerun seamap dem)");
+    const nlohmann::json j = ReadJson(path);
+    if (j.value("format", "") != kBinFormat) throw FormatError(path.string(), "not a seamap dem bin index");
+    CheckLattice(j, spec, path, "bin");
+    plan.bin_sources.push_back(j.at("source").get<int>());
+    plan.points += j.at("points").get<long>();
+    plan.binning_s += j.value("seconds", 0.0);
+    if (j.contains("extent_cells")) {
+      const std::vector<int64_t> e = j["extent_cells"].get<std::vector<int64_t>>();
+      ix_min = std::min(ix_min, e[0]);
+      iy_min = std::min(iy_min, e[1]);
+      ix_max = std::max(ix_max, e[2]);
+      iy_max = std::max(iy_max, e[3]);
+    }
+    for (const auto& t : j.at("tiles")) tiles.insert({t[0].get<int64_t>(), t[1].get<int64_t>()});
   }
-  records->insert(records->end(), bin.buffer.begin(), bin.buffer.end());
-  std::vector<Record>().swap(bin.buffer);
+  const double c = spec.cell_size_m;
+  bool any_raster = false;
+  for (const auto& box : raster_extents) {
+    if (!box) continue;
+    any_raster = true;
+    ix_min = std::min(ix_min, static_cast<int64_t>(std::floor((*box)[0] / c)));
+    iy_min = std::min(iy_min, static_cast<int64_t>(std::floor((*box)[1] / c)));
+    ix_max = std::max(ix_max, static_cast<int64_t>(std::ceil((*box)[2] / c)) - 1);
+    iy_max = std::max(iy_max, static_cast<int64_t>(std::ceil((*box)[3] / c)) - 1);
+  }
+  if (ix_min > ix_max) throw Error("dem: the sources hold no points (nothing to grid)");
+  plan.ix_min = ix_min;
+  plan.ix_max = ix_max;
+  plan.iy_min = iy_min;
+  plan.iy_max = iy_max;
+  if (static_cast<double>(plan.Width()) * plan.Height() > 4e9) {
+    throw Error(fmt::format("dem: a {} x {} grid of {} m cells is too large; raise cell_size_m", plan.Width(),
+                            plan.Height(), c));
+  }
+  const int64_t t = spec.tile_cells;
+  if (any_raster) {
+    for (int64_t ty = FloorDiv(iy_min, t); ty <= FloorDiv(iy_max, t); ++ty) {
+      for (int64_t tx = FloorDiv(ix_min, t); tx <= FloorDiv(ix_max, t); ++tx) tiles.insert({tx, ty});
+    }
+  }
+  plan.tiles.assign(tiles.begin(), tiles.end());
+  return plan;
+}
+
+void WritePlan(const GridPlan& plan, const fs::path& path) {
+  nlohmann::json j = {{"format", kPlanFormat},
+                      {"cell_size_m", plan.cell_size_m},
+                      {"epsg", plan.epsg},
+                      {"tile_cells", plan.tile_cells},
+                      {"halo_cells", plan.halo},
+                      {"extent_cells", {plan.ix_min, plan.iy_min, plan.ix_max, plan.iy_max}},
+                      {"width", plan.Width()},
+                      {"height", plan.Height()},
+                      {"points", plan.points},
+                      {"binning_s", plan.binning_s}};
+  nlohmann::json bins = nlohmann::json::array(), ids = nlohmann::json::array();
+  for (size_t k = 0; k < plan.bins.size(); ++k) {
+    bins.push_back({{"id", plan.bins[k].filename().string()}, {"source", plan.bin_sources[k]}});
+  }
+  for (const TileKey& key : plan.tiles) ids.push_back(key.Id());
+  j["bins"] = bins;
+  j["tile_ids"] = ids;
+  WriteFileAtomic(path, j.dump(1) + "\n");
+}
+
+GridPlan ReadPlan(const fs::path& path, const GridSpec& spec, const fs::path& bins_dir) {
+  if (!fs::exists(path)) throw IoError(path.string(), "missing: run seamap dem --plan first");
+  const nlohmann::json j = ReadJson(path);
+  if (j.value("format", "") != kPlanFormat) throw FormatError(path.string(), "not a seamap dem plan");
+  CheckLattice(j, spec, path, "plan");
+  GridPlan plan;
+  plan.cell_size_m = j.at("cell_size_m");
+  plan.epsg = j.at("epsg");
+  plan.tile_cells = j.at("tile_cells");
+  plan.halo = j.at("halo_cells");
+  const std::vector<int64_t> e = j.at("extent_cells").get<std::vector<int64_t>>();
+  plan.ix_min = e.at(0);
+  plan.iy_min = e.at(1);
+  plan.ix_max = e.at(2);
+  plan.iy_max = e.at(3);
+  plan.points = j.at("points");
+  plan.binning_s = j.value("binning_s", 0.0);
+  for (const auto& b : j.at("bins")) {
+    plan.bins.push_back(bins_dir / b.at("id").get<std::string>());
+    plan.bin_sources.push_back(b.at("source"));
+  }
+  for (const auto& id : j.at("tile_ids")) {
+    TileKey key;
+    if (!ParseTileId(id.get<std::string>(), &key)) throw FormatError(path.string(), "bad tile id " + id.dump());
+    plan.tiles.push_back(key);
+  }
+  return plan;
 }
 
 namespace {
 
 // Median filter of isolated spikes (|z - median| > 3 sigma) and hole filling
-// on a window with its halo; returns the centre region (`inner`).
-void PostProcess(const GridSpec& spec, std::vector<cv::Mat>* bands, const cv::Rect& inner, long* median_count,
-                 long* filled_count) {
+// on a window with its halo, valid over `inner`; the changes inside
+// `counted` are counted.
+void PostProcess(const GridSpec& spec, std::vector<cv::Mat>* bands, const cv::Rect& inner, const cv::Rect& counted,
+                 long* median_count, long* filled_count) {
   cv::Mat& z = (*bands)[kElevation];
   cv::Mat& s = (*bands)[kSigma];
   const int fill = spec.fill_holes_cells;
@@ -273,7 +426,7 @@ void PostProcess(const GridSpec& spec, std::vector<cv::Mat>* bands, const cv::Re
         const float m = window[window.size() / 2];
         if (std::abs(v - m) > 3 * s.at<float>(r, c)) {
           out.at<float>(r, c) = m;
-          if (inner.contains({c, r})) ++*median_count;
+          if (counted.contains({c, r})) ++*median_count;
         }
       }
     }
@@ -319,7 +472,7 @@ void PostProcess(const GridSpec& spec, std::vector<cv::Mat>* bands, const cv::Re
         out[kCount].at<float>(r, c) = 0;
         out[kSource].at<float>(r, c) =
             (*bands)[kSource].at<float>(r + dirs[nearest][0] * dist[nearest], c + dirs[nearest][1] * dist[nearest]);
-        ++*filled_count;
+        if (counted.contains({c, r})) ++*filled_count;
       }
     }
     *bands = out;
@@ -409,215 +562,251 @@ void WritePreview(const cv::Mat& elevation, const cv::Mat& shade, const fs::path
 
 }  // namespace
 
-GridResult Gridder::Finish(const fs::path& dem_path, const fs::path& hillshade_path, const fs::path& preview_path,
-                           const fs::path& traversability_path) {
-  Flush();
-  if (ix_min_ > ix_max_) throw Error("dem: the sources hold no points (nothing to grid)");
-  const int64_t t = spec_.tile_cells;
-  const double cell = spec_.cell_size_m;
-  GridResult result;
-  result.points = points_;
-  result.width = static_cast<int>(ix_max_ - ix_min_ + 1);
-  result.height = static_cast<int>(iy_max_ - iy_min_ + 1);
-  if (static_cast<double>(result.width) * result.height > 4e9) {
-    throw Error(fmt::format("dem: a {} x {} grid of {} m cells is too large; raise cell_size_m", result.width,
-                            result.height, cell));
+void EstimateTile(const GridSpec& spec, const GridPlan& plan, const TileKey& key, const fs::path& tif,
+                  const fs::path& info) {
+  const Timer timer;
+  const int t = spec.tile_cells, halo = plan.halo, e = t + 2 * halo;
+  const double cell = spec.cell_size_m;
+  const size_t ns = spec.sources.size();
+  // The tile's records from every bin, the source in the cell's top bits.
+  constexpr int kCellBits = 27;
+  SEAMAP_CHECK(static_cast<int64_t>(e) * e < (int64_t{1} << kCellBits) && ns <= 32);
+  std::vector<BinRecord> records;
+  for (size_t b = 0; b < plan.bins.size(); ++b) {
+    const fs::path file = plan.bins[b] / (key.Id() + ".bin");
+    std::error_code ec;
+    const uintmax_t bytes = fs::file_size(file, ec);
+    if (ec) continue;  // the bin has no point in this tile
+    if (bytes % sizeof(BinRecord) != 0) {
+      throw FormatError(file.string(), fmt::format("{} bytes is not whole {}-byte records", bytes, sizeof(BinRecord)));
+    }
+    const size_t first = records.size();
+    records.resize(first + bytes / sizeof(BinRecord));
+    std::ifstream in(file, std::ios::binary);
+    in.read(reinterpret_cast<char*>(records.data() + first), static_cast<std::streamsize>(bytes));
+    if (!in) throw IoError(file.string(), "cannot read the tile's points");
+    const auto source = static_cast<uint32_t>(plan.bin_sources[b]);
+    for (size_t k = first; k < records.size(); ++k) {
+      if (records[k].cell >= static_cast<uint32_t>(e * e)) {
+        throw FormatError(file.string(), fmt::format("record {}: cell {} outside the tile's {} x {} cells", k - first,
+                                                     records[k].cell, e, e));
+      }
+      records[k].cell |= source << kCellBits;
+    }
   }
+  constexpr uint32_t kCellMask = (1u << kCellBits) - 1;
+  // Counting sort by cell.
+  std::vector<uint32_t> start(static_cast<size_t>(e) * e + 1, 0);
+  for (const BinRecord& r : records) ++start[(r.cell & kCellMask) + 1];
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<BinRecord> sorted(records.size());
+  {
+    std::vector<uint32_t> next(start.begin(), start.end() - 1);
+    for (const BinRecord& r : records) sorted[next[r.cell & kCellMask]++] = r;
+  }
+  std::vector<BinRecord>().swap(records);
+  // The tile with its halo as a raster (row 0 north); raster sources resampled onto it.
+  GeoRaster area;
+  area.x0 = static_cast<double>(key.tx * t - halo) * cell;
+  area.y0 = static_cast<double>(key.ty * t + t + halo) * cell;
+  area.cell_size_m = cell;
+  area.epsg = spec.epsg;
+  std::vector<cv::Mat> warped(ns);
+  for (size_t s = 0; s < ns; ++s) {
+    if (spec.sources[s].raster) warped[s] = WarpToGrid(spec.sources[s].path, 1, area, e, e);
+  }
+  Estimator estimator = Estimator::kWeighted;
+  SEAMAP_CHECK(ParseEstimator(spec.estimator, &estimator));
+  const bool priority = spec.fusion == "priority";
+  std::vector<cv::Mat> bands(4);
+  for (cv::Mat& b : bands) b = cv::Mat(e, e, CV_32F, cv::Scalar(kNaN));
+  std::vector<std::vector<CellPoint>> per_source(ns);
+  std::vector<CellEstimate> estimates(ns);
+  for (int64_t cell_index = 0; cell_index < int64_t{e} * e; ++cell_index) {
+    const int lc = static_cast<int>(cell_index % e), lr = static_cast<int>(cell_index / e);
+    const int row = e - 1 - lr;
+    bool any = false;
+    for (size_t s = 0; s < ns; ++s) {
+      per_source[s].clear();
+      if (warped[s].empty()) continue;
+      const float v = warped[s].at<float>(row, lc);
+      if (!std::isnan(v)) {
+        estimates[s] = {v, static_cast<float>(spec.sources[s].sigma_m), 1};
+        any = true;
+      } else {
+        estimates[s] = {};
+      }
+    }
+    for (uint32_t k = start[cell_index]; k < start[cell_index + 1]; ++k) {
+      const BinRecord& r = sorted[k];
+      per_source[r.cell >> kCellBits].push_back({r.z, r.sigma, r.sigma_pose, r.group});
+    }
+    for (size_t s = 0; s < ns; ++s) {
+      if (spec.sources[s].raster) continue;
+      estimates[s] = CellEstimate();
+      if (static_cast<int>(per_source[s].size()) < spec.min_points) continue;
+      estimates[s] = EstimateCell(per_source[s], estimator);
+      any = true;
+    }
+    if (!any) continue;
+    float z = kNaN, sigma = kNaN, count = 0, source = kNaN;
+    if (priority) {
+      for (size_t s = 0; s < ns; ++s) {
+        if (estimates[s].count == 0 || std::isnan(estimates[s].z)) continue;
+        z = estimates[s].z;
+        sigma = estimates[s].sigma;
+        count = static_cast<float>(estimates[s].count);
+        source = static_cast<float>(s);
+        break;
+      }
+    } else {
+      double sw = 0, swz = 0, best = 0;
+      for (size_t s = 0; s < ns; ++s) {
+        if (estimates[s].count == 0 || std::isnan(estimates[s].z)) continue;
+        const double w = 1.0 / (double(estimates[s].sigma) * estimates[s].sigma);
+        sw += w;
+        swz += w * estimates[s].z;
+        count += static_cast<float>(estimates[s].count);
+        if (w > best) {
+          best = w;
+          source = static_cast<float>(s);
+        }
+      }
+      z = static_cast<float>(swz / sw);
+      sigma = static_cast<float>(1.0 / std::sqrt(sw));
+    }
+    bands[kElevation].at<float>(row, lc) = z;
+    bands[kSigma].at<float>(row, lc) = sigma;
+    bands[kCount].at<float>(row, lc) = count;
+    bands[kSource].at<float>(row, lc) = source;
+  }
+  const double estimation_s = timer.ElapsedSeconds();
+  // Filters over the tile and the traversability window's reach, then the
+  // classes over the tile: what a whole-survey pass gives at these cells.
+  const int th = spec.window_cells / 2;
+  const cv::Rect tile(halo, halo, t, t);
+  long median_filtered = 0, filled = 0;
+  if (spec.median_filter_cells > 0 || spec.fill_holes_cells > 0) {
+    PostProcess(spec, &bands, cv::Rect(halo - th, halo - th, t + 2 * th, t + 2 * th), tile, &median_filtered, &filled);
+  }
+  GeoRaster out;
+  out.x0 = static_cast<double>(key.tx * t) * cell;
+  out.y0 = static_cast<double>(key.ty * t + t) * cell;
+  out.cell_size_m = cell;
+  out.epsg = spec.epsg;
+  out.band_names = {"elevation_m", "sigma_m", "count", "source", "class"};
+  for (const cv::Mat& b : bands) out.bands.push_back(b(tile).clone());
+  out.bands.push_back(Traversability(spec, bands[kElevation], tile));
+  WriteGeoTiff(out, tif.string());
+  const nlohmann::json figures = {{"tile", key.Id()},
+                                  {"median_filtered_cells", median_filtered},
+                                  {"filled_cells", filled},
+                                  {"points_and_halo", sorted.size()},
+                                  {"estimation_s", estimation_s},
+                                  {"seconds", timer.ElapsedSeconds()}};
+  WriteFileAtomic(info, figures.dump(1) + "\n");
+}
+
+GridResult MergeTiles(const GridSpec& spec, const GridPlan& plan,
+                      const std::function<fs::path(const TileKey&)>& tile_path,
+                      const std::function<fs::path(const TileKey&)>& tile_info, const fs::path& scratch_dir,
+                      const ProductPaths& products) {
+  const int64_t t = plan.tile_cells;
+  const double cell = plan.cell_size_m;
+  GridResult result;
+  result.points = plan.points;
+  result.width = plan.Width();
+  result.height = plan.Height();
+  result.tiles = static_cast<int>(plan.tiles.size());
+  result.binning_s = plan.binning_s;
   GeoRaster grid;
-  grid.x0 = static_cast<double>(ix_min_) * cell;
-  grid.y0 = static_cast<double>(iy_max_ + 1) * cell;
+  grid.x0 = static_cast<double>(plan.ix_min) * cell;
+  grid.y0 = static_cast<double>(plan.iy_max + 1) * cell;
   grid.cell_size_m = cell;
-  grid.epsg = spec_.epsg;
+  grid.epsg = plan.epsg;
   std::string source_names;
-  for (size_t s = 0; s < spec_.sources.size(); ++s) {
-    source_names += fmt::format("{}{} {}", s ? ", " : "", s, spec_.sources[s].stereo ? "stereo" : fs::path(spec_.sources[s].path).filename().string());
+  for (size_t s = 0; s < spec.sources.size(); ++s) {
+    source_names += fmt::format("{}{} {}", s ? ", " : "", s,
+                                spec.sources[s].stereo ? "stereo" : fs::path(spec.sources[s].path).filename().string());
   }
   grid.band_names = {"elevation_m", "sigma_m", "count", "source (" + source_names + ")"};
-  const Timer gridding;
-  auto estimated = std::make_unique<GeoTiffScratch>((dir_ / ".grid.tmp.tif").string(), grid, result.width, result.height);
-
-  // Estimate tile by tile.
-  const int64_t tx0 = FloorDiv(ix_min_, t), tx1 = FloorDiv(ix_max_, t), ty0 = FloorDiv(iy_min_, t),
-                ty1 = FloorDiv(iy_max_, t);
-  const bool any_raster = std::any_of(spec_.sources.begin(), spec_.sources.end(), [](const Source& s) { return s.raster; });
-  const size_t ns = spec_.sources.size();
-  result.cells_per_source.assign(ns, 0);
-  Progress progress("dem tiles", (tx1 - tx0 + 1) * (ty1 - ty0 + 1));
-  std::vector<uint32_t> start(static_cast<size_t>(t * t + 1));
-  Estimator estimator = Estimator::kWeighted;
-  SEAMAP_CHECK(ParseEstimator(spec_.estimator, &estimator));
-  const bool priority = spec_.fusion == "priority";
-  std::vector<Record> records, sorted;  // reused from tile to tile
-  for (int64_t ty = ty0; ty <= ty1; ++ty) {
-    for (int64_t tx = tx0; tx <= tx1; ++tx) {
-      progress.Tick();
-      auto it = bins_.find({tx, ty});
-      if (it == bins_.end() && !any_raster) continue;
-      ++result.tiles;
-      records.clear();
-      if (it != bins_.end()) Load(it->second, &records);
-      // Counting sort by tile-local cell.
-      std::fill(start.begin(), start.end(), 0);
-      for (const Record& r : records) ++start[(r.cell_and_source & 0x3FFFFFF) + 1];
-      std::partial_sum(start.begin(), start.end(), start.begin());
-      sorted.resize(records.size());
-      {
-        std::vector<uint32_t> next(start.begin(), start.end() - 1);
-        for (const Record& r : records) sorted[next[r.cell_and_source & 0x3FFFFFF]++] = r;
-      }
-      // Raster sources resampled onto this tile.
-      GeoRaster tile_grid = grid;
-      tile_grid.x0 = static_cast<double>(tx * t) * cell;
-      tile_grid.y0 = static_cast<double>(ty * t + t) * cell;
-      std::vector<cv::Mat> warped(ns);
-      for (size_t s = 0; s < ns; ++s) {
-        if (spec_.sources[s].raster) {
-          warped[s] = WarpToGrid(spec_.sources[s].path, 1, tile_grid, static_cast<int>(t), static_cast<int>(t));
-        }
-      }
-      std::vector<cv::Mat> bands(4);
-      for (cv::Mat& b : bands) b = cv::Mat(static_cast<int>(t), static_cast<int>(t), CV_32F, cv::Scalar(kNaN));
-      std::vector<std::vector<CellPoint>> per_source(ns);
-      std::vector<CellEstimate> estimates(ns);
-      for (int64_t cell_index = 0; cell_index < t * t; ++cell_index) {
-        const int lc = static_cast<int>(cell_index % t), lr = static_cast<int>(cell_index / t);
-        const int row = static_cast<int>(t) - 1 - lr;
-        bool any = false;
-        for (size_t s = 0; s < ns; ++s) {
-          per_source[s].clear();
-          if (warped[s].empty()) continue;
-          const float v = warped[s].at<float>(row, lc);
-          if (!std::isnan(v)) {
-            estimates[s] = {v, static_cast<float>(spec_.sources[s].sigma_m), 1};
-            any = true;
-          } else {
-            estimates[s] = {};
-          }
-        }
-        for (uint32_t k = start[cell_index]; k < start[cell_index + 1]; ++k) {
-          const Record& r = sorted[k];
-          per_source[r.cell_and_source >> 26].push_back({r.z, r.sigma, r.sigma_pose, r.group});
-        }
-        for (size_t s = 0; s < ns; ++s) {
-          if (spec_.sources[s].raster) continue;
-          estimates[s] = CellEstimate();
-          if (static_cast<int>(per_source[s].size()) < spec_.min_points) continue;
-          estimates[s] = EstimateCell(per_source[s], estimator);
-          any = true;
-        }
-        if (!any) continue;
-        float z = kNaN, sigma = kNaN, count = 0, source = kNaN;
-        if (priority) {
-          for (size_t s = 0; s < ns; ++s) {
-            if (estimates[s].count == 0 || std::isnan(estimates[s].z)) continue;
-            z = estimates[s].z;
-            sigma = estimates[s].sigma;
-            count = static_cast<float>(estimates[s].count);
-            source = static_cast<float>(s);
-            break;
-          }
-        } else {
-          double sw = 0, swz = 0, best = 0;
-          for (size_t s = 0; s < ns; ++s) {
-            if (estimates[s].count == 0 || std::isnan(estimates[s].z)) continue;
-            const double w = 1.0 / (double(estimates[s].sigma) * estimates[s].sigma);
-            sw += w;
-            swz += w * estimates[s].z;
-            count += static_cast<float>(estimates[s].count);
-            if (w > best) {
-              best = w;
-              source = static_cast<float>(s);
-            }
-          }
-          z = static_cast<float>(swz / sw);
-          sigma = static_cast<float>(1.0 / std::sqrt(sw));
-        }
-        bands[kElevation].at<float>(row, lc) = z;
-        bands[kSigma].at<float>(row, lc) = sigma;
-        bands[kCount].at<float>(row, lc) = count;
-        bands[kSource].at<float>(row, lc) = source;
-      }
-      // The tile's part of the raster.
-      const int col0 = static_cast<int>(tx * t - ix_min_), row0 = static_cast<int>(iy_max_ - (ty * t + t - 1));
-      const cv::Rect in_raster = cv::Rect(col0, row0, static_cast<int>(t), static_cast<int>(t)) &
-                                 cv::Rect(0, 0, result.width, result.height);
-      std::vector<cv::Mat> part;
-      for (const cv::Mat& b : bands) part.push_back(b(in_raster - cv::Point(col0, row0)));
-      estimated->Write(in_raster.x, in_raster.y, part);
-    }
-  }
-  progress.Finish();
-  result.gridding_s = binning_s_ + gridding.ElapsedSeconds();
-  spdlog::debug("dem: binning {:.2f} s, estimation {:.2f} s", binning_s_, gridding.ElapsedSeconds());
-
-  // Filters with a halo, on a second raster (so every tile reads unfiltered neighbours).
-  std::unique_ptr<GeoTiffScratch> filtered;
-  const int halo = spec_.fill_holes_cells + spec_.median_filter_cells / 2;
-  const int tw = static_cast<int>(t);
-  auto for_tiles = [&](const std::function<void(const cv::Rect&)>& f) {
-    for (int r0 = 0; r0 < result.height; r0 += tw) {
-      for (int c0 = 0; c0 < result.width; c0 += tw) {
-        f(cv::Rect(c0, r0, std::min(tw, result.width - c0), std::min(tw, result.height - r0)));
-      }
-    }
-  };
-  if (spec_.median_filter_cells > 0 || spec_.fill_holes_cells > 0) {
-    estimated->Flush();
-    filtered = std::make_unique<GeoTiffScratch>((dir_ / ".filtered.tmp.tif").string(), grid, result.width, result.height);
-    for_tiles([&](const cv::Rect& tile) {
-      std::vector<cv::Mat> bands = estimated->Read(tile.x - halo, tile.y - halo, tile.width + 2 * halo, tile.height + 2 * halo);
-      const cv::Rect inner(halo, halo, tile.width, tile.height);
-      PostProcess(spec_, &bands, inner, &result.median_filtered_cells, &result.filled_cells);
-      std::vector<cv::Mat> part;
-      for (const cv::Mat& b : bands) part.push_back(b(inner));
-      filtered->Write(tile.x, tile.y, part);
-    });
-  }
-  GeoTiffScratch& final_grid = filtered ? *filtered : *estimated;
-  final_grid.Flush();
-  final_grid.SaveCog(dem_path.string());
-
-  // Statistics, traversability.
+  fs::create_directories(scratch_dir);
+  GeoTiffScratch final_grid((scratch_dir / ".grid.tmp.tif").string(), grid, result.width, result.height);
   GeoRaster class_grid = grid;
   class_grid.band_names = {"class (0 unknown, 1 navigable, 2 obstacle)"};
-  GeoTiffScratch classes((dir_ / ".traversability.tmp.tif").string(), class_grid, result.width, result.height, true);
-  const int th = spec_.window_cells / 2;
+  GeoTiffScratch classes((scratch_dir / ".traversability.tmp.tif").string(), class_grid, result.width, result.height,
+                         true);
+  Progress progress("dem: merge tiles", static_cast<int64_t>(plan.tiles.size()));
+  for (const TileKey& key : plan.tiles) {
+    const fs::path tif = tile_path(key), info = tile_info(key);
+    for (const fs::path& p : {tif, info}) {
+      if (!fs::exists(p)) throw IoError(p.string(), "missing: tile " + key.Id() + "'s job did not finish (rerun it)");
+    }
+    const nlohmann::json figures = ReadJson(info);
+    result.median_filtered_cells += figures.at("median_filtered_cells").get<long>();
+    result.filled_cells += figures.at("filled_cells").get<long>();
+    result.estimation_s += figures.value("estimation_s", 0.0);
+    result.tiles_s += figures.value("seconds", 0.0);
+    const GeoRaster tile = ReadGeoTiff(tif.string());
+    if (tile.bands.size() != 5 || tile.Width() != t || tile.Height() != t) {
+      throw FormatError(tif.string(), fmt::format("expected 5 bands of {} x {} cells", t, t));
+    }
+    const int col0 = static_cast<int>(key.tx * t - plan.ix_min), row0 = static_cast<int>(plan.iy_max - (key.ty * t + t - 1));
+    const cv::Rect in_raster = cv::Rect(col0, row0, static_cast<int>(t), static_cast<int>(t)) &
+                               cv::Rect(0, 0, result.width, result.height);
+    if (in_raster.empty()) continue;
+    const cv::Rect part = in_raster - cv::Point(col0, row0);
+    std::vector<cv::Mat> values;
+    for (int b = 0; b < 4; ++b) values.push_back(tile.bands[b](part));
+    final_grid.Write(in_raster.x, in_raster.y, values);
+    const cv::Mat cls = tile.bands[4](part);
+    result.navigable += cv::countNonZero(cls == 1.f);
+    result.obstacle += cv::countNonZero(cls == 2.f);
+    classes.Write(in_raster.x, in_raster.y, {cls});
+    progress.Tick();
+  }
+  progress.Finish();
+  result.gridding_s = result.binning_s + result.estimation_s;
+  final_grid.Flush();
+  final_grid.SaveCog(products.dem.string());
+  classes.Flush();
+  classes.SaveCog(products.traversability.string());
+
+  // Statistics, over the raster in row-major windows.
+  const int tw = static_cast<int>(t);
+  result.cells_per_source.assign(spec.sources.size(), 0);
   std::vector<float> sigmas;
   result.min_elevation_m = 1e30;
   result.max_elevation_m = -1e30;
-  for_tiles([&](const cv::Rect& tile) {
-    const std::vector<cv::Mat> bands = final_grid.Read(tile.x - th, tile.y - th, tile.width + 2 * th, tile.height + 2 * th);
-    const cv::Rect inner(th, th, tile.width, tile.height);
-    for (int r = inner.y; r < inner.y + inner.height; ++r) {
-      for (int c = inner.x; c < inner.x + inner.width; ++c) {
-        const float z = bands[kElevation].at<float>(r, c);
-        if (std::isnan(z)) continue;
-        ++result.cells;
-        result.min_elevation_m = std::min(result.min_elevation_m, double(z));
-        result.max_elevation_m = std::max(result.max_elevation_m, double(z));
-        if ((result.cells % 7) == 0) sigmas.push_back(bands[kSigma].at<float>(r, c));
-        const float s = bands[kSource].at<float>(r, c);
-        if (!std::isnan(s)) ++result.cells_per_source[static_cast<size_t>(s)];
+  for (int r0 = 0; r0 < result.height; r0 += tw) {
+    for (int c0 = 0; c0 < result.width; c0 += tw) {
+      const std::vector<cv::Mat> bands =
+          final_grid.Read(c0, r0, std::min(tw, result.width - c0), std::min(tw, result.height - r0));
+      for (int r = 0; r < bands[kElevation].rows; ++r) {
+        for (int c = 0; c < bands[kElevation].cols; ++c) {
+          const float z = bands[kElevation].at<float>(r, c);
+          if (std::isnan(z)) continue;
+          ++result.cells;
+          result.min_elevation_m = std::min(result.min_elevation_m, double(z));
+          result.max_elevation_m = std::max(result.max_elevation_m, double(z));
+          if ((result.cells % 7) == 0) sigmas.push_back(bands[kSigma].at<float>(r, c));
+          const float s = bands[kSource].at<float>(r, c);
+          if (!std::isnan(s)) ++result.cells_per_source[static_cast<size_t>(s)];
+        }
       }
     }
-    const cv::Mat cls = Traversability(spec_, bands[kElevation], inner);
-    result.navigable += cv::countNonZero(cls == 1.f);
-    result.obstacle += cv::countNonZero(cls == 2.f);
-    classes.Write(tile.x, tile.y, {cls});
-  });
+  }
   if (!sigmas.empty()) {
     std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
     result.median_sigma_m = sigmas[sigmas.size() / 2];
   }
   if (result.cells == 0) result.min_elevation_m = result.max_elevation_m = NAN;
-  classes.Flush();
-  classes.SaveCog(traversability_path.string());
-  WriteHillshadeCog(dem_path.string(), hillshade_path.string());
-  cv::Mat shade = ReadRasterOverview(hillshade_path.string(), 1, spec_.preview_px);
+  WriteHillshadeCog(products.dem.string(), products.hillshade.string());
+  cv::Mat shade = ReadRasterOverview(products.hillshade.string(), 1, spec.preview_px);
   shade.setTo(NAN, shade == 0.f);
-  const cv::Mat elevation = ReadRasterOverview(dem_path.string(), 1, spec_.preview_px);
+  const cv::Mat elevation = ReadRasterOverview(products.dem.string(), 1, spec.preview_px);
   if (shade.size() != elevation.size()) cv::resize(shade, shade, elevation.size());
-  WritePreview(elevation, shade, preview_path);
+  WritePreview(elevation, shade, products.preview);
   return result;
 }
 

@@ -160,6 +160,10 @@ TEST(Dem, TiledAndUntiledGiveTheSameDem) {
   o.tile_cells = 64;
   const DemSummary s = RunDem(o, Workspace(out));
   EXPECT_GT(s.tiles, 4);
+  // Run alone, the stage leaves none of its steps' files behind.
+  for (const fs::path& p : {Workspace(out).Dem().BinsDir(), Workspace(out).Dem().TilesDir(), Workspace(out).Dem().Plan()}) {
+    EXPECT_FALSE(fs::exists(p)) << p;
+  }
   const GeoRaster tiled = Dem(out);
   ASSERT_EQ(one.Width(), tiled.Width());
   ASSERT_EQ(one.Height(), tiled.Height());
@@ -185,18 +189,47 @@ TEST(Dem, PointsSpilledToDiskGiveTheSameDemAsPointsInMemory) {
     spec.buffer_points = buffer;
     spec.sources = {dem::Source{true, false, "", 0}};
     const fs::path out = dir / std::to_string(buffer);
-    {
-      dem::Gridder g(spec, out / "work");
-      // In chunks, as the dense clouds come: 54 000 points through a buffer
-      // of 1 000 spill 54 times.
-      g.AddCloud(0, c);
-      g.Finish(out / "dem.tif", out / "hillshade.tif", out / "preview.png", out / "traversability.tif");
-      // No tile file is left behind.
-      for (const auto& e : fs::directory_iterator(out / "work")) {
-        EXPECT_EQ(e.path().filename().string().rfind(".bin_", 0), std::string::npos) << e.path();
-      }
+    // The steps as the workflow's jobs run them, the cloud in two bins (two
+    // dense chunks): 54 000 points through a buffer of 1 000 are appended
+    // to their tiles' files 54 times.
+    std::vector<fs::path> bins;
+    for (int half = 0; half < 2; ++half) {
+      bins.push_back(out / "bins" / std::to_string(half));
+      dem::Binner binner(spec, 0, bins.back());
+      binner.AddCloud(Without(c, [&](double x, double) { return (x < 1.0) == (half == 1); }));
+      binner.Finish();
     }
+    const dem::GridPlan plan = dem::PlanGrid(spec, bins, {std::nullopt});
+    EXPECT_GT(plan.tiles.size(), 6u);
+    dem::WritePlan(plan, out / "plan.json");
+    const dem::GridPlan read = dem::ReadPlan(out / "plan.json", spec, out / "bins");
+    ASSERT_EQ(read.tiles.size(), plan.tiles.size());
+    auto tif = [&](const dem::TileKey& k) { return out / "tiles" / (k.Id() + ".tif"); };
+    auto info = [&](const dem::TileKey& k) { return out / "tiles" / (k.Id() + ".json"); };
+    fs::create_directories(out / "tiles");
+    for (const dem::TileKey& key : read.tiles) dem::EstimateTile(spec, read, key, tif(key), info(key));
+    const dem::GridResult r = dem::MergeTiles(spec, read, tif, info, out,
+                                              {out / "dem.tif", out / "hillshade.tif", out / "preview.png",
+                                               out / "traversability.tif"});
+    EXPECT_EQ(r.points, static_cast<long>(c.size()));
+    EXPECT_EQ(r.cells, 150 * 90);
     dems.push_back(ReadGeoTiff((out / "dem.tif").string()));
+
+    // Bad step files are named. A plan made with another tile size:
+    dem::GridSpec other = spec;
+    other.tile_cells = 128;
+    testing::ExpectErrorAt([&] { dem::ReadPlan(out / "plan.json", other, out / "bins"); }, "plan.json", "tile_cells");
+    // A tile file cut short:
+    const fs::path bin_file = bins[0] / (read.tiles[0].Id() + ".bin");
+    ASSERT_TRUE(fs::exists(bin_file));
+    fs::resize_file(bin_file, fs::file_size(bin_file) - 3);
+    testing::ExpectErrorAt([&] { dem::EstimateTile(spec, read, read.tiles[0], tif(read.tiles[0]), info(read.tiles[0])); },
+                           bin_file.filename().string(), "not whole 20-byte records");
+    // A tile whose job did not finish:
+    fs::remove(tif(read.tiles[1]));
+    testing::ExpectErrorAt(
+        [&] { dem::MergeTiles(spec, read, tif, info, out, {out / "d.tif", out / "h.tif", out / "p.png", out / "t.tif"}); },
+        tif(read.tiles[1]).filename().string(), "did not finish");
   }
   ASSERT_EQ(dems[0].Width(), dems[1].Width());
   for (size_t b = 0; b < dems[0].bands.size(); ++b) {

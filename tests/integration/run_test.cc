@@ -68,6 +68,25 @@ TEST(SeamapRun, RerunsExactlyWhatChanged) {
   for (const char* stage : {"ingest", "odometry"}) {
     EXPECT_EQ(log.find(std::string("running ") + stage), std::string::npos) << stage << "\n" << log;
   }
+  // The DEM by tile: smaller tiles rebin the points and make a job per tile;
+  const std::string same = "--config " + (dir / "run.yaml").string() + " --set loops.min_inliers=30 --set dem.tile_cells=128";
+  ASSERT_EQ(SeamapRun(TinySurvey(), out, same, &log), 0) << log;
+  size_t tile_jobs = 0;
+  for (size_t at = log.find("running dem_tile"); at != std::string::npos; at = log.find("running dem_tile", at + 1)) ++tile_jobs;
+  EXPECT_GE(tile_jobs, 4u) << log;
+  for (const char* job : {"dem_bin", "dem_plan", "dem\n", "ortho", "mesh", "report"}) {
+    EXPECT_NE(log.find(std::string("running ") + job), std::string::npos) << job << "\n" << log;
+  }
+  EXPECT_EQ(log.find("running dense"), std::string::npos) << log;
+  // an estimator option reruns the tiles and the merge, not the bins or the plan.
+  ASSERT_EQ(SeamapRun(TinySurvey(), out, same + " --set dem.estimator=median", &log), 0) << log;
+  for (const char* job : {"dem_tile", "dem\n", "ortho", "mesh", "report"}) {
+    EXPECT_NE(log.find(std::string("running ") + job), std::string::npos) << job << "\n" << log;
+  }
+  for (const char* job : {"dense", "dem_bin", "dem_plan"}) {
+    EXPECT_EQ(log.find(std::string("running ") + job), std::string::npos) << job << "\n" << log;
+  }
+  EXPECT_EQ(nlohmann::json::parse(ReadTextFile(Workspace(out).Dem().Manifest()))["summary"]["estimator"], "median");
 }
 
 TEST(SeamapRun, UntilStopsAfterTheStage) {

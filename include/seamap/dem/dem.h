@@ -5,6 +5,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "seamap/formats/workspace.h"
@@ -29,9 +30,9 @@ struct DemOptions {
   std::string fusion = "priority";
   int median_filter_cells = 0;  // salt-and-pepper: median of this odd window over the elevation (0: off, else 3..9)
   int fill_holes_cells = 0;     // holes up to this many cells across are filled from their rim (0: off)
-  int tile_cells = 1024;        // tile edge (cells, >= 64): memory is bounded by one tile with its halo
-  // Points held in memory before they spill to per-tile files on disk (MB,
-  // 16..65536; 20 bytes a point): a survey within it never touches the disk.
+  int tile_cells = 1024;        // tile edge (cells, 64..8192): a workflow job each; memory is bounded by one tile with its halo
+  // Points a bin (one dense chunk or external cloud) holds in memory between
+  // appends to its tiles' files (MB, 16..65536; 20 bytes a point).
   int buffer_mb = 1024;
   // Traversability classes (1 navigable, 2 obstacle, 0 unknown): a cell is an
   // obstacle when the slope over a window exceeds max_slope_deg or the
@@ -56,8 +57,22 @@ struct DemSummary {
 // sigma_m, count, source), dem_hillshade.tif, dem_hillshade.png,
 // traversability.tif and OUT/work/dem/manifest.json. Throws InputError for a
 // survey that is not georeferenced, IoError/FormatError naming a bad cloud
-// or source file.
+// or source file. Runs the steps below in turn and removes their files.
 DemSummary RunDem(const DemOptions& options, const Workspace& workspace);
+
+// The stage's steps, each a workflow job per chunk (files: DemFiles):
+// 1. one bin per dense chunk ("chunk_<its id>") and per external point file
+//    ("source_<index>"): its points sorted by tile. DemBins lists the bins
+//    with the files each reads beside the dense manifest and sidecars.
+std::vector<std::pair<std::string, std::vector<fs::path>>> DemBins(const DemOptions& options,
+                                                                   const Workspace& workspace, int dense_chunks);
+void RunDemBin(const DemOptions& options, const Workspace& workspace, const std::string& bin);
+// 2. the plan (grid and tiles) over every bin; returns the tiles' ids.
+std::vector<std::string> RunDemPlan(const DemOptions& options, const Workspace& workspace);
+// 3. one tile of the plan, estimated, fused, filtered and classed.
+void RunDemTile(const DemOptions& options, const Workspace& workspace, const std::string& tile);
+// 4. the tiles merged into the products and the stage manifest.
+DemSummary MergeDem(const DemOptions& options, const Workspace& workspace);
 
 }  // namespace seamap
 

@@ -68,9 +68,22 @@ struct DenseFiles {
   fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
 };
 
-// Files of `seamap dem` (OUT/work/dem).
+// Files of `seamap dem` (OUT/work/dem). The stage runs in three steps, each
+// a workflow job per chunk: points binned by DEM tile (one bin per dense
+// chunk or external point file), each tile estimated and filtered, and the
+// tiles merged into the products. The plan lists the grid and its tiles.
 struct DemFiles {
   fs::path dir;
+  // A bin's folder: <tx>_<ty>.bin per tile it has points for, and index.json.
+  fs::path BinsDir() const { return dir / "bins"; }
+  fs::path Bin(const std::string& id) const { return BinsDir() / id; }
+  fs::path Plan() const { return dir / "plan.json"; }
+  // A tile's bands (GeoTIFF: elevation, sigma, count, source, class) and its figures (JSON).
+  fs::path TilesDir() const { return dir / "tiles"; }
+  fs::path Tile(const std::string& id) const { return TilesDir() / TileName(id); }
+  fs::path TileInfo(const std::string& id) const { return TilesDir() / TileInfoName(id); }
+  static std::string TileName(const std::string& id) { return id + ".tif"; }
+  static std::string TileInfoName(const std::string& id) { return id + ".json"; }
   fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
 };
 

@@ -39,9 +39,8 @@ struct ResourceOptions {
   int dense_cores = 2;          // cores of each dense chunk job (dense.threads), >= 1
   int dense_mem_mb = 4000;      // memory of each dense chunk job (MB), >= 100
   int dense_time_min = 120;     // wall-time limit of each dense chunk job (minutes), >= 1
-  int dem_cores = 1;            // cores of the dem job, >= 1
-  int dem_mem_mb = 4000;        // memory of the dem job (MB; bounded by dem.tile_cells), >= 100
-  int dem_time_min = 120;       // wall-time limit of the dem job (minutes), >= 1
+  int dem_mem_mb = 4000;        // memory of each dem job: bin, tile, merge (MB; bounded by dem.buffer_mb, dem.tile_cells), >= 100
+  int dem_time_min = 120;       // wall-time limit of each dem job (minutes), >= 1
   int ortho_mem_mb = 4000;      // memory of the ortho job (MB; a tile and the image cache), >= 100
   int ortho_time_min = 120;     // wall-time limit of the ortho job (minutes), >= 1
   int mesh_cores = 2;           // cores of the mesh job, >= 1
