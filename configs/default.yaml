@@ -203,8 +203,8 @@ mesh:                         # the terrain mesh (after dem and ortho): PLY, tex
   max_normal_change_deg: 60   # a collapse may turn a face's normal by at most this (deg, (0, 180])
   tile_cells: 512             # build tile edge (DEM cells, 16..8192; rounded up to lod_tile_cells
                               # times a power of two): the grid (or the points' Poisson surface)
-                              # is built and decimated a tile at a time; memory is bounded by four
-                              # such tiles
+                              # is built and decimated a tile at a time, one workflow job each
+                              # (seamap run); memory is bounded by four such tiles
   threads: 0                  # tiles decimated and views textured in parallel (0: all cores; the
                               # mesh is the same)
   texel_scale: 1              # texels per image pixel at most ((0, 1]; smaller when a tile's charts
@@ -246,7 +246,8 @@ resources:                    # per job; threads locally, the request on a clust
   dem_time_min: 120           # wall-time limit of each dem job (minutes, >= 1)
   ortho_mem_mb: 4000          # memory (MB, >= 100; a tile and the image cache)
   ortho_time_min: 120         # wall-time limit (minutes, >= 1)
-  mesh_cores: 2               # cores (>= 1)
+  mesh_cores: 2               # cores of the mesh merge job and of each surface-points build tile job
+                              # (>= 1; a DEM-surface build tile job uses one)
   mesh_mem_mb: 4000           # memory (MB, >= 100; four build tiles, not the survey; measured
                               # peaks: small survey 373 MB, medium 435 MB; surface points, small
                               # survey: 1.15 GB)

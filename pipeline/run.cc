@@ -66,8 +66,8 @@ void ResourceOptions::Bind(OptionTable* t) {
   t->Add("dem_time_min", &dem_time_min, "wall-time limit of each dem job (minutes, >= 1)");
   t->Add("ortho_mem_mb", &ortho_mem_mb, "memory of the ortho job (MB, >= 100)");
   t->Add("ortho_time_min", &ortho_time_min, "wall-time limit of the ortho job (minutes, >= 1)");
-  t->Add("mesh_cores", &mesh_cores, "cores of the mesh job (>= 1)");
-  t->Add("mesh_mem_mb", &mesh_mem_mb, "memory of the mesh job (MB, >= 100)");
+  t->Add("mesh_cores", &mesh_cores, "cores of the mesh merge job and of each points build tile job (>= 1)");
+  t->Add("mesh_mem_mb", &mesh_mem_mb, "memory of each mesh job (MB, >= 100)");
   t->Add("mesh_time_min", &mesh_time_min, "wall-time limit of the mesh job (minutes, >= 1)");
 }
 
@@ -279,7 +279,10 @@ nlohmann::json StageFiles(int dense_chunks) {
                    {"plan", list({relative.Dem().Plan()})},
                    {"tile_outputs", list({relative.Dem().Tile("{tile}"), relative.Dem().TileInfo("{tile}")})}}},
           {"ortho", {{"outputs", list(relative.OrthoOutputs())}}},
-          {"mesh", {{"outputs", list(relative.MeshOutputs())}}},
+          {"mesh", {{"outputs", list(relative.MeshOutputs())},
+                    {"plan", list({relative.Mesh().Plan()})},
+                    {"points", list({relative.Mesh().PointsDir()})},
+                    {"tile_output", list({relative.Mesh().Tile("{tile}")})}}},
           {"report", {{"outputs", list(relative.ReportOutputs())}}}};
 }
 

@@ -4,7 +4,10 @@
 #include <array>
 #include <climits>
 #include <cmath>
+#include <cstdio>
 #include <exception>
+#include <mutex>
+#include <set>
 #include <vector>
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
@@ -28,6 +31,7 @@
 #include "seamap/geo/geodesy.h"
 #include "seamap/geo/raster.h"
 #include "decimate.h"
+#include "patch_file.h"
 #include "points_surface.h"
 #include "lod.h"
 #include "ply_stream.h"
@@ -252,49 +256,141 @@ void DemBox(const std::string& dem, const GeoRaster& header, const cv::Size& siz
 
 }  // namespace
 
-MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
-  LogStageHeading("mesh");
-  const Timer timer;
+namespace {
+
+// What every step of the stage reads first: the DEM's grid, the bound, the
+// frame, and the build tiles.
+struct Context {
+  MissionInfo info;
+  GeoRaster header;
+  cv::Size size;
+  double median_sigma = 0, tolerance = 0;
+  Eigen::Vector2d offset;
+  bool colour = false;
+  int threads = 1;
+  mesh::TileGrid grid;
+  int build_cells = 0;
+  std::vector<std::string> build_tiles;  // "<bi>_<bj>", in rows
+};
+
+Context ReadContext(const MeshOptions& o, const Workspace& workspace) {
+  Context c;
   const IngestFiles ingest = workspace.Ingest();
   const ProductFiles products = workspace.Products();
-  const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());
-  if (!info.georeferenced) {
+  c.info = ReadMissionInfo(ingest.MissionInfo().string());
+  if (!c.info.georeferenced) {
     throw InputError(ingest.MissionInfo().string(), 0, "the survey is not georeferenced: a terrain mesh needs its CRS");
   }
   if (!fs::exists(products.Dem())) throw IoError(products.Dem().string(), "missing: run seamap dem first");
-  cv::Size size;
-  const GeoRaster header = ReadGeoTiffHeader(products.Dem().string(), &size);
-  if (header.epsg != info.utm.Epsg()) {
+  c.header = ReadGeoTiffHeader(products.Dem().string(), &c.size);
+  if (c.header.epsg != c.info.utm.Epsg()) {
     throw InputError(products.Dem().string(), 0,
-                     fmt::format("EPSG {} differs from the mission's {}", header.epsg, info.utm.Epsg()));
+                     fmt::format("EPSG {} differs from the mission's {}", c.header.epsg, c.info.utm.Epsg()));
   }
-  const double median_sigma = MedianSigma(products.Dem().string());
-  const double tolerance = o.max_error_m > 0 ? o.max_error_m : o.max_error_sigma * median_sigma;
-  if (!(tolerance > 0)) {
+  c.median_sigma = MedianSigma(products.Dem().string());
+  c.tolerance = o.max_error_m > 0 ? o.max_error_m : o.max_error_sigma * c.median_sigma;
+  if (!(c.tolerance > 0)) {
     throw InputError(products.Dem().string(), 0,
                      "no elevation with a sigma: the DEM is empty (or set mesh.max_error_m for a DEM without sigma)");
   }
   // Vertices less a round offset (km), so that float32 keeps sub-millimetre.
-  const Eigen::Vector2d offset(std::floor(header.x0 / 1000) * 1000,
-                               std::floor((header.y0 - size.height * header.cell_size_m) / 1000) * 1000);
-  const bool colour = o.surface == "dem" && fs::exists(products.Ortho());
-
-  const int threads = ThreadCount(o.threads);
-  PinholeCamera camera;
-  const std::vector<CameraView> views = ReadLeftCameraViews(workspace, &camera);
-  const LocalNedFrame frame(info.origin);
-
+  c.offset = Eigen::Vector2d(std::floor(c.header.x0 / 1000) * 1000,
+                             std::floor((c.header.y0 - c.size.height * c.header.cell_size_m) / 1000) * 1000);
+  c.colour = o.surface == "dem" && fs::exists(products.Ortho());
+  c.threads = ThreadCount(o.threads);
   // The tiles: the finest level of detail's squares of lod_tile_cells from
   // the first DEM cell's centre (the grid's first vertex), built in squares
   // of tile_cells (or one square over the survey, when that is smaller).
-  mesh::TileGrid grid;
-  grid.origin = Eigen::Vector2d(header.x0 + 0.5 * header.cell_size_m - offset.x(),
-                                header.y0 - 0.5 * header.cell_size_m - offset.y());
-  grid.tile_m = o.lod_tile_cells * header.cell_size_m;
-  grid.nx = std::max(1, (size.width - 1 + o.lod_tile_cells - 1) / o.lod_tile_cells);
-  grid.ny = std::max(1, (size.height - 1 + o.lod_tile_cells - 1) / o.lod_tile_cells);
+  mesh::TileGrid& grid = c.grid;
+  grid.origin = Eigen::Vector2d(c.header.x0 + 0.5 * c.header.cell_size_m - c.offset.x(),
+                                c.header.y0 - 0.5 * c.header.cell_size_m - c.offset.y());
+  grid.tile_m = o.lod_tile_cells * c.header.cell_size_m;
+  grid.nx = std::max(1, (c.size.width - 1 + o.lod_tile_cells - 1) / o.lod_tile_cells);
+  grid.ny = std::max(1, (c.size.height - 1 + o.lod_tile_cells - 1) / o.lod_tile_cells);
   while ((o.lod_tile_cells << grid.build_level) < o.tile_cells && grid.build_level < grid.TopLevel()) ++grid.build_level;
-  const int build_cells = o.lod_tile_cells << grid.build_level;
+  c.build_cells = o.lod_tile_cells << grid.build_level;
+  const int b = 1 << grid.build_level;
+  for (int bj = 0; bj < (grid.ny + b - 1) / b; ++bj)
+    for (int bi = 0; bi < (grid.nx + b - 1) / b; ++bi) c.build_tiles.push_back(fmt::format("{}_{}", bi, bj));
+  return c;
+}
+
+mesh::PointSurfaceSettings PointSettings(const MeshOptions& o, const Context& c) {
+  mesh::PointSurfaceSettings ps;
+  ps.voxel_m = o.points_voxel_m > 0 ? o.points_voxel_m : c.header.cell_size_m;
+  ps.trim_m = o.points_trim_m > 0 ? o.points_trim_m : 2 * ps.voxel_m;
+  ps.depth = o.poisson_depth;
+  ps.tolerance_m = c.tolerance;
+  ps.max_normal_change_deg = o.max_normal_change_deg;
+  ps.threads = c.threads;
+  return ps;
+}
+
+// Each pair's left camera centre, in the mesh's frame (the points surface's normals face them).
+std::vector<Eigen::Vector3d> PairCentres(const Workspace& workspace, const Context& c) {
+  PinholeCamera camera;
+  const LocalNedFrame frame(c.info.origin);
+  std::vector<Eigen::Vector3d> centres;
+  for (const CameraView& v : ReadLeftCameraViews(workspace, &camera)) {
+    centres.push_back(NedToUtm(frame, c.info.utm, v.centre) - Eigen::Vector3d(c.offset.x(), c.offset.y(), 0));
+  }
+  return centres;
+}
+
+// Sorts the points into the build tiles' files in `dir`; returns the points read.
+long SortPoints(const MeshOptions& o, const Workspace& workspace, const Context& c, const fs::path& dir) {
+  const DenseChunks chunks = ReadDenseChunks(workspace, c.info.utm.Epsg());
+  PinholeCamera camera;
+  const int pairs = static_cast<int>(ReadLeftCameraViews(workspace, &camera).size());
+  return mesh::SortPointsIntoTiles(chunks.clouds, chunks.cloud_infos, Eigen::Vector3d(c.offset.x(), c.offset.y(), 0),
+                                   pairs, c.grid, PointSettings(o, c), dir);
+}
+
+// "<bi>_<bj>" -> (bi, bj), one of the context's build tiles; else an OptionError.
+std::pair<int, int> BuildTileOf(const Context& c, const std::string& id) {
+  int bi = 0, bj = 0, used = 0;
+  if (std::find(c.build_tiles.begin(), c.build_tiles.end(), id) == c.build_tiles.end() ||
+      std::sscanf(id.c_str(), "%d_%d%n", &bi, &bj, &used) != 2) {
+    throw OptionError(fmt::format("--tile '{}': not a build tile of this DEM and mesh.tile_cells ({} tiles, 0_0 .. {})",
+                                  id, c.build_tiles.size(), c.build_tiles.back()));
+  }
+  return {bi, bj};
+}
+
+constexpr const char* kPlanFormat = "seamap mesh plan";
+
+// The plan's build tiles must be this context's (the same DEM and options).
+void CheckPlan(const Workspace& workspace, const Context& c, long* points_read) {
+  const fs::path path = workspace.Mesh().Plan();
+  if (!fs::exists(path)) throw IoError(path.string(), "missing: run seamap mesh --plan first");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(ReadTextFile(path));
+  } catch (const nlohmann::json::exception& e) {
+    throw FormatError(path.string(), std::string("not valid JSON: ") + e.what());
+  }
+  if (j.value("format", "") != kPlanFormat) throw FormatError(path.string(), "not a seamap mesh plan");
+  if (j.value("build_tiles", nlohmann::json()) != nlohmann::json(c.build_tiles) ||
+      j.value("build_cells", 0) != c.build_cells) {
+    throw FormatError(path.string(), "made for another DEM or mesh.tile_cells: rerun seamap mesh --plan");
+  }
+  *points_read = j.value("points_read", 0L);
+}
+
+// The tile tree over `build`'s patches, then the products and the manifest.
+MeshSummary WriteProducts(const MeshOptions& o, const Workspace& workspace, const Context& c,
+                          const mesh::PatchBuilder& build, int build_threads,
+                          const std::function<mesh::PointSurfaceStats()>& point_stats, const Timer& timer) {
+  const IngestFiles ingest = workspace.Ingest();
+  const ProductFiles products = workspace.Products();
+  const MissionInfo& info = c.info;
+  const GeoRaster& header = c.header;
+  const Eigen::Vector2d& offset = c.offset;
+  const double tolerance = c.tolerance, median_sigma = c.median_sigma;
+  const bool colour = c.colour;
+  PinholeCamera camera;
+  const std::vector<CameraView> views = ReadLeftCameraViews(workspace, &camera);
+  const LocalNedFrame frame(info.origin);
 
   // The texture, from the views at their optimised poses, tile by tile with
   // the levels of detail: the finest tiles' atlases are the mesh's.
@@ -303,7 +399,7 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   ts.atlas_max_px = o.atlas_max_px;
   ts.smoothness = o.view_smoothness;
   ts.level_seams = o.level_seams;
-  ts.threads = threads;
+  ts.threads = c.threads;
   if (o.colour_correction == "ortho") {
     const fs::path m = workspace.Ortho().Manifest();
     if (!fs::exists(m)) {
@@ -326,9 +422,8 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
                "offset_m for the CRS"}};
   workspace.CreateDirectories();
   fs::create_directories(workspace.Mesh().dir);
-  // Scratch (never committed: removed on the way out): the PLY's parts, the
-  // points' tile files, then the products written before they are renamed
-  // into place.
+  // Scratch (never committed: removed on the way out): the PLY's parts,
+  // then the products written before they are renamed into place.
   const StagingDir scratch(products.dir / ".mesh");
   mesh::PlyStream ply(products.Mesh(), scratch.path());
   mesh::LodSettings lod;
@@ -336,9 +431,9 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   lod.max_normal_change_deg = o.max_normal_change_deg;
   lod.height_field = o.surface == "dem";
   lod.texture = ts;
-  lod.threads = threads;
+  lod.threads = build_threads;
   Eigen::Vector3d lo, hi;
-  DemBox(products.Dem().string(), header, size, offset, &lo, &hi);
+  DemBox(products.Dem().string(), header, c.size, offset, &lo, &hi);
   mesh::PreviewRenderer preview(lo, hi, o.preview_px);
   auto to_ned = [&](const Eigen::Vector3d& p) {
     return UtmToNed(frame, info.utm, p + Eigen::Vector3d(offset.x(), offset.y(), 0));
@@ -346,38 +441,16 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
   StagingDir tiles_dir(products.Tiles());
   MeshSummary summary;
   summary.max_error_m = tolerance;
-  mesh::LodResult lods;
-  if (o.surface == "dem") {
-    const std::string dem = products.Dem().string(), ortho = colour ? products.Ortho().string() : "";
-    const mesh::PatchBuilder build = [&](int bi, int bj) {
-      return GridPatch(dem, ortho, size, build_cells, offset, tolerance, o.max_normal_change_deg, bi, bj);
-    };
-    lods = mesh::BuildTileTree(grid, build, to_ned, camera, views, lod, georef_base, tiles_dir.path(), &preview, &ply);
-  } else {
-    const DenseChunks chunks = ReadDenseChunks(workspace, info.utm.Epsg());
-    std::vector<Eigen::Vector3d> centres;  // each pair's left camera centre, in the mesh's frame
-    for (const CameraView& v : views) {
-      centres.push_back(NedToUtm(frame, info.utm, v.centre) - Eigen::Vector3d(offset.x(), offset.y(), 0));
-    }
-    mesh::PointSurfaceSettings ps;
-    ps.voxel_m = o.points_voxel_m > 0 ? o.points_voxel_m : header.cell_size_m;
-    ps.trim_m = o.points_trim_m > 0 ? o.points_trim_m : 2 * ps.voxel_m;
-    ps.depth = o.poisson_depth;
-    ps.tolerance_m = tolerance;
-    ps.max_normal_change_deg = o.max_normal_change_deg;
-    ps.threads = threads;
-    mesh::PointSurface points(chunks.clouds, chunks.cloud_infos, Eigen::Vector3d(offset.x(), offset.y(), 0), centres,
-                              grid, ps, scratch.path());
-    const mesh::PatchBuilder build = [&](int bi, int bj) { return points.Patch(bi, bj); };
-    lod.threads = 1;  // (one Poisson at a time, each on every thread)
-    lods = mesh::BuildTileTree(grid, build, to_ned, camera, views, lod, georef_base, tiles_dir.path(), &preview, &ply);
-    const mesh::PointSurfaceStats st = points.stats();
+  const mesh::LodResult lods =
+      mesh::BuildTileTree(c.grid, build, to_ned, camera, views, lod, georef_base, tiles_dir.path(), &preview, &ply);
+  if (o.surface == "points") {
+    const mesh::PointSurfaceStats st = point_stats();
     summary.points_used = st.points_used;
     spdlog::info("mesh: surface from {} dense points ({} after thinning to {:.3f} m, in {} tiles with their margins): "
                  "{} Poisson faces, {} trimmed (no point within {:.3f} m), {} in the tiles, {} after decimation",
-                 st.points_read, st.points_used, ps.voxel_m, st.tiles, st.poisson_faces, st.trimmed_faces, ps.trim_m,
-                 st.surface_faces, st.faces);
-    if (lods.faces == 0) throw InputError(points.source(), 0, "the dense points make no surface to mesh");
+                 st.points_read, st.points_used, PointSettings(o, c).voxel_m, st.tiles, st.poisson_faces,
+                 st.trimmed_faces, PointSettings(o, c).trim_m, st.surface_faces, st.faces);
+    if (lods.faces == 0) throw InputError(workspace.Dense().dir.string(), 0, "the dense points make no surface to mesh");
   }
   summary.vertices = lods.vertices;
   summary.faces = lods.faces;
@@ -488,6 +561,101 @@ MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
                summary.faces, double(summary.full_faces) / summary.faces, summary.full_faces, summary.vertices,
                summary.tiles, tolerance, summary.faces_per_s, summary.wall_time_s);
   return summary;
+}
+
+}  // namespace
+
+MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
+  LogStageHeading("mesh");
+  const Timer timer;
+  const Context c = ReadContext(o, workspace);
+  if (o.surface == "dem") {
+    const std::string dem = workspace.Products().Dem().string();
+    const std::string ortho = c.colour ? workspace.Products().Ortho().string() : "";
+    const mesh::PatchBuilder build = [&](int bi, int bj) {
+      return GridPatch(dem, ortho, c.size, c.build_cells, c.offset, c.tolerance, o.max_normal_change_deg, bi, bj);
+    };
+    return WriteProducts(o, workspace, c, build, c.threads, nullptr, timer);
+  }
+  // The points' tile files, removed as they are read (and on the way out).
+  workspace.CreateDirectories();
+  fs::create_directories(workspace.Mesh().dir);
+  const StagingDir buckets(workspace.Mesh().PointsDir());
+  const long read = SortPoints(o, workspace, c, buckets.path());
+  mesh::PointSurface points(PairCentres(workspace, c), c.grid, PointSettings(o, c), buckets.path(), true);
+  const mesh::PatchBuilder build = [&](int bi, int bj) { return points.Patch(bi, bj); };
+  return WriteProducts(o, workspace, c, build, c.threads, [&] {
+    mesh::PointSurfaceStats st = points.stats();
+    st.points_read = read;
+    return st;
+  }, timer);
+}
+
+std::vector<std::string> RunMeshPlan(const MeshOptions& o, const Workspace& workspace) {
+  const Context c = ReadContext(o, workspace);
+  fs::create_directories(workspace.Mesh().dir);
+  // The points surface's tile files (an empty folder for the DEM's surface).
+  StagingDir points(workspace.Mesh().PointsDir());
+  const long read = o.surface == "points" ? SortPoints(o, workspace, c, points.path()) : 0;
+  points.Commit();
+  const nlohmann::json plan = {{"format", kPlanFormat},
+                               {"surface", o.surface},
+                               {"build_cells", c.build_cells},
+                               {"build_level", c.grid.build_level},
+                               {"finest_tiles", {c.grid.nx, c.grid.ny}},
+                               {"build_tiles", c.build_tiles},
+                               {"points_read", read}};
+  WriteFileAtomic(workspace.Mesh().Plan(), plan.dump(1) + "\n");
+  // An earlier plan's build tiles that this one has not.
+  std::error_code ec;
+  if (fs::is_directory(workspace.Mesh().TilesDir(), ec)) {
+    std::set<std::string> keep;
+    for (const std::string& id : c.build_tiles) keep.insert(MeshFiles::TileName(id));
+    for (const auto& e : fs::directory_iterator(workspace.Mesh().TilesDir())) {
+      const std::string name = e.path().filename().string();
+      if (name[0] != '.' && !keep.count(name)) fs::remove(e.path(), ec);
+    }
+  }
+  spdlog::info("mesh: {} build tiles of {} DEM cells", c.build_tiles.size(), c.build_cells);
+  return c.build_tiles;
+}
+
+void RunMeshTile(const MeshOptions& o, const Workspace& workspace, const std::string& tile) {
+  const Context c = ReadContext(o, workspace);
+  long read = 0;
+  CheckPlan(workspace, c, &read);
+  const auto [bi, bj] = BuildTileOf(c, tile);
+  fs::create_directories(workspace.Mesh().TilesDir());
+  if (o.surface == "dem") {
+    const std::string ortho = c.colour ? workspace.Products().Ortho().string() : "";
+    const mesh::SurfacePatch patch = GridPatch(workspace.Products().Dem().string(), ortho, c.size, c.build_cells,
+                                               c.offset, c.tolerance, o.max_normal_change_deg, bi, bj);
+    mesh::WritePatch(patch, {}, workspace.Mesh().Tile(tile));
+    return;
+  }
+  mesh::PointSurface points(PairCentres(workspace, c), c.grid, PointSettings(o, c), workspace.Mesh().PointsDir(), false);
+  const mesh::SurfacePatch patch = points.Patch(bi, bj);
+  mesh::WritePatch(patch, points.stats(), workspace.Mesh().Tile(tile));
+}
+
+MeshSummary MergeMesh(const MeshOptions& o, const Workspace& workspace) {
+  const Timer timer;
+  const Context c = ReadContext(o, workspace);
+  long read = 0;
+  CheckPlan(workspace, c, &read);
+  std::mutex mutex;
+  mesh::PointSurfaceStats stats;
+  stats.points_read = read;
+  const mesh::PatchBuilder build = [&](int bi, int bj) {
+    mesh::PointSurfaceStats st;
+    mesh::SurfacePatch patch = mesh::ReadPatch(workspace.Mesh().Tile(fmt::format("{}_{}", bi, bj)), &st);
+    const std::lock_guard<std::mutex> lock(mutex);
+    stats.points_used += st.points_used, stats.poisson_faces += st.poisson_faces;
+    stats.trimmed_faces += st.trimmed_faces, stats.surface_faces += st.surface_faces;
+    stats.faces += st.faces, stats.tiles += st.tiles;
+    return patch;
+  };
+  return WriteProducts(o, workspace, c, build, c.threads, [&] { return stats; }, timer);
 }
 
 }  // namespace seamap

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <tuple>
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -82,51 +83,69 @@ void PutRecord(const Eigen::Vector3f& xyz, const std::array<uint8_t, 3>& rgb, fl
 
 }  // namespace
 
-PointSurface::PointSurface(const std::vector<fs::path>& clouds, const std::vector<fs::path>& cloud_infos,
-                           const Eigen::Vector3d& offset, const std::vector<Eigen::Vector3d>& pair_centres,
-                           const TileGrid& grid, const PointSurfaceSettings& s, const fs::path& scratch_dir)
-    : centres_(pair_centres), grid_(grid), s_(s), scratch_(scratch_dir) {
-  source_ = clouds.empty() ? "work/dense" : clouds[0].string();
+namespace {
+
+// The build tiles along each axis.
+std::pair<int, int> BuildTiles(const TileGrid& grid) {
   const int b = 1 << grid.build_level;
-  bx_ = (grid.nx + b - 1) / b, by_ = (grid.ny + b - 1) / b;
-  const double side = grid.tile_m * b, margin = 0.1 * side + 4 * s.voxel_m;
+  return {(grid.nx + b - 1) / b, (grid.ny + b - 1) / b};
+}
+
+}  // namespace
+
+fs::path PointBucket(const fs::path& dir, int bi, int bj) { return dir / fmt::format("points_{}_{}.bin", bi, bj); }
+
+long SortPointsIntoTiles(const std::vector<fs::path>& clouds, const std::vector<fs::path>& cloud_infos,
+                         const Eigen::Vector3d& offset, int pairs, const TileGrid& grid,
+                         const PointSurfaceSettings& s, const fs::path& dir) {
+  const std::string source = clouds.empty() ? "work/dense" : clouds[0].string();
+  const auto [bx, by] = BuildTiles(grid);
+  const double side = grid.tile_m * (1 << grid.build_level), margin = 0.1 * side + 4 * s.voxel_m;
   // The clouds, each thinned to one point per voxel and sorted into the
   // build tiles' bucket files (a tile and its margin).
-  long kept_total = 0;
+  long read = 0, kept_total = 0;
   for (size_t k = 0; k < clouds.size(); ++k) {
     const DenseCloud c = ReadDenseCloud(clouds[k].string(), cloud_infos[k].string());
-    stats_.points_read += static_cast<long>(c.size());
+    read += static_cast<long>(c.size());
     const Eigen::Vector3f shift = (c.offset_m - offset).cast<float>();
     std::vector<Eigen::Vector3f> xyz(c.size());
     std::vector<int> all(c.size());
     for (size_t i = 0; i < c.size(); ++i) xyz[i] = c.xyz[i] + shift, all[i] = static_cast<int>(i);
     std::map<std::pair<int, int>, std::string> buffers;
     for (const int i : ThinToVoxels(xyz, all, s.voxel_m)) {
-      if (c.pair[i] < 0 || c.pair[i] >= static_cast<int>(pair_centres.size())) {
-        throw FormatError(clouds[k].string(), fmt::format("point {}: pair {} is not in the image list ({} pairs)", i,
-                                                          c.pair[i], pair_centres.size()));
+      if (c.pair[i] < 0 || c.pair[i] >= pairs) {
+        throw FormatError(clouds[k].string(),
+                          fmt::format("point {}: pair {} is not in the image list ({} pairs)", i, c.pair[i], pairs));
       }
       ++kept_total;
       const Eigen::Vector3f& p = xyz[i];
       const double east = p.x() - grid.origin.x(), south = grid.origin.y() - p.y();
-      const int i0 = std::clamp(static_cast<int>(std::floor((east - margin) / side)), 0, bx_ - 1);
-      const int i1 = std::clamp(static_cast<int>(std::floor((east + margin) / side)), 0, bx_ - 1);
-      const int j0 = std::clamp(static_cast<int>(std::floor((south - margin) / side)), 0, by_ - 1);
-      const int j1 = std::clamp(static_cast<int>(std::floor((south + margin) / side)), 0, by_ - 1);
+      const int i0 = std::clamp(static_cast<int>(std::floor((east - margin) / side)), 0, bx - 1);
+      const int i1 = std::clamp(static_cast<int>(std::floor((east + margin) / side)), 0, bx - 1);
+      const int j0 = std::clamp(static_cast<int>(std::floor((south - margin) / side)), 0, by - 1);
+      const int j1 = std::clamp(static_cast<int>(std::floor((south + margin) / side)), 0, by - 1);
       for (int a = i0; a <= i1; ++a)
         for (int bb = j0; bb <= j1; ++bb) PutRecord(p, c.rgb[i], c.sigma_m[i], c.pair[i], &buffers[{a, bb}]);
     }
     for (const auto& [key, bytes] : buffers) {
-      std::ofstream out(Bucket(key.first, key.second), std::ios::binary | std::ios::app);
+      const fs::path file = PointBucket(dir, key.first, key.second);
+      std::ofstream out(file, std::ios::binary | std::ios::app);
       out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
       out.close();
-      if (!out) throw IoError(Bucket(key.first, key.second).string(), "cannot write the points' tile file");
+      if (!out) throw IoError(file.string(), "cannot write the points' tile file");
     }
   }
-  if (kept_total == 0) throw InputError(source_, 0, "no dense points to mesh");
+  if (kept_total == 0) throw InputError(source, 0, "no dense points to mesh");
+  return read;
 }
 
-fs::path PointSurface::Bucket(int bi, int bj) const { return scratch_ / fmt::format("points_{}_{}.bin", bi, bj); }
+PointSurface::PointSurface(const std::vector<Eigen::Vector3d>& pair_centres, const TileGrid& grid,
+                           const PointSurfaceSettings& s, const fs::path& bucket_dir, bool remove_buckets)
+    : centres_(pair_centres), grid_(grid), s_(s), scratch_(bucket_dir), remove_buckets_(remove_buckets) {
+  std::tie(bx_, by_) = BuildTiles(grid);
+}
+
+fs::path PointSurface::Bucket(int bi, int bj) const { return PointBucket(scratch_, bi, bj); }
 
 PointSurfaceStats PointSurface::stats() const {
   const std::lock_guard<std::mutex> lock(mutex_);
@@ -142,7 +161,7 @@ SurfacePatch PointSurface::Patch(int bi, int bj) {
     const fs::path file = Bucket(bi, bj);
     if (!fs::exists(file)) return patch;
     const std::string bytes = ReadTextFile(file);
-    fs::remove(file);
+    if (remove_buckets_) fs::remove(file);
     if (bytes.size() % kRecord != 0) {
       throw FormatError(file.string(), fmt::format("{} bytes: expected whole {}-byte point records", bytes.size(), kRecord));
     }
@@ -206,7 +225,9 @@ SurfacePatch PointSurface::Patch(int bi, int bj) {
       s_.depth > 0 ? s_.depth : std::clamp(static_cast<int>(std::ceil(std::log2(1.25 * extent / (2 * s_.voxel_m)))), 5, 12);
   poisson.setDepth(depth);
   poisson.setSamplesPerNode(12);
-  poisson.setThreads(s_.threads);
+  // One thread: PCL's Poisson on several gives a different surface from run
+  // to run (measured); the tiles run in parallel instead.
+  poisson.setThreads(1);
   poisson.setInputCloud(oriented);
   pcl::PointCloud<pcl::PointNormal> surface;
   std::vector<pcl::Vertices> polygons;

@@ -87,6 +87,16 @@ TEST(SeamapRun, RerunsExactlyWhatChanged) {
     EXPECT_EQ(log.find(std::string("running ") + job), std::string::npos) << job << "\n" << log;
   }
   EXPECT_EQ(nlohmann::json::parse(ReadTextFile(Workspace(out).Dem().Manifest()))["summary"]["estimator"], "median");
+  // The mesh by build tile: a texture option reruns the merge, not the build tiles.
+  EXPECT_NE(log.find("running mesh_tile"), std::string::npos) << log;
+  ASSERT_EQ(SeamapRun(TinySurvey(), out, same + " --set dem.estimator=median --set mesh.view_smoothness=2", &log), 0)
+      << log;
+  for (const char* job : {"mesh\n", "report"}) {
+    EXPECT_NE(log.find(std::string("running ") + job), std::string::npos) << job << "\n" << log;
+  }
+  for (const char* job : {"dem", "ortho", "mesh_plan", "mesh_tile"}) {
+    EXPECT_EQ(log.find(std::string("running ") + job), std::string::npos) << job << "\n" << log;
+  }
 }
 
 TEST(SeamapRun, UntilStopsAfterTheStage) {

@@ -722,6 +722,61 @@ TEST(MeshTexture, AFaceHiddenFromTheBestViewTakesAnotherView) {
   EXPECT_EQ(ViewsOfTheOrigin(true), std::vector<int>({1, 1}));
 }
 
+// The products' bytes (the PLY, the OBJ and its materials, the preview, the
+// tiles' index and every tile's files), by name.
+std::map<std::string, std::string> ProductBytes(const fs::path& out) {
+  std::map<std::string, std::string> bytes;
+  const ProductFiles p = Workspace(out).Products();
+  for (const fs::path& f : {p.Mesh(), p.MeshObj(), p.MeshMtl(), p.MeshPreview(), p.MeshGeoref()}) {
+    bytes[f.filename().string()] = ReadTextFile(f);
+  }
+  for (const auto& e : fs::recursive_directory_iterator(p.Tiles())) {
+    if (e.is_regular_file()) bytes[fs::relative(e.path(), p.dir).string()] = ReadTextFile(e.path());
+  }
+  return bytes;
+}
+
+// The stage's steps as the workflow's jobs run them: the plan, each build
+// tile on its own (here in reverse order), the merge.
+void RunMeshSteps(const MeshOptions& o, const fs::path& out) {
+  const std::vector<std::string> tiles = RunMeshPlan(o, Workspace(out));
+  for (auto it = tiles.rbegin(); it != tiles.rend(); ++it) RunMeshTile(o, Workspace(out), *it);
+  MergeMesh(o, Workspace(out));
+}
+
+TEST(Mesh, StepsAsWorkflowJobsGiveTheSameProducts) {
+  for (const std::string surface : {"dem", "points"}) {
+    const fs::path out = surface == "dem" ? MakeWorkspace("Mesh.Steps", [](int c, int r) { return std::hypot(c - 140, r - 90) < 12; })
+                                          : MakePointsWorkspace("Mesh.StepsPoints");
+    MeshOptions o = Options();
+    o.surface = surface;
+    o.lod_tile_cells = 64;
+    o.tile_cells = 128;
+    o.max_error_m = 0.004;
+    RunMesh(o, Workspace(out));
+    const std::map<std::string, std::string> alone = ProductBytes(out);
+    RunMeshSteps(o, Workspace(out).root());
+    const std::map<std::string, std::string> steps = ProductBytes(out);
+    EXPECT_GT(alone.size(), 8u);
+    ASSERT_EQ(alone.size(), steps.size()) << surface;
+    for (const auto& [name, bytes] : alone) {
+      ASSERT_TRUE(steps.count(name)) << surface << ": " << name;
+      EXPECT_TRUE(bytes == steps.at(name)) << surface << ": " << name << " differs";
+    }
+    if (surface != "dem") continue;
+    // A build tile whose job did not finish, or whose file was cut short, is named.
+    const fs::path tile = Workspace(out).Mesh().Tile("1_0");
+    ASSERT_TRUE(fs::exists(tile));
+    fs::resize_file(tile, fs::file_size(tile) - 5);
+    testing::ExpectErrorAt([&] { MergeMesh(o, Workspace(out)); }, "1_0.patch", "do not hold");
+    fs::remove(tile);
+    testing::ExpectErrorAt([&] { MergeMesh(o, Workspace(out)); }, "1_0.patch", "did not finish");
+    // A plan for other build tiles is refused.
+    o.tile_cells = 256;
+    testing::ExpectErrorAt([&] { RunMeshTile(o, Workspace(out), "0_0"); }, "plan.json", "rerun seamap mesh --plan");
+  }
+}
+
 TEST(Mesh, BadInputIsRefusedWithTheReason) {
   {
     const fs::path out = MakeWorkspace("Mesh.NoDem");

@@ -93,9 +93,17 @@ struct OrthoFiles {
   fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
 };
 
-// Files of `seamap mesh` (OUT/work/mesh).
+// Files of `seamap mesh` (OUT/work/mesh). The stage runs in steps, each a
+// workflow job: the plan (its build tiles; for surface points, the points
+// sorted into them), one job per build tile (its surface), and the merge
+// (texture, levels of detail, the products).
 struct MeshFiles {
   fs::path dir;
+  fs::path Plan() const { return dir / "plan.json"; }
+  fs::path PointsDir() const { return dir / "points"; }  // surface points: <bi>_<bj>'s points
+  fs::path TilesDir() const { return dir / "tiles"; }
+  fs::path Tile(const std::string& id) const { return TilesDir() / TileName(id); }  // its surface (mesh/patch_file.h)
+  static std::string TileName(const std::string& id) { return id + ".patch"; }
   fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
 };
 

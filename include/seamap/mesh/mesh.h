@@ -8,6 +8,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "seamap/formats/workspace.h"
 
@@ -81,7 +82,18 @@ struct MeshSummary {
 // levels of detail (tiles/ with index.json) and OUT/work/mesh/manifest.json.
 // Throws IoError for a missing DEM or image, InputError for a DEM without
 // CRS or without elevations.
+// Runs the steps below in one process.
 MeshSummary RunMesh(const MeshOptions& options, const Workspace& workspace);
+
+// The stage's steps, each a workflow job (files: MeshFiles), whose products
+// are the same bytes as RunMesh's:
+// 1. the plan: the build tiles ("<bi>_<bj>", returned), and for surface
+//    points the points sorted into them;
+std::vector<std::string> RunMeshPlan(const MeshOptions& options, const Workspace& workspace);
+// 2. one build tile's surface (the grid decimated, or the points' Poisson);
+void RunMeshTile(const MeshOptions& options, const Workspace& workspace, const std::string& tile);
+// 3. the merge: the tiles' texture, levels of detail and every product.
+MeshSummary MergeMesh(const MeshOptions& options, const Workspace& workspace);
 
 }  // namespace seamap
 
