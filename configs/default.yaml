@@ -248,9 +248,9 @@ resources:                    # per job; threads locally, the request on a clust
   ortho_time_min: 120         # wall-time limit (minutes, >= 1)
   mesh_cores: 2               # cores of the mesh merge job and of each surface-points build tile job
                               # (>= 1; a DEM-surface build tile job uses one)
-  mesh_mem_mb: 4000           # memory (MB, >= 100; four build tiles, not the survey; measured
-                              # peaks: small survey 373 MB, medium 435 MB; surface points, small
-                              # survey: 1.15 GB)
+  mesh_mem_mb: 4000           # memory of each mesh job (MB, >= 100; four build tiles, not the
+                              # survey; measured peaks, seamap mesh alone: small survey 373 MB,
+                              # medium 435 MB; surface points, small survey, 2 threads: 2.0 GB)
   mesh_time_min: 120          # wall-time limit (minutes, >= 1)
 
 cluster:
