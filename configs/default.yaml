@@ -250,7 +250,7 @@ resources:                    # per job; threads locally, the request on a clust
                               # (>= 1; a DEM-surface build tile job uses one)
   mesh_mem_mb: 4000           # memory of each mesh job (MB, >= 100; four build tiles, not the
                               # survey; measured peaks, seamap mesh alone: small survey 373 MB,
-                              # medium 435 MB; surface points, small survey, 2 threads: 2.0 GB)
+                              # medium 440 MB; surface points, small survey, 2 threads: 2.0 GB)
   mesh_time_min: 120          # wall-time limit (minutes, >= 1)
 
 cluster:

@@ -15,7 +15,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 "$root/scripts/install-deps.sh"
 "$root/scripts/build.sh" >/dev/null
 seamap="${BUILD_DIR:-$root/build}/seamap"
-work="${1:-$root/build/bench-dem}"
+work="$(realpath -m "${1:-$root/build/bench-dem}")"
 preset="${SEAMAP_BENCH_PRESET:-small}"
 mission="$work/$preset" out="$work/$preset-out"
 mkdir -p "$work"

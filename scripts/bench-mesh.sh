@@ -11,7 +11,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 seamap="${BUILD_DIR:-$root/build}/seamap"
-work="${1:-$root/build/bench-dem}"
+work="$(realpath -m "${1:-$root/build/bench-dem}")"
 preset="${SEAMAP_BENCH_PRESET:-small}"
 mission="$work/$preset" out="$work/$preset-out"
 if [ ! -f "$out/products/ortho.tif" ]; then "$root/scripts/bench-dem.sh" "$work"; fi
