@@ -209,7 +209,8 @@ std::vector<std::string> RunDemPlan(const DemOptions& options, const Workspace& 
   const dem::GridPlan plan = dem::PlanGrid(c.spec, bins, extents);
   dem::WritePlan(plan, workspace.Dem().Plan());
   // An earlier plan's bins and tiles that this one has not (other chunks,
-  // tile size or extent) would only take disk space.
+  // tile size or extent), and what killed jobs left half-written, would
+  // only take disk space.
   std::set<std::string> keep;
   for (const fs::path& b : bins) keep.insert(b.filename().string());
   for (const dem::TileKey& key : plan.tiles) {
@@ -221,7 +222,7 @@ std::vector<std::string> RunDemPlan(const DemOptions& options, const Workspace& 
     if (!fs::is_directory(dir, ec)) continue;
     for (const auto& e : fs::directory_iterator(dir)) {
       const std::string name = e.path().filename().string();
-      if (name[0] != '.' && !keep.count(name)) fs::remove_all(e.path(), ec);
+      if (name[0] == '.' ? name.find(".partial-") != std::string::npos : !keep.count(name)) fs::remove_all(e.path(), ec);
     }
   }
   spdlog::info("dem: {} x {} cells of {:.3f} m in {} tiles of {} cells, {} points in {} bins", plan.Width(),

@@ -279,6 +279,7 @@ void Binner::Finish() {
   nlohmann::json index = Lattice(spec_);
   index["format"] = kBinFormat;
   index["source"] = source_;
+  index["source_name"] = spec_.sources.at(static_cast<size_t>(source_)).Name();
   index["points"] = points_;
   if (points_ > 0) index["extent_cells"] = {ix_min_, iy_min_, ix_max_, iy_max_};
   index["tiles"] = tiles;
@@ -303,7 +304,14 @@ GridPlan PlanGrid(const GridSpec& spec, const std::vector<fs::path>& bins,
     const nlohmann::json j = ReadJson(path);
     if (j.value("format", "") != kBinFormat) throw FormatError(path.string(), "not a seamap dem bin index");
     CheckLattice(j, spec, path, "bin");
-    plan.bin_sources.push_back(j.at("source").get<int>());
+    const int source = j.at("source").get<int>();
+    if (source < 0 || source >= static_cast<int>(spec.sources.size()) ||
+        j.value("source_name", "") != spec.sources[static_cast<size_t>(source)].Name()) {
+      throw FormatError(path.string(), fmt::format("this bin holds source {} '{}', which is not source {} of the "
+                                                   "configured sources: rerun seamap dem",
+                                                   source, j.value("source_name", ""), source));
+    }
+    plan.bin_sources.push_back(source);
     plan.points += j.at("points").get<long>();
     plan.binning_s += j.value("seconds", 0.0);
     if (j.contains("extent_cells")) {
@@ -340,7 +348,12 @@ GridPlan PlanGrid(const GridSpec& spec, const std::vector<fs::path>& bins,
       for (int64_t tx = FloorDiv(ix_min, t); tx <= FloorDiv(ix_max, t); ++tx) tiles.insert({tx, ty});
     }
   }
-  plan.tiles.assign(tiles.begin(), tiles.end());
+  // (A tile beyond the extent holds only halo points: nothing of the raster.)
+  for (const TileKey& key : tiles) {
+    if (key.tx * t <= ix_max && key.tx * t + t - 1 >= ix_min && key.ty * t <= iy_max && key.ty * t + t - 1 >= iy_min) {
+      plan.tiles.push_back(key);
+    }
+  }
   return plan;
 }
 
@@ -573,10 +586,15 @@ void EstimateTile(const GridSpec& spec, const GridPlan& plan, const TileKey& key
   SEAMAP_CHECK(static_cast<int64_t>(e) * e < (int64_t{1} << kCellBits) && ns <= 32);
   std::vector<BinRecord> records;
   for (size_t b = 0; b < plan.bins.size(); ++b) {
+    if (!fs::exists(plan.bins[b] / "index.json")) {
+      throw IoError((plan.bins[b] / "index.json").string(), "missing: the bin's job did not finish (rerun seamap dem)");
+    }
+    SEAMAP_CHECK(plan.bin_sources[b] >= 0 && plan.bin_sources[b] < static_cast<int>(ns));
     const fs::path file = plan.bins[b] / (key.Id() + ".bin");
     std::error_code ec;
     const uintmax_t bytes = fs::file_size(file, ec);
-    if (ec) continue;  // the bin has no point in this tile
+    if (ec == std::errc::no_such_file_or_directory) continue;  // the bin has no point in this tile
+    if (ec) throw IoError(file.string(), "cannot read the tile's points: " + ec.message());
     if (bytes % sizeof(BinRecord) != 0) {
       throw FormatError(file.string(), fmt::format("{} bytes is not whole {}-byte records", bytes, sizeof(BinRecord)));
     }

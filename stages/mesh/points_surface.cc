@@ -226,7 +226,8 @@ SurfacePatch PointSurface::Patch(int bi, int bj) {
   poisson.setDepth(depth);
   poisson.setSamplesPerNode(12);
   // One thread: PCL's Poisson on several gives a different surface from run
-  // to run (measured); the tiles run in parallel instead.
+  // to run (measured). One tile's Poisson at a time (the lock below); the
+  // other tiles' normals, trimming and decimation run beside it.
   poisson.setThreads(1);
   poisson.setInputCloud(oriented);
   pcl::PointCloud<pcl::PointNormal> surface;

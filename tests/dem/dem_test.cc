@@ -175,6 +175,53 @@ TEST(Dem, TiledAndUntiledGiveTheSameDem) {
   }
 }
 
+TEST(Dem, TiledAndUntiledAgreeWithARasterSourceAndInTraversability) {
+  // Stereo over part of the area; a sloped, rippled GeoTIFF (cells of 3.3
+  // grid cells, its corner off the grid's lattice) beyond it, resampled by
+  // GDAL onto each tile with its halo.
+  const DenseCloud stereo = GridCloud(150, 60, [](double x, double y) { return Plane(x, y) + 0.02 * std::sin(7 * x); });
+  const fs::path out = MakeWorkspace("Dem.TilesRaster", stereo);
+  GeoRaster laser;
+  laser.x0 = kX0 + 0.013;
+  laser.y0 = kY0 + 90 * kCell - 0.007;
+  laser.cell_size_m = 3.3 * kCell;
+  laser.epsg = kEpsg;
+  laser.bands = {cv::Mat(27, 46, CV_32F)};
+  for (int r = 0; r < 27; ++r)
+    for (int c = 0; c < 46; ++c) laser.bands[0].at<float>(r, c) = static_cast<float>(-30 + 0.01 * c + 0.03 * std::sin(r));
+  laser.band_names = {"elevation_m"};
+  const fs::path tif = out / "laser.tif";
+  WriteGeoTiff(laser, tif.string());
+  DemOptions o = Options();
+  o.sources = "stereo, " + tif.string() + "@0.05";
+  o.median_filter_cells = 3;
+  o.fill_holes_cells = 3;
+  o.max_slope_deg = 5;
+  std::vector<std::vector<cv::Mat>> runs;
+  for (const int tile : {4096, 64}) {
+    o.tile_cells = tile;
+    RunDem(o, Workspace(out));
+    std::vector<cv::Mat> bands = Dem(out).bands;
+    bands.push_back(ReadGeoTiff(Workspace(out).Products().Traversability().string()).bands[0]);
+    runs.push_back(bands);
+  }
+  ASSERT_EQ(runs[0].size(), runs[1].size());
+  for (size_t b = 0; b < runs[0].size(); ++b) {
+    cv::Mat a = runs[0][b].clone(), t = runs[1][b].clone();
+    ASSERT_EQ(a.size(), t.size()) << "band " << b;
+    EXPECT_GT(cv::countNonZero(a == a), 3000) << "band " << b;
+    a.setTo(-999, a != a);
+    t.setTo(-999, t != t);
+    EXPECT_EQ(cv::countNonZero(a != t), 0) << "band " << b;
+  }
+  // The raster fills where stereo has nothing (source 1), and both classes
+  // occur (the slope makes obstacles of the ripples' flanks).
+  EXPECT_GT(cv::countNonZero(runs[0][3] == 1.f), 1000);
+  EXPECT_GT(cv::countNonZero(runs[0][3] == 0.f), 1000);
+  EXPECT_GT(cv::countNonZero(runs[0][4] == 1.f), 100);
+  EXPECT_GT(cv::countNonZero(runs[0][4] == 2.f), 100);
+}
+
 TEST(Dem, PointsSpilledToDiskGiveTheSameDemAsPointsInMemory) {
   std::mt19937 rng(7);
   std::normal_distribution<double> noise(0, 0.004);
@@ -200,7 +247,7 @@ TEST(Dem, PointsSpilledToDiskGiveTheSameDemAsPointsInMemory) {
       binner.Finish();
     }
     const dem::GridPlan plan = dem::PlanGrid(spec, bins, {std::nullopt});
-    EXPECT_GT(plan.tiles.size(), 6u);
+    EXPECT_GE(plan.tiles.size(), 6u);
     dem::WritePlan(plan, out / "plan.json");
     const dem::GridPlan read = dem::ReadPlan(out / "plan.json", spec, out / "bins");
     ASSERT_EQ(read.tiles.size(), plan.tiles.size());
