@@ -9,6 +9,7 @@
 #include <pcl/io/ply_io.h>
 
 #include "seamap/core/error.h"
+#include "seamap/formats/manifest.h"
 #include "seamap/core/fs.h"
 
 namespace seamap {
@@ -84,12 +85,7 @@ void WriteDenseCloud(const DenseCloud& cloud, nlohmann::json info, const std::st
 }
 
 nlohmann::json ReadDenseCloudInfo(const std::string& info_path) {
-  nlohmann::json info;
-  try {
-    info = nlohmann::json::parse(ReadTextFile(info_path));
-  } catch (const nlohmann::json::exception& e) {
-    throw FormatError(info_path, std::string("not JSON: ") + e.what());
-  }
+  const nlohmann::json info = ReadJsonFile(info_path);
   if (info.value("format", "") != "seamap dense_cloud") throw FormatError(info_path, "not a seamap dense cloud sidecar");
   if (info.value("version", 0) != kDenseCloudFormatVersion) {
     throw FormatError(info_path, "format version " + info.value("version", nlohmann::json(0)).dump() + ", expected " +

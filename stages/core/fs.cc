@@ -89,6 +89,15 @@ void StagingDir::Commit() {
   committed_ = true;
 }
 
+void RemoveEntriesBut(const fs::path& dir, const std::set<std::string>& keep) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (name[0] == '.' ? name.find(".partial-") != std::string::npos : !keep.count(name)) fs::remove_all(e.path(), ec);
+  }
+}
+
 void WriteFileAtomic(const fs::path& path, const std::string& content) {
   AtomicFile file(path);
   file.stream() << content;

@@ -52,4 +52,12 @@ void WriteStageManifest(const StageManifest& m, const fs::path& path) {
   WriteFileAtomic(path, j.dump(2) + "\n");
 }
 
+nlohmann::json ReadJsonFile(const fs::path& path) {
+  try {
+    return nlohmann::json::parse(ReadTextFile(path));
+  } catch (const nlohmann::json::exception& e) {
+    throw FormatError(path.string(), std::string("not valid JSON: ") + e.what());
+  }
+}
+
 }  // namespace seamap

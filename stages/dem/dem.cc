@@ -217,14 +217,7 @@ std::vector<std::string> RunDemPlan(const DemOptions& options, const Workspace& 
     keep.insert(DemFiles::TileName(key.Id()));
     keep.insert(DemFiles::TileInfoName(key.Id()));
   }
-  for (const fs::path& dir : {workspace.Dem().BinsDir(), workspace.Dem().TilesDir()}) {
-    std::error_code ec;
-    if (!fs::is_directory(dir, ec)) continue;
-    for (const auto& e : fs::directory_iterator(dir)) {
-      const std::string name = e.path().filename().string();
-      if (name[0] == '.' ? name.find(".partial-") != std::string::npos : !keep.count(name)) fs::remove_all(e.path(), ec);
-    }
-  }
+  for (const fs::path& dir : {workspace.Dem().BinsDir(), workspace.Dem().TilesDir()}) RemoveEntriesBut(dir, keep);
   spdlog::info("dem: {} x {} cells of {:.3f} m in {} tiles of {} cells, {} points in {} bins", plan.Width(),
                plan.Height(), plan.cell_size_m, plan.tiles.size(), plan.tile_cells, plan.points, bins.size());
   std::vector<std::string> tiles;

@@ -15,6 +15,7 @@
 #include "seamap/core/image.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
+#include "seamap/formats/manifest.h"
 #include "seamap/geo/raster.h"
 
 namespace seamap::dem {
@@ -170,14 +171,6 @@ namespace {
 constexpr const char* kBinFormat = "seamap dem bin";
 constexpr const char* kPlanFormat = "seamap dem plan";
 
-nlohmann::json ReadJson(const fs::path& path) {
-  try {
-    return nlohmann::json::parse(ReadTextFile(path));
-  } catch (const nlohmann::json::exception& e) {
-    throw FormatError(path.string(), std::string("not valid JSON: ") + e.what());
-  }
-}
-
 // The settings a bin and a plan are made with; a mismatch means a rerun.
 nlohmann::json Lattice(const GridSpec& spec) {
   return {{"cell_size_m", spec.cell_size_m}, {"tile_cells", spec.tile_cells}, {"halo_cells", HaloCells(spec)}};
@@ -301,7 +294,7 @@ GridPlan PlanGrid(const GridSpec& spec, const std::vector<fs::path>& bins,
   for (const fs::path& dir : bins) {
     const fs::path path = dir / "index.json";
     if (!fs::exists(path)) throw IoError(path.string(), "missing: the bin's job did not finish (rerun seamap dem)");
-    const nlohmann::json j = ReadJson(path);
+    const nlohmann::json j = ReadJsonFile(path);
     if (j.value("format", "") != kBinFormat) throw FormatError(path.string(), "not a seamap dem bin index");
     CheckLattice(j, spec, path, "bin");
     const int source = j.at("source").get<int>();
@@ -380,7 +373,7 @@ void WritePlan(const GridPlan& plan, const fs::path& path) {
 
 GridPlan ReadPlan(const fs::path& path, const GridSpec& spec, const fs::path& bins_dir) {
   if (!fs::exists(path)) throw IoError(path.string(), "missing: run seamap dem --plan first");
-  const nlohmann::json j = ReadJson(path);
+  const nlohmann::json j = ReadJsonFile(path);
   if (j.value("format", "") != kPlanFormat) throw FormatError(path.string(), "not a seamap dem plan");
   CheckLattice(j, spec, path, "plan");
   GridPlan plan;
@@ -760,7 +753,7 @@ GridResult MergeTiles(const GridSpec& spec, const GridPlan& plan,
     for (const fs::path& p : {tif, info}) {
       if (!fs::exists(p)) throw IoError(p.string(), "missing: tile " + key.Id() + "'s job did not finish (rerun it)");
     }
-    const nlohmann::json figures = ReadJson(info);
+    const nlohmann::json figures = ReadJsonFile(info);
     result.median_filtered_cells += figures.at("median_filtered_cells").get<long>();
     result.filled_cells += figures.at("filled_cells").get<long>();
     result.estimation_s += figures.value("estimation_s", 0.0);

@@ -363,12 +363,7 @@ constexpr const char* kPlanFormat = "seamap mesh plan";
 void CheckPlan(const Workspace& workspace, const Context& c, long* points_read) {
   const fs::path path = workspace.Mesh().Plan();
   if (!fs::exists(path)) throw IoError(path.string(), "missing: run seamap mesh --plan first");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(ReadTextFile(path));
-  } catch (const nlohmann::json::exception& e) {
-    throw FormatError(path.string(), std::string("not valid JSON: ") + e.what());
-  }
+  const nlohmann::json j = ReadJsonFile(path);
   if (j.value("format", "") != kPlanFormat) throw FormatError(path.string(), "not a seamap mesh plan");
   if (j.value("build_tiles", nlohmann::json()) != nlohmann::json(c.build_tiles) ||
       j.value("build_cells", 0) != c.build_cells) {
@@ -606,16 +601,10 @@ std::vector<std::string> RunMeshPlan(const MeshOptions& o, const Workspace& work
                                {"build_tiles", c.build_tiles},
                                {"points_read", read}};
   WriteFileAtomic(workspace.Mesh().Plan(), plan.dump(1) + "\n");
-  // An earlier plan's build tiles that this one has not.
-  std::error_code ec;
-  if (fs::is_directory(workspace.Mesh().TilesDir(), ec)) {
-    std::set<std::string> keep;
-    for (const std::string& id : c.build_tiles) keep.insert(MeshFiles::TileName(id));
-    for (const auto& e : fs::directory_iterator(workspace.Mesh().TilesDir())) {
-      const std::string name = e.path().filename().string();
-      if (name[0] != '.' && !keep.count(name)) fs::remove(e.path(), ec);
-    }
-  }
+  // An earlier plan's build tiles that this one has not, and what killed jobs left half-written.
+  std::set<std::string> keep;
+  for (const std::string& id : c.build_tiles) keep.insert(MeshFiles::TileName(id));
+  RemoveEntriesBut(workspace.Mesh().TilesDir(), keep);
   spdlog::info("mesh: {} build tiles of {} DEM cells", c.build_tiles.size(), c.build_cells);
   return c.build_tiles;
 }

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <string>
 
 namespace seamap {
@@ -53,6 +54,11 @@ class StagingDir {
 
 // Absolute, lexically normal, without a trailing separator ("out/" -> "/abs/out").
 fs::path NormalizedPath(const fs::path& path);
+
+// Removes what an earlier run left in `dir` and no longer needs: every
+// entry whose name is not in `keep`, and the half-written folders and files
+// (StagingDir, AtomicFile) of jobs that were killed. Dot entries otherwise stay.
+void RemoveEntriesBut(const fs::path& dir, const std::set<std::string>& keep);
 
 // Writes `content` to `path` atomically.
 void WriteFileAtomic(const fs::path& path, const std::string& content);

@@ -26,4 +26,8 @@ struct StageManifest {
 // up to 16 MiB, an FNV-1a 64 hash), atomically.
 void WriteStageManifest(const StageManifest& manifest, const fs::path& path);
 
+// A JSON file (a manifest, a sidecar, a plan). Throws IoError when it cannot
+// be read, FormatError naming it when it is not JSON.
+nlohmann::json ReadJsonFile(const fs::path& path);
+
 }  // namespace seamap
