@@ -19,6 +19,11 @@ void AddRunCommand(CLI::App* app) {
   sub->add_flag("--dry-run", options->dry_run, "Show what would run; run nothing");
   sub->callback([options] { RunPipeline(*options); });
 
+  CLI::App* config = app->add_subcommand("config", "Print the run configuration's options");
+  config->add_flag("--defaults", "Every option with its default, unit, range and doc (configs/default.yaml)")
+      ->required();
+  config->callback([] { std::cout << RunConfig::DefaultsYaml(); });
+
   CLI::App* files = app->add_subcommand("stage-files", "Print the files each stage writes (JSON; used by the workflow)");
   files->group("");  // internal: hidden from the help list
   auto dense_chunks = std::make_shared<int>(0);

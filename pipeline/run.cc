@@ -20,104 +20,66 @@
 
 namespace seamap {
 
-bool ResourceOptions::Check(std::string* why) const {
-  if (ingest_cores < 1) return *why = "resources.ingest_cores: expected >= 1", false;
-  if (ingest_mem_mb < 100) return *why = "resources.ingest_mem_mb: expected >= 100 (MB)", false;
-  if (ingest_time_min < 1) return *why = "resources.ingest_time_min: expected >= 1 (minutes)", false;
-  if (odometry_cores < 1) return *why = "resources.odometry_cores: expected >= 1", false;
-  if (odometry_mem_mb < 100) return *why = "resources.odometry_mem_mb: expected >= 100 (MB)", false;
-  if (odometry_time_min < 1) return *why = "resources.odometry_time_min: expected >= 1 (minutes)", false;
-  if (loops_cores < 1) return *why = "resources.loops_cores: expected >= 1", false;
-  if (loops_mem_mb < 100) return *why = "resources.loops_mem_mb: expected >= 100 (MB)", false;
-  if (loops_time_min < 1) return *why = "resources.loops_time_min: expected >= 1 (minutes)", false;
-  if (optimize_cores < 1) return *why = "resources.optimize_cores: expected >= 1", false;
-  if (optimize_mem_mb < 100) return *why = "resources.optimize_mem_mb: expected >= 100 (MB)", false;
-  if (optimize_time_min < 1) return *why = "resources.optimize_time_min: expected >= 1 (minutes)", false;
-  if (dense_cores < 1) return *why = "resources.dense_cores: expected >= 1", false;
-  if (dense_mem_mb < 100) return *why = "resources.dense_mem_mb: expected >= 100 (MB)", false;
-  if (dense_time_min < 1) return *why = "resources.dense_time_min: expected >= 1 (minutes)", false;
-  if (dem_mem_mb < 100) return *why = "resources.dem_mem_mb: expected >= 100 (MB)", false;
-  if (dem_time_min < 1) return *why = "resources.dem_time_min: expected >= 1 (minutes)", false;
-  if (ortho_mem_mb < 100) return *why = "resources.ortho_mem_mb: expected >= 100 (MB)", false;
-  if (ortho_time_min < 1) return *why = "resources.ortho_time_min: expected >= 1 (minutes)", false;
-  if (mesh_cores < 1) return *why = "resources.mesh_cores: expected >= 1", false;
-  if (mesh_mem_mb < 100) return *why = "resources.mesh_mem_mb: expected >= 100 (MB)", false;
-  if (mesh_time_min < 1) return *why = "resources.mesh_time_min: expected >= 1 (minutes)", false;
-  return true;
+const OptionTable& ResourceOptions::Table() {
+  using R = ResourceOptions;
+  static const OptionTable table = OptionTable("resources", "per job; threads locally, the request on a cluster", {
+      {"ingest_cores", &R::ingest_cores, "", Range::AtLeast(1), 1, "cores of the ingest job"},
+      {"ingest_mem_mb", &R::ingest_mem_mb, "MB", Range::AtLeast(100), 2000, "memory of the ingest job"},
+      {"ingest_time_min", &R::ingest_time_min, "minutes", Range::AtLeast(1), 30, "wall-time limit of the ingest job"},
+      {"odometry_cores", &R::odometry_cores, "", Range::AtLeast(1), 2,
+       "cores of the odometry job (image decoding overlaps the rest)"},
+      {"odometry_mem_mb", &R::odometry_mem_mb, "MB", Range::AtLeast(100), 4000, "memory of the odometry job"},
+      {"odometry_time_min", &R::odometry_time_min, "minutes", Range::AtLeast(1), 120,
+       "wall-time limit of the odometry job"},
+      {"loops_cores", &R::loops_cores, "", Range::AtLeast(1), 2,
+       "cores of the loops job (features and matching run in parallel)"},
+      {"loops_mem_mb", &R::loops_mem_mb, "MB", Range::AtLeast(100), 4000, "memory of the loops job"},
+      {"loops_time_min", &R::loops_time_min, "minutes", Range::AtLeast(1), 240, "wall-time limit of the loops job"},
+      {"optimize_cores", &R::optimize_cores, "", Range::AtLeast(1), 1,
+       "cores of the optimize job (optimize.threads uses them)"},
+      {"optimize_mem_mb", &R::optimize_mem_mb, "MB", Range::AtLeast(100), 4000, "memory of the optimize job"},
+      {"optimize_time_min", &R::optimize_time_min, "minutes", Range::AtLeast(1), 120,
+       "wall-time limit of the optimize job"},
+      {"dense_cores", &R::dense_cores, "", Range::AtLeast(1), 2,
+       "cores of each dense chunk job (dense.threads uses them)"},
+      {"dense_mem_mb", &R::dense_mem_mb, "MB", Range::AtLeast(100), 4000, "memory of each dense chunk job"},
+      {"dense_time_min", &R::dense_time_min, "minutes", Range::AtLeast(1), 120,
+       "wall-time limit of each dense chunk job"},
+      {"dem_mem_mb", &R::dem_mem_mb, "MB", Range::AtLeast(100), 4000,
+       "memory of each dem job: bin, tile, merge (bounded by dem.buffer_mb and dem.tile_cells)"},
+      {"dem_time_min", &R::dem_time_min, "minutes", Range::AtLeast(1), 120, "wall-time limit of each dem job"},
+      {"ortho_mem_mb", &R::ortho_mem_mb, "MB", Range::AtLeast(100), 4000,
+       "memory of the ortho job (a tile and the image cache)"},
+      {"ortho_time_min", &R::ortho_time_min, "minutes", Range::AtLeast(1), 120, "wall-time limit of the ortho job"},
+      {"mesh_cores", &R::mesh_cores, "", Range::AtLeast(1), 2,
+       "cores of the mesh merge job and of each surface-points build tile job (a DEM-surface build tile job "
+       "uses one)"},
+      {"mesh_mem_mb", &R::mesh_mem_mb, "MB", Range::AtLeast(100), 4000,
+       "memory of each mesh job (four build tiles, not the survey; measured peaks, seamap mesh alone: small "
+       "survey 373 MB, medium 440 MB; surface points, small survey, 2 threads: 2.0 GB)"},
+      {"mesh_time_min", &R::mesh_time_min, "minutes", Range::AtLeast(1), 120, "wall-time limit of each mesh job"},
+  });
+  return table;
 }
 
-void ResourceOptions::Bind(OptionTable* t) {
-  t->Add("ingest_cores", &ingest_cores, "cores of the ingest job (>= 1)");
-  t->Add("ingest_mem_mb", &ingest_mem_mb, "memory of the ingest job (MB, >= 100)");
-  t->Add("ingest_time_min", &ingest_time_min, "wall-time limit of the ingest job (minutes, >= 1)");
-  t->Add("odometry_cores", &odometry_cores, "cores of the odometry job (>= 1)");
-  t->Add("odometry_mem_mb", &odometry_mem_mb, "memory of the odometry job (MB, >= 100)");
-  t->Add("odometry_time_min", &odometry_time_min, "wall-time limit of the odometry job (minutes, >= 1)");
-  t->Add("loops_cores", &loops_cores, "cores of the loops job (>= 1)");
-  t->Add("loops_mem_mb", &loops_mem_mb, "memory of the loops job (MB, >= 100)");
-  t->Add("loops_time_min", &loops_time_min, "wall-time limit of the loops job (minutes, >= 1)");
-  t->Add("optimize_cores", &optimize_cores, "cores of the optimize job (>= 1)");
-  t->Add("optimize_mem_mb", &optimize_mem_mb, "memory of the optimize job (MB, >= 100)");
-  t->Add("optimize_time_min", &optimize_time_min, "wall-time limit of the optimize job (minutes, >= 1)");
-  t->Add("dense_cores", &dense_cores, "cores of each dense chunk job (>= 1)");
-  t->Add("dense_mem_mb", &dense_mem_mb, "memory of each dense chunk job (MB, >= 100)");
-  t->Add("dense_time_min", &dense_time_min, "wall-time limit of each dense chunk job (minutes, >= 1)");
-  t->Add("dem_mem_mb", &dem_mem_mb, "memory of each dem job: bin, tile, merge (MB, >= 100)");
-  t->Add("dem_time_min", &dem_time_min, "wall-time limit of each dem job (minutes, >= 1)");
-  t->Add("ortho_mem_mb", &ortho_mem_mb, "memory of the ortho job (MB, >= 100)");
-  t->Add("ortho_time_min", &ortho_time_min, "wall-time limit of the ortho job (minutes, >= 1)");
-  t->Add("mesh_cores", &mesh_cores, "cores of the mesh merge job and of each points build tile job (>= 1)");
-  t->Add("mesh_mem_mb", &mesh_mem_mb, "memory of each mesh job (MB, >= 100)");
-  t->Add("mesh_time_min", &mesh_time_min, "wall-time limit of the mesh job (minutes, >= 1)");
+ResourceOptions::ResourceOptions() { Table().SetDefaults(this); }
+bool ResourceOptions::Check(std::string* why) const { return Table().Check(*this, why); }
+
+const OptionTable& ClusterOptions::Table() {
+  static const OptionTable table = OptionTable("cluster", "job submission of the workflow", {
+      {"retries", &ClusterOptions::retries, "", Range::Closed(0, 10), 2,
+       "resubmissions of a failed job before the run fails"},
+      {"latency_wait_s", &ClusterOptions::latency_wait_s, "s", Range::Closed(0, 600), 10,
+       "wait for outputs to appear on a shared file system"},
+      {"max_jobs", &ClusterOptions::max_jobs, "", Range::AtLeast(1), 50, "jobs submitted at once"},
+  });
+  return table;
 }
 
-bool ClusterOptions::Check(std::string* why) const {
-  if (retries < 0 || retries > 10) return *why = "cluster.retries: expected 0..10", false;
-  if (latency_wait_s < 0 || latency_wait_s > 600) return *why = "cluster.latency_wait_s: expected 0..600 (s)", false;
-  if (max_jobs < 1) return *why = "cluster.max_jobs: expected >= 1", false;
-  return true;
-}
-
-void ClusterOptions::Bind(OptionTable* t) {
-  t->Add("retries", &retries, "resubmissions of a failed job before the run fails, [0, 10]");
-  t->Add("latency_wait_s", &latency_wait_s, "seconds to wait for outputs on a shared file system, [0, 600]");
-  t->Add("max_jobs", &max_jobs, "jobs submitted at once (>= 1)");
-}
+ClusterOptions::ClusterOptions() { Table().SetDefaults(this); }
+bool ClusterOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 namespace {
-
-struct Tables {
-  OptionTable ingest{"ingest"}, odometry{"odometry"}, loops{"loops"}, optimize{"optimize"}, dense{"dense"}, dem{"dem"},
-      ortho{"ortho"}, mesh{"mesh"}, report{"report"}, resources{"resources"}, cluster{"cluster"};
-  explicit Tables(RunConfig* c) {
-    c->ingest.Bind(&ingest);
-    c->odometry.Bind(&odometry);
-    c->loops.Bind(&loops);
-    c->optimize.Bind(&optimize);
-    c->dense.Bind(&dense);
-    c->dem.Bind(&dem);
-    c->ortho.Bind(&ortho);
-    c->mesh.Bind(&mesh);
-    c->report.Bind(&report);
-    c->resources.Bind(&resources);
-    c->cluster.Bind(&cluster);
-  }
-  std::vector<const OptionTable*> All() const {
-    return {&ingest, &odometry, &loops, &optimize, &dense, &dem, &ortho, &mesh, &report, &resources, &cluster};
-  }
-  const OptionTable* Find(const std::string& section) const {
-    for (const OptionTable* t : All()) {
-      if (t->section() == section) return t;
-    }
-    return nullptr;
-  }
-  // "ingest, odometry, ...": for messages.
-  std::string Names() const {
-    std::string names;
-    for (const OptionTable* t : All()) names += (names.empty() ? "" : ", ") + t->section();
-    return names;
-  }
-};
 
 // The stages `--until` accepts, in workflow order.
 const char* const kStages[] = {"ingest", "odometry", "loops", "optimize", "dense", "dem", "ortho", "mesh", "report"};
@@ -184,8 +146,25 @@ std::string Quote(const std::string& s) {
 
 }  // namespace
 
+std::vector<BoundOptions> RunConfig::Sections() {
+  return {IngestOptions::Table().Bind(&ingest),       OdometryOptions::Table().Bind(&odometry),
+          LoopOptions::Table().Bind(&loops),          MissionGraphOptions::Table().Bind(&optimize),
+          DenseOptions::Table().Bind(&dense),         DemOptions::Table().Bind(&dem),
+          OrthoOptions::Table().Bind(&ortho),         MeshOptions::Table().Bind(&mesh),
+          ReportOptions::Table().Bind(&report),       ResourceOptions::Table().Bind(&resources),
+          ClusterOptions::Table().Bind(&cluster)};
+}
+
 void RunConfig::Load(const std::string& config_file, const std::vector<std::string>& overrides) {
-  Tables tables(this);
+  const std::vector<BoundOptions> sections = Sections();
+  auto find = [&](const std::string& name) -> const BoundOptions* {
+    for (const BoundOptions& s : sections) {
+      if (s.section() == name) return &s;
+    }
+    return nullptr;
+  };
+  std::string names;
+  for (const BoundOptions& s : sections) names += (names.empty() ? "" : ", ") + s.section();
   if (!config_file.empty()) {
     YAML::Node root;
     try {
@@ -196,16 +175,16 @@ void RunConfig::Load(const std::string& config_file, const std::vector<std::stri
       throw InputError(config_file, e.mark.line + 1, "invalid YAML: " + e.msg);
     }
     if (root && !root.IsNull()) {
-      if (!root.IsMap()) throw InputError(config_file, 1, "expected a mapping of sections (" + tables.Names() + ")");
+      if (!root.IsMap()) throw InputError(config_file, 1, "expected a mapping of sections (" + names + ")");
       for (const auto& kv : root) {
         const std::string section = kv.first.as<std::string>();
-        if (!tables.Find(section)) {
+        if (!find(section)) {
           throw OptionError(config_file + ":" + std::to_string(kv.first.Mark().line + 1) + ": unknown section '" +
-                            section + "' (known: " + tables.Names() + ")");
+                            section + "' (known: " + names + ")");
         }
       }
     }
-    for (const OptionTable* t : tables.All()) t->ApplyYamlFile(config_file);
+    for (const BoundOptions& s : sections) s.ApplyYamlFile(config_file);
   }
   for (const std::string& o : overrides) {
     const size_t eq = o.find('='), dot = o.find('.');
@@ -213,32 +192,43 @@ void RunConfig::Load(const std::string& config_file, const std::vector<std::stri
       throw OptionError("--set '" + o + "': expected section.key=value");
     }
     const std::string section = o.substr(0, dot), key = o.substr(dot + 1, eq - dot - 1);
-    const OptionTable* t = tables.Find(section);
-    if (!t) throw OptionError("--set '" + o + "': unknown section '" + section + "' (known: " + tables.Names() + ")");
-    t->Set(key, o.substr(eq + 1), "--set");
+    const BoundOptions* s = find(section);
+    if (!s) {
+      std::vector<std::string> known;
+      for (const BoundOptions& b : sections) known.push_back(b.section());
+      const std::string close = ClosestName(section, known);
+      throw OptionError("--set '" + o + "': unknown section '" + section + "'" +
+                        (close.empty() ? "" : " (did you mean '" + close + "'?)") + "; known: " + names);
+    }
+    s->Set(key, o.substr(eq + 1), "--set");
   }
 }
 
 nlohmann::json RunConfig::Values() {
-  Tables tables(this);
   nlohmann::json values = nlohmann::json::object();
-  for (const OptionTable* t : tables.All()) values[t->section()] = t->Values();
+  for (const BoundOptions& s : Sections()) values[s.section()] = s.Values();
   return values;
 }
 
 bool RunConfig::Check(std::string* why) const {
-  IngestOptions ingest_check = ingest;
-  ingest_check.mission = "-";  // the mission is checked separately
-  if (!ingest_check.Check(why)) return *why = "ingest." + *why, false;
-  if (!odometry.Check(why)) return *why = "odometry." + *why, false;
-  if (!loops.Check(why)) return *why = "loops." + *why, false;
-  if (!optimize.Check(why)) return *why = "optimize." + *why, false;
-  if (!dense.Check(why)) return *why = "dense." + *why, false;
-  if (!dem.Check(why)) return *why = "dem." + *why, false;
-  if (!ortho.Check(why)) return *why = "ortho." + *why, false;
-  if (!mesh.Check(why)) return *why = "mesh." + *why, false;
-  if (!report.Check(why)) return *why = "report." + *why, false;
-  return resources.Check(why) && cluster.Check(why);
+  RunConfig copy = *this;
+  copy.ingest.mission = "-";  // the mission is checked separately
+  for (const BoundOptions& s : copy.Sections()) {
+    if (!s.Check(why)) return false;
+  }
+  return true;
+}
+
+std::string RunConfig::DefaultsYaml() {
+  std::string out =
+      "# seamap run configuration: every option with its default, unit and range (written by\n"
+      "# `seamap config --defaults`; do not edit: the option tables in the source are the truth).\n"
+      "# `seamap run --config FILE` applies a file of the same layout (any subset of the keys;\n"
+      "# unknown keys are errors) and `--set section.key=value` overrides one key. The effective\n"
+      "# configuration is written to OUT/run_config.yaml.\n";
+  RunConfig defaults;
+  for (const BoundOptions& s : defaults.Sections()) out += "\n" + s.table().DefaultsYaml();
+  return out;
 }
 
 bool RunOptions::Check(std::string* why) const {

@@ -23,7 +23,7 @@ set_tests_properties(fixture.simulate_tiny_ring PROPERTIES FIXTURES_SETUP tiny L
 
 seamap_add_test(core_test LABEL unit
   SRCS core/camera_test.cc core/csv_test.cc core/formats_test.cc core/geodesy_test.cc core/navigation_test.cc
-       core/progress_test.cc core/raster_test.cc core/transform_test.cc core/triangulation_test.cc
+       core/options_test.cc core/progress_test.cc core/raster_test.cc core/transform_test.cc core/triangulation_test.cc
   DEPS seamap_core)
 seamap_add_test(nav_parsers_test LABEL unit SRCS core/nav_parsers_test.cc DEPS seamap_core)
 seamap_add_test(nav_logs_realdata_test LABEL realdata SRCS core/nav_logs_realdata_test.cc DEPS seamap_core yaml-cpp)
@@ -63,6 +63,7 @@ seamap_add_test(evaluate_test LABEL unit SRCS evaluate/evaluate_test.cc DEPS sea
 seamap_add_test(tiny_pipeline_test LABEL integration FIXTURES tiny SRCS integration/tiny_pipeline_test.cc DEPS seamap_core yaml-cpp)
 target_include_directories(simulate_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/simulate)
 target_link_libraries(simulate_test PRIVATE yaml-cpp)
+seamap_add_test(config_test LABEL unit SRCS pipeline/config_test.cc DEPS seamap_pipeline)
 seamap_add_test(run_test LABEL integration FIXTURES tiny SRCS integration/run_test.cc DEPS seamap_pipeline TIMEOUT 600)
 
 # A real single-node Slurm cluster (slurm-wlm + munge from install-deps.sh).

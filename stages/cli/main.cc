@@ -3,6 +3,7 @@
 #include <malloc.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -12,6 +13,7 @@
 
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
+#include "seamap/core/options.h"
 #include "seamap/core/version.h"
 #include "seamap/dem/dem.h"
 #include "seamap/dense/dense.h"
@@ -93,10 +95,27 @@ int main(int argc, char** argv) {
   seamap::AddDisparityCommand(&app);
   seamap::AddRunCommand(&app);
 
+  // An unknown command, said as such with the closest known one (CLI11 would
+  // call it an unexpected argument).
+  int command = 1;
+  while (command < argc && argv[command][0] == '-') ++command;
+  if (command < argc) {
+    std::vector<std::string> names;
+    for (const CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) names.push_back(sub->get_name());
+    if (std::find(names.begin(), names.end(), argv[command]) == names.end()) {
+      const std::string close = seamap::ClosestName(argv[command], names);
+      spdlog::error("unknown command '{}'{}; `seamap --help` lists them", argv[command],
+                    close.empty() ? "" : " (did you mean '" + close + "'?)");
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; every other command-line error is a bad
+    // option: exit 2, as the README says (not CLI11's own codes).
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
   } catch (const seamap::OptionError& e) {
     spdlog::error("invalid option: {}", e.what());
     return 2;

@@ -1,23 +1,36 @@
 #include "seamap/core/command.h"
 
 namespace seamap {
+namespace {
 
-TableFlags::TableFlags(CLI::App* command, const OptionTable& table) : table_(table) {
-  command->add_option("--config", config_, "Run configuration (YAML); its '" + table.section() + "' section applies");
-  for (const auto& [key, doc] : table.Docs()) {
-    std::string flag = "--" + key;
+std::string DefaultText(const OptionRow& row) {
+  const OptionValue& v = row.default_value;
+  if (const auto* b = std::get_if<bool>(&v)) return *b ? "true" : "false";
+  if (const auto* i = std::get_if<int>(&v)) return std::to_string(*i);
+  if (const auto* d = std::get_if<double>(&v)) return std::isnan(*d) ? "null" : FormatOptionNumber(*d, false);
+  const std::string& s = std::get<std::string>(v);
+  return s.empty() ? "\"\"" : s;
+}
+
+}  // namespace
+
+TableFlags::TableFlags(CLI::App* command, BoundOptions options) : options_(options) {
+  command->add_option("--config", config_, "Run configuration (YAML); its '" + options.section() + "' section applies");
+  for (const OptionRow& row : options.table().rows()) {
+    std::string flag = "--" + row.key;
     for (char& c : flag) c = c == '_' ? '-' : c;
     auto given = given_;
-    const std::string k = key;
-    flags_[key] = command->add_option_function<std::string>(
-        flag, [given, k](const std::string& v) { (*given)[k] = v; }, doc);
+    const std::string key = row.key;
+    command->add_option_function<std::string>(flag, [given, key](const std::string& v) { (*given)[key] = v; }, row.Help())
+        ->type_name(row.TypeName())
+        ->default_str(DefaultText(row));
   }
 }
 
 void TableFlags::Apply() const {
-  if (!config_.empty()) table_.ApplyYamlFile(config_);
-  for (const auto& [key, value] : *given_) table_.Set(key, value, "command line");
-  for (const auto& [key, value] : forced_) table_.Set(key, value, "command line");
+  if (!config_.empty()) options_.ApplyYamlFile(config_);
+  for (const auto& [key, value] : *given_) options_.Set(key, value, "command line");
+  for (const auto& [key, value] : forced_) options_.Set(key, value, "command line");
 }
 
 }  // namespace seamap

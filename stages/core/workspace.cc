@@ -18,6 +18,49 @@ std::vector<fs::path> Workspace::IngestOutputs() const {
           p.TrajectoryNavigationCsv(), p.TrajectoryNavigationGeojson()};
 }
 
+std::vector<fs::path> Workspace::OdometryInputs() const {
+  const IngestFiles i = Ingest();
+  return {i.MissionInfo(), i.Rig(), i.Images(), i.PosePriors(), i.Ring(), i.RingImages()};
+}
+
+std::vector<fs::path> Workspace::LoopsInputs() const {
+  const IngestFiles i = Ingest();
+  return {i.Images(), i.Rig(), i.PosePriors(), i.Fixes(), i.Navigation(), Odometry().Edges(),
+          Products().TrajectoryOdometry()};
+}
+
+std::vector<fs::path> Workspace::OptimizeInputs() const {
+  std::vector<fs::path> in = LoopsInputs();
+  for (const fs::path& p : {Ingest().MissionInfo(), Odometry().Tracks(), Loops().Tracks(), Products().Loops()}) {
+    in.push_back(p);
+  }
+  return in;
+}
+
+std::vector<fs::path> Workspace::DenseInputs() const {
+  return {Ingest().MissionInfo(), Ingest().Images(), Optimize().Poses(), Optimize().Rig()};
+}
+
+std::vector<fs::path> Workspace::DemInputs() const { return {Ingest().MissionInfo(), Dense().Manifest()}; }
+
+std::vector<fs::path> Workspace::OrthoInputs() const {
+  return {Ingest().MissionInfo(), Ingest().Images(), Optimize().Poses(), Optimize().Rig(), Products().Dem()};
+}
+
+std::vector<fs::path> Workspace::MeshInputs() const {
+  return {Ingest().MissionInfo(), Ingest().Images(), Optimize().Poses(), Optimize().Rig(), Dense().Manifest(),
+          Products().Dem(),       Products().Ortho(), Ortho().Manifest()};
+}
+
+std::vector<fs::path> Workspace::ReportInputs() const {
+  std::vector<fs::path> in;
+  for (const auto& outputs : {IngestOutputs(), OdometryOutputs(), LoopsOutputs(), OptimizeOutputs(), DenseOutputs(),
+                              DemOutputs(), OrthoOutputs(), MeshOutputs()}) {
+    in.insert(in.end(), outputs.begin(), outputs.end());
+  }
+  return in;
+}
+
 void Workspace::CreateDirectories() const {
   for (const fs::path& dir : {root_, WorkDir(), ProductsDir()}) {
     std::error_code ec;

@@ -9,13 +9,11 @@ namespace seamap {
 void AddDemCommand(CLI::App* app) {
   struct Args {
     DemOptions options;
-    OptionTable table{"dem"};
     std::string out, bin, tile;
     bool plan = false, merge = false;
     std::unique_ptr<TableFlags> flags;
   };
   auto a = std::make_shared<Args>();
-  a->options.Bind(&a->table);
   CLI::App* sub = app->add_subcommand(
       "dem", "The DEM (after dense): fused elevation, sigma, count and source as a COG; hillshade, traversability");
   sub->add_option("--out", a->out, "Output folder OUT of seamap dense (writes OUT/products/dem.tif and the rest)")
@@ -25,7 +23,7 @@ void AddDemCommand(CLI::App* app) {
   auto* plan = sub->add_flag("--plan", a->plan, "Only plan the grid and its tiles over the bins")->excludes(bin);
   auto* tile = sub->add_option("--tile", a->tile, "Only estimate one tile of the plan (<tx>_<ty>)")->excludes(bin, plan);
   sub->add_flag("--merge", a->merge, "Only merge the planned tiles into the products")->excludes(bin, plan, tile);
-  a->flags = std::make_unique<TableFlags>(sub, a->table);
+  a->flags = std::make_unique<TableFlags>(sub, DemOptions::Table().Bind(&a->options));
   sub->callback([a] {
     a->flags->Apply();
     CheckOptionsOrThrow(a->options);

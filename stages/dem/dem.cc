@@ -25,48 +25,55 @@
 
 namespace seamap {
 
-bool DemOptions::Check(std::string* why) const {
-  if (!(cell_size_m >= 0)) return *why = "cell_size_m: expected >= 0 (m; 0: from the ground sampling distance)", false;
-  if (!(cell_gsd > 0)) return *why = "cell_gsd: expected > 0", false;
-  if (estimator != "weighted" && estimator != "median" && estimator != "mean" && estimator != "min" &&
-      estimator != "max") {
-    return *why = "estimator '" + estimator + "': expected weighted, median, mean, min or max", false;
-  }
-  if (min_points < 1) return *why = "min_points: expected >= 1", false;
+namespace {
+
+bool CheckSources(const DemOptions& o, std::string* why) {
   std::vector<dem::Source> parsed;
-  if (!dem::ParseSources(sources, &parsed, why)) return false;
-  if (fusion != "priority" && fusion != "weighted") return *why = "fusion '" + fusion + "': expected priority or weighted", false;
-  if (median_filter_cells != 0 && (median_filter_cells < 3 || median_filter_cells > 9 || median_filter_cells % 2 == 0)) {
-    return *why = "median_filter_cells: expected 0 (off) or odd in 3..9", false;
-  }
-  if (fill_holes_cells < 0 || fill_holes_cells > 100) return *why = "fill_holes_cells: expected 0..100", false;
-  if (tile_cells < 64 || tile_cells > 8192) return *why = "tile_cells: expected 64..8192", false;
-  if (buffer_mb < 16 || buffer_mb > 65536) return *why = "buffer_mb: expected 16..65536", false;
-  if (!(max_slope_deg > 0 && max_slope_deg < 90)) return *why = "max_slope_deg: expected in (0, 90)", false;
-  if (!(max_roughness_m > 0)) return *why = "max_roughness_m: expected > 0 (m)", false;
-  if (window_cells < 3 || window_cells > 31 || window_cells % 2 == 0) return *why = "window_cells: expected odd in 3..31", false;
-  if (preview_px < 64) return *why = "preview_px: expected >= 64", false;
-  return true;
+  if (dem::ParseSources(o.sources, &parsed, why)) return true;
+  *why = "sources: " + *why;
+  return false;
 }
 
-void DemOptions::Bind(OptionTable* t) {
-  t->Add("cell_size_m", &cell_size_m, "grid cell (m, >= 0; 0: cell_gsd times the median ground sampling distance)");
-  t->Add("cell_gsd", &cell_gsd, "cell size in ground sampling distances when cell_size_m is 0 (> 0)");
-  t->Add("estimator", &estimator, "per-cell elevation: weighted (1/sigma^2), median, mean, min or max");
-  t->Add("min_points", &min_points, "points a cell needs (>= 1)");
-  t->Add("sources", &sources,
-         "elevation sources by priority, comma-separated: stereo, PATH@SIGMA_M (PLY/XYZ clouds in the UTM CRS, "
-         "GeoTIFF DEMs)");
-  t->Add("fusion", &fusion, "priority (first valid source) or weighted (inverse-variance mean of the sources)");
-  t->Add("median_filter_cells", &median_filter_cells, "salt-and-pepper median window (0: off, else odd 3..9)");
-  t->Add("fill_holes_cells", &fill_holes_cells, "fill holes up to this many cells across (0: off, <= 100)");
-  t->Add("tile_cells", &tile_cells, "tile edge (cells, 64..8192): one workflow job per tile; memory is bounded by one tile");
-  t->Add("buffer_mb", &buffer_mb, "points a bin job holds in memory between appends to its tiles' files (MB, 16..65536)");
-  t->Add("max_slope_deg", &max_slope_deg, "traversability: steeper cells are obstacles (deg, (0, 90))");
-  t->Add("max_roughness_m", &max_roughness_m, "traversability: rougher cells are obstacles (m, > 0)");
-  t->Add("window_cells", &window_cells, "traversability: slope and roughness window (cells, odd 3..31)");
-  t->Add("preview_px", &preview_px, "longer side of the PNG preview (px, >= 64)");
+}  // namespace
+
+const OptionTable& DemOptions::Table() {
+  static const OptionTable table = OptionTable("dem", "the DEM, hillshade and traversability (after dense)", {
+      {"cell_size_m", &DemOptions::cell_size_m, "m", Range::AtLeast(0), 0,
+       "grid cell (0: cell_gsd times the median ground sampling distance)"},
+      {"cell_gsd", &DemOptions::cell_gsd, "", Range::Above(0), 3.0,
+       "cell in ground sampling distances when cell_size_m is 0"},
+      {"estimator", &DemOptions::estimator, "", Choices{"weighted", "median", "mean", "min", "max"}, "weighted",
+       "per-cell elevation: weighted (mean weighted by 1/sigma^2), median (the rover paper's), mean, min or max"},
+      {"min_points", &DemOptions::min_points, "", Range::AtLeast(1), 3, "points a cell needs"},
+      {"sources", &DemOptions::sources, "", Choices{}, "stereo",
+       "elevation sources by priority, comma-separated: stereo (the dense clouds), PATH@SIGMA_M (PLY/XYZ clouds "
+       "in the mission's UTM CRS, GeoTIFF DEMs in any CRS GDAL can reproject from; SIGMA_M their 1-sigma in "
+       "metres)"},
+      {"fusion", &DemOptions::fusion, "", Choices{"priority", "weighted"}, "priority",
+       "how sources combine per cell: priority (the first source valid in a cell wins) or weighted "
+       "(inverse-variance mean of the valid sources)"},
+      {"median_filter_cells", &DemOptions::median_filter_cells, "cells", Range::Closed(3, 9).Odd().OrZero("off"), 0,
+       "salt-and-pepper: a cell more than 3 sigma from its window's median takes the median"},
+      {"fill_holes_cells", &DemOptions::fill_holes_cells, "cells", Range::Closed(0, 100), 0,
+       "fill holes up to this many cells across from their rim (0: off)"},
+      {"tile_cells", &DemOptions::tile_cells, "cells", Range::Closed(64, 8192), 1024,
+       "tile edge: one workflow job per tile (seamap run); memory is bounded by one tile with its halo"},
+      {"buffer_mb", &DemOptions::buffer_mb, "MB", Range::Closed(16, 65536), 1024,
+       "points a bin job holds in memory between appends to its tiles' files (20 bytes a point; one bin job "
+       "per dense chunk)"},
+      {"max_slope_deg", &DemOptions::max_slope_deg, "deg", Range::Open(0, 90), 20.0,
+       "traversability (1 navigable, 2 obstacle, 0 unknown): steeper cells are obstacles"},
+      {"max_roughness_m", &DemOptions::max_roughness_m, "m", Range::Above(0), 0.05,
+       "traversability: rougher cells (residual RMS to the window's plane) are obstacles"},
+      {"window_cells", &DemOptions::window_cells, "cells", Range::Closed(3, 31).Odd(), 5,
+       "traversability: slope and roughness window"},
+      {"preview_px", &DemOptions::preview_px, "px", Range::AtLeast(64), 2048, "longer side of the PNG preview"},
+  }).CrossCheck(CheckSources);
+  return table;
 }
+
+DemOptions::DemOptions() { Table().SetDefaults(this); }
+bool DemOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 namespace {
 
@@ -259,9 +266,6 @@ DemSummary MergeDem(const DemOptions& options, const Workspace& workspace) {
   summary.gridding_s = r.gridding_s;
   summary.points_per_s = r.points / std::max(1e-9, r.gridding_s);
 
-  OptionTable table("dem");
-  DemOptions copy = options;
-  copy.Bind(&table);
   StageManifest manifest;
   manifest.stage = "dem";
   manifest.inputs = {workspace.Ingest().MissionInfo()};
@@ -271,7 +275,7 @@ DemSummary MergeDem(const DemOptions& options, const Workspace& workspace) {
     if (!s.stereo) manifest.inputs.push_back(s.path);
   }
   manifest.outputs = workspace.DemOutputs();
-  manifest.options = table.Values();
+  manifest.options = DemOptions::Table().Values(options);
   nlohmann::json names = nlohmann::json::array();
   for (const dem::Source& s : c.sources) names.push_back(s.Name());
   manifest.summary = {{"width", r.width},

@@ -22,21 +22,19 @@ namespace seamap {
 void AddDenseCommand(CLI::App* app) {
   struct Args {
     DenseOptions options;
-    OptionTable table{"dense"};
     std::string out;
     int chunk = -1;
     bool merge = false;
     std::unique_ptr<TableFlags> flags;
   };
   auto a = std::make_shared<Args>();
-  a->options.Bind(&a->table);
   CLI::App* sub = app->add_subcommand(
       "dense", "Dense stereo of every pair (after optimize): georeferenced point clouds with per-point height sigma");
   sub->add_option("--out", a->out, "Output folder OUT of seamap optimize (writes OUT/work/dense/cloud_KKKK.ply)")
       ->required();
   auto* chunk = sub->add_option("--chunk", a->chunk, "Only chunk K (pairs K*chunk_pairs ..), for parallel jobs");
   sub->add_flag("--merge", a->merge, "Only write the stage manifest over the chunks already written")->excludes(chunk);
-  a->flags = std::make_unique<TableFlags>(sub, a->table);
+  a->flags = std::make_unique<TableFlags>(sub, DenseOptions::Table().Bind(&a->options));
   sub->callback([a] {
     a->flags->Apply();
     CheckOptionsOrThrow(a->options);
@@ -52,7 +50,6 @@ void AddDenseCommand(CLI::App* app) {
 void AddDisparityCommand(CLI::App* app) {
   struct Args {
     DisparityOptions options;
-    OptionTable table{"dense"};
     std::string left, right, output, confidence, gt, gt_right;
     double gt_scale = 1.0;
     int repeat = 1;
@@ -60,7 +57,6 @@ void AddDisparityCommand(CLI::App* app) {
     std::unique_ptr<TableFlags> flags;
   };
   auto a = std::make_shared<Args>();
-  a->options.Bind(&a->table);
   CLI::App* sub = app->add_subcommand(
       "disparity", "Dense disparity of one rectified pair (float TIFF, NaN = invalid), optionally scored against a ground truth");
   sub->add_option("left", a->left, "Left (reference) rectified image")->required();
@@ -76,7 +72,7 @@ void AddDisparityCommand(CLI::App* app) {
                   "Match the pair this many times and report the median time (the first call pays OpenCV's set-up)")
       ->capture_default_str();
   sub->add_option("--threads", a->threads, "Worker threads of the matcher (0: all cores)")->capture_default_str();
-  a->flags = std::make_unique<TableFlags>(sub, a->table);
+  a->flags = std::make_unique<TableFlags>(sub, DisparityOptions::Table().Bind(&a->options));
   sub->callback([a] {
     a->flags->Apply();
     CheckOptionsOrThrow(a->options);

@@ -28,36 +28,46 @@
 
 namespace seamap {
 
-bool DenseOptions::Check(std::string* why) const {
-  if (!disparity.Check(why)) return false;
-  if (!(min_range_m > 0)) return *why = "min_range_m: expected > 0", false;
-  if (!(max_range_m > min_range_m)) return *why = "max_range_m: expected > min_range_m", false;
-  if (!(disparity_sigma_px > 0)) return *why = "disparity_sigma_px: expected > 0", false;
-  if (!(disparity_sigma_floor_px > 0)) return *why = "disparity_sigma_floor_px: expected > 0", false;
-  if (border_px < 0) return *why = "border_px: expected >= 0", false;
-  if (!(voxel_gsd >= 0)) return *why = "voxel_gsd: expected >= 0", false;
-  if (outlier_neighbours != 0 && outlier_neighbours < 2) return *why = "outlier_neighbours: expected 0 or >= 2", false;
-  if (!(outlier_sigma > 0)) return *why = "outlier_sigma: expected > 0", false;
-  if (chunk_pairs < 1) return *why = "chunk_pairs: expected >= 1", false;
-  if (threads < 0) return *why = "threads: expected >= 0", false;
-  return true;
+namespace {
+
+bool CheckRanges(const DenseOptions& o, std::string* why) {
+  if (o.max_range_m > o.min_range_m) return true;
+  *why = "max_range_m: expected > min_range_m (" + FormatOptionNumber(o.min_range_m, false) + "), found " +
+         FormatOptionNumber(o.max_range_m, false);
+  return false;
 }
 
-void DenseOptions::Bind(OptionTable* t) {
-  disparity.Bind(t);
-  t->Add("min_range_m", &min_range_m, "points nearer the left camera are dropped (m, > 0)");
-  t->Add("max_range_m", &max_range_m, "points farther from the left camera are dropped (m, > min_range_m)");
-  t->Add("disparity_sigma_floor_px", &disparity_sigma_floor_px,
-         "added in quadrature to the subpixel refinement's disparity sigma (px, > 0)");
-  t->Add("disparity_sigma_px", &disparity_sigma_px, "disparity 1-sigma without subpixel refinement (px, > 0)");
-  t->Add("border_px", &border_px, "rectified image margin without points (px, >= 0)");
-  t->Add("voxel_gsd", &voxel_gsd, "thinning: one point per voxel of this many ground sampling distances (>= 0; 0: off)");
-  t->Add("outlier_neighbours", &outlier_neighbours, "statistical outlier removal: neighbours (0: off, else >= 2)");
-  t->Add("outlier_sigma", &outlier_sigma,
-         "statistical outlier removal: standard deviations above the mean neighbour distance (> 0)");
-  t->Add("chunk_pairs", &chunk_pairs, "pairs per chunk: one cloud file and one workflow job each (>= 1)");
-  t->Add("threads", &threads, "pairs matched in parallel (0: all cores)");
+}  // namespace
+
+const OptionTable& DenseOptions::Table() {
+  static const OptionTable table = OptionTable("dense", "dense stereo of every pair (after optimize)", {
+      {"min_range_m", &DenseOptions::min_range_m, "m", Range::Above(0), 0.3,
+       "points nearer the left camera are dropped"},
+      {"max_range_m", &DenseOptions::max_range_m, "m", Range::Above(0), 30.0,
+       "points farther from the left camera are dropped; above min_range_m"},
+      {"disparity_sigma_floor_px", &DenseOptions::disparity_sigma_floor_px, "px", Range::Above(0), 0.05,
+       "added in quadrature to the subpixel refinement's disparity 1-sigma (its window's residual over its "
+       "gradient energy)"},
+      {"disparity_sigma_px", &DenseOptions::disparity_sigma_px, "px", Range::Above(0), 0.25,
+       "disparity 1-sigma without subpixel refinement"},
+      {"border_px", &DenseOptions::border_px, "px", Range::AtLeast(0), 4, "rectified image margin without points"},
+      {"voxel_gsd", &DenseOptions::voxel_gsd, "", Range::AtLeast(0), 2.0,
+       "PCL thinning: one point per voxel of this many ground sampling distances of the pair (median range / focal "
+       "length; 0: off, every matched pixel)"},
+      {"outlier_neighbours", &DenseOptions::outlier_neighbours, "", Range::AtLeast(2).OrZero("off"), 0,
+       "PCL statistical outlier removal: neighbours (small survey: 8 costs 3x the time for 2 % lower DEM RMS)"},
+      {"outlier_sigma", &DenseOptions::outlier_sigma, "", Range::Above(0), 3.0,
+       "statistical outlier removal: a point whose mean neighbour distance exceeds the cloud's mean by this many "
+       "standard deviations is removed"},
+      {"chunk_pairs", &DenseOptions::chunk_pairs, "", Range::AtLeast(1), 50,
+       "pairs per chunk: one cloud file and one workflow job each"},
+      {"threads", &DenseOptions::threads, "", Range::AtLeast(0), 0, "pairs matched in parallel (0: all cores)"},
+  }).Include("", &DenseOptions::disparity, DisparityOptions::Table()).CrossCheck(CheckRanges);
+  return table;
 }
+
+DenseOptions::DenseOptions() { Table().SetDefaults(this); }
+bool DenseOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 int DenseChunkCount(int pairs, const DenseOptions& options) {
   return pairs <= 0 ? 0 : (pairs + options.chunk_pairs - 1) / options.chunk_pairs;
@@ -302,16 +312,13 @@ ChunkResult WriteChunk(const DenseOptions& o, const DenseInputs& in, const Works
 }
 
 void WriteDenseManifest(const DenseOptions& o, const Workspace& workspace, const DenseSummary& s) {
-  OptionTable table("dense");
-  DenseOptions copy = o;
-  copy.Bind(&table);
   StageManifest manifest;
   manifest.stage = "dense";
   manifest.inputs = {workspace.Ingest().Images(), workspace.Optimize().Poses(), workspace.Optimize().Rig()};
   for (int k = 0; k < s.chunks; ++k) {
     for (const fs::path& p : workspace.DenseChunkOutputs(k)) manifest.outputs.push_back(p);
   }
-  manifest.options = table.Values();
+  manifest.options = DenseOptions::Table().Values(o);
   manifest.summary = {{"pairs", s.pairs}, {"chunks", s.chunks}, {"points", s.points}, {"mean_density", s.mean_density}};
   manifest.wall_time_s = s.wall_time_s;
   WriteStageManifest(manifest, workspace.Dense().Manifest());

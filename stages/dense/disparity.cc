@@ -14,53 +14,66 @@
 
 namespace seamap {
 
-bool DisparityOptions::Check(std::string* why) const {
-  auto fail = [&](const std::string& w) {
-    *why = w;
+namespace {
+
+bool CheckDisparityRules(const DisparityOptions& o, std::string* why) {
+  if (o.num_disparities % 16 != 0) {
+    *why = "num_disparities: expected a multiple of 16, found " + std::to_string(o.num_disparities);
     return false;
-  };
-  if (num_disparities < 16 || num_disparities > 1024 || num_disparities % 16 != 0) {
-    return fail(fmt::format("num_disparities: {} is not a multiple of 16 in [16, 1024]", num_disparities));
   }
-  if (block_size < 1 || block_size > 11 || block_size % 2 == 0) {
-    return fail(fmt::format("block_size: {} is not odd in [1, 11]", block_size));
+  if (!(o.p2 > o.p1)) {
+    *why = "p2: expected > p1 (" + FormatOptionNumber(o.p1, false) + "), found " + FormatOptionNumber(o.p2, false);
+    return false;
   }
-  if (mode != "sgbm" && mode != "hh" && mode != "3way") return fail("mode '" + mode + "': expected sgbm, hh or 3way");
-  if (!(p1 > 0 && p2 > p1)) return fail(fmt::format("p1, p2: expected 0 < p1 < p2, found {} and {}", p1, p2));
-  if (uniqueness < 0 || uniqueness > 100) return fail(fmt::format("uniqueness: {} is outside [0, 100]", uniqueness));
-  if (lr_check != "sgbm" && lr_check != "full") return fail("lr_check '" + lr_check + "': expected sgbm or full");
-  if (!(lr_max_diff_px > 0)) return fail("lr_max_diff_px: expected > 0");
-  if (speckle_window < 0) return fail("speckle_window: expected >= 0");
-  if (!(speckle_range_px > 0)) return fail("speckle_range_px: expected > 0");
-  if (fill_gaps_px < 0) return fail("fill_gaps_px: expected >= 0");
-  if (subpixel_iterations < 0 || subpixel_iterations > 20) return fail("subpixel_iterations: expected 0..20");
-  if (subpixel_window < 3 || subpixel_window > 21 || subpixel_window % 2 == 0) {
-    return fail("subpixel_window: expected odd in 3..21");
-  }
-  if (preset != "seamap" && preset != "opencv") return fail("preset '" + preset + "': expected seamap or opencv");
   return true;
 }
 
-void DisparityOptions::Bind(OptionTable* t) {
-  t->Add("min_disparity", &min_disparity, "smallest disparity searched (px)");
-  t->Add("num_disparities", &num_disparities, "disparities searched (px), a multiple of 16 in [16, 1024]");
-  t->Add("block_size", &block_size, "matching window (px, odd, 1..11)");
-  t->Add("mode", &mode, "semi-global paths: sgbm (5) | hh (8) | 3way");
-  t->Add("p1", &p1, "smoothness penalty of 1 px jumps per channel and window pixel, > 0");
-  t->Add("p2", &p2, "smoothness penalty of larger jumps per channel and window pixel, > p1");
-  t->Add("uniqueness", &uniqueness, "margin (%) of the best matching cost over the second best, [0, 100]");
-  t->Add("lr_check", &lr_check,
-         "left-right consistency: sgbm (SGBM's own, in its one pass, whole px) | full (a second pass, subpixel; 2x time)");
-  t->Add("lr_max_diff_px", &lr_max_diff_px, "left-right disagreement allowed (px, > 0; sgbm rounds it up)");
-  t->Add("speckle_window", &speckle_window, "connected regions smaller than this are removed (px; 0: off)");
-  t->Add("speckle_range_px", &speckle_range_px, "disparity variation within a connected region (px), > 0");
-  t->Add("fill_gaps_px", &fill_gaps_px,
-         "row gaps up to this wide take the smaller disparity at their ends (px; 0: off)");
-  t->Add("subpixel_iterations", &subpixel_iterations,
-         "Lucas-Kanade subpixel refinement iterations of each disparity (0..20; 0: SGBM's parabola only)");
-  t->Add("subpixel_window", &subpixel_window, "subpixel refinement window (px, odd, 3..21)");
-  t->Add("preset", &preset, "seamap (these options) | opencv (OpenCV's stereo_match sample settings, the reference)");
+}  // namespace
+
+const OptionTable& DisparityOptions::Table() {
+  static const OptionTable table = OptionTable("dense", "the dense matcher: semi-global matching of a rectified pair", {
+      {"min_disparity", &DisparityOptions::min_disparity, "px", Range(), 0, "smallest disparity searched"},
+      {"num_disparities", &DisparityOptions::num_disparities, "px", Range::Closed(16, 1024), 64,
+       "disparities searched, a multiple of 16"},
+      {"block_size", &DisparityOptions::block_size, "px", Range::Closed(1, 11).Odd(), 3, "matching window"},
+      {"mode", &DisparityOptions::mode, "", Choices{"sgbm", "hh", "3way"}, "3way",
+       "semi-global paths: sgbm (5), hh (8) or 3way"},
+      {"p1", &DisparityOptions::p1, "", Range::Above(0), 8,
+       "smoothness penalty of 1 px jumps per channel and window pixel (P1 = p1 * cn * block^2)"},
+      {"p2", &DisparityOptions::p2, "", Range::Above(0), 32,
+       "smoothness penalty of larger jumps per channel and window pixel, above p1"},
+      {"uniqueness", &DisparityOptions::uniqueness, "%", Range::Closed(0, 100), 30,
+       "margin of the best matching cost over the second best"},
+      {"lr_check", &DisparityOptions::lr_check, "", Choices{"sgbm", "full"}, "sgbm",
+       "left-right consistency: sgbm (SGBM's own check in its one pass: the right view's disparities from the same "
+       "costs, whole px, lr_max_diff_px rounded up and at least 1) or full (a second SGBM pass on the mirrored pair, "
+       "subpixel: twice the time; Middlebury cones bad-2 1.69 -> 1.26 %, density 95.1 -> 92.7 %)"},
+      {"lr_max_diff_px", &DisparityOptions::lr_max_diff_px, "px", Range::Above(0), 1,
+       "left-right disagreement allowed (sgbm rounds it up)"},
+      {"speckle_window", &DisparityOptions::speckle_window, "px", Range::AtLeast(0), 400,
+       "connected regions smaller than this are removed (0: off)"},
+      {"speckle_range_px", &DisparityOptions::speckle_range_px, "px", Range::Above(0), 1,
+       "disparity variation within a connected region"},
+      {"fill_gaps_px", &DisparityOptions::fill_gaps_px, "px", Range::AtLeast(0), 0,
+       "row gaps up to this wide (after the checks) take the smaller disparity at their ends, the background's as "
+       "an occlusion's would be (0: off)"},
+      {"subpixel_iterations", &DisparityOptions::subpixel_iterations, "", Range::Closed(0, 20), 1,
+       "Lucas-Kanade subpixel refinement iterations of each disparity along the row, brightness offset removed; a "
+       "disparity moved more than 1 px from SGBM's is dropped (0: SGBM's parabola fit only; more iterations add "
+       "noise, each pixel following its window's mean; tiny survey DEM: RMS 16.6 -> 12.5 mm, 2 and 3 iterations "
+       "13.7 and 15.0 mm)"},
+      {"subpixel_window", &DisparityOptions::subpixel_window, "px", Range::Closed(3, 21).Odd(), 11,
+       "subpixel refinement window"},
+      {"preset", &DisparityOptions::preset, "", Choices{"seamap", "opencv"}, "seamap",
+       "seamap (these options) or opencv (OpenCV's StereoSGBM as its stereo_match sample sets it: block 3, P1 8 cn "
+       "9, P2 32 cn 9, pre-filter cap 63, uniqueness 10, speckle 100 / 32 px, disp12MaxDiff 1, 5 paths; the "
+       "benchmarks' reference)"},
+  }).CrossCheck(CheckDisparityRules);
+  return table;
 }
+
+DisparityOptions::DisparityOptions() { Table().SetDefaults(this); }
+bool DisparityOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 namespace {
 

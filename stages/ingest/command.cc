@@ -5,7 +5,6 @@ namespace seamap {
 namespace {
 struct IngestCommand {
   IngestOptions options;
-  OptionTable table{"ingest"};
   std::string out;
   bool no_fixes = false, no_check_images = false;
   std::unique_ptr<TableFlags> flags;
@@ -14,14 +13,13 @@ struct IngestCommand {
 
 void AddIngestCommand(CLI::App* app) {
   auto c = std::make_shared<IngestCommand>();
-  c->options.Bind(&c->table);
   CLI::App* sub = app->add_subcommand(
       "ingest", "Read and validate a survey (mission folder, ACFR folder or KITTI sequence); write pose priors");
   sub->add_option("MISSION", c->options.mission, "Mission folder, ACFR folder or KITTI odometry sequence folder")->required();
   sub->add_option("--out", c->out, "Output folder OUT (writes OUT/work/ingest and OUT/products)")->required();
   sub->add_flag("--no-fixes", c->no_fixes, "Same as --use-fixes false");
   sub->add_flag("--no-check-images", c->no_check_images, "Same as --check-images false");
-  c->flags = std::make_unique<TableFlags>(sub, c->table);
+  c->flags = std::make_unique<TableFlags>(sub, IngestOptions::Table().Bind(&c->options));
   sub->callback([c] {
     if (c->no_fixes) c->flags->Force("use_fixes", "false");
     if (c->no_check_images) c->flags->Force("check_images", "false");

@@ -12,33 +12,38 @@
 
 namespace seamap {
 
-bool IngestOptions::Check(std::string* why) const {
-  if (mission.empty()) return *why = "MISSION: a mission, ACFR or KITTI folder is required", false;
-  if (navigation != "auto" && navigation != "sensors" && navigation != "solution") {
-    return *why = "navigation: expected auto, sensors or solution, not '" + navigation + "'", false;
-  }
-  if (!(fix_gate_chi2 > 0)) return *why = "fix_gate_chi2: expected > 0 (chi-square, 2 dof)", false;
-  if (!(max_gap_s > 0)) return *why = "max_gap_s: expected > 0 seconds", false;
-  if (!(initial_sigma_h_m > 0)) return *why = "initial_sigma_h_m: expected > 0 metres", false;
-  if (!(acfr_sigma_h_m > 0 && acfr_sigma_depth_m > 0 && acfr_sigma_angle_rad > 0)) {
-    return *why = "acfr_sigma_*: expected positive standard deviations", false;
-  }
-  return true;
+const OptionTable& IngestOptions::Table() {
+  static const OptionTable table = OptionTable("ingest", "reading a survey: pose priors, image list, rig and origin", {
+      {"use_fixes", &IngestOptions::use_fixes, "", Range(), true,
+       "use the USBL/GPS fixes to correct dead reckoning (false: pure dead-reckoned priors)"},
+      {"check_images", &IngestOptions::check_images, "", Range(), true,
+       "open every image to check it exists, reads and has the calibrated size"},
+      {"navigation", &IngestOptions::navigation, "", Choices{"auto", "sensors", "solution"}, "auto",
+       "the navigation of a mission folder: auto (the raw sensors when mission.yaml lists them, else the logged "
+       "solution nav.csv), sensors or solution"},
+      {"fix_gate_chi2", &IngestOptions::fix_gate_chi2, "", Range::Above(0), 11.83,
+       "reject a fix whose squared Mahalanobis distance from the filter's prediction exceeds this (chi-square, "
+       "2 dof; 11.83 = 0.9973, \"3 sigma\")"},
+      {"max_gap_s", &IngestOptions::max_gap_s, "s", Range::Above(0), 5.0,
+       "raw sensors: report gaps between samples longer than this"},
+      {"initial_sigma_h_m", &IngestOptions::initial_sigma_h_m, "m", Range::Above(0), 1.0,
+       "1-sigma horizontal error of the start of a logged dead-reckoned solution or of "
+       "navigation.initial_position"},
+      {"acfr_sigma_h_m", &IngestOptions::acfr_sigma_h_m, "m", Range::Above(0), 1.0,
+       "ACFR layout: 1-sigma of the imported SLAM positions"},
+      {"acfr_sigma_depth_m", &IngestOptions::acfr_sigma_depth_m, "m", Range::Above(0), 0.1,
+       "ACFR layout: 1-sigma of the imported SLAM depths"},
+      {"acfr_sigma_angle_rad", &IngestOptions::acfr_sigma_angle_rad, "rad", Range::Above(0), 0.01,
+       "ACFR layout: 1-sigma of the imported SLAM angles"},
+  });
+  return table;
 }
 
-void IngestOptions::Bind(OptionTable* t) {
-  t->Add("use_fixes", &use_fixes, "use USBL/GPS fixes to correct dead reckoning (bool)");
-  t->Add("check_images", &check_images, "open every image to check it exists, reads and has the calibrated size (bool)");
-  t->Add("navigation", &navigation,
-         "mission folder navigation: auto (raw sensors when listed, else the logged solution), sensors or solution");
-  t->Add("fix_gate_chi2", &fix_gate_chi2,
-         "reject fixes whose squared Mahalanobis innovation exceeds this (chi-square 2 dof, > 0; 11.83 = 3 sigma)");
-  t->Add("max_gap_s", &max_gap_s, "raw sensors: report gaps between samples longer than this (s, > 0)");
-  t->Add("initial_sigma_h_m", &initial_sigma_h_m,
-         "1-sigma horizontal error of a logged solution's start or of navigation.initial_position (m, > 0)");
-  t->Add("acfr_sigma_h_m", &acfr_sigma_h_m, "ACFR layout: 1-sigma of the imported positions (m, > 0)");
-  t->Add("acfr_sigma_depth_m", &acfr_sigma_depth_m, "ACFR layout: 1-sigma of the imported depths (m, > 0)");
-  t->Add("acfr_sigma_angle_rad", &acfr_sigma_angle_rad, "ACFR layout: 1-sigma of the imported angles (rad, > 0)");
+IngestOptions::IngestOptions() { Table().SetDefaults(this); }
+// The mission is the command line's, not the table's (a run config is checked without one).
+bool IngestOptions::Check(std::string* why) const {
+  if (mission.empty()) return *why = "MISSION: a mission, ACFR or KITTI folder is required", false;
+  return Table().Check(*this, why);
 }
 
 namespace {
@@ -142,10 +147,7 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   manifest.stage = "ingest";
   manifest.inputs = survey.inputs;
   manifest.outputs = workspace.IngestOutputs();
-  IngestOptions effective = options;
-  OptionTable table("ingest");
-  effective.Bind(&table);
-  manifest.options = table.Values();
+  manifest.options = IngestOptions::Table().Values(options);
   manifest.options["mission"] = folder.string();
   manifest.summary = {{"source", MissionSourceName(source)},      {"pairs", summary.num_pairs},
                       {"fixes_used", survey.num_fixes_used},     {"fixes_rejected", survey.num_fixes_rejected},

@@ -9,13 +9,11 @@ namespace seamap {
 void AddMeshCommand(CLI::App* app) {
   struct Args {
     MeshOptions options;
-    OptionTable table{"mesh"};
     std::string out, tile;
     bool plan = false, merge = false;
     std::unique_ptr<TableFlags> flags;
   };
   auto a = std::make_shared<Args>();
-  a->options.Bind(&a->table);
   CLI::App* sub = app->add_subcommand(
       "mesh", "The terrain mesh (after dem and ortho): the DEM's grid (or the dense clouds' Poisson surface) decimated to "
               "a bound; georeferenced PLY, textured OBJ, levels of detail, preview");
@@ -25,7 +23,7 @@ void AddMeshCommand(CLI::App* app) {
   auto* plan = sub->add_flag("--plan", a->plan, "Only plan the build tiles (and sort surface points into them)");
   auto* tile = sub->add_option("--tile", a->tile, "Only build one build tile's surface (<bi>_<bj>)")->excludes(plan);
   sub->add_flag("--merge", a->merge, "Only texture the built tiles and write the products")->excludes(plan, tile);
-  a->flags = std::make_unique<TableFlags>(sub, a->table);
+  a->flags = std::make_unique<TableFlags>(sub, MeshOptions::Table().Bind(&a->options));
   sub->callback([a] {
     a->flags->Apply();
     CheckOptionsOrThrow(a->options);

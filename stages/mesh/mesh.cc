@@ -39,61 +39,55 @@
 
 namespace seamap {
 
-bool MeshOptions::Check(std::string* why) const {
-  if (!(max_error_m >= 0)) return *why = "max_error_m: expected >= 0 (m)", false;
-  if (!(max_error_sigma > 0)) return *why = "max_error_sigma: expected > 0", false;
-  if (!(max_normal_change_deg > 0 && max_normal_change_deg <= 180)) {
-    return *why = "max_normal_change_deg: expected in (0, 180]", false;
-  }
-  if (tile_cells < 16 || tile_cells > 8192) return *why = "tile_cells: expected 16..8192", false;
-  if (threads < 0) return *why = "threads: expected >= 0 (0: all cores)", false;
-  if (!(texel_scale > 0 && texel_scale <= 1)) return *why = "texel_scale: expected in (0, 1]", false;
-  if (atlas_max_px < 256 || atlas_max_px > 16384) return *why = "atlas_max_px: expected 256..16384", false;
-  if (!(view_smoothness >= 0)) return *why = "view_smoothness: expected >= 0", false;
-  if (colour_correction != "ortho" && colour_correction != "none") {
-    return *why = "colour_correction '" + colour_correction + "': expected ortho or none", false;
-  }
-  if (preview_px < 64 || preview_px > 8192) return *why = "preview_px: expected 64..8192", false;
-  if (lod_tile_cells < 16 || lod_tile_cells > 8192) return *why = "lod_tile_cells: expected 16..8192", false;
-  if (surface != "dem" && surface != "points") return *why = "surface '" + surface + "': expected dem or points", false;
-  if (!(points_voxel_m >= 0)) return *why = "points_voxel_m: expected >= 0 (m; 0: the DEM's cell)", false;
-  if (!(points_trim_m >= 0)) return *why = "points_trim_m: expected >= 0 (m; 0: twice the voxel)", false;
-  if (poisson_depth != 0 && (poisson_depth < 5 || poisson_depth > 14)) {
-    return *why = "poisson_depth: expected 0 (from the voxel) or 5..14", false;
-  }
-  return true;
+const OptionTable& MeshOptions::Table() {
+  static const OptionTable table = OptionTable(
+      "mesh", "the terrain mesh (after dem and ortho): PLY, textured OBJ, preview", {
+      {"surface", &MeshOptions::surface, "", Choices{"dem", "points"}, "dem",
+       "dem (the DEM's grid mesh, decimated: a height field) or points (PCL's Poisson reconstruction of the dense "
+       "clouds, tile by tile, trimmed to where points are: full 3-D, for overhangs and steep structure)"},
+      {"points_voxel_m", &MeshOptions::points_voxel_m, "m", Range::AtLeast(0), 0,
+       "surface points: the clouds thinned to one point per voxel (0: the DEM's cell)"},
+      {"points_trim_m", &MeshOptions::points_trim_m, "m", Range::AtLeast(0), 0,
+       "surface points: faces with a corner farther than this from every point are dropped (0: twice the voxel)"},
+      {"poisson_depth", &MeshOptions::poisson_depth, "", Range::Closed(5, 14).OrZero("from the voxel and the tile"), 0,
+       "surface points: Poisson octree depth"},
+      {"max_error_m", &MeshOptions::max_error_m, "m", Range::AtLeast(0), 0,
+       "decimation bound: distance of any full-resolution vertex from the mesh (0: max_error_sigma times the DEM's "
+       "median sigma)"},
+      {"max_error_sigma", &MeshOptions::max_error_sigma, "", Range::Above(0), 1.5,
+       "the bound in DEM median sigmas when max_error_m is 0 (small survey: 1 -> 6.1x fewer faces than the grid, "
+       "mesh RMS 8.3 mm; 1.5 -> 10.2x, 9.1 mm; 2 -> 15.1x, 9.8 mm)"},
+      {"max_normal_change_deg", &MeshOptions::max_normal_change_deg, "deg", Range::OpenClosed(0, 180), 60,
+       "a collapse may turn a face's normal by at most this"},
+      {"tile_cells", &MeshOptions::tile_cells, "cells", Range::Closed(16, 8192), 512,
+       "build tile edge in DEM cells, rounded up to lod_tile_cells times a power of two: the grid (or the points' "
+       "Poisson surface) is built and decimated a tile at a time, one workflow job each (seamap run); memory is "
+       "bounded by four such tiles"},
+      {"threads", &MeshOptions::threads, "", Range::AtLeast(0), 0,
+       "tiles decimated and views textured in parallel (0: all cores; the mesh is the same)"},
+      {"texel_scale", &MeshOptions::texel_scale, "", Range::OpenClosed(0, 1), 1,
+       "texels per image pixel at most; smaller when a tile's charts would not fit its atlas"},
+      {"atlas_max_px", &MeshOptions::atlas_max_px, "px", Range::Closed(256, 16384), 4096,
+       "longest side of a tile's texture atlas: each face from its best unoccluded view, charts packed into one "
+       "atlas per tile of the finest level of detail (small survey: 2048 x 1084 at most, at 1 texel per pixel)"},
+      {"view_smoothness", &MeshOptions::view_smoothness, "", Range::AtLeast(0), 1,
+       "label smoothing: cost of a neighbour textured from another view, against -log(score ratio): fewer, larger "
+       "charts (0: every face its best view, more charts)"},
+      {"level_seams", &MeshOptions::level_seams, "", Range(), true,
+       "level colours at chart seams: a gain per chart, then per-vertex blending"},
+      {"colour_correction", &MeshOptions::colour_correction, "", Choices{"ortho", "none"}, "ortho",
+       "ortho (the orthomosaic's fitted underwater attenuation, from work/ortho/manifest.json) or none"},
+      {"preview_px", &MeshOptions::preview_px, "px", Range::Closed(64, 8192), 1600,
+       "width of the rendered preview PNG"},
+      {"lod_tile_cells", &MeshOptions::lod_tile_cells, "cells", Range::Closed(16, 8192), 256,
+       "levels of detail (products/tiles/): the finest level's tile edge in DEM cells, also the texture's tile; "
+       "each coarser level doubles it and the geometric error"},
+  });
+  return table;
 }
 
-void MeshOptions::Bind(OptionTable* t) {
-  t->Add("max_error_m", &max_error_m,
-         "decimation bound: distance of any full-resolution vertex from the mesh (m, >= 0; 0: max_error_sigma times "
-         "the DEM's median sigma)");
-  t->Add("max_error_sigma", &max_error_sigma, "the bound in DEM median sigmas when max_error_m is 0 (> 0)");
-  t->Add("max_normal_change_deg", &max_normal_change_deg,
-         "a collapse may turn a face's normal by at most this (deg, (0, 180])");
-  t->Add("tile_cells", &tile_cells,
-         "build tile edge (DEM cells, 16..8192; rounded up to lod_tile_cells times a power of two): memory is "
-         "bounded by four such tiles");
-  t->Add("threads", &threads, "tiles decimated and views textured in parallel (0: all cores)");
-  t->Add("texel_scale", &texel_scale, "texels per image pixel at most ((0, 1]; smaller when a tile's atlas would not fit)");
-  t->Add("atlas_max_px", &atlas_max_px,
-         "longest side of a tile's texture atlas (px, 256..16384; one per tile of the finest level of detail)");
-  t->Add("view_smoothness", &view_smoothness,
-         "label smoothing: cost of a neighbour textured from another view, against -log(score ratio) (>= 0)");
-  t->Add("level_seams", &level_seams, "level colours at chart seams (gain per chart, per-vertex blending)");
-  t->Add("colour_correction", &colour_correction,
-         "ortho (the orthomosaic's fitted underwater attenuation, from its manifest) or none");
-  t->Add("preview_px", &preview_px, "width of the rendered preview PNG (px, 64..8192)");
-  t->Add("surface", &surface,
-         "dem (the DEM's grid, decimated: a height field) or points (Poisson surface of the dense clouds: full 3-D, "
-         "for overhangs and steep structure)");
-  t->Add("points_voxel_m", &points_voxel_m, "surface points: the clouds thinned to one point per voxel (m, >= 0; 0: the DEM's cell)");
-  t->Add("points_trim_m", &points_trim_m,
-         "surface points: faces with a corner farther than this from every point are dropped (m, >= 0; 0: twice the voxel)");
-  t->Add("poisson_depth", &poisson_depth, "surface points: Poisson octree depth (0: from the voxel and tile; 5..14)");
-  t->Add("lod_tile_cells", &lod_tile_cells,
-         "levels of detail: the finest level's tile edge (DEM cells, 16..8192); each coarser level doubles it");
-}
+MeshOptions::MeshOptions() { Table().SetDefaults(this); }
+bool MeshOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 namespace {
 
@@ -510,9 +504,6 @@ MeshSummary WriteProducts(const MeshOptions& o, const Workspace& workspace, cons
 
   summary.wall_time_s = timer.ElapsedSeconds();
   summary.faces_per_s = summary.full_faces / std::max(1e-9, summary.wall_time_s);
-  OptionTable table("mesh");
-  MeshOptions copy = o;
-  copy.Bind(&table);
   StageManifest manifest;
   manifest.stage = "mesh";
   manifest.inputs = {products.Dem(), ingest.Images(), workspace.Optimize().Poses(), workspace.Optimize().Rig()};
@@ -520,7 +511,7 @@ MeshSummary WriteProducts(const MeshOptions& o, const Workspace& workspace, cons
   if (colour) manifest.inputs.push_back(products.Ortho());
   if (o.colour_correction == "ortho") manifest.inputs.push_back(workspace.Ortho().Manifest());
   manifest.outputs = workspace.MeshOutputs();
-  manifest.options = table.Values();
+  manifest.options = MeshOptions::Table().Values(o);
   manifest.summary = {{"surface", o.surface},             {"points_used", summary.points_used},
                       {"vertices", summary.vertices},   {"faces", summary.faces},
                       {"full_faces", summary.full_faces}, {"tiles", summary.tiles},

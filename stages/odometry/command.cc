@@ -5,7 +5,6 @@ namespace seamap {
 namespace {
 struct OdometryCommand {
   OdometryOptions options;
-  OptionTable table{"odometry"};
   std::string out;
   std::unique_ptr<TableFlags> flags;
 };
@@ -13,11 +12,10 @@ struct OdometryCommand {
 
 void AddOdometryCommand(CLI::App* app) {
   auto c = std::make_shared<OdometryCommand>();
-  c->options.Bind(&c->table);
   CLI::App* sub = app->add_subcommand(
       "odometry", "Stereo visual odometry between consecutive pairs (after ingest): edges with covariance, tracks");
   sub->add_option("--out", c->out, "Output folder OUT of seamap ingest (writes OUT/work/odometry)")->required();
-  c->flags = std::make_unique<TableFlags>(sub, c->table);
+  c->flags = std::make_unique<TableFlags>(sub, OdometryOptions::Table().Bind(&c->options));
   sub->callback([c] {
     c->flags->Apply();
     CheckOptionsOrThrow(c->options);

@@ -33,74 +33,80 @@
 
 namespace seamap {
 
-bool OdometryOptions::Check(std::string* why) const {
-  auto fail = [&](const std::string& w) { return *why = w, false; };
-  if (features != "klt" && features != "orb" && features != "sift") return fail("features: expected klt, orb or sift");
-  if (rescue_features != "sift" && rescue_features != "orb" && rescue_features != "none") {
-    return fail("rescue_features: expected sift, orb or none");
-  }
-  if (!(rescue_below_fraction >= 0 && rescue_below_fraction <= 1)) return fail("rescue_below_fraction: expected 0..1");
-  if (objective != "ml3d" && objective != "reprojection" && objective != "spbm" && objective != "multicam") {
-    return fail("objective: expected reprojection, ml3d, spbm or multicam");
-  }
-  if (loss != "huber" && loss != "cauchy" && loss != "none") return fail("loss: expected huber, cauchy or none");
-  if (!(loss_scale > 0)) return fail("loss_scale: expected > 0");
-  if (max_features < 20) return fail("max_features: expected >= 20");
-  if (bucket_px < 8) return fail("bucket_px: expected >= 8");
-  if (per_bucket < 1) return fail("per_bucket: expected >= 1");
-  if (fast_threshold < 1 || fast_threshold > 255) return fail("fast_threshold: expected 1..255");
-  if (!(min_disparity_px > 0) || !(max_disparity_px > min_disparity_px)) {
-    return fail("min_disparity_px, max_disparity_px: expected 0 < min < max");
-  }
-  if (!(sigma_px > 0)) return fail("sigma_px: expected > 0");
-  if (window_size < 2) return fail("window_size: expected >= 2");
-  if (window_max_points < 10) return fail("window_max_points: expected >= 10");
-  if (!(window_offset_sigma_px > 0)) return fail("window_offset_sigma_px: expected > 0");
-  if (ransac_iterations < 10) return fail("ransac_iterations: expected >= 10");
-  if (!(inlier_chi2 > 0)) return fail("inlier_chi2: expected > 0");
-  if (min_inliers < 3) return fail("min_inliers: expected >= 3");
-  if (!(nav_sigma_m > 0 && nav_sigma_fraction >= 0 && nav_sigma_rad > 0 && nav_gate_chi2 > 0)) {
-    return fail("nav_sigma_m, nav_sigma_rad, nav_gate_chi2: expected > 0; nav_sigma_fraction >= 0");
-  }
-  return true;
+namespace {
+
+bool CheckDisparities(const OdometryOptions& o, std::string* why) {
+  if (o.max_disparity_px > o.min_disparity_px) return true;
+  *why = "max_disparity_px: expected > min_disparity_px (" + FormatOptionNumber(o.min_disparity_px, false) +
+         "), found " + FormatOptionNumber(o.max_disparity_px, false);
+  return false;
 }
 
-void OdometryOptions::Bind(OptionTable* t) {
-  t->Add("features", &features, "feature front end: klt (FAST + KLT tracking), orb or sift (descriptor matching)");
-  t->Add("rescue_features", &rescue_features,
-         "klt: a pair whose tracking fails (a fast turn) is matched again with these descriptors: sift, orb or none");
-  t->Add("rescue_below_fraction", &rescue_below_fraction,
-         "klt: an edge with fewer inliers than this fraction of the previous pair's features is tried again "
-         "(0..1; 0: failed edges only)");
-  t->Add("objective", &objective,
-         "two-pair motion: reprojection (stereo BA), ml3d (ML 3D registration), spbm (point-cloud back-mapping, "
-         "iterated EKF) or multicam (the camera ring's monocular motions voted on, scale from the stereo pair)");
-  t->Add("loss", &loss, "robust loss: huber, cauchy or none");
-  t->Add("loss_scale", &loss_scale, "robust loss scale (sigmas, > 0)");
-  t->Add("max_features", &max_features, "features per image (>= 20)");
-  t->Add("bucket_px", &bucket_px, "bucketing cell size (px, >= 8)");
-  t->Add("per_bucket", &per_bucket, "features kept per bucketing cell (>= 1)");
-  t->Add("fast_threshold", &fast_threshold, "FAST corner threshold (grey levels, 1..255)");
-  t->Add("min_disparity_px", &min_disparity_px, "smallest stereo disparity accepted (px, > 0)");
-  t->Add("max_disparity_px", &max_disparity_px, "largest stereo disparity accepted (px, > min)");
-  t->Add("sigma_px", &sigma_px, "1-sigma of a feature position (px, > 0)");
-  t->Add("disparity_offset_px", &disparity_offset_px, "added to every measured disparity (px; a known rectification bias)");
-  t->Add("estimate_disparity_offset", &estimate_disparity_offset,
-         "reprojection objective: estimate the stereo pair's disparity offset along the sequence (bool)");
-  t->Add("window_size", &window_size, "pairs in the sliding-window bundle adjustment (>= 2; 2: two-pair estimates only)");
-  t->Add("window_max_points", &window_max_points, "points in the sliding-window adjustment at most (>= 10)");
-  t->Add("window_offset_sigma_px", &window_offset_sigma_px,
-         "prior on the disparity offset per window about the previous estimate (px, > 0)");
-  t->Add("ransac_iterations", &ransac_iterations, "RANSAC iterations at most (>= 10)");
-  t->Add("inlier_chi2", &inlier_chi2, "Mahalanobis inlier gate of a 3D correspondence (chi-square 3 dof, > 0)");
-  t->Add("min_inliers", &min_inliers, "an edge with fewer inliers fails (>= 3)");
-  t->Add("use_navigation", &use_navigation,
-         "the navigation prior seeds tracking, gates edges and covers failed ones (bool; false: vision alone)");
-  t->Add("nav_sigma_m", &nav_sigma_m, "1-sigma of the navigation prior's relative translation (m, > 0)");
-  t->Add("nav_sigma_fraction", &nav_sigma_fraction, "... plus this fraction of the step length (>= 0)");
-  t->Add("nav_sigma_rad", &nav_sigma_rad, "1-sigma of the navigation prior's relative rotation per axis (rad, > 0)");
-  t->Add("nav_gate_chi2", &nav_gate_chi2, "edges farther from the navigation prior are flagged (chi-square 6 dof, > 0)");
+}  // namespace
+
+const OptionTable& OdometryOptions::Table() {
+  static const OptionTable table = OptionTable("odometry", "stereo odometry of consecutive pairs (after ingest)", {
+      {"features", &OdometryOptions::features, "", Choices{"klt", "orb", "sift"}, "klt",
+       "feature front end: klt (FAST corners tracked by KLT), orb or sift (descriptor matching)"},
+      {"rescue_features", &OdometryOptions::rescue_features, "", Choices{"sift", "orb", "none"}, "orb",
+       "klt: a pair whose tracking fails or is weak (a fast turn) is matched again with these rotation-invariant "
+       "descriptors (none: not matched again)"},
+      {"rescue_below_fraction", &OdometryOptions::rescue_below_fraction, "", Range::Closed(0, 1), 0.25,
+       "klt: a pair whose edge has fewer inliers than this fraction of the previous pair's features (those there "
+       "were to track) is matched again with rescue_features (0: failed edges only)"},
+      {"objective", &OdometryOptions::objective, "", Choices{"reprojection", "ml3d", "spbm", "multicam"},
+       "reprojection",
+       "two-pair motion: reprojection (two-pair stereo bundle adjustment), ml3d (ML 3D registration of the "
+       "triangulated points), spbm (point-cloud back-mapping: far features for rotation, near for translation, "
+       "iterated EKF) or multicam (the camera ring's monocular motions voted on, scale from the stereo pair; "
+       "needs camera_ring)"},
+      {"loss", &OdometryOptions::loss, "", Choices{"huber", "cauchy", "none"}, "huber", "robust loss"},
+      {"loss_scale", &OdometryOptions::loss_scale, "sigmas", Range::Above(0), 2.0, "robust loss scale"},
+      {"max_features", &OdometryOptions::max_features, "", Range::AtLeast(20), 1200, "features per image"},
+      {"bucket_px", &OdometryOptions::bucket_px, "px", Range::AtLeast(8), 48, "bucketing cell size"},
+      {"per_bucket", &OdometryOptions::per_bucket, "", Range::AtLeast(1), 4, "features kept per bucketing cell"},
+      {"fast_threshold", &OdometryOptions::fast_threshold, "grey levels", Range::Closed(1, 255), 15,
+       "FAST corner threshold"},
+      {"min_disparity_px", &OdometryOptions::min_disparity_px, "px", Range::Above(0), 0.5,
+       "smallest stereo disparity accepted"},
+      {"max_disparity_px", &OdometryOptions::max_disparity_px, "px", Range::Above(0), 256,
+       "largest stereo disparity accepted, above min_disparity_px"},
+      {"sigma_px", &OdometryOptions::sigma_px, "px", Range::Above(0), 0.5, "1-sigma of a feature position"},
+      {"disparity_offset_px", &OdometryOptions::disparity_offset_px, "px", Range(), 0.0,
+       "added to every measured disparity (a known rectification bias)"},
+      {"estimate_disparity_offset", &OdometryOptions::estimate_disparity_offset, "", Range(), true,
+       "reprojection objective: estimate the stereo pair's disparity offset with each motion and apply the "
+       "running estimate to later triangulations"},
+      {"window_size", &OdometryOptions::window_size, "", Range::AtLeast(2), 6,
+       "pairs in the sliding-window bundle adjustment (2: the two-pair estimates only)"},
+      {"window_max_points", &OdometryOptions::window_max_points, "", Range::AtLeast(10), 1000,
+       "points in the sliding-window adjustment at most"},
+      {"window_offset_sigma_px", &OdometryOptions::window_offset_sigma_px, "px", Range::Above(0), 0.05,
+       "prior on the disparity offset per window about the previous window's estimate (a slow random walk)"},
+      {"ransac_iterations", &OdometryOptions::ransac_iterations, "", Range::AtLeast(10), 200,
+       "RANSAC iterations at most"},
+      {"inlier_chi2", &OdometryOptions::inlier_chi2, "", Range::Above(0), 7.81,
+       "Mahalanobis inlier gate of a 3D correspondence (chi-square, 3 dof)"},
+      {"min_inliers", &OdometryOptions::min_inliers, "", Range::AtLeast(3), 15, "an edge with fewer inliers fails"},
+      {"use_navigation", &OdometryOptions::use_navigation, "", Range(), true,
+       "the navigation prior's motion (when the mission has one) predicts each pair's motion for tracking, gates "
+       "the edges and covers failed ones; false: vision alone (constant velocity predicts, failed steps repeat "
+       "the previous one)"},
+      {"nav_sigma_m", &OdometryOptions::nav_sigma_m, "m", Range::Above(0), 0.05,
+       "consistency with the navigation prior's motion: 1-sigma of its relative translation, plus "
+       "nav_sigma_fraction of the step length"},
+      {"nav_sigma_fraction", &OdometryOptions::nav_sigma_fraction, "", Range::AtLeast(0), 0.05,
+       "the fraction of the step length added to nav_sigma_m"},
+      {"nav_sigma_rad", &OdometryOptions::nav_sigma_rad, "rad", Range::Above(0), 0.01,
+       "1-sigma of the navigation prior's relative rotation per axis"},
+      {"nav_gate_chi2", &OdometryOptions::nav_gate_chi2, "", Range::Above(0), 22.46,
+       "edges farther from the navigation prior's motion are flagged inconsistent (chi-square, 6 dof)"},
+  }).CrossCheck(CheckDisparities);
+  return table;
 }
+
+OdometryOptions::OdometryOptions() { Table().SetDefaults(this); }
+bool OdometryOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 namespace {
 
@@ -638,10 +644,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   manifest.stage = "odometry";
   manifest.inputs = {ingest.Images(), ingest.Rig(), ingest.PosePriors(), ingest.MissionInfo()};
   manifest.outputs = workspace.OdometryOutputs();
-  OdometryOptions effective = options;
-  OptionTable table("odometry");
-  effective.Bind(&table);
-  manifest.options = table.Values();
+  manifest.options = OdometryOptions::Table().Values(options);
   manifest.summary = {{"pairs", summary.num_pairs},
                       {"edges_ok", summary.num_ok},
                       {"edges_failed", summary.num_failed},

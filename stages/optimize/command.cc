@@ -17,21 +17,20 @@ namespace seamap {
 void AddLoopsCommand(CLI::App* app) {
   struct Args {
     LoopOptions options;
-    OptionTable table{"loops"}, graph{"optimize"};
     std::string out;
     std::unique_ptr<TableFlags> flags;
   };
   auto a = std::make_shared<Args>();
-  a->options.Bind(&a->table);
-  a->options.graph.Bind(&a->graph);
   CLI::App* sub = app->add_subcommand(
       "loops", "Loop closures (after odometry): hypotheses from the pose uncertainty, verified by stereo matching");
   sub->add_option("--out", a->out, "Output folder OUT of seamap odometry (writes OUT/products/loops.csv)")->required();
-  a->flags = std::make_unique<TableFlags>(sub, a->table);
+  a->flags = std::make_unique<TableFlags>(sub, LoopOptions::Table().Bind(&a->options));
   sub->callback([a] {
     a->flags->Apply();
     // The mission graph's options are the `optimize` section of the same file.
-    if (!a->flags->config().empty()) a->graph.ApplyYamlFile(a->flags->config());
+    if (!a->flags->config().empty()) {
+      MissionGraphOptions::Table().Bind(&a->options.graph).ApplyYamlFile(a->flags->config());
+    }
     CheckOptionsOrThrow(a->options);
     RunLoops(a->options, Workspace(a->out));
   });
@@ -40,17 +39,15 @@ void AddLoopsCommand(CLI::App* app) {
 void AddOptimizeCommand(CLI::App* app) {
   struct Args {
     MissionGraphOptions options;
-    OptionTable table{"optimize"};
     std::string out;
     std::unique_ptr<TableFlags> flags;
   };
   auto a = std::make_shared<Args>();
-  a->options.Bind(&a->table);
   CLI::App* sub = app->add_subcommand(
       "optimize", "The mission pose graph (navigation, odometry, loops) with covariances: the trajectory product");
   sub->add_option("--out", a->out, "Output folder OUT of seamap loops (writes OUT/products/trajectory.csv, graph.g2o)")
       ->required();
-  a->flags = std::make_unique<TableFlags>(sub, a->table);
+  a->flags = std::make_unique<TableFlags>(sub, MissionGraphOptions::Table().Bind(&a->options));
   sub->callback([a] {
     a->flags->Apply();
     CheckOptionsOrThrow(a->options);

@@ -34,67 +34,61 @@
 
 namespace seamap {
 
-bool LoopOptions::Check(std::string* why) const {
-  auto fail = [&](const std::string& w) { return *why = w, false; };
-  if (!(min_overlap > 0 && min_overlap <= 1)) return fail(fmt::format("min_overlap: {} is outside (0, 1]", min_overlap));
-  if (!(min_probability > 0 && min_probability <= 1)) {
-    return fail(fmt::format("min_probability: {} is outside (0, 1]", min_probability));
-  }
-  if (min_separation < 2) return fail(fmt::format("min_separation: {} is below 2 (pairs)", min_separation));
-  if (max_hypotheses < 1) return fail("max_hypotheses: expected >= 1");
-  if (max_rounds < 1 || max_rounds > 100) return fail("max_rounds: expected 1..100");
-  if (features != "sift" && features != "orb") return fail("features '" + features + "': expected sift or orb");
-  if (appearance != "auto" && appearance != "always" && appearance != "never") {
-    return fail("appearance '" + appearance + "': expected auto, always or never");
-  }
-  if (vocabulary_words < 16 || vocabulary_words > 100000) return fail("vocabulary_words: expected 16..100000");
-  if (appearance_candidates < 1) return fail("appearance_candidates: expected >= 1");
-  if (!(appearance_min_similarity >= 0 && appearance_min_similarity <= 1)) {
-    return fail("appearance_min_similarity: expected [0, 1]");
-  }
-  if (max_features < 50) return fail("max_features: expected >= 50");
-  if (!(ratio > 0 && ratio < 1)) return fail(fmt::format("ratio: {} is outside (0, 1)", ratio));
-  if (min_inliers < 6) return fail("min_inliers: expected >= 6");
-  if (!(min_spread >= 0 && min_spread <= 1)) return fail(fmt::format("min_spread: {} is outside [0, 1]", min_spread));
-  if (!(gate_chi2 > 0)) return fail("gate_chi2: expected > 0");
-  if (!(sigma_px > 0)) return fail("sigma_px: expected > 0 (px)");
-  if (!(refined_sigma_px > 0)) return fail("refined_sigma_px: expected > 0 (px)");
-  if (threads < 1 || threads > 256) return fail("threads: expected 1..256");
-  if (track_points < 0 || track_points > 100000) return fail("track_points: expected 0..100000");
-  return graph.Check(why);
+const OptionTable& LoopOptions::Table() {
+  static const OptionTable table = OptionTable(
+      "loops", "loop closures (after odometry): hypotheses from the pose uncertainty, verified by stereo matching", {
+      {"min_overlap", &LoopOptions::min_overlap, "", Range::OpenClosed(0, 1), 0.3,
+       "footprint overlap (fraction of the smaller footprint) that counts as overlapping"},
+      {"min_probability", &LoopOptions::min_probability, "", Range::OpenClosed(0, 1), 0.05,
+       "test a pair when its probability of overlapping, P(overlap >= min_overlap), is at least this (from the joint "
+       "distribution of the two poses)"},
+      {"min_separation", &LoopOptions::min_separation, "", Range::AtLeast(2), 2,
+       "pairs apart at least (2: every non-consecutive pair)"},
+      {"max_hypotheses", &LoopOptions::max_hypotheses, "", Range::AtLeast(1), 20000,
+       "hypotheses verified per round at most, the most probable first"},
+      {"max_rounds", &LoopOptions::max_rounds, "", Range::Closed(1, 100), 4,
+       "rounds of optimise, hypothesise and verify at most; stops earlier when a round accepts no new loop"},
+      {"appearance", &LoopOptions::appearance, "", Choices{"auto", "always", "never"}, "auto",
+       "appearance-only candidates (a bag of visual words over the features: OpenCV's k-means vocabulary, tf-idf "
+       "weighted, cosine similarity): auto (for missions without navigation or altitude), always or never"},
+      {"footprint_candidates", &LoopOptions::footprint_candidates, "", Range(), true,
+       "candidates from the footprints' overlap probability (false: appearance only, for navigation too poor to "
+       "trust)"},
+      {"vocabulary_words", &LoopOptions::vocabulary_words, "", Range::Closed(16, 100000), 256,
+       "visual words of the vocabulary (k-means)"},
+      {"appearance_candidates", &LoopOptions::appearance_candidates, "", Range::AtLeast(1), 5,
+       "most similar images per image to test"},
+      {"appearance_min_similarity", &LoopOptions::appearance_min_similarity, "", Range::Closed(0, 1), 0.05,
+       "cosine similarity of the tf-idf word vectors to test a pair"},
+      {"features", &LoopOptions::features, "", Choices{"sift", "orb"}, "sift", "wide-baseline features"},
+      {"max_features", &LoopOptions::max_features, "", Range::AtLeast(50), 1500, "features per left image at most"},
+      {"ratio", &LoopOptions::ratio, "", Range::Open(0, 1), 0.8, "Lowe's ratio test of descriptor matches"},
+      {"guided", &LoopOptions::guided, "", Range(), true,
+       "guided matching: a feature's match is sought only within 3 sigma of where the graph's predicted relative "
+       "pose puts it, the ratio test among those (small survey: recall 99.1 -> 100 %)"},
+      {"min_inliers", &LoopOptions::min_inliers, "", Range::AtLeast(6), 25, "registration inliers to accept a loop"},
+      {"min_spread", &LoopOptions::min_spread, "", Range::Closed(0, 1), 0.05,
+       "inliers' bounding box over the image area to accept a loop"},
+      {"gate_chi2", &LoopOptions::gate_chi2, "", Range::Above(0), 35.89,
+       "chi-square gate of the measured vs predicted relative pose (6 dof; 35.89 = 0.99999: at 0.999 the medium "
+       "survey lost 85 true loops at 22.5-25, and no measured loop came above 35.9)"},
+      {"sigma_px", &LoopOptions::sigma_px, "px", Range::Above(0), 1.0, "wide-baseline feature position noise"},
+      {"refine", &LoopOptions::refine, "", Range(), true,
+       "refine each loop: corners tracked by KLT from the coarse (wide-baseline) motion into the other pair's derotated "
+       "image, and the motion estimated again from them"},
+      {"refined_sigma_px", &LoopOptions::refined_sigma_px, "px", Range::Above(0), 0.3,
+       "position noise of the refined (KLT) correspondences"},
+      {"track_points", &LoopOptions::track_points, "", Range::Closed(0, 100000), 100,
+       "each accepted loop's inlier points kept as tracks for the bundle adjustment (evenly through the inliers)"},
+      {"threads", &LoopOptions::threads, "", Range::Closed(1, 256), 2, "threads of feature extraction and matching"},
+      {"seed", &LoopOptions::seed, "", Range(), 1, "seed of RANSAC and of the overlap probability's samples"},
+  });
+  return table;
 }
 
-void LoopOptions::Bind(OptionTable* t) {
-  t->Add("min_overlap", &min_overlap, "footprint overlap (fraction of the smaller footprint) that counts, (0, 1]");
-  t->Add("min_probability", &min_probability, "probability of overlapping by min_overlap to test a pair, (0, 1]");
-  t->Add("min_separation", &min_separation, "pairs apart at least (2: every non-consecutive pair), >= 2");
-  t->Add("max_hypotheses", &max_hypotheses, "hypotheses verified per round at most (the most probable first), >= 1");
-  t->Add("max_rounds", &max_rounds, "rounds of optimise, hypothesise and verify at most, [1, 100]");
-  t->Add("appearance", &appearance,
-         "appearance-only candidates (bag of visual words): auto (without navigation or altitude) | always | never");
-  t->Add("footprint_candidates", &footprint_candidates,
-         "candidates from the footprints' overlap probability (false: appearance only)");
-  t->Add("vocabulary_words", &vocabulary_words, "visual words of the vocabulary (k-means), [16, 100000]");
-  t->Add("appearance_candidates", &appearance_candidates, "most similar images per image to test, >= 1");
-  t->Add("appearance_min_similarity", &appearance_min_similarity,
-         "cosine similarity of the tf-idf word vectors to test a pair, [0, 1]");
-  t->Add("features", &features, "wide-baseline features: sift | orb");
-  t->Add("max_features", &max_features, "features per left image at most, >= 50");
-  t->Add("ratio", &ratio, "Lowe's ratio test of descriptor matches, (0, 1)");
-  t->Add("guided", &guided,
-         "match a feature only within 3 sigma of where the graph's predicted relative pose puts it (true/false)");
-  t->Add("min_inliers", &min_inliers, "registration inliers to accept a loop, >= 6");
-  t->Add("min_spread", &min_spread, "inliers' bounding box over the image area to accept a loop, [0, 1]");
-  t->Add("gate_chi2", &gate_chi2, "chi-square gate of the measured vs predicted relative pose (6 dof; 35.89 = 0.99999)");
-  t->Add("sigma_px", &sigma_px, "wide-baseline feature position noise (px), > 0");
-  t->Add("refine", &refine,
-         "refine each loop by KLT on corners from the coarse motion into the other pair's derotated image");
-  t->Add("refined_sigma_px", &refined_sigma_px, "position noise of the refined (KLT) correspondences (px), > 0");
-  t->Add("track_points", &track_points,
-         "each accepted loop's inlier points kept as tracks for the bundle adjustment (evenly), [0, 100000]");
-  t->Add("threads", &threads, "threads of feature extraction and matching, [1, 256]");
-  t->Add("seed", &seed, "seed of RANSAC and of the probability's samples");
-}
+LoopOptions::LoopOptions() { Table().SetDefaults(this); }
+// The mission graph's options are the `optimize` section's (their own table and messages).
+bool LoopOptions::Check(std::string* why) const { return Table().Check(*this, why) && graph.Check(why); }
 
 double OverlapProbability(const FootprintCamera& i, const FootprintCamera& j, const Eigen::Matrix<double, 6, 6>& cross,
                           const Eigen::Matrix3d& k, int width, int height, double min_overlap, int samples,
@@ -787,10 +781,7 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
   manifest.inputs = {ingest.Images(), ingest.Rig(), ingest.PosePriors(), ingest.Fixes(), ingest.Navigation(),
                      workspace.Odometry().Edges(), workspace.Products().TrajectoryOdometry()};
   manifest.outputs = workspace.LoopsOutputs();
-  LoopOptions effective = options;
-  OptionTable table_options("loops");
-  effective.Bind(&table_options);
-  manifest.options = table_options.Values();
+  manifest.options = LoopOptions::Table().Values(options);
   manifest.summary = {{"pairs", n},
                       {"rounds", summary.rounds},
                       {"hypotheses", summary.hypotheses},

@@ -27,57 +27,68 @@
 
 namespace seamap {
 
-bool MissionGraphOptions::Check(std::string* why) const {
-  auto in = [&](double v, double lo, double hi, const char* name, const char* unit) {
-    if (v >= lo && v <= hi) return true;
-    *why = fmt::format("{}: {} is outside [{}, {}]{}", name, v, lo, hi, unit);
-    return false;
-  };
-  return in(dr_sigma_fraction, 0.001, 1, "dr_sigma_fraction", "") &&
-         in(dr_sigma_floor_m, 1e-6, 10, "dr_sigma_floor_m", " m") &&
-         in(dr_heading_sigma_deg, 1e-6, 90, "dr_heading_sigma_deg", " deg") &&
-         in(heading_sigma_floor_deg, 1e-6, 180, "heading_sigma_floor_deg", " deg") &&
-         in(attitude_sigma_floor_deg, 1e-6, 90, "attitude_sigma_floor_deg", " deg") &&
-         in(depth_sigma_floor_m, 1e-6, 100, "depth_sigma_floor_m", " m") && in(dcs_phi, 1e-6, 1e6, "dcs_phi", "") &&
-         in(max_iterations, 1, 10000, "max_iterations", "") && in(threads, 1, 256, "threads", "") &&
-         in(bundle.sigma_px, 1e-6, 100, "ba_sigma_px", " px") && in(bundle.huber_sigmas, 1e-6, 100, "ba_huber_sigmas", "") &&
-         in(bundle.outlier_chi2, 1e-6, 1e9, "ba_outlier_chi2", "") &&
-         in(bundle.min_loop_points, 1, 100000, "ba_min_loop_points", "") &&
-         in(bundle.loop_sigma_px, 1e-6, 100, "ba_loop_sigma_px", " px") &&
-         (bundle.solver == "sparse_schur" || bundle.solver == "iterative_schur" ||
-          (*why = "ba_solver '" + bundle.solver + "': expected sparse_schur or iterative_schur", false));
+const OptionTable& BundleOptions::Table() {
+  static const OptionTable table = OptionTable(
+      "", "the global bundle adjustment", {
+      {"bundle_adjustment", &BundleOptions::enabled, "", Range(), true,
+       "bundle-adjust the feature tracks: their stereo observations (and a 3D point per track) replace the odometry "
+       "edges, the loops' inlier points their loop edges; the points are eliminated first (Schur complement)"},
+      {"ba_sigma_px", &BundleOptions::sigma_px, "px", Range::OpenClosed(0, 100), 0.2,
+       "bundle adjustment: pixel noise of a track observation"},
+      {"ba_huber_sigmas", &BundleOptions::huber_sigmas, "", Range::OpenClosed(0, 100), 2.0,
+       "bundle adjustment: Huber loss beyond this many sigmas"},
+      {"ba_outlier_chi2", &BundleOptions::outlier_chi2, "", Range::Above(0), 16.27,
+       "bundle adjustment: observations beyond this chi-square (4 dof) after the first solve are dropped "
+       "(16.27 = 0.997)"},
+      {"ba_solver", &BundleOptions::solver, "", Choices{"sparse_schur", "iterative_schur"}, "sparse_schur",
+       "bundle adjustment: sparse_schur, or iterative_schur (Schur-Jacobi preconditioner) for large problems"},
+      {"ba_loop_sigma_px", &BundleOptions::loop_sigma_px, "px", Range::OpenClosed(0, 100), 0.6,
+       "bundle adjustment: pixel noise of a loop point's observation (the loops' KLT across views; small survey "
+       "1.06 mm at 0.3, 1.00 at 0.6 and 1.0)"},
+      {"ba_min_loop_points", &BundleOptions::min_loop_points, "", Range::Closed(1, 100000), 10,
+       "bundle adjustment: a loop's inlier points that replace its edge (fewer: the edge stays, under DCS)"},
+      {"ba_refine_rig", &BundleOptions::refine_rig, "", Range(), false,
+       "bundle adjustment: refine the rig's right-from-left rotation and baseline direction (its length stays: it "
+       "holds the scale); for a rig whose calibration is in doubt: toe-in is weakly observable over a level "
+       "seafloor (tiny survey: 0.1 deg off -> 0.01 deg)"},
+  });
+  return table;
 }
 
-void MissionGraphOptions::Bind(OptionTable* t) {
-  t->Add("dr_sigma_fraction", &dr_sigma_fraction,
-         "dead-reckoning increment: per-axis translation sigma per metre travelled, [0.001, 1]");
-  t->Add("dr_sigma_floor_m", &dr_sigma_floor_m, "dead-reckoning increment: translation sigma at least (m), (0, 10]");
-  t->Add("dr_heading_sigma_deg", &dr_heading_sigma_deg,
-         "dead-reckoning increment: rotation sigma per increment (deg), (0, 90]");
-  t->Add("heading_sigma_floor_deg", &heading_sigma_floor_deg,
-         "absolute heading from the navigation: white noise on top of a compass bias shared by every pair (deg), (0, 180]");
-  t->Add("attitude_sigma_floor_deg", &attitude_sigma_floor_deg,
-         "absolute roll and pitch from the navigation: sigma at least (deg), (0, 90]");
-  t->Add("depth_sigma_floor_m", &depth_sigma_floor_m, "absolute depth from the navigation: sigma at least (m), (0, 100]");
-  t->Add("use_fixes", &use_fixes, "the accepted USBL/GPS fixes as absolute horizontal positions");
-  t->Add("dcs_phi", &dcs_phi,
-         "dynamic covariance scaling of loop closures: chi-square (6 dof) above which a loop is scaled down, (0, 1e6]");
-  t->Add("max_iterations", &max_iterations, "Levenberg-Marquardt iterations per reweighting round, [1, 10000]");
-  t->Add("threads", &threads, "threads of the solver and of the covariance recovery, [1, 256]");
-  t->Add("bundle_adjustment", &bundle.enabled,
-         "bundle-adjust the feature tracks (their observations replace the odometry edges)");
-  t->Add("ba_sigma_px", &bundle.sigma_px, "bundle adjustment: pixel noise of a track observation (px), (0, 100]");
-  t->Add("ba_huber_sigmas", &bundle.huber_sigmas, "bundle adjustment: Huber loss beyond this many sigmas, (0, 100]");
-  t->Add("ba_outlier_chi2", &bundle.outlier_chi2,
-         "bundle adjustment: observations beyond this chi-square (4 dof) after the first solve are dropped, > 0");
-  t->Add("ba_solver", &bundle.solver, "bundle adjustment: sparse_schur | iterative_schur (Schur-Jacobi preconditioner)");
-  t->Add("ba_loop_sigma_px", &bundle.loop_sigma_px,
-         "bundle adjustment: pixel noise of a loop point's observation (the loops' KLT across views), (0, 100]");
-  t->Add("ba_min_loop_points", &bundle.min_loop_points,
-         "bundle adjustment: a loop's inlier points that replace its edge (fewer: the edge stays), [1, 100000]");
-  t->Add("ba_refine_rig", &bundle.refine_rig,
-         "bundle adjustment: refine the rig's right-from-left rotation and baseline direction (its length stays)");
+BundleOptions::BundleOptions() { Table().SetDefaults(this); }
+bool BundleOptions::Check(std::string* why) const { return Table().Check(*this, why); }
+
+const OptionTable& MissionGraphOptions::Table() {
+  static const OptionTable table = OptionTable(
+      "optimize", "the mission pose graph (also used inside the loops stage)", {
+      {"dr_sigma_fraction", &MissionGraphOptions::dr_sigma_fraction, "", Range::Closed(0.001, 1), 0.02,
+       "dead-reckoning increment between consecutive pairs: per-axis translation sigma per metre travelled"},
+      {"dr_sigma_floor_m", &MissionGraphOptions::dr_sigma_floor_m, "m", Range::OpenClosed(0, 10), 0.005,
+       "dead-reckoning increment: translation sigma at least"},
+      {"dr_heading_sigma_deg", &MissionGraphOptions::dr_heading_sigma_deg, "deg", Range::OpenClosed(0, 90), 0.2,
+       "dead-reckoning increment: rotation (heading change) sigma per increment"},
+      {"heading_sigma_floor_deg", &MissionGraphOptions::heading_sigma_floor_deg, "deg", Range::OpenClosed(0, 180), 1.0,
+       "absolute heading from the navigation: white noise on top of a compass bias shared by every pair (prior: "
+       "the navigation's median heading sigma)"},
+      {"attitude_sigma_floor_deg", &MissionGraphOptions::attitude_sigma_floor_deg, "deg", Range::OpenClosed(0, 90),
+       0.1, "absolute roll and pitch from the navigation: sigma at least"},
+      {"depth_sigma_floor_m", &MissionGraphOptions::depth_sigma_floor_m, "m", Range::OpenClosed(0, 100), 0.01,
+       "absolute depth from the navigation: sigma at least"},
+      {"use_fixes", &MissionGraphOptions::use_fixes, "", Range(), true,
+       "the accepted USBL/GPS fixes as absolute horizontal positions"},
+      {"dcs_phi", &MissionGraphOptions::dcs_phi, "", Range::OpenClosed(0, 1e6), 12.0,
+       "dynamic covariance scaling of loop closures: chi-square (6 dof) above which a loop is scaled down (by s^2, "
+       "s = 2 phi / (phi + chi2))"},
+      {"max_iterations", &MissionGraphOptions::max_iterations, "", Range::Closed(1, 10000), 100,
+       "Levenberg-Marquardt iterations per reweighting round"},
+      {"threads", &MissionGraphOptions::threads, "", Range::Closed(1, 256), 1,
+       "threads of the solver and of the covariance recovery"},
+  }).Include("", &MissionGraphOptions::bundle, BundleOptions::Table());
+  return table;
 }
+
+MissionGraphOptions::MissionGraphOptions() { Table().SetDefaults(this); }
+bool MissionGraphOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 namespace {
 

@@ -239,10 +239,7 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
                      workspace.Odometry().Edges(), workspace.Products().TrajectoryOdometry(),
                      workspace.Products().Loops(), workspace.Loops().Tracks()};
   manifest.outputs = workspace.OptimizeOutputs();
-  MissionGraphOptions effective = options;
-  OptionTable table("optimize");
-  effective.Bind(&table);
-  manifest.options = table.Values();
+  manifest.options = MissionGraphOptions::Table().Values(options);
   nlohmann::json factors = nlohmann::json::array();
   for (const auto& f : g.factors) {
     factors.push_back({{"type", f.type}, {"count", f.count}, {"dof", f.dof}, {"chi2", f.chi2}});

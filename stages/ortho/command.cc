@@ -9,17 +9,15 @@ namespace seamap {
 void AddOrthoCommand(CLI::App* app) {
   struct Args {
     OrthoOptions options;
-    OptionTable table{"ortho"};
     std::string out;
     std::unique_ptr<TableFlags> flags;
   };
   auto a = std::make_shared<Args>();
-  a->options.Bind(&a->table);
   CLI::App* sub = app->add_subcommand(
       "ortho", "The orthomosaic (after dem): every DEM cell coloured from the best views, blended; an RGBA COG");
   sub->add_option("--out", a->out, "Output folder OUT of seamap dem (writes OUT/products/ortho.tif, ortho.png)")
       ->required();
-  a->flags = std::make_unique<TableFlags>(sub, a->table);
+  a->flags = std::make_unique<TableFlags>(sub, OrthoOptions::Table().Bind(&a->options));
   sub->callback([a] {
     a->flags->Apply();
     CheckOptionsOrThrow(a->options);

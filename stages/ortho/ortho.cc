@@ -25,31 +25,31 @@
 
 namespace seamap {
 
-bool OrthoOptions::Check(std::string* why) const {
-  if (oversample < 1 || oversample > 8) return *why = "oversample: expected 1..8", false;
-  if (views < 1 || views > 16) return *why = "views: expected 1..16", false;
-  if (!(nadir_power >= 0)) return *why = "nadir_power: expected >= 0", false;
-  if (!(feather > 0 && feather <= 0.5)) return *why = "feather: expected in (0, 0.5]", false;
-  if (colour_correction != "none" && colour_correction != "attenuation") {
-    return *why = "colour_correction '" + colour_correction + "': expected none or attenuation", false;
-  }
-  if (tile_cells < 64 || tile_cells > 8192) return *why = "tile_cells: expected 64..8192", false;
-  if (cache_images < 4) return *why = "cache_images: expected >= 4", false;
-  if (preview_px < 64) return *why = "preview_px: expected >= 64", false;
-  return true;
+const OptionTable& OrthoOptions::Table() {
+  static const OptionTable table = OptionTable("ortho", "the orthomosaic (after dem)", {
+      {"oversample", &OrthoOptions::oversample, "", Range::Closed(1, 8), 3,
+       "output cells per DEM cell along each axis (3: the ground sampling distance, the DEM cell being 3 of them by "
+       "default)"},
+      {"views", &OrthoOptions::views, "", Range::Closed(1, 16), 3, "images blended per cell, the best first"},
+      {"nadir_power", &OrthoOptions::nadir_power, "", Range::AtLeast(0), 8,
+       "view weight: cos(off-nadir angle) to this power, times the image's sharpness (Laplacian), 1/range^2 and the "
+       "border feathering"},
+      {"feather", &OrthoOptions::feather, "", Range::OpenClosed(0, 0.5), 0.15,
+       "weights ramp up from 0 at the image border over this fraction of its size, so that seams blend"},
+      {"colour_correction", &OrthoOptions::colour_correction, "", Choices{"none", "attenuation"}, "none",
+       "underwater colour correction: none, or attenuation (each channel times exp(beta_c * (range - median "
+       "range)), beta_c fitted to log intensity against range over the survey's samples: light lost over the water "
+       "path)"},
+      {"tile_cells", &OrthoOptions::tile_cells, "cells", Range::Closed(64, 8192), 1024,
+       "tile edge in output cells: memory is bounded by a tile and the image cache"},
+      {"cache_images", &OrthoOptions::cache_images, "", Range::AtLeast(4), 128, "decoded images kept in memory"},
+      {"preview_px", &OrthoOptions::preview_px, "px", Range::AtLeast(64), 2048, "longer side of the PNG preview"},
+  });
+  return table;
 }
 
-void OrthoOptions::Bind(OptionTable* t) {
-  t->Add("oversample", &oversample, "output cells per DEM cell along each axis (1..8)");
-  t->Add("views", &views, "images blended per cell, the best first (1..16)");
-  t->Add("nadir_power", &nadir_power, "view weight: cos(off-nadir angle) to this power (>= 0)");
-  t->Add("feather", &feather, "weights ramp up from the image border over this fraction of its size ((0, 0.5])");
-  t->Add("colour_correction", &colour_correction,
-         "none, or attenuation (per channel exp(beta * (range - median range)), beta fitted to the survey)");
-  t->Add("tile_cells", &tile_cells, "tile edge (output cells, 64..8192)");
-  t->Add("cache_images", &cache_images, "decoded images kept in memory (>= 4)");
-  t->Add("preview_px", &preview_px, "longer side of the PNG preview (px, >= 64)");
-}
+OrthoOptions::OrthoOptions() { Table().SetDefaults(this); }
+bool OrthoOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 namespace {
 
@@ -334,14 +334,11 @@ OrthoSummary RunOrtho(const OrthoOptions& o, const Workspace& workspace) {
     summary.view_disagreement = disagreement[disagreement.size() / 2];
   }
   summary.wall_time_s = timer.ElapsedSeconds();
-  OptionTable table("ortho");
-  OrthoOptions copy = o;
-  copy.Bind(&table);
   StageManifest manifest;
   manifest.stage = "ortho";
   manifest.inputs = {products.Dem(), ingest.Images(), workspace.Optimize().Poses(), workspace.Optimize().Rig()};
   manifest.outputs = workspace.OrthoOutputs();
-  manifest.options = table.Values();
+  manifest.options = OrthoOptions::Table().Values(o);
   manifest.summary = {{"width", width},
                       {"height", height},
                       {"cell_size_m", cell},

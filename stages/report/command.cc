@@ -9,15 +9,13 @@ namespace seamap {
 void AddReportCommand(CLI::App* app) {
   struct Args {
     ReportOptions options;
-    OptionTable table{"report"};
     std::string out;
     std::unique_ptr<TableFlags> flags;
   };
   auto a = std::make_shared<Args>();
-  a->options.Bind(&a->table);
   CLI::App* sub = app->add_subcommand("report", "Write the QA report (products/report.html) and the product manifest");
   sub->add_option("--out", a->out, "Output folder OUT of the run")->required();
-  a->flags = std::make_unique<TableFlags>(sub, a->table);
+  a->flags = std::make_unique<TableFlags>(sub, ReportOptions::Table().Bind(&a->options));
   sub->callback([a] {
     a->flags->Apply();
     CheckOptionsOrThrow(a->options);

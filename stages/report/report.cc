@@ -191,22 +191,27 @@ std::string NavigationSection(const std::vector<PosePrior>& nav, const std::vect
   return html;
 }
 
+bool CheckReferenceDem(const ReportOptions& o, std::string* why) {
+  if (o.reference_dem.empty()) return true;
+  const std::string ext = fs::path(o.reference_dem).extension().string();
+  if (ext == ".tif" || ext == ".tiff") return true;
+  *why = "reference_dem: expected a GeoTIFF (.tif or .tiff), found '" + o.reference_dem + "'";
+  return false;
+}
+
 }  // namespace
 
-bool ReportOptions::Check(std::string* why) const {
-  if (!reference_dem.empty()) {
-    const std::string ext = fs::path(reference_dem).extension().string();
-    if (ext != ".tif" && ext != ".tiff") {
-      return *why = "reference_dem '" + reference_dem + "': expected a GeoTIFF (.tif, .tiff)", false;
-    }
-  }
-  return true;
+const OptionTable& ReportOptions::Table() {
+  static const OptionTable table = OptionTable("report", "the QA report (products/report.html) and manifest", {
+      {"reference_dem", &ReportOptions::reference_dem, "", Choices{}, "",
+       "reference elevation (GeoTIFF, any CRS; empty: none): the report maps the DEM's difference to it and gives "
+       "its statistics (e.g. a multibeam survey of the same site)"},
+  }).CrossCheck(CheckReferenceDem);
+  return table;
 }
 
-void ReportOptions::Bind(OptionTable* t) {
-  t->Add("reference_dem", &reference_dem,
-         "reference elevation (GeoTIFF, any CRS; empty: none): the report maps the DEM's difference to it");
-}
+ReportOptions::ReportOptions() { Table().SetDefaults(this); }
+bool ReportOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace) {
   LogStageHeading("report");

@@ -174,21 +174,6 @@ TEST(SeamapRun, InvalidMissionStopsBeforeAnyJob) {
   EXPECT_FALSE(fs::exists(dir / "out")) << "the workflow must not start";
 }
 
-TEST(SeamapRun, DefaultConfigDocumentsEveryOptionWithItsDefault) {
-  RunConfig defaults;
-  const nlohmann::json expected = defaults.Values();
-  RunConfig loaded;
-  loaded.Load((testing::SourceDir() / "configs" / "default.yaml").string(), {});
-  EXPECT_EQ(loaded.Values(), expected);
-  // Every key is present in the file (Load would accept a subset).
-  const std::string text = ReadTextFile(testing::SourceDir() / "configs" / "default.yaml");
-  for (const auto& [section, keys] : expected.items()) {
-    for (const auto& [key, value] : keys.items()) {
-      EXPECT_NE(text.find("  " + key + ":"), std::string::npos) << section << "." << key << " is not documented";
-    }
-  }
-}
-
 }  // namespace
 }  // namespace seamap
 

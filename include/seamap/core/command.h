@@ -13,19 +13,13 @@
 
 namespace seamap {
 
-// Throws OptionError (exit code 2) when `options.Check()` fails.
-template <typename Options>
-void CheckOptionsOrThrow(const Options& options) {
-  std::string why;
-  if (!options.Check(&why)) throw OptionError(why);
-}
-
 // Command-line options generated from an option table: `--config FILE` (the
-// table's section of a run config) and `--KEY VALUE` per key (underscores
-// become dashes). Precedence: defaults < config file < flags.
+// table's section of a run config) and `--KEY VALUE` per row (underscores
+// become dashes), each with its type, unit, range and default in --help.
+// Precedence: defaults < config file < flags.
 class TableFlags {
  public:
-  TableFlags(CLI::App* command, const OptionTable& table);
+  TableFlags(CLI::App* command, BoundOptions options);
   // Applies the config file, then the flags given; call in the callback.
   void Apply() const;
   // Sets `key` as if its flag had been given (for convenience flags like --no-fixes).
@@ -34,11 +28,10 @@ class TableFlags {
   const std::string& config() const { return config_; }
 
  private:
-  const OptionTable& table_;
+  BoundOptions options_;
   std::string config_;
   std::shared_ptr<std::map<std::string, std::string>> given_ = std::make_shared<std::map<std::string, std::string>>();
   std::map<std::string, std::string> forced_;
-  std::map<std::string, CLI::Option*> flags_;
 };
 
 }  // namespace seamap

@@ -8,42 +8,24 @@
 #include <utility>
 #include <vector>
 
+#include "seamap/core/options.h"
 #include "seamap/formats/workspace.h"
 
 namespace seamap {
 
-class OptionTable;
-
+// Options: the table in stages/dem/dem.cc (`seamap dem --help`, configs/default.yaml).
 struct DemOptions {
-  double cell_size_m = 0;   // grid cell (m, >= 0; 0: cell_gsd times the survey's median ground sampling distance)
-  double cell_gsd = 3.0;    // cell in ground sampling distances when cell_size_m is 0 (> 0)
-  // Per-cell estimator of the elevation: weighted (mean weighted by 1/sigma^2),
-  // median (the rover paper's), mean, min or max.
-  std::string estimator = "weighted";
-  int min_points = 3;       // a cell needs this many points (>= 1)
-  // Elevation sources by priority: "stereo" (the dense clouds) and external
-  // files PATH@SIGMA_M (PLY or XYZ point clouds in the mission's UTM CRS,
-  // GeoTIFF DEMs in any CRS GDAL can reproject from), comma-separated.
-  std::string sources = "stereo";
-  // How sources combine per cell: priority (the first source with a valid
-  // cell wins) or weighted (inverse-variance mean of the valid sources).
-  std::string fusion = "priority";
-  int median_filter_cells = 0;  // salt-and-pepper: median of this odd window over the elevation (0: off, else 3..9)
-  int fill_holes_cells = 0;     // holes up to this many cells across are filled from their rim (0: off)
-  int tile_cells = 1024;        // tile edge (cells, 64..8192): a workflow job each; memory is bounded by one tile with its halo
-  // Points a bin (one dense chunk or external cloud) holds in memory between
-  // appends to its tiles' files (MB, 16..65536; 20 bytes a point).
-  int buffer_mb = 1024;
-  // Traversability classes (1 navigable, 2 obstacle, 0 unknown): a cell is an
-  // obstacle when the slope over a window exceeds max_slope_deg or the
-  // residual RMS to the window's plane exceeds max_roughness_m.
-  double max_slope_deg = 20.0;  // (0, 90)
-  double max_roughness_m = 0.05;  // (m, > 0)
-  int window_cells = 5;         // slope and roughness window (odd, 3..31)
-  int preview_px = 2048;        // longer side of the PNG preview (px, >= 64)
+  double cell_size_m, cell_gsd;
+  std::string estimator;
+  int min_points;
+  std::string sources, fusion;
+  int median_filter_cells, fill_holes_cells, tile_cells, buffer_mb;
+  double max_slope_deg, max_roughness_m;
+  int window_cells, preview_px;
 
+  DemOptions();
   bool Check(std::string* why) const;
-  void Bind(OptionTable* table);
+  static const OptionTable& Table();
 };
 
 struct DemSummary {

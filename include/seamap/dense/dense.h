@@ -7,34 +7,25 @@
 
 #include <string>
 
+#include "seamap/core/options.h"
 #include "seamap/dense/disparity.h"
 #include "seamap/formats/workspace.h"
 
 namespace seamap {
 
-class OptionTable;
-
+// Options: the table in stages/dense/dense.cc (`seamap dense --help`, configs/default.yaml).
 struct DenseOptions {
-  DisparityOptions disparity;     // the matcher (same `dense` section)
-  double min_range_m = 0.3;       // points nearer the left camera are dropped (m, > 0)
-  double max_range_m = 30.0;      // ... and farther (m, > min_range_m)
-  // A disparity's 1-sigma: the subpixel refinement's own (its window's
-  // residual over its gradient energy) with this floor added in quadrature,
-  // or `disparity_sigma_px` without refinement (px, > 0).
-  double disparity_sigma_floor_px = 0.05;
-  double disparity_sigma_px = 0.25;
-  int border_px = 4;              // rectified image margin without points (px, >= 0)
-  double voxel_gsd = 2.0;         // thinning: one point per voxel of this edge in units of the pair's ground
-                                  // sampling distance (median range / focal length), >= 0; 0: off
-  int outlier_neighbours = 0;     // statistical outlier removal: neighbours (0: off, else >= 2; small survey:
-                                  // 8 cost 3x the time for 2 % lower DEM RMS)
-  double outlier_sigma = 3.0;     // ... a point whose mean neighbour distance exceeds the cloud's mean by this
-                                  // many standard deviations is removed (> 0)
-  int chunk_pairs = 50;           // pairs per chunk (one cloud file and one workflow job each, >= 1)
-  int threads = 0;                // pairs in parallel (0: all cores)
+  DisparityOptions disparity;  // the matcher (same `dense` section)
+  double min_range_m, max_range_m, disparity_sigma_floor_px, disparity_sigma_px;
+  int border_px;
+  double voxel_gsd;
+  int outlier_neighbours;
+  double outlier_sigma;
+  int chunk_pairs, threads;
 
+  DenseOptions();
   bool Check(std::string* why) const;
-  void Bind(OptionTable* table);
+  static const OptionTable& Table();
 };
 
 struct DenseSummary {

@@ -188,14 +188,22 @@ class Workspace {
   OrthoFiles Ortho() const { return {StageDir("ortho")}; }
   MeshFiles Mesh() const { return {StageDir("mesh")}; }
 
+  // Per stage, the files it reads of earlier stages (XInputs: the workflow's
+  // inputs and the manifest's) and the files it writes (XOutputs), per-chunk
+  // and per-tile step files aside. The stage registry (pipeline/stages.h)
+  // points at these; ingest reads the mission folder.
+  std::vector<fs::path> IngestInputs() const { return {}; }
   // Every file `seamap ingest` writes (its work files and products).
   std::vector<fs::path> IngestOutputs() const;
+  std::vector<fs::path> OdometryInputs() const;
   // Every file `seamap odometry` writes.
   std::vector<fs::path> OdometryOutputs() const {
     return {Odometry().Edges(), Odometry().Tracks(), Odometry().Manifest(), Products().TrajectoryOdometry()};
   }
+  std::vector<fs::path> LoopsInputs() const;
   // Every file `seamap loops` writes.
   std::vector<fs::path> LoopsOutputs() const { return {Loops().Tracks(), Loops().Manifest(), Products().Loops()}; }
+  std::vector<fs::path> OptimizeInputs() const;
   // Every file `seamap optimize` writes.
   std::vector<fs::path> OptimizeOutputs() const {
     return {Optimize().Poses(),
@@ -210,21 +218,30 @@ class Workspace {
             Products().SparsePly(),
             Products().SparseGeoref()};
   }
+  std::vector<fs::path> DenseInputs() const;
+  // The file `seamap dense` (its merge) writes over the chunks'.
+  std::vector<fs::path> DenseOutputs() const { return {Dense().Manifest()}; }
   // Every file `seamap dense --chunk K` writes.
   std::vector<fs::path> DenseChunkOutputs(int chunk) const { return {Dense().Cloud(chunk), Dense().CloudInfo(chunk)}; }
+  // Besides the dense chunks' clouds and sidecars (the dense manifest lists them).
+  std::vector<fs::path> DemInputs() const;
   // Every file `seamap dem` writes.
   std::vector<fs::path> DemOutputs() const {
     return {Dem().Manifest(), Products().Dem(), Products().DemHillshade(), Products().DemPreview(),
             Products().Traversability()};
   }
+  std::vector<fs::path> OrthoInputs() const;
   // Every file `seamap ortho` writes.
   std::vector<fs::path> OrthoOutputs() const { return {Ortho().Manifest(), Products().Ortho(), Products().OrthoPreview()}; }
+  std::vector<fs::path> MeshInputs() const;
   // Every file `seamap mesh` writes.
   std::vector<fs::path> MeshOutputs() const {
     return {Mesh().Manifest(),      Products().Mesh(),    Products().MeshGeoref(),  Products().MeshPrj(),
             Products().MeshObj(),   Products().MeshMtl(), Products().MeshPreview(),
             Products().TilesIndex()};
   }
+  // Every other stage's outputs (it checksums every product).
+  std::vector<fs::path> ReportInputs() const;
   // Every file `seamap report` writes.
   std::vector<fs::path> ReportOutputs() const { return {Products().Report(), Products().Manifest()}; }
   // The effective run configuration `seamap run` writes.

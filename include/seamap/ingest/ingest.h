@@ -13,32 +13,18 @@
 
 namespace seamap {
 
+// Options: the table in stages/ingest/ingest.cc (`seamap ingest --help`, configs/default.yaml).
 struct IngestOptions {
-  // Mission folder, ACFR folder or KITTI sequence folder (detected from contents).
+  // Mission folder, ACFR folder or KITTI sequence folder (detected from contents):
+  // the command line's MISSION, not a config key (no row).
   std::string mission;
-  // Use the USBL/GPS fixes to correct dead reckoning (false: pure DR priors).
-  bool use_fixes = true;
-  // Check that every image exists, is readable and has the calibrated size.
-  bool check_images = true;
-  // Which navigation of a mission folder to use: auto (the raw sensors when
-  // mission.yaml lists them, else the logged solution), sensors or solution.
-  std::string navigation = "auto";
-  // Fixes whose squared Mahalanobis distance from the filter's prediction
-  // exceeds this are rejected (chi-square, 2 dof; 11.83 = 0.9973, "3 sigma"; > 0).
-  double fix_gate_chi2 = 11.83;
-  // Raw sensors: a gap between samples longer than this is reported (s, > 0).
-  double max_gap_s = 5.0;
-  // 1-sigma horizontal error of the start of a logged DR solution or of
-  // navigation.initial_position (m, > 0).
-  double initial_sigma_h_m = 1.0;
-  // ACFR layout only: 1-sigma of the imported SLAM poses (m, rad; > 0).
-  double acfr_sigma_h_m = 1.0;
-  double acfr_sigma_depth_m = 0.1;
-  double acfr_sigma_angle_rad = 0.01;
+  bool use_fixes, check_images;
+  std::string navigation;
+  double fix_gate_chi2, max_gap_s, initial_sigma_h_m, acfr_sigma_h_m, acfr_sigma_depth_m, acfr_sigma_angle_rad;
 
+  IngestOptions();
   bool Check(std::string* why) const;
-  // The run-config keys of these options (section "ingest"; MISSION is not one).
-  void Bind(OptionTable* table);
+  static const OptionTable& Table();
 };
 
 struct IngestSummary {

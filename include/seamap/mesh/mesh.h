@@ -10,47 +10,28 @@
 #include <string>
 #include <vector>
 
+#include "seamap/core/options.h"
 #include "seamap/formats/workspace.h"
 
 namespace seamap {
 
-class OptionTable;
-
+// Options: the table in stages/mesh/mesh.cc (`seamap mesh --help`, configs/default.yaml).
 struct MeshOptions {
-  // Decimation bound: no full-resolution vertex is farther than this from
-  // the mesh (m, >= 0; 0: max_error_sigma times the DEM's median sigma).
-  double max_error_m = 0;
-  // (> 0; small survey: 1 -> 6.1x fewer faces than the grid, mesh RMS 8.3 mm;
-  // 1.5 -> 10.2x, 9.1 mm; 2 -> 15.1x, 9.8 mm)
-  double max_error_sigma = 1.5;
-  double max_normal_change_deg = 60;  // a collapse may turn a face's normal by at most this ((0, 180])
-  // Build tile edge (DEM cells, 16..8192; rounded up to lod_tile_cells
-  // times a power of two): memory is bounded by four such tiles.
-  int tile_cells = 512;
-  int threads = 0;                  // tiles decimated (and views textured) in parallel (0: all cores)
-  // Texture: each face from its best unoccluded view, charts packed into an
-  // atlas per tile of the finest level of detail.
-  double texel_scale = 1;           // texels per image pixel at most ((0, 1]); smaller if a tile's atlas would not fit
-  int atlas_max_px = 4096;          // longest side of a tile's atlas (px, 256..16384)
-  double view_smoothness = 1;       // label smoothing: fewer, larger charts against the best view per face (>= 0)
-  bool level_seams = true;          // gains per chart and per-vertex blending at chart seams
-  // ortho: the orthomosaic's underwater colour correction (its fitted
-  // attenuation, from work/ortho/manifest.json); none.
-  std::string colour_correction = "ortho";
-  int preview_px = 1600;            // width of the rendered preview PNG (px, 64..8192)
-  // Levels of detail (products/tiles/): the finest level's tile edge (DEM
-  // cells, 16..8192); each coarser level doubles it and the geometric error.
-  int lod_tile_cells = 256;
-  // The surface: dem (the DEM's grid mesh, decimated: a height field) or
-  // points (PCL's Poisson reconstruction of the dense clouds, tile by tile,
-  // trimmed to where points are: full 3-D, for overhangs and steep structure).
-  std::string surface = "dem";
-  double points_voxel_m = 0;  // points: one per voxel (m, >= 0; 0: the DEM's cell)
-  double points_trim_m = 0;   // points: faces farther than this from every point are dropped (m; 0: 2 voxels)
-  int poisson_depth = 0;      // points: octree depth (0: from the voxel and the tile; 5..14)
+  double max_error_m, max_error_sigma, max_normal_change_deg;
+  int tile_cells, threads;
+  double texel_scale;
+  int atlas_max_px;
+  double view_smoothness;
+  bool level_seams;
+  std::string colour_correction;
+  int preview_px, lod_tile_cells;
+  std::string surface;
+  double points_voxel_m, points_trim_m;
+  int poisson_depth;
 
+  MeshOptions();
   bool Check(std::string* why) const;
-  void Bind(OptionTable* table);
+  static const OptionTable& Table();
 };
 
 struct MeshSummary {

@@ -13,53 +13,35 @@
 #include <Eigen/Core>
 
 #include "seamap/camera/footprint.h"
+#include "seamap/core/options.h"
 #include "seamap/formats/workspace.h"
 #include "seamap/geometry/rigid3.h"
 #include "seamap/optimize/mission_graph.h"
 
 namespace seamap {
 
-class OptionTable;
-
+// Options: the table in stages/optimize/loops.cc (`seamap loops --help`, configs/default.yaml).
 struct LoopOptions {
-  // Hypotheses.
-  double min_overlap = 0.3;        // footprint overlap fraction that counts as overlapping, (0, 1]
-  double min_probability = 0.05;   // of overlapping by min_overlap, to test a pair, (0, 1]
-  int min_separation = 2;          // pairs apart at least (2: every non-consecutive pair), >= 2
-  int max_hypotheses = 20000;      // tested per round at most (the most probable first), >= 1
-  int max_rounds = 4;              // optimise / hypothesise / verify rounds at most, >= 1
-  // Appearance-only candidates (a bag of visual words over the features:
-  // OpenCV's k-means vocabulary, tf-idf weighted, cosine similarity): auto =
-  // for missions without navigation or altitude, always, never.
-  std::string appearance = "auto";
-  bool footprint_candidates = true;    // false: appearance only (navigation too poor to trust)
-  int vocabulary_words = 256;          // [16, 100000]
-  int appearance_candidates = 5;       // most similar images per image, >= 1
-  double appearance_min_similarity = 0.05;  // [0, 1]
-  // Verification.
-  std::string features = "sift";   // sift | orb
-  int max_features = 1500;         // per left image, >= 50
-  double ratio = 0.8;              // Lowe's ratio test, (0, 1)
-  // Guided matching: a feature's match sought only within 3 sigma of where
-  // the graph's predicted relative pose puts it (the ratio test among those).
-  bool guided = true;
-  int min_inliers = 25;            // >= 6
-  double min_spread = 0.05;        // inliers' bounding box over the image area, [0, 1]
-  double gate_chi2 = 35.89;        // measured vs predicted relative pose, 6 dof (0.99999), > 0
-  double sigma_px = 1.0;           // SIFT position noise (px), > 0
-  // Refinement: corners tracked by KLT from the coarse (SIFT) motion into the
-  // other pair's derotated image, and the motion estimated again from them.
-  bool refine = true;
-  double refined_sigma_px = 0.3;   // KLT position noise (px), > 0
-  // Each accepted loop's inlier points kept as tracks for the bundle
-  // adjustment (evenly through the inliers), [0, 100000].
-  int track_points = 100;
-  int threads = 2;                 // feature extraction and matching, [1, 256]
-  int seed = 1;                    // RANSAC and the probability's samples
-  MissionGraphOptions graph;       // the `optimize` section
+  double min_overlap, min_probability;
+  int min_separation, max_hypotheses, max_rounds;
+  std::string appearance;
+  bool footprint_candidates;
+  int vocabulary_words, appearance_candidates;
+  double appearance_min_similarity;
+  std::string features;
+  int max_features;
+  double ratio;
+  bool guided;
+  int min_inliers;
+  double min_spread, gate_chi2, sigma_px;
+  bool refine;
+  double refined_sigma_px;
+  int track_points, threads, seed;
+  MissionGraphOptions graph;  // the `optimize` section (its own table)
 
+  LoopOptions();
   bool Check(std::string* why) const;
-  void Bind(OptionTable* table);
+  static const OptionTable& Table();
 };
 
 // The probability that the footprints of cameras i and j overlap by at least

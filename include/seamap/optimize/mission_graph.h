@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 
 #include "seamap/camera/stereo_rig.h"
+#include "seamap/core/options.h"
 #include "seamap/formats/fixes.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/loops.h"
@@ -25,51 +26,32 @@
 
 namespace seamap {
 
-class OptionTable;
-
-// The global bundle adjustment: the feature tracks' stereo observations (and
-// a 3D point per track) replace the odometry edges in the graph, and the
-// loops' inlier points replace the loop edges (a loop with fewer than
-// min_loop_points left keeps its edge); the rig fixed or refined; the points
-// are eliminated first (Schur complement).
+// Options: the table in stages/optimize/mission_graph.cc (the `optimize` section's ba_ keys).
 struct BundleOptions {
-  bool enabled = true;
-  double sigma_px = 0.2;        // pixel noise of a track observation, (0, 100]
-  double huber_sigmas = 2.0;    // Huber loss beyond this many sigmas, (0, 100]
-  double outlier_chi2 = 16.27;  // observations (4 dof) beyond this after the first solve are dropped (0.997), > 0
-  std::string solver = "sparse_schur";  // sparse_schur | iterative_schur (Schur-Jacobi preconditioner)
-  double loop_sigma_px = 0.6;   // pixel noise of a loop point's observation, (0, 100]
-  int min_loop_points = 10;     // a loop's points that replace its edge, [1, 100000]
-  // Refine the rig's right-from-left rotation and baseline direction (the
-  // baseline's length stays: it holds the scale).
-  bool refine_rig = false;
+  bool enabled;
+  double sigma_px, huber_sigmas, outlier_chi2;
+  std::string solver;
+  double loop_sigma_px;
+  int min_loop_points;
+  bool refine_rig;
+
+  BundleOptions();
+  bool Check(std::string* why) const;
+  static const OptionTable& Table();
 };
 
-// Options of the mission graph (the `optimize` section; the loops stage uses the same).
+// Options: the table in stages/optimize/mission_graph.cc (`seamap optimize --help`, configs/default.yaml).
 struct MissionGraphOptions {
-  // Dead-reckoning increments between consecutive pairs: per-axis sigma of
-  // the translation as a fraction of the distance travelled, with a floor,
-  // and of the heading change per increment.
-  double dr_sigma_fraction = 0.02;  // [0.001, 1]
-  double dr_sigma_floor_m = 0.005;  // (0, 10] m
-  double dr_heading_sigma_deg = 0.2;  // (0, 90] deg per increment
-  // Absolute attitude and depth from the navigation, each sigma at least
-  // this. The heading is the vehicle's plus a compass bias shared by every
-  // pair (prior: the navigation's median heading sigma) plus white noise of
-  // heading_sigma_floor_deg.
-  double heading_sigma_floor_deg = 1.0;   // (0, 180] deg
-  double attitude_sigma_floor_deg = 0.1;  // (0, 90] deg (roll and pitch)
-  double depth_sigma_floor_m = 0.01;      // (0, 100] m
-  bool use_fixes = true;  // the accepted USBL/GPS fixes as absolute horizontal positions
-  // Dynamic covariance scaling of the loop closures: a loop whose chi-square
-  // exceeds phi is scaled by s^2, s = 2 phi / (phi + chi2).
-  double dcs_phi = 12.0;  // (0, 1e6], chi-square units (6 dof)
-  int max_iterations = 100;  // per reweighting round, [1, 10000]
-  int threads = 1;           // [1, 256]
-  BundleOptions bundle;      // used when the input has tracks
+  double dr_sigma_fraction, dr_sigma_floor_m, dr_heading_sigma_deg;
+  double heading_sigma_floor_deg, attitude_sigma_floor_deg, depth_sigma_floor_m;
+  bool use_fixes;
+  double dcs_phi;
+  int max_iterations, threads;
+  BundleOptions bundle;  // used when the input has tracks
 
+  MissionGraphOptions();
   bool Check(std::string* why) const;
-  void Bind(OptionTable* table);
+  static const OptionTable& Table();
 };
 
 // What the graph is made of. `priors` and `vehicle_from_camera` have one

@@ -6,27 +6,21 @@
 
 #include <string>
 
+#include "seamap/core/options.h"
 #include "seamap/formats/workspace.h"
 
 namespace seamap {
 
-class OptionTable;
-
+// Options: the table in stages/ortho/ortho.cc (`seamap ortho --help`, configs/default.yaml).
 struct OrthoOptions {
-  int oversample = 3;          // output cells per DEM cell along each axis (1..8; 3: the DEM's 3 GSD cells at the GSD)
-  int views = 3;               // images blended per cell, the best first (1..16)
-  double nadir_power = 8;      // view weight: cos(off-nadir angle)^this (>= 0), times sharpness and 1/range^2
-  double feather = 0.15;       // weight ramps from 0 at the image border over this fraction of its size ((0, 0.5])
-  // Underwater colour correction: none, or attenuation (each channel scaled
-  // by exp(beta_c * (range - median range)), beta_c fitted to the survey's
-  // samples: light lost over the water path).
-  std::string colour_correction = "none";
-  int tile_cells = 1024;       // tile edge (output cells, 64..8192): memory is bounded by a tile and the image cache
-  int cache_images = 128;      // decoded images kept (>= 4)
-  int preview_px = 2048;       // longer side of the PNG preview (px, >= 64)
+  int oversample, views;
+  double nadir_power, feather;
+  std::string colour_correction;
+  int tile_cells, cache_images, preview_px;
 
+  OrthoOptions();
   bool Check(std::string* why) const;
-  void Bind(OptionTable* table);
+  static const OptionTable& Table();
 };
 
 struct OrthoSummary {

@@ -23,42 +23,29 @@
 namespace seamap {
 
 // Per-rule resources for the cluster profile (and threads locally).
+// Options: the tables in pipeline/run.cc.
 struct ResourceOptions {
-  int ingest_cores = 1;       // cores of the ingest job, >= 1
-  int ingest_mem_mb = 2000;   // memory of the ingest job (MB), >= 100
-  int ingest_time_min = 30;   // wall-time limit of the ingest job (minutes), >= 1
-  int odometry_cores = 2;       // cores of the odometry job (image decoding overlaps the rest), >= 1
-  int odometry_mem_mb = 4000;   // memory of the odometry job (MB), >= 100
-  int odometry_time_min = 120;  // wall-time limit of the odometry job (minutes), >= 1
-  int loops_cores = 2;          // cores of the loops job (features and matching run in parallel), >= 1
-  int loops_mem_mb = 4000;      // memory of the loops job (MB), >= 100
-  int loops_time_min = 240;     // wall-time limit of the loops job (minutes), >= 1
-  int optimize_cores = 1;       // cores of the optimize job (optimize.threads), >= 1
-  int optimize_mem_mb = 4000;   // memory of the optimize job (MB), >= 100
-  int optimize_time_min = 120;  // wall-time limit of the optimize job (minutes), >= 1
-  int dense_cores = 2;          // cores of each dense chunk job (dense.threads), >= 1
-  int dense_mem_mb = 4000;      // memory of each dense chunk job (MB), >= 100
-  int dense_time_min = 120;     // wall-time limit of each dense chunk job (minutes), >= 1
-  int dem_mem_mb = 4000;        // memory of each dem job: bin, tile, merge (MB; bounded by dem.buffer_mb, dem.tile_cells), >= 100
-  int dem_time_min = 120;       // wall-time limit of each dem job (minutes), >= 1
-  int ortho_mem_mb = 4000;      // memory of the ortho job (MB; a tile and the image cache), >= 100
-  int ortho_time_min = 120;     // wall-time limit of the ortho job (minutes), >= 1
-  int mesh_cores = 2;           // cores of the mesh job, >= 1
-  int mesh_mem_mb = 4000;       // memory of the mesh job (MB; four build tiles, not the survey), >= 100
-  int mesh_time_min = 120;      // wall-time limit of the mesh job (minutes), >= 1
+  int ingest_cores, ingest_mem_mb, ingest_time_min;
+  int odometry_cores, odometry_mem_mb, odometry_time_min;
+  int loops_cores, loops_mem_mb, loops_time_min;
+  int optimize_cores, optimize_mem_mb, optimize_time_min;
+  int dense_cores, dense_mem_mb, dense_time_min;
+  int dem_mem_mb, dem_time_min;
+  int ortho_mem_mb, ortho_time_min;
+  int mesh_cores, mesh_mem_mb, mesh_time_min;
 
+  ResourceOptions();
   bool Check(std::string* why) const;
-  void Bind(OptionTable* table);
+  static const OptionTable& Table();
 };
 
 // Job submission behaviour of the workflow.
 struct ClusterOptions {
-  int retries = 2;          // resubmissions of a failed job before the run fails, [0, 10]
-  int latency_wait_s = 10;  // seconds to wait for outputs on a shared file system, [0, 600]
-  int max_jobs = 50;        // jobs submitted at once, >= 1
+  int retries, latency_wait_s, max_jobs;
 
+  ClusterOptions();
   bool Check(std::string* why) const;
-  void Bind(OptionTable* table);
+  static const OptionTable& Table();
 };
 
 // Every configurable option of a run, by section.
@@ -75,12 +62,16 @@ struct RunConfig {
   ResourceOptions resources;
   ClusterOptions cluster;
 
+  // The sections in workflow order, each its table bound to this config's member.
+  std::vector<BoundOptions> Sections();
   // Applies a YAML file (may be empty: defaults only) and `key.path=value`
   // overrides; throws OptionError/InputError naming the key path (and file:line).
   void Load(const std::string& config_file, const std::vector<std::string>& overrides);
   // {"ingest": {...}, "odometry": {...}, "loops": {...}, "optimize": {...}, "resources": {...}, "cluster": {...}}.
   nlohmann::json Values();
   bool Check(std::string* why) const;
+  // Every section with its defaults, units, ranges and docs: configs/default.yaml.
+  static std::string DefaultsYaml();
 };
 
 struct RunOptions {

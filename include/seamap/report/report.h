@@ -5,19 +5,18 @@
 
 #include <string>
 
+#include "seamap/core/options.h"
 #include "seamap/formats/workspace.h"
 
 namespace seamap {
 
-class OptionTable;
-
+// Options: the table in stages/report/report.cc (`seamap report --help`, configs/default.yaml).
 struct ReportOptions {
-  // A reference DEM (GeoTIFF, any CRS; "" for none): the report maps the
-  // DEM's difference to it and gives its statistics.
   std::string reference_dem;
 
+  ReportOptions();
   bool Check(std::string* why) const;
-  void Bind(OptionTable* table);
+  static const OptionTable& Table();
 };
 
 struct ReportSummary {
