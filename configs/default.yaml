@@ -299,33 +299,50 @@ report:                       # the QA report (products/report.html) and manifes
                               # multibeam survey of the same site)
 
 resources:                    # per job; threads locally, the request on a cluster
-  ingest_cores: 1             # cores of the ingest job (>= 1)
-  ingest_mem_mb: 2000         # memory of the ingest job (MB; >= 100)
-  ingest_time_min: 30         # wall-time limit of the ingest job (minutes; >= 1)
-  odometry_cores: 2           # cores of the odometry job (image decoding overlaps the rest) (>= 1)
-  odometry_mem_mb: 4000       # memory of the odometry job (MB; >= 100)
-  odometry_time_min: 120      # wall-time limit of the odometry job (minutes; >= 1)
-  loops_cores: 2              # cores of the loops job (features and matching run in parallel) (>=
-                              # 1)
-  loops_mem_mb: 4000          # memory of the loops job (MB; >= 100)
-  loops_time_min: 240         # wall-time limit of the loops job (minutes; >= 1)
-  optimize_cores: 1           # cores of the optimize job (optimize.threads uses them) (>= 1)
-  optimize_mem_mb: 4000       # memory of the optimize job (MB; >= 100)
-  optimize_time_min: 120      # wall-time limit of the optimize job (minutes; >= 1)
-  dense_cores: 2              # cores of each dense chunk job (dense.threads uses them) (>= 1)
-  dense_mem_mb: 4000          # memory of each dense chunk job (MB; >= 100)
-  dense_time_min: 120         # wall-time limit of each dense chunk job (minutes; >= 1)
-  dem_mem_mb: 4000            # memory of each dem job: bin, tile, merge (bounded by dem.buffer_mb
-                              # and dem.tile_cells) (MB; >= 100)
-  dem_time_min: 120           # wall-time limit of each dem job (minutes; >= 1)
-  ortho_mem_mb: 4000          # memory of the ortho job (a tile and the image cache) (MB; >= 100)
-  ortho_time_min: 120         # wall-time limit of the ortho job (minutes; >= 1)
-  mesh_cores: 2               # cores of the mesh merge job and of each surface-points build tile
-                              # job (a DEM-surface build tile job uses one) (>= 1)
-  mesh_mem_mb: 4000           # memory of each mesh job (four build tiles, not the survey; measured
+  ingest:
+    cores: 1                  # cores of each ingest job (>= 1)
+    mem_mb: 2000              # memory of each ingest job: the survey's navigation and image list
+                              # (MB; >= 100)
+    time_min: 30              # wall-time limit of each ingest job (minutes; >= 1)
+  odometry:
+    cores: 2                  # cores of each odometry job (>= 1)
+    mem_mb: 4000              # memory of each odometry job: two pairs, their features and the
+                              # sliding window (MB; >= 100)
+    time_min: 120             # wall-time limit of each odometry job (minutes; >= 1)
+  loops:
+    cores: 2                  # cores of each loops job (>= 1)
+    mem_mb: 4000              # memory of each loops job: the features of the pairs under test (MB;
+                              # >= 100)
+    time_min: 240             # wall-time limit of each loops job (minutes; >= 1)
+  optimize:
+    cores: 1                  # cores of each optimize job (>= 1)
+    mem_mb: 4000              # memory of each optimize job: the graph and its bundle adjustment
+                              # (optimize.threads uses the cores) (MB; >= 100)
+    time_min: 120             # wall-time limit of each optimize job (minutes; >= 1)
+  dense:
+    cores: 2                  # cores of each dense job (>= 1)
+    mem_mb: 4000              # memory of each dense job: a chunk's pairs, dense.threads of them at
+                              # once (MB; >= 100)
+    time_min: 120             # wall-time limit of each dense job (minutes; >= 1)
+  dem:
+    mem_mb: 4000              # memory of each dem job: bounded by dem.buffer_mb (bin jobs) and
+                              # dem.tile_cells (tile jobs) (MB; >= 100)
+    time_min: 120             # wall-time limit of each dem job (minutes; >= 1)
+  ortho:
+    mem_mb: 4000              # memory of each ortho job: a tile and the image cache (MB; >= 100)
+    time_min: 120             # wall-time limit of each ortho job (minutes; >= 1)
+  mesh:
+    cores: 2                  # cores of each mesh job (>= 1)
+    mem_mb: 4000              # memory of each mesh job: four build tiles, not the survey (measured
                               # peaks, seamap mesh alone: small survey 373 MB, medium 440 MB;
-                              # surface points, small survey, 2 threads: 2.0 GB) (MB; >= 100)
-  mesh_time_min: 120          # wall-time limit of each mesh job (minutes; >= 1)
+                              # surface points, small survey, 2 threads: 2.0 GB); the merge and each
+                              # surface-points build tile job use the cores, a DEM-surface build
+                              # tile job one (MB; >= 100)
+    time_min: 120             # wall-time limit of each mesh job (minutes; >= 1)
+  report:
+    mem_mb: 1000              # memory of each report job: the products' checksums and the report's
+                              # figures (MB; >= 100)
+    time_min: 10              # wall-time limit of each report job (minutes; >= 1)
 
 cluster:                      # job submission of the workflow
   retries: 2                  # resubmissions of a failed job before the run fails (0..10)

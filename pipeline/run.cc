@@ -21,44 +21,24 @@
 namespace seamap {
 
 const OptionTable& ResourceOptions::Table() {
-  using R = ResourceOptions;
-  static const OptionTable table = OptionTable("resources", "per job; threads locally, the request on a cluster", {
-      {"ingest_cores", &R::ingest_cores, "", Range::AtLeast(1), 1, "cores of the ingest job"},
-      {"ingest_mem_mb", &R::ingest_mem_mb, "MB", Range::AtLeast(100), 2000, "memory of the ingest job"},
-      {"ingest_time_min", &R::ingest_time_min, "minutes", Range::AtLeast(1), 30, "wall-time limit of the ingest job"},
-      {"odometry_cores", &R::odometry_cores, "", Range::AtLeast(1), 2,
-       "cores of the odometry job (image decoding overlaps the rest)"},
-      {"odometry_mem_mb", &R::odometry_mem_mb, "MB", Range::AtLeast(100), 4000, "memory of the odometry job"},
-      {"odometry_time_min", &R::odometry_time_min, "minutes", Range::AtLeast(1), 120,
-       "wall-time limit of the odometry job"},
-      {"loops_cores", &R::loops_cores, "", Range::AtLeast(1), 2,
-       "cores of the loops job (features and matching run in parallel)"},
-      {"loops_mem_mb", &R::loops_mem_mb, "MB", Range::AtLeast(100), 4000, "memory of the loops job"},
-      {"loops_time_min", &R::loops_time_min, "minutes", Range::AtLeast(1), 240, "wall-time limit of the loops job"},
-      {"optimize_cores", &R::optimize_cores, "", Range::AtLeast(1), 1,
-       "cores of the optimize job (optimize.threads uses them)"},
-      {"optimize_mem_mb", &R::optimize_mem_mb, "MB", Range::AtLeast(100), 4000, "memory of the optimize job"},
-      {"optimize_time_min", &R::optimize_time_min, "minutes", Range::AtLeast(1), 120,
-       "wall-time limit of the optimize job"},
-      {"dense_cores", &R::dense_cores, "", Range::AtLeast(1), 2,
-       "cores of each dense chunk job (dense.threads uses them)"},
-      {"dense_mem_mb", &R::dense_mem_mb, "MB", Range::AtLeast(100), 4000, "memory of each dense chunk job"},
-      {"dense_time_min", &R::dense_time_min, "minutes", Range::AtLeast(1), 120,
-       "wall-time limit of each dense chunk job"},
-      {"dem_mem_mb", &R::dem_mem_mb, "MB", Range::AtLeast(100), 4000,
-       "memory of each dem job: bin, tile, merge (bounded by dem.buffer_mb and dem.tile_cells)"},
-      {"dem_time_min", &R::dem_time_min, "minutes", Range::AtLeast(1), 120, "wall-time limit of each dem job"},
-      {"ortho_mem_mb", &R::ortho_mem_mb, "MB", Range::AtLeast(100), 4000,
-       "memory of the ortho job (a tile and the image cache)"},
-      {"ortho_time_min", &R::ortho_time_min, "minutes", Range::AtLeast(1), 120, "wall-time limit of the ortho job"},
-      {"mesh_cores", &R::mesh_cores, "", Range::AtLeast(1), 2,
-       "cores of the mesh merge job and of each surface-points build tile job (a DEM-surface build tile job "
-       "uses one)"},
-      {"mesh_mem_mb", &R::mesh_mem_mb, "MB", Range::AtLeast(100), 4000,
-       "memory of each mesh job (four build tiles, not the survey; measured peaks, seamap mesh alone: small "
-       "survey 373 MB, medium 440 MB; surface points, small survey, 2 threads: 2.0 GB)"},
-      {"mesh_time_min", &R::mesh_time_min, "minutes", Range::AtLeast(1), 120, "wall-time limit of each mesh job"},
-  });
+  static const OptionTable table = [] {
+    std::vector<OptionRow> rows;
+    for (const StageSpec& s : Stages()) {
+      const std::string name = s.name, job = " of each " + s.name + " job";
+      auto field = [name](int JobResources::*f) {
+        return MemberPath<ResourceOptions, int>{[name, f](ResourceOptions* r) { return &(r->jobs[name].*f); }};
+      };
+      if (s.resources.cores > 0) {
+        rows.push_back({name + ".cores", field(&JobResources::cores), "", Range::AtLeast(1), s.resources.cores,
+                        "cores" + job});
+      }
+      rows.push_back({name + ".mem_mb", field(&JobResources::mem_mb), "MB", Range::AtLeast(100), s.resources.mem_mb,
+                      "memory" + job + ": " + s.resources_doc});
+      rows.push_back({name + ".time_min", field(&JobResources::time_min), "minutes", Range::AtLeast(1),
+                      s.resources.time_min, "wall-time limit" + job});
+    }
+    return OptionTable("resources", "per job; threads locally, the request on a cluster", std::move(rows));
+  }();
   return table;
 }
 
@@ -80,9 +60,6 @@ ClusterOptions::ClusterOptions() { Table().SetDefaults(this); }
 bool ClusterOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 namespace {
-
-// The stages `--until` accepts, in workflow order.
-const char* const kStages[] = {"ingest", "odometry", "loops", "optimize", "dense", "dem", "ortho", "mesh", "report"};
 
 void EmitYaml(const nlohmann::json& j, YAML::Emitter* out) {
   if (j.is_object()) {
@@ -147,12 +124,11 @@ std::string Quote(const std::string& s) {
 }  // namespace
 
 std::vector<BoundOptions> RunConfig::Sections() {
-  return {IngestOptions::Table().Bind(&ingest),       OdometryOptions::Table().Bind(&odometry),
-          LoopOptions::Table().Bind(&loops),          MissionGraphOptions::Table().Bind(&optimize),
-          DenseOptions::Table().Bind(&dense),         DemOptions::Table().Bind(&dem),
-          OrthoOptions::Table().Bind(&ortho),         MeshOptions::Table().Bind(&mesh),
-          ReportOptions::Table().Bind(&report),       ResourceOptions::Table().Bind(&resources),
-          ClusterOptions::Table().Bind(&cluster)};
+  std::vector<BoundOptions> sections;
+  for (const StageSpec& s : Stages()) sections.push_back(s.bind(this));
+  sections.push_back(ResourceOptions::Table().Bind(&resources));
+  sections.push_back(ClusterOptions::Table().Bind(&cluster));
+  return sections;
 }
 
 void RunConfig::Load(const std::string& config_file, const std::vector<std::string>& overrides) {
@@ -240,8 +216,15 @@ bool RunOptions::Check(std::string* why) const {
     if (o.rfind(m, 0) == 0) return *why = "--out: the output folder must not be inside the mission folder", false;
   }
   if (profile != "local" && profile != "slurm") return *why = "--profile '" + profile + "': expected local or slurm", false;
-  if (!until.empty() && std::find(std::begin(kStages), std::end(kStages), until) == std::end(kStages)) {
-    return *why = "--until '" + until + "': expected a stage (ingest, odometry, loops, optimize, dense, dem, ortho, mesh, report)", false;
+  if (!until.empty() && !FindStage(until)) {
+    std::vector<std::string> names;
+    for (const StageSpec& s : Stages()) names.push_back(s.name);
+    std::string list;
+    for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
+    const std::string close = ClosestName(until, names);
+    return *why = "--until '" + until + "': expected a stage (" + list + ")" +
+                  (close.empty() ? "" : "; did you mean '" + close + "'?"),
+           false;
   }
   return true;
 }
@@ -249,31 +232,28 @@ bool RunOptions::Check(std::string* why) const {
 nlohmann::json StageFiles(int dense_chunks) {
   // Relative to OUT (the workflow runs with --directory OUT).
   const Workspace relative(".");
-  nlohmann::json chunks = nlohmann::json::array();
-  for (int k = 0; k < dense_chunks; ++k) chunks.push_back(DenseFiles::ChunkId(k));
   auto list = [&](const std::vector<fs::path>& paths) {
     nlohmann::json out = nlohmann::json::array();
     for (const fs::path& p : paths) out.push_back(fs::relative(p, relative.root()).string());
     return out;
   };
-  return {{"ingest", {{"outputs", list(relative.IngestOutputs())}}},
-          {"odometry", {{"outputs", list(relative.OdometryOutputs())}}},
-          {"loops", {{"outputs", list(relative.LoopsOutputs())}}},
-          {"optimize", {{"outputs", list(relative.OptimizeOutputs())}}},
-          {"dense", {{"outputs", list({relative.Dense().Manifest()})},
-                     {"chunk_outputs", list({relative.Dense().dir / DenseFiles::CloudName("{chunk}"),
-                                             relative.Dense().dir / DenseFiles::CloudInfoName("{chunk}")})},
-                     {"chunks", chunks}}},
-          {"dem", {{"outputs", list(relative.DemOutputs())},
-                   {"bin_output", list({relative.Dem().Bin("{bin}")})},
-                   {"plan", list({relative.Dem().Plan()})},
-                   {"tile_outputs", list({relative.Dem().Tile("{tile}"), relative.Dem().TileInfo("{tile}")})}}},
-          {"ortho", {{"outputs", list(relative.OrthoOutputs())}}},
-          {"mesh", {{"outputs", list(relative.MeshOutputs())},
-                    {"plan", list({relative.Mesh().Plan()})},
-                    {"points", list({relative.Mesh().PointsDir()})},
-                    {"tile_output", list({relative.Mesh().Tile("{tile}")})}}},
-          {"report", {{"outputs", list(relative.ReportOutputs())}}}};
+  nlohmann::json files = nlohmann::json::object();
+  for (const StageSpec& s : Stages()) {
+    files[s.name] = {{"inputs", list((relative.*s.inputs)())}, {"outputs", list((relative.*s.outputs)())}};
+  }
+  // The steps' files, with the wildcards the workflow's rules fill in.
+  nlohmann::json chunks = nlohmann::json::array();
+  for (int k = 0; k < dense_chunks; ++k) chunks.push_back(DenseFiles::ChunkId(k));
+  files["dense"]["chunk_outputs"] = list({relative.Dense().dir / DenseFiles::CloudName("{chunk}"),
+                                          relative.Dense().dir / DenseFiles::CloudInfoName("{chunk}")});
+  files["dense"]["chunks"] = chunks;
+  files["dem"]["bin_output"] = list({relative.Dem().Bin("{bin}")});
+  files["dem"]["plan"] = list({relative.Dem().Plan()});
+  files["dem"]["tile_outputs"] = list({relative.Dem().Tile("{tile}"), relative.Dem().TileInfo("{tile}")});
+  files["mesh"]["plan"] = list({relative.Mesh().Plan()});
+  files["mesh"]["points"] = list({relative.Mesh().PointsDir()});
+  files["mesh"]["tile_output"] = list({relative.Mesh().Tile("{tile}")});
+  return files;
 }
 
 void RunPipeline(const RunOptions& options) {

@@ -63,7 +63,7 @@ seamap_add_test(evaluate_test LABEL unit SRCS evaluate/evaluate_test.cc DEPS sea
 seamap_add_test(tiny_pipeline_test LABEL integration FIXTURES tiny SRCS integration/tiny_pipeline_test.cc DEPS seamap_core yaml-cpp)
 target_include_directories(simulate_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/simulate)
 target_link_libraries(simulate_test PRIVATE yaml-cpp)
-seamap_add_test(config_test LABEL unit SRCS pipeline/config_test.cc DEPS seamap_pipeline)
+seamap_add_test(config_test LABEL unit SRCS pipeline/config_test.cc pipeline/registry_test.cc DEPS seamap_pipeline)
 seamap_add_test(run_test LABEL integration FIXTURES tiny SRCS integration/run_test.cc DEPS seamap_pipeline TIMEOUT 600)
 
 # A real single-node Slurm cluster (slurm-wlm + munge from install-deps.sh).

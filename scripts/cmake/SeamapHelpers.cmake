@@ -11,15 +11,18 @@ function(seamap_add_library name)
   target_compile_options(${name} PRIVATE ${SEAMAP_WARNINGS})
 endfunction()
 
-# seamap_add_stage(NAME SRCS <files> COMMAND <command.cc> [PRIVATE_DEPS <targets>])
-# Builds seamap_<name> (the stage library, over seamap_core only) and
-# seamap_<name>_command (its `seamap <name>` subcommand, CLI11).
+# seamap_add_stage(NAME SRCS <files> [COMMAND <command.cc>] [PRIVATE_DEPS <targets>])
+# Builds seamap_<name> (the library, over seamap_core only). A pipeline
+# stage's subcommand comes from the stage registry (pipeline/stages.cc); a
+# tool's (COMMAND) is seamap_<name>_command (its subcommands, CLI11).
 function(seamap_add_stage name)
   cmake_parse_arguments(ARG "" "COMMAND" "SRCS;PRIVATE_DEPS" ${ARGN})
   seamap_add_library(seamap_${name} SRCS ${ARG_SRCS} DEPS seamap_core PRIVATE_DEPS ${ARG_PRIVATE_DEPS})
-  seamap_add_library(seamap_${name}_command SRCS ${ARG_COMMAND}
-                     DEPS seamap_${name} seamap_command)
-  set_property(GLOBAL APPEND PROPERTY SEAMAP_STAGE_COMMANDS seamap_${name}_command)
+  if(ARG_COMMAND)
+    seamap_add_library(seamap_${name}_command SRCS ${ARG_COMMAND}
+                       DEPS seamap_${name} seamap_command)
+    set_property(GLOBAL APPEND PROPERTY SEAMAP_STAGE_COMMANDS seamap_${name}_command)
+  endif()
 endfunction()
 
 # seamap_add_test(NAME SRCS <files> DEPS <targets> LABEL <label> [FIXTURES <fixtures>] [TIMEOUT s])

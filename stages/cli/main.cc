@@ -15,20 +15,13 @@
 #include "seamap/core/logging.h"
 #include "seamap/core/options.h"
 #include "seamap/core/version.h"
-#include "seamap/dem/dem.h"
-#include "seamap/dense/dense.h"
+#include "seamap/dense/disparity.h"
 #include "seamap/evaluate/evaluate.h"
-#include "seamap/mesh/mesh.h"
-#include "seamap/ingest/ingest.h"
 #include "seamap/nav_decode/nav_decode.h"
-#include "seamap/odometry/odometry.h"
 #include "seamap/optimize/bundle_adjustment.h"
-#include "seamap/ortho/ortho.h"
-#include "seamap/optimize/loops.h"
-#include "seamap/optimize/optimize.h"
 #include "seamap/optimize/pose_graph.h"
 #include "seamap/pipeline/run.h"
-#include "seamap/report/report.h"
+#include "seamap/pipeline/stages.h"
 #include "seamap/simulate/simulate.h"
 
 namespace {
@@ -47,7 +40,8 @@ void UseHugePages(int argc, char** argv) {
   while (command < argc && argv[command][0] == '-') ++command;
   if (command == argc) return;
   const std::string name = argv[command];
-  if (name != "dense" && name != "dem" && name != "ortho" && name != "mesh" && name != "disparity") return;
+  const seamap::StageSpec* stage = seamap::FindStage(name);
+  if (!(stage && stage->huge_pages) && name != "disparity") return;
   const char* tunables = std::getenv("GLIBC_TUNABLES");
   if (tunables && std::strstr(tunables, "glibc.malloc.hugetlb")) return;
   std::string value = tunables && *tunables ? std::string(tunables) + ":" : std::string();
@@ -78,22 +72,15 @@ int main(int argc, char** argv) {
   app.add_flag_function(
       "-q,--quiet", [&](int64_t) { quiet = true; seamap::InitLogging(verbosity, quiet); }, "Warnings and errors only");
 
+  // The pipeline's stages (the registry), the whole pipeline, then the tools.
+  seamap::AddStageCommands(&app);
+  seamap::AddRunCommand(&app);
   seamap::AddSimulateCommand(&app);
-  seamap::AddIngestCommand(&app);
   seamap::AddEvaluateCommand(&app);
-  seamap::AddReportCommand(&app);
   seamap::AddNavDecodeCommand(&app);
-  seamap::AddOdometryCommand(&app);
-  seamap::AddLoopsCommand(&app);
-  seamap::AddOptimizeCommand(&app);
   seamap::AddOptimizeGraphCommand(&app);
   seamap::AddBundleAdjustBalCommand(&app);
-  seamap::AddDenseCommand(&app);
-  seamap::AddDemCommand(&app);
-  seamap::AddOrthoCommand(&app);
-  seamap::AddMeshCommand(&app);
   seamap::AddDisparityCommand(&app);
-  seamap::AddRunCommand(&app);
 
   // An unknown command, said as such with the closest known one (CLI11 would
   // call it an unexpected argument).

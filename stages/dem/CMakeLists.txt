@@ -1,3 +1,2 @@
 seamap_add_stage(dem
-  SRCS dem.cc grid.cc
-  COMMAND command.cc)
+  SRCS dem.cc grid.cc)

@@ -268,7 +268,7 @@ DemSummary MergeDem(const DemOptions& options, const Workspace& workspace) {
 
   StageManifest manifest;
   manifest.stage = "dem";
-  manifest.inputs = {workspace.Ingest().MissionInfo()};
+  manifest.inputs = workspace.DemInputs();
   for (const fs::path& p : c.chunks.clouds) manifest.inputs.push_back(p);
   for (const fs::path& p : c.chunks.cloud_infos) manifest.inputs.push_back(p);
   for (const dem::Source& s : c.sources) {

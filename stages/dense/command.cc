@@ -13,39 +13,10 @@
 #include "seamap/core/fs.h"
 #include "seamap/core/options.h"
 #include "seamap/core/timer.h"
-#include "seamap/dense/dense.h"
 #include "seamap/dense/disparity.h"
 #include "seamap/geo/raster.h"
 
 namespace seamap {
-
-void AddDenseCommand(CLI::App* app) {
-  struct Args {
-    DenseOptions options;
-    std::string out;
-    int chunk = -1;
-    bool merge = false;
-    std::unique_ptr<TableFlags> flags;
-  };
-  auto a = std::make_shared<Args>();
-  CLI::App* sub = app->add_subcommand(
-      "dense", "Dense stereo of every pair (after optimize): georeferenced point clouds with per-point height sigma");
-  sub->add_option("--out", a->out, "Output folder OUT of seamap optimize (writes OUT/work/dense/cloud_KKKK.ply)")
-      ->required();
-  auto* chunk = sub->add_option("--chunk", a->chunk, "Only chunk K (pairs K*chunk_pairs ..), for parallel jobs");
-  sub->add_flag("--merge", a->merge, "Only write the stage manifest over the chunks already written")->excludes(chunk);
-  a->flags = std::make_unique<TableFlags>(sub, DenseOptions::Table().Bind(&a->options));
-  sub->callback([a] {
-    a->flags->Apply();
-    CheckOptionsOrThrow(a->options);
-    if (a->merge) {
-      MergeDense(a->options, Workspace(a->out));
-    } else {
-      if (a->chunk < -1) throw OptionError("--chunk: expected >= 0");
-      RunDense(a->options, Workspace(a->out), a->chunk);
-    }
-  });
-}
 
 void AddDisparityCommand(CLI::App* app) {
   struct Args {

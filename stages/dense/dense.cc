@@ -314,7 +314,7 @@ ChunkResult WriteChunk(const DenseOptions& o, const DenseInputs& in, const Works
 void WriteDenseManifest(const DenseOptions& o, const Workspace& workspace, const DenseSummary& s) {
   StageManifest manifest;
   manifest.stage = "dense";
-  manifest.inputs = {workspace.Ingest().Images(), workspace.Optimize().Poses(), workspace.Optimize().Rig()};
+  manifest.inputs = workspace.DenseInputs();
   for (int k = 0; k < s.chunks; ++k) {
     for (const fs::path& p : workspace.DenseChunkOutputs(k)) manifest.outputs.push_back(p);
   }

@@ -506,10 +506,7 @@ MeshSummary WriteProducts(const MeshOptions& o, const Workspace& workspace, cons
   summary.faces_per_s = summary.full_faces / std::max(1e-9, summary.wall_time_s);
   StageManifest manifest;
   manifest.stage = "mesh";
-  manifest.inputs = {products.Dem(), ingest.Images(), workspace.Optimize().Poses(), workspace.Optimize().Rig()};
-  if (o.surface == "points") manifest.inputs.push_back(workspace.Dense().Manifest());
-  if (colour) manifest.inputs.push_back(products.Ortho());
-  if (o.colour_correction == "ortho") manifest.inputs.push_back(workspace.Ortho().Manifest());
+  manifest.inputs = workspace.MeshInputs();
   manifest.outputs = workspace.MeshOutputs();
   manifest.options = MeshOptions::Table().Values(o);
   manifest.summary = {{"surface", o.surface},             {"points_used", summary.points_used},

@@ -642,7 +642,7 @@ OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& wor
   summary.wall_time_s = timer.ElapsedSeconds();
   StageManifest manifest;
   manifest.stage = "odometry";
-  manifest.inputs = {ingest.Images(), ingest.Rig(), ingest.PosePriors(), ingest.MissionInfo()};
+  manifest.inputs = workspace.OdometryInputs();
   manifest.outputs = workspace.OdometryOutputs();
   manifest.options = OdometryOptions::Table().Values(options);
   manifest.summary = {{"pairs", summary.num_pairs},

@@ -8,52 +8,9 @@
 #include "seamap/core/logging.h"
 #include "seamap/core/timer.h"
 #include "seamap/optimize/bundle_adjustment.h"
-#include "seamap/optimize/loops.h"
-#include "seamap/optimize/optimize.h"
 #include "seamap/optimize/pose_graph.h"
 
 namespace seamap {
-
-void AddLoopsCommand(CLI::App* app) {
-  struct Args {
-    LoopOptions options;
-    std::string out;
-    std::unique_ptr<TableFlags> flags;
-  };
-  auto a = std::make_shared<Args>();
-  CLI::App* sub = app->add_subcommand(
-      "loops", "Loop closures (after odometry): hypotheses from the pose uncertainty, verified by stereo matching");
-  sub->add_option("--out", a->out, "Output folder OUT of seamap odometry (writes OUT/products/loops.csv)")->required();
-  a->flags = std::make_unique<TableFlags>(sub, LoopOptions::Table().Bind(&a->options));
-  sub->callback([a] {
-    a->flags->Apply();
-    // The mission graph's options are the `optimize` section of the same file.
-    if (!a->flags->config().empty()) {
-      MissionGraphOptions::Table().Bind(&a->options.graph).ApplyYamlFile(a->flags->config());
-    }
-    CheckOptionsOrThrow(a->options);
-    RunLoops(a->options, Workspace(a->out));
-  });
-}
-
-void AddOptimizeCommand(CLI::App* app) {
-  struct Args {
-    MissionGraphOptions options;
-    std::string out;
-    std::unique_ptr<TableFlags> flags;
-  };
-  auto a = std::make_shared<Args>();
-  CLI::App* sub = app->add_subcommand(
-      "optimize", "The mission pose graph (navigation, odometry, loops) with covariances: the trajectory product");
-  sub->add_option("--out", a->out, "Output folder OUT of seamap loops (writes OUT/products/trajectory.csv, graph.g2o)")
-      ->required();
-  a->flags = std::make_unique<TableFlags>(sub, MissionGraphOptions::Table().Bind(&a->options));
-  sub->callback([a] {
-    a->flags->Apply();
-    CheckOptionsOrThrow(a->options);
-    RunOptimize(a->options, Workspace(a->out));
-  });
-}
 
 void AddOptimizeGraphCommand(CLI::App* app) {
   struct Args {

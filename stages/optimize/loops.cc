@@ -778,8 +778,7 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
   WriteFeatureTracks(tracks, LoopsFiles{staging.path()}.Tracks().string());
   StageManifest manifest;
   manifest.stage = "loops";
-  manifest.inputs = {ingest.Images(), ingest.Rig(), ingest.PosePriors(), ingest.Fixes(), ingest.Navigation(),
-                     workspace.Odometry().Edges(), workspace.Products().TrajectoryOdometry()};
+  manifest.inputs = workspace.LoopsInputs();
   manifest.outputs = workspace.LoopsOutputs();
   manifest.options = LoopOptions::Table().Values(options);
   manifest.summary = {{"pairs", n},

@@ -233,11 +233,7 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
                            -1.0, 1.0)) * 180.0 / M_PI;
   StageManifest manifest;
   manifest.stage = "optimize";
-  manifest.inputs = {ingest.Images(),           ingest.Rig(),
-                     ingest.PosePriors(),       ingest.Fixes(),
-                     ingest.Navigation(),       ingest.MissionInfo(),
-                     workspace.Odometry().Edges(), workspace.Products().TrajectoryOdometry(),
-                     workspace.Products().Loops(), workspace.Loops().Tracks()};
+  manifest.inputs = workspace.OptimizeInputs();
   manifest.outputs = workspace.OptimizeOutputs();
   manifest.options = MissionGraphOptions::Table().Values(options);
   nlohmann::json factors = nlohmann::json::array();

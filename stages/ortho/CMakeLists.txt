@@ -1,3 +1,2 @@
 seamap_add_stage(ortho
-  SRCS ortho.cc
-  COMMAND command.cc)
+  SRCS ortho.cc)

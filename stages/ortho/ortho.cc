@@ -336,7 +336,7 @@ OrthoSummary RunOrtho(const OrthoOptions& o, const Workspace& workspace) {
   summary.wall_time_s = timer.ElapsedSeconds();
   StageManifest manifest;
   manifest.stage = "ortho";
-  manifest.inputs = {products.Dem(), ingest.Images(), workspace.Optimize().Poses(), workspace.Optimize().Rig()};
+  manifest.inputs = workspace.OrthoInputs();
   manifest.outputs = workspace.OrthoOutputs();
   manifest.options = OrthoOptions::Table().Values(o);
   manifest.summary = {{"width", width},

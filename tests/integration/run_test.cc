@@ -142,8 +142,8 @@ TEST(SeamapRun, RejectsUnknownKeysAndBadValuesWithTheirPath) {
   EXPECT_NE(log.find("unknown key 'ingest.use_fix'"), std::string::npos) << log;
   EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "--set ingest.use_fixes=maybe", &log), 2) << log;
   EXPECT_NE(log.find("'ingest.use_fixes': expected true or false"), std::string::npos) << log;
-  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "--set resources.ingest_cores=0", &log), 2) << log;
-  EXPECT_NE(log.find("resources.ingest_cores"), std::string::npos) << log;
+  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "--set resources.ingest.cores=0", &log), 2) << log;
+  EXPECT_NE(log.find("resources.ingest.cores"), std::string::npos) << log;
   const fs::path config = testing::WriteText(dir, "bad.yaml", "ingest:\n  use_fixes: true\n  drift: 0.1\n");
   EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "--config " + config.string(), &log), 2) << log;
   EXPECT_NE(log.find(config.string() + ":3: unknown key 'ingest.drift'"), std::string::npos) << log;

@@ -92,7 +92,7 @@ echo "slurm test: products identical to the local run"
 
 # A job the cluster cannot take (more memory than the node has) fails the run
 # loudly: nonzero exit, the submission error shown, nothing silently skipped.
-if "$seamap" run "$tiny" --out "$work/refused" --profile slurm --set resources.ingest_mem_mb=64000 \
+if "$seamap" run "$tiny" --out "$work/refused" --profile slurm --set resources.ingest.mem_mb=64000 \
      --set cluster.retries=0 > "$work/refused.log" 2>&1; then
   fail "a job that Slurm refuses did not fail the run"
 fi

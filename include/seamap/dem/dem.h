@@ -57,11 +57,3 @@ void RunDemTile(const DemOptions& options, const Workspace& workspace, const std
 DemSummary MergeDem(const DemOptions& options, const Workspace& workspace);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-namespace seamap {
-// Registers `seamap dem`.
-void AddDemCommand(CLI::App* app);
-}  // namespace seamap

@@ -48,16 +48,3 @@ DenseSummary RunDense(const DenseOptions& options, const Workspace& workspace, i
 DenseSummary MergeDense(const DenseOptions& options, const Workspace& workspace);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-
-namespace seamap {
-
-// `seamap dense --out OUT [--chunk K | --merge]`.
-void AddDenseCommand(CLI::App* app);
-// `seamap disparity LEFT RIGHT --output DISP.tif`: one rectified pair's disparity.
-void AddDisparityCommand(CLI::App* app);
-
-}  // namespace seamap

@@ -54,3 +54,11 @@ cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const Dispar
                          DisparityConfidence* confidence = nullptr);
 
 }  // namespace seamap
+
+namespace CLI {
+class App;
+}
+namespace seamap {
+// `seamap disparity LEFT RIGHT --output DISP.tif`: one rectified pair's disparity.
+void AddDisparityCommand(CLI::App* app);
+}  // namespace seamap

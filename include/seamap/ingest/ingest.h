@@ -45,11 +45,3 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
 int CheckIngestInput(const IngestOptions& options);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-namespace seamap {
-// Registers `seamap ingest` on the main command line.
-void AddIngestCommand(CLI::App* app);
-}  // namespace seamap

@@ -77,11 +77,3 @@ void RunMeshTile(const MeshOptions& options, const Workspace& workspace, const s
 MeshSummary MergeMesh(const MeshOptions& options, const Workspace& workspace);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-namespace seamap {
-// Registers `seamap mesh`.
-void AddMeshCommand(CLI::App* app);
-}  // namespace seamap

@@ -48,10 +48,3 @@ struct OdometrySummary {
 OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& workspace);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-namespace seamap {
-void AddOdometryCommand(CLI::App* app);
-}  // namespace seamap

@@ -69,11 +69,3 @@ struct LoopSummary {
 LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-namespace seamap {
-// Registers `seamap loops`.
-void AddLoopsCommand(CLI::App* app);
-}  // namespace seamap

@@ -23,11 +23,3 @@ struct OptimizeSummary {
 OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace& workspace);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-namespace seamap {
-// Registers `seamap optimize`.
-void AddOptimizeCommand(CLI::App* app);
-}  // namespace seamap

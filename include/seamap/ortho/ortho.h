@@ -37,11 +37,3 @@ struct OrthoSummary {
 OrthoSummary RunOrtho(const OrthoOptions& options, const Workspace& workspace);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-namespace seamap {
-// Registers `seamap ortho`.
-void AddOrthoCommand(CLI::App* app);
-}  // namespace seamap

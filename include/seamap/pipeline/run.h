@@ -4,6 +4,7 @@
 // Snakemake workflow in pipeline/ so that only what changed reruns.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -18,23 +19,20 @@
 #include "seamap/optimize/mission_graph.h"
 #include "seamap/mesh/mesh.h"
 #include "seamap/ortho/ortho.h"
+#include "seamap/pipeline/stages.h"
 #include "seamap/report/report.h"
 
 namespace seamap {
 
-// Per-rule resources for the cluster profile (and threads locally).
-// Options: the tables in pipeline/run.cc.
+// Per-job resources by stage (`resources.<stage>.cores`, `.mem_mb`,
+// `.time_min`): threads locally, the request on a cluster. The stages and
+// their defaults are the registry's (pipeline/stages.h); a single-threaded
+// stage has no cores.
 struct ResourceOptions {
-  int ingest_cores, ingest_mem_mb, ingest_time_min;
-  int odometry_cores, odometry_mem_mb, odometry_time_min;
-  int loops_cores, loops_mem_mb, loops_time_min;
-  int optimize_cores, optimize_mem_mb, optimize_time_min;
-  int dense_cores, dense_mem_mb, dense_time_min;
-  int dem_mem_mb, dem_time_min;
-  int ortho_mem_mb, ortho_time_min;
-  int mesh_cores, mesh_mem_mb, mesh_time_min;
+  std::map<std::string, JobResources> jobs;
 
   ResourceOptions();
+  const JobResources& For(const std::string& stage) const { return jobs.at(stage); }
   bool Check(std::string* why) const;
   static const OptionTable& Table();
 };
@@ -62,7 +60,8 @@ struct RunConfig {
   ResourceOptions resources;
   ClusterOptions cluster;
 
-  // The sections in workflow order, each its table bound to this config's member.
+  // The sections: the stages' (in workflow order, from the registry), then
+  // resources and cluster, each its table bound to this config's member.
   std::vector<BoundOptions> Sections();
   // Applies a YAML file (may be empty: defaults only) and `key.path=value`
   // overrides; throws OptionError/InputError naming the key path (and file:line).
@@ -92,10 +91,11 @@ struct RunOptions {
 // it; completed jobs' outputs are kept for the next run).
 void RunPipeline(const RunOptions& options);
 
-// The stage files the workflow declares, relative to OUT:
-// {"ingest": {"outputs": [...]}, ..., "report": {...}} (from formats/workspace.h);
-// "dense" also has "chunk_outputs" (patterns with the wildcard {chunk}) and
-// "chunks" (the ids of `dense_chunks` chunks).
+// The stage files the workflow declares, relative to OUT: {"ingest":
+// {"inputs": [...], "outputs": [...]}, ..., "report": {...}} (the registry's,
+// from formats/workspace.h); "dense" also has "chunk_outputs" (patterns with
+// the wildcard {chunk}) and "chunks" (the ids of `dense_chunks` chunks), "dem"
+// and "mesh" their steps' files.
 nlohmann::json StageFiles(int dense_chunks = 0);
 
 }  // namespace seamap
@@ -104,6 +104,6 @@ namespace CLI {
 class App;
 }
 namespace seamap {
-// Registers `seamap run` and the helper `seamap stage-files`.
+// Registers `seamap run`, `seamap config` and the helper `seamap stage-files`.
 void AddRunCommand(CLI::App* app);
 }  // namespace seamap

@@ -29,11 +29,3 @@ struct ReportSummary {
 ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-namespace seamap {
-// Registers `seamap report` on the main command line.
-void AddReportCommand(CLI::App* app);
-}  // namespace seamap
