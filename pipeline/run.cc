@@ -269,14 +269,27 @@ void RunPipeline(const RunOptions& options) {
   const int pairs = CheckIngestInput(ingest);
 
   const Workspace workspace(options.out);
-  workspace.CreateDirectories();
+  // A dry run creates nothing: an output folder that does not exist yet is
+  // planned in an empty temporary one.
+  const bool planned_elsewhere = options.dry_run && !fs::exists(workspace.root());
+  const fs::path directory = planned_elsewhere ? fs::temp_directory_path() / ("seamap-dry-run-" + std::to_string(getpid()))
+                                               : workspace.root();
+  struct RemoveTemporaryDir {
+    fs::path path;
+    ~RemoveTemporaryDir() {
+      std::error_code ec;
+      if (!path.empty()) fs::remove_all(path, ec);
+    }
+  } remove_dry_run_dir{planned_elsewhere ? directory : fs::path()};
+  if (planned_elsewhere) fs::create_directories(directory);
+  if (!options.dry_run) workspace.CreateDirectories();
   // One run per output folder. The kernel drops this lock when seamap run and
   // its Snakemake (which inherits the descriptor) are gone, even after
   // SIGKILL; holding it means no other run drives this folder, so Snakemake's
   // own lock (which a killed run leaves behind) is skipped with --nolock.
   // Jobs do not hold it (Snakemake closes descriptors; Slurm jobs run
   // elsewhere): a job orphaned by a killed run may still be finishing.
-  const RunLock lock(workspace.root() / ".seamap-run.lock");
+  const RunLock lock(directory / ".seamap-run.lock");
   nlohmann::json effective = config.Values();
   const int dense_chunks = DenseChunkCount(pairs, config.dense);
   // The DEM's bins (one job each) and the files each reads, relative to OUT
@@ -316,12 +329,12 @@ void RunPipeline(const RunOptions& options) {
   const fs::path pipeline = PipelineDir();
   const int cores = options.cores > 0 ? options.cores : static_cast<int>(std::thread::hardware_concurrency());
   std::string cmd = "snakemake --snakefile " + Quote((pipeline / "Snakefile").string()) + " --directory " +
-                    Quote(workspace.root().string()) + " --configfile " + Quote(config_path.string()) +
+                    Quote(directory.string()) + " --configfile " + Quote(config_path.string()) +
                     " --profile " + Quote((pipeline / "profiles" / options.profile).string()) + " --latency-wait " +
                     std::to_string(config.cluster.latency_wait_s) + " --retries " +
                     std::to_string(config.cluster.retries) + " --nolock";
   if (options.profile == "slurm") {
-    fs::create_directories(workspace.root() / "logs" / "slurm");
+    if (!options.dry_run) fs::create_directories(workspace.root() / "logs" / "slurm");
     cmd += " --jobs " + std::to_string(config.cluster.max_jobs) + " --cluster-status " +
            Quote((pipeline / "profiles" / "slurm" / "status.sh").string());
   } else {
@@ -346,6 +359,7 @@ void RunPipeline(const RunOptions& options) {
   const std::regex log_line(R"(^\s+log: (\S+))");
   const std::regex stage_line(R"(^\[\d\d:\d\d:\d\d )");
   const std::regex cluster_job(R"(cluster_jobid: (\d+))");
+  const std::regex reason(R"(^\s+reason: (.*))");
   std::string failed_rule;
   bool in_error = false;  // inside Snakemake's "Error in rule" block
   char buf[1 << 16];
@@ -362,6 +376,10 @@ void RunPipeline(const RunOptions& options) {
       failed_rule = m[1];
       in_error = true;
       spdlog::error("seamap run: job '{}' failed", failed_rule);
+    } else if (options.dry_run && std::regex_search(line, m, reason)) {
+      std::string why = m[1];
+      if (why.size() > 160) why = why.substr(0, 157) + "...";
+      spdlog::info("seamap run:   because: {}", why);
     } else if (in_error && std::regex_search(line, m, log_line)) {
       spdlog::error("seamap run: its log: {}", (workspace.root() / m[1].str()).string());
     } else if (in_error && std::regex_search(line, m, cluster_job)) {
