@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 add_link_options(LINKER:--as-needed)
 
 option(SEAMAP_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SEAMAP_WERROR "Treat seamap's own warnings as errors (CI turns it on)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/scripts/cmake /usr/share/cmake/geographiclib)
 include(SeamapHelpers)

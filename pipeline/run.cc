@@ -357,7 +357,7 @@ void RunPipeline(const RunOptions& options) {
   const std::regex rule(R"(^(local)?(rule|checkpoint) (\w+):)");
   const std::regex error_rule(R"(^Error in rule (\w+):)");
   const std::regex log_line(R"(^\s+log: (\S+))");
-  const std::regex stage_line(R"(^\[\d\d:\d\d:\d\d )");
+  const std::regex stage_line(R"(^\[\d\d:\d\d:\d\d ([A-Z])\])");  // a job's log line and its level
   const std::regex cluster_job(R"(cluster_jobid: (\d+))");
   const std::regex reason(R"(^\s+reason: (.*))");
   std::string failed_rule;
@@ -387,9 +387,13 @@ void RunPipeline(const RunOptions& options) {
                     (workspace.root() / "logs" / "slurm" / (failed_rule + "-" + m[1].str() + ".out")).string());
     } else if (line.find("Nothing to be done") != std::string::npos) {
       spdlog::info("seamap run: everything is up to date, nothing to run");
-    } else if (std::regex_search(line, stage_line) || line.find("Error") != std::string::npos ||
+    } else if (std::regex_search(line, m, stage_line)) {
+      // A job's own log line, shown at the run's verbosity (-q: warnings and errors).
+      const bool detail = m[1] == "I" || m[1] == "D" || m[1] == "T";
+      if (!detail || spdlog::get_level() <= spdlog::level::info) std::fprintf(stderr, "%s\n", line.c_str());
+    } else if (line.find("Error") != std::string::npos ||
                line.find("error") != std::string::npos || spdlog::get_level() <= spdlog::level::debug) {
-      std::fprintf(stderr, "%s\n", line.c_str());  // a stage's own log line, or a workflow error
+      std::fprintf(stderr, "%s\n", line.c_str());  // a workflow error (or everything, with -v)
     }
   }
   const int status = pclose(pipe);

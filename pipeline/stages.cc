@@ -75,7 +75,7 @@ std::function<void(CLI::App*, const StageSpec&)> Command(R (*run)(const O&, cons
       for (size_t i = 0; i < steps.size(); ++i) {
         if (s->step_options[i]->count() > 0) return steps[i].run(s->options, workspace, s->values[i]);
       }
-      RequireInputs(spec, workspace);
+      if (!spec.partial_inputs) RequireInputs(spec, workspace);
       run(s->options, workspace);
     });
   };
@@ -100,6 +100,7 @@ StageSpec Ingest() {
           {1, 2000, 30},
           "the survey's navigation and image list",
           false,
+          false,
           &IngestOptions::Table,
           [](RunConfig* c) { return IngestOptions::Table().Bind(&c->ingest); },
           Command<IngestOptions>(RunIngest, {}, extra)};
@@ -113,6 +114,7 @@ StageSpec Odometry() {
           &Workspace::OdometryOutputs,
           {2, 4000, 120},
           "two pairs, their features and the sliding window",
+          false,
           false,
           &OdometryOptions::Table,
           [](RunConfig* c) { return OdometryOptions::Table().Bind(&c->odometry); },
@@ -134,6 +136,7 @@ StageSpec Loops() {
           {2, 4000, 240},
           "the features of the pairs under test",
           false,
+          false,
           &LoopOptions::Table,
           [](RunConfig* c) { return LoopOptions::Table().Bind(&c->loops); },
           Command<LoopOptions>(RunLoops, {}, extra)};
@@ -147,6 +150,7 @@ StageSpec Optimize() {
           &Workspace::OptimizeOutputs,
           {1, 4000, 120},
           "the graph and its bundle adjustment (optimize.threads uses the cores)",
+          false,
           false,
           &MissionGraphOptions::Table,
           [](RunConfig* c) { return MissionGraphOptions::Table().Bind(&c->optimize); },
@@ -178,6 +182,7 @@ StageSpec Dense() {
           {2, 4000, 120},
           "a chunk's pairs, dense.threads of them at once",
           true,
+          false,
           &DenseOptions::Table,
           [](RunConfig* c) { return DenseOptions::Table().Bind(&c->dense); },
           Command<DenseOptions>(+whole, steps)};
@@ -199,6 +204,7 @@ StageSpec Dem() {
           {0, 4000, 120},
           "bounded by dem.buffer_mb (bin jobs) and dem.tile_cells (tile jobs)",
           true,
+          false,
           &DemOptions::Table,
           [](RunConfig* c) { return DemOptions::Table().Bind(&c->dem); },
           Command<DemOptions>(RunDem, steps)};
@@ -213,6 +219,7 @@ StageSpec Ortho() {
           {0, 4000, 120},
           "a tile and the image cache",
           true,
+          false,
           &OrthoOptions::Table,
           [](RunConfig* c) { return OrthoOptions::Table().Bind(&c->ortho); },
           Command<OrthoOptions>(RunOrtho)};
@@ -236,6 +243,7 @@ StageSpec Mesh() {
           "440 MB; surface points, small survey, 2 threads: 2.0 GB); the merge and each surface-points build "
           "tile job use the cores, a DEM-surface build tile job one",
           true,
+          false,
           &MeshOptions::Table,
           [](RunConfig* c) { return MeshOptions::Table().Bind(&c->mesh); },
           Command<MeshOptions>(RunMesh, steps)};
@@ -250,6 +258,7 @@ StageSpec Report() {
           {0, 1000, 10},
           "the products' checksums and the report's figures",
           false,
+          true,
           &ReportOptions::Table,
           [](RunConfig* c) { return ReportOptions::Table().Bind(&c->report); },
           Command<ReportOptions>(RunReport)};

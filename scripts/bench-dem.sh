@@ -10,15 +10,9 @@
 # Prints figures; not part of ctest.
 # Usage: scripts/bench-dem.sh [WORK_DIR] (default: build/bench-dem; the survey and
 # the optimised poses are kept there and reused)
-set -euo pipefail
-root="$(cd "$(dirname "$0")/.." && pwd)"
-"$root/scripts/install-deps.sh"
-"$root/scripts/build.sh" >/dev/null
-seamap="${BUILD_DIR:-$root/build}/seamap"
-work="$(realpath -m "${1:-$root/build/bench-dem}")"
+. "$(dirname "$0")/bench-common.sh" bench-dem "${1:-}"
 preset="${SEAMAP_BENCH_PRESET:-small}"
 mission="$work/$preset" out="$work/$preset-out"
-mkdir -p "$work"
 if [ ! -f "$mission/gt/dem.tif" ]; then
   "$seamap" -q simulate --preset "$preset" --seed 1 --out "$mission"
 fi
@@ -27,7 +21,6 @@ if [ ! -f "$out/work/optimize/poses.csv" ]; then
     if [ $stage = ingest ]; then "$seamap" -q ingest "$mission" --out "$out"; else "$seamap" -q $stage --out "$out"; fi
   done
 fi
-peak() { grep "Maximum resident" "$1" | awk '{printf "%.0f MB", $6 / 1024}'; }
 /usr/bin/time -v "$seamap" dense --out "$out" ${DENSE_ARGS:-} >"$work/dense.log" 2>&1
 /usr/bin/time -v "$seamap" dem --out "$out" ${DEM_ARGS:-} >"$work/dem.log" 2>&1
 # The DEM again as the workflow's jobs (seamap run): the bins, then the

@@ -3,14 +3,7 @@
 # (simulated survey and the real 4736-pose ACFR file), and the accuracy of the
 # prior trajectory against ground truth. Prints figures; not part of ctest.
 # Usage: scripts/bench-foundation.sh [WORK_DIR] (default: build/bench)
-set -euo pipefail
-root="$(cd "$(dirname "$0")/.." && pwd)"
-"$root/scripts/install-deps.sh"
-"$root/scripts/build.sh" >/dev/null
-seamap="${BUILD_DIR:-$root/build}/seamap"
-work="${1:-$root/build/bench}"
-data="${SEAMAP_DATA:-$root/../shared/data}"
-mkdir -p "$work"
+. "$(dirname "$0")/bench-common.sh" bench "${1:-}"
 
 # Runs a command; prints "wall_s peak_MiB".
 measure() {

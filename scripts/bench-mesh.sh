@@ -8,10 +8,7 @@
 # Targets (issue 8): RMS <= 1 cm, at least 10x fewer faces than the grid mesh,
 # >= 98 % of faces textured. Prints figures; not part of ctest.
 # Usage: scripts/bench-mesh.sh [WORK_DIR] (default: build/bench-dem)
-set -euo pipefail
-root="$(cd "$(dirname "$0")/.." && pwd)"
-seamap="${BUILD_DIR:-$root/build}/seamap"
-work="$(realpath -m "${1:-$root/build/bench-dem}")"
+. "$(dirname "$0")/bench-common.sh" bench-dem "${1:-}"
 preset="${SEAMAP_BENCH_PRESET:-small}"
 mission="$work/$preset" out="$work/$preset-out"
 if [ ! -f "$out/products/ortho.tif" ]; then "$root/scripts/bench-dem.sh" "$work"; fi
@@ -37,7 +34,6 @@ same=identical
 done >"$work/mesh-differs.txt"
 [ -s "$work/mesh-differs.txt" ] && same="DIFFERENT ($(wc -l <"$work/mesh-differs.txt") files, listed in $work/mesh-differs.txt)"
 sec() { echo "$(( $1 / 1000 )).$(( ($1 % 1000) / 100 ))"; }
-peak() { grep "Maximum resident" "$1" | awk '{printf "%.0f MB", $6 / 1024}'; }
 echo "seamap mesh, simulated $preset survey (seed 1), $(nproc) cores, $(date -u +%Y-%m-%d)"
 grep -o "mesh: texture.*" "$work/mesh.log" | sed "s/^/  /"
 grep -o "mesh: [0-9].*" "$work/mesh.log" | sed "s/^/  /;s/\$/ (peak $(peak "$work/mesh.log"))/"

@@ -4,14 +4,8 @@
 # the accuracy of the fused navigation on the simulator's small survey
 # (smoothed vs dead-reckoning-only). Prints figures; not part of ctest.
 # Usage: scripts/bench-nav.sh [WORK_DIR] (default: build/bench-nav)
-set -euo pipefail
-root="$(cd "$(dirname "$0")/.." && pwd)"
-"$root/scripts/install-deps.sh"
-"$root/scripts/build.sh" >/dev/null
-seamap="${BUILD_DIR:-$root/build}/seamap"
-work="${1:-$root/build/bench-nav}"
-data="${SEAMAP_DATA:-$root/../shared/data}/nav_logs"
-mkdir -p "$work"
+. "$(dirname "$0")/bench-common.sh" bench-nav "${1:-}"
+data="$data/nav_logs"
 
 echo "seamap navigation benchmarks ($(nproc) cores, $(date -u +%Y-%m-%d))"
 echo

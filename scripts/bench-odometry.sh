@@ -6,14 +6,8 @@
 # simulated small survey (relative error and edge NEES against ground truth).
 # Prints figures; not part of ctest.
 # Usage: scripts/bench-odometry.sh [WORK_DIR] (default: build/bench-odometry)
-set -euo pipefail
-root="$(cd "$(dirname "$0")/.." && pwd)"
-"$root/scripts/install-deps.sh"
-"$root/scripts/build.sh" >/dev/null
-seamap="${BUILD_DIR:-$root/build}/seamap"
-work="${1:-$root/build/bench-odometry}"
-data="${SEAMAP_DATA:-$root/../shared/data}/kitti_odometry"
-mkdir -p "$work"
+. "$(dirname "$0")/bench-common.sh" bench-odometry "${1:-}"
+data="$data/kitti_odometry"
 
 echo "seamap odometry benchmarks ($(nproc) cores, $(date -u +%Y-%m-%d))"
 echo

@@ -6,14 +6,8 @@
 # within 0.1 %, in no more time than SE-Sync's, measured on one thread here).
 # Prints figures; not part of ctest.
 # Usage: scripts/bench-slam.sh [WORK_DIR] (default: build/bench-slam)
-set -euo pipefail
-root="$(cd "$(dirname "$0")/.." && pwd)"
-"$root/scripts/install-deps.sh"
-"$root/scripts/build.sh" >/dev/null
-seamap="${BUILD_DIR:-$root/build}/seamap"
-work="${1:-$root/build/bench-slam}"
-data="${SEAMAP_DATA:-$root/../shared/data}/pose_graph/se_sync_g2o"
-mkdir -p "$work"
+. "$(dirname "$0")/bench-common.sh" bench-slam "${1:-}"
+data="$data/pose_graph/se_sync_g2o"
 
 echo "seamap pose-graph benchmarks ($(nproc) cores, $(date -u +%Y-%m-%d)); one thread"
 echo "f*: SE-Sync's certified optimum (IJRR 2019, tables 1-2); SE-Sync's time measured here: solve / whole process"

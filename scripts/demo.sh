@@ -49,7 +49,8 @@ seamap demo done.
     ortho.tif, ortho.png        the orthomosaic (RGBA COG at the ground sampling distance) and its preview
     mesh.ply                    the terrain mesh (vertex colour and sigma; UTM minus the offset in mesh.georef.json,
                                 CRS also in mesh.prj): open in MeshLab or CloudCompare
-    mesh.obj, .mtl, _texture.png the same mesh textured from the images (open mesh.obj in MeshLab)
+    mesh.obj, .mtl              the same mesh textured from the images, one material per tile (its atlas in
+                                tiles/L0/): open mesh.obj in MeshLab
     mesh_preview.png            a rendered view of the textured mesh
     tiles/                      levels of detail for paging viewers (tiles/index.json)
   stage work files:             $out/work/ (dense clouds: work/dense/cloud_*.ply), job logs: $out/logs/, effective config: $out/run_config.yaml

@@ -4,7 +4,8 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 "$root/scripts/install-deps.sh"
-"$root/scripts/build.sh"
+# CI builds with warnings as errors.
+if [ -n "${CI:-}" ]; then "$root/scripts/build.sh" -DSEAMAP_WERROR=ON; else "$root/scripts/build.sh"; fi
 export SEAMAP_DATA="${SEAMAP_DATA:-$root/../shared/data}"
 cd "${BUILD_DIR:-$root/build}"
 ctest --output-on-failure --timeout 900 -j 2 "$@"

@@ -1,65 +1,71 @@
 seamap_add_library(seamap_core
   SRCS
-    core/acfr.cc
-    core/camera.cc
-    core/camera_views.cc
-    core/csv.cc
-    core/dense_cloud.cc
-    core/disparity_scores.cc
-    core/error.cc
-    core/fixes.cc
-    core/footprint.cc
-    core/fs.cc
-    core/geodesy.cc
-    core/highpass.cc
-    core/image.cc
-    core/image_list.cc
-    core/logging.cc
-    core/loops_file.cc
-    core/manifest.cc
-    core/mission.cc
-    core/mission_info.cc
-    core/navigation.cc
-    core/nmea.cc
-    core/odometry_files.cc
-    core/options.cc
-    core/pd0.cc
-    core/pose_graph_g2o.cc
-    core/pose_priors.cc
-    core/progress.cc
-    core/raster.cc
-    core/rig_file.cc
-    core/rigid3.cc
-    core/rotation.cc
-    core/sparse_model.cc
-    core/stereo_motion.cc
-    core/stereo_rig.cc
-    core/thinning.cc
-    core/trajectory.cc
-    core/triangulation.cc
-    core/version.cc
-    core/workspace.cc
-    core/yaml_file.cc
+    core/camera/camera.cc
+    core/camera/disparity_scores.cc
+    core/camera/footprint.cc
+    core/camera/highpass.cc
+    core/camera/stereo_motion.cc
+    core/camera/stereo_rig.cc
+    core/camera/triangulation.cc
+    core/core/csv.cc
+    core/core/error.cc
+    core/core/fs.cc
+    core/core/image.cc
+    core/core/logging.cc
+    core/core/options.cc
+    core/core/progress.cc
+    core/core/version.cc
+    core/core/yaml_file.cc
+    core/formats/acfr.cc
+    core/formats/camera_views.cc
+    core/formats/dense_cloud.cc
+    core/formats/fixes.cc
+    core/formats/image_list.cc
+    core/formats/loops.cc
+    core/formats/manifest.cc
+    core/formats/mission.cc
+    core/formats/mission_info.cc
+    core/formats/odometry.cc
+    core/formats/pose_graph.cc
+    core/formats/pose_priors.cc
+    core/formats/rig.cc
+    core/formats/sparse_model.cc
+    core/formats/trajectory.cc
+    core/formats/workspace.cc
+    core/geo/geodesy.cc
+    core/geo/raster.cc
+    core/geometry/rigid3.cc
+    core/geometry/rotation.cc
+    core/geometry/thinning.cc
+    core/nav/navigation.cc
+    core/nav/nmea.cc
+    core/nav/pd0.cc
   DEPS
     Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
     nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
   PRIVATE_DEPS
     yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES} OpenMeshCore pcl_common pcl_io pcl_filters)
-target_include_directories(seamap_core PRIVATE ${GeographicLib_INCLUDE_DIRS})
+# stages/core/ mirrors include/seamap/ module by module; its private headers
+# are included as "core/<name>.h".
+target_include_directories(seamap_core PRIVATE ${GeographicLib_INCLUDE_DIRS} ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_include_directories(seamap_core SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(seamap_core PRIVATE SEAMAP_VERSION="${PROJECT_VERSION}")
 
 # Shared subcommand helpers (CLI11), linked by every stage's command library.
-seamap_add_library(seamap_command SRCS core/command.cc DEPS seamap_core CLI11::CLI11)
+seamap_add_library(seamap_command SRCS core/core/command.cc DEPS seamap_core CLI11::CLI11)
 
-add_subdirectory(simulate)
+# The pipeline's stages (their subcommands: pipeline/stages.cc).
 add_subdirectory(ingest)
-add_subdirectory(evaluate)
-add_subdirectory(report)
-add_subdirectory(nav_decode)
 add_subdirectory(odometry)
 add_subdirectory(optimize)
 add_subdirectory(dense)
 add_subdirectory(dem)
 add_subdirectory(ortho)
 add_subdirectory(mesh)
+add_subdirectory(report)
+# The tools that are not stages: the simulator, the evaluation against ground
+# truth, the navigation decoder and the benchmark subcommands.
+add_subdirectory(tools/simulate)
+add_subdirectory(tools/evaluate)
+add_subdirectory(tools/nav_decode)
+add_subdirectory(tools/bench)

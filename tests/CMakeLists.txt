@@ -6,6 +6,9 @@ set(SEAMAP_TINY_RING_DIR ${PROJECT_BINARY_DIR}/tests/test_data/tiny_ring)
 add_library(seamap_test_support STATIC support/test_support.cc)
 target_include_directories(seamap_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(seamap_test_support PUBLIC seamap_core GTest::gtest)
+# The tiny survey through the first stages (support/tiny_stages.h).
+add_library(seamap_test_stages STATIC support/tiny_stages.cc)
+target_link_libraries(seamap_test_stages PUBLIC seamap_test_support seamap_ingest seamap_odometry seamap_optimize)
 target_compile_definitions(seamap_test_support PRIVATE
   SEAMAP_BIN_PATH="$<TARGET_FILE:seamap>"
   SEAMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -26,7 +29,7 @@ seamap_add_test(core_test LABEL unit
        core/options_test.cc core/progress_test.cc core/raster_test.cc core/transform_test.cc core/triangulation_test.cc
   DEPS seamap_core)
 seamap_add_test(nav_parsers_test LABEL unit SRCS core/nav_parsers_test.cc DEPS seamap_core)
-seamap_add_test(nav_logs_realdata_test LABEL realdata SRCS core/nav_logs_realdata_test.cc DEPS seamap_core yaml-cpp)
+seamap_add_test(nav_logs_realdata_test RUNS_BINARY LABEL realdata SRCS core/nav_logs_realdata_test.cc DEPS seamap_core yaml-cpp)
 seamap_add_test(odometry_motion_test LABEL unit SRCS odometry/motion_test.cc odometry/window_test.cc DEPS seamap_odometry Ceres::ceres)
 target_include_directories(odometry_motion_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/odometry)
 seamap_add_test(odometry_test LABEL stage FIXTURES tiny SRCS odometry/odometry_test.cc DEPS seamap_odometry seamap_ingest)
@@ -37,10 +40,12 @@ seamap_add_test(pose_graph_costs_test LABEL unit SRCS optimize/pose_graph_costs_
 target_include_directories(pose_graph_costs_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/optimize)
 seamap_add_test(mission_graph_test LABEL unit SRCS optimize/mission_graph_test.cc DEPS seamap_optimize)
 seamap_add_test(loops_test LABEL stage FIXTURES tiny SRCS optimize/loops_test.cc
-  DEPS seamap_optimize seamap_odometry seamap_ingest seamap_evaluate OpenMeshCore)
+  DEPS seamap_optimize seamap_odometry seamap_ingest seamap_evaluate seamap_test_stages OpenMeshCore)
 seamap_add_test(disparity_test LABEL unit SRCS dense/disparity_test.cc DEPS seamap_dense)
-seamap_add_test(dense_test LABEL stage FIXTURES tiny SRCS dense/dense_test.cc
-  DEPS seamap_dense seamap_dem seamap_ortho seamap_evaluate seamap_mesh seamap_report seamap_optimize seamap_odometry seamap_ingest)
+seamap_add_test(dense_test LABEL stage FIXTURES tiny SRCS dense/dense_test.cc DEPS seamap_dense seamap_test_stages)
+seamap_add_test(ortho_test LABEL unit SRCS ortho/ortho_test.cc DEPS seamap_ortho)
+seamap_add_test(products_test LABEL integration FIXTURES tiny SRCS integration/products_test.cc
+  DEPS seamap_dense seamap_dem seamap_ortho seamap_evaluate seamap_mesh seamap_report seamap_test_stages)
 seamap_add_test(dem_test LABEL unit SRCS dem/dem_test.cc DEPS seamap_dem fmt::fmt)
 seamap_add_test(mesh_test LABEL unit SRCS mesh/mesh_test.cc DEPS seamap_mesh OpenMeshCore pcl_io)
 target_include_directories(mesh_test SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
@@ -55,16 +60,16 @@ seamap_add_test(mission_format_test LABEL unit SRCS core/mission_format_test.cc 
 seamap_add_test(ingest_test LABEL stage FIXTURES tiny SRCS ingest/ingest_test.cc DEPS seamap_ingest)
 seamap_add_test(nav_fusion_test LABEL unit SRCS ingest/nav_fusion_test.cc DEPS seamap_ingest)
 target_include_directories(nav_fusion_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/ingest)
-seamap_add_test(raw_nav_test LABEL stage FIXTURES tiny SRCS ingest/raw_nav_test.cc DEPS seamap_ingest yaml-cpp)
+seamap_add_test(raw_nav_test RUNS_BINARY LABEL stage FIXTURES tiny SRCS ingest/raw_nav_test.cc DEPS seamap_ingest yaml-cpp)
 seamap_add_test(ingest_layouts_test LABEL unit SRCS ingest/layouts_test.cc DEPS seamap_ingest)
 seamap_add_test(ingest_realdata_test LABEL realdata SRCS ingest/ingest_realdata_test.cc DEPS seamap_ingest)
 seamap_add_test(simulate_test LABEL stage FIXTURES tiny SRCS simulate/simulate_test.cc DEPS seamap_simulate seamap_ingest)
 seamap_add_test(evaluate_test LABEL unit SRCS evaluate/evaluate_test.cc DEPS seamap_evaluate)
-seamap_add_test(tiny_pipeline_test LABEL integration FIXTURES tiny SRCS integration/tiny_pipeline_test.cc DEPS seamap_core yaml-cpp)
-target_include_directories(simulate_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/simulate)
+seamap_add_test(tiny_pipeline_test RUNS_BINARY LABEL integration FIXTURES tiny SRCS integration/tiny_pipeline_test.cc DEPS seamap_core yaml-cpp)
+target_include_directories(simulate_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/tools/simulate)
 target_link_libraries(simulate_test PRIVATE yaml-cpp)
 seamap_add_test(config_test LABEL unit SRCS pipeline/config_test.cc pipeline/registry_test.cc DEPS seamap_pipeline)
-seamap_add_test(run_test LABEL integration FIXTURES tiny SRCS integration/run_test.cc DEPS seamap_pipeline TIMEOUT 600)
+seamap_add_test(run_test RUNS_BINARY LABEL integration FIXTURES tiny SRCS integration/run_test.cc DEPS seamap_pipeline TIMEOUT 600)
 
 # A real single-node Slurm cluster (slurm-wlm + munge from install-deps.sh).
 add_test(NAME slurm.tiny_survey_matches_local_run
@@ -73,4 +78,4 @@ add_test(NAME slurm.tiny_survey_matches_local_run
 set_tests_properties(slurm.tiny_survey_matches_local_run PROPERTIES
   FIXTURES_REQUIRED tiny LABELS "integration" TIMEOUT 600 RUN_SERIAL TRUE)
 seamap_add_test(report_test LABEL stage FIXTURES tiny SRCS report/report_test.cc
-  DEPS seamap_report seamap_ingest seamap_odometry seamap_optimize)
+  DEPS seamap_report seamap_ingest seamap_odometry seamap_optimize seamap_test_stages)

@@ -1,6 +1,12 @@
 # One-line helpers for seamap targets (see ../shared/docs/style.md, "Build").
 
 set(SEAMAP_WARNINGS -Wall -Wextra -Wno-unused-parameter)
+if(SEAMAP_WERROR)
+  # GCC 12 flags OpenMesh's property vectors (inlined from its headers into
+  # mesh.cc and the mesh tests) as maybe-uninitialized: a false positive in
+  # third-party code, kept visible but not fatal.
+  list(APPEND SEAMAP_WARNINGS -Werror -Wno-error=maybe-uninitialized)
+endif()
 
 # seamap_add_library(NAME SRCS <files> [DEPS <targets>] [PRIVATE_DEPS <targets>])
 function(seamap_add_library name)
@@ -25,21 +31,28 @@ function(seamap_add_stage name)
   endif()
 endfunction()
 
-# seamap_add_test(NAME SRCS <files> DEPS <targets> LABEL <label> [FIXTURES <fixtures>] [TIMEOUT s])
-# One label per test executable (unit, stage, integration, realdata).
+# seamap_add_test(NAME SRCS <files> DEPS <targets> LABEL <label> [FIXTURES <fixtures>] [TIMEOUT s] [RUNS_BINARY])
+# One label per test executable (unit, stage, integration, realdata). Its
+# tests are named <folder>.<Suite>.<Test>, the folder of its first source.
+# Only a test that runs the seamap executable (RUNS_BINARY), or needs a
+# fixture made by it, waits for the executable to be built.
 function(seamap_add_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT;LABEL" "SRCS;DEPS;FIXTURES" ${ARGN})
+  cmake_parse_arguments(ARG "RUNS_BINARY" "TIMEOUT;LABEL" "SRCS;DEPS;FIXTURES" ${ARGN})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
   add_executable(${name} ${ARG_SRCS})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} seamap_test_support GTest::gtest_main)
   target_compile_options(${name} PRIVATE ${SEAMAP_WARNINGS})
-  add_dependencies(${name} seamap)
+  if(ARG_RUNS_BINARY OR ARG_FIXTURES)
+    add_dependencies(${name} seamap)
+  endif()
   set(props LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT})
   if(ARG_FIXTURES)
     list(APPEND props FIXTURES_REQUIRED ${ARG_FIXTURES})
   endif()
-  gtest_discover_tests(${name} PROPERTIES ${props} DISCOVERY_TIMEOUT 60
+  list(GET ARG_SRCS 0 first)
+  get_filename_component(folder ${first} DIRECTORY)
+  gtest_discover_tests(${name} PROPERTIES ${props} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${folder}."
                        WORKING_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
 endfunction()

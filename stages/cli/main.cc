@@ -15,14 +15,12 @@
 #include "seamap/core/logging.h"
 #include "seamap/core/options.h"
 #include "seamap/core/version.h"
-#include "seamap/dense/disparity.h"
 #include "seamap/evaluate/evaluate.h"
 #include "seamap/nav_decode/nav_decode.h"
-#include "seamap/optimize/bundle_adjustment.h"
-#include "seamap/optimize/pose_graph.h"
 #include "seamap/pipeline/run.h"
 #include "seamap/pipeline/stages.h"
 #include "seamap/simulate/simulate.h"
+#include "seamap/tools/bench.h"
 
 namespace {
 

@@ -48,6 +48,9 @@ TEST(SeamapRun, RerunsExactlyWhatChanged) {
   EXPECT_NE(log.find("nothing to run"), std::string::npos) << log;
   EXPECT_EQ(log.find("running ingest"), std::string::npos) << log;
   EXPECT_EQ(Mtime(manifest), first);
+  // ... and -q says nothing at all.
+  ASSERT_EQ(RunCommand(SeamapBinary() + " -q run " + TinySurvey().string() + " --out " + out.string(), &log), 0) << log;
+  EXPECT_EQ(log, "");
 
   // A changed option of the stage reruns it.
   std::this_thread::sleep_for(std::chrono::milliseconds(20));

@@ -66,6 +66,41 @@ TEST(TinyPipeline, CommandLineErrorsAndHelp) {
     EXPECT_EQ(RunCommand(SeamapBinary() + " " + stage + " --help", &log), 0) << stage;
     EXPECT_NE(log.find("--out"), std::string::npos) << stage << ": " << log;
   }
+  // Every command-line error exits 2, as the README says (not CLI11's own codes).
+  const fs::path empty = testing::FreshDir("TinyPipeline.CommandLine");
+  for (const std::string& bad : {std::string("dem"), "dem --out " + empty.string() + " --no-such-flag",
+                                 "run " + TinySurvey().string() + " --out " + empty.string() + " --cores abc",
+                                 "dem --out " + empty.string() + " --tile-cells 10"}) {
+    EXPECT_EQ(RunCommand(SeamapBinary() + " " + bad, &log), 2) << bad << ": " << log;
+  }
+  EXPECT_NE(log.find("'dem.tile_cells': expected 64..8192, found '10'"), std::string::npos) << log;
+  // An unknown command or key is named with the closest known one.
+  EXPECT_EQ(RunCommand(SeamapBinary() + " dme --out " + empty.string(), &log), 2);
+  EXPECT_NE(log.find("unknown command 'dme' (did you mean 'dem'?)"), std::string::npos) << log;
+  EXPECT_EQ(RunCommand(SeamapBinary() + " run " + TinySurvey().string() + " --out " + (empty / "x").string() +
+                           " --set dem.tile_cell=128",
+                       &log),
+            2);
+  EXPECT_NE(log.find("did you mean 'dem.tile_cells'?"), std::string::npos) << log;
+  // --help gives each option's type, unit, range and default.
+  EXPECT_EQ(RunCommand(SeamapBinary() + " dem --help", &log), 0);
+  EXPECT_NE(log.find("--tile-cells INT=1024"), std::string::npos) << log;
+  EXPECT_NE(log.find("(cells; 64..8192)"), std::string::npos) << log;
+  // A stage run without its inputs names the missing file and the stage to run first.
+  EXPECT_EQ(RunCommand(SeamapBinary() + " dem --out " + empty.string(), &log), 1) << log;
+  EXPECT_NE(log.find((empty / "work" / "ingest" / "mission_info.yaml").string() + ": missing; run seamap ingest first"),
+            std::string::npos)
+      << log;
+  EXPECT_TRUE(fs::is_empty(empty)) << "a refused stage writes nothing";
+  // A dry run lists the jobs with the reason each would run, and creates nothing.
+  const fs::path planned = empty / "planned";
+  EXPECT_EQ(RunCommand(SeamapBinary() + " run " + TinySurvey().string() + " --out " + planned.string() + " --dry-run",
+                       &log),
+            0)
+      << log;
+  EXPECT_NE(log.find("would run dem_plan"), std::string::npos) << log;
+  EXPECT_NE(log.find("because: Missing output files"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(planned));
 }
 
 }  // namespace

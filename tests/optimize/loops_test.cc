@@ -29,20 +29,10 @@
 #include "seamap/optimize/mission_graph.h"
 #include "seamap/optimize/optimize.h"
 #include "support/test_support.h"
+#include "support/tiny_stages.h"
 
 namespace seamap {
 namespace {
-
-// The tiny survey through ingest and odometry in a folder of the test's own
-// (ctest runs the tests of this binary in parallel processes).
-fs::path Odometered(const std::string& name) {
-  const fs::path o = testing::FreshDir(name) / "out";
-  IngestOptions ingest;
-  ingest.mission = testing::TinySurvey().string();
-  RunIngest(ingest, Workspace(o));
-  RunOdometry(OdometryOptions{}, Workspace(o));
-  return o;
-}
 
 nlohmann::json Evaluate(const fs::path& out, const std::string& trajectory) {
   EvaluateOptions e;
@@ -53,7 +43,7 @@ nlohmann::json Evaluate(const fs::path& out, const std::string& trajectory) {
 }
 
 TEST(Loops, TinySurveyLoopsAreTrueAndTheTrajectoryIsLoopClosed) {
-  const fs::path out = Odometered("Loops.Tiny");
+  const fs::path out = testing::TinyThrough("Loops.Tiny", "odometry");
   const LoopSummary s = RunLoops(LoopOptions{}, Workspace(out));
   EXPECT_GT(s.hypotheses, 0);
   RunOptimize(MissionGraphOptions{}, Workspace(out));
@@ -178,7 +168,7 @@ TEST(Loops, TinySurveyLoopsAreTrueAndTheTrajectoryIsLoopClosed) {
 TEST(Loops, AppearanceOnlyCandidatesFindTrueLoops) {
   // As for a mission whose navigation cannot be trusted: candidates from the
   // bag of visual words alone.
-  const fs::path out = Odometered("Loops.Appearance");
+  const fs::path out = testing::TinyThrough("Loops.Appearance", "odometry");
   LoopOptions o;
   o.footprint_candidates = false;
   o.appearance_candidates = 10;
@@ -194,7 +184,7 @@ TEST(Loops, AppearanceOnlyCandidatesFindTrueLoops) {
 }
 
 TEST(Loops, DeterministicForASeedWhateverTheThreads) {
-  const fs::path out = Odometered("Loops.Deterministic");
+  const fs::path out = testing::TinyThrough("Loops.Deterministic", "odometry");
   LoopOptions one;
   one.threads = 1;
   RunLoops(one, Workspace(out));
@@ -208,7 +198,7 @@ TEST(Loops, DeterministicForASeedWhateverTheThreads) {
 // The bundle adjustment takes the loops' inlier points in place of their
 // edges, and with ba_refine_rig recovers a rig whose rotation is 0.1 deg off.
 TEST(Loops, BundleAdjustmentTakesTheLoopPointsAndRefinesTheRig) {
-  const fs::path out = Odometered("Loops.Bundle");
+  const fs::path out = testing::TinyThrough("Loops.Bundle", "odometry");
   const LoopSummary s = RunLoops(LoopOptions{}, Workspace(out));
   MissionGraphInput input = LoadMissionGraphInput(Workspace(out), true, true);
   ASSERT_FALSE(input.loop_tracks.empty());
@@ -264,7 +254,7 @@ TEST(Loops, BundleAdjustmentTakesTheLoopPointsAndRefinesTheRig) {
 }
 
 TEST(Loops, BadLoopTableIsNamedWithItsLine) {
-  const fs::path out = Odometered("Loops.Bad");
+  const fs::path out = testing::TinyThrough("Loops.Bad", "odometry");
   const fs::path table = Workspace(out).Products().Loops();
   fs::remove(table);
   fs::remove(Workspace(out).Products().TrajectoryCsv());

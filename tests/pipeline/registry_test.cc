@@ -63,7 +63,8 @@ TEST(StageSources, NoStageIncludesAnotherStage) {
   int files = 0;
   for (const auto& folder : fs::directory_iterator(testing::SourceDir() / "stages")) {
     const std::string stage = folder.path().filename().string();
-    if (!folder.is_directory() || stage == "core" || stage == "cli") continue;
+    // core is below every stage; the command line and the tools (stages/tools) sit above them.
+    if (!folder.is_directory() || stage == "core" || stage == "cli" || stage == "tools") continue;
     for (const auto& entry : fs::recursive_directory_iterator(folder.path())) {
       const std::string ext = entry.path().extension().string();
       if (ext != ".cc" && ext != ".h") continue;
@@ -83,6 +84,26 @@ TEST(StageSources, NoStageIncludesAnotherStage) {
     }
   }
   EXPECT_GT(files, 50);
+}
+
+// stages/core/ mirrors include/seamap/ module by module: each .cc is named
+// after the header it implements (private headers live beside their .cc).
+TEST(StageSources, CoreFilesMirrorTheirHeaders) {
+  const fs::path core = testing::SourceDir() / "stages" / "core";
+  int files = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(core)) {
+    if (entry.path().extension() != ".cc") continue;
+    ++files;
+    const fs::path relative = fs::relative(entry.path(), core);
+    fs::path header = testing::SourceDir() / "include" / "seamap" / relative;
+    header.replace_extension(".h");
+    fs::path beside = entry.path();
+    beside.replace_extension(".h");
+    EXPECT_TRUE(fs::exists(header) || fs::exists(beside))
+        << entry.path() << " implements no header: expected " << header;
+    EXPECT_EQ(std::distance(relative.begin(), relative.end()), 2) << entry.path() << " is not in a module folder";
+  }
+  EXPECT_GT(files, 30);
 }
 
 }  // namespace

@@ -18,20 +18,13 @@
 #include "seamap/optimize/optimize.h"
 #include "seamap/report/report.h"
 #include "support/test_support.h"
+#include "support/tiny_stages.h"
 
 namespace seamap {
 namespace {
 
-fs::path IngestedTiny(const std::string& name) {
-  const fs::path out = testing::FreshDir(name) / "out";
-  IngestOptions o;
-  o.mission = testing::TinySurvey().string();
-  RunIngest(o, Workspace(out));
-  return out;
-}
-
 TEST(Report, SelfContainedPageWithSummaryPlotsAndProvenance) {
-  const fs::path out = IngestedTiny("Report.Page");
+  const fs::path out = testing::TinyThrough("Report.Page", "ingest");
   const ReportSummary s = RunReport(ReportOptions{}, Workspace(out));
   EXPECT_EQ(s.num_products, 3);  // trajectory_navigation.csv, trajectory_navigation.geojson, report.html
   const std::string html = ReadTextFile(Workspace(out).Products().Report());
@@ -49,7 +42,7 @@ TEST(Report, SelfContainedPageWithSummaryPlotsAndProvenance) {
 }
 
 TEST(Report, ProductManifestMatchesTheFiles) {
-  const fs::path out = IngestedTiny("Report.Manifest");
+  const fs::path out = testing::TinyThrough("Report.Manifest", "ingest");
   RunReport(ReportOptions{}, Workspace(out));
   const ProductFiles products = Workspace(out).Products();
   const auto j = nlohmann::json::parse(ReadTextFile(products.Manifest()));
@@ -65,7 +58,7 @@ TEST(Report, ProductManifestMatchesTheFiles) {
 }
 
 TEST(Report, LoopAndPoseGraphSectionsWhenTheStagesHaveRun) {
-  const fs::path out = IngestedTiny("Report.Loops");
+  const fs::path out = testing::TinyThrough("Report.Loops", "ingest");
   RunOdometry(OdometryOptions{}, Workspace(out));
   RunLoops(LoopOptions{}, Workspace(out));
   RunOptimize(MissionGraphOptions{}, Workspace(out));
@@ -91,7 +84,7 @@ TEST(Report, MissingIngestOutputsAreNamed) {
 }
 
 TEST(Report, OpensInHeadlessChromium) {
-  const fs::path out = IngestedTiny("Report.Chromium");
+  const fs::path out = testing::TinyThrough("Report.Chromium", "ingest");
   RunReport(ReportOptions{}, Workspace(out));
   const fs::path png = out / "report.png";
   std::string log;
@@ -120,7 +113,7 @@ namespace seamap {
 namespace {
 
 TEST(Report, VisualOdometrySectionWhenTheStageHasRun) {
-  const fs::path out = IngestedTiny("Report.Odometry");
+  const fs::path out = testing::TinyThrough("Report.Odometry", "ingest");
   RunOdometry(OdometryOptions{}, Workspace(out));
   const ReportSummary s = RunReport(ReportOptions{}, Workspace(out));
   EXPECT_EQ(s.num_products, 4);  // + trajectory_odometry.csv

@@ -54,11 +54,3 @@ cv::Mat ComputeDisparity(const cv::Mat& left, const cv::Mat& right, const Dispar
                          DisparityConfidence* confidence = nullptr);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-namespace seamap {
-// `seamap disparity LEFT RIGHT --output DISP.tif`: one rectified pair's disparity.
-void AddDisparityCommand(CLI::App* app);
-}  // namespace seamap

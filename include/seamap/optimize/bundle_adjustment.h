@@ -52,11 +52,3 @@ struct BundleAdjustmentSummary {
 BundleAdjustmentSummary AdjustBundle(const BundleAdjustmentOptions& options, BalProblem* problem);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-namespace seamap {
-// Registers `seamap bundle-adjust-bal FILE`.
-void AddBundleAdjustBalCommand(CLI::App* app);
-}  // namespace seamap

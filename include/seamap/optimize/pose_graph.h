@@ -76,11 +76,3 @@ double FullObjective(const PoseGraph& graph);
 PoseGraphSummary OptimizePoseGraph(const PoseGraphOptions& options, const std::string& source, PoseGraph* graph);
 
 }  // namespace seamap
-
-namespace CLI {
-class App;
-}
-namespace seamap {
-// Registers `seamap optimize-graph IN.g2o --output OUT.g2o`.
-void AddOptimizeGraphCommand(CLI::App* app);
-}  // namespace seamap

@@ -39,6 +39,9 @@ struct StageSpec {
   JobResources resources;        // the defaults of `resources.<name>`
   std::string resources_doc;     // what a job of this stage holds in memory (the resources' docs)
   bool huge_pages = false;       // handles images and point clouds: malloc asks for transparent huge pages
+  // Run alone, it takes whatever earlier stages wrote (the report: a section
+  // per stage that has run) instead of requiring every input.
+  bool partial_inputs = false;
   const OptionTable& (*options)();
   BoundOptions (*bind)(RunConfig* config);  // its section of a run configuration
   // Registers `seamap <name>`: --out, the option table's flags, the steps.

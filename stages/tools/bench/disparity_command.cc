@@ -15,6 +15,7 @@
 #include "seamap/core/timer.h"
 #include "seamap/dense/disparity.h"
 #include "seamap/geo/raster.h"
+#include "seamap/tools/bench.h"
 
 namespace seamap {
 

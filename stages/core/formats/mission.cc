@@ -13,7 +13,7 @@
 #include "seamap/core/csv.h"
 #include "seamap/core/error.h"
 #include "seamap/geometry/rotation.h"
-#include "yaml_file.h"
+#include "core/yaml_file.h"
 
 namespace seamap {
 namespace {

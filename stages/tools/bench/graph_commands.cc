@@ -9,6 +9,7 @@
 #include "seamap/core/timer.h"
 #include "seamap/optimize/bundle_adjustment.h"
 #include "seamap/optimize/pose_graph.h"
+#include "seamap/tools/bench.h"
 
 namespace seamap {
 

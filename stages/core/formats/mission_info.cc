@@ -4,7 +4,7 @@
 
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
-#include "yaml_file.h"
+#include "core/yaml_file.h"
 
 namespace seamap {
 

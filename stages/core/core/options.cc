@@ -8,7 +8,7 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
-#include "yaml_file.h"
+#include "core/yaml_file.h"
 
 namespace seamap {
 namespace {

@@ -1,4 +1,4 @@
-#include "yaml_file.h"
+#include "core/yaml_file.h"
 
 #include "seamap/core/error.h"
 

@@ -1,0 +1,33 @@
+// The orthomosaic's options (the orthomosaic itself against the truth:
+// tests/integration/products_test.cc).
+#include <gtest/gtest.h>
+
+#include <functional>
+
+#include "seamap/ortho/ortho.h"
+
+namespace seamap {
+namespace {
+
+TEST(OrthoOptions, DefaultsPassAndEachConstraintFails) {
+  std::string why;
+  EXPECT_TRUE(OrthoOptions{}.Check(&why)) << why;
+  const std::vector<std::pair<std::function<void(OrthoOptions*)>, std::string>> cases = {
+      {[](OrthoOptions* o) { o->oversample = 0; }, "oversample"},
+      {[](OrthoOptions* o) { o->views = 0; }, "views"},
+      {[](OrthoOptions* o) { o->nadir_power = -1; }, "nadir_power"},
+      {[](OrthoOptions* o) { o->feather = 0.7; }, "feather"},
+      {[](OrthoOptions* o) { o->colour_correction = "auto"; }, "colour_correction"},
+      {[](OrthoOptions* o) { o->tile_cells = 1; }, "tile_cells"},
+      {[](OrthoOptions* o) { o->cache_images = 1; }, "cache_images"},
+      {[](OrthoOptions* o) { o->preview_px = 1; }, "preview_px"}};
+  for (const auto& [breaks, key] : cases) {
+    OrthoOptions o;
+    breaks(&o);
+    EXPECT_FALSE(o.Check(&why)) << key;
+    EXPECT_NE(why.find(key), std::string::npos) << why;
+  }
+}
+
+}  // namespace
+}  // namespace seamap
