@@ -27,7 +27,9 @@ TEST(StageRegistry, EveryInputIsAnEarlierStagesOutput) {
     for (const fs::path& p : (w.*s.outputs)()) {
       EXPECT_TRUE(written.insert(p).second) << p << " is written by two stages";
     }
-    if (!s.after.empty()) EXPECT_NE(FindStage(s.after), nullptr) << s.name << " comes after " << s.after;
+    if (!s.after.empty()) {
+      EXPECT_NE(FindStage(s.after), nullptr) << s.name << " comes after " << s.after;
+    }
   }
 }
 
