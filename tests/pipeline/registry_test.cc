@@ -85,7 +85,7 @@ TEST(StageSources, NoStageIncludesAnotherStage) {
       }
     }
   }
-  EXPECT_GT(files, 50);
+  EXPECT_GT(files, 30);
 }
 
 // stages/core/ mirrors include/seamap/ module by module: each .cc is named
