@@ -125,7 +125,7 @@ StageSpec Loops() {
   // The mission graph's options are the `optimize` section of the same file.
   Extra<LoopOptions> extra = [](CLI::App*, LoopOptions*) {
     return [](LoopOptions* o, TableFlags* flags) {
-      if (!flags->config().empty()) MissionGraphOptions::Table().Bind(&o->graph).ApplyYamlFile(flags->config());
+      if (!flags->config().empty()) OptimizeOptions::Table().Bind(&o->graph).ApplyYamlFile(flags->config());
     };
   };
   return {"loops",
@@ -152,9 +152,9 @@ StageSpec Optimize() {
           "the graph and its bundle adjustment (optimize.threads uses the cores)",
           false,
           false,
-          &MissionGraphOptions::Table,
-          [](RunConfig* c) { return MissionGraphOptions::Table().Bind(&c->optimize); },
-          Command<MissionGraphOptions>(RunOptimize)};
+          &OptimizeOptions::Table,
+          [](RunConfig* c) { return OptimizeOptions::Table().Bind(&c->optimize); },
+          Command<OptimizeOptions>(RunOptimize)};
 }
 
 StageSpec Dense() {

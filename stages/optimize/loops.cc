@@ -655,7 +655,7 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
       return out;
     };
     // The rounds optimise the graph of edges (the bundle adjustment is the optimize stage's).
-    MissionGraphOptions graph = options.graph;
+    OptimizeOptions graph = options.graph;
     graph.bundle.enabled = false;
     const MissionGraphResult g = OptimizeMissionGraph(graph, input, estimate, candidates, ingest.dir.string());
     estimate = g.world_from_vehicle;

@@ -58,37 +58,37 @@ const OptionTable& BundleOptions::Table() {
 BundleOptions::BundleOptions() { Table().SetDefaults(this); }
 bool BundleOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
-const OptionTable& MissionGraphOptions::Table() {
+const OptionTable& OptimizeOptions::Table() {
   static const OptionTable table = OptionTable(
       "optimize", "the mission pose graph (also used inside the loops stage)", {
-      {"dr_sigma_fraction", &MissionGraphOptions::dr_sigma_fraction, "", Range::Closed(0.001, 1), 0.02,
+      {"dr_sigma_fraction", &OptimizeOptions::dr_sigma_fraction, "", Range::Closed(0.001, 1), 0.02,
        "dead-reckoning increment between consecutive pairs: per-axis translation sigma per metre travelled"},
-      {"dr_sigma_floor_m", &MissionGraphOptions::dr_sigma_floor_m, "m", Range::OpenClosed(0, 10), 0.005,
+      {"dr_sigma_floor_m", &OptimizeOptions::dr_sigma_floor_m, "m", Range::OpenClosed(0, 10), 0.005,
        "dead-reckoning increment: translation sigma at least"},
-      {"dr_heading_sigma_deg", &MissionGraphOptions::dr_heading_sigma_deg, "deg", Range::OpenClosed(0, 90), 0.2,
+      {"dr_heading_sigma_deg", &OptimizeOptions::dr_heading_sigma_deg, "deg", Range::OpenClosed(0, 90), 0.2,
        "dead-reckoning increment: rotation (heading change) sigma per increment"},
-      {"heading_sigma_floor_deg", &MissionGraphOptions::heading_sigma_floor_deg, "deg", Range::OpenClosed(0, 180), 1.0,
+      {"heading_sigma_floor_deg", &OptimizeOptions::heading_sigma_floor_deg, "deg", Range::OpenClosed(0, 180), 1.0,
        "absolute heading from the navigation: white noise on top of a compass bias shared by every pair (prior: "
        "the navigation's median heading sigma)"},
-      {"attitude_sigma_floor_deg", &MissionGraphOptions::attitude_sigma_floor_deg, "deg", Range::OpenClosed(0, 90),
+      {"attitude_sigma_floor_deg", &OptimizeOptions::attitude_sigma_floor_deg, "deg", Range::OpenClosed(0, 90),
        0.1, "absolute roll and pitch from the navigation: sigma at least"},
-      {"depth_sigma_floor_m", &MissionGraphOptions::depth_sigma_floor_m, "m", Range::OpenClosed(0, 100), 0.01,
+      {"depth_sigma_floor_m", &OptimizeOptions::depth_sigma_floor_m, "m", Range::OpenClosed(0, 100), 0.01,
        "absolute depth from the navigation: sigma at least"},
-      {"use_fixes", &MissionGraphOptions::use_fixes, "", Range(), true,
+      {"use_fixes", &OptimizeOptions::use_fixes, "", Range(), true,
        "the accepted USBL/GPS fixes as absolute horizontal positions"},
-      {"dcs_phi", &MissionGraphOptions::dcs_phi, "", Range::OpenClosed(0, 1e6), 12.0,
+      {"dcs_phi", &OptimizeOptions::dcs_phi, "", Range::OpenClosed(0, 1e6), 12.0,
        "dynamic covariance scaling of loop closures: chi-square (6 dof) above which a loop is scaled down (by s^2, "
        "s = 2 phi / (phi + chi2))"},
-      {"max_iterations", &MissionGraphOptions::max_iterations, "", Range::Closed(1, 10000), 100,
+      {"max_iterations", &OptimizeOptions::max_iterations, "", Range::Closed(1, 10000), 100,
        "Levenberg-Marquardt iterations per reweighting round"},
-      {"threads", &MissionGraphOptions::threads, "", Range::Closed(1, 256), 1,
+      {"threads", &OptimizeOptions::threads, "", Range::Closed(1, 256), 1,
        "threads of the solver and of the covariance recovery"},
-  }).Include("", &MissionGraphOptions::bundle, BundleOptions::Table());
+  }).Include("", &OptimizeOptions::bundle, BundleOptions::Table());
   return table;
 }
 
-MissionGraphOptions::MissionGraphOptions() { Table().SetDefaults(this); }
-bool MissionGraphOptions::Check(std::string* why) const { return Table().Check(*this, why); }
+OptimizeOptions::OptimizeOptions() { Table().SetDefaults(this); }
+bool OptimizeOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 namespace {
 
@@ -156,7 +156,7 @@ Eigen::Matrix<double, 6, 1> RelativeError(const Rigid3& a, const Rigid3& b) {
 
 }  // namespace
 
-Matrix6d DeadReckoningCovariance(const MissionGraphOptions& options, const Rigid3& step) {
+Matrix6d DeadReckoningCovariance(const OptimizeOptions& options, const Rigid3& step) {
   const double s_t = std::max(options.dr_sigma_floor_m, options.dr_sigma_fraction * step.translation.norm());
   const double s_r = options.dr_heading_sigma_deg * kDeg;
   Matrix6d cov = Matrix6d::Zero();
@@ -182,7 +182,7 @@ void RelativeCameraPose(const Rigid3& vi, const Rigid3& vj, const Rigid3& mi, co
   *covariance = j * joint * j.transpose();
 }
 
-MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, const MissionGraphInput& input,
+MissionGraphResult OptimizeMissionGraph(const OptimizeOptions& options, const MissionGraphInput& input,
                                         const std::vector<Rigid3>& initial, const CrossPairsOf& cross_pairs_of,
                                         const std::string& source) {
   const int n = static_cast<int>(input.priors.size());

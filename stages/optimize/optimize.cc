@@ -56,7 +56,7 @@ Matrix6d G2oInformation(const Matrix6d& covariance, const Rigid3& measured) {
 
 }  // namespace
 
-OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace& workspace) {
+OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& workspace) {
   std::string why;
   if (!options.Check(&why)) throw OptionError(why);
   LogStageHeading("optimize");
@@ -69,7 +69,7 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   const bool navigation = input.priors.front().has_prior;
   // The graph of edges first; the bundle adjustment starts from its poses
   // (the tracks' points triangulated there).
-  MissionGraphOptions edges_only = options;
+  OptimizeOptions edges_only = options;
   edges_only.bundle.enabled = false;
   MissionGraphResult g = OptimizeMissionGraph(edges_only, input, {}, nullptr, ingest.dir.string());
   if (options.bundle.enabled && !input.tracks.empty()) {
@@ -235,7 +235,7 @@ OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace&
   manifest.stage = "optimize";
   manifest.inputs = workspace.OptimizeInputs();
   manifest.outputs = workspace.OptimizeOutputs();
-  manifest.options = MissionGraphOptions::Table().Values(options);
+  manifest.options = OptimizeOptions::Table().Values(options);
   nlohmann::json factors = nlohmann::json::array();
   for (const auto& f : g.factors) {
     factors.push_back({{"type", f.type}, {"count", f.count}, {"dof", f.dof}, {"chi2", f.chi2}});

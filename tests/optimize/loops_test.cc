@@ -46,7 +46,7 @@ TEST(Loops, TinySurveyLoopsAreTrueAndTheTrajectoryIsLoopClosed) {
   const fs::path out = testing::TinyThrough("Loops.Tiny", "odometry");
   const LoopSummary s = RunLoops(LoopOptions{}, Workspace(out));
   EXPECT_GT(s.hypotheses, 0);
-  RunOptimize(MissionGraphOptions{}, Workspace(out));
+  RunOptimize(OptimizeOptions{}, Workspace(out));
   const nlohmann::json j = Evaluate(out, "");
   ASSERT_EQ(j["trajectory_file"], "trajectory.csv");
   const nlohmann::json& loops = j["loops"];
@@ -173,7 +173,7 @@ TEST(Loops, AppearanceOnlyCandidatesFindTrueLoops) {
   o.footprint_candidates = false;
   o.appearance_candidates = 10;
   RunLoops(o, Workspace(out));
-  RunOptimize(MissionGraphOptions{}, Workspace(out));
+  RunOptimize(OptimizeOptions{}, Workspace(out));
   const nlohmann::json j = Evaluate(out, "");
   const nlohmann::json& loops = j["loops"];
   ASSERT_TRUE(loops["by_source"].contains("appearance")) << loops.dump(1);
@@ -217,10 +217,10 @@ TEST(Loops, BundleAdjustmentTakesTheLoopPointsAndRefinesTheRig) {
     return RotationVector(Eigen::Matrix3d(r.RotationMatrix() * truth.stereo.right_from_left.RotationMatrix().transpose()))
                .norm() * 180 / M_PI;
   };
-  MissionGraphOptions edges;
+  OptimizeOptions edges;
   edges.bundle.enabled = false;
   const MissionGraphResult start = OptimizeMissionGraph(edges, input, {}, nullptr, "tiny");
-  MissionGraphOptions bundle;
+  OptimizeOptions bundle;
   const MissionGraphResult fixed = OptimizeMissionGraph(bundle, input, start.world_from_vehicle, nullptr, "tiny");
   EXPECT_EQ(fixed.loops_in_bundle, s.accepted);
   bool loop_factors = false;
@@ -259,7 +259,7 @@ TEST(Loops, BadLoopTableIsNamedWithItsLine) {
   fs::remove(table);
   fs::remove(Workspace(out).Products().TrajectoryCsv());
   // No loop table: the file is named.
-  testing::ExpectErrorAt([&] { RunOptimize(MissionGraphOptions{}, Workspace(out)); }, table.string(), "");
+  testing::ExpectErrorAt([&] { RunOptimize(OptimizeOptions{}, Workspace(out)); }, table.string(), "");
   // A row whose pairs are reversed: the line is named.
   RunLoops(LoopOptions{}, Workspace(out));
   std::vector<std::string> lines;
@@ -273,7 +273,7 @@ TEST(Loops, BadLoopTableIsNamedWithItsLine) {
   std::string text;
   for (const std::string& l : lines) text += l + "\n";
   testing::WriteText(table.parent_path(), table.filename().string(), text);
-  testing::ExpectErrorAt([&] { RunOptimize(MissionGraphOptions{}, Workspace(out)); }, testing::At(table, 4),
+  testing::ExpectErrorAt([&] { RunOptimize(OptimizeOptions{}, Workspace(out)); }, testing::At(table, 4),
                          "expected 0 <= from < to");
   EXPECT_FALSE(fs::exists(Workspace(out).Products().TrajectoryCsv())) << "nothing half-written";
 }

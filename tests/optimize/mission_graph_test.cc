@@ -224,7 +224,7 @@ double AlignedError(const std::vector<Rigid3>& truth, const std::vector<Rigid3>&
 TEST(MissionGraph, NoiseFreeMeasurementsGiveTheTruth) {
   Synthetic s = Track(40, 0.0, 0.0, 1);
   s.input.loops.push_back(Loop(s, 2, 37, Rigid3()));
-  const MissionGraphResult r = OptimizeMissionGraph(MissionGraphOptions{}, s.input, {}, nullptr, "synthetic");
+  const MissionGraphResult r = OptimizeMissionGraph(OptimizeOptions{}, s.input, {}, nullptr, "synthetic");
   for (size_t k = 0; k < s.truth.size(); ++k) {
     EXPECT_LT((r.world_from_vehicle[k].translation - s.truth[k].translation).norm(), 1e-6) << k;
     EXPECT_LT(RotationAngleBetween(r.world_from_vehicle[k].rotation, s.truth[k].rotation), 1e-7) << k;
@@ -242,13 +242,13 @@ TEST(MissionGraph, LoopClosuresRemoveTheDriftAndAWrongOneIsScaledDown) {
   }());
   // True loops between the two legs (which run side by side, 1.5 m apart).
   for (int k = 2; k < 28; k += 3) s.input.loops.push_back(Loop(s, k, 59 - k, Rigid3()));
-  const MissionGraphResult clean = OptimizeMissionGraph(MissionGraphOptions{}, s.input, {}, nullptr, "synthetic");
+  const MissionGraphResult clean = OptimizeMissionGraph(OptimizeOptions{}, s.input, {}, nullptr, "synthetic");
   const double clean_error = AlignedError(s.truth, clean.world_from_vehicle);
   EXPECT_LT(clean_error, 0.2 * dr) << "dead reckoning " << dr;
   // A false loop: 1 m and 20 degrees off.
   s.input.loops.push_back(
       Loop(s, 5, 40, Rigid3(Eigen::Quaterniond(Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(1, 0, 0))));
-  const MissionGraphResult robust = OptimizeMissionGraph(MissionGraphOptions{}, s.input, {}, nullptr, "synthetic");
+  const MissionGraphResult robust = OptimizeMissionGraph(OptimizeOptions{}, s.input, {}, nullptr, "synthetic");
   EXPECT_LT(AlignedError(s.truth, robust.world_from_vehicle), clean_error + 0.01);
   ASSERT_EQ(robust.loop_weight.size(), s.input.loops.size());
   EXPECT_LT(robust.loop_weight.back(), 0.01);
@@ -258,7 +258,7 @@ TEST(MissionGraph, LoopClosuresRemoveTheDriftAndAWrongOneIsScaledDown) {
 TEST(MissionGraph, CrossCovariancesOfTheRequestedPairs) {
   Synthetic s = Track(30, 0.05, 0.002, 4);
   const MissionGraphResult r = OptimizeMissionGraph(
-      MissionGraphOptions{}, s.input, {},
+      OptimizeOptions{}, s.input, {},
       [](const MissionGraphResult& g) {
         EXPECT_EQ(g.covariance.size(), 30u);  // the marginals come first
         return std::vector<std::pair<int, int>>{{3, 4}, {20, 3}, {5, 5}};

@@ -61,7 +61,7 @@ TEST(Report, LoopAndPoseGraphSectionsWhenTheStagesHaveRun) {
   const fs::path out = testing::TinyThrough("Report.Loops", "ingest");
   RunOdometry(OdometryOptions{}, Workspace(out));
   RunLoops(LoopOptions{}, Workspace(out));
-  RunOptimize(MissionGraphOptions{}, Workspace(out));
+  RunOptimize(OptimizeOptions{}, Workspace(out));
   const ReportSummary s = RunReport(ReportOptions{}, Workspace(out));
   // + trajectory_odometry.csv, loops.csv, graph.g2o, trajectory.csv and .geojson, sparse_points.ply and
   // .georef.json, and the three files of sparse/ (the manifest lists the product folders' files too)

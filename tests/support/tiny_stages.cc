@@ -22,7 +22,7 @@ fs::path TinyThrough(const std::string& name, const std::string& last) {
   RunLoops(LoopOptions{}, workspace);
   if (last == "loops") return out;
   EXPECT_EQ(last, "optimize");
-  RunOptimize(MissionGraphOptions{}, workspace);
+  RunOptimize(OptimizeOptions{}, workspace);
   return out;
 }
 

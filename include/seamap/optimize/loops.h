@@ -37,7 +37,7 @@ struct LoopOptions {
   bool refine;
   double refined_sigma_px;
   int track_points, threads, seed;
-  MissionGraphOptions graph;  // the `optimize` section (its own table)
+  OptimizeOptions graph;  // the `optimize` section (its own table)
 
   LoopOptions();
   bool Check(std::string* why) const;

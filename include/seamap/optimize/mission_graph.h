@@ -40,8 +40,9 @@ struct BundleOptions {
   static const OptionTable& Table();
 };
 
-// Options: the table in stages/optimize/mission_graph.cc (`seamap optimize --help`, configs/default.yaml).
-struct MissionGraphOptions {
+// The `optimize` stage's options: the mission graph's (the loops stage uses them too). Options:
+// the table in stages/optimize/mission_graph.cc (`seamap optimize --help`, configs/default.yaml).
+struct OptimizeOptions {
   double dr_sigma_fraction, dr_sigma_floor_m, dr_heading_sigma_deg;
   double heading_sigma_floor_deg, attitude_sigma_floor_deg, depth_sigma_floor_m;
   bool use_fixes;
@@ -49,7 +50,7 @@ struct MissionGraphOptions {
   int max_iterations, threads;
   BundleOptions bundle;  // used when the input has tracks
 
-  MissionGraphOptions();
+  OptimizeOptions();
   bool Check(std::string* why) const;
   static const OptionTable& Table();
 };
@@ -131,13 +132,13 @@ using CrossPairsOf = std::function<std::vector<std::pair<int, int>>(const Missio
 // then the cross covariances of the pairs `cross_pairs_of` names (may be
 // empty). `source` names the data in errors. Throws FormatError when the
 // graph leaves a pose unconstrained.
-MissionGraphResult OptimizeMissionGraph(const MissionGraphOptions& options, const MissionGraphInput& input,
+MissionGraphResult OptimizeMissionGraph(const OptimizeOptions& options, const MissionGraphInput& input,
                                         const std::vector<Rigid3>& initial, const CrossPairsOf& cross_pairs_of,
                                         const std::string& source);
 
 // The covariance over (r, t) that the graph gives a dead-reckoning increment
 // `step` (vehicle k+1 in vehicle k): diagonal, per `options`.
-Eigen::Matrix<double, 6, 6> DeadReckoningCovariance(const MissionGraphOptions& options, const Rigid3& step);
+Eigen::Matrix<double, 6, 6> DeadReckoningCovariance(const OptimizeOptions& options, const Rigid3& step);
 
 // The relative pose of the left cameras of pairs i and j (j in i's frame)
 // from the vehicle poses, and its 6x6 covariance over (r, t) (left

@@ -20,6 +20,6 @@ struct OptimizeSummary {
 // workspace and writes OUT/products/trajectory.csv, trajectory.geojson,
 // graph.g2o and OUT/work/optimize/{poses.csv,manifest.json}. Throws
 // InputError when a pose is left unconstrained.
-OptimizeSummary RunOptimize(const MissionGraphOptions& options, const Workspace& workspace);
+OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& workspace);
 
 }  // namespace seamap

@@ -51,7 +51,7 @@ struct RunConfig {
   IngestOptions ingest;
   OdometryOptions odometry;
   LoopOptions loops;             // its mission-graph options are the `optimize` section's
-  MissionGraphOptions optimize;
+  OptimizeOptions optimize;
   DenseOptions dense;
   DemOptions dem;
   OrthoOptions ortho;
