@@ -115,6 +115,15 @@ class RunLock {
   int fd_;
 };
 
+// A dry run's temporary file or folder, removed when the run returns or throws.
+struct RemoveOnExit {
+  fs::path path;
+  ~RemoveOnExit() {
+    std::error_code ec;
+    if (!path.empty()) fs::remove_all(path, ec);
+  }
+};
+
 std::string Quote(const std::string& s) {
   std::string q = "'";
   for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
@@ -141,27 +150,7 @@ void RunConfig::Load(const std::string& config_file, const std::vector<std::stri
   };
   std::string names;
   for (const BoundOptions& s : sections) names += (names.empty() ? "" : ", ") + s.section();
-  if (!config_file.empty()) {
-    YAML::Node root;
-    try {
-      root = YAML::LoadFile(config_file);
-    } catch (const YAML::BadFile&) {
-      throw IoError(config_file, "cannot open for reading");
-    } catch (const YAML::Exception& e) {
-      throw InputError(config_file, e.mark.line + 1, "invalid YAML: " + e.msg);
-    }
-    if (root && !root.IsNull()) {
-      if (!root.IsMap()) throw InputError(config_file, 1, "expected a mapping of sections (" + names + ")");
-      for (const auto& kv : root) {
-        const std::string section = kv.first.as<std::string>();
-        if (!find(section)) {
-          throw OptionError(config_file + ":" + std::to_string(kv.first.Mark().line + 1) + ": unknown section '" +
-                            section + "' (known: " + names + ")");
-        }
-      }
-    }
-    for (const BoundOptions& s : sections) s.ApplyYamlFile(config_file);
-  }
+  if (!config_file.empty()) ApplyConfigFile(config_file, sections);
   for (const std::string& o : overrides) {
     const size_t eq = o.find('='), dot = o.find('.');
     if (eq == std::string::npos || dot == std::string::npos || dot > eq) {
@@ -187,8 +176,7 @@ nlohmann::json RunConfig::Values() {
 }
 
 bool RunConfig::Check(std::string* why) const {
-  RunConfig copy = *this;
-  copy.ingest.mission = "-";  // the mission is checked separately
+  RunConfig copy = *this;  // Sections() binds; the mission is not an option (CheckIngestInput checks it)
   for (const BoundOptions& s : copy.Sections()) {
     if (!s.Check(why)) return false;
   }
@@ -274,13 +262,7 @@ void RunPipeline(const RunOptions& options) {
   const bool planned_elsewhere = options.dry_run && !fs::exists(workspace.root());
   const fs::path directory = planned_elsewhere ? fs::temp_directory_path() / ("seamap-dry-run-" + std::to_string(getpid()))
                                                : workspace.root();
-  struct RemoveTemporaryDir {
-    fs::path path;
-    ~RemoveTemporaryDir() {
-      std::error_code ec;
-      if (!path.empty()) fs::remove_all(path, ec);
-    }
-  } remove_dry_run_dir{planned_elsewhere ? directory : fs::path()};
+  const RemoveOnExit remove_dry_run_dir{planned_elsewhere ? directory : fs::path()};
   if (planned_elsewhere) fs::create_directories(directory);
   if (!options.dry_run) workspace.CreateDirectories();
   // One run per output folder. The kernel drops this lock when seamap run and
@@ -318,13 +300,7 @@ void RunPipeline(const RunOptions& options) {
                       : workspace.RunConfig();
   WriteFileAtomic(config_path, "# seamap run: the effective configuration of this output folder\n" +
                                    std::string(yaml.c_str()) + "\n");
-  struct RemoveTemporary {
-    fs::path path;
-    ~RemoveTemporary() {
-      std::error_code ec;
-      if (!path.empty()) fs::remove(path, ec);
-    }
-  } remove_dry_run_config{options.dry_run ? config_path : fs::path()};
+  const RemoveOnExit remove_dry_run_config{options.dry_run ? config_path : fs::path()};
 
   const fs::path pipeline = PipelineDir();
   const int cores = options.cores > 0 ? options.cores : static_cast<int>(std::thread::hardware_concurrency());

@@ -24,6 +24,13 @@
 
 namespace {
 
+// The subcommand's index in argv: the first argument that is not a flag (argc: none).
+int CommandIndex(int argc, char** argv) {
+  int command = 1;
+  while (command < argc && argv[command][0] == '-') ++command;
+  return command;
+}
+
 // The stages allocate and free image- and tile-sized buffers (OpenCV's
 // matcher, remaps, point tiles) pair after pair, and on virtual machines a
 // page fault is dear: they made half the dense matcher's time and most of
@@ -34,8 +41,7 @@ namespace {
 // faults). Only the stages that handle images and point clouds do it (a
 // start-up costs 0.3 s); where the re-run fails, seamap goes on as it is.
 void UseHugePages(int argc, char** argv) {
-  int command = 1;  // the subcommand: the first argument that is not a flag
-  while (command < argc && argv[command][0] == '-') ++command;
+  const int command = CommandIndex(argc, argv);
   if (command == argc) return;
   const std::string name = argv[command];
   const seamap::StageSpec* stage = seamap::FindStage(name);
@@ -82,8 +88,7 @@ int main(int argc, char** argv) {
 
   // An unknown command, said as such with the closest known one (CLI11 would
   // call it an unexpected argument).
-  int command = 1;
-  while (command < argc && argv[command][0] == '-') ++command;
+  const int command = CommandIndex(argc, argv);
   if (command < argc) {
     std::vector<std::string> names;
     for (const CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) names.push_back(sub->get_name());

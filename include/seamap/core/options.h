@@ -17,6 +17,10 @@
 
 #include "seamap/core/error.h"
 
+namespace YAML {
+class Node;
+}
+
 namespace seamap {
 
 // The numbers an option accepts: bounds (closed or open; either may be
@@ -117,8 +121,10 @@ struct OptionRow {
   std::string Expected() const;
   // The row's doc with what it expects: the --help text and the YAML comment.
   std::string Help() const;
-  // "bool", "int", "number", "text", "choice": the --help type.
+  // "BOOL", "INT", "NUMBER", "TEXT", "CHOICE": the --help type.
   std::string TypeName() const;
+  // The default as YAML says it (configs/default.yaml, --help): "0.05", "256.0", "null", "\"\"".
+  std::string DefaultText() const;
 };
 
 class BoundOptions;
@@ -218,9 +224,18 @@ class BoundOptions {
   bool Check(std::string* why) const { return table_->CheckOf(options_, why); }
 
  private:
+  friend void ApplyConfigFile(const std::string& path, const std::vector<BoundOptions>& sections);
+  // Applies this section of `root`, the parsed file `path`.
+  void ApplySection(const YAML::Node& root, const std::string& path) const;
+
   const OptionTable* table_;
   void* options_;
 };
+
+// Applies a whole run configuration file (parsed once) to `sections`: a
+// top-level key that is none of theirs is an OptionError naming the file and
+// line; IoError/InputError when the file is unreadable or not YAML.
+void ApplyConfigFile(const std::string& path, const std::vector<BoundOptions>& sections);
 
 template <typename T>
 BoundOptions OptionTable::Bind(T* options) const {

@@ -1,19 +1,6 @@
 #include "seamap/core/command.h"
 
 namespace seamap {
-namespace {
-
-std::string DefaultText(const OptionRow& row) {
-  const OptionValue& v = row.default_value;
-  if (const auto* b = std::get_if<bool>(&v)) return *b ? "true" : "false";
-  if (const auto* i = std::get_if<int>(&v)) return std::to_string(*i);
-  if (const auto* d = std::get_if<double>(&v)) return std::isnan(*d) ? "null" : FormatOptionNumber(*d, false);
-  const std::string& s = std::get<std::string>(v);
-  return s.empty() ? "\"\"" : s;
-}
-
-}  // namespace
-
 TableFlags::TableFlags(CLI::App* command, BoundOptions options) : options_(options) {
   command->add_option("--config", config_, "Run configuration (YAML); its '" + options.section() + "' section applies");
   for (const OptionRow& row : options.table().rows()) {
@@ -23,7 +10,7 @@ TableFlags::TableFlags(CLI::App* command, BoundOptions options) : options_(optio
     const std::string key = row.key;
     command->add_option_function<std::string>(flag, [given, key](const std::string& v) { (*given)[key] = v; }, row.Help())
         ->type_name(row.TypeName())
-        ->default_str(DefaultText(row));
+        ->default_str(row.DefaultText());
   }
 }
 

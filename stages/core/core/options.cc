@@ -149,20 +149,6 @@ std::vector<std::string> Wrap(const std::string& text, size_t width) {
   return lines;
 }
 
-std::string YamlScalar(const OptionRow& row, const OptionValue& v) {
-  if (row.type == OptionType::kText) {
-    const std::string& s = std::get<std::string>(v);
-    YAML::Emitter e;
-    e << s;
-    return s.empty() ? "\"\"" : e.c_str();
-  }
-  if (row.type == OptionType::kDouble) {
-    const double d = std::get<double>(v);
-    return std::isnan(d) ? "null" : FormatOptionNumber(d, false);
-  }
-  return Quoted(v);
-}
-
 }  // namespace
 
 Range Range::AtLeast(double lo) {
@@ -264,6 +250,20 @@ std::string OptionRow::Expected() const {
 std::string OptionRow::Help() const {
   const std::string e = Expected();
   return e.empty() ? doc : doc + " " + e;
+}
+
+std::string OptionRow::DefaultText() const {
+  if (type == OptionType::kText) {
+    const std::string& s = std::get<std::string>(default_value);
+    YAML::Emitter e;
+    e << s;
+    return s.empty() ? "\"\"" : e.c_str();
+  }
+  if (type == OptionType::kDouble) {
+    const double d = std::get<double>(default_value);
+    return std::isnan(d) ? "null" : FormatOptionNumber(d, false);
+  }
+  return Quoted(default_value);
 }
 
 std::string OptionRow::TypeName() const {
@@ -401,7 +401,7 @@ std::string OptionTable::DefaultsYaml() const {
     while (same < groups.size() && same < open.size() && groups[same] == open[same]) ++same;
     for (size_t g = same; g < groups.size(); ++g) out += std::string(2 * (g + 1), ' ') + groups[g] + ":\n";
     open = groups;
-    line(std::string(2 * parts.size(), ' ') + parts.back() + ": " + YamlScalar(r, r.default_value), r.Help());
+    line(std::string(2 * parts.size(), ' ') + parts.back() + ": " + r.DefaultText(), r.Help());
   }
   return out;
 }
@@ -431,10 +431,30 @@ void BoundOptions::Set(const std::string& key, const std::string& text, const st
 }
 
 void BoundOptions::ApplyYamlFile(const std::string& path) const {
-  const std::string& section = table_->section();
   const YAML::Node root = internal::LoadYamlFile(path);
   if (!root || root.IsNull()) return;  // empty or comments only: defaults
   if (!root.IsMap()) throw InputError(path, 1, "expected a YAML mapping of sections");
+  ApplySection(root, path);
+}
+
+void ApplyConfigFile(const std::string& path, const std::vector<BoundOptions>& sections) {
+  std::string names;
+  for (const BoundOptions& s : sections) names += (names.empty() ? "" : ", ") + s.section();
+  const YAML::Node root = internal::LoadYamlFile(path);
+  if (!root || root.IsNull()) return;  // empty or comments only: defaults
+  if (!root.IsMap()) throw InputError(path, 1, "expected a mapping of sections (" + names + ")");
+  for (const auto& kv : root) {
+    const std::string section = kv.first.as<std::string>();
+    if (std::none_of(sections.begin(), sections.end(), [&](const BoundOptions& s) { return s.section() == section; })) {
+      throw OptionError(path + ":" + std::to_string(kv.first.Mark().line + 1) + ": unknown section '" + section +
+                        "' (known: " + names + ")");
+    }
+  }
+  for (const BoundOptions& s : sections) s.ApplySection(root, path);
+}
+
+void BoundOptions::ApplySection(const YAML::Node& root, const std::string& path) const {
+  const std::string& section = table_->section();
   const YAML::Node node = root[section];
   if (!node || node.IsNull()) return;  // absent, or every key commented out
   if (!node.IsMap()) throw InputError(path, node.Mark().line + 1, "'" + section + "': expected a mapping");
