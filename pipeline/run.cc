@@ -245,11 +245,10 @@ nlohmann::json StageFiles(int dense_chunks) {
 }
 
 void RunPipeline(const RunOptions& options) {
-  std::string why;
-  if (!options.Check(&why)) throw OptionError(why);
+  CheckOptionsOrThrow(options);
   RunConfig config;
   config.Load(options.config, options.overrides);
-  if (!config.Check(&why)) throw OptionError(why);
+  CheckOptionsOrThrow(config);
 
   // Validate the survey before anything runs or is submitted.
   IngestOptions ingest = config.ingest;

@@ -8,7 +8,7 @@
 #include "seamap/ingest/ingest.h"
 #include "seamap/mesh/mesh.h"
 #include "seamap/odometry/odometry.h"
-#include "seamap/optimize/loops.h"
+#include "seamap/loops/loops.h"
 #include "seamap/optimize/optimize.h"
 #include "seamap/ortho/ortho.h"
 #include "seamap/pipeline/run.h"

@@ -2,9 +2,10 @@
 """Function length and nesting depth of seamap's C++ (issue: no function over
 ~150 lines or nested deeper than 4 in stages/ and the core library).
 
-Usage: scripts/function-metrics.py [--max-lines N] [--max-depth D] [PATH ...]
+Usage: scripts/function-metrics.py [--max-lines N] [--max-depth D] [--check] [PATH ...]
 (default: stages pipeline). Prints every function over either limit, longest
-first, then a summary line; exits 0 (a measurement, not a gate).
+first, then a summary line; exits 0, or with --check 1 when a function is over
+a limit (the ctest lint.FunctionSizes).
 
 A function is a brace block at namespace or class level whose header ends in
 `)` (with qualifiers such as const/override/noexcept or a trailing return
@@ -119,11 +120,14 @@ def main():
     parser.add_argument("paths", nargs="*", default=["stages", "pipeline"])
     parser.add_argument("--max-lines", type=int, default=150)
     parser.add_argument("--max-depth", type=int, default=4)
+    parser.add_argument("--check", action="store_true", help="exit 1 when a function is over a limit")
     args = parser.parse_args()
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     found = []
     for p in args.paths:
         p = p if os.path.isabs(p) else os.path.join(root, p)
+        if os.path.isfile(p):
+            found += functions(p)
         for dirpath, _, files in os.walk(p):
             for f in sorted(files):
                 if f.endswith((".cc", ".h")):
@@ -131,10 +135,14 @@ def main():
     over = [f for f in found if f[2] > args.max_lines or f[3] > args.max_depth]
     for path, first, length, depth, name in sorted(over, key=lambda f: (-f[2], -f[3])):
         print(f"{os.path.relpath(path, root)}:{first}: {name}: {length} lines, depth {depth}")
+    if not found:
+        print("no functions found")
+        return 0
     longest = max(found, key=lambda f: f[2])
     print(f"{len(found)} functions; {sum(f[2] > args.max_lines for f in found)} over {args.max_lines} lines, "
           f"{sum(f[3] > args.max_depth for f in found)} nested deeper than {args.max_depth}; "
           f"longest {longest[2]} lines ({longest[4]})")
+    return 1 if args.check and over else 0
 
 
 if __name__ == "__main__":

@@ -37,6 +37,11 @@ seamap_add_library(seamap_core
     core/geometry/rigid3.cc
     core/geometry/rotation.cc
     core/geometry/thinning.cc
+    core/graph/bundle_adjustment.cc
+    core/graph/mission_graph.cc
+    core/graph/mission_graph_points.cc
+    core/graph/mission_graph_poses.cc
+    core/graph/pose_graph.cc
     core/nav/navigation.cc
     core/nav/nmea.cc
     core/nav/pd0.cc
@@ -57,6 +62,7 @@ seamap_add_library(seamap_command SRCS core/core/command.cc DEPS seamap_core CLI
 # The pipeline's stages (their subcommands: pipeline/stages.cc).
 add_subdirectory(ingest)
 add_subdirectory(odometry)
+add_subdirectory(loops)
 add_subdirectory(optimize)
 add_subdirectory(dense)
 add_subdirectory(dem)

@@ -8,7 +8,7 @@ target_include_directories(seamap_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(seamap_test_support PUBLIC seamap_core GTest::gtest)
 # The tiny survey through the first stages (support/tiny_stages.h).
 add_library(seamap_test_stages STATIC support/tiny_stages.cc)
-target_link_libraries(seamap_test_stages PUBLIC seamap_test_support seamap_ingest seamap_odometry seamap_optimize)
+target_link_libraries(seamap_test_stages PUBLIC seamap_test_support seamap_ingest seamap_odometry seamap_loops seamap_optimize)
 target_compile_definitions(seamap_test_support PRIVATE
   SEAMAP_BIN_PATH="$<TARGET_FILE:seamap>"
   SEAMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -24,6 +24,10 @@ add_test(NAME fixture.simulate_tiny_ring
          COMMAND seamap -q simulate --preset tiny --seed 5 --ring-cameras 5 --out ${SEAMAP_TINY_RING_DIR})
 set_tests_properties(fixture.simulate_tiny_ring PROPERTIES FIXTURES_SETUP tiny LABELS "stage" TIMEOUT 300)
 
+# No function in stages/ or pipeline/ over 150 lines or nested deeper than 4.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME lint.FunctionSizes COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/function-metrics.py --check)
+set_tests_properties(lint.FunctionSizes PROPERTIES LABELS unit)
 seamap_add_test(core_test LABEL unit
   SRCS core/camera_test.cc core/csv_test.cc core/formats_test.cc core/geodesy_test.cc core/navigation_test.cc
        core/options_test.cc core/progress_test.cc core/raster_test.cc core/transform_test.cc core/triangulation_test.cc
@@ -35,12 +39,12 @@ target_include_directories(odometry_motion_test PRIVATE ${PROJECT_SOURCE_DIR}/st
 seamap_add_test(odometry_test LABEL stage FIXTURES tiny SRCS odometry/odometry_test.cc DEPS seamap_odometry seamap_ingest)
 seamap_add_test(odometry_realdata_test LABEL realdata SRCS odometry/odometry_realdata_test.cc
   DEPS seamap_odometry seamap_ingest seamap_evaluate)
-seamap_add_test(pose_graph_test LABEL unit SRCS optimize/pose_graph_test.cc DEPS seamap_optimize)
-seamap_add_test(pose_graph_costs_test LABEL unit SRCS optimize/pose_graph_costs_test.cc DEPS seamap_optimize Ceres::ceres)
-target_include_directories(pose_graph_costs_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/optimize)
-seamap_add_test(mission_graph_test LABEL unit SRCS optimize/mission_graph_test.cc DEPS seamap_optimize)
-seamap_add_test(loops_test LABEL stage FIXTURES tiny SRCS optimize/loops_test.cc
-  DEPS seamap_optimize seamap_odometry seamap_ingest seamap_evaluate seamap_test_stages OpenMeshCore)
+seamap_add_test(pose_graph_test LABEL unit SRCS graph/pose_graph_test.cc DEPS seamap_core)
+seamap_add_test(pose_graph_costs_test LABEL unit SRCS graph/pose_graph_costs_test.cc DEPS seamap_core)
+target_include_directories(pose_graph_costs_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/core)
+seamap_add_test(mission_graph_test LABEL unit SRCS graph/mission_graph_test.cc DEPS seamap_loops)
+seamap_add_test(loops_test LABEL stage FIXTURES tiny SRCS loops/loops_test.cc
+  DEPS seamap_loops seamap_odometry seamap_ingest seamap_evaluate seamap_test_stages OpenMeshCore)
 seamap_add_test(disparity_test LABEL unit SRCS dense/disparity_test.cc DEPS seamap_dense)
 seamap_add_test(dense_test LABEL stage FIXTURES tiny SRCS dense/dense_test.cc DEPS seamap_dense seamap_test_stages)
 seamap_add_test(ortho_test LABEL unit SRCS ortho/ortho_test.cc DEPS seamap_ortho)
@@ -52,15 +56,17 @@ target_include_directories(mesh_test SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_include_directories(mesh_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/mesh)
 target_include_directories(dem_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/dem)
 seamap_add_test(disparity_realdata_test LABEL realdata SRCS dense/disparity_realdata_test.cc DEPS seamap_dense)
-seamap_add_test(pose_graph_realdata_test LABEL realdata SRCS optimize/pose_graph_realdata_test.cc DEPS seamap_optimize)
-seamap_add_test(bundle_adjustment_test LABEL unit SRCS optimize/bundle_adjustment_test.cc DEPS seamap_optimize)
-seamap_add_test(bundle_adjustment_realdata_test LABEL realdata SRCS optimize/bundle_adjustment_realdata_test.cc
-  DEPS seamap_optimize)
+seamap_add_test(bench_commands_test RUNS_BINARY LABEL realdata SRCS tools/bench_commands_test.cc
+  DEPS seamap_test_support)
+seamap_add_test(pose_graph_realdata_test LABEL realdata SRCS graph/pose_graph_realdata_test.cc DEPS seamap_core)
+seamap_add_test(bundle_adjustment_test LABEL unit SRCS graph/bundle_adjustment_test.cc DEPS seamap_core)
+seamap_add_test(bundle_adjustment_realdata_test LABEL realdata SRCS graph/bundle_adjustment_realdata_test.cc
+  DEPS seamap_core)
 seamap_add_test(mission_format_test LABEL unit SRCS core/mission_format_test.cc DEPS seamap_core)
-seamap_add_test(ingest_test LABEL stage FIXTURES tiny SRCS ingest/ingest_test.cc DEPS seamap_ingest)
+seamap_add_test(ingest_test LABEL stage FIXTURES tiny SRCS ingest/ingest_test.cc DEPS seamap_test_stages)
 seamap_add_test(nav_fusion_test LABEL unit SRCS ingest/nav_fusion_test.cc DEPS seamap_ingest)
 target_include_directories(nav_fusion_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/ingest)
-seamap_add_test(raw_nav_test RUNS_BINARY LABEL stage FIXTURES tiny SRCS ingest/raw_nav_test.cc DEPS seamap_ingest yaml-cpp)
+seamap_add_test(raw_nav_test RUNS_BINARY LABEL stage FIXTURES tiny SRCS ingest/raw_nav_test.cc DEPS seamap_test_stages yaml-cpp)
 seamap_add_test(ingest_layouts_test LABEL unit SRCS ingest/layouts_test.cc DEPS seamap_ingest)
 seamap_add_test(ingest_realdata_test LABEL realdata SRCS ingest/ingest_realdata_test.cc DEPS seamap_ingest)
 seamap_add_test(simulate_test LABEL stage FIXTURES tiny SRCS simulate/simulate_test.cc DEPS seamap_simulate seamap_ingest)

@@ -1,2 +1,2 @@
 seamap_add_stage(dem
-  SRCS dem.cc grid.cc)
+  SRCS dem.cc grid.cc grid_filters.cc)

@@ -266,16 +266,12 @@ DemSummary MergeDem(const DemOptions& options, const Workspace& workspace) {
   summary.gridding_s = r.gridding_s;
   summary.points_per_s = r.points / std::max(1e-9, r.gridding_s);
 
-  StageManifest manifest;
-  manifest.stage = "dem";
-  manifest.inputs = workspace.DemInputs();
+  StageManifest manifest("dem", workspace.DemInputs(), workspace.DemOutputs(), DemOptions::Table().Values(options));
   for (const fs::path& p : c.chunks.clouds) manifest.inputs.push_back(p);
   for (const fs::path& p : c.chunks.cloud_infos) manifest.inputs.push_back(p);
   for (const dem::Source& s : c.sources) {
     if (!s.stereo) manifest.inputs.push_back(s.path);
   }
-  manifest.outputs = workspace.DemOutputs();
-  manifest.options = DemOptions::Table().Values(options);
   nlohmann::json names = nlohmann::json::array();
   for (const dem::Source& s : c.sources) names.push_back(s.Name());
   manifest.summary = {{"width", r.width},

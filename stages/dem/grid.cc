@@ -6,17 +6,16 @@
 #include <numeric>
 #include <set>
 
-#include <Eigen/Dense>
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
 #include "seamap/core/error.h"
-#include "seamap/core/image.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
 #include "seamap/formats/manifest.h"
 #include "seamap/geo/raster.h"
+#include "grid_filters.h"
 
 namespace seamap::dem {
 namespace {
@@ -29,7 +28,6 @@ std::string Trim(const std::string& s) {
 }
 
 constexpr float kNaN = NAN;
-enum Band { kElevation = 0, kSigma = 1, kCount = 2, kSource = 3 };
 
 }  // namespace
 
@@ -402,181 +400,15 @@ GridPlan ReadPlan(const fs::path& path, const GridSpec& spec, const fs::path& bi
 
 namespace {
 
-// Median filter of isolated spikes (|z - median| > 3 sigma) and hole filling
-// on a window with its halo, valid over `inner`; the changes inside
-// `counted` are counted.
-void PostProcess(const GridSpec& spec, std::vector<cv::Mat>* bands, const cv::Rect& inner, const cv::Rect& counted,
-                 long* median_count, long* filled_count) {
-  cv::Mat& z = (*bands)[kElevation];
-  cv::Mat& s = (*bands)[kSigma];
-  const int fill = spec.fill_holes_cells;
-  if (spec.median_filter_cells > 0) {
-    const int h = spec.median_filter_cells / 2;
-    // Filter the inner region grown by the fill's reach.
-    const cv::Rect region = cv::Rect(inner.x - fill, inner.y - fill, inner.width + 2 * fill, inner.height + 2 * fill) &
-                            cv::Rect(h, h, z.cols - 2 * h, z.rows - 2 * h);
-    cv::Mat out = z.clone();
-    std::vector<float> window;
-    for (int r = region.y; r < region.y + region.height; ++r) {
-      for (int c = region.x; c < region.x + region.width; ++c) {
-        const float v = z.at<float>(r, c);
-        if (std::isnan(v)) continue;
-        window.clear();
-        for (int dr = -h; dr <= h; ++dr) {
-          for (int dc = -h; dc <= h; ++dc) {
-            const float w = z.at<float>(r + dr, c + dc);
-            if (!std::isnan(w)) window.push_back(w);
-          }
-        }
-        std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
-        const float m = window[window.size() / 2];
-        if (std::abs(v - m) > 3 * s.at<float>(r, c)) {
-          out.at<float>(r, c) = m;
-          if (counted.contains({c, r})) ++*median_count;
-        }
-      }
-    }
-    z = out;
-  }
-  if (fill > 0) {
-    std::vector<cv::Mat> out = {z.clone(), s.clone(), (*bands)[kCount].clone(), (*bands)[kSource].clone()};
-    for (int r = inner.y; r < inner.y + inner.height; ++r) {
-      for (int c = inner.x; c < inner.x + inner.width; ++c) {
-        if (!std::isnan(z.at<float>(r, c))) continue;
-        // The nearest valid cell in each axis direction within reach.
-        const int dirs[4][2] = {{0, -1}, {0, 1}, {-1, 0}, {1, 0}};
-        int dist[4] = {0, 0, 0, 0};
-        for (int k = 0; k < 4; ++k) {
-          for (int d = 1; d <= fill; ++d) {
-            const int rr = r + dirs[k][0] * d, cc = c + dirs[k][1] * d;
-            if (rr < 0 || cc < 0 || rr >= z.rows || cc >= z.cols) break;
-            if (!std::isnan(z.at<float>(rr, cc))) {
-              dist[k] = d;
-              break;
-            }
-          }
-        }
-        double sw = 0, swz = 0, smax = 0, zmin = 1e30, zmax = -1e30;
-        int nearest = -1;
-        for (int axis = 0; axis < 2; ++axis) {
-          const int a = 2 * axis, b = 2 * axis + 1;
-          if (!dist[a] || !dist[b] || dist[a] + dist[b] - 1 > fill) continue;  // the gap is wider than `fill`
-          for (int k : {a, b}) {
-            const int rr = r + dirs[k][0] * dist[k], cc = c + dirs[k][1] * dist[k];
-            const double v = z.at<float>(rr, cc), w = 1.0 / dist[k];
-            sw += w;
-            swz += w * v;
-            smax = std::max(smax, double(s.at<float>(rr, cc)));
-            zmin = std::min(zmin, v);
-            zmax = std::max(zmax, v);
-            if (nearest < 0 || dist[k] < dist[nearest]) nearest = k;
-          }
-        }
-        if (sw == 0) continue;
-        out[kElevation].at<float>(r, c) = static_cast<float>(swz / sw);
-        out[kSigma].at<float>(r, c) = static_cast<float>(smax + 0.5 * (zmax - zmin));
-        out[kCount].at<float>(r, c) = 0;
-        out[kSource].at<float>(r, c) =
-            (*bands)[kSource].at<float>(r + dirs[nearest][0] * dist[nearest], c + dirs[nearest][1] * dist[nearest]);
-        if (counted.contains({c, r})) ++*filled_count;
-      }
-    }
-    *bands = out;
-  }
-}
+// A tile's record holds its source in the cell's top bits.
+constexpr int kCellBits = 27;
+constexpr uint32_t kCellMask = (1u << kCellBits) - 1;
 
-// Slope and roughness class of each inner cell from a window plane fit.
-cv::Mat Traversability(const GridSpec& spec, const cv::Mat& z, const cv::Rect& inner) {
-  cv::Mat out(inner.size(), CV_32F, cv::Scalar(0));
-  const int h = spec.window_cells / 2;
-  const int need = std::max(3, spec.window_cells * spec.window_cells / 2);
-  const double tan_max = std::tan(spec.max_slope_deg * M_PI / 180), c = spec.cell_size_m;
-  for (int r = inner.y; r < inner.y + inner.height; ++r) {
-    for (int col = inner.x; col < inner.x + inner.width; ++col) {
-      if (std::isnan(z.at<float>(r, col))) continue;
-      Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d b = Eigen::Vector3d::Zero();
-      int n = 0;
-      for (int dr = -h; dr <= h; ++dr) {
-        for (int dc = -h; dc <= h; ++dc) {
-          const int rr = r + dr, cc = col + dc;
-          if (rr < 0 || cc < 0 || rr >= z.rows || cc >= z.cols) continue;
-          const float v = z.at<float>(rr, cc);
-          if (std::isnan(v)) continue;
-          const Eigen::Vector3d q(1.0, dc * c, -dr * c);
-          a += q * q.transpose();
-          b += q * (v - z.at<float>(r, col));
-          ++n;
-        }
-      }
-      if (n < need) continue;
-      const Eigen::Vector3d plane = a.ldlt().solve(b);
-      double rss = 0;
-      for (int dr = -h; dr <= h; ++dr) {
-        for (int dc = -h; dc <= h; ++dc) {
-          const int rr = r + dr, cc = col + dc;
-          if (rr < 0 || cc < 0 || rr >= z.rows || cc >= z.cols) continue;
-          const float v = z.at<float>(rr, cc);
-          if (std::isnan(v)) continue;
-          const double e = v - z.at<float>(r, col) - plane.dot(Eigen::Vector3d(1.0, dc * c, -dr * c));
-          rss += e * e;
-        }
-      }
-      const bool steep = plane.tail<2>().norm() > tan_max, rough = std::sqrt(rss / n) > spec.max_roughness_m;
-      out.at<float>(r - inner.y, col - inner.x) = steep || rough ? 2.f : 1.f;
-    }
-  }
-  return out;
-}
-
-// A colour-relief preview: elevation (turbo, 2nd..98th percentile) shaded by
-// the hillshade, transparent where there is no data.
-void WritePreview(const cv::Mat& elevation, const cv::Mat& shade, const fs::path& path) {
-  std::vector<float> values;
-  for (int r = 0; r < elevation.rows; ++r) {
-    for (int c = 0; c < elevation.cols; ++c) {
-      if (!std::isnan(elevation.at<float>(r, c))) values.push_back(elevation.at<float>(r, c));
-    }
-  }
-  cv::Mat out(elevation.size(), CV_8UC4, cv::Scalar(255, 255, 255, 0));
-  if (!values.empty()) {
-    std::sort(values.begin(), values.end());
-    const float lo = values[values.size() / 50], hi = std::max(lo + 1e-6f, values[values.size() * 49 / 50]);
-    cv::Mat grey(elevation.size(), CV_8U, cv::Scalar(0));
-    for (int r = 0; r < elevation.rows; ++r) {
-      for (int c = 0; c < elevation.cols; ++c) {
-        const float v = elevation.at<float>(r, c);
-        if (!std::isnan(v)) grey.at<uint8_t>(r, c) = cv::saturate_cast<uint8_t>(255 * (v - lo) / (hi - lo));
-      }
-    }
-    cv::Mat colour;
-    cv::applyColorMap(grey, colour, cv::COLORMAP_TURBO);
-    for (int r = 0; r < elevation.rows; ++r) {
-      for (int c = 0; c < elevation.cols; ++c) {
-        if (std::isnan(elevation.at<float>(r, c))) continue;
-        const float sh = shade.at<float>(r, c);
-        const double k = 0.35 + 0.65 * (std::isnan(sh) ? 0.7 : sh / 255.0);
-        const cv::Vec3b bgr = colour.at<cv::Vec3b>(r, c);
-        out.at<cv::Vec4b>(r, c) = cv::Vec4b(cv::saturate_cast<uint8_t>(bgr[0] * k),
-                                            cv::saturate_cast<uint8_t>(bgr[1] * k),
-                                            cv::saturate_cast<uint8_t>(bgr[2] * k), 255);
-      }
-    }
-  }
-  WritePngAtomic(path, out);
-}
-
-}  // namespace
-
-void EstimateTile(const GridSpec& spec, const GridPlan& plan, const TileKey& key, const fs::path& tif,
-                  const fs::path& info) {
-  const Timer timer;
-  const int t = spec.tile_cells, halo = plan.halo, e = t + 2 * halo;
-  const double cell = spec.cell_size_m;
-  const size_t ns = spec.sources.size();
-  // The tile's records from every bin, the source in the cell's top bits.
-  constexpr int kCellBits = 27;
-  SEAMAP_CHECK(static_cast<int64_t>(e) * e < (int64_t{1} << kCellBits) && ns <= 32);
+// Tile `key`'s records from every bin of `plan` (`e` cells a side with its
+// halo, `ns` sources), the source in the cell's top bits. Throws IoError
+// for a bin whose job did not finish or a file that cannot be read,
+// FormatError for one that is not whole records or has a cell outside the tile.
+std::vector<BinRecord> ReadTileRecords(const GridPlan& plan, const TileKey& key, int e, size_t ns) {
   std::vector<BinRecord> records;
   for (size_t b = 0; b < plan.bins.size(); ++b) {
     if (!fs::exists(plan.bins[b] / "index.json")) {
@@ -605,7 +437,59 @@ void EstimateTile(const GridSpec& spec, const GridPlan& plan, const TileKey& key
       records[k].cell |= source << kCellBits;
     }
   }
-  constexpr uint32_t kCellMask = (1u << kCellBits) - 1;
+  return records;
+}
+
+// A DEM cell's bands from its sources' estimates.
+struct FusedCell {
+  float z = kNaN, sigma = kNaN, count = 0, source = kNaN;
+};
+
+// The fusion of one cell's estimates (one per source; those with points and
+// an elevation count): with `priority` the first source's, else their
+// inverse-variance weighted mean, the counts summed and the source the most
+// precise one.
+FusedCell Fuse(const std::vector<CellEstimate>& estimates, bool priority) {
+  const size_t ns = estimates.size();
+  FusedCell f;
+  if (priority) {
+    for (size_t s = 0; s < ns; ++s) {
+      if (estimates[s].count == 0 || std::isnan(estimates[s].z)) continue;
+      f.z = estimates[s].z;
+      f.sigma = estimates[s].sigma;
+      f.count = static_cast<float>(estimates[s].count);
+      f.source = static_cast<float>(s);
+      break;
+    }
+    return f;
+  }
+  double sw = 0, swz = 0, best = 0;
+  for (size_t s = 0; s < ns; ++s) {
+    if (estimates[s].count == 0 || std::isnan(estimates[s].z)) continue;
+    const double w = 1.0 / (double(estimates[s].sigma) * estimates[s].sigma);
+    sw += w;
+    swz += w * estimates[s].z;
+    f.count += static_cast<float>(estimates[s].count);
+    if (w > best) {
+      best = w;
+      f.source = static_cast<float>(s);
+    }
+  }
+  f.z = static_cast<float>(swz / sw);
+  f.sigma = static_cast<float>(1.0 / std::sqrt(sw));
+  return f;
+}
+
+}  // namespace
+
+void EstimateTile(const GridSpec& spec, const GridPlan& plan, const TileKey& key, const fs::path& tif,
+                  const fs::path& info) {
+  const Timer timer;
+  const int t = spec.tile_cells, halo = plan.halo, e = t + 2 * halo;
+  const double cell = spec.cell_size_m;
+  const size_t ns = spec.sources.size();
+  SEAMAP_CHECK(static_cast<int64_t>(e) * e < (int64_t{1} << kCellBits) && ns <= 32);
+  std::vector<BinRecord> records = ReadTileRecords(plan, key, e, ns);
   // Counting sort by cell.
   std::vector<uint32_t> start(static_cast<size_t>(e) * e + 1, 0);
   for (const BinRecord& r : records) ++start[(r.cell & kCellMask) + 1];
@@ -660,36 +544,11 @@ void EstimateTile(const GridSpec& spec, const GridPlan& plan, const TileKey& key
       any = true;
     }
     if (!any) continue;
-    float z = kNaN, sigma = kNaN, count = 0, source = kNaN;
-    if (priority) {
-      for (size_t s = 0; s < ns; ++s) {
-        if (estimates[s].count == 0 || std::isnan(estimates[s].z)) continue;
-        z = estimates[s].z;
-        sigma = estimates[s].sigma;
-        count = static_cast<float>(estimates[s].count);
-        source = static_cast<float>(s);
-        break;
-      }
-    } else {
-      double sw = 0, swz = 0, best = 0;
-      for (size_t s = 0; s < ns; ++s) {
-        if (estimates[s].count == 0 || std::isnan(estimates[s].z)) continue;
-        const double w = 1.0 / (double(estimates[s].sigma) * estimates[s].sigma);
-        sw += w;
-        swz += w * estimates[s].z;
-        count += static_cast<float>(estimates[s].count);
-        if (w > best) {
-          best = w;
-          source = static_cast<float>(s);
-        }
-      }
-      z = static_cast<float>(swz / sw);
-      sigma = static_cast<float>(1.0 / std::sqrt(sw));
-    }
-    bands[kElevation].at<float>(row, lc) = z;
-    bands[kSigma].at<float>(row, lc) = sigma;
-    bands[kCount].at<float>(row, lc) = count;
-    bands[kSource].at<float>(row, lc) = source;
+    const FusedCell fused = Fuse(estimates, priority);
+    bands[kElevation].at<float>(row, lc) = fused.z;
+    bands[kSigma].at<float>(row, lc) = fused.sigma;
+    bands[kCount].at<float>(row, lc) = fused.count;
+    bands[kSource].at<float>(row, lc) = fused.source;
   }
   const double estimation_s = timer.ElapsedSeconds();
   // Filters over the tile and the traversability window's reach, then the

@@ -312,13 +312,10 @@ ChunkResult WriteChunk(const DenseOptions& o, const DenseInputs& in, const Works
 }
 
 void WriteDenseManifest(const DenseOptions& o, const Workspace& workspace, const DenseSummary& s) {
-  StageManifest manifest;
-  manifest.stage = "dense";
-  manifest.inputs = workspace.DenseInputs();
+  StageManifest manifest("dense", workspace.DenseInputs(), {}, DenseOptions::Table().Values(o));
   for (int k = 0; k < s.chunks; ++k) {
     for (const fs::path& p : workspace.DenseChunkOutputs(k)) manifest.outputs.push_back(p);
   }
-  manifest.options = DenseOptions::Table().Values(o);
   manifest.summary = {{"pairs", s.pairs}, {"chunks", s.chunks}, {"points", s.points}, {"mean_density", s.mean_density}};
   manifest.wall_time_s = s.wall_time_s;
   WriteStageManifest(manifest, workspace.Dense().Manifest());

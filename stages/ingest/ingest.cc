@@ -82,8 +82,7 @@ std::vector<TrajectoryRow> TrajectoryFromPriors(const ingest::Survey& survey) {
 }
 
 ingest::Survey LoadAndValidate(const IngestOptions& options) {
-  std::string why;
-  if (!options.Check(&why)) throw OptionError(why);
+  CheckOptionsOrThrow(options);
   const fs::path folder = NormalizedPath(options.mission);
   const MissionSource source = ingest::DetectSource(folder);
   spdlog::info("{}: {} layout", folder.string(), MissionSourceName(source));
@@ -143,11 +142,7 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   WriteTrajectoryGeojson(trajectory, survey.info.name, product_geojson.temp_path().string());
 
   summary.wall_time_s = timer.ElapsedSeconds();
-  StageManifest manifest;
-  manifest.stage = "ingest";
-  manifest.inputs = survey.inputs;
-  manifest.outputs = workspace.IngestOutputs();
-  manifest.options = IngestOptions::Table().Values(options);
+  StageManifest manifest("ingest", survey.inputs, workspace.IngestOutputs(), IngestOptions::Table().Values(options));
   manifest.options["mission"] = folder.string();
   manifest.summary = {{"source", MissionSourceName(source)},      {"pairs", summary.num_pairs},
                       {"fixes_used", survey.num_fixes_used},     {"fixes_rejected", survey.num_fixes_rejected},

@@ -29,6 +29,30 @@ std::string Material(const std::string& name, const std::string& map) {
   return fmt::format("newmtl {}\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd {}\n", name, map);
 }
 
+// A tile OBJ's face line ("f" and corners v/vt/vn, indices from 1 within
+// the tile) with each index shifted by the earlier tiles' counts `offset`
+// (v, vt, vn). Throws FormatError naming `tile` and `lineno` for an index
+// below 1.
+std::string ShiftedFace(const std::string& line, const long offset[3], const fs::path& tile, long lineno) {
+  std::istringstream corners(line.substr(2));
+  std::string corner, shifted = "f";
+  while (corners >> corner) {
+    shifted += ' ';
+    size_t start = 0;
+    for (int part = 0; part < 3 && start <= corner.size(); ++part) {
+      const size_t end = std::min(corner.find('/', start), corner.size());
+      if (end > start) {
+        const long index = std::stol(corner.substr(start, end - start));
+        if (index < 1) throw FormatError(tile.string(), fmt::format("line {}: expected 1-based indices", lineno));
+        shifted += std::to_string(index + offset[part]);
+      }
+      if (end < corner.size()) shifted += '/';
+      start = end + 1;
+    }
+  }
+  return shifted;
+}
+
 }  // namespace
 
 void WriteTexturedObj(const std::vector<Eigen::Vector3d>& vertices, const std::vector<std::array<int, 3>>& faces,
@@ -121,25 +145,7 @@ void JoinTileObjs(const std::vector<fs::path>& tiles, const std::vector<std::str
       } else if (line.rfind("usemtl ", 0) == 0) {
         line = "usemtl " + name;
       } else if (line.rfind("f ", 0) == 0) {
-        // Each corner v/vt/vn, indices from 1 within the tile: shifted by
-        // the earlier tiles' counts.
-        std::istringstream corners(line.substr(2));
-        std::string corner, shifted = "f";
-        while (corners >> corner) {
-          shifted += ' ';
-          size_t start = 0;
-          for (int part = 0; part < 3 && start <= corner.size(); ++part) {
-            const size_t end = std::min(corner.find('/', start), corner.size());
-            if (end > start) {
-              const long index = std::stol(corner.substr(start, end - start));
-              if (index < 1) throw FormatError(tiles[k].string(), fmt::format("line {}: expected 1-based indices", lineno));
-              shifted += std::to_string(index + offset[part]);
-            }
-            if (end < corner.size()) shifted += '/';
-            start = end + 1;
-          }
-        }
-        line = shifted;
+        line = ShiftedFace(line, offset, tiles[k], lineno);
       } else {
         continue;  // (comments, mtllib)
       }

@@ -366,23 +366,10 @@ void CheckPlan(const Workspace& workspace, const Context& c, long* points_read) 
   *points_read = j.value("points_read", 0L);
 }
 
-// The tile tree over `build`'s patches, then the products and the manifest.
-MeshSummary WriteProducts(const MeshOptions& o, const Workspace& workspace, const Context& c,
-                          const mesh::PatchBuilder& build, int build_threads,
-                          const std::function<mesh::PointSurfaceStats()>& point_stats, const Timer& timer) {
-  const IngestFiles ingest = workspace.Ingest();
-  const ProductFiles products = workspace.Products();
-  const MissionInfo& info = c.info;
-  const GeoRaster& header = c.header;
-  const Eigen::Vector2d& offset = c.offset;
-  const double tolerance = c.tolerance, median_sigma = c.median_sigma;
-  const bool colour = c.colour;
-  PinholeCamera camera;
-  const std::vector<CameraView> views = ReadLeftCameraViews(workspace, &camera);
-  const LocalNedFrame frame(info.origin);
-
-  // The texture, from the views at their optimised poses, tile by tile with
-  // the levels of detail: the finest tiles' atlases are the mesh's.
+// The texture's settings: the options', and the orthomosaic's fitted
+// attenuation with colour_correction ortho. Throws IoError for a missing
+// ortho manifest, FormatError for one without the attenuation.
+mesh::TextureSettings TextureSettingsOf(const MeshOptions& o, const Workspace& workspace, const Context& c) {
   mesh::TextureSettings ts;
   ts.texel_scale = o.texel_scale;
   ts.atlas_max_px = o.atlas_max_px;
@@ -402,79 +389,56 @@ MeshSummary WriteProducts(const MeshOptions& o, const Workspace& workspace, cons
     for (int ch = 0; ch < 3; ++ch) ts.attenuation_bgr_per_m[ch] = summary_json["attenuation_per_m_bgr"][ch].get<double>();
     ts.attenuation_median_range_m = summary_json["attenuation_median_range_m"].get<double>();
   }
-  const nlohmann::json georef_base = {
-      {"crs", fmt::format("EPSG:{}", header.epsg)},
-      {"crs_name", "WGS 84 / UTM zone " + info.utm.Name()},
-      {"crs_wkt", CrsWkt(header.epsg)},
-      {"offset_m", {offset.x(), offset.y(), 0.0}},
-      {"axes", "x easting, y northing, z ellipsoidal height (m, up; the seafloor below sea level is negative); add "
-               "offset_m for the CRS"}};
-  workspace.CreateDirectories();
-  fs::create_directories(workspace.Mesh().dir);
-  // Scratch (never committed: removed on the way out): the PLY's parts,
-  // then the products written before they are renamed into place.
-  const StagingDir scratch(products.dir / ".mesh");
-  mesh::PlyStream ply(products.Mesh(), scratch.path());
-  mesh::LodSettings lod;
-  lod.finest_error_m = tolerance;
-  lod.max_normal_change_deg = o.max_normal_change_deg;
-  lod.height_field = o.surface == "dem";
-  lod.texture = ts;
-  lod.threads = build_threads;
-  Eigen::Vector3d lo, hi;
-  DemBox(products.Dem().string(), header, c.size, offset, &lo, &hi);
-  mesh::PreviewRenderer preview(lo, hi, o.preview_px);
-  auto to_ned = [&](const Eigen::Vector3d& p) {
-    return UtmToNed(frame, info.utm, p + Eigen::Vector3d(offset.x(), offset.y(), 0));
-  };
-  StagingDir tiles_dir(products.Tiles());
-  MeshSummary summary;
-  summary.max_error_m = tolerance;
-  const mesh::LodResult lods =
-      mesh::BuildTileTree(c.grid, build, to_ned, camera, views, lod, georef_base, tiles_dir.path(), &preview, &ply);
-  if (o.surface == "points") {
-    const mesh::PointSurfaceStats st = point_stats();
-    summary.points_used = st.points_used;
-    spdlog::info("mesh: surface from {} dense points ({} after thinning to {:.3f} m, in {} tiles with their margins): "
-                 "{} Poisson faces, {} trimmed (no point within {:.3f} m), {} in the tiles, {} after decimation",
-                 st.points_read, st.points_used, PointSettings(o, c).voxel_m, st.tiles, st.poisson_faces,
-                 st.trimmed_faces, PointSettings(o, c).trim_m, st.surface_faces, st.faces);
-    if (lods.faces == 0) throw InputError(workspace.Dense().dir.string(), 0, "the dense points make no surface to mesh");
-  }
-  summary.vertices = lods.vertices;
-  summary.faces = lods.faces;
-  summary.full_faces = lods.full_faces;
-  summary.tiles = lods.build_tiles;
-  if (summary.faces == 0) throw InputError(products.Dem().string(), 0, "no elevations to mesh: the DEM is empty");
-  ply.Finish();
-  summary.textured_faces = lods.textured_faces;
-  summary.charts = lods.charts;
-  summary.atlases = static_cast<int>(lods.atlases.size());
-  summary.atlas_width = lods.largest_atlas_width;
-  summary.atlas_height = lods.largest_atlas_height;
-  summary.texel_scale = lods.texel_scale;
-  summary.seam_step_raw = lods.seam_step_raw;
-  summary.seam_step_levelled = lods.seam_step_levelled;
-  summary.tile_seam_vertices = lods.tile_seam_vertices;
-  summary.tile_seam_step_raw = lods.tile_seam_step_raw;
-  summary.tile_seam_step_levelled = lods.tile_seam_step_levelled;
-  summary.tile_seam_step_raw_p90 = lods.tile_seam_step_raw_p90;
-  summary.tile_seam_step_levelled_p90 = lods.tile_seam_step_levelled_p90;
-  summary.lod_levels = static_cast<int>(lods.index["levels"].size());
-  for (const auto& level : lods.index["levels"]) summary.lod_tiles += static_cast<int>(level["tiles"].size());
+  return ts;
+}
 
-  // The products: the textured OBJ (its materials the finest tiles'
-  // atlases), the preview, the georeferencing sidecar and .prj, written in
-  // the scratch folder and renamed into place once all are written, after
-  // the tiles, with the PLY last.
-  std::vector<std::string> maps;
-  std::vector<fs::path> tile_objs;
-  for (const std::string& atlas : lods.atlases) {
-    maps.push_back((products.Tiles().filename() / atlas).generic_string());
-    tile_objs.push_back(fs::path(tiles_dir.path() / atlas).replace_extension(".obj"));
-  }
-  mesh::JoinTileObjs(tile_objs, maps, scratch.path() / products.MeshObj().filename());
-  WritePngAtomic(scratch.path() / products.MeshPreview().filename(), preview.Image());
+// The georeferencing every tile and the mesh's sidecar carry: the CRS, the
+// offset and the axes.
+nlohmann::json GeorefBase(const Context& c) {
+  return {{"crs", fmt::format("EPSG:{}", c.header.epsg)},
+          {"crs_name", "WGS 84 / UTM zone " + c.info.utm.Name()},
+          {"crs_wkt", CrsWkt(c.header.epsg)},
+          {"offset_m", {c.offset.x(), c.offset.y(), 0.0}},
+          {"axes", "x easting, y northing, z ellipsoidal height (m, up; the seafloor below sea level is negative); add "
+                   "offset_m for the CRS"}};
+}
+
+// The points surface's figures, in the log.
+void LogPointSurface(const mesh::PointSurfaceStats& st, const mesh::PointSurfaceSettings& ps) {
+  spdlog::info("mesh: surface from {} dense points ({} after thinning to {:.3f} m, in {} tiles with their margins): "
+               "{} Poisson faces, {} trimmed (no point within {:.3f} m), {} in the tiles, {} after decimation",
+               st.points_read, st.points_used, ps.voxel_m, st.tiles, st.poisson_faces, st.trimmed_faces, ps.trim_m,
+               st.surface_faces, st.faces);
+}
+
+// The tile tree's figures into the summary (a tree with faces: an empty one
+// has no index).
+void AddLodResult(const mesh::LodResult& lods, MeshSummary* summary) {
+  summary->vertices = lods.vertices;
+  summary->faces = lods.faces;
+  summary->full_faces = lods.full_faces;
+  summary->tiles = lods.build_tiles;
+  summary->textured_faces = lods.textured_faces;
+  summary->charts = lods.charts;
+  summary->atlases = static_cast<int>(lods.atlases.size());
+  summary->atlas_width = lods.largest_atlas_width;
+  summary->atlas_height = lods.largest_atlas_height;
+  summary->texel_scale = lods.texel_scale;
+  summary->seam_step_raw = lods.seam_step_raw;
+  summary->seam_step_levelled = lods.seam_step_levelled;
+  summary->tile_seam_vertices = lods.tile_seam_vertices;
+  summary->tile_seam_step_raw = lods.tile_seam_step_raw;
+  summary->tile_seam_step_levelled = lods.tile_seam_step_levelled;
+  summary->tile_seam_step_raw_p90 = lods.tile_seam_step_raw_p90;
+  summary->tile_seam_step_levelled_p90 = lods.tile_seam_step_levelled_p90;
+  summary->lod_levels = static_cast<int>(lods.index["levels"].size());
+  for (const auto& level : lods.index["levels"]) summary->lod_tiles += static_cast<int>(level["tiles"].size());
+}
+
+// The mesh's georeferencing sidecar: `georef_base` with the surface, its
+// vertex properties, its figures and its texture.
+nlohmann::json MeshGeoref(const nlohmann::json& georef_base, const MeshOptions& o, const ProductFiles& products,
+                          const mesh::LodResult& lods, const MeshSummary& summary, double tolerance) {
   nlohmann::json georef = georef_base;
   georef["surface"] = o.surface;
   georef["vertex_properties"] =
@@ -493,27 +457,38 @@ MeshSummary WriteProducts(const MeshOptions& o, const Workspace& workspace, cons
       {"textured_faces", summary.textured_faces},
       {"untextured", "faces no view sees: all three corners on one grey texel (zero UV area)"}};
   georef["levels_of_detail"] = products.Tiles().filename().string() + "/index.json";
-  WriteFileAtomic(scratch.path() / products.MeshGeoref().filename(), georef.dump(2) + "\n");
-  WriteFileAtomic(scratch.path() / products.MeshPrj().filename(), EsriWkt(header.epsg) + "\n");
-  tiles_dir.Commit();
-  for (const fs::path& file : {products.MeshMtl(), products.MeshObj(), products.MeshPreview(), products.MeshGeoref(),
-                               products.MeshPrj()}) {
-    fs::rename(scratch.path() / file.filename(), file);
-  }
-  ply.Commit();
+  return georef;
+}
 
-  summary.wall_time_s = timer.ElapsedSeconds();
-  summary.faces_per_s = summary.full_faces / std::max(1e-9, summary.wall_time_s);
-  StageManifest manifest;
-  manifest.stage = "mesh";
-  manifest.inputs = workspace.MeshInputs();
-  manifest.outputs = workspace.MeshOutputs();
-  manifest.options = MeshOptions::Table().Values(o);
+// The products but the PLY and the tiles, into `scratch` under their final
+// names: the textured OBJ (its materials the finest tiles' atlases, in
+// `tiles_dir`), the preview, the georeferencing sidecar and .prj.
+void WriteScratchProducts(const MeshOptions& o, const ProductFiles& products, const Context& c,
+                          const mesh::LodResult& lods, const MeshSummary& summary, const nlohmann::json& georef_base,
+                          const mesh::PreviewRenderer& preview, const fs::path& tiles_dir, const fs::path& scratch) {
+  std::vector<std::string> maps;
+  std::vector<fs::path> tile_objs;
+  for (const std::string& atlas : lods.atlases) {
+    maps.push_back((products.Tiles().filename() / atlas).generic_string());
+    tile_objs.push_back(fs::path(tiles_dir / atlas).replace_extension(".obj"));
+  }
+  mesh::JoinTileObjs(tile_objs, maps, scratch / products.MeshObj().filename());
+  WritePngAtomic(scratch / products.MeshPreview().filename(), preview.Image());
+  const nlohmann::json georef = MeshGeoref(georef_base, o, products, lods, summary, c.tolerance);
+  WriteFileAtomic(scratch / products.MeshGeoref().filename(), georef.dump(2) + "\n");
+  WriteFileAtomic(scratch / products.MeshPrj().filename(), EsriWkt(c.header.epsg) + "\n");
+}
+
+// The stage's manifest (work/mesh/manifest.json).
+void WriteMeshManifest(const MeshOptions& o, const Workspace& workspace, const Context& c, const MeshSummary& summary,
+                       double preview_exaggeration) {
+  const Eigen::Vector2d& offset = c.offset;
+  StageManifest manifest("mesh", workspace.MeshInputs(), workspace.MeshOutputs(), MeshOptions::Table().Values(o));
   manifest.summary = {{"surface", o.surface},             {"points_used", summary.points_used},
                       {"vertices", summary.vertices},   {"faces", summary.faces},
                       {"full_faces", summary.full_faces}, {"tiles", summary.tiles},
-                      {"max_error_m", tolerance},         {"dem_median_sigma_m", median_sigma},
-                      {"coloured", colour},               {"offset_m", {offset.x(), offset.y(), 0.0}},
+                      {"max_error_m", c.tolerance},       {"dem_median_sigma_m", c.median_sigma},
+                      {"coloured", c.colour},             {"offset_m", {offset.x(), offset.y(), 0.0}},
                       {"textured_faces", summary.textured_faces},
                       {"textured_fraction", double(summary.textured_faces) / summary.faces},
                       {"charts", summary.charts},
@@ -527,11 +502,15 @@ MeshSummary WriteProducts(const MeshOptions& o, const Workspace& workspace, cons
                       {"tile_seam_step_levelled_grey", summary.tile_seam_step_levelled},
                       {"tile_seam_step_raw_p90_grey", summary.tile_seam_step_raw_p90},
                       {"tile_seam_step_levelled_p90_grey", summary.tile_seam_step_levelled_p90},
-                      {"preview_exaggeration", preview.exaggeration()},
+                      {"preview_exaggeration", preview_exaggeration},
                       {"lod_levels", summary.lod_levels},
                       {"lod_tiles", summary.lod_tiles}};
   manifest.wall_time_s = summary.wall_time_s;
   WriteStageManifest(manifest, workspace.Mesh().Manifest());
+}
+
+// The texture's and the mesh's figures, in the log.
+void LogMeshSummary(const MeshSummary& summary, double tolerance) {
   spdlog::info("mesh: texture {:.2f} % of faces from {} charts in {} tile atlases (largest {}x{}, at least {:.2f} "
                "texels/px), seam step {:.1f} -> {:.1f} grey; across tile edges {:.1f} -> {:.1f} grey (90th percentile "
                "{:.1f} -> {:.1f}, {} vertices)",
@@ -543,6 +522,71 @@ MeshSummary WriteProducts(const MeshOptions& o, const Workspace& workspace, cons
                "{:.1f} s",
                summary.faces, double(summary.full_faces) / summary.faces, summary.full_faces, summary.vertices,
                summary.tiles, tolerance, summary.faces_per_s, summary.wall_time_s);
+}
+
+// The tile tree over `build`'s patches, then the products and the manifest.
+MeshSummary WriteProducts(const MeshOptions& o, const Workspace& workspace, const Context& c,
+                          const mesh::PatchBuilder& build, int build_threads,
+                          const std::function<mesh::PointSurfaceStats()>& point_stats, const Timer& timer) {
+  const ProductFiles products = workspace.Products();
+  const MissionInfo& info = c.info;
+  const Eigen::Vector2d& offset = c.offset;
+  const double tolerance = c.tolerance;
+  PinholeCamera camera;
+  const std::vector<CameraView> views = ReadLeftCameraViews(workspace, &camera);
+  const LocalNedFrame frame(info.origin);
+
+  // The texture, from the views at their optimised poses, tile by tile with
+  // the levels of detail: the finest tiles' atlases are the mesh's.
+  const mesh::TextureSettings ts = TextureSettingsOf(o, workspace, c);
+  const nlohmann::json georef_base = GeorefBase(c);
+  workspace.CreateDirectories();
+  fs::create_directories(workspace.Mesh().dir);
+  // Scratch (never committed: removed on the way out): the PLY's parts,
+  // then the products written before they are renamed into place.
+  const StagingDir scratch(products.dir / ".mesh");
+  mesh::PlyStream ply(products.Mesh(), scratch.path());
+  mesh::LodSettings lod;
+  lod.finest_error_m = tolerance;
+  lod.max_normal_change_deg = o.max_normal_change_deg;
+  lod.height_field = o.surface == "dem";
+  lod.texture = ts;
+  lod.threads = build_threads;
+  Eigen::Vector3d lo, hi;
+  DemBox(products.Dem().string(), c.header, c.size, offset, &lo, &hi);
+  mesh::PreviewRenderer preview(lo, hi, o.preview_px);
+  auto to_ned = [&](const Eigen::Vector3d& p) {
+    return UtmToNed(frame, info.utm, p + Eigen::Vector3d(offset.x(), offset.y(), 0));
+  };
+  StagingDir tiles_dir(products.Tiles());
+  MeshSummary summary;
+  summary.max_error_m = tolerance;
+  const mesh::LodResult lods =
+      mesh::BuildTileTree(c.grid, build, to_ned, camera, views, lod, georef_base, tiles_dir.path(), &preview, &ply);
+  if (o.surface == "points") {
+    const mesh::PointSurfaceStats st = point_stats();
+    summary.points_used = st.points_used;
+    LogPointSurface(st, PointSettings(o, c));
+    if (lods.faces == 0) throw InputError(workspace.Dense().dir.string(), 0, "the dense points make no surface to mesh");
+  }
+  if (lods.faces == 0) throw InputError(products.Dem().string(), 0, "no elevations to mesh: the DEM is empty");
+  AddLodResult(lods, &summary);
+  ply.Finish();
+
+  // The products, written in the scratch folder and renamed into place once
+  // all are written, after the tiles, with the PLY last.
+  WriteScratchProducts(o, products, c, lods, summary, georef_base, preview, tiles_dir.path(), scratch.path());
+  tiles_dir.Commit();
+  for (const fs::path& file : {products.MeshMtl(), products.MeshObj(), products.MeshPreview(), products.MeshGeoref(),
+                               products.MeshPrj()}) {
+    fs::rename(scratch.path() / file.filename(), file);
+  }
+  ply.Commit();
+
+  summary.wall_time_s = timer.ElapsedSeconds();
+  summary.faces_per_s = summary.full_faces / std::max(1e-9, summary.wall_time_s);
+  WriteMeshManifest(o, workspace, c, summary, preview.exaggeration());
+  LogMeshSummary(summary, tolerance);
   return summary;
 }
 

@@ -152,49 +152,57 @@ PointSurfaceStats PointSurface::stats() const {
   return stats_;
 }
 
-SurfacePatch PointSurface::Patch(int bi, int bj) {
-  SurfacePatch patch;
-  PointSurfaceStats st;
-  // The tile's points (within its margin), thinned again (the clouds overlap).
+namespace {
+
+// Build tile `file`'s points (removed once read with `remove`). Throws
+// FormatError for a file that is not whole records.
+Points ReadBucket(const fs::path& file, bool remove) {
   Points pts;
-  {
-    const fs::path file = Bucket(bi, bj);
-    if (!fs::exists(file)) return patch;
-    const std::string bytes = ReadTextFile(file);
-    if (remove_buckets_) fs::remove(file);
-    if (bytes.size() % kRecord != 0) {
-      throw FormatError(file.string(), fmt::format("{} bytes: expected whole {}-byte point records", bytes.size(), kRecord));
-    }
-    const size_t n = bytes.size() / kRecord;
-    pts.xyz.resize(n), pts.rgb.resize(n), pts.sigma.resize(n), pts.pair.resize(n);
-    for (size_t i = 0; i < n; ++i) {
-      const char* r = bytes.data() + i * kRecord;
-      std::memcpy(pts.xyz[i].data(), r, 12);
-      std::memcpy(pts.rgb[i].data(), r + 12, 3);
-      std::memcpy(&pts.sigma[i], r + 15, 4);
-      std::memcpy(&pts.pair[i], r + 19, 4);
-    }
+  const std::string bytes = ReadTextFile(file);
+  if (remove) fs::remove(file);
+  if (bytes.size() % kRecord != 0) {
+    throw FormatError(file.string(), fmt::format("{} bytes: expected whole {}-byte point records", bytes.size(), kRecord));
   }
-  std::vector<int> all(pts.xyz.size());
-  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-  const std::vector<int> which = ThinToVoxels(pts.xyz, all, s_.voxel_m);
-  // The tile's core (the outer tiles reach out to every point).
-  const double side = grid_.tile_m * (1 << grid_.build_level), inf = 1e30;
-  const Eigen::Vector2f core_lo(bi == 0 ? -inf : grid_.origin.x() + bi * side,
-                                bj == by_ - 1 ? -inf : grid_.origin.y() - (bj + 1) * side);
-  const Eigen::Vector2f core_hi(bi == bx_ - 1 ? inf : grid_.origin.x() + (bi + 1) * side,
-                                bj == 0 ? inf : grid_.origin.y() - bj * side);
-  auto in_core = [&](const Eigen::Vector3f& q) {
-    return q.x() >= core_lo.x() && q.y() >= core_lo.y() && q.x() < core_hi.x() && q.y() < core_hi.y();
-  };
-  bool any_in_core = false;
-  for (const int i : which) any_in_core = any_in_core || in_core(pts.xyz[i]);
-  if (which.size() < 16 || !any_in_core) return patch;
-  st.points_used = static_cast<long>(which.size());
-  const pcl::PointCloud<pcl::PointXYZ>::Ptr cloud = ToPcl(pts.xyz, which);
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
-  tree->setInputCloud(cloud);
-  pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> estimate(s_.threads);
+  const size_t n = bytes.size() / kRecord;
+  pts.xyz.resize(n), pts.rgb.resize(n), pts.sigma.resize(n), pts.pair.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const char* r = bytes.data() + i * kRecord;
+    std::memcpy(pts.xyz[i].data(), r, 12);
+    std::memcpy(pts.rgb[i].data(), r + 12, 3);
+    std::memcpy(&pts.sigma[i], r + 15, 4);
+    std::memcpy(&pts.pair[i], r + 19, 4);
+  }
+  return pts;
+}
+
+// A build tile's core, without its margin (x, y in the points' frame).
+struct TileCore {
+  Eigen::Vector2f lo, hi;
+  bool Contains(const Eigen::Vector3f& q) const {
+    return q.x() >= lo.x() && q.y() >= lo.y() && q.x() < hi.x() && q.y() < hi.y();
+  }
+};
+
+// Build tile (bi, bj)'s core, of `bx` by `by` build tiles (the outer tiles
+// reach out to every point).
+TileCore CoreOf(const TileGrid& grid, int bx, int by, int bi, int bj) {
+  const double side = grid.tile_m * (1 << grid.build_level), inf = 1e30;
+  TileCore core;
+  core.lo = Eigen::Vector2f(bi == 0 ? -inf : grid.origin.x() + bi * side,
+                            bj == by - 1 ? -inf : grid.origin.y() - (bj + 1) * side);
+  core.hi = Eigen::Vector2f(bi == bx - 1 ? inf : grid.origin.x() + (bi + 1) * side,
+                            bj == 0 ? inf : grid.origin.y() - bj * side);
+  return core;
+}
+
+// The normals of `cloud` (the points `which` of `pts`; `tree` over it) from
+// their 16 nearest, each turned to face its pair's camera centre
+// (`centres`); points without a normal are left out.
+pcl::PointCloud<pcl::PointNormal>::Ptr OrientedPoints(const pcl::PointCloud<pcl::PointXYZ>::Ptr& cloud,
+                                                      const pcl::search::KdTree<pcl::PointXYZ>::Ptr& tree,
+                                                      int threads, const Points& pts, const std::vector<int>& which,
+                                                      const std::vector<Eigen::Vector3d>& centres) {
+  pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> estimate(threads);
   estimate.setInputCloud(cloud);
   estimate.setSearchMethod(tree);
   estimate.setKSearch(16);
@@ -205,13 +213,20 @@ SurfacePatch PointSurface::Patch(int bi, int bj) {
     Eigen::Vector3f n = normals[q].getNormalVector3fMap();
     if (!n.allFinite() || n.norm() < 0.5f) continue;
     const Eigen::Vector3f p = pts.xyz[which[q]];
-    if (n.dot(centres_[pts.pair[which[q]]].cast<float>() - p) < 0) n = -n;
+    if (n.dot(centres[pts.pair[which[q]]].cast<float>() - p) < 0) n = -n;
     pcl::PointNormal pn;
     pn.getVector3fMap() = p;
     pn.getNormalVector3fMap() = n;
     oriented->push_back(pn);
   }
-  if (oriented->size() < 16) return patch;
+  return oriented;
+}
+
+// PCL's Poisson surface of the `oriented` points: `surface`'s vertices and
+// their `polygons`. `mutex` is held while it runs, with stdout silenced.
+void ReconstructPoisson(const pcl::PointCloud<pcl::PointNormal>::Ptr& oriented, const PointSurfaceSettings& s,
+                        std::mutex* mutex, pcl::PointCloud<pcl::PointNormal>* surface,
+                        std::vector<pcl::Vertices>* polygons) {
   float extent = 0;
   {
     Eigen::Vector3f a = Eigen::Vector3f::Constant(1e30f), b = -a;
@@ -222,7 +237,7 @@ SurfacePatch PointSurface::Patch(int bi, int bj) {
   // Octree nodes of about two voxels (Poisson's cube is 1.25 times the
   // points' extent), at least 4 points each: stereo noise is averaged.
   const int depth =
-      s_.depth > 0 ? s_.depth : std::clamp(static_cast<int>(std::ceil(std::log2(1.25 * extent / (2 * s_.voxel_m)))), 5, 12);
+      s.depth > 0 ? s.depth : std::clamp(static_cast<int>(std::ceil(std::log2(1.25 * extent / (2 * s.voxel_m)))), 5, 12);
   poisson.setDepth(depth);
   poisson.setSamplesPerNode(12);
   // One thread: PCL's Poisson on several gives a different surface from run
@@ -230,29 +245,35 @@ SurfacePatch PointSurface::Patch(int bi, int bj) {
   // other tiles' normals, trimming and decimation run beside it.
   poisson.setThreads(1);
   poisson.setInputCloud(oriented);
-  pcl::PointCloud<pcl::PointNormal> surface;
-  std::vector<pcl::Vertices> polygons;
-  {
-    const std::lock_guard<std::mutex> lock(mutex_);  // (stdout is the process's)
-    const StdoutSilenced quiet;
-    poisson.reconstruct(surface, polygons);
-  }
-  oriented.reset();
-  st.poisson_faces = static_cast<long>(polygons.size());
-  // Vertices within trim_m of a point; their colour and sigma the nearest point's.
+  const std::lock_guard<std::mutex> lock(*mutex);  // (stdout is the process's)
+  const StdoutSilenced quiet;
+  poisson.reconstruct(*surface, *polygons);
+}
+
+// For each vertex of `surface`, the index of its nearest point among the
+// tile's points `which` (`tree` over them) when that is within `trim_m`,
+// else -1.
+std::vector<int> NearestPoints(const pcl::PointCloud<pcl::PointNormal>& surface,
+                               const pcl::search::KdTree<pcl::PointXYZ>& tree, const std::vector<int>& which,
+                               double trim_m) {
   std::vector<int> nearest(surface.size(), -1);
-  {
-    pcl::Indices k(1);
-    std::vector<float> d2(1);
-    for (size_t v = 0; v < surface.size(); ++v) {
-      pcl::PointXYZ q;
-      q.getVector3fMap() = surface[v].getVector3fMap();
-      if (tree->nearestKSearch(q, 1, k, d2) == 1 && d2[0] <= s_.trim_m * s_.trim_m) nearest[v] = which[k[0]];
-    }
+  pcl::Indices k(1);
+  std::vector<float> d2(1);
+  for (size_t v = 0; v < surface.size(); ++v) {
+    pcl::PointXYZ q;
+    q.getVector3fMap() = surface[v].getVector3fMap();
+    if (tree.nearestKSearch(q, 1, k, d2) == 1 && d2[0] <= trim_m * trim_m) nearest[v] = which[k[0]];
   }
-  Mesh m;
-  OpenMesh::VPropHandleT<int> point;  // the nearest point
-  m.add_property(point);
+  return nearest;
+}
+
+// Adds to `m` the Poisson triangles whose corners all have a `nearest`
+// point (the others counted in st->trimmed_faces) and whose centroid is in
+// `core` (counted in st->surface_faces), each new vertex's `point` its
+// nearest point.
+void AddTrimmedFaces(const pcl::PointCloud<pcl::PointNormal>& surface, const std::vector<pcl::Vertices>& polygons,
+                     const std::vector<int>& nearest, const TileCore& core, OpenMesh::VPropHandleT<int> point, Mesh* m,
+                     PointSurfaceStats* st) {
   std::vector<Mesh::VertexHandle> handle(surface.size());
   for (const pcl::Vertices& poly : polygons) {
     if (poly.vertices.size() != 3) continue;
@@ -263,23 +284,81 @@ SurfacePatch PointSurface::Patch(int bi, int bj) {
       centroid += surface[v].getVector3fMap() / 3;
     }
     if (!keep) {
-      ++st.trimmed_faces;
+      ++st->trimmed_faces;
       continue;
     }
-    if (!in_core(centroid)) continue;  // (the neighbouring tile's)
-    ++st.surface_faces;
+    if (!core.Contains(centroid)) continue;  // (the neighbouring tile's)
+    ++st->surface_faces;
     std::array<Mesh::VertexHandle, 3> c;
     for (int j = 0; j < 3; ++j) {
       const auto v = poly.vertices[j];
       if (!handle[v].is_valid()) {
         const Eigen::Vector3f p = surface[v].getVector3fMap();
-        handle[v] = m.add_vertex(Mesh::Point(p.x(), p.y(), p.z()));
-        m.property(point, handle[v]) = nearest[v];
+        handle[v] = m->add_vertex(Mesh::Point(p.x(), p.y(), p.z()));
+        m->property(point, handle[v]) = nearest[v];
       }
       c[j] = handle[v];
     }
-    m.add_face(c[0], c[1], c[2]);  // (a face that would make the mesh non-manifold is left out)
+    m->add_face(c[0], c[1], c[2]);  // (a face that would make the mesh non-manifold is left out)
   }
+}
+
+// `m`'s vertices (but isolated ones; ids from `base`, colour and sigma their
+// `point`'s in `pts`) and faces, appended to `patch`.
+void AppendMesh(const Mesh& m, OpenMesh::VPropHandleT<int> point, const Points& pts, long base, SurfacePatch* patch) {
+  std::vector<int> to(m.n_vertices(), -1);
+  for (const Mesh::VertexHandle v : m.vertices()) {
+    if (m.is_isolated(v)) continue;
+    to[v.idx()] = static_cast<int>(patch->xyz.size());
+    const Mesh::Point& p = m.point(v);
+    const int near = m.property(point, v);
+    patch->xyz.emplace_back(p[0], p[1], p[2]);
+    patch->id.push_back(base + to[v.idx()]);
+    patch->shared_by.push_back(1);
+    patch->rgb.push_back(pts.rgb[near]);
+    patch->sigma.push_back(pts.sigma[near]);
+  }
+  for (const Mesh::FaceHandle f : m.faces()) {
+    std::array<int, 3> c{};
+    int j = 0;
+    for (const Mesh::VertexHandle v : m.fv_range(f)) c[j++] = to[v.idx()];
+    patch->faces.push_back(c);
+  }
+}
+
+}  // namespace
+
+SurfacePatch PointSurface::Patch(int bi, int bj) {
+  SurfacePatch patch;
+  PointSurfaceStats st;
+  // The tile's points (within its margin), thinned again (the clouds overlap).
+  const fs::path file = Bucket(bi, bj);
+  if (!fs::exists(file)) return patch;
+  const Points pts = ReadBucket(file, remove_buckets_);
+  std::vector<int> all(pts.xyz.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  const std::vector<int> which = ThinToVoxels(pts.xyz, all, s_.voxel_m);
+  const TileCore core = CoreOf(grid_, bx_, by_, bi, bj);
+  bool any_in_core = false;
+  for (const int i : which) any_in_core = any_in_core || core.Contains(pts.xyz[i]);
+  if (which.size() < 16 || !any_in_core) return patch;
+  st.points_used = static_cast<long>(which.size());
+  const pcl::PointCloud<pcl::PointXYZ>::Ptr cloud = ToPcl(pts.xyz, which);
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+  tree->setInputCloud(cloud);
+  pcl::PointCloud<pcl::PointNormal>::Ptr oriented = OrientedPoints(cloud, tree, s_.threads, pts, which, centres_);
+  if (oriented->size() < 16) return patch;
+  pcl::PointCloud<pcl::PointNormal> surface;
+  std::vector<pcl::Vertices> polygons;
+  ReconstructPoisson(oriented, s_, &mutex_, &surface, &polygons);
+  oriented.reset();
+  st.poisson_faces = static_cast<long>(polygons.size());
+  // Vertices within trim_m of a point; their colour and sigma the nearest point's.
+  const std::vector<int> nearest = NearestPoints(surface, *tree, which, s_.trim_m);
+  Mesh m;
+  OpenMesh::VPropHandleT<int> point;  // the nearest point
+  m.add_property(point);
+  AddTrimmedFaces(surface, polygons, nearest, core, point, &m, &st);
   m.request_vertex_status();
   for (const Mesh::VertexHandle v : m.vertices()) {
     if (m.is_boundary(v) || m.is_isolated(v)) m.status(v).set_locked(true);
@@ -287,24 +366,7 @@ SurfacePatch PointSurface::Patch(int bi, int bj) {
   Decimate(&m, s_.tolerance_m, s_.max_normal_change_deg, /*height_field=*/false);
   m.garbage_collection();
   const long base = (static_cast<long>(bj) * bx_ + bi) << 32;  // (ids unique across tiles)
-  std::vector<int> to(m.n_vertices(), -1);
-  for (const Mesh::VertexHandle v : m.vertices()) {
-    if (m.is_isolated(v)) continue;
-    to[v.idx()] = static_cast<int>(patch.xyz.size());
-    const Mesh::Point& p = m.point(v);
-    const int near = m.property(point, v);
-    patch.xyz.emplace_back(p[0], p[1], p[2]);
-    patch.id.push_back(base + to[v.idx()]);
-    patch.shared_by.push_back(1);
-    patch.rgb.push_back(pts.rgb[near]);
-    patch.sigma.push_back(pts.sigma[near]);
-  }
-  for (const Mesh::FaceHandle f : m.faces()) {
-    std::array<int, 3> c{};
-    int j = 0;
-    for (const Mesh::VertexHandle v : m.fv_range(f)) c[j++] = to[v.idx()];
-    patch.faces.push_back(c);
-  }
+  AppendMesh(m, point, pts, base, &patch);
   patch.full_faces = st.surface_faces;
   st.faces = static_cast<long>(patch.faces.size());
   st.tiles = 1;

@@ -49,6 +49,36 @@ bool IsIdentityRectification(const StereoRig& rig, const StereoRectification& r)
          same(r.rectified.fy, a.fy) && same(r.rectified.cx, a.cx) && same(r.rectified.cy, a.cy);
 }
 
+// KLT's starts for the previous frame's features: their positions (`prev`)
+// moved by the predicted motion (`this_from_previous`, null: none) where the
+// point lands in front of the camera `cam` and inside `image`, else unmoved.
+void PredictedStarts(const std::vector<StereoFeature>& features, const Rigid3* this_from_previous,
+                     const PinholeCamera& cam, const cv::Mat& image, std::vector<cv::Point2f>* prev,
+                     std::vector<cv::Point2f>* next) {
+  for (const StereoFeature& f : features) {
+    prev->emplace_back(static_cast<float>(f.left.x()), static_cast<float>(f.left.y()));
+    cv::Point2f guess = prev->back();
+    if (this_from_previous != nullptr) {
+      const Eigen::Vector3d x = *this_from_previous * f.point.point;
+      if (x.z() > 0.1) {
+        const cv::Point2f p(static_cast<float>(cam.fx * x.x() / x.z() + cam.cx),
+                            static_cast<float>(cam.fy * x.y() / x.z() + cam.cy));
+        if (p.x >= 0 && p.y >= 0 && p.x < image.cols && p.y < image.rows) guess = p;
+      }
+    }
+    next->push_back(guess);
+  }
+}
+
+// The infinite homography of the rotation of `this_from_previous` for the
+// camera `cam`: current pixel = H derotated pixel.
+cv::Matx33d DerotationHomography(const PinholeCamera& cam, const Rigid3& this_from_previous) {
+  const cv::Matx33d k(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+  const Eigen::Matrix3d r = this_from_previous.RotationMatrix();
+  const cv::Matx33d r_cv(r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2));
+  return k * r_cv * k.inv();
+}
+
 }  // namespace
 
 FrontEnd::FrontEnd(const StereoRig& rig, const FrontEndOptions& options) : rig_(rig), options_(options) {
@@ -198,130 +228,118 @@ void FrontEnd::Process(const cv::Mat& left_raw, const cv::Mat& right_raw, const 
   Track(previous, predicted, frame, matches);
 }
 
+void FrontEnd::TrackForwardBackward(const std::vector<cv::Mat>& previous_pyramid, const std::vector<cv::Mat>& into,
+                                    const std::vector<cv::Point2f>& from, std::vector<cv::Point2f>* to,
+                                    std::vector<uchar>* ok, std::vector<float>* fb) const {
+  const cv::Size window(options_.klt_window_px, options_.klt_window_px);
+  const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+  std::vector<uchar> status, status_back;
+  std::vector<float> error;
+  cv::calcOpticalFlowPyrLK(previous_pyramid, into, from, *to, status, error, window, options_.klt_levels, term,
+                           cv::OPTFLOW_USE_INITIAL_FLOW);
+  std::vector<cv::Point2f> back = from;
+  cv::calcOpticalFlowPyrLK(into, previous_pyramid, *to, back, status_back, error, window, options_.klt_levels, term,
+                           cv::OPTFLOW_USE_INITIAL_FLOW);
+  ok->resize(from.size());
+  fb->resize(from.size());
+  for (size_t i = 0; i < from.size(); ++i) {
+    (*ok)[i] = status[i] && status_back[i];
+    (*fb)[i] = static_cast<float>(cv::norm(back[i] - from[i]));
+  }
+}
+
+void FrontEnd::RetrackLost(const std::vector<cv::Mat>& previous_pyramid, const std::vector<cv::Mat>& pyramid,
+                           const std::vector<cv::Point2f>& prev, std::vector<cv::Point2f>* next,
+                           std::vector<uchar>* ok, std::vector<float>* fb) const {
+  std::vector<size_t> lost;
+  std::vector<cv::Point2f> from, still;
+  for (size_t i = 0; i < prev.size(); ++i) {
+    if (!(*ok)[i] || (*fb)[i] > options_.max_fb_error_px) {
+      lost.push_back(i);
+      from.push_back(prev[i]);
+    }
+  }
+  if (lost.empty()) return;
+  still = from;
+  std::vector<uchar> ok_still;
+  std::vector<float> fb_still;
+  TrackForwardBackward(previous_pyramid, pyramid, from, &still, &ok_still, &fb_still);
+  for (size_t k = 0; k < lost.size(); ++k) {
+    const size_t i = lost[k];
+    if (ok_still[k] && (!(*ok)[i] || fb_still[k] < (*fb)[i])) {
+      (*next)[i] = still[k];
+      (*ok)[i] = 1;
+      (*fb)[i] = fb_still[k];
+    }
+  }
+}
+
+FrontEnd::TrackedFeatures FrontEnd::TrackPrevious(const Frame& previous, const Rigid3* predicted,
+                                                  const Frame& frame) const {
+  TrackedFeatures out;
+  std::vector<cv::Point2f> prev, next;
+  const PinholeCamera& cam = rectification_.rectified;
+  const Rigid3 this_from_previous = predicted != nullptr ? predicted->Inverse() : Rigid3::Identity();
+  PredictedStarts(previous.features, predicted != nullptr ? &this_from_previous : nullptr, cam, frame.left, &prev,
+                  &next);
+  // A large predicted rotation turns the patches beyond what KLT's
+  // translation window follows: the features are then tracked into the
+  // current image warped back by that rotation (its infinite homography H:
+  // current pixel = H derotated pixel), where they keep their orientation,
+  // and the tracked positions are mapped forward again.
+  const std::vector<cv::Mat>* target = &frame.left_pyramid;
+  std::vector<cv::Mat> derotated_pyramid;
+  cv::Matx33d h = cv::Matx33d::eye();
+  out.derotated = predicted != nullptr && RotationAngleBetween(predicted->rotation, Eigen::Quaterniond::Identity()) >
+                                              options_.derotate_above_rad;
+  if (out.derotated) {
+    h = DerotationHomography(cam, this_from_previous);
+    cv::Mat derotated;
+    cv::warpPerspective(frame.left, derotated, h, frame.left.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                        cv::BORDER_CONSTANT, cv::Scalar(128));
+    const cv::Size window(options_.klt_window_px, options_.klt_window_px);
+    cv::buildOpticalFlowPyramid(derotated, derotated_pyramid, window, options_.klt_levels);
+    target = &derotated_pyramid;
+    cv::perspectiveTransform(next, next, h.inv());
+  }
+  // Track from the predicted positions and, when a prediction was made, also
+  // from zero motion (a bad prediction must not drag every track with it).
+  std::vector<uchar> ok;
+  std::vector<float> fb;
+  TrackForwardBackward(previous.left_pyramid, *target, prev, &next, &ok, &fb);
+  if (out.derotated) cv::perspectiveTransform(next, next, h);
+  if (predicted != nullptr) RetrackLost(previous.left_pyramid, frame.left_pyramid, prev, &next, &ok, &fb);
+  for (size_t i = 0; i < prev.size(); ++i) {
+    const cv::Point2f& p = next[i];
+    if (!ok[i] || fb[i] > options_.max_fb_error_px) continue;
+    if (!InsideBorder(p, frame.left)) continue;
+    out.points.push_back(p);
+    out.tracks.push_back(previous.features[i].track);
+    out.from_index.push_back(static_cast<int>(i));
+    const StereoFeature& f = previous.features[i];
+    out.guesses.push_back(static_cast<float>(f.left.x() - f.right_u));
+  }
+  return out;
+}
+
 void FrontEnd::Track(const Frame* previous, const Rigid3* predicted, Frame* frame, std::vector<Match>* matches) {
   matches->clear();
-  const cv::Size window(options_.klt_window_px, options_.klt_window_px);
-  std::vector<cv::Point2f> points;
-  std::vector<int64_t> tracks;
-  std::vector<int> from_index;
-  std::vector<float> guesses;  // disparity of the tracked features in the previous pair
-  bool derotate = false;
-  if (previous != nullptr && !previous->features.empty()) {
-    std::vector<cv::Point2f> prev, next;
-    const PinholeCamera& cam = rectification_.rectified;
-    const Rigid3 this_from_previous = predicted != nullptr ? predicted->Inverse() : Rigid3::Identity();
-    for (const StereoFeature& f : previous->features) {
-      prev.emplace_back(static_cast<float>(f.left.x()), static_cast<float>(f.left.y()));
-      cv::Point2f guess = prev.back();
-      if (predicted != nullptr) {
-        const Eigen::Vector3d x = this_from_previous * f.point.point;
-        if (x.z() > 0.1) {
-          const cv::Point2f p(static_cast<float>(cam.fx * x.x() / x.z() + cam.cx),
-                              static_cast<float>(cam.fy * x.y() / x.z() + cam.cy));
-          if (p.x >= 0 && p.y >= 0 && p.x < frame->left.cols && p.y < frame->left.rows) guess = p;
-        }
-      }
-      next.push_back(guess);
-    }
-    // A large predicted rotation turns the patches beyond what KLT's
-    // translation window follows: the features are then tracked into the
-    // current image warped back by that rotation (its infinite homography H:
-    // current pixel = H derotated pixel), where they keep their orientation,
-    // and the tracked positions are mapped forward again.
-    const std::vector<cv::Mat>* target = &frame->left_pyramid;
-    std::vector<cv::Mat> derotated_pyramid;
-    cv::Matx33d h = cv::Matx33d::eye();
-    derotate = predicted != nullptr && RotationAngleBetween(predicted->rotation, Eigen::Quaterniond::Identity()) >
-                                                      options_.derotate_above_rad;
-    if (derotate) {
-      const cv::Matx33d k(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
-      const Eigen::Matrix3d r = this_from_previous.RotationMatrix();
-      const cv::Matx33d r_cv(r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2));
-      h = k * r_cv * k.inv();
-      cv::Mat derotated;
-      cv::warpPerspective(frame->left, derotated, h, frame->left.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
-                          cv::BORDER_CONSTANT, cv::Scalar(128));
-      cv::buildOpticalFlowPyramid(derotated, derotated_pyramid, window, options_.klt_levels);
-      target = &derotated_pyramid;
-      cv::perspectiveTransform(next, next, h.inv());
-    }
-    // Track from the predicted positions and, when a prediction was made, also
-    // from zero motion; per feature the forward-backward consistent result
-    // wins (a bad prediction must not drag every track with it).
-    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
-    // Tracks `from` (previous positions) from the starts in `out`; ok and
-    // forward-backward error per point.
-    auto track = [&](const std::vector<cv::Mat>& into, const std::vector<cv::Point2f>& from,
-                     std::vector<cv::Point2f>* out, std::vector<uchar>* ok, std::vector<float>* fb) {
-      std::vector<uchar> status, status_back;
-      std::vector<float> error;
-      cv::calcOpticalFlowPyrLK(previous->left_pyramid, into, from, *out, status, error, window,
-                               options_.klt_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
-      std::vector<cv::Point2f> back = from;
-      cv::calcOpticalFlowPyrLK(into, previous->left_pyramid, *out, back, status_back, error, window,
-                               options_.klt_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
-      ok->resize(from.size());
-      fb->resize(from.size());
-      for (size_t i = 0; i < from.size(); ++i) {
-        (*ok)[i] = status[i] && status_back[i];
-        (*fb)[i] = static_cast<float>(cv::norm(back[i] - from[i]));
-      }
-    };
-    std::vector<uchar> ok;
-    std::vector<float> fb;
-    track(*target, prev, &next, &ok, &fb);
-    if (derotate) cv::perspectiveTransform(next, next, h);
-    if (predicted != nullptr) {
-      // Features the prediction lost are tracked again from zero motion (a
-      // bad prediction must not drag every track with it).
-      std::vector<size_t> lost;
-      std::vector<cv::Point2f> from, still;
-      for (size_t i = 0; i < prev.size(); ++i) {
-        if (!ok[i] || fb[i] > options_.max_fb_error_px) {
-          lost.push_back(i);
-          from.push_back(prev[i]);
-        }
-      }
-      if (!lost.empty()) {
-        still = from;
-        std::vector<uchar> ok_still;
-        std::vector<float> fb_still;
-        track(frame->left_pyramid, from, &still, &ok_still, &fb_still);
-        for (size_t k = 0; k < lost.size(); ++k) {
-          const size_t i = lost[k];
-          if (ok_still[k] && (!ok[i] || fb_still[k] < fb[i])) {
-            next[i] = still[k];
-            ok[i] = 1;
-            fb[i] = fb_still[k];
-          }
-        }
-      }
-    }
-    for (size_t i = 0; i < prev.size(); ++i) {
-      const cv::Point2f& p = next[i];
-      if (!ok[i] || fb[i] > options_.max_fb_error_px) continue;
-      if (!InsideBorder(p, frame->left)) continue;
-      points.push_back(p);
-      tracks.push_back(previous->features[i].track);
-      from_index.push_back(static_cast<int>(i));
-      const StereoFeature& f = previous->features[i];
-      guesses.push_back(static_cast<float>(f.left.x() - f.right_u));
-    }
-  }
-  const size_t tracked = points.size();
+  TrackedFeatures tracked;
+  if (previous != nullptr && !previous->features.empty()) tracked = TrackPrevious(*previous, predicted, *frame);
+  const size_t kept = tracked.points.size();
   std::vector<cv::Point2f> fresh;
-  DetectNew(*frame, points, &fresh);
-  frame->detected = static_cast<int>(tracked + fresh.size());
+  DetectNew(*frame, tracked.points, &fresh);
+  frame->detected = static_cast<int>(kept + fresh.size());
   for (const cv::Point2f& p : fresh) {
-    points.push_back(p);
-    tracks.push_back(next_track_++);
+    tracked.points.push_back(p);
+    tracked.tracks.push_back(next_track_++);
   }
-  StereoMatchKlt(frame, &points, &tracks, guesses);
-  spdlog::debug("front end{}: {} tracked of {}, {} new, {} with a stereo match", derotate ? " (derotated)" : "", tracked,
-                previous != nullptr ? previous->features.size() : 0, fresh.size(), frame->features.size());
+  StereoMatchKlt(frame, &tracked.points, &tracked.tracks, tracked.guesses);
+  spdlog::debug("front end{}: {} tracked of {}, {} new, {} with a stereo match", tracked.derotated ? " (derotated)" : "",
+                kept, previous != nullptr ? previous->features.size() : 0, fresh.size(), frame->features.size());
   // Matches: tracked features that kept a stereo match here.
   std::unordered_map<int64_t, int> previous_of_track;
-  for (size_t i = 0; i < tracked; ++i) previous_of_track[tracks[i]] = from_index[i];
+  for (size_t i = 0; i < kept; ++i) previous_of_track[tracked.tracks[i]] = tracked.from_index[i];
   for (size_t j = 0; j < frame->features.size(); ++j) {
     const auto it = previous_of_track.find(frame->features[j].track);
     if (it != previous_of_track.end()) matches->push_back({it->second, static_cast<int>(j)});

@@ -91,7 +91,32 @@ class FrontEnd {
   Eigen::Vector2d RawRight(const Eigen::Vector2d& rectified) const;
 
  private:
+  // The previous frame's features that KLT tracked into this frame.
+  struct TrackedFeatures {
+    std::vector<cv::Point2f> points;  // in this frame's left image
+    std::vector<int64_t> tracks;
+    std::vector<int> from_index;  // the feature in the previous frame
+    std::vector<float> guesses;   // its disparity in the previous pair
+    bool derotated = false;       // tracked into the image with the predicted rotation taken out
+  };
+
   void Rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, Frame* frame) const;
+  // klt: the features of `previous` tracked into `frame` (its pyramid built)
+  // from their predicted positions (`predicted` optional, as in Process) and
+  // kept where forward-backward consistent and inside the border.
+  TrackedFeatures TrackPrevious(const Frame& previous, const Rigid3* predicted, const Frame& frame) const;
+  // KLT of `from` (pixels of `previous_pyramid`) into `into` from the starts in
+  // `to`, and back: per point whether both ways succeeded (`ok`) and the
+  // forward-backward error (`fb`, px).
+  void TrackForwardBackward(const std::vector<cv::Mat>& previous_pyramid, const std::vector<cv::Mat>& into,
+                            const std::vector<cv::Point2f>& from, std::vector<cv::Point2f>* to,
+                            std::vector<uchar>* ok, std::vector<float>* fb) const;
+  // The features of `prev` the prediction lost (`next`, `ok`, `fb` as
+  // TrackForwardBackward gave them) tracked again from zero motion; per
+  // feature the forward-backward consistent result wins.
+  void RetrackLost(const std::vector<cv::Mat>& previous_pyramid, const std::vector<cv::Mat>& pyramid,
+                   const std::vector<cv::Point2f>& prev, std::vector<cv::Point2f>* next, std::vector<uchar>* ok,
+                   std::vector<float>* fb) const;
   // `disparity_guess`: per point, its disparity in the previous pair (NaN: search the row).
   void StereoMatchKlt(Frame* frame, std::vector<cv::Point2f>* left, std::vector<int64_t>* tracks,
                       const std::vector<float>& disparity_guess);

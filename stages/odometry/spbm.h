@@ -47,9 +47,31 @@ class Spbm {
   struct Smoothed {
     double disparity_px = 0, variance_px2 = 0;
   };
+  // The EKF's prediction of the motion (rectified frames, (r, t) with a left
+  // rotation perturbation); not valid without a prior or a velocity.
+  struct Prediction {
+    bool valid = false;
+    Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();
+  };
   // The point and covariance of a left pixel (u, v) at a disparity with its variance.
   void Triangulate(const Eigen::Vector2d& left, double disparity, double variance, Eigen::Vector3d* point,
                    Eigen::Matrix3d* covariance) const;
+  // The `from` points of the continuing tracks triangulated again at their smoothed disparities.
+  void TriangulateSmoothed(const std::vector<int64_t>& tracks, std::vector<Correspondence>* c) const;
+  // The navigation's motion when given, else constant velocity.
+  Prediction Predict(const Rigid3* prior, const Eigen::Matrix<double, 6, 6>* prior_covariance) const;
+  // The first pass's inliers and the motion (r, t) they start from.
+  std::vector<int> FirstInliers(const std::vector<Correspondence>& c, const Prediction& prediction, std::mt19937* rng,
+                                Eigen::Matrix3d* r, Eigen::Vector3d* t) const;
+  // The iterated EKF update of (r, t) on the inliers; `p_minus_inverse`: the
+  // prediction's information (zero without one).
+  void IteratedUpdate(const std::vector<Correspondence>& c, const std::vector<int>& inliers, const Prediction& prediction,
+                      const Eigen::Matrix<double, 6, 6>& p_minus_inverse, Eigen::Matrix3d* r, Eigen::Vector3d* t) const;
+  // The tracks' disparities for the next pair, smoothed with the motion (r, t).
+  void SmoothDisparities(const std::vector<Correspondence>& c, const std::vector<int64_t>& tracks,
+                         const std::vector<int>& inliers, const Eigen::Matrix3d& r, const Eigen::Vector3d& t);
 
   RectifiedCamera camera_;
   double sigma_px_;

@@ -54,91 +54,92 @@ Matrix6d G2oInformation(const Matrix6d& covariance, const Rigid3& measured) {
   return m.transpose() * information * m;
 }
 
-}  // namespace
+// A loop that the graph scaled down keeps its edge (under DCS): its points
+// stay out of the adjustment. `input` less the loop tracks of the accepted
+// loops whose weight (`loop_weight`, per accepted loop) is below 0.5.
+MissionGraphInput WithoutDoubtfulLoopTracks(const MissionGraphInput& input, const std::vector<double>& loop_weight) {
+  MissionGraphInput bundle = input;
+  std::set<std::pair<int, int>> doubtful;
+  int rank = 0;
+  for (const LoopClosure& l : input.loops) {
+    if (l.accepted && loop_weight[rank++] < 0.5) doubtful.insert({l.from, l.to});
+  }
+  if (doubtful.empty()) return bundle;
+  std::map<int64_t, std::set<int>> seen;
+  for (const TrackObservation& o : input.loop_tracks) seen[o.track].insert(o.pair);
+  bundle.loop_tracks.clear();
+  for (const TrackObservation& o : input.loop_tracks) {
+    const std::set<int>& s = seen[o.track];
+    if (!doubtful.count({*s.begin(), *s.rbegin()})) bundle.loop_tracks.push_back(o);
+  }
+  return bundle;
+}
 
-OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& workspace) {
-  std::string why;
-  if (!options.Check(&why)) throw OptionError(why);
-  LogStageHeading("optimize");
-  const Timer timer;
-  const IngestFiles ingest = workspace.Ingest();
-  const MissionGraphInput input = LoadMissionGraphInput(workspace, true, options.bundle.enabled);
-  const std::vector<ImagePair>& pairs = input.pairs;
-  const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());
-  const int n = static_cast<int>(input.priors.size());
-  const bool navigation = input.priors.front().has_prior;
-  // The graph of edges first; the bundle adjustment starts from its poses
-  // (the tracks' points triangulated there).
+// The graph of edges first; the bundle adjustment (when enabled and there are
+// tracks) starts from its poses (the tracks' points triangulated there). The
+// result's solve time and iterations sum both solves'.
+MissionGraphResult OptimizeGraphThenBundle(const OptimizeOptions& options, const MissionGraphInput& input,
+                                           const std::string& source) {
   OptimizeOptions edges_only = options;
   edges_only.bundle.enabled = false;
-  MissionGraphResult g = OptimizeMissionGraph(edges_only, input, {}, nullptr, ingest.dir.string());
-  if (options.bundle.enabled && !input.tracks.empty()) {
-    const double graph_s = g.solve_s + g.covariance_s;
-    const int graph_iterations = g.iterations;
-    // A loop that the graph scaled down keeps its edge (under DCS): its
-    // points stay out of the adjustment.
-    MissionGraphInput bundle = input;
-    std::set<std::pair<int, int>> doubtful;
-    int rank = 0;
-    for (const LoopClosure& l : input.loops) {
-      if (l.accepted && g.loop_weight[rank++] < 0.5) doubtful.insert({l.from, l.to});
-    }
-    if (!doubtful.empty()) {
-      std::map<int64_t, std::set<int>> seen;
-      for (const TrackObservation& o : input.loop_tracks) seen[o.track].insert(o.pair);
-      bundle.loop_tracks.clear();
-      for (const TrackObservation& o : input.loop_tracks) {
-        const std::set<int>& s = seen[o.track];
-        if (!doubtful.count({*s.begin(), *s.rbegin()})) bundle.loop_tracks.push_back(o);
-      }
-    }
-    g = OptimizeMissionGraph(options, bundle, g.world_from_vehicle, nullptr, ingest.dir.string());
-    g.solve_s += graph_s;
-    g.iterations += graph_iterations;
-  }
+  MissionGraphResult g = OptimizeMissionGraph(edges_only, input, {}, nullptr, source);
+  if (!options.bundle.enabled || input.tracks.empty()) return g;
+  const double graph_s = g.solve_s + g.covariance_s;
+  const int graph_iterations = g.iterations;
+  const MissionGraphInput bundle = WithoutDoubtfulLoopTracks(input, g.loop_weight);
+  g = OptimizeMissionGraph(options, bundle, g.world_from_vehicle, nullptr, source);
+  g.solve_s += graph_s;
+  g.iterations += graph_iterations;
+  return g;
+}
 
-  OptimizeSummary summary;
-  summary.poses = n;
-  summary.iterations = g.iterations;
-  summary.solve_s = g.solve_s;
-  summary.covariance_s = g.covariance_s;
-  for (const LoopClosure& l : input.loops) summary.loops += l.accepted ? 1 : 0;
-  for (double w : g.loop_weight) summary.loops_downweighted += w < 0.25 ? 1 : 0;
+// The trajectory product and the poses' full covariances, per pair.
+struct TrajectoryProduct {
+  std::vector<TrajectoryRow> rows;
+  std::vector<PosePrior> poses;
+};
 
-  // The trajectory product and the poses' full covariances.
-  std::unique_ptr<LocalNedFrame> frame;
-  if (info.georeferenced) frame = std::make_unique<LocalNedFrame>(info.origin);
-  std::vector<TrajectoryRow> rows(n);
-  std::vector<PosePrior> poses(n);
+// From the optimised graph `g`; the vehicle columns only with `navigation`,
+// the geodetic ones only with a `frame` (may be null).
+TrajectoryProduct TrajectoryOf(const MissionGraphInput& input, const MissionGraphResult& g, bool navigation,
+                               const LocalNedFrame* frame) {
+  const int n = static_cast<int>(input.priors.size());
+  TrajectoryProduct product;
+  product.rows.resize(n);
+  product.poses.resize(n);
   for (int k = 0; k < n; ++k) {
     const Rigid3& v = g.world_from_vehicle[k];
-    TrajectoryRow& r = rows[k];
+    TrajectoryRow& r = product.rows[k];
     r.time_s = input.priors[k].time_s;
-    r.left = fs::path(pairs[k].left).filename().string();
+    r.left = fs::path(input.pairs[k].left).filename().string();
     r.has_camera = true;
     r.world_from_camera = v * input.vehicle_from_camera[k];
-    PosePrior& p = poses[k];
+    PosePrior& p = product.poses[k];
     p = input.priors[k];
     p.position_ned_m = v.translation;
     p.rpy_rad = RollPitchHeadingFromRotation(v.RotationMatrix());
     p.covariance = StateCovariance(g.covariance[k], p.rpy_rad);
-    if (navigation) {
-      r.has_vehicle = true;
-      r.position_ned_m = v.translation;
-      r.rpy_rad = p.rpy_rad;
-      r.sigma = p.covariance.diagonal().cwiseMax(0).cwiseSqrt();
-      if (frame) {
-        const GeodeticPoint geo = frame->ToGeodetic({v.translation.x(), v.translation.y(), 0.0});
-        r.has_geodetic = true;
-        r.latitude_deg = geo.latitude_deg;
-        r.longitude_deg = geo.longitude_deg;
-      }
+    if (!navigation) continue;
+    r.has_vehicle = true;
+    r.position_ned_m = v.translation;
+    r.rpy_rad = p.rpy_rad;
+    r.sigma = p.covariance.diagonal().cwiseMax(0).cwiseSqrt();
+    if (frame) {
+      const GeodeticPoint geo = frame->ToGeodetic({v.translation.x(), v.translation.y(), 0.0});
+      r.has_geodetic = true;
+      r.latitude_deg = geo.latitude_deg;
+      r.longitude_deg = geo.longitude_deg;
     }
   }
+  return product;
+}
 
-  // The graph of the left cameras for g2o tools: odometry, loop closures and
-  // the dead-reckoning increments (the absolute navigation factors have no
-  // g2o record).
+// The graph of the left cameras (`rows`' poses) for g2o tools: odometry, loop
+// closures and the dead-reckoning increments (the absolute navigation factors
+// have no g2o record); without `navigation`, vertex 0 fixed.
+PoseGraph CameraPoseGraph(const OptimizeOptions& options, const MissionGraphInput& input,
+                          const std::vector<TrajectoryRow>& rows, bool navigation) {
+  const int n = static_cast<int>(input.priors.size());
   PoseGraph graph;
   graph.dimension = 3;
   for (int k = 0; k < n; ++k) graph.vertices.push_back({k, rows[k].world_from_camera});
@@ -151,21 +152,45 @@ OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& wor
   for (const LoopClosure& l : input.loops) {
     if (l.accepted) add_edge(l.from, l.to, l.to_in_from, l.covariance);
   }
-  if (navigation) {
-    for (int k = 0; k + 1 < n; ++k) {
-      const Rigid3 step = input.priors[k].WorldFromVehicle().Inverse() * input.priors[k + 1].WorldFromVehicle();
-      Rigid3 camera_step;
-      Matrix6d camera_cov;
-      RelativeCameraPose(Rigid3(), step, input.vehicle_from_camera[k], input.vehicle_from_camera[k + 1], Matrix6d::Zero(),
-                         DeadReckoningCovariance(options, step), Matrix6d::Zero(), &camera_step, &camera_cov);
-      add_edge(k, k + 1, camera_step, camera_cov);
-    }
-  } else {
+  if (!navigation) {
     graph.fixed.push_back(0);
+    return graph;
   }
+  for (int k = 0; k + 1 < n; ++k) {
+    const Rigid3 step = input.priors[k].WorldFromVehicle().Inverse() * input.priors[k + 1].WorldFromVehicle();
+    Rigid3 camera_step;
+    Matrix6d camera_cov;
+    RelativeCameraPose(Rigid3(), step, input.vehicle_from_camera[k], input.vehicle_from_camera[k + 1], Matrix6d::Zero(),
+                       DeadReckoningCovariance(options, step), Matrix6d::Zero(), &camera_step, &camera_cov);
+    add_edge(k, k + 1, camera_step, camera_cov);
+  }
+  return graph;
+}
 
-  // The sparse model: the pairs' cameras and the bundle-adjusted points, each
-  // coloured from the left image of its first observation.
+// Colours each point of `model` from the left image of its first
+// observation; `first_seen`: per pair, the points first observed there.
+void ColourPoints(const std::vector<ImagePair>& pairs, const std::map<int, std::vector<size_t>>& first_seen,
+                  SparseModel* model) {
+  for (const auto& [pair, which] : first_seen) {
+    const cv::Mat image = cv::imread(pairs[pair].left, cv::IMREAD_COLOR);
+    if (image.empty()) throw IoError(pairs[pair].left, "cannot read the image");
+    for (size_t m : which) {
+      const Eigen::Vector2d& px = model->points[m].track.front().left_px;
+      const int u = std::clamp(static_cast<int>(std::lround(px.x())), 0, image.cols - 1);
+      const int v = std::clamp(static_cast<int>(std::lround(px.y())), 0, image.rows - 1);
+      const cv::Vec3b bgr = image.at<cv::Vec3b>(v, u);
+      model->points[m].rgb = {bgr[2], bgr[1], bgr[0]};
+    }
+  }
+}
+
+// The sparse model: the pairs' cameras (`rows`' poses) and the
+// bundle-adjusted points of `g`, each coloured from the left image of its
+// first observation.
+SparseModel SparseModelOf(const MissionGraphInput& input, const MissionGraphResult& g,
+                          const std::vector<TrajectoryRow>& rows) {
+  const int n = static_cast<int>(input.priors.size());
+  const std::vector<ImagePair>& pairs = input.pairs;
   SparseModel model;
   model.rig = input.rig;
   model.rig.right_from_left = g.right_from_left;
@@ -189,65 +214,62 @@ OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& wor
       first_seen[p.track.front().pair].push_back(m);
     }
   }
-  for (const auto& [pair, which] : first_seen) {
-    const cv::Mat image = cv::imread(pairs[pair].left, cv::IMREAD_COLOR);
-    if (image.empty()) throw IoError(pairs[pair].left, "cannot read the image");
-    for (size_t m : which) {
-      const Eigen::Vector2d& px = model.points[m].track.front().left_px;
-      const int u = std::clamp(static_cast<int>(std::lround(px.x())), 0, image.cols - 1);
-      const int v = std::clamp(static_cast<int>(std::lround(px.y())), 0, image.rows - 1);
-      const cv::Vec3b bgr = image.at<cv::Vec3b>(v, u);
-      model.points[m].rgb = {bgr[2], bgr[1], bgr[0]};
-    }
-  }
-  // PLY coordinates less a round offset near the survey (float32 keeps millimetres).
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
-  if (frame) {
-    const GeodeticPoint o = frame->ToGeodetic(rows.front().world_from_camera.translation);
-    const Eigen::Vector2d en = GeodeticToUtm(o.latitude_deg, o.longitude_deg, info.utm);
-    offset = Eigen::Vector3d(std::floor(en.x() / 1000) * 1000, std::floor(en.y() / 1000) * 1000, 0.0);
-  }
+  ColourPoints(pairs, first_seen, &model);
+  return model;
+}
 
-  workspace.CreateDirectories();
-  const OptimizeFiles files = workspace.Optimize();
-  StagingDir staging(files.dir);
-  const OptimizeFiles staged{staging.path()};
-  const ProductFiles products = workspace.Products();
-  AtomicFile csv(products.TrajectoryCsv()), geojson(products.TrajectoryGeojson()), g2o(products.Graph());
-  WritePosePriors(poses, staged.Poses().string());
-  RigFile rig = ReadRigFile(ingest.Rig().string());
-  rig.stereo.right_from_left = g.right_from_left;
-  WriteRigFile(rig, staged.Rig().string());
-  WriteTrajectoryCsv(rows, csv.temp_path().string());
-  WriteTrajectoryGeojson(rows, info.name, geojson.temp_path().string());
-  WriteG2o(graph, g2o.temp_path().string());
-  WriteColmapText(model, products.SparseDir());
-  WriteSparsePly(model, frame.get(), info.utm, offset, products.SparsePly(), products.SparseGeoref());
-  summary.wall_time_s = timer.ElapsedSeconds();
+// PLY coordinates less a round offset near the survey (float32 keeps
+// millimetres): the UTM kilometre below the first camera; zero without a
+// `frame` (may be null).
+Eigen::Vector3d PlyOffset(const LocalNedFrame* frame, const TrajectoryRow& first, const MissionInfo& info) {
+  if (!frame) return Eigen::Vector3d::Zero();
+  const GeodeticPoint o = frame->ToGeodetic(first.world_from_camera.translation);
+  const Eigen::Vector2d en = GeodeticToUtm(o.latitude_deg, o.longitude_deg, info.utm);
+  return Eigen::Vector3d(std::floor(en.x() / 1000) * 1000, std::floor(en.y() / 1000) * 1000, 0.0);
+}
 
-  const double rig_rotation_change_deg =
-      RotationVector(Eigen::Matrix3d(g.right_from_left.RotationMatrix() * input.rig.right_from_left.RotationMatrix().transpose()))
-          .norm() * 180.0 / M_PI;
-  const double rig_direction_change_deg =
-      std::acos(std::clamp(g.right_from_left.translation.normalized().dot(input.rig.right_from_left.translation.normalized()),
-                           -1.0, 1.0)) * 180.0 / M_PI;
-  StageManifest manifest;
-  manifest.stage = "optimize";
-  manifest.inputs = workspace.OptimizeInputs();
-  manifest.outputs = workspace.OptimizeOutputs();
-  manifest.options = OptimizeOptions::Table().Values(options);
+// How far the refined rig (`refined`: right_from_left) turned from the given
+// one: its rotation and its baseline's direction (deg).
+struct RigChange {
+  double rotation_deg = 0, direction_deg = 0;
+};
+
+RigChange RigChangeOf(const Rigid3& refined, const Rigid3& given) {
+  RigChange change;
+  change.rotation_deg =
+      RotationVector(Eigen::Matrix3d(refined.RotationMatrix() * given.RotationMatrix().transpose())).norm() * 180.0 /
+      M_PI;
+  change.direction_deg =
+      std::acos(std::clamp(refined.translation.normalized().dot(given.translation.normalized()), -1.0, 1.0)) * 180.0 /
+      M_PI;
+  return change;
+}
+
+// The reprojection errors' histogram (the larger of the pair's two images),
+// 0.02 px bins to 1 px; an empty array without errors.
+nlohmann::json ReprojectionHistogram(const std::vector<double>& errors_px) {
+  nlohmann::json histogram = nlohmann::json::array();
+  if (!errors_px.empty()) {
+    std::vector<int> bins(51, 0);
+    for (double e : errors_px) ++bins[std::min<size_t>(50, static_cast<size_t>(e / 0.02))];
+    histogram = bins;
+  }
+  return histogram;
+}
+
+// The stage manifest: inputs, outputs, effective options and the summary of
+// the optimisation `g` (with `summary`'s counts and wall time).
+StageManifest OptimizeManifest(const OptimizeOptions& options, const Workspace& workspace,
+                               const MissionGraphInput& input, const MissionGraphResult& g,
+                               const OptimizeSummary& summary, const RigChange& rig_change) {
+  StageManifest manifest("optimize", workspace.OptimizeInputs(), workspace.OptimizeOutputs(),
+                         OptimizeOptions::Table().Values(options));
   nlohmann::json factors = nlohmann::json::array();
   for (const auto& f : g.factors) {
     factors.push_back({{"type", f.type}, {"count", f.count}, {"dof", f.dof}, {"chi2", f.chi2}});
   }
-  // The reprojection errors' histogram (the larger of the pair's two images), 0.02 px bins to 1 px.
-  nlohmann::json histogram = nlohmann::json::array();
-  if (!g.reprojection_errors_px.empty()) {
-    std::vector<int> bins(51, 0);
-    for (double e : g.reprojection_errors_px) ++bins[std::min<size_t>(50, static_cast<size_t>(e / 0.02))];
-    histogram = bins;
-  }
-  manifest.summary = {{"poses", n},
+  const nlohmann::json histogram = ReprojectionHistogram(g.reprojection_errors_px);
+  manifest.summary = {{"poses", summary.poses},
                       {"bundle_adjustment", options.bundle.enabled && !input.tracks.empty()},
                       {"points", g.points.size()},
                       {"observations", g.observations},
@@ -257,8 +279,8 @@ OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& wor
                       {"loops_downweighted", summary.loops_downweighted},
                       {"loops_in_bundle", g.loops_in_bundle},
                       {"rig_refined", options.bundle.refine_rig && options.bundle.enabled && !input.tracks.empty()},
-                      {"rig_rotation_change_deg", rig_rotation_change_deg},
-                      {"rig_baseline_direction_change_deg", rig_direction_change_deg},
+                      {"rig_rotation_change_deg", rig_change.rotation_deg},
+                      {"rig_baseline_direction_change_deg", rig_change.direction_deg},
                       {"iterations", summary.iterations},
                       {"solve_s", summary.solve_s},
                       {"covariance_s", summary.covariance_s},
@@ -267,11 +289,13 @@ OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& wor
                       {"termination", g.termination},
                       {"trajectory_format_version", kTrajectoryFormatVersion}};
   manifest.wall_time_s = summary.wall_time_s;
-  WriteStageManifest(manifest, staged.Manifest());
-  staging.Commit();
-  csv.Commit();
-  geojson.Commit();
-  g2o.Commit();
+  return manifest;
+}
+
+// The closing log lines: the factors' chi-square, the bundle adjustment, the
+// rig's change and the totals.
+void LogOptimizeResults(const OptimizeOptions& options, const MissionGraphResult& g, const OptimizeSummary& summary,
+                        const RigChange& rig_change) {
   for (const auto& f : g.factors) {
     spdlog::info("  {}: {} factors, chi-square {:.1f} over {} dof", f.type, f.count, f.chi2, f.dof);
   }
@@ -281,11 +305,65 @@ OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& wor
                  g.points.size(), g.observations, g.observations_dropped, g.reprojection_rms_px, g.loops_in_bundle);
   }
   if (options.bundle.refine_rig) {
-    spdlog::info("rig refined: rotation changed by {:.4f} deg, baseline direction by {:.4f} deg", rig_rotation_change_deg,
-                 rig_direction_change_deg);
+    spdlog::info("rig refined: rotation changed by {:.4f} deg, baseline direction by {:.4f} deg",
+                 rig_change.rotation_deg, rig_change.direction_deg);
   }
-  spdlog::info("{} poses, {} loop closures ({} scaled down): {} iterations in {:.2f} s, covariances in {:.2f} s", n,
-               summary.loops, summary.loops_downweighted, summary.iterations, summary.solve_s, summary.covariance_s);
+  spdlog::info("{} poses, {} loop closures ({} scaled down): {} iterations in {:.2f} s, covariances in {:.2f} s",
+               summary.poses, summary.loops, summary.loops_downweighted, summary.iterations, summary.solve_s,
+               summary.covariance_s);
+}
+
+}  // namespace
+
+OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& workspace) {
+  CheckOptionsOrThrow(options);
+  LogStageHeading("optimize");
+  const Timer timer;
+  const IngestFiles ingest = workspace.Ingest();
+  const MissionGraphInput input = LoadMissionGraphInput(workspace, true, options.bundle.enabled);
+  const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());
+  const bool navigation = input.priors.front().has_prior;
+  const MissionGraphResult g = OptimizeGraphThenBundle(options, input, ingest.dir.string());
+
+  OptimizeSummary summary;
+  summary.poses = static_cast<int>(input.priors.size());
+  summary.iterations = g.iterations;
+  summary.solve_s = g.solve_s;
+  summary.covariance_s = g.covariance_s;
+  for (const LoopClosure& l : input.loops) summary.loops += l.accepted ? 1 : 0;
+  for (double w : g.loop_weight) summary.loops_downweighted += w < 0.25 ? 1 : 0;
+
+  std::unique_ptr<LocalNedFrame> frame;
+  if (info.georeferenced) frame = std::make_unique<LocalNedFrame>(info.origin);
+  const TrajectoryProduct trajectory = TrajectoryOf(input, g, navigation, frame.get());
+  const PoseGraph graph = CameraPoseGraph(options, input, trajectory.rows, navigation);
+  const SparseModel model = SparseModelOf(input, g, trajectory.rows);
+  const Eigen::Vector3d offset = PlyOffset(frame.get(), trajectory.rows.front(), info);
+
+  workspace.CreateDirectories();
+  const OptimizeFiles files = workspace.Optimize();
+  StagingDir staging(files.dir);
+  const OptimizeFiles staged{staging.path()};
+  const ProductFiles products = workspace.Products();
+  AtomicFile csv(products.TrajectoryCsv()), geojson(products.TrajectoryGeojson()), g2o(products.Graph());
+  WritePosePriors(trajectory.poses, staged.Poses().string());
+  RigFile rig = ReadRigFile(ingest.Rig().string());
+  rig.stereo.right_from_left = g.right_from_left;
+  WriteRigFile(rig, staged.Rig().string());
+  WriteTrajectoryCsv(trajectory.rows, csv.temp_path().string());
+  WriteTrajectoryGeojson(trajectory.rows, info.name, geojson.temp_path().string());
+  WriteG2o(graph, g2o.temp_path().string());
+  WriteColmapText(model, products.SparseDir());
+  WriteSparsePly(model, frame.get(), info.utm, offset, products.SparsePly(), products.SparseGeoref());
+  summary.wall_time_s = timer.ElapsedSeconds();
+
+  const RigChange rig_change = RigChangeOf(g.right_from_left, input.rig.right_from_left);
+  WriteStageManifest(OptimizeManifest(options, workspace, input, g, summary, rig_change), staged.Manifest());
+  staging.Commit();
+  csv.Commit();
+  geojson.Commit();
+  g2o.Commit();
+  LogOptimizeResults(options, g, summary, rig_change);
   return summary;
 }
 

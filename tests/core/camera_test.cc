@@ -13,17 +13,8 @@
 namespace seamap {
 namespace {
 
-PinholeCamera TestCamera() {
-  PinholeCamera c;
-  c.width = 640;
-  c.height = 480;
-  c.fx = 600;
-  c.fy = 602;
-  c.cx = 322;
-  c.cy = 238;
-  c.distortion = {-0.08, 0.02, 0.001, -0.0005, 0.003};
-  return c;
-}
+// width, height, fx, fy, cx, cy, distortion (k1 k2 p1 p2 k3).
+PinholeCamera TestCamera() { return {640, 480, 600, 602, 322, 238, {-0.08, 0.02, 0.001, -0.0005, 0.003}}; }
 
 StereoRig TestRig() {
   StereoRig rig;

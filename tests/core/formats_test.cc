@@ -241,12 +241,6 @@ TEST(Formats, AcfrRoundTrip) {
   }
 }
 
-}  // namespace
-}  // namespace seamap
-
-namespace seamap {
-namespace {
-
 TEST(AtomicOutputs, TrailingSeparatorsAndFailuresLeaveNoTrace) {
   const fs::path dir = testing::FreshDir("AtomicOutputs");
   {
@@ -273,12 +267,6 @@ TEST(AtomicOutputs, TrailingSeparatorsAndFailuresLeaveNoTrace) {
   EXPECT_EQ(NormalizedPath("/tmp/a/../b/"), fs::path("/tmp/b"));
   EXPECT_EQ(Workspace("/tmp/run/").Products().TrajectoryCsv(), fs::path("/tmp/run/products/trajectory.csv"));
 }
-
-}  // namespace
-}  // namespace seamap
-
-namespace seamap {
-namespace {
 
 TEST(Formats, FixesRoundTripWithInnovations) {
   const fs::path dir = testing::FreshDir("Formats.Fixes");

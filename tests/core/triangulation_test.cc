@@ -11,13 +11,7 @@ namespace seamap {
 namespace {
 
 PinholeCamera Rectified() {
-  PinholeCamera c;
-  c.width = 640;
-  c.height = 480;
-  c.fx = c.fy = 600;
-  c.cx = 320;
-  c.cy = 240;
-  return c;
+  return {640, 480, 600, 600, 320, 240, {}};  // width, height, fx, fy, cx, cy, no distortion
 }
 
 // Sample covariance of a point triangulated from noisy pixels.

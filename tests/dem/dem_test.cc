@@ -420,9 +420,7 @@ TEST(Dem, BadInputIsRefusedWithTheReason) {
 }
 
 TEST(DemOptions, DefaultsPassAndEachConstraintFails) {
-  std::string why;
-  EXPECT_TRUE(DemOptions{}.Check(&why)) << why;
-  const std::vector<std::pair<std::function<void(DemOptions*)>, std::string>> cases = {
+  testing::ExpectDefaultsPassAndEachBreakFails<DemOptions>({
       {[](DemOptions* o) { o->cell_size_m = -1; }, "cell_size_m"},
       {[](DemOptions* o) { o->cell_gsd = 0; }, "cell_gsd"},
       {[](DemOptions* o) { o->estimator = "mode"; }, "estimator"},
@@ -440,13 +438,7 @@ TEST(DemOptions, DefaultsPassAndEachConstraintFails) {
       {[](DemOptions* o) { o->max_slope_deg = 90; }, "max_slope_deg"},
       {[](DemOptions* o) { o->max_roughness_m = 0; }, "max_roughness_m"},
       {[](DemOptions* o) { o->window_cells = 4; }, "window_cells"},
-      {[](DemOptions* o) { o->preview_px = 10; }, "preview_px"}};
-  for (const auto& [breaks, key] : cases) {
-    DemOptions o;
-    breaks(&o);
-    EXPECT_FALSE(o.Check(&why)) << key;
-    EXPECT_NE(why.find(key), std::string::npos) << why;
-  }
+      {[](DemOptions* o) { o->preview_px = 10; }, "preview_px"}});
 }
 
 }  // namespace

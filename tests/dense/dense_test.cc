@@ -3,8 +3,6 @@
 // tests/integration/products_test.cc).
 #include <gtest/gtest.h>
 
-#include <functional>
-
 #include "seamap/core/error.h"
 #include "seamap/dense/dense.h"
 #include "seamap/formats/dense_cloud.h"
@@ -47,9 +45,7 @@ TEST(Dense, NeedsTheOptimisedPosesAndReadableImages) {
 }
 
 TEST(DenseOptions, DefaultsPassAndEachConstraintFails) {
-  std::string why;
-  EXPECT_TRUE(DenseOptions{}.Check(&why)) << why;
-  const std::vector<std::pair<std::function<void(DenseOptions*)>, std::string>> cases = {
+  testing::ExpectDefaultsPassAndEachBreakFails<DenseOptions>({
       {[](DenseOptions* o) { o->min_range_m = 0; }, "min_range_m"},
       {[](DenseOptions* o) { o->max_range_m = 0.1; }, "max_range_m"},
       {[](DenseOptions* o) { o->disparity_sigma_floor_px = 0; }, "disparity_sigma_floor_px"},
@@ -63,13 +59,7 @@ TEST(DenseOptions, DefaultsPassAndEachConstraintFails) {
       {[](DenseOptions* o) { o->disparity.subpixel_window = 4; }, "subpixel_window"},
       {[](DenseOptions* o) { o->disparity.lr_check = "both"; }, "lr_check"},
       {[](DenseOptions* o) { o->disparity.lr_max_diff_px = 0; }, "lr_max_diff_px"},
-      {[](DenseOptions* o) { o->disparity.mode = "hh4"; }, "mode"}};
-  for (const auto& [breaks, key] : cases) {
-    DenseOptions o;
-    breaks(&o);
-    EXPECT_FALSE(o.Check(&why)) << key;
-    EXPECT_NE(why.find(key), std::string::npos) << why;
-  }
+      {[](DenseOptions* o) { o->disparity.mode = "hh4"; }, "mode"}});
 }
 
 }  // namespace

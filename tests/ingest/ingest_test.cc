@@ -15,11 +15,13 @@
 #include "seamap/formats/trajectory.h"
 #include "seamap/ingest/ingest.h"
 #include "support/test_support.h"
+#include "support/tiny_stages.h"
 
 namespace seamap {
 namespace {
 
 using testing::FreshDir;
+using testing::Ingest;
 using testing::TinySurvey;
 
 fs::path CopyMission(const std::string& name) { return testing::CopyTinyMission(name); }
@@ -36,16 +38,6 @@ std::string SetField(const std::string& line, size_t index, const std::string& v
   std::string out;
   for (size_t i = 0; i < fields.size(); ++i) out += (i ? "," : "") + fields[i];
   return out;
-}
-
-// `navigation`: auto (the simulator's raw logs), or solution (its nav.csv).
-IngestSummary Ingest(const fs::path& mission, const fs::path& out, bool use_fixes = true,
-                     const std::string& navigation = "auto") {
-  IngestOptions o;
-  o.mission = mission.string();
-  o.use_fixes = use_fixes;
-  o.navigation = navigation;
-  return RunIngest(o, Workspace(out));
 }
 
 // Ingest must fail naming `file` (and `line` when > 0) with `fragment`, and leave OUT absent.

@@ -22,6 +22,7 @@
 #include "seamap/nav/nmea.h"
 #include "seamap/nav/pd0.h"
 #include "support/test_support.h"
+#include "support/tiny_stages.h"
 
 namespace seamap {
 namespace {
@@ -34,12 +35,7 @@ using testing::WriteLines;
 
 IngestSummary Ingest(const fs::path& mission, const fs::path& out, bool use_fixes = true,
                      const std::string& navigation = "auto") {
-  IngestOptions o;
-  o.mission = mission.string();
-  o.use_fixes = use_fixes;
-  o.navigation = navigation;
-  o.check_images = false;
-  return RunIngest(o, Workspace(out));
+  return testing::Ingest(mission, out, use_fixes, navigation, /*check_images=*/false);
 }
 
 nlohmann::json Diagnostics(const fs::path& out) {

@@ -2,17 +2,14 @@
 // tests/integration/products_test.cc).
 #include <gtest/gtest.h>
 
-#include <functional>
-
 #include "seamap/ortho/ortho.h"
+#include "support/test_support.h"
 
 namespace seamap {
 namespace {
 
 TEST(OrthoOptions, DefaultsPassAndEachConstraintFails) {
-  std::string why;
-  EXPECT_TRUE(OrthoOptions{}.Check(&why)) << why;
-  const std::vector<std::pair<std::function<void(OrthoOptions*)>, std::string>> cases = {
+  testing::ExpectDefaultsPassAndEachBreakFails<OrthoOptions>({
       {[](OrthoOptions* o) { o->oversample = 0; }, "oversample"},
       {[](OrthoOptions* o) { o->views = 0; }, "views"},
       {[](OrthoOptions* o) { o->nadir_power = -1; }, "nadir_power"},
@@ -20,13 +17,7 @@ TEST(OrthoOptions, DefaultsPassAndEachConstraintFails) {
       {[](OrthoOptions* o) { o->colour_correction = "auto"; }, "colour_correction"},
       {[](OrthoOptions* o) { o->tile_cells = 1; }, "tile_cells"},
       {[](OrthoOptions* o) { o->cache_images = 1; }, "cache_images"},
-      {[](OrthoOptions* o) { o->preview_px = 1; }, "preview_px"}};
-  for (const auto& [breaks, key] : cases) {
-    OrthoOptions o;
-    breaks(&o);
-    EXPECT_FALSE(o.Check(&why)) << key;
-    EXPECT_NE(why.find(key), std::string::npos) << why;
-  }
+      {[](OrthoOptions* o) { o->preview_px = 1; }, "preview_px"}});
 }
 
 }  // namespace

@@ -60,7 +60,7 @@ TEST(StageRegistry, ConfigSectionsAndWorkflowRulesFollowIt) {
 // includes another stage's header (core modules are camera, core, formats,
 // geo, geometry and nav).
 TEST(StageSources, NoStageIncludesAnotherStage) {
-  const std::set<std::string> core = {"camera", "core", "formats", "geo", "geometry", "nav"};
+  const std::set<std::string> core = {"camera", "core", "formats", "geo", "geometry", "graph", "nav"};
   const std::regex include(R"re(#include\s+"([^"]+)")re");
   int files = 0;
   for (const auto& folder : fs::directory_iterator(testing::SourceDir() / "stages")) {

@@ -14,7 +14,7 @@
 #include "seamap/core/error.h"
 #include "seamap/ingest/ingest.h"
 #include "seamap/odometry/odometry.h"
-#include "seamap/optimize/loops.h"
+#include "seamap/loops/loops.h"
 #include "seamap/optimize/optimize.h"
 #include "seamap/report/report.h"
 #include "support/test_support.h"

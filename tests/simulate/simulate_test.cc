@@ -265,7 +265,7 @@ TEST(Simulate, OptionsCheck) {
   EXPECT_TRUE(o.Check(&why));
   o.ring_cameras = 2;
   EXPECT_FALSE(o.Check(&why));
-  EXPECT_NE(why.find("--ring-cameras"), std::string::npos);
+  EXPECT_NE(why.find("ring_cameras: expected 0 (none) or 3..12, found 2"), std::string::npos) << why;
   o.ring_cameras = 5;
   EXPECT_TRUE(o.Check(&why));
   o.preset = "huge";

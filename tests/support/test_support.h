@@ -3,7 +3,10 @@
 
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "seamap/core/fs.h"
 
@@ -39,5 +42,22 @@ fs::path WriteText(const fs::path& dir, const std::string& name, const std::stri
 void ExpectErrorAt(const std::function<void()>& f, const std::string& where, const std::string& fragment);
 // "FILE:LINE:" as error messages print it.
 std::string At(const fs::path& file, long line);
+
+// One way to break an options struct, and the key its error must name.
+template <typename Options>
+using OptionBreak = std::pair<std::function<void(Options*)>, std::string>;
+// Expects the default Options to pass Check, and each break to fail it with a
+// message naming its key.
+template <typename Options>
+void ExpectDefaultsPassAndEachBreakFails(const std::vector<OptionBreak<Options>>& breaks) {
+  std::string why;
+  EXPECT_TRUE(Options{}.Check(&why)) << why;
+  for (const auto& [brk, key] : breaks) {
+    Options o;
+    brk(&o);
+    EXPECT_FALSE(o.Check(&why)) << key;
+    EXPECT_NE(why.find(key), std::string::npos) << why;
+  }
+}
 
 }  // namespace seamap::testing

@@ -4,7 +4,7 @@
 
 #include "seamap/ingest/ingest.h"
 #include "seamap/odometry/odometry.h"
-#include "seamap/optimize/loops.h"
+#include "seamap/loops/loops.h"
 #include "seamap/optimize/optimize.h"
 #include "support/test_support.h"
 
@@ -13,9 +13,7 @@ namespace seamap::testing {
 fs::path TinyThrough(const std::string& name, const std::string& last) {
   const fs::path out = FreshDir(name) / "out";
   const Workspace workspace(out);
-  IngestOptions ingest;
-  ingest.mission = TinySurvey().string();
-  RunIngest(ingest, workspace);
+  Ingest(TinySurvey(), out);
   if (last == "ingest") return out;
   RunOdometry(OdometryOptions{}, workspace);
   if (last == "odometry") return out;
@@ -24,6 +22,16 @@ fs::path TinyThrough(const std::string& name, const std::string& last) {
   EXPECT_EQ(last, "optimize");
   RunOptimize(OptimizeOptions{}, workspace);
   return out;
+}
+
+IngestSummary Ingest(const fs::path& mission, const fs::path& out, bool use_fixes, const std::string& navigation,
+                     bool check_images) {
+  IngestOptions o;
+  o.mission = mission.string();
+  o.use_fixes = use_fixes;
+  o.navigation = navigation;
+  o.check_images = check_images;
+  return RunIngest(o, Workspace(out));
 }
 
 }  // namespace seamap::testing

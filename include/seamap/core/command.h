@@ -2,9 +2,11 @@
 // command.cc files: CLI11 is heavy to compile).
 #pragma once
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -13,13 +15,15 @@
 
 namespace seamap {
 
-// Command-line options generated from an option table: `--config FILE` (the
-// table's section of a run config) and `--KEY VALUE` per row (underscores
+// Command-line options generated from option tables: `--config FILE` (the
+// tables' sections of a run config) and `--KEY VALUE` per row (underscores
 // become dashes), each with its type, unit, range and default in --help.
 // Precedence: defaults < config file < flags.
 class TableFlags {
  public:
-  TableFlags(CLI::App* command, BoundOptions options);
+  TableFlags(CLI::App* command, BoundOptions options) : TableFlags(command, std::vector<BoundOptions>{options}) {}
+  // Several tables on one command (their keys differ), one --config for all.
+  TableFlags(CLI::App* command, std::vector<BoundOptions> tables);
   // Applies the config file, then the flags given; call in the callback.
   void Apply() const;
   // Sets `key` as if its flag had been given (for convenience flags like --no-fixes).
@@ -28,10 +32,27 @@ class TableFlags {
   const std::string& config() const { return config_; }
 
  private:
-  BoundOptions options_;
+  // The table with the row `key`.
+  const BoundOptions& TableOf(const std::string& key) const;
+
+  std::vector<BoundOptions> tables_;
   std::string config_;
   std::shared_ptr<std::map<std::string, std::string>> given_ = std::make_shared<std::map<std::string, std::string>>();
   std::map<std::string, std::string> forced_;
 };
+
+// A tool's tunables on its command: the flags of Options::Table() (and
+// --config), and the callback that applies them, checks the options
+// (OptionError) and calls `run`. `options` outlives the command (a member of
+// the shared state `run` holds).
+template <typename Options>
+void OnTableCommand(CLI::App* command, Options* options, std::function<void()> run) {
+  auto flags = std::make_shared<TableFlags>(command, Options::Table().Bind(options));
+  command->callback([flags, options, run] {
+    flags->Apply();
+    CheckOptionsOrThrow(*options);
+    run();
+  });
+}
 
 }  // namespace seamap

@@ -6,29 +6,35 @@
 
 #include <nlohmann/json.hpp>
 
+#include "seamap/core/options.h"
+
 namespace seamap {
 
+// Options: the table in stages/tools/evaluate/evaluate.cc (`seamap evaluate --help`)
+// holds the tunables; the paths and the KITTI lengths are command-line
+// arguments only (no rows).
 struct EvaluateOptions {
   std::string gt;        // ground-truth folder (simulator DIR/gt); or give kitti_poses
   std::string products;  // OUT/products
-  double segment_m = 10.0;  // relative error per this much travelled (m, > 0)
   // Which trajectory product to score (e.g. trajectory_odometry.csv); empty:
   // trajectory.csv (seamap optimize's) when it exists, else trajectory_navigation.csv.
   std::string trajectory;
-  // Loop closures: the true footprint overlap that makes a pair "overlapping".
-  double loop_min_overlap = 0.3;
   // A KITTI ground-truth poses file (12 numbers per line: cam0 in the first
   // cam0 frame) for a camera-only KITTI survey, scored by the KITTI devkit
-  // protocol over sub-segments of `kitti_lengths_m`.
+  // protocol over sub-segments of `kitti_lengths_m` (m, each > 0).
   std::string kitti_poses;
   std::vector<double> kitti_lengths_m = {10, 20, 30, 40};
   // A disparity map (float TIFF, NaN invalid) scored against a ground truth
   // (Middlebury-style: disparity_gt_scale divides integer maps, 0 unknown;
   // the right view's truth leaves occluded pixels out), instead of products.
   std::string disparity, disparity_gt, disparity_gt_right;
-  double disparity_gt_scale = 1.0;
+  double segment_m, loop_min_overlap, disparity_gt_scale;
 
+  EvaluateOptions();
+  // The table's rows, and the arguments each mode needs (--gt or --kitti-poses
+  // and --products; or --disparity with --disparity-gt).
   bool Check(std::string* why) const;
+  static const OptionTable& Table();
 };
 
 // Trajectory metrics (camera positions; world = local NED):

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -14,6 +15,11 @@ namespace seamap {
 
 struct StageManifest {
   static constexpr int kFormatVersion = 1;
+  StageManifest() = default;
+  // A stage's manifest with what it read and wrote and its effective options.
+  StageManifest(std::string stage, std::vector<fs::path> inputs, std::vector<fs::path> outputs,
+                nlohmann::json options)
+      : stage(std::move(stage)), inputs(std::move(inputs)), outputs(std::move(outputs)), options(std::move(options)) {}
   std::string stage;
   std::vector<fs::path> inputs;   // files or folders (folders: every file below)
   std::vector<fs::path> outputs;

@@ -8,6 +8,8 @@
 
 namespace seamap {
 
+// No option table: every field is a command-line argument (the log, a
+// required format, an output path, a flag), none a tunable with a default.
 struct NavDecodeOptions {
   std::string input;          // the log file
   std::string format;         // "pd0" or "nmea"

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "seamap/formats/workspace.h"
-#include "seamap/optimize/mission_graph.h"
+#include "seamap/graph/mission_graph.h"
 
 namespace seamap {
 

@@ -5,23 +5,26 @@
 #include <cstdint>
 #include <string>
 
+#include "seamap/core/options.h"
+
 namespace seamap {
 
+// Options: the table in stages/tools/simulate/simulate.cc (`seamap simulate --help`)
+// holds the tunables; the output folder, the seed and --no-images are
+// command-line arguments only (no rows).
 struct SimulateOptions {
   std::string out;             // mission folder to create; an earlier simulated survey there is replaced
                                // (any other non-empty folder is refused)
-  std::string preset = "small";  // tiny (~30 pairs) | small (~200) | medium (~1000)
+  std::string preset;
   uint64_t seed = 1;           // same seed -> same files
-  int threads = 0;             // render threads; 0 = all cores
+  int threads;
   bool render_images = true;   // false: navigation and ground truth only (fast)
-  double usbl_sigma_h_m = 1.5;  // USBL fix 1-sigma per horizontal axis (m, > 0)
-  double usbl_period_s = 15.0;  // mean interval between USBL fixes (s, > 0; each uniform in [2/3, 4/3] of it)
-  double usbl_outlier_rate = 1.0 / 12.0;  // fraction of fixes with a gross 8-20 m error, [0, 0.5]
-  // Monocular cameras in a ring looking outwards and down (Ladybug-style),
-  // synchronised with the stereo pair: 0 (none) or 3..12.
-  int ring_cameras = 0;
+  double usbl_sigma_h_m, usbl_period_s, usbl_outlier_rate;
+  int ring_cameras;
 
+  SimulateOptions();
   bool Check(std::string* why) const;
+  static const OptionTable& Table();
 };
 
 struct SimulateSummary {

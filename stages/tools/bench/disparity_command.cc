@@ -1,5 +1,7 @@
 #include <algorithm>
 #include <iostream>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -18,19 +20,43 @@
 #include "seamap/tools/bench.h"
 
 namespace seamap {
+namespace {
+
+// The benchmark's own tunables (the matcher's are DisparityOptions').
+struct DisparityBenchOptions {
+  double gt_scale;
+  int repeat, threads;
+
+  DisparityBenchOptions() { Table().SetDefaults(this); }
+  bool Check(std::string* why) const { return Table().Check(*this, why); }
+  static const OptionTable& Table();
+};
+
+const OptionTable& DisparityBenchOptions::Table() {
+  static const OptionTable table = OptionTable("disparity", "the disparity benchmark: scoring and timing", {
+      {"gt_scale", &DisparityBenchOptions::gt_scale, "", Range::Above(0), 1.0,
+       "integer ground truth: disparity = value / scale (Middlebury 2003: 4)"},
+      {"repeat", &DisparityBenchOptions::repeat, "", Range::AtLeast(1), 1,
+       "match the pair this many times and report the median time (the first call pays OpenCV's set-up)"},
+      {"threads", &DisparityBenchOptions::threads, "", Range::AtLeast(0), 0,
+       "worker threads of the matcher (0: all cores)"},
+  });
+  return table;
+}
+
+}  // namespace
 
 void AddDisparityCommand(CLI::App* app) {
   struct Args {
     DisparityOptions options;
+    DisparityBenchOptions bench;
     std::string left, right, output, confidence, gt, gt_right;
-    double gt_scale = 1.0;
-    int repeat = 1;
-    int threads = 0;
     std::unique_ptr<TableFlags> flags;
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app->add_subcommand(
       "disparity", "Dense disparity of one rectified pair (float TIFF, NaN = invalid), optionally scored against a ground truth");
+  // The images and the files to write or score against are paths, not tunables with a default: plain options.
   sub->add_option("left", a->left, "Left (reference) rectified image")->required();
   sub->add_option("right", a->right, "Right rectified image")->required();
   sub->add_option("--output", a->output, "Disparity TIFF to write (float32 px, x_left - x_right; NaN = invalid)")->required();
@@ -38,27 +64,22 @@ void AddDisparityCommand(CLI::App* app) {
                   "Confidence TIFF to write (float32 bands: sigma px, texture grey/px, left-right difference px)");
   sub->add_option("--gt", a->gt, "Ground-truth disparity of the left image (prints the scores as JSON)");
   sub->add_option("--gt-right", a->gt_right, "Ground-truth disparity of the right image (to leave occluded pixels out)");
-  sub->add_option("--gt-scale", a->gt_scale, "Integer ground truth: disparity = value / scale (Middlebury 2003: 4)")
-      ->capture_default_str();
-  sub->add_option("--repeat", a->repeat,
-                  "Match the pair this many times and report the median time (the first call pays OpenCV's set-up)")
-      ->capture_default_str();
-  sub->add_option("--threads", a->threads, "Worker threads of the matcher (0: all cores)")->capture_default_str();
-  a->flags = std::make_unique<TableFlags>(sub, DisparityOptions::Table().Bind(&a->options));
+  // The matcher's and the benchmark's tunables: a flag per row of their tables, and --config.
+  a->flags =
+      std::make_unique<TableFlags>(sub, std::vector<BoundOptions>{DisparityOptions::Table().Bind(&a->options),
+                                                                  DisparityBenchOptions::Table().Bind(&a->bench)});
   sub->callback([a] {
     a->flags->Apply();
     CheckOptionsOrThrow(a->options);
-    if (!(a->gt_scale > 0)) throw OptionError("--gt-scale: expected > 0");
-    if (a->repeat < 1) throw OptionError("--repeat: expected >= 1");
-    if (a->threads < 0) throw OptionError("--threads: expected >= 0");
-    if (a->threads > 0) cv::setNumThreads(a->threads);
+    CheckOptionsOrThrow(a->bench);
+    if (a->bench.threads > 0) cv::setNumThreads(a->bench.threads);
     const cv::Mat left = cv::imread(a->left, cv::IMREAD_COLOR), right = cv::imread(a->right, cv::IMREAD_COLOR);
     if (left.empty()) throw IoError(a->left, "cannot read the image");
     if (right.empty()) throw IoError(a->right, "cannot read the image");
     cv::Mat d;
     DisparityConfidence confidence;
     std::vector<double> times;
-    for (int i = 0; i < a->repeat; ++i) {
+    for (int i = 0; i < a->bench.repeat; ++i) {
       const Timer timer;
       d = ComputeDisparity(left, right, a->options, &confidence);
       times.push_back(timer.ElapsedSeconds());
@@ -78,8 +99,8 @@ void AddDisparityCommand(CLI::App* app) {
     out.Commit();
     spdlog::info("{}x{} disparities in {:.3f} s ({} preset): {}", d.cols, d.rows, seconds, a->options.preset, a->output);
     if (!a->gt.empty()) {
-      const cv::Mat truth = ReadDisparity(a->gt, a->gt_scale);
-      const cv::Mat truth_right = a->gt_right.empty() ? cv::Mat() : ReadDisparity(a->gt_right, a->gt_scale);
+      const cv::Mat truth = ReadDisparity(a->gt, a->bench.gt_scale);
+      const cv::Mat truth_right = a->gt_right.empty() ? cv::Mat() : ReadDisparity(a->gt_right, a->bench.gt_scale);
       if (truth.size() != d.size()) throw FormatError(a->gt, "the ground truth's size differs from the images'");
       const DisparityScores s = ScoreDisparity(d, truth, truth_right);
       const nlohmann::json j = {{"preset", a->options.preset}, {"known", s.known},      {"estimated", s.estimated},

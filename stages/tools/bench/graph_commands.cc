@@ -1,4 +1,6 @@
 #include <iostream>
+#include <memory>
+#include <string>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -7,8 +9,8 @@
 #include "seamap/core/fs.h"
 #include "seamap/core/logging.h"
 #include "seamap/core/timer.h"
-#include "seamap/optimize/bundle_adjustment.h"
-#include "seamap/optimize/pose_graph.h"
+#include "seamap/graph/bundle_adjustment.h"
+#include "seamap/graph/pose_graph.h"
 #include "seamap/tools/bench.h"
 
 namespace seamap {
@@ -21,32 +23,16 @@ void AddOptimizeGraphCommand(CLI::App* app) {
   auto a = std::make_shared<Args>();
   CLI::App* sub = app->add_subcommand(
       "optimize-graph", "Optimise a g2o pose graph (2-D or 3-D): chordal initialisation, then Levenberg-Marquardt");
+  // The paths are arguments, not tunables with a default: plain options.
   sub->add_option("input", a->input, "The pose graph (g2o: VERTEX_SE2/EDGE_SE2 or VERTEX_SE3:QUAT/EDGE_SE3:QUAT)")
       ->required();
   sub->add_option("--output", a->output, "Where to write the optimised graph (g2o)")->required();
-  sub->add_option("--objective", a->options.objective,
-                  "sesync (SE-Sync's isotropic objective) or full (g2o's chi-square, full information)")
-      ->capture_default_str();
-  sub->add_option("--initialization", a->options.initialization,
-                  "chordal (global, from the measurements alone) or given (the file's vertices)")
-      ->capture_default_str();
-  sub->add_option("--max-iterations", a->options.max_iterations, "Levenberg-Marquardt iterations at most")
-      ->capture_default_str();
-  sub->add_option("--function-tolerance", a->options.function_tolerance,
-                  "Stop when an iteration lowers the objective by less than this fraction")
-      ->capture_default_str();
-  sub->add_option("--threads", a->options.threads, "Threads for Ceres")->capture_default_str();
+  // A path, whose presence sets PoseGraphOptions::covariances (no row): a plain option.
   sub->add_option("--covariances", a->covariances,
                   "Also write each pose's marginal covariance here (CSV: id, then the upper triangle; 3-D over "
                   "rx ry rz tx ty tz, 2-D over theta x y)");
-  sub->add_option("--robust", a->options.robust,
-                  "none, or dcs (dynamic covariance scaling: wrong edges cannot bend the graph)")
-      ->capture_default_str();
-  sub->add_option("--dcs-phi", a->options.dcs_phi,
-                  "dcs: the edge cost above which an edge is scaled down (0: 10 times the median edge cost)")
-      ->capture_default_str();
-  sub->callback([a] {
-    CheckOptionsOrThrow(a->options);
+  // The tunables: a flag per row of PoseGraphOptions::Table(), and --config.
+  OnTableCommand(sub, &a->options, [a] {
     Timer total;
     PoseGraph graph = ReadG2o(a->input);
     a->options.covariances = !a->covariances.empty();
@@ -105,19 +91,10 @@ void AddBundleAdjustBalCommand(CLI::App* app) {
   auto a = std::make_shared<Args>();
   CLI::App* sub = app->add_subcommand(
       "bundle-adjust-bal", "Bundle-adjust a BAL problem file (benchmark): initial and final cost, iterations, time");
+  // A path, not a tunable with a default: a plain option.
   sub->add_option("input", a->input, "The BAL problem (text)")->required();
-  sub->add_option("--solver", a->options.solver, "auto, sparse_schur, dense_schur or iterative_schur")
-      ->capture_default_str();
-  sub->add_option("--loss", a->options.loss, "none, huber or cauchy")->capture_default_str();
-  sub->add_option("--loss-scale", a->options.loss_scale_px, "Robust loss scale (px)")->capture_default_str();
-  sub->add_option("--max-iterations", a->options.max_iterations, "Levenberg-Marquardt iterations at most")
-      ->capture_default_str();
-  sub->add_option("--function-tolerance", a->options.function_tolerance,
-                  "Stop when an iteration lowers the cost by less than this fraction")
-      ->capture_default_str();
-  sub->add_option("--threads", a->options.threads, "Threads for Ceres")->capture_default_str();
-  sub->callback([a] {
-    CheckOptionsOrThrow(a->options);
+  // The tunables: a flag per row of BundleAdjustmentOptions::Table(), and --config.
+  OnTableCommand(sub, &a->options, [a] {
     Timer total;
     BalProblem problem = ReadBal(a->input);
     const BundleAdjustmentSummary s = AdjustBundle(a->options, &problem);

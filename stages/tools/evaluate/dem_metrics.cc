@@ -58,6 +58,63 @@ ErrorStats Errors(const std::vector<Cell>& cells, const GeoRaster& truth, double
   return s;
 }
 
+// A stereo pair at its optimised pose: the world into each camera, and the
+// left camera's horizontal position (NED).
+struct PairView {
+  Rigid3 left_from_world, right_from_world;
+  Eigen::Vector2d centre;
+};
+
+// The pairs' views, bucketed by their centres in squares of `bucket` metres
+// (at least a view's horizontal reach): a point's views are in its square
+// and the eight around it.
+struct ViewIndex {
+  std::vector<PairView> views;
+  double bucket = 1;
+  std::map<std::pair<long, long>, std::vector<int>> grid;
+};
+
+ViewIndex IndexViews(const RigFile& rig, const std::vector<ImagePair>& pairs, const std::vector<PosePrior>& poses) {
+  ViewIndex index;
+  double radius = 0;
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    const Rigid3 world_from_left = poses[k].WorldFromVehicle() * pairs[k].VehicleFromCamera(rig.vehicle_from_camera);
+    index.views.push_back({world_from_left.Inverse(), rig.stereo.right_from_left * world_from_left.Inverse(),
+                           world_from_left.translation.head<2>()});
+    if (std::isfinite(poses[k].altitude_m)) radius = std::max(radius, poses[k].altitude_m);
+  }
+  // A generous horizontal reach of a view (the half diagonal at twice the altitude).
+  const PinholeCamera& l = rig.stereo.left;
+  radius = std::max(radius, 5.0) * 2 * std::hypot(l.width, l.height) / (2 * l.fx);
+  index.bucket = std::max(1.0, radius);
+  const double bucket = index.bucket;
+  for (size_t k = 0; k < index.views.size(); ++k) {
+    const Eigen::Vector2d& centre = index.views[k].centre;
+    index.grid[{std::lround(std::floor(centre.x() / bucket)), std::lround(std::floor(centre.y() / bucket))}]
+        .push_back(static_cast<int>(k));
+  }
+  return index;
+}
+
+// Whether both cameras of some pair see `ned` (the mission's NED frame) in
+// their images.
+bool SeenByAPair(const ViewIndex& index, const StereoRig& stereo, const Eigen::Vector3d& ned) {
+  const double bucket = index.bucket;
+  const long bx = std::lround(std::floor(ned.x() / bucket)), by = std::lround(std::floor(ned.y() / bucket));
+  for (long i = bx - 1; i <= bx + 1; ++i) {
+    for (long j = by - 1; j <= by + 1; ++j) {
+      auto it = index.grid.find({i, j});
+      if (it == index.grid.end()) continue;
+      for (int k : it->second) {
+        const Eigen::Vector3d pl = index.views[k].left_from_world * ned, pr = index.views[k].right_from_world * ned;
+        if (pl.z() <= 0 || pr.z() <= 0) continue;
+        if (stereo.left.InImage(stereo.left.Project(pl)) && stereo.right.InImage(stereo.right.Project(pr))) return true;
+      }
+    }
+  }
+  return false;
+}
+
 // The fraction of the surveyed footprint (cells whose true seafloor point,
 // through the horizontal shift, both cameras of some pair see at its
 // optimised pose) that has a DEM value.
@@ -72,27 +129,7 @@ nlohmann::json Completeness(const GeoRaster& dem, const GeoRaster& truth, double
   const std::vector<PosePrior> poses = ReadPosePriors(optimize.Poses().string());
   if (!info.georeferenced || pairs.size() != poses.size()) return nullptr;
   const LocalNedFrame frame(info.origin);
-  struct View {
-    Rigid3 left_from_world, right_from_world;
-    Eigen::Vector2d centre;
-  };
-  std::vector<View> views;
-  double radius = 0;
-  for (size_t k = 0; k < pairs.size(); ++k) {
-    const Rigid3 world_from_left = poses[k].WorldFromVehicle() * pairs[k].VehicleFromCamera(rig.vehicle_from_camera);
-    views.push_back({world_from_left.Inverse(), rig.stereo.right_from_left * world_from_left.Inverse(),
-                     world_from_left.translation.head<2>()});
-    if (std::isfinite(poses[k].altitude_m)) radius = std::max(radius, poses[k].altitude_m);
-  }
-  // A generous horizontal reach of a view (the half diagonal at twice the altitude).
-  const PinholeCamera& l = rig.stereo.left;
-  radius = std::max(radius, 5.0) * 2 * std::hypot(l.width, l.height) / (2 * l.fx);
-  const double bucket = std::max(1.0, radius);
-  std::map<std::pair<long, long>, std::vector<int>> grid;
-  for (size_t k = 0; k < views.size(); ++k) {
-    grid[{std::lround(std::floor(views[k].centre.x() / bucket)), std::lround(std::floor(views[k].centre.y() / bucket))}]
-        .push_back(static_cast<int>(k));
-  }
+  const ViewIndex index = IndexViews(rig, pairs, poses);
   long footprint = 0, covered = 0;
   // Cells of the DEM's grid, over its extent grown by a margin.
   const int margin = static_cast<int>(std::ceil(0.5 / dem.cell_size_m));
@@ -103,24 +140,7 @@ nlohmann::json Completeness(const GeoRaster& dem, const GeoRaster& truth, double
       if (std::isnan(h)) continue;
       const Eigen::Vector2d ll = UtmToGeodetic(Eigen::Vector2d(x, y), info.utm);
       const Eigen::Vector3d ned = frame.ToNed({ll.x(), ll.y(), h});
-      const long bx = std::lround(std::floor(ned.x() / bucket)), by = std::lround(std::floor(ned.y() / bucket));
-      bool seen = false;
-      for (long i = bx - 1; i <= bx + 1 && !seen; ++i) {
-        for (long j = by - 1; j <= by + 1 && !seen; ++j) {
-          auto it = grid.find({i, j});
-          if (it == grid.end()) continue;
-          for (int k : it->second) {
-            const Eigen::Vector3d pl = views[k].left_from_world * ned, pr = views[k].right_from_world * ned;
-            if (pl.z() <= 0 || pr.z() <= 0) continue;
-            if (rig.stereo.left.InImage(rig.stereo.left.Project(pl)) &&
-                rig.stereo.right.InImage(rig.stereo.right.Project(pr))) {
-              seen = true;
-              break;
-            }
-          }
-        }
-      }
-      if (!seen) continue;
+      if (!SeenByAPair(index, rig.stereo, ned)) continue;
       ++footprint;
       if (r >= 0 && c >= 0 && r < dem.Height() && c < dem.Width() && !std::isnan(dem.bands[0].at<float>(r, c))) {
         ++covered;

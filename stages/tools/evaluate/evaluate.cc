@@ -27,19 +27,32 @@
 
 namespace seamap {
 
+const OptionTable& EvaluateOptions::Table() {
+  static const OptionTable table = OptionTable("evaluate", "metrics of the products against ground truth", {
+      {"segment", &EvaluateOptions::segment_m, "m", Range::Above(0), 10.0,
+       "relative pose error (rpe) per this distance travelled"},
+      {"loop_min_overlap", &EvaluateOptions::loop_min_overlap, "", Range::Closed(0, 1), 0.3,
+       "loop closures: the true footprint overlap (of the smaller footprint) that makes a pair overlapping"},
+      {"disparity_gt_scale", &EvaluateOptions::disparity_gt_scale, "", Range::Above(0), 1.0,
+       "with --disparity: an integer ground truth's disparity is value / scale (Middlebury 2003: 4)"},
+  });
+  return table;
+}
+
+EvaluateOptions::EvaluateOptions() { Table().SetDefaults(this); }
+// The paths and the KITTI lengths are the command line's, not the table's.
 bool EvaluateOptions::Check(std::string* why) const {
   if (!disparity.empty() || !disparity_gt.empty()) {
     if (disparity.empty() || disparity_gt.empty()) return *why = "--disparity and --disparity-gt go together", false;
-    if (!(disparity_gt_scale > 0)) return *why = "--disparity-gt-scale: expected > 0", false;
-    return true;
+  } else {
+    if (gt.empty() && kitti_poses.empty()) return *why = "--gt or --kitti-poses: ground truth is required", false;
+    if (kitti_lengths_m.empty() ||
+        !std::all_of(kitti_lengths_m.begin(), kitti_lengths_m.end(), [](double l) { return l > 0; })) {
+      return *why = "--kitti-lengths: expected positive lengths in metres", false;
+    }
+    if (products.empty()) return *why = "--products: the products folder is required", false;
   }
-  if (gt.empty() && kitti_poses.empty()) return *why = "--gt or --kitti-poses: ground truth is required", false;
-  if (kitti_lengths_m.empty() || !std::all_of(kitti_lengths_m.begin(), kitti_lengths_m.end(), [](double l) { return l > 0; })) {
-    return *why = "--kitti-lengths: expected positive lengths in metres", false;
-  }
-  if (products.empty()) return *why = "--products: the products folder is required", false;
-  if (!(segment_m > 0)) return *why = "--segment: expected a positive length in metres", false;
-  return true;
+  return Table().Check(*this, why);
 }
 
 namespace {
@@ -321,8 +334,7 @@ nlohmann::json PoseConsistency(const std::vector<TrajectoryRow>& gt, const std::
 }  // namespace
 
 nlohmann::json RunEvaluate(const EvaluateOptions& options) {
-  std::string why;
-  if (!options.Check(&why)) throw OptionError(why);
+  CheckOptionsOrThrow(options);
   if (!options.disparity.empty()) {
     const cv::Mat estimate = ReadDisparity(options.disparity);
     const cv::Mat truth = ReadDisparity(options.disparity_gt, options.disparity_gt_scale);

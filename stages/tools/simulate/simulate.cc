@@ -185,39 +185,9 @@ void WriteAttitudeNmea(const sim::NavSimulation& nav, const fs::path& path) {
   out.Commit();
 }
 
-}  // namespace
-
-bool SimulateOptions::Check(std::string* why) const {
-  if (out.empty()) return *why = "--out: an output folder is required", false;
-  if (preset != "tiny" && preset != "small" && preset != "medium") {
-    return *why = "--preset '" + preset + "': expected tiny, small or medium", false;
-  }
-  if (threads < 0) return *why = "--threads: expected 0 (all cores) or a positive count", false;
-  if (!(usbl_sigma_h_m > 0)) return *why = "--usbl-sigma-h-m: expected > 0 metres", false;
-  if (!(usbl_period_s > 0)) return *why = "--usbl-period-s: expected > 0 seconds", false;
-  if (!(usbl_outlier_rate >= 0 && usbl_outlier_rate <= 0.5)) return *why = "--usbl-outlier-rate: expected [0, 0.5]", false;
-  if (ring_cameras != 0 && (ring_cameras < 3 || ring_cameras > 12)) {
-    return *why = "--ring-cameras: expected 0 (none) or 3..12", false;
-  }
-  return true;
-}
-
-SimulateSummary RunSimulate(const SimulateOptions& options) {
-  std::string why;
-  if (!options.Check(&why)) throw OptionError(why);
-  LogStageHeading("simulate");
-  Timer timer;
-  const fs::path out = NormalizedPath(options.out);
-  if (fs::exists(out) && !fs::is_empty(out) && !fs::exists(GroundTruthFiles{out / "gt"}.Info())) {
-    throw IoError(out.string(), "exists and is not a simulated survey (no gt/simulation.yaml): refusing to replace it");
-  }
-
-  const sim::SurveyPreset preset = sim::GetPreset(options.preset);
-  if (options.threads > 0) cv::setNumThreads(options.threads);
-
-  double lead_in_m = 0;
-  const sim::SurveyPath path(sim::LawnmowerWaypoints(preset, &lead_in_m), 0.5 * preset.line_spacing_m);
-  // Terrain: the path's bounding box plus a margin wider than any footprint.
+// The terrain's extent: the path's bounding box plus a margin wider than any
+// footprint; `seed` makes the relief.
+sim::TerrainSpec TerrainAround(const sim::SurveyPath& path, uint64_t seed) {
   Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
   for (double s = 0; s <= path.Length(); s += 0.1) {
     Eigen::Vector2d p, d;
@@ -231,92 +201,132 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   spec.north_max_m = hi.x() + margin;
   spec.east_min_m = lo.y() - margin;
   spec.east_max_m = hi.y() + margin;
-  spec.seed = options.seed;
-  const sim::Terrain terrain(spec);
-  spdlog::info("terrain {:.1f} x {:.1f} m, depth {:.2f}..{:.2f} m (relief {:.2f} m), max slope {:.2f}",
-               spec.north_max_m - spec.north_min_m, spec.east_max_m - spec.east_min_m, terrain.MinDepth(),
-               terrain.MaxDepth(), terrain.MaxDepth() - terrain.MinDepth(), terrain.MaxSlope());
+  spec.seed = seed;
+  return spec;
+}
 
-  const sim::TrueTrajectory truth(path, terrain, preset, kStartTimeS);
+// The USBL's quality as the options give it.
+sim::UsblSpec UsblOf(const SimulateOptions& options) {
   sim::UsblSpec usbl;
   usbl.sigma_h_m = options.usbl_sigma_h_m;
   usbl.period_s = options.usbl_period_s;
   usbl.outlier_rate = options.usbl_outlier_rate;
-  const sim::NavSimulation nav = sim::SimulateNavigation(truth, terrain, options.seed, usbl);
-  const StereoRig rig = MakeRig(preset);
-  const Eigen::Vector3d camera_xyz(0.5, 0.0, 0.2), camera_rpy(0.0, 0.0, -M_PI / 2);
-  const Rigid3 vehicle_from_camera(RotationFromRollPitchHeading(camera_rpy), camera_xyz);
-  const Eigen::Vector3d strobe_in_vehicle(0.5, 0.0, 0.25);
-  const LocalNedFrame frame(kOrigin);
-  const std::vector<RingCamera> ring = MakeRing(rig, options.ring_cameras);
-  const Rigid3 vehicle_from_ring(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.5, 0.0, 0.3));
+  return usbl;
+}
 
-  // Image times: from the start of line 0 to the end, off the navigation clock.
+// The vehicle's imaging payload: the stereo rig and its mounting (vehicle
+// frame), the strobe, and the camera ring (empty without one) with its mounting.
+struct Payload {
+  StereoRig rig;
+  Eigen::Vector3d camera_xyz_m, camera_rpy_rad;
+  Rigid3 vehicle_from_camera;
+  Eigen::Vector3d strobe_in_vehicle;
+  std::vector<RingCamera> ring;
+  Rigid3 vehicle_from_ring;
+};
+
+Payload MakePayload(const sim::SurveyPreset& preset, int ring_cameras) {
+  Payload payload;
+  payload.rig = MakeRig(preset);
+  payload.camera_xyz_m = Eigen::Vector3d(0.5, 0.0, 0.2);
+  payload.camera_rpy_rad = Eigen::Vector3d(0.0, 0.0, -M_PI / 2);
+  payload.vehicle_from_camera = Rigid3(RotationFromRollPitchHeading(payload.camera_rpy_rad), payload.camera_xyz_m);
+  payload.strobe_in_vehicle = Eigen::Vector3d(0.5, 0.0, 0.25);
+  payload.ring = MakeRing(payload.rig, ring_cameras);
+  payload.vehicle_from_ring = Rigid3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.5, 0.0, 0.3));
+  return payload;
+}
+
+// Image times: from the start of line 0 to the end, off the navigation clock.
+std::vector<double> ImageTimes(const sim::SurveyPreset& preset, double lead_in_m, const sim::TrueTrajectory& truth) {
   std::vector<double> image_times;
   for (double t = kStartTimeS + lead_in_m / preset.speed_mps + 0.037; t < truth.EndTime() - 0.5;
        t += preset.image_period_s) {
     image_times.push_back(t);
   }
+  return image_times;
+}
 
-  StagingDir staging(out);
-  const MissionFiles mission{staging.path()};
-  const GroundTruthFiles gt{staging.path() / "gt"};
-  for (const fs::path& d : {mission.ImagesDir(), mission.Calibration().parent_path(), mission.RawDir(), gt.dir}) {
-    fs::create_directories(d);
-  }
+// Per image (in time order): the pair's and the ring's file names and the
+// true left camera pose, as a ground truth trajectory row and as a transform.
+struct ImagePlan {
+  std::vector<IndexRecord> index;
+  std::vector<RingIndexRecord> ring_index;  // empty without a ring
+  std::vector<TrajectoryRow> gt_rows;
+  std::vector<Rigid3> world_from_left;
+};
 
-  // Images and ground truth poses.
-  std::vector<IndexRecord> index(image_times.size());
-  std::vector<RingIndexRecord> ring_index(ring.empty() ? 0 : image_times.size());
-  std::vector<TrajectoryRow> gt_rows(image_times.size());
-  std::vector<Rigid3> world_from_left(image_times.size());
+ImagePlan PlanImages(const std::vector<double>& image_times, const sim::TrueTrajectory& truth,
+                     const LocalNedFrame& frame, const Payload& payload) {
+  const std::vector<RingCamera>& ring = payload.ring;
+  ImagePlan plan;
+  plan.index.resize(image_times.size());
+  plan.ring_index.resize(ring.empty() ? 0 : image_times.size());
+  plan.gt_rows.resize(image_times.size());
+  plan.world_from_left.resize(image_times.size());
   for (size_t i = 0; i < image_times.size(); ++i) {
     const double t = image_times[i];
-    index[i] = {t, fmt::format("pair{:05d}_left.png", i), fmt::format("pair{:05d}_right.png", i)};
+    plan.index[i] = {t, fmt::format("pair{:05d}_left.png", i), fmt::format("pair{:05d}_right.png", i)};
     const sim::TruePose pose = truth.At(t);
-    gt_rows[i] = MakeRow(t, index[i].left, frame, pose.position_ned_m, pose.rpy_rad, vehicle_from_camera);
-    world_from_left[i] = gt_rows[i].world_from_camera;
-    if (!ring.empty()) {
-      ring_index[i].time_s = t;
-      for (size_t c = 0; c < ring.size(); ++c) ring_index[i].images.push_back(fmt::format("ring/pair{:05d}_cam{}.png", i, c));
+    plan.gt_rows[i] = MakeRow(t, plan.index[i].left, frame, pose.position_ned_m, pose.rpy_rad,
+                              payload.vehicle_from_camera);
+    plan.world_from_left[i] = plan.gt_rows[i].world_from_camera;
+    if (ring.empty()) continue;
+    plan.ring_index[i].time_s = t;
+    for (size_t c = 0; c < ring.size(); ++c) {
+      plan.ring_index[i].images.push_back(fmt::format("ring/pair{:05d}_cam{}.png", i, c));
     }
   }
-  if (!ring.empty()) fs::create_directories(mission.ImagesDir() / "ring");
-  if (options.render_images) {
-    const sim::RenderSettings settings;
-    const sim::Renderer left_renderer(terrain, rig.left, settings), right_renderer(terrain, rig.right, settings);
-    std::vector<sim::Renderer> ring_renderers;
-    ring_renderers.reserve(ring.size());
-    for (const RingCamera& c : ring) ring_renderers.emplace_back(terrain, c.camera, settings);
-    Progress progress("render pairs", static_cast<int64_t>(image_times.size()));
-    std::atomic<int> failed_pair{-1};
-    cv::parallel_for_(cv::Range(0, static_cast<int>(image_times.size())), [&](const cv::Range& range) {
-      for (int i = range.start; i < range.end && failed_pair < 0; ++i) {
-        const sim::TruePose pose = truth.At(image_times[i]);
-        const Eigen::Vector3d light = Rigid3(RotationFromRollPitchHeading(pose.rpy_rad), pose.position_ned_m) * strobe_in_vehicle;
-        const Rigid3 world_from_right = world_from_left[i] * rig.right_from_left.Inverse();
-        const uint64_t noise = sim::SplitMix64(options.seed * 1000003ull + i);
-        const cv::Mat left = left_renderer.Render(world_from_left[i], light, noise);
-        const cv::Mat right = right_renderer.Render(world_from_right, light, noise ^ 0xabcdefull);
-        if (!cv::imwrite((mission.ImagesDir() / index[i].left).string(), left) ||
-            !cv::imwrite((mission.ImagesDir() / index[i].right).string(), right)) {
-          failed_pair = i;  // exceptions must not cross the OpenCV thread pool
-        }
-        const Rigid3 world_from_vehicle(RotationFromRollPitchHeading(pose.rpy_rad), pose.position_ned_m);
-        for (size_t c = 0; c < ring.size(); ++c) {
-          const Rigid3 world_from_ring_camera = world_from_vehicle * vehicle_from_ring * ring[c].rig_from_camera;
-          const cv::Mat image = ring_renderers[c].Render(world_from_ring_camera, light, noise ^ (0x5bd1e995ull * (c + 1)));
-          if (!cv::imwrite((mission.ImagesDir() / ring_index[i].images[c]).string(), image)) failed_pair = i;
-        }
-        progress.Tick();
-      }
-    }, static_cast<double>(image_times.size()));
-    if (failed_pair >= 0) {
-      throw IoError(mission.ImagesDir().string(), "cannot write image pair " + std::to_string(failed_pair.load()));
-    }
-  }
+  return plan;
+}
 
-  // Navigation logs.
+// Renders every pair (and its ring images) at its true pose, lit by the
+// strobe, with sensor noise seeded from `seed` and the pair's number, in
+// parallel, into the mission's image folder; throws IoError naming a pair
+// that could not be written.
+void RenderImages(const std::vector<double>& image_times, const ImagePlan& images, const sim::TrueTrajectory& truth,
+                  const sim::Terrain& terrain, const Payload& payload, uint64_t seed, const MissionFiles& mission) {
+  const StereoRig& rig = payload.rig;
+  const std::vector<RingCamera>& ring = payload.ring;
+  const sim::RenderSettings settings;
+  const sim::Renderer left_renderer(terrain, rig.left, settings), right_renderer(terrain, rig.right, settings);
+  std::vector<sim::Renderer> ring_renderers;
+  ring_renderers.reserve(ring.size());
+  for (const RingCamera& c : ring) ring_renderers.emplace_back(terrain, c.camera, settings);
+  Progress progress("render pairs", static_cast<int64_t>(image_times.size()));
+  std::atomic<int> failed_pair{-1};
+  cv::parallel_for_(cv::Range(0, static_cast<int>(image_times.size())), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end && failed_pair < 0; ++i) {
+      const sim::TruePose pose = truth.At(image_times[i]);
+      const Eigen::Vector3d light =
+          Rigid3(RotationFromRollPitchHeading(pose.rpy_rad), pose.position_ned_m) * payload.strobe_in_vehicle;
+      const Rigid3 world_from_right = images.world_from_left[i] * rig.right_from_left.Inverse();
+      const uint64_t noise = sim::SplitMix64(seed * 1000003ull + i);
+      const cv::Mat left = left_renderer.Render(images.world_from_left[i], light, noise);
+      const cv::Mat right = right_renderer.Render(world_from_right, light, noise ^ 0xabcdefull);
+      if (!cv::imwrite((mission.ImagesDir() / images.index[i].left).string(), left) ||
+          !cv::imwrite((mission.ImagesDir() / images.index[i].right).string(), right)) {
+        failed_pair = i;  // exceptions must not cross the OpenCV thread pool
+      }
+      const Rigid3 world_from_vehicle(RotationFromRollPitchHeading(pose.rpy_rad), pose.position_ned_m);
+      for (size_t c = 0; c < ring.size(); ++c) {
+        const Rigid3 world_from_ring_camera = world_from_vehicle * payload.vehicle_from_ring * ring[c].rig_from_camera;
+        const cv::Mat image =
+            ring_renderers[c].Render(world_from_ring_camera, light, noise ^ (0x5bd1e995ull * (c + 1)));
+        if (!cv::imwrite((mission.ImagesDir() / images.ring_index[i].images[c]).string(), image)) failed_pair = i;
+      }
+      progress.Tick();
+    }
+  }, static_cast<double>(image_times.size()));
+  if (failed_pair >= 0) {
+    throw IoError(mission.ImagesDir().string(), "cannot write image pair " + std::to_string(failed_pair.load()));
+  }
+}
+
+// The navigation logs: the vehicle's own dead-reckoned solution (nav.csv) and
+// the USBL fixes, geodetic, and the raw DVL, attitude and depth logs; returns
+// the number of fixes.
+size_t WriteNavigationLogs(const sim::NavSimulation& nav, const LocalNedFrame& frame, const MissionFiles& mission) {
   std::vector<NavRecord> nav_csv;
   for (size_t k = 0; k < nav.dr.size(); ++k) {
     const NavSample& s = nav.dr[k];
@@ -342,28 +352,21 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   WriteAttitudeNmea(nav, mission.RawDir() / "attitude.nmea");
   WriteRawCsv(mission.RawDir() / "depth.csv", "time_s,depth_m", nav.raw,
               [](const NavRecord& r) { return FormatFixed(r.depth_m, 4); });
-  WriteImageIndex(index, mission.ImageIndex());
-  WriteStereoRigYaml(rig, mission.Calibration().string());
-  if (!ring.empty()) {
-    WriteRingIndex(ring_index, mission.ImagesDir() / "ring.csv");
-    WriteCameraRingYaml(ring, (mission.Calibration().parent_path() / "ring.yaml").string());
-  }
+  return fixes.size();
+}
 
-  MissionDescription description;
-  description.name = fmt::format("seamap-sim-{}-seed{}", preset.name, options.seed);
-  description.origin = kOrigin;
-  description.calibration = mission.Calibration();
-  description.index = mission.ImageIndex();
-  description.camera_xyz_m = camera_xyz;
-  description.camera_rpy_rad = camera_rpy;
-  description.nav_solution = mission.Nav();
-  description.fixes = mission.Fixes();
-  description.sigma = nav.sigma;
-  if (!ring.empty()) {
-    description.ring = CameraRingDescription{mission.Calibration().parent_path() / "ring.yaml",
-                                             mission.ImagesDir() / "ring.csv", vehicle_from_ring};
+// The image index and the calibration, the ring's too when there is one.
+void WriteImageIndexAndCalibration(const ImagePlan& images, const Payload& payload, const MissionFiles& mission) {
+  WriteImageIndex(images.index, mission.ImageIndex());
+  WriteStereoRigYaml(payload.rig, mission.Calibration().string());
+  if (!payload.ring.empty()) {
+    WriteRingIndex(images.ring_index, mission.ImagesDir() / "ring.csv");
+    WriteCameraRingYaml(payload.ring, (mission.Calibration().parent_path() / "ring.yaml").string());
   }
-  // The raw logs, fused by ingest (navigation: auto); nav.csv is the vehicle's own DR.
+}
+
+// The raw logs, fused by ingest (navigation: auto); nav.csv is the vehicle's own DR.
+std::vector<NavSensor> RawNavSensors(const sim::NavSimulation& nav, const MissionFiles& mission) {
   NavSensor dvl;
   dvl.type = NavSensorType::kDvl;
   dvl.format = "pd0";
@@ -377,12 +380,37 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   depth.type = NavSensorType::kDepth;
   depth.format = "csv";
   depth.path = mission.RawDir() / "depth.csv";
-  description.sensors = {dvl, attitude, depth};
+  return {dvl, attitude, depth};
+}
+
+// mission.yaml: the survey named after its preset and seed, its files, the
+// payload's mounting, the sensors' noise and the surface fix the DR starts from.
+void WriteMissionDescription(const std::string& name, const sim::NavSimulation& nav, const LocalNedFrame& frame,
+                             const Payload& payload, const MissionFiles& mission) {
+  MissionDescription description;
+  description.name = name;
+  description.origin = kOrigin;
+  description.calibration = mission.Calibration();
+  description.index = mission.ImageIndex();
+  description.camera_xyz_m = payload.camera_xyz_m;
+  description.camera_rpy_rad = payload.camera_rpy_rad;
+  description.nav_solution = mission.Nav();
+  description.fixes = mission.Fixes();
+  description.sigma = nav.sigma;
+  if (!payload.ring.empty()) {
+    description.ring = CameraRingDescription{mission.Calibration().parent_path() / "ring.yaml",
+                                             mission.ImagesDir() / "ring.csv", payload.vehicle_from_ring};
+  }
+  description.sensors = RawNavSensors(nav, mission);
   const GeodeticPoint start = frame.ToGeodetic({nav.start_fix_ned.x(), nav.start_fix_ned.y(), 0.0});
   description.initial_position = GeodeticPoint{start.latitude_deg, start.longitude_deg, 0.0};
   WriteMissionYaml(description, mission.Description());
+}
 
-  // The same survey in the ACFR layout (dead-reckoned camera poses).
+// The same survey in the ACFR layout (dead-reckoned camera poses) at `path`.
+void WriteAcfrPoses(const std::vector<double>& image_times, const std::vector<IndexRecord>& index,
+                    const sim::NavSimulation& nav, const LocalNedFrame& frame, const Rigid3& vehicle_from_camera,
+                    const sim::SurveyPreset& preset, const fs::path& path) {
   AcfrStereoPoseFile acfr;
   acfr.origin = kOrigin;
   for (size_t i = 0; i < image_times.size(); ++i) {
@@ -402,11 +430,13 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
     p.bounding_radius_m = 0.5 * std::hypot(preset.width, preset.height) / preset.focal_px * s.altitude_m;
     acfr.poses.push_back(p);
   }
-  WriteAcfrStereoPoses(acfr, (staging.path() / "stereo_pose_est.data").string());
+  WriteAcfrStereoPoses(acfr, path.string());
+}
 
-  // Ground truth: exact poses and the true DEM in the origin's UTM zone.
-  WriteTrajectoryCsv(gt_rows, gt.Trajectory().string());
-  const UtmZone zone = UtmZoneOf(kOrigin.latitude_deg, kOrigin.longitude_deg);
+// The true DEM (elevation, up) on a kDemCellM grid in `zone`, over the
+// terrain's extent, as a GeoTIFF at `path`.
+void WriteTrueDem(const sim::TerrainSpec& spec, const sim::Terrain& terrain, const LocalNedFrame& frame,
+                  const UtmZone& zone, const fs::path& path) {
   Eigen::Vector2d utm_lo(1e18, 1e18), utm_hi(-1e18, -1e18);
   for (double n : {spec.north_min_m, spec.north_max_m}) {
     for (double e : {spec.east_min_m, spec.east_max_m}) {
@@ -434,17 +464,14 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
       }
     }
   });
-  WriteGeoTiff(dem, gt.Dem().string());
+  WriteGeoTiff(dem, path.string());
+}
 
-  SimulateSummary summary;
-  summary.num_pairs = static_cast<int>(image_times.size());
-  summary.path_length_m = path.Length();
-  summary.final_drift_m = nav.final_drift_m;
-  summary.max_drift_m = nav.max_drift_m;
-  summary.drift_fraction = nav.final_drift_m / path.Length();
-  summary.num_fixes = static_cast<int>(fixes.size());
-  summary.relief_m = terrain.MaxDepth() - terrain.MinDepth();
-
+// gt/simulation.yaml at `path`: the preset and seed, the summary's figures,
+// the USBL's quality and outliers, the seafloor's depths, the DEM's CRS.
+void WriteSimulationInfo(const SimulateOptions& options, const sim::SurveyPreset& preset,
+                         const SimulateSummary& summary, const sim::NavSimulation& nav, const sim::Terrain& terrain,
+                         const UtmZone& zone, const fs::path& path) {
   YAML::Emitter info;
   info << YAML::BeginMap << YAML::Key << "preset" << YAML::Value << preset.name << YAML::Key << "seed" << YAML::Value
        << options.seed << YAML::Key << "pairs" << YAML::Value << summary.num_pairs << YAML::Key << "path_length_m"
@@ -461,7 +488,95 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
   }
   info << YAML::Key << "ring_cameras" << YAML::Value << options.ring_cameras;
   info << YAML::Key << "usbl_outlier_times_s" << YAML::Value << YAML::Flow << outlier_times << YAML::EndMap;
-  WriteFileAtomic(gt.Info(), std::string(info.c_str()) + "\n");
+  WriteFileAtomic(path, std::string(info.c_str()) + "\n");
+}
+
+}  // namespace
+
+const OptionTable& SimulateOptions::Table() {
+  static const OptionTable table = OptionTable("simulate", "the seafloor survey simulator", {
+      {"preset", &SimulateOptions::preset, "", Choices{"tiny", "small", "medium"}, "small",
+       "survey size: about 30 (tiny), 200 (small) or 1000 (medium) stereo pairs"},
+      {"threads", &SimulateOptions::threads, "", Range::AtLeast(0), 0, "render threads (0: all cores)"},
+      {"usbl_sigma_h_m", &SimulateOptions::usbl_sigma_h_m, "m", Range::Above(0), 1.5,
+       "USBL fix 1-sigma per horizontal axis"},
+      {"usbl_period_s", &SimulateOptions::usbl_period_s, "s", Range::Above(0), 15.0,
+       "mean interval between USBL fixes (each uniform in [2/3, 4/3] of it)"},
+      {"usbl_outlier_rate", &SimulateOptions::usbl_outlier_rate, "", Range::Closed(0, 0.5), 1.0 / 12.0,
+       "fraction of USBL fixes with a gross 8-20 m error"},
+      {"ring_cameras", &SimulateOptions::ring_cameras, "", Range::Closed(3, 12).OrZero("none"), 0,
+       "also a ring of this many monocular cameras looking outwards and down (Ladybug-style), synchronised with "
+       "the stereo pair"},
+  });
+  return table;
+}
+
+SimulateOptions::SimulateOptions() { Table().SetDefaults(this); }
+// The output folder is the command line's, not the table's.
+bool SimulateOptions::Check(std::string* why) const {
+  if (out.empty()) return *why = "--out: an output folder is required", false;
+  return Table().Check(*this, why);
+}
+
+SimulateSummary RunSimulate(const SimulateOptions& options) {
+  CheckOptionsOrThrow(options);
+  LogStageHeading("simulate");
+  Timer timer;
+  const fs::path out = NormalizedPath(options.out);
+  if (fs::exists(out) && !fs::is_empty(out) && !fs::exists(GroundTruthFiles{out / "gt"}.Info())) {
+    throw IoError(out.string(), "exists and is not a simulated survey (no gt/simulation.yaml): refusing to replace it");
+  }
+
+  const sim::SurveyPreset preset = sim::GetPreset(options.preset);
+  if (options.threads > 0) cv::setNumThreads(options.threads);
+
+  // Terrain, true trajectory, navigation sensors (the true trajectory keeps
+  // references to the path and the terrain).
+  double lead_in_m = 0;
+  const sim::SurveyPath path(sim::LawnmowerWaypoints(preset, &lead_in_m), 0.5 * preset.line_spacing_m);
+  const sim::TerrainSpec spec = TerrainAround(path, options.seed);
+  const sim::Terrain terrain(spec);
+  spdlog::info("terrain {:.1f} x {:.1f} m, depth {:.2f}..{:.2f} m (relief {:.2f} m), max slope {:.2f}",
+               spec.north_max_m - spec.north_min_m, spec.east_max_m - spec.east_min_m, terrain.MinDepth(),
+               terrain.MaxDepth(), terrain.MaxDepth() - terrain.MinDepth(), terrain.MaxSlope());
+  const sim::TrueTrajectory truth(path, terrain, preset, kStartTimeS);
+  const sim::NavSimulation nav = sim::SimulateNavigation(truth, terrain, options.seed, UsblOf(options));
+  const Payload payload = MakePayload(preset, options.ring_cameras);
+  const LocalNedFrame frame(kOrigin);
+  const std::vector<double> image_times = ImageTimes(preset, lead_in_m, truth);
+
+  StagingDir staging(out);
+  const MissionFiles mission{staging.path()};
+  const GroundTruthFiles gt{staging.path() / "gt"};
+  for (const fs::path& d : {mission.ImagesDir(), mission.Calibration().parent_path(), mission.RawDir(), gt.dir}) {
+    fs::create_directories(d);
+  }
+
+  const ImagePlan images = PlanImages(image_times, truth, frame, payload);
+  if (!payload.ring.empty()) fs::create_directories(mission.ImagesDir() / "ring");
+  if (options.render_images) RenderImages(image_times, images, truth, terrain, payload, options.seed, mission);
+
+  const size_t num_fixes = WriteNavigationLogs(nav, frame, mission);
+  WriteImageIndexAndCalibration(images, payload, mission);
+  WriteMissionDescription(fmt::format("seamap-sim-{}-seed{}", preset.name, options.seed), nav, frame, payload,
+                          mission);
+  WriteAcfrPoses(image_times, images.index, nav, frame, payload.vehicle_from_camera, preset,
+                 staging.path() / "stereo_pose_est.data");
+
+  // Ground truth: exact poses and the true DEM in the origin's UTM zone.
+  WriteTrajectoryCsv(images.gt_rows, gt.Trajectory().string());
+  const UtmZone zone = UtmZoneOf(kOrigin.latitude_deg, kOrigin.longitude_deg);
+  WriteTrueDem(spec, terrain, frame, zone, gt.Dem());
+
+  SimulateSummary summary;
+  summary.num_pairs = static_cast<int>(image_times.size());
+  summary.path_length_m = path.Length();
+  summary.final_drift_m = nav.final_drift_m;
+  summary.max_drift_m = nav.max_drift_m;
+  summary.drift_fraction = nav.final_drift_m / path.Length();
+  summary.num_fixes = static_cast<int>(num_fixes);
+  summary.relief_m = terrain.MaxDepth() - terrain.MinDepth();
+  WriteSimulationInfo(options, preset, summary, nav, terrain, zone, gt.Info());
   staging.Commit();
 
   summary.wall_time_s = timer.ElapsedSeconds();

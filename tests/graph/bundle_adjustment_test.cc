@@ -7,7 +7,7 @@
 #include <Eigen/Geometry>
 
 #include "seamap/core/error.h"
-#include "seamap/optimize/bundle_adjustment.h"
+#include "seamap/graph/bundle_adjustment.h"
 #include "support/test_support.h"
 
 namespace seamap {
@@ -58,6 +58,16 @@ TEST(Bal, MalformedFilesNameTheLine) {
   testing::ExpectErrorAt([&] { ReadBal(cut.string()); }, testing::At(cut, 5), "unexpected end of file");
   const fs::path header = testing::WriteText(dir, "header.txt", "cameras\n");
   testing::ExpectErrorAt([&] { ReadBal(header.string()); }, testing::At(header, 1), "expected the header");
+  // Blank lines are whitespace (dubrovnik-3-7-pre.txt has one after its header); lines keep their numbers.
+  std::string text = "1 1 1\n\n0 0 1.5 -2.5\n";
+  for (int k = 0; k < 12; ++k) text += std::to_string(k + 1) + "\n";
+  const BalProblem p = ReadBal(testing::WriteText(dir, "blank.txt", text).string());
+  ASSERT_EQ(p.observations.size(), 1u);
+  EXPECT_EQ(p.observations[0].pixel.y(), -2.5);
+  EXPECT_EQ(p.cameras[0][8], 9.0);
+  EXPECT_EQ(p.points[0][2], 12.0);
+  const fs::path late = testing::WriteText(dir, "late.txt", "1 1 1\n\n0 x 1.0 2.0\n");
+  testing::ExpectErrorAt([&] { ReadBal(late.string()); }, testing::At(late, 3), "expected an observation");
 }
 
 }  // namespace

@@ -1,11 +1,9 @@
-#include "seamap/optimize/loops.h"
+#include "seamap/loops/loops.h"
 
 #include <algorithm>
 #include <cmath>
 #include <map>
-#include <mutex>
 #include <random>
-#include <functional>
 #include <set>
 
 #include <fmt/format.h>
@@ -14,7 +12,6 @@
 #include <Eigen/Eigenvalues>
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
-#include <opencv2/flann.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -31,8 +28,15 @@
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/manifest.h"
 #include "seamap/geometry/rotation.h"
+#include "candidates.h"
 
 namespace seamap {
+
+using loops::AppearanceCandidates;
+using loops::FootprintCandidates;
+using loops::FootprintModel;
+using loops::Hypothesis;
+using loops::Hypothesise;
 
 const OptionTable& LoopOptions::Table() {
   static const OptionTable table = OptionTable(
@@ -89,44 +93,6 @@ const OptionTable& LoopOptions::Table() {
 LoopOptions::LoopOptions() { Table().SetDefaults(this); }
 // The mission graph's options are the `optimize` section's (their own table and messages).
 bool LoopOptions::Check(std::string* why) const { return Table().Check(*this, why) && graph.Check(why); }
-
-double OverlapProbability(const FootprintCamera& i, const FootprintCamera& j, const Eigen::Matrix<double, 6, 6>& cross,
-                          const Eigen::Matrix3d& k, int width, int height, double min_overlap, int samples,
-                          unsigned seed) {
-  const Rigid3 ci = i.world_from_vehicle * i.vehicle_from_camera, cj = j.world_from_vehicle * j.vehicle_from_camera;
-  const std::vector<Eigen::Vector2d> fi = Footprint(ci, k, width, height, i.floor_z);
-  const std::vector<Eigen::Vector2d> fj = Footprint(cj, k, width, height, j.floor_z);
-  if (fi.empty() || fj.empty()) return 0.0;
-  // (north, east, yaw) of a camera centre under the vehicle's left perturbation (r, t).
-  auto jacobian = [](const FootprintCamera& c) {
-    Eigen::Matrix<double, 3, 6> a = Eigen::Matrix<double, 3, 6>::Zero();
-    const Eigen::Vector3d lever = c.world_from_vehicle.rotation * c.vehicle_from_camera.translation;
-    a.topLeftCorner<2, 3>() = -Skew(lever).topRows<2>();
-    a.block<2, 2>(0, 3) = Eigen::Matrix2d::Identity();
-    a(2, 2) = 1.0;
-    return a;
-  };
-  const Eigen::Matrix<double, 3, 6> ai = jacobian(i), aj = jacobian(j);
-  const Eigen::Matrix3d s_ij = ai * cross * aj.transpose();
-  Eigen::Matrix3d s = ai * i.covariance * ai.transpose() + aj * j.covariance * aj.transpose() - s_ij - s_ij.transpose();
-  s = 0.5 * (s + s.transpose()) + 1e-12 * Eigen::Matrix3d::Identity();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(s);
-  const Eigen::Matrix3d l = es.eigenvectors() * es.eigenvalues().cwiseMax(0).cwiseSqrt().asDiagonal();
-  // Footprint j moves rigidly about its camera's ground point.
-  const Eigen::Vector2d pivot = cj.translation.head<2>();
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> normal;
-  int hits = 0;
-  std::vector<Eigen::Vector2d> moved(fj.size());
-  for (int n = 0; n < samples; ++n) {
-    const Eigen::Vector3d z(normal(rng), normal(rng), normal(rng));
-    const Eigen::Vector3d g = l * z;
-    const Eigen::Rotation2Dd yaw(g.z());
-    for (size_t v = 0; v < fj.size(); ++v) moved[v] = pivot + g.head<2>() + yaw * (fj[v] - pivot);
-    if (FootprintOverlap(fi, moved) >= min_overlap) ++hits;
-  }
-  return static_cast<double>(hits) / samples;
-}
 
 namespace {
 
@@ -495,69 +461,133 @@ class Verifier {
   std::map<int, StereoView> views_;
 };
 
-struct Hypothesis {
-  int from = 0, to = 0;
-  double probability = NAN, similarity = NAN;
-  bool appearance = false;  // from the bag of words (else from the footprints)
+// Appearance candidates for round 0 over every pair's features (extracted
+// here), the time taken added to `seconds`.
+std::map<std::pair<int, int>, double> SimilarPairs(const LoopOptions& options, int n, Verifier* verifier,
+                                                   double* seconds) {
+  const Timer t_appearance;
+  std::set<int> every;
+  for (int a = 0; a < n; ++a) every.insert(a);
+  verifier->Prepare(every);
+  std::vector<cv::Mat> descriptors;
+  for (int a = 0; a < n; ++a) descriptors.push_back(verifier->Descriptors(a));
+  std::map<std::pair<int, int>, double> similar = AppearanceCandidates(options, descriptors);
+  *seconds += t_appearance.ElapsedSeconds();
+  spdlog::info("appearance: {} candidate pairs from a {}-word vocabulary ({:.1f} s)", similar.size(),
+               options.vocabulary_words, t_appearance.ElapsedSeconds());
+  return similar;
+}
+
+// The verified hypotheses (in their order) and the accepted ones' inlier points.
+struct Verified {
+  std::vector<LoopClosure> found;
+  std::vector<std::vector<LoopPoint>> found_points;
 };
 
-// Appearance candidates: each image's most similar images (at least
-// `min_separation` apart) by the cosine of their tf-idf visual-word vectors,
-// the vocabulary from k-means over every image's descriptors.
-std::map<std::pair<int, int>, double> AppearanceCandidates(const LoopOptions& o, const std::vector<cv::Mat>& descriptors) {
-  const int n = static_cast<int>(descriptors.size());
-  cv::Mat all;
-  for (const cv::Mat& d : descriptors) {
-    if (!d.empty()) all.push_back(d);
+// Verifies the hypotheses of round `round` in parallel (each hypothesis'
+// RANSAC seeded by its pairs): the relative pose that `verifier` measures,
+// gated by chi-square against the one the graph `g` predicts.
+Verified VerifyHypotheses(const LoopOptions& options, const MissionGraphInput& base, const MissionGraphResult& g,
+                          const std::vector<Hypothesis>& hypotheses, int round, Verifier* verifier) {
+  const std::vector<ImagePair>& pairs = base.pairs;
+  std::set<int> wanted;
+  for (const Hypothesis& h : hypotheses) {
+    wanted.insert(h.from);
+    wanted.insert(h.to);
   }
-  std::map<std::pair<int, int>, double> out;
-  if (all.rows < o.vocabulary_words) return out;
-  if (all.type() != CV_32F) all.convertTo(all, CV_32F);  // ORB's bits as numbers: coarse, but k-means needs floats
-  // k-means on at most 50 000 descriptors (a fixed stride and seed: deterministic).
-  const int stride = std::max(1, all.rows / 50000);
-  cv::Mat sample;
-  for (int r = 0; r < all.rows; r += stride) sample.push_back(all.row(r));
-  cv::setRNGSeed(o.seed);
-  cv::BOWKMeansTrainer trainer(o.vocabulary_words, cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 1e-3),
-                               1, cv::KMEANS_PP_CENTERS);
-  trainer.add(sample);
-  const cv::Mat vocabulary = trainer.cluster();
-  cv::BOWImgDescriptorExtractor bow(cv::makePtr<cv::BFMatcher>(cv::NORM_L2));
-  bow.setVocabulary(vocabulary);
-  std::vector<Eigen::VectorXd> words(n, Eigen::VectorXd::Zero(o.vocabulary_words));
-  Eigen::VectorXd document_frequency = Eigen::VectorXd::Zero(o.vocabulary_words);
-  for (int k = 0; k < n; ++k) {
-    if (descriptors[k].empty()) continue;
-    cv::Mat d = descriptors[k], h;
-    if (d.type() != CV_32F) d.convertTo(d, CV_32F);
-    bow.compute(d, h);  // normalised word histogram
-    for (int w = 0; w < o.vocabulary_words; ++w) words[k][w] = h.at<float>(0, w);
-    for (int w = 0; w < o.vocabulary_words; ++w) document_frequency[w] += words[k][w] > 0;
-  }
-  for (int k = 0; k < n; ++k) {
-    for (int w = 0; w < o.vocabulary_words; ++w) words[k][w] *= std::log(n / std::max(1.0, document_frequency[w]));
-    if (words[k].norm() > 0) words[k].normalize();
-  }
-  for (int a = 0; a < n; ++a) {
-    std::vector<std::pair<double, int>> scored;
-    for (int b = 0; b < n; ++b) {
-      if (std::abs(a - b) >= o.min_separation) scored.emplace_back(words[a].dot(words[b]), b);
+  verifier->Prepare(wanted);
+  std::vector<LoopClosure> found(hypotheses.size());
+  std::vector<std::vector<LoopPoint>> found_points(hypotheses.size());
+  std::map<std::pair<int, int>, size_t> cross_index;
+  for (size_t c = 0; c < g.cross_pairs.size(); ++c) cross_index[g.cross_pairs[c]] = c;
+  Progress progress("loop hypotheses", static_cast<int64_t>(hypotheses.size()));
+  cv::parallel_for_(cv::Range(0, static_cast<int>(hypotheses.size())), [&](const cv::Range& range) {
+    for (int h = range.start; h < range.end; ++h) {
+      const Hypothesis& hyp = hypotheses[h];
+      LoopClosure& l = found[h];
+      l.from = hyp.from;
+      l.to = hyp.to;
+      l.left_from = fs::path(pairs[hyp.from].left).filename().string();
+      l.left_to = fs::path(pairs[hyp.to].left).filename().string();
+      l.round = round;
+      l.probability = hyp.probability;
+      l.similarity = hyp.similarity;
+      l.source = hyp.appearance ? "appearance" : "footprint";
+      Rigid3 predicted;
+      Matrix6d predicted_covariance;
+      RelativeCameraPose(g.world_from_vehicle[hyp.from], g.world_from_vehicle[hyp.to],
+                         base.vehicle_from_camera[hyp.from], base.vehicle_from_camera[hyp.to], g.covariance[hyp.from],
+                         g.covariance[hyp.to], g.cross_covariance[cross_index.at({hyp.from, hyp.to})], &predicted,
+                         &predicted_covariance);
+      if (verifier->Measure(hyp.from, hyp.to, predicted, predicted_covariance, &l, &found_points[h])) {
+        Eigen::Matrix<double, 6, 1> e;
+        e.head<3>() =
+            RotationVector(Eigen::Matrix3d(l.to_in_from.RotationMatrix() * predicted.RotationMatrix().transpose()));
+        e.tail<3>() = l.to_in_from.translation - predicted.translation;
+        l.chi2 = e.dot((l.covariance + predicted_covariance).ldlt().solve(e));
+        l.accepted = l.chi2 <= options.gate_chi2;
+        if (!l.accepted) l.reason = fmt::format("chi-square {:.1f} > {:.1f}", l.chi2, options.gate_chi2);
+      }
+      progress.Tick();
     }
-    const size_t top = std::min<size_t>(scored.size(), static_cast<size_t>(o.appearance_candidates));
-    std::partial_sort(scored.begin(), scored.begin() + top, scored.end(), std::greater<>());
-    for (size_t q = 0; q < top; ++q) {
-      if (scored[q].first < o.appearance_min_similarity) break;
-      out[{std::min(a, scored[q].second), std::max(a, scored[q].second)}] = scored[q].first;
+  });
+  progress.Finish();
+  return {std::move(found), std::move(found_points)};
+}
+
+// Records a round's verified hypotheses: their pairs as tested, each in the
+// table, the accepted ones (with their inlier points, moved out of
+// `verified`) as the graph's loops, and the counts in `summary`. Returns the
+// number accepted.
+int RecordVerified(Verified* verified, std::set<std::pair<int, int>>* tested, std::vector<LoopClosure>* graph_loops,
+                   std::map<std::pair<int, int>, std::vector<LoopPoint>>* loop_points, std::vector<LoopClosure>* table,
+                   LoopSummary* summary) {
+  const std::vector<LoopClosure>& found = verified->found;
+  int accepted = 0;
+  for (size_t h = 0; h < found.size(); ++h) {
+    const LoopClosure& l = found[h];
+    tested->insert({l.from, l.to});
+    summary->hypotheses += 1;
+    if (l.accepted) {
+      ++accepted;
+      graph_loops->push_back(l);
+      (*loop_points)[{l.from, l.to}] = std::move(verified->found_points[h]);
+    } else if (std::isfinite(l.chi2)) {
+      ++summary->rejected_gate;
+    } else {
+      ++summary->rejected_matching;
+    }
+    spdlog::debug("loop {}-{} P={:.2f} matches {} inliers {} spread {:.2f} chi2 {:.1f}: {}", l.from, l.to,
+                  l.probability, l.matches, l.inliers, l.spread, l.chi2, l.accepted ? "accepted" : l.reason);
+    table->push_back(l);
+  }
+  summary->accepted += accepted;
+  return accepted;
+}
+
+// The accepted loops' points as two-observation tracks, numbered in the
+// table's order from 0; `count` is the number of tracks.
+std::vector<TrackObservation> LoopTracks(const std::vector<LoopClosure>& table,
+                                         const std::map<std::pair<int, int>, std::vector<LoopPoint>>& loop_points,
+                                         int64_t* count) {
+  std::vector<TrackObservation> tracks;
+  int64_t track = 0;
+  for (const LoopClosure& l : table) {
+    if (!l.accepted) continue;
+    for (const LoopPoint& p : loop_points.at({l.from, l.to})) {
+      tracks.push_back({track, l.from, p.from[0], p.from[1], p.from[2], p.from[3]});
+      tracks.push_back({track, l.to, p.to[0], p.to[1], p.to[2], p.to[3]});
+      ++track;
     }
   }
-  return out;
+  *count = track;
+  return tracks;
 }
 
 }  // namespace
 
 LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
-  std::string why;
-  if (!options.Check(&why)) throw OptionError(why);
+  CheckOptionsOrThrow(options);
   LogStageHeading("loops");
   const Timer timer;
   const IngestFiles ingest = workspace.Ingest();
@@ -584,9 +614,11 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
     }
   }
   std::nth_element(altitudes.begin(), altitudes.begin() + altitudes.size() / 2, altitudes.end());
-  const double median_altitude = altitudes.empty() ? NAN : altitudes[altitudes.size() / 2];
-  const Eigen::Matrix3d k = base.rig.left.K();
-  const int width = base.rig.left.width, height = base.rig.left.height;
+  FootprintModel model;
+  model.median_altitude = altitudes.empty() ? NAN : altitudes[altitudes.size() / 2];
+  model.k = base.rig.left.K();
+  model.width = base.rig.left.width;
+  model.height = base.rig.left.height;
 
   Verifier verifier(options, base.rig, pairs);
   std::set<std::pair<int, int>> tested;
@@ -594,64 +626,18 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
   MissionGraphInput input = base;
   std::vector<Rigid3> estimate;
   std::map<std::pair<int, int>, double> similar;  // appearance candidates and their similarity (round 0)
-  if (by_appearance) {
-    const Timer t_appearance;
-    std::set<int> every;
-    for (int a = 0; a < n; ++a) every.insert(a);
-    verifier.Prepare(every);
-    std::vector<cv::Mat> descriptors;
-    for (int a = 0; a < n; ++a) descriptors.push_back(verifier.Descriptors(a));
-    similar = AppearanceCandidates(options, descriptors);
-    summary.hypotheses_s += t_appearance.ElapsedSeconds();
-    spdlog::info("appearance: {} candidate pairs from a {}-word vocabulary ({:.1f} s)", similar.size(),
-                 options.vocabulary_words, t_appearance.ElapsedSeconds());
-  }
+  if (by_appearance) similar = SimilarPairs(options, n, &verifier, &summary.hypotheses_s);
   for (int round = 0; round < options.max_rounds && (footprints || (by_appearance && round == 0)); ++round) {
     // Optimise with the loops so far; candidates from a spatial index of the
     // footprint centres, within reach of the poses' uncertainty.
     std::vector<FootprintCamera> cams(n);
-    std::vector<Hypothesis> hypotheses;
     const Timer t_optimize;
     auto candidates = [&](const MissionGraphResult& g) {
       std::vector<std::pair<int, int>> out;
       if (round == 0) {
         for (const auto& [pair, score] : similar) out.push_back(pair);
       }
-      if (!footprints) return out;
-      cv::Mat centres(n, 2, CV_32F);
-      std::vector<double> reach(n), sigma(n);
-      double max_reach = 0, max_sigma = 0;
-      for (int a = 0; a < n; ++a) {
-        const PosePrior& p = base.priors[a];
-        const double altitude = std::isfinite(p.altitude_m) && p.altitude_m > 0 ? p.altitude_m : median_altitude;
-        cams[a] = {g.world_from_vehicle[a], base.vehicle_from_camera[a], g.covariance[a],
-                   g.world_from_vehicle[a].translation.z() + altitude};
-        const Rigid3 c = g.world_from_vehicle[a] * base.vehicle_from_camera[a];
-        const std::vector<Eigen::Vector2d> f = Footprint(c, k, width, height, cams[a].floor_z);
-        Eigen::Vector2d centre = c.translation.head<2>();
-        double radius = 0;
-        for (const Eigen::Vector2d& v : f) radius = std::max(radius, (v - centre).norm());
-        centres.at<float>(a, 0) = static_cast<float>(centre.x() - g.world_from_vehicle[0].translation.x());
-        centres.at<float>(a, 1) = static_cast<float>(centre.y() - g.world_from_vehicle[0].translation.y());
-        reach[a] = radius;
-        sigma[a] = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(g.covariance[a].block<2, 2>(3, 3))
-                                 .eigenvalues()
-                                 .maxCoeff());
-        max_reach = std::max(max_reach, radius);
-        max_sigma = std::max(max_sigma, sigma[a]);
-      }
-      cv::flann::Index index(centres, cv::flann::KDTreeIndexParams(1));
-      for (int a = 0; a < n; ++a) {
-        const double r = reach[a] + max_reach + 4 * (sigma[a] + max_sigma);
-        std::vector<int> found;
-        std::vector<float> dist;
-        const cv::Mat query = centres.row(a);
-        const int count = index.radiusSearch(query, found, dist, static_cast<float>(r * r), n, cv::flann::SearchParams(64));
-        for (int q = 0; q < std::min<int>(count, static_cast<int>(found.size())); ++q) {
-          const int b = found[q];
-          if (b - a >= options.min_separation && !tested.count({a, b})) out.emplace_back(a, b);
-        }
-      }
+      if (footprints) FootprintCandidates(options, base, model, g, tested, &cams, &out);
       return out;
     };
     // The rounds optimise the graph of edges (the bundle adjustment is the optimize stage's).
@@ -661,99 +647,19 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
     estimate = g.world_from_vehicle;
     summary.optimize_s += t_optimize.ElapsedSeconds();
     const Timer t_hypotheses;
-    for (size_t c = 0; c < g.cross_pairs.size(); ++c) {
-      const auto [a, b] = g.cross_pairs[c];
-      if (tested.count({a, b})) continue;
-      const double p = footprints ? OverlapProbability(cams[a], cams[b], g.cross_covariance[c], k, width, height,
-                                                       options.min_overlap, 200, static_cast<unsigned>(options.seed))
-                                  : NAN;
-      auto it = round == 0 ? similar.find({a, b}) : similar.end();
-      if (p >= options.min_probability) {
-        hypotheses.push_back({a, b, p, it == similar.end() ? NAN : it->second, false});
-      } else if (it != similar.end()) {
-        hypotheses.push_back({a, b, p, it->second, true});
-      }
-    }
-    // The most probable first, then the most similar; the budget cuts the tail.
-    std::sort(hypotheses.begin(), hypotheses.end(), [](const Hypothesis& x, const Hypothesis& y) {
-      const double px = std::isfinite(x.probability) && !x.appearance ? x.probability : -1;
-      const double py = std::isfinite(y.probability) && !y.appearance ? y.probability : -1;
-      if (px != py) return px > py;
-      const double sx = std::isfinite(x.similarity) ? x.similarity : -1, sy = std::isfinite(y.similarity) ? y.similarity : -1;
-      if (sx != sy) return sx > sy;
-      return std::make_pair(x.from, x.to) < std::make_pair(y.from, y.to);
-    });
-    if (static_cast<int>(hypotheses.size()) > options.max_hypotheses) hypotheses.resize(options.max_hypotheses);
+    const std::vector<Hypothesis> hypotheses = Hypothesise(options, model, g, cams, footprints, round, similar, tested);
     summary.hypotheses_s += t_hypotheses.ElapsedSeconds();
     spdlog::info("round {}: {} candidate pairs, {} hypotheses (P(overlap >= {:.0f} %) >= {:.2f}, or similar in appearance)",
                  round, g.cross_pairs.size(), hypotheses.size(), 100 * options.min_overlap, options.min_probability);
     if (hypotheses.empty()) break;
     ++summary.rounds;
 
-    // Verification (in parallel; each hypothesis' RANSAC seeded by its pairs).
     const Timer t_verify;
-    std::set<int> wanted;
-    for (const Hypothesis& h : hypotheses) {
-      wanted.insert(h.from);
-      wanted.insert(h.to);
-    }
-    verifier.Prepare(wanted);
-    std::vector<LoopClosure> found(hypotheses.size());
-    std::vector<std::vector<LoopPoint>> found_points(hypotheses.size());
-    std::map<std::pair<int, int>, size_t> cross_index;
-    for (size_t c = 0; c < g.cross_pairs.size(); ++c) cross_index[g.cross_pairs[c]] = c;
-    Progress progress("loop hypotheses", static_cast<int64_t>(hypotheses.size()));
-    cv::parallel_for_(cv::Range(0, static_cast<int>(hypotheses.size())), [&](const cv::Range& range) {
-      for (int h = range.start; h < range.end; ++h) {
-        const Hypothesis& hyp = hypotheses[h];
-        LoopClosure& l = found[h];
-        l.from = hyp.from;
-        l.to = hyp.to;
-        l.left_from = fs::path(pairs[hyp.from].left).filename().string();
-        l.left_to = fs::path(pairs[hyp.to].left).filename().string();
-        l.round = round;
-        l.probability = hyp.probability;
-        l.similarity = hyp.similarity;
-        l.source = hyp.appearance ? "appearance" : "footprint";
-        Rigid3 predicted;
-        Matrix6d predicted_covariance;
-        RelativeCameraPose(g.world_from_vehicle[hyp.from], g.world_from_vehicle[hyp.to], base.vehicle_from_camera[hyp.from],
-                           base.vehicle_from_camera[hyp.to], g.covariance[hyp.from], g.covariance[hyp.to],
-                           g.cross_covariance[cross_index.at({hyp.from, hyp.to})], &predicted, &predicted_covariance);
-        if (verifier.Measure(hyp.from, hyp.to, predicted, predicted_covariance, &l, &found_points[h])) {
-          Eigen::Matrix<double, 6, 1> e;
-          e.head<3>() = RotationVector(Eigen::Matrix3d(l.to_in_from.RotationMatrix() * predicted.RotationMatrix().transpose()));
-          e.tail<3>() = l.to_in_from.translation - predicted.translation;
-          l.chi2 = e.dot((l.covariance + predicted_covariance).ldlt().solve(e));
-          l.accepted = l.chi2 <= options.gate_chi2;
-          if (!l.accepted) l.reason = fmt::format("chi-square {:.1f} > {:.1f}", l.chi2, options.gate_chi2);
-        }
-        progress.Tick();
-      }
-    });
-    progress.Finish();
+    Verified verified = VerifyHypotheses(options, base, g, hypotheses, round, &verifier);
     summary.verification_s += t_verify.ElapsedSeconds();
-    int accepted = 0;
-    for (size_t h = 0; h < found.size(); ++h) {
-      const LoopClosure& l = found[h];
-      tested.insert({l.from, l.to});
-      summary.hypotheses += 1;
-      if (l.accepted) {
-        ++accepted;
-        input.loops.push_back(l);
-        loop_points[{l.from, l.to}] = std::move(found_points[h]);
-      } else if (std::isfinite(l.chi2)) {
-        ++summary.rejected_gate;
-      } else {
-        ++summary.rejected_matching;
-      }
-      spdlog::debug("loop {}-{} P={:.2f} matches {} inliers {} spread {:.2f} chi2 {:.1f}: {}", l.from, l.to,
-                    l.probability, l.matches, l.inliers, l.spread, l.chi2, l.accepted ? "accepted" : l.reason);
-      table.push_back(l);
-    }
-    summary.accepted += accepted;
+    const int accepted = RecordVerified(&verified, &tested, &input.loops, &loop_points, &table, &summary);
     spdlog::info("round {}: {} of {} hypotheses accepted ({:.1f} s; {} pairs' features cached)", round, accepted,
-                 found.size(), t_verify.ElapsedSeconds(), verifier.cached());
+                 verified.found.size(), t_verify.ElapsedSeconds(), verifier.cached());
     if (accepted == 0) break;
   }
   std::sort(table.begin(), table.end(),
@@ -764,23 +670,11 @@ LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
   StagingDir staging(files.dir);
   AtomicFile product(workspace.Products().Loops());
   WriteLoopClosures(table, product.temp_path().string());
-  // The loops' points as two-observation tracks, numbered in the table's order.
-  std::vector<TrackObservation> tracks;
   int64_t track = 0;
-  for (const LoopClosure& l : table) {
-    if (!l.accepted) continue;
-    for (const LoopPoint& p : loop_points.at({l.from, l.to})) {
-      tracks.push_back({track, l.from, p.from[0], p.from[1], p.from[2], p.from[3]});
-      tracks.push_back({track, l.to, p.to[0], p.to[1], p.to[2], p.to[3]});
-      ++track;
-    }
-  }
+  const std::vector<TrackObservation> tracks = LoopTracks(table, loop_points, &track);
   WriteFeatureTracks(tracks, LoopsFiles{staging.path()}.Tracks().string());
-  StageManifest manifest;
-  manifest.stage = "loops";
-  manifest.inputs = workspace.LoopsInputs();
-  manifest.outputs = workspace.LoopsOutputs();
-  manifest.options = LoopOptions::Table().Values(options);
+  StageManifest manifest("loops", workspace.LoopsInputs(), workspace.LoopsOutputs(),
+                         LoopOptions::Table().Values(options));
   manifest.summary = {{"pairs", n},
                       {"rounds", summary.rounds},
                       {"hypotheses", summary.hypotheses},

@@ -5,8 +5,8 @@
 #include <ceres/ceres.h>
 #include <gtest/gtest.h>
 
-#include "mission_costs.h"
-#include "pose_graph_costs.h"
+#include "graph/mission_costs.h"
+#include "graph/pose_graph_costs.h"
 
 namespace seamap::pose_graph {
 namespace {
@@ -109,14 +109,7 @@ TEST(MissionCosts, JacobiansMatchNumericDifferentiation) {
                                 Eigen::Matrix2d(w.topLeftCorner<2, 2>())},
         {pose(3.0)}, "horizontal position");
     // A point 2 m in front of a downward camera on a vehicle at the origin.
-    PinholeCamera cam;
-    cam.width = 640;
-    cam.height = 480;
-    cam.fx = 600;
-    cam.fy = 601;
-    cam.cx = 320;
-    cam.cy = 240;
-    cam.distortion = {-0.1, 0.02, 0.001, -0.0005, 0.003};
+    const PinholeCamera cam{640, 480, 600, 601, 320, 240, {-0.1, 0.02, 0.001, -0.0005, 0.003}};
     const Rigid3 right_from_left(Eigen::Quaterniond(Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitY())),
                                  Eigen::Vector3d(-0.1, 0.001, 0.002));
     const Rigid3 mount(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.3, 0, 0.4));

@@ -3,7 +3,7 @@
 // and the cost falls by the factor the full problem shows (about 64x there).
 #include <gtest/gtest.h>
 
-#include "seamap/optimize/bundle_adjustment.h"
+#include "seamap/graph/bundle_adjustment.h"
 #include "support/test_support.h"
 
 namespace seamap {

@@ -26,7 +26,7 @@
 
 namespace seamap {
 
-// Options: the table in stages/optimize/mission_graph.cc (the `optimize` section's ba_ keys).
+// Options: the table in stages/core/graph/mission_graph.cc (the `optimize` section's ba_ keys).
 struct BundleOptions {
   bool enabled;
   double sigma_px, huber_sigmas, outlier_chi2;
@@ -41,7 +41,7 @@ struct BundleOptions {
 };
 
 // The `optimize` stage's options: the mission graph's (the loops stage uses them too). Options:
-// the table in stages/optimize/mission_graph.cc (`seamap optimize --help`, configs/default.yaml).
+// the table in stages/core/graph/mission_graph.cc (`seamap optimize --help`, configs/default.yaml).
 struct OptimizeOptions {
   double dr_sigma_fraction, dr_sigma_floor_m, dr_heading_sigma_deg;
   double heading_sigma_floor_deg, attitude_sigma_floor_deg, depth_sigma_floor_m;

@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "seamap/formats/pose_graph.h"
-#include "seamap/optimize/pose_graph.h"
+#include "seamap/graph/pose_graph.h"
 #include "support/test_support.h"
 
 namespace seamap {

@@ -19,32 +19,27 @@
 
 #include <Eigen/Core>
 
+#include "seamap/core/options.h"
 #include "seamap/formats/pose_graph.h"
 
 namespace seamap {
 
+// Options: the table in stages/core/graph/pose_graph.cc (`seamap optimize-graph --help`).
 struct PoseGraphOptions {
-  std::string objective = "sesync";        // sesync | full
-  std::string initialization = "chordal";  // chordal | given (the file's vertices; chained along edges where absent)
-  int max_iterations = 100;
-  // An iteration that lowers the objective by less than this fraction ends
-  // the refinement (on the SE-Sync benchmarks the result is then within
-  // 0.03 % of the certified optimum).
-  double function_tolerance = 1e-4;
-  int threads = 1;
-  // dcs: dynamic covariance scaling (Agarwal et al. 2013), so that a wrong
-  // edge (a false loop closure) cannot bend the graph: an edge whose cost e2
-  // exceeds phi is scaled by s^2, s = 2 phi / (phi + e2), by iteratively
-  // reweighted rounds of the refinement; the chordal initialisation is
-  // reweighted the same way. phi: dcs_phi, or (0) 10 times the median edge
-  // cost, since graphs weight their edges on any scale.
-  std::string robust = "none";  // none | dcs
-  double dcs_phi = 0;
+  std::string objective, initialization;
+  int max_iterations;
+  double function_tolerance;
+  int threads;
+  std::string robust;
+  double dcs_phi;
   // Marginal covariance of every pose at the optimum (Ceres' covariance on
-  // SuiteSparse QR), the gauge poses' zero.
+  // SuiteSparse QR), the gauge poses' zero. Not a row: the caller asks for
+  // them with where it writes them (seamap optimize-graph --covariances FILE).
   bool covariances = false;
 
+  PoseGraphOptions();
   bool Check(std::string* why) const;
+  static const OptionTable& Table();
 };
 
 struct PoseGraphSummary {

@@ -11,8 +11,8 @@
 
 #include "seamap/camera/footprint.h"
 #include "seamap/geometry/rotation.h"
-#include "seamap/optimize/loops.h"
-#include "seamap/optimize/mission_graph.h"
+#include "seamap/loops/loops.h"
+#include "seamap/graph/mission_graph.h"
 
 namespace seamap {
 namespace {

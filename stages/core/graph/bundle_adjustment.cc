@@ -1,4 +1,4 @@
-#include "seamap/optimize/bundle_adjustment.h"
+#include "seamap/graph/bundle_adjustment.h"
 
 #include <cmath>
 #include <fstream>
@@ -13,27 +13,42 @@
 
 namespace seamap {
 
-bool BundleAdjustmentOptions::Check(std::string* why) const {
-  auto fail = [&](const std::string& w) { return *why = w, false; };
-  if (solver != "auto" && solver != "sparse_schur" && solver != "dense_schur" && solver != "iterative_schur") {
-    return fail("solver: expected auto, sparse_schur, dense_schur or iterative_schur");
-  }
-  if (loss != "none" && loss != "huber" && loss != "cauchy") return fail("loss: expected none, huber or cauchy");
-  if (!(loss_scale_px > 0)) return fail("loss_scale_px: expected > 0");
-  if (max_iterations < 0) return fail("max_iterations: expected >= 0");
-  if (!(function_tolerance > 0)) return fail("function_tolerance: expected > 0");
-  if (threads < 1) return fail("threads: expected >= 1");
-  return true;
+const OptionTable& BundleAdjustmentOptions::Table() {
+  static const OptionTable table = OptionTable("bundle_adjust_bal", "bundle adjustment of a BAL problem", {
+      {"solver", &BundleAdjustmentOptions::solver, "",
+       Choices{"auto", "sparse_schur", "dense_schur", "iterative_schur"}, "auto",
+       "auto (dense_schur up to 200 cameras: the reduced camera system is small and dense; sparse_schur above), "
+       "sparse_schur, dense_schur or iterative_schur (conjugate gradients, Schur-Jacobi preconditioner)"},
+      {"loss", &BundleAdjustmentOptions::loss, "", Choices{"none", "huber", "cauchy"}, "none",
+       "robust loss on the reprojection error"},
+      // The key is not loss_scale_px so that the flag stays --loss-scale.
+      {"loss_scale", &BundleAdjustmentOptions::loss_scale_px, "px", Range::Above(0), 1.0, "robust loss scale"},
+      {"max_iterations", &BundleAdjustmentOptions::max_iterations, "", Range::AtLeast(0), 100,
+       "Levenberg-Marquardt iterations at most"},
+      {"function_tolerance", &BundleAdjustmentOptions::function_tolerance, "", Range::Above(0), 1e-6,
+       "stop when an iteration lowers the cost by less than this fraction"},
+      {"threads", &BundleAdjustmentOptions::threads, "", Range::AtLeast(1), 1, "threads for Ceres"},
+  });
+  return table;
 }
+
+BundleAdjustmentOptions::BundleAdjustmentOptions() { Table().SetDefaults(this); }
+bool BundleAdjustmentOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 BalProblem ReadBal(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw IoError(path, "cannot open BAL problem");
   long line = 0;
   std::string text;
+  // The next line that is not blank (BAL is whitespace-separated: some
+  // published files have a blank line after the header).
   auto next_line = [&](const char* what) -> std::istringstream {
-    if (!std::getline(in, text)) throw InputError(path, line + 1, fmt::format("unexpected end of file: expected {}", what));
-    ++line;
+    do {
+      if (!std::getline(in, text)) {
+        throw InputError(path, line + 1, fmt::format("unexpected end of file: expected {}", what));
+      }
+      ++line;
+    } while (text.find_first_not_of(" \t\r") == std::string::npos);
     return std::istringstream(text);
   };
   BalProblem p;
@@ -94,8 +109,7 @@ struct BalReprojection {
 }  // namespace
 
 BundleAdjustmentSummary AdjustBundle(const BundleAdjustmentOptions& options, BalProblem* bal) {
-  std::string why;
-  if (!options.Check(&why)) throw OptionError(why);
+  CheckOptionsOrThrow(options);
   BundleAdjustmentSummary summary;
   ceres::Problem problem;
   for (const BalProblem::Observation& o : bal->observations) {

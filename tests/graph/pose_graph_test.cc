@@ -10,7 +10,7 @@
 #include "seamap/core/error.h"
 #include "seamap/formats/pose_graph.h"
 #include "seamap/geometry/rotation.h"
-#include "seamap/optimize/pose_graph.h"
+#include "seamap/graph/pose_graph.h"
 #include "support/test_support.h"
 
 namespace seamap {

@@ -11,6 +11,8 @@
 
 #include <Eigen/Core>
 
+#include "seamap/core/options.h"
+
 namespace seamap {
 
 struct BalProblem {
@@ -26,18 +28,17 @@ struct BalProblem {
 // Throws InputError (file, line, what was expected) on a malformed file.
 BalProblem ReadBal(const std::string& path);
 
+// Options: the table in stages/core/graph/bundle_adjustment.cc (`seamap bundle-adjust-bal --help`).
 struct BundleAdjustmentOptions {
-  // auto: dense_schur up to 200 cameras (the reduced camera system is small
-  // and dense), sparse_schur above; or sparse_schur | dense_schur |
-  // iterative_schur (conjugate gradients, Schur-Jacobi preconditioner).
-  std::string solver = "auto";
-  std::string loss = "none";  // none | huber | cauchy
-  double loss_scale_px = 1.0;
-  int max_iterations = 100;
-  double function_tolerance = 1e-6;
-  int threads = 1;
+  std::string solver, loss;
+  double loss_scale_px;
+  int max_iterations;
+  double function_tolerance;
+  int threads;
 
+  BundleAdjustmentOptions();
   bool Check(std::string* why) const;
+  static const OptionTable& Table();
 };
 
 struct BundleAdjustmentSummary {

@@ -16,11 +16,11 @@
 #include "seamap/core/options.h"
 #include "seamap/formats/workspace.h"
 #include "seamap/geometry/rigid3.h"
-#include "seamap/optimize/mission_graph.h"
+#include "seamap/graph/mission_graph.h"
 
 namespace seamap {
 
-// Options: the table in stages/optimize/loops.cc (`seamap loops --help`, configs/default.yaml).
+// Options: the table in stages/loops/loops.cc (`seamap loops --help`, configs/default.yaml).
 struct LoopOptions {
   double min_overlap, min_probability;
   int min_separation, max_hypotheses, max_rounds;
