@@ -15,32 +15,9 @@
 #include "seamap/camera/highpass.h"
 #include "seamap/camera/stereo_rig.h"
 #include "seamap/camera/triangulation.h"
+#include "seamap/odometry/odometry.h"
 
 namespace seamap::odometry {
-
-struct FrontEndOptions {
-  std::string features = "klt";  // klt (FAST corners tracked by KLT) | orb | sift
-  int max_features = 1200;       // per image
-  int bucket_px = 48;            // bucketing cell size
-  int per_bucket = 4;            // features kept per cell
-  int fast_threshold = 15;
-  double min_disparity_px = 0.5;
-  double max_disparity_px = 256;
-  double max_row_error_px = 1.0;  // |v_left - v_right| in the rectified pair
-  double sigma_px = 0.5;          // 1-sigma of a matched feature position
-  int klt_window_px = 17;
-  int klt_levels = 4;
-  double max_fb_error_px = 0.5;  // forward-backward consistency of KLT
-  double disparity_offset_px = 0.0;  // added to every measured disparity (px)
-  double highpass_sigma_px = 6.0;  // lighting removal before matching (Gaussian sigma, px; 0 = off)
-  // klt: when tracking a pair fails (a fast turn without a prediction), the
-  // pair is matched again with these rotation-invariant descriptors for a
-  // coarse motion, then tracked again from it: sift | orb | none
-  std::string rescue_features = "orb";
-  // klt: a predicted rotation larger than this (rad) is taken out of the
-  // current image before tracking into it.
-  double derotate_above_rad = 0.07;
-};
 
 struct StereoFeature {
   int64_t track = 0;

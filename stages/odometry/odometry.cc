@@ -33,10 +33,23 @@ namespace seamap {
 
 namespace {
 
+using odometry::FrontEndOptions;
+using odometry::WindowOptions;
+
+// A field of the front end's (the window's) options, as a row of the stage's table.
+template <typename F>
+MemberPath<OdometryOptions, F> InFrontEnd(F FrontEndOptions::*field) {
+  return Member(&OdometryOptions::frontend, field);
+}
+template <typename F>
+MemberPath<OdometryOptions, F> InWindow(F WindowOptions::*field) {
+  return Member(&OdometryOptions::window, field);
+}
+
 bool CheckDisparities(const OdometryOptions& o, std::string* why) {
-  if (o.max_disparity_px > o.min_disparity_px) return true;
-  *why = "max_disparity_px: expected > min_disparity_px (" + FormatOptionNumber(o.min_disparity_px, false) +
-         "), found " + FormatOptionNumber(o.max_disparity_px, false);
+  if (o.frontend.max_disparity_px > o.frontend.min_disparity_px) return true;
+  *why = "max_disparity_px: expected > min_disparity_px (" + FormatOptionNumber(o.frontend.min_disparity_px, false) +
+         "), found " + FormatOptionNumber(o.frontend.max_disparity_px, false);
   return false;
 }
 
@@ -44,9 +57,9 @@ bool CheckDisparities(const OdometryOptions& o, std::string* why) {
 
 const OptionTable& OdometryOptions::Table() {
   static const OptionTable table = OptionTable("odometry", "stereo odometry of consecutive pairs (after ingest)", {
-      {"features", &OdometryOptions::features, "", Choices{"klt", "orb", "sift"}, "klt",
+      {"features", InFrontEnd(&FrontEndOptions::features), "", Choices{"klt", "orb", "sift"}, "klt",
        "feature front end: klt (FAST corners tracked by KLT), orb or sift (descriptor matching)"},
-      {"rescue_features", &OdometryOptions::rescue_features, "", Choices{"sift", "orb", "none"}, "orb",
+      {"rescue_features", InFrontEnd(&FrontEndOptions::rescue_features), "", Choices{"sift", "orb", "none"}, "orb",
        "klt: a pair whose tracking fails or is weak (a fast turn) is matched again with these rotation-invariant "
        "descriptors (none: not matched again)"},
       {"rescue_below_fraction", &OdometryOptions::rescue_below_fraction, "", Range::Closed(0, 1), 0.25,
@@ -60,26 +73,27 @@ const OptionTable& OdometryOptions::Table() {
        "needs camera_ring)"},
       {"loss", &OdometryOptions::loss, "", Choices{"huber", "cauchy", "none"}, "huber", "robust loss"},
       {"loss_scale", &OdometryOptions::loss_scale, "sigmas", Range::Above(0), 2.0, "robust loss scale"},
-      {"max_features", &OdometryOptions::max_features, "", Range::AtLeast(20), 1200, "features per image"},
-      {"bucket_px", &OdometryOptions::bucket_px, "px", Range::AtLeast(8), 48, "bucketing cell size"},
-      {"per_bucket", &OdometryOptions::per_bucket, "", Range::AtLeast(1), 4, "features kept per bucketing cell"},
-      {"fast_threshold", &OdometryOptions::fast_threshold, "grey levels", Range::Closed(1, 255), 15,
+      {"max_features", InFrontEnd(&FrontEndOptions::max_features), "", Range::AtLeast(20), 1200, "features per image"},
+      {"bucket_px", InFrontEnd(&FrontEndOptions::bucket_px), "px", Range::AtLeast(8), 48, "bucketing cell size"},
+      {"per_bucket", InFrontEnd(&FrontEndOptions::per_bucket), "", Range::AtLeast(1), 4,
+       "features kept per bucketing cell"},
+      {"fast_threshold", InFrontEnd(&FrontEndOptions::fast_threshold), "grey levels", Range::Closed(1, 255), 15,
        "FAST corner threshold"},
-      {"min_disparity_px", &OdometryOptions::min_disparity_px, "px", Range::Above(0), 0.5,
+      {"min_disparity_px", InFrontEnd(&FrontEndOptions::min_disparity_px), "px", Range::Above(0), 0.5,
        "smallest stereo disparity accepted"},
-      {"max_disparity_px", &OdometryOptions::max_disparity_px, "px", Range::Above(0), 256,
+      {"max_disparity_px", InFrontEnd(&FrontEndOptions::max_disparity_px), "px", Range::Above(0), 256,
        "largest stereo disparity accepted, above min_disparity_px"},
       {"sigma_px", &OdometryOptions::sigma_px, "px", Range::Above(0), 0.5, "1-sigma of a feature position"},
-      {"disparity_offset_px", &OdometryOptions::disparity_offset_px, "px", Range(), 0.0,
+      {"disparity_offset_px", InFrontEnd(&FrontEndOptions::disparity_offset_px), "px", Range(), 0.0,
        "added to every measured disparity (a known rectification bias)"},
       {"estimate_disparity_offset", &OdometryOptions::estimate_disparity_offset, "", Range(), true,
        "reprojection objective: estimate the stereo pair's disparity offset with each motion and apply the "
        "running estimate to later triangulations"},
-      {"window_size", &OdometryOptions::window_size, "", Range::AtLeast(2), 6,
+      {"window_size", InWindow(&WindowOptions::size), "", Range::AtLeast(2), 6,
        "pairs in the sliding-window bundle adjustment (2: the two-pair estimates only)"},
-      {"window_max_points", &OdometryOptions::window_max_points, "", Range::AtLeast(10), 1000,
+      {"window_max_points", InWindow(&WindowOptions::max_points), "", Range::AtLeast(10), 1000,
        "points in the sliding-window adjustment at most"},
-      {"window_offset_sigma_px", &OdometryOptions::window_offset_sigma_px, "px", Range::Above(0), 0.05,
+      {"window_offset_sigma_px", InWindow(&WindowOptions::offset_sigma_px), "px", Range::Above(0), 0.05,
        "prior on the disparity offset per window about the previous window's estimate (a slow random walk)"},
       {"ransac_iterations", &OdometryOptions::ransac_iterations, "", Range::AtLeast(10), 200,
        "RANSAC iterations at most"},
@@ -162,17 +176,8 @@ CameraRing ReadCameraRing(const IngestFiles& ingest, size_t num_pairs) {
 // The options of the stereo front end, of the camera ring's odometry, of the
 // sliding window and of spbm, from the stage's.
 odometry::FrontEndOptions FrontEndOptionsOf(const OdometryOptions& options) {
-  odometry::FrontEndOptions fo;
-  fo.features = options.features;
-  fo.rescue_features = options.rescue_features;
-  fo.max_features = options.max_features;
-  fo.bucket_px = options.bucket_px;
-  fo.per_bucket = options.per_bucket;
-  fo.fast_threshold = options.fast_threshold;
-  fo.min_disparity_px = options.min_disparity_px;
-  fo.max_disparity_px = options.max_disparity_px;
+  odometry::FrontEndOptions fo = options.frontend;
   fo.sigma_px = options.sigma_px;
-  fo.disparity_offset_px = options.disparity_offset_px;
   return fo;
 }
 
@@ -201,10 +206,7 @@ odometry::MultiCameraOptions MultiCameraOptionsOf(const OdometryOptions& options
 }
 
 odometry::WindowOptions WindowOptionsOf(const OdometryOptions& options) {
-  odometry::WindowOptions wo;
-  wo.size = options.window_size;
-  wo.max_points = options.window_max_points;
-  wo.offset_sigma_px = options.window_offset_sigma_px;
+  odometry::WindowOptions wo = options.window;
   wo.sigma_px = options.sigma_px;
   wo.loss = options.loss;
   wo.loss_scale = options.loss_scale;
@@ -250,15 +252,15 @@ OdometryRun::OdometryRun(const OdometryOptions& options, const Workspace& worksp
       front_(input_.rig.stereo, FrontEndOptionsOf(options)),
       camera_(RectifiedCameraOf(front_.rectification())),
       multicam_(options.objective == "multicam"),
-      windowed_(options.window_size > 2),
+      windowed_(options.window.size > 2),
       motion_options_(MotionOptionsOf(options, multicam_, windowed_)),
       ring_(multicam_ ? ReadCameraRing(input_.ingest, input_.pairs.size()) : CameraRing()),
       ring_vo_(ring_.cameras, MultiCameraOptionsOf(options)),
       rect_from_left_(front_.rectification().rect_left_from_left.RotationMatrix()),
       s_rect_(front_.rectification().rect_left_from_left.rotation, Eigen::Vector3d::Zero()),
-      method_(options.features + "+" + options.objective + (options.window_size > 2 ? "+window" : "")),
+      method_(options.frontend.features + "+" + options.objective + (options.window.size > 2 ? "+window" : "")),
       rng_(12345),
-      offset_mean_(options.disparity_offset_px),
+      offset_mean_(options.frontend.disparity_offset_px),
       window_options_(WindowOptionsOf(options)),
       window_(camera_, window_options_),
       spbm_(camera_, options.sigma_px, SpbmOptionsOf(options)),
@@ -452,7 +454,7 @@ void OdometryRun::EstimateEdge(size_t i, const Pair& images) {
   double rescue_s = 0;  // counted with the front end
   const bool weak =
       !m.ok || m.inliers < options_.rescue_below_fraction * static_cast<double>(previous_.features.size());
-  if (weak && !multicam_ && options_.features == "klt" && options_.rescue_features != "none") {
+  if (weak && !multicam_ && options_.frontend.features == "klt" && options_.frontend.rescue_features != "none") {
     rescue_s = RescueWeakEdge(i, &m);
   }
   if (multicam_) RingMotion(i, images.ring, &m);

@@ -14,20 +14,9 @@
 
 #include "seamap/camera/stereo_motion.h"
 #include "seamap/geometry/rigid3.h"
+#include "seamap/odometry/odometry.h"
 
 namespace seamap::odometry {
-
-struct WindowOptions {
-  int size = 6;                 // pairs in the window (>= 2; 2: no refinement beyond the two-pair estimate)
-  int max_points = 1000;        // points in the adjustment at most (the longest tracks first)
-  int max_iterations = 5;       // warm-started: only the newest pose is new
-  double sigma_px = 0.5;
-  std::string loss = "huber";   // huber | cauchy | none
-  double loss_scale = 2.0;      // in sigmas
-  double outlier_chi2 = 7.81;   // an observation farther (chi-square 3 dof, 0.95) leaves the adjustment
-  bool estimate_offset = true;  // the disparity offset as a parameter of the window
-  double offset_sigma_px = 0.05;  // prior on the offset about its previous estimate (px): a slow random walk
-};
 
 // One stereo observation of a track segment: the rectified (u_left, v) and
 // the right column as measured (the offset not applied).

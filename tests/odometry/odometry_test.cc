@@ -118,7 +118,7 @@ TEST(Odometry, WithoutNavigationFailedTrackingIsRescuedByDescriptorMatching) {
   ASSERT_GT(tracks.size(), 500u);
   for (size_t k = 1; k < tracks.size(); ++k) EXPECT_LE(tracks[k - 1].pair, tracks[k].pair);
   // Off, the same survey loses every edge (failed, never wrong).
-  o.rescue_features = "none";
+  o.frontend.rescue_features = "none";
   const OdometrySummary off = RunOdometry(o, Workspace(out));
   EXPECT_EQ(off.rescued, 0);
   EXPECT_LT(off.num_ok, 34);
@@ -130,7 +130,7 @@ TEST(Odometry, TheCameraRingsVotedMotionMatchesTheTrueMotion) {
   const fs::path out = Ingested(testing::TinyRingSurvey(), "Odometry.Ring");
   OdometryOptions o;
   o.objective = "multicam";
-  o.window_size = 2;  // the ring's own estimates
+  o.window.size = 2;  // the ring's own estimates
   RunOdometry(o, Workspace(out));
   const auto edges = ReadOdometryEdges(Workspace(out).Odometry().Edges().string());
   const auto truth = ReadTrajectoryCsv((testing::TinyRingSurvey() / "gt" / "trajectory.csv").string());
@@ -198,14 +198,14 @@ TEST(Odometry, OptionsAreChecked) {
   OdometryOptions o;
   std::string why;
   EXPECT_TRUE(o.Check(&why)) << why;
-  o.features = "surf";
+  o.frontend.features = "surf";
   EXPECT_FALSE(o.Check(&why));
   EXPECT_NE(why.find("features"), std::string::npos);
   o = OdometryOptions{};
   o.objective = "pnp";
   EXPECT_FALSE(o.Check(&why));
   o = OdometryOptions{};
-  o.max_disparity_px = 0.1;
+  o.frontend.max_disparity_px = 0.1;
   EXPECT_FALSE(o.Check(&why));
   o = OdometryOptions{};
   o.min_inliers = 2;

@@ -71,7 +71,7 @@ TEST(SlidingWindow, RefinesPosesAndRecoversTheDisparityOffset) {
   }
   ASSERT_GT(outliers, 50);
 
-  WindowOptions o;
+  WindowOptions o = OdometryOptions().window;  // the stage's defaults
   o.size = kFrames;
   o.max_points = 300;
   o.offset_sigma_px = 1.0;
@@ -98,7 +98,7 @@ TEST(SlidingWindow, RefinesPosesAndRecoversTheDisparityOffset) {
 }
 
 TEST(SlidingWindow, TheOldestPairLeavesAndAResetForgetsEverything) {
-  WindowOptions o;
+  WindowOptions o = OdometryOptions().window;  // the stage's defaults
   o.size = 3;
   SlidingWindow window(kCamera, o);
   for (int k = 0; k < 5; ++k) window.Add(k, Rigid3::Identity(), {});
