@@ -45,8 +45,10 @@ for round in $(seq 1 "$rounds"); do
     build="$src/build"
     rm -rf "$build"
     read -r bw bc < <(timed bash -c "cmake -S '$src' -B '$build' -G Ninja -DCMAKE_BUILD_TYPE=Release && cmake --build '$build' -j $jobs")
-    read -r tw tc < <(timed ctest --test-dir "$build" -j "$jobs")
-    echo "round $round $rev: build ${bw} s wall, ${bc} s CPU; ctest ${tw} s wall, ${tc} s CPU" | tee -a "$results"
+    # A failing test is reported, not fatal: its time still counts.
+    read -r tw tc < <(timed bash -c "ctest --test-dir '$build' -j $jobs > '$work/ctest.log' 2>&1; true")
+    passed="$(grep -o '[0-9]*% tests passed.*' "$work/ctest.log" || echo 'no summary')"
+    echo "round $round $rev: build ${bw} s wall, ${bc} s CPU; ctest ${tw} s wall, ${tc} s CPU ($passed)" | tee -a "$results"
   done
 done
 # The median of the numbers in field F of REV's lines.
