@@ -32,7 +32,7 @@ timed() {
   local log
   log="$(mktemp)"
   /usr/bin/time -f "%e %U %S" -o "$log" "$@" >/dev/null 2>&1 || { echo "failed: $*" >&2; cat "$log" >&2; exit 1; }
-  awk '{printf "%.0f %.0f", $1, $2 + $3}' "$log"
+  awk '{printf "%.0f %.0f\n", $1, $2 + $3}' "$log"
   rm -f "$log"
 }
 

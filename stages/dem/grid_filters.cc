@@ -173,15 +173,9 @@ cv::Mat Traversability(const GridSpec& spec, const cv::Mat& z, const cv::Rect& i
 }
 
 void WritePreview(const cv::Mat& elevation, const cv::Mat& shade, const fs::path& path) {
-  std::vector<float> values;
-  for (int r = 0; r < elevation.rows; ++r) {
-    for (int c = 0; c < elevation.cols; ++c) {
-      if (!std::isnan(elevation.at<float>(r, c))) values.push_back(elevation.at<float>(r, c));
-    }
-  }
+  const std::vector<float> values = SortedValidValues(elevation);
   cv::Mat out(elevation.size(), CV_8UC4, cv::Scalar(255, 255, 255, 0));
   if (!values.empty()) {
-    std::sort(values.begin(), values.end());
     const float lo = values[values.size() / 50], hi = std::max(lo + 1e-6f, values[values.size() * 49 / 50]);
     cv::Mat grey(elevation.size(), CV_8U, cv::Scalar(0));
     for (int r = 0; r < elevation.rows; ++r) {

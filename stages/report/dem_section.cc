@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "seamap/core/fs.h"
+#include "seamap/core/image.h"
 #include "seamap/formats/dense_cloud.h"
 #include "seamap/geo/raster.h"
 #include "svg_plot.h"
@@ -28,15 +29,9 @@ std::string ImgTag(const std::vector<uchar>& png, const std::string& alt) {
 // Band values (NaN = no data) as a colour image between their 2nd and 98th
 // percentiles; the range goes into `range`.
 std::vector<uchar> ColourMap(const cv::Mat& values, cv::Vec2d* range) {
-  std::vector<float> v;
-  for (int r = 0; r < values.rows; ++r) {
-    for (int c = 0; c < values.cols; ++c) {
-      if (!std::isnan(values.at<float>(r, c))) v.push_back(values.at<float>(r, c));
-    }
-  }
+  const std::vector<float> v = SortedValidValues(values);
   cv::Mat out(values.size(), CV_8UC4, cv::Scalar(255, 255, 255, 0));
   if (!v.empty()) {
-    std::sort(v.begin(), v.end());
     const float lo = v[v.size() / 50], hi = std::max(lo + 1e-9f, v[v.size() * 49 / 50]);
     *range = {lo, hi};
     cv::Mat grey(values.size(), CV_8U, cv::Scalar(0)), colour;

@@ -1,6 +1,8 @@
-// Image helpers shared by the stages: an atomic PNG write and bilinear
-// sampling of 8-bit colour images.
+// Image helpers shared by the stages: an atomic PNG write, bilinear
+// sampling of 8-bit colour images, a raster's valid values.
 #pragma once
+
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -15,5 +17,9 @@ void WritePngAtomic(const fs::path& path, const cv::Mat& image);
 // The BGR colour of an 8-bit 3-channel image at (x, y), pixel centres at
 // integers; beyond the border the edge pixels repeat.
 cv::Vec3f BilinearBgr(const cv::Mat& image, double x, double y);
+
+// The values of a single-band float raster (CV_32F) that are not NaN, in
+// ascending order (for its percentiles).
+std::vector<float> SortedValidValues(const cv::Mat& values);
 
 }  // namespace seamap

@@ -33,4 +33,15 @@ cv::Vec3f BilinearBgr(const cv::Mat& image, double x, double y) {
   return out;
 }
 
+std::vector<float> SortedValidValues(const cv::Mat& values) {
+  std::vector<float> v;
+  for (int r = 0; r < values.rows; ++r) {
+    for (int c = 0; c < values.cols; ++c) {
+      if (!std::isnan(values.at<float>(r, c))) v.push_back(values.at<float>(r, c));
+    }
+  }
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
 }  // namespace seamap
