@@ -6,6 +6,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -41,18 +42,26 @@ class TableFlags {
   std::map<std::string, std::string> forced_;
 };
 
-// A tool's tunables on its command: the flags of Options::Table() (and
-// --config), and the callback that applies them, checks the options
-// (OptionError) and calls `run`. `options` outlives the command (a member of
-// the shared state `run` holds).
-template <typename Options>
-void OnTableCommand(CLI::App* command, Options* options, std::function<void()> run) {
-  auto flags = std::make_shared<TableFlags>(command, Options::Table().Bind(options));
-  command->callback([flags, options, run] {
+// A tool's tunables on its command: the flags of each Options::Table() (and
+// one --config), and the callback that applies them, checks each options
+// struct (OptionError) and calls `run`. The options outlive the command
+// (members of the shared state `run` holds).
+template <typename... Options>
+void OnTableCommandOf(CLI::App* command, std::function<void()> run, Options*... options) {
+  auto flags = std::make_shared<TableFlags>(command, std::vector<BoundOptions>{Options::Table().Bind(options)...});
+  command->callback([flags, run, options...] {
     flags->Apply();
-    CheckOptionsOrThrow(*options);
+    (CheckOptionsOrThrow(*options), ...);
     run();
   });
+}
+template <typename Options>
+void OnTableCommand(CLI::App* command, Options* options, std::function<void()> run) {
+  OnTableCommandOf(command, std::move(run), options);
+}
+template <typename A, typename B>
+void OnTableCommand(CLI::App* command, A* a, B* b, std::function<void()> run) {
+  OnTableCommandOf(command, std::move(run), a, b);
 }
 
 }  // namespace seamap

@@ -51,7 +51,6 @@ void AddDisparityCommand(CLI::App* app) {
     DisparityOptions options;
     DisparityBenchOptions bench;
     std::string left, right, output, confidence, gt, gt_right;
-    std::unique_ptr<TableFlags> flags;
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app->add_subcommand(
@@ -65,13 +64,7 @@ void AddDisparityCommand(CLI::App* app) {
   sub->add_option("--gt", a->gt, "Ground-truth disparity of the left image (prints the scores as JSON)");
   sub->add_option("--gt-right", a->gt_right, "Ground-truth disparity of the right image (to leave occluded pixels out)");
   // The matcher's and the benchmark's tunables: a flag per row of their tables, and --config.
-  a->flags =
-      std::make_unique<TableFlags>(sub, std::vector<BoundOptions>{DisparityOptions::Table().Bind(&a->options),
-                                                                  DisparityBenchOptions::Table().Bind(&a->bench)});
-  sub->callback([a] {
-    a->flags->Apply();
-    CheckOptionsOrThrow(a->options);
-    CheckOptionsOrThrow(a->bench);
+  OnTableCommand(sub, &a->options, &a->bench, [a] {
     if (a->bench.threads > 0) cv::setNumThreads(a->bench.threads);
     const cv::Mat left = cv::imread(a->left, cv::IMREAD_COLOR), right = cv::imread(a->right, cv::IMREAD_COLOR);
     if (left.empty()) throw IoError(a->left, "cannot read the image");
