@@ -5,7 +5,8 @@
 # on a shared machine; the rounds alternate so that drift hits both alike.
 # Usage: scripts/bench-build.sh REV_A REV_B [ROUNDS=2] [WORK=build/bench-build]
 # (revisions of this checkout: commits, or WORKTREE for the working tree as
-# it is). Prints one line per run and a median per revision.
+# it is). Prints one line per run and a median per revision. TESTS=0: the
+# builds only (no ctest runs).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 a="${1:?REV_A}" b="${2:?REV_B}" rounds="${3:-2}"
@@ -45,9 +46,12 @@ for round in $(seq 1 "$rounds"); do
     build="$src/build"
     rm -rf "$build"
     read -r bw bc < <(timed bash -c "cmake -S '$src' -B '$build' -G Ninja -DCMAKE_BUILD_TYPE=Release && cmake --build '$build' -j $jobs")
-    # A failing test is reported, not fatal: its time still counts.
-    read -r tw tc < <(timed bash -c "ctest --test-dir '$build' -j $jobs > '$work/ctest.log' 2>&1; true")
-    passed="$(grep -o '[0-9]*% tests passed.*' "$work/ctest.log" || echo 'no summary')"
+    tw=0 tc=0 passed="not run"
+    if [ "${TESTS:-1}" != 0 ]; then
+      # A failing test is reported, not fatal: its time still counts.
+      read -r tw tc < <(timed bash -c "ctest --test-dir '$build' -j $jobs > '$work/ctest.log' 2>&1; true")
+      passed="$(grep -o '[0-9]*% tests passed.*' "$work/ctest.log" || echo 'no summary')"
+    fi
     echo "round $round $rev: build ${bw} s wall, ${bc} s CPU; ctest ${tw} s wall, ${tc} s CPU ($passed)" | tee -a "$results"
   done
 done

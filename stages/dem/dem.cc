@@ -17,6 +17,7 @@
 #include "seamap/core/options.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
+#include "seamap/core/stage.h"
 #include "seamap/formats/dense_cloud.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/manifest.h"
@@ -130,19 +131,10 @@ Context ReadContext(const DemOptions& options, const Workspace& workspace) {
     cell = std::max(0.001, std::round(options.cell_gsd * c.gsd * 1000) / 1000);
   }
   dem::GridSpec& spec = c.spec;
+  spec.options = options;
   spec.cell_size_m = cell;
   spec.epsg = c.info.utm.Epsg();
-  spec.tile_cells = options.tile_cells;
   spec.buffer_points = static_cast<size_t>(options.buffer_mb) * (size_t{1} << 20) / dem::kBytesPerPoint;
-  spec.estimator = options.estimator;
-  spec.min_points = options.min_points;
-  spec.fusion = options.fusion;
-  spec.median_filter_cells = options.median_filter_cells;
-  spec.fill_holes_cells = options.fill_holes_cells;
-  spec.max_slope_deg = options.max_slope_deg;
-  spec.max_roughness_m = options.max_roughness_m;
-  spec.window_cells = options.window_cells;
-  spec.preview_px = options.preview_px;
   spec.sources = c.sources;
   return c;
 }
@@ -306,8 +298,7 @@ DemSummary MergeDem(const DemOptions& options, const Workspace& workspace) {
 }
 
 DemSummary RunDem(const DemOptions& options, const Workspace& workspace) {
-  LogStageHeading("dem");
-  const Timer timer;
+  const Timer timer = StartStage("dem", options);
   const Context c = ReadContext(options, workspace);
   workspace.CreateDirectories();
   fs::create_directories(workspace.Dem().dir);

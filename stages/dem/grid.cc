@@ -161,7 +161,7 @@ bool ParseTileId(const std::string& id, TileKey* key) {
 }
 
 int HaloCells(const GridSpec& spec) {
-  return spec.fill_holes_cells + spec.median_filter_cells / 2 + spec.window_cells / 2;
+  return spec.options.fill_holes_cells + spec.options.median_filter_cells / 2 + spec.options.window_cells / 2;
 }
 
 namespace {
@@ -171,7 +171,7 @@ constexpr const char* kPlanFormat = "seamap dem plan";
 
 // The settings a bin and a plan are made with; a mismatch means a rerun.
 nlohmann::json Lattice(const GridSpec& spec) {
-  return {{"cell_size_m", spec.cell_size_m}, {"tile_cells", spec.tile_cells}, {"halo_cells", HaloCells(spec)}};
+  return {{"cell_size_m", spec.cell_size_m}, {"tile_cells", spec.options.tile_cells}, {"halo_cells", HaloCells(spec)}};
 }
 
 void CheckLattice(const nlohmann::json& j, const GridSpec& spec, const fs::path& path, const char* what) {
@@ -188,21 +188,21 @@ void CheckLattice(const nlohmann::json& j, const GridSpec& spec, const fs::path&
 
 Binner::Binner(const GridSpec& spec, int source, const fs::path& dir)
     : spec_(spec), source_(source), halo_(HaloCells(spec)), staging_(dir) {
-  SEAMAP_CHECK(spec.cell_size_m > 0 && spec.tile_cells >= 1 && spec.tile_cells <= 8192);
+  SEAMAP_CHECK(spec.cell_size_m > 0 && spec.options.tile_cells >= 1 && spec.options.tile_cells <= 8192);
   SEAMAP_CHECK(source >= 0 && source < 32);
 }
 
 Binner::~Binner() = default;
 
 void Binner::Put(Bin& bin, const TileKey& key, int64_t ix, int64_t iy, BinRecord r) {
-  const int64_t t = spec_.tile_cells, e = t + 2 * halo_;
+  const int64_t t = spec_.options.tile_cells, e = t + 2 * halo_;
   r.cell = static_cast<uint32_t>((ix - (key.tx * t - halo_)) + e * (iy - (key.ty * t - halo_)));
   bin.buffer.push_back(r);
   if (++buffered_ >= spec_.buffer_points) Flush();
 }
 
 void Binner::Add(double x, double y, float z, float sigma, float sigma_pose, int32_t group) {
-  const int64_t t = spec_.tile_cells;
+  const int64_t t = spec_.options.tile_cells;
   const auto ix = static_cast<int64_t>(std::floor(x / spec_.cell_size_m));
   const auto iy = static_cast<int64_t>(std::floor(y / spec_.cell_size_m));
   ix_min_ = std::min(ix_min_, ix);
@@ -284,7 +284,7 @@ GridPlan PlanGrid(const GridSpec& spec, const std::vector<fs::path>& bins,
   GridPlan plan;
   plan.cell_size_m = spec.cell_size_m;
   plan.epsg = spec.epsg;
-  plan.tile_cells = spec.tile_cells;
+  plan.tile_cells = spec.options.tile_cells;
   plan.halo = HaloCells(spec);
   plan.bins = bins;
   int64_t ix_min = INT64_MAX, ix_max = INT64_MIN, iy_min = INT64_MAX, iy_max = INT64_MIN;
@@ -333,7 +333,7 @@ GridPlan PlanGrid(const GridSpec& spec, const std::vector<fs::path>& bins,
     throw Error(fmt::format("dem: a {} x {} grid of {} m cells is too large; raise cell_size_m", plan.Width(),
                             plan.Height(), c));
   }
-  const int64_t t = spec.tile_cells;
+  const int64_t t = spec.options.tile_cells;
   if (any_raster) {
     for (int64_t ty = FloorDiv(iy_min, t); ty <= FloorDiv(iy_max, t); ++ty) {
       for (int64_t tx = FloorDiv(ix_min, t); tx <= FloorDiv(ix_max, t); ++tx) tiles.insert({tx, ty});
@@ -485,7 +485,7 @@ FusedCell Fuse(const std::vector<CellEstimate>& estimates, bool priority) {
 void EstimateTile(const GridSpec& spec, const GridPlan& plan, const TileKey& key, const fs::path& tif,
                   const fs::path& info) {
   const Timer timer;
-  const int t = spec.tile_cells, halo = plan.halo, e = t + 2 * halo;
+  const int t = spec.options.tile_cells, halo = plan.halo, e = t + 2 * halo;
   const double cell = spec.cell_size_m;
   const size_t ns = spec.sources.size();
   SEAMAP_CHECK(static_cast<int64_t>(e) * e < (int64_t{1} << kCellBits) && ns <= 32);
@@ -511,8 +511,8 @@ void EstimateTile(const GridSpec& spec, const GridPlan& plan, const TileKey& key
     if (spec.sources[s].raster) warped[s] = WarpToGrid(spec.sources[s].path, 1, area, e, e);
   }
   Estimator estimator = Estimator::kWeighted;
-  SEAMAP_CHECK(ParseEstimator(spec.estimator, &estimator));
-  const bool priority = spec.fusion == "priority";
+  SEAMAP_CHECK(ParseEstimator(spec.options.estimator, &estimator));
+  const bool priority = spec.options.fusion == "priority";
   std::vector<cv::Mat> bands(4);
   for (cv::Mat& b : bands) b = cv::Mat(e, e, CV_32F, cv::Scalar(kNaN));
   std::vector<std::vector<CellPoint>> per_source(ns);
@@ -539,7 +539,7 @@ void EstimateTile(const GridSpec& spec, const GridPlan& plan, const TileKey& key
     for (size_t s = 0; s < ns; ++s) {
       if (spec.sources[s].raster) continue;
       estimates[s] = CellEstimate();
-      if (static_cast<int>(per_source[s].size()) < spec.min_points) continue;
+      if (static_cast<int>(per_source[s].size()) < spec.options.min_points) continue;
       estimates[s] = EstimateCell(per_source[s], estimator);
       any = true;
     }
@@ -553,10 +553,10 @@ void EstimateTile(const GridSpec& spec, const GridPlan& plan, const TileKey& key
   const double estimation_s = timer.ElapsedSeconds();
   // Filters over the tile and the traversability window's reach, then the
   // classes over the tile: what a whole-survey pass gives at these cells.
-  const int th = spec.window_cells / 2;
+  const int th = spec.options.window_cells / 2;
   const cv::Rect tile(halo, halo, t, t);
   long median_filtered = 0, filled = 0;
-  if (spec.median_filter_cells > 0 || spec.fill_holes_cells > 0) {
+  if (spec.options.median_filter_cells > 0 || spec.options.fill_holes_cells > 0) {
     PostProcess(spec, &bands, cv::Rect(halo - th, halo - th, t + 2 * th, t + 2 * th), tile, &median_filtered, &filled);
   }
   GeoRaster out;
@@ -672,9 +672,9 @@ GridResult MergeTiles(const GridSpec& spec, const GridPlan& plan,
   }
   if (result.cells == 0) result.min_elevation_m = result.max_elevation_m = NAN;
   WriteHillshadeCog(products.dem.string(), products.hillshade.string());
-  cv::Mat shade = ReadRasterOverview(products.hillshade.string(), 1, spec.preview_px);
+  cv::Mat shade = ReadRasterOverview(products.hillshade.string(), 1, spec.options.preview_px);
   shade.setTo(NAN, shade == 0.f);
-  const cv::Mat elevation = ReadRasterOverview(products.dem.string(), 1, spec.preview_px);
+  const cv::Mat elevation = ReadRasterOverview(products.dem.string(), 1, spec.options.preview_px);
   if (shade.size() != elevation.size()) cv::resize(shade, shade, elevation.size());
   WritePreview(elevation, shade, products.preview);
   return result;

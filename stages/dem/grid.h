@@ -23,6 +23,7 @@
 #include <opencv2/core.hpp>
 
 #include "seamap/core/fs.h"
+#include "seamap/dem/dem.h"
 #include "seamap/formats/dense_cloud.h"
 
 namespace seamap::dem {
@@ -50,13 +51,10 @@ constexpr size_t kBytesPerPoint = sizeof(BinRecord);
 static_assert(kBytesPerPoint == 20);
 
 struct GridSpec {
-  double cell_size_m = 0.01;
+  DemOptions options;       // the stage's (cell_size_m, buffer_mb and sources resolved below)
+  double cell_size_m = 0;   // the cell edge (options.cell_size_m, or from the clouds' GSD)
   int epsg = 0;
-  int tile_cells = 1024;
-  size_t buffer_points = size_t{1} << 25;  // held in memory before spilling to tile files
-  std::string estimator = "weighted", fusion = "priority";
-  int min_points = 3, median_filter_cells = 0, fill_holes_cells = 0, window_cells = 5, preview_px = 2048;
-  double max_slope_deg = 20, max_roughness_m = 0.05;
+  size_t buffer_points = 0;  // held in memory before spilling to tile files
   std::vector<Source> sources;
 };
 

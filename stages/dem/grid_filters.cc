@@ -32,8 +32,8 @@ void MedianFilter(const GridSpec& spec, std::vector<cv::Mat>* bands, const cv::R
                   long* median_count) {
   cv::Mat& z = (*bands)[kElevation];
   const cv::Mat& s = (*bands)[kSigma];
-  const int fill = spec.fill_holes_cells;
-  const int h = spec.median_filter_cells / 2;
+  const int fill = spec.options.fill_holes_cells;
+  const int h = spec.options.median_filter_cells / 2;
   const cv::Rect region = cv::Rect(inner.x - fill, inner.y - fill, inner.width + 2 * fill, inner.height + 2 * fill) &
                           cv::Rect(h, h, z.cols - 2 * h, z.rows - 2 * h);
   cv::Mat out = z.clone();
@@ -108,7 +108,7 @@ void FillHoles(const GridSpec& spec, std::vector<cv::Mat>* bands, const cv::Rect
   for (int r = inner.y; r < inner.y + inner.height; ++r) {
     for (int c = inner.x; c < inner.x + inner.width; ++c) {
       if (!std::isnan(z.at<float>(r, c))) continue;
-      if (FillCell(*bands, r, c, spec.fill_holes_cells, &out) && counted.contains({c, r})) ++*filled_count;
+      if (FillCell(*bands, r, c, spec.options.fill_holes_cells, &out) && counted.contains({c, r})) ++*filled_count;
     }
   }
   *bands = out;
@@ -118,8 +118,8 @@ void FillHoles(const GridSpec& spec, std::vector<cv::Mat>* bands, const cv::Rect
 
 void PostProcess(const GridSpec& spec, std::vector<cv::Mat>* bands, const cv::Rect& inner, const cv::Rect& counted,
                  long* median_count, long* filled_count) {
-  if (spec.median_filter_cells > 0) MedianFilter(spec, bands, inner, counted, median_count);
-  if (spec.fill_holes_cells > 0) FillHoles(spec, bands, inner, counted, filled_count);
+  if (spec.options.median_filter_cells > 0) MedianFilter(spec, bands, inner, counted, median_count);
+  if (spec.options.fill_holes_cells > 0) FillHoles(spec, bands, inner, counted, filled_count);
 }
 
 namespace {
@@ -143,9 +143,9 @@ void ForEachInWindow(const cv::Mat& z, int r, int col, int h, F f) {
 
 cv::Mat Traversability(const GridSpec& spec, const cv::Mat& z, const cv::Rect& inner) {
   cv::Mat out(inner.size(), CV_32F, cv::Scalar(0));
-  const int h = spec.window_cells / 2;
-  const int need = std::max(3, spec.window_cells * spec.window_cells / 2);
-  const double tan_max = std::tan(spec.max_slope_deg * M_PI / 180), c = spec.cell_size_m;
+  const int h = spec.options.window_cells / 2;
+  const int need = std::max(3, spec.options.window_cells * spec.options.window_cells / 2);
+  const double tan_max = std::tan(spec.options.max_slope_deg * M_PI / 180), c = spec.cell_size_m;
   for (int r = inner.y; r < inner.y + inner.height; ++r) {
     for (int col = inner.x; col < inner.x + inner.width; ++col) {
       if (std::isnan(z.at<float>(r, col))) continue;
@@ -165,7 +165,7 @@ cv::Mat Traversability(const GridSpec& spec, const cv::Mat& z, const cv::Rect& i
         const double e = v - z.at<float>(r, col) - plane.dot(Eigen::Vector3d(1.0, dc * c, -dr * c));
         rss += e * e;
       });
-      const bool steep = plane.tail<2>().norm() > tan_max, rough = std::sqrt(rss / n) > spec.max_roughness_m;
+      const bool steep = plane.tail<2>().norm() > tan_max, rough = std::sqrt(rss / n) > spec.options.max_roughness_m;
       out.at<float>(r - inner.y, col - inner.x) = steep || rough ? 2.f : 1.f;
     }
   }

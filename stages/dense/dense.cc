@@ -17,6 +17,7 @@
 #include "seamap/core/parallel.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
+#include "seamap/core/stage.h"
 #include "seamap/formats/dense_cloud.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/manifest.h"
@@ -324,8 +325,7 @@ void WriteDenseManifest(const DenseOptions& o, const Workspace& workspace, const
 }  // namespace
 
 DenseSummary RunDense(const DenseOptions& options, const Workspace& workspace, int chunk) {
-  LogStageHeading("dense");
-  const Timer timer;
+  const Timer timer = StartStage("dense", options);
   const DenseInputs in = LoadInputs(workspace);
   DenseSummary s;
   s.pairs = static_cast<int>(in.pairs.size());
@@ -350,8 +350,7 @@ DenseSummary RunDense(const DenseOptions& options, const Workspace& workspace, i
 }
 
 DenseSummary MergeDense(const DenseOptions& options, const Workspace& workspace) {
-  LogStageHeading("dense (merge)");
-  const Timer timer;
+  const Timer timer = StartStage("dense (merge)", options);
   DenseSummary s;
   s.pairs = static_cast<int>(ReadImageList(workspace.Ingest().Images().string()).size());
   s.chunks = DenseChunkCount(s.pairs, options);

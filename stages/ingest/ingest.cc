@@ -6,6 +6,7 @@
 #include "seamap/core/fs.h"
 #include "seamap/core/logging.h"
 #include "seamap/core/timer.h"
+#include "seamap/core/stage.h"
 #include "seamap/formats/manifest.h"
 #include "seamap/formats/trajectory.h"
 #include "sources.h"
@@ -104,8 +105,7 @@ int CheckIngestInput(const IngestOptions& options) {
 }
 
 IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace) {
-  LogStageHeading("ingest");
-  Timer timer;
+  Timer timer = StartStage("ingest", options);
   ingest::Survey survey = LoadAndValidate(options);
   const fs::path folder = NormalizedPath(options.mission);
   const MissionSource source = survey.info.source;

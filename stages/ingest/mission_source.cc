@@ -23,16 +23,7 @@ PosePrior PriorAt(const FusionResult& nav, double t, int index) {
   size_t k = std::clamp<size_t>(it - s.begin(), 1, s.size() - 1);
   const FusedSample &a = s[k - 1], &b = s[k];
   const double u = std::clamp((t - a.time_s) / (b.time_s - a.time_s), 0.0, 1.0);
-  NavSample na, nb;
-  na.time_s = a.time_s;
-  na.position_ned_m = a.position_ned_m;
-  na.rpy_rad = a.rpy_rad;
-  na.altitude_m = a.altitude_m;
-  nb.time_s = b.time_s;
-  nb.position_ned_m = b.position_ned_m;
-  nb.rpy_rad = b.rpy_rad;
-  nb.altitude_m = b.altitude_m;
-  const NavSample m = InterpolateNav({na, nb}, t);
+  const NavSample m = InterpolateNav({a, b}, t);
   PosePrior p;
   p.index = index;
   p.time_s = t;

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "seamap/formats/mission.h"
+#include "seamap/nav/navigation.h"
 
 namespace seamap::ingest {
 
@@ -53,11 +54,9 @@ struct FixDecision {
   bool accepted = false;
 };
 
-struct FusedSample {
-  double time_s = 0.0;
-  Eigen::Vector3d position_ned_m = Eigen::Vector3d::Zero();
-  Eigen::Vector3d rpy_rad = Eigen::Vector3d::Zero();  // heading corrected by the estimated compass error
-  double altitude_m = 0.0;
+// A navigation sample (its heading corrected by the estimated compass error)
+// with its covariance.
+struct FusedSample : NavSample {
   // Over north, east, depth, roll, pitch, heading (m, rad).
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();
 };

@@ -25,6 +25,7 @@
 #include "seamap/core/options.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
+#include "seamap/core/stage.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/manifest.h"
 #include "seamap/geometry/rotation.h"
@@ -587,9 +588,7 @@ std::vector<TrackObservation> LoopTracks(const std::vector<LoopClosure>& table,
 }  // namespace
 
 LoopSummary RunLoops(const LoopOptions& options, const Workspace& workspace) {
-  CheckOptionsOrThrow(options);
-  LogStageHeading("loops");
-  const Timer timer;
+  const Timer timer = StartStage("loops", options);
   const IngestFiles ingest = workspace.Ingest();
   const MissionGraphInput base = LoadMissionGraphInput(workspace, false, false);
   const std::vector<ImagePair>& pairs = base.pairs;

@@ -24,6 +24,7 @@
 #include "seamap/core/options.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
+#include "seamap/core/stage.h"
 #include "seamap/formats/camera_views.h"
 #include "seamap/formats/dense_cloud.h"
 #include "seamap/formats/manifest.h"
@@ -593,8 +594,7 @@ MeshSummary WriteProducts(const MeshOptions& o, const Workspace& workspace, cons
 }  // namespace
 
 MeshSummary RunMesh(const MeshOptions& o, const Workspace& workspace) {
-  LogStageHeading("mesh");
-  const Timer timer;
+  const Timer timer = StartStage("mesh", o);
   const Context c = ReadContext(o, workspace);
   if (o.surface == "dem") {
     const std::string dem = workspace.Products().Dem().string();

@@ -303,14 +303,10 @@ bool SolvedCovariance(ceres::Problem* problem, Matrix6d* covariance) {
 void Refine(const Hypothesis& winner, const std::vector<RingCamera>& ring, const std::vector<Correspondences>& matched,
             const std::vector<double>& gate, double sigma_px, double scale_m, double scale_sigma_m,
             MultiCameraResult* out) {
-  const Eigen::Quaterniond q0(winner.r_v);
-  double q[4] = {q0.w(), q0.x(), q0.y(), q0.z()};
-  double t[3] = {winner.t_v.x(), winner.t_v.y(), winner.t_v.z()};
-  ceres::Problem::Options problem_options;
-  problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
-  problem.AddParameterBlock(q, 4, new LeftRotationManifold);
-  problem.AddParameterBlock(t, 3);
+  MotionProblem motion(Eigen::Quaterniond(winner.r_v), winner.t_v);
+  ceres::Problem& problem = motion.problem;
+  double* const q = motion.q;
+  double* const t = motion.t;
   int votes = 0;
   std::vector<int> inliers;
   for (size_t c = 0; c < ring.size(); ++c) {
@@ -341,7 +337,7 @@ void Refine(const Hypothesis& winner, const std::vector<RingCamera>& ring, const
     out->reason = "degenerate geometry (singular normal matrix)";
     return;
   }
-  out->motion = Rigid3(Eigen::Quaterniond(q[0], q[1], q[2], q[3]), Eigen::Vector3d(t[0], t[1], t[2]));
+  out->motion = motion.Motion();
   out->winner = winner.camera;
   out->votes = votes;
   out->ok = true;

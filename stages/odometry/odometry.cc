@@ -21,6 +21,7 @@
 #include "seamap/core/logging.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
+#include "seamap/core/stage.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/mission_info.h"
 #include "seamap/formats/odometry.h"
@@ -648,8 +649,7 @@ OdometrySummary OdometryRun::Run() {
 using odometry::OdometryRun;
 
 OdometrySummary RunOdometry(const OdometryOptions& options, const Workspace& workspace) {
-  CheckOptionsOrThrow(options);
-  LogStageHeading("odometry");
+  StartStage("odometry", options);
   OdometryRun run(options, workspace);
   return run.Run();
 }

@@ -101,9 +101,7 @@ bool SlidingWindow::Optimize(double* offset_px, double* offset_variance) {
   double& offset = f[first_point - 1];
 
   const RectifiedStereo stereo = RectifiedStereo::Of(camera_, options_.sigma_px);
-  ceres::Problem::Options problem_options;
-  problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
+  ceres::Problem problem(MotionProblem::OwningManifolds());
   for (size_t k = 0; k < poses_.size(); ++k) {
     problem.AddParameterBlock(&f[7 * k], 4, new LeftRotationManifold);
     problem.AddParameterBlock(&f[7 * k + 4], 3);

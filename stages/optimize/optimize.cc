@@ -17,6 +17,7 @@
 #include "seamap/core/logging.h"
 #include "seamap/core/options.h"
 #include "seamap/core/timer.h"
+#include "seamap/core/stage.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/manifest.h"
 #include "seamap/formats/mission_info.h"
@@ -316,9 +317,7 @@ void LogOptimizeResults(const OptimizeOptions& options, const MissionGraphResult
 }  // namespace
 
 OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& workspace) {
-  CheckOptionsOrThrow(options);
-  LogStageHeading("optimize");
-  const Timer timer;
+  const Timer timer = StartStage("optimize", options);
   const IngestFiles ingest = workspace.Ingest();
   const MissionGraphInput input = LoadMissionGraphInput(workspace, true, options.bundle.enabled);
   const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());

@@ -17,6 +17,7 @@
 #include "seamap/core/options.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
+#include "seamap/core/stage.h"
 #include "seamap/formats/camera_views.h"
 #include "seamap/formats/manifest.h"
 #include "seamap/formats/mission_info.h"
@@ -396,8 +397,7 @@ void WritePreview(const ProductFiles& products, int preview_px) {
 }  // namespace
 
 OrthoSummary RunOrtho(const OrthoOptions& o, const Workspace& workspace) {
-  LogStageHeading("ortho");
-  const Timer timer;
+  const Timer timer = StartStage("ortho", o);
   const IngestFiles ingest = workspace.Ingest();
   const ProductFiles products = workspace.Products();
   const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());

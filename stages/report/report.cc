@@ -25,6 +25,7 @@
 #include "seamap/formats/trajectory.h"
 #include "dem_section.h"
 #include "seamap/core/options.h"
+#include "seamap/core/stage.h"
 #include "seamap/geo/raster.h"
 #include "svg_plot.h"
 
@@ -515,8 +516,7 @@ ReportOptions::ReportOptions() { Table().SetDefaults(this); }
 bool ReportOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace) {
-  LogStageHeading("report");
-  Timer timer;
+  Timer timer = StartStage("report", options);
   const IngestFiles ingest = workspace.Ingest();
   const ProductFiles products = workspace.Products();
   const MissionInfo info = ReadMissionInfo(ingest.MissionInfo().string());

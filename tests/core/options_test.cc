@@ -3,7 +3,10 @@
 // the generated defaults.
 #include "seamap/core/options.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "seamap/core/error.h"
 #include "support/test_support.h"

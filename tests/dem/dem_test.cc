@@ -232,7 +232,7 @@ TEST(Dem, PointsSpilledToDiskGiveTheSameDemAsPointsInMemory) {
     dem::GridSpec spec;
     spec.cell_size_m = kCell;
     spec.epsg = kEpsg;
-    spec.tile_cells = 64;
+    spec.options.tile_cells = 64;
     spec.buffer_points = buffer;
     spec.sources = {dem::Source{true, false, "", 0}};
     const fs::path out = dir / std::to_string(buffer);
@@ -264,7 +264,7 @@ TEST(Dem, PointsSpilledToDiskGiveTheSameDemAsPointsInMemory) {
 
     // Bad step files are named. A plan made with another tile size:
     dem::GridSpec other = spec;
-    other.tile_cells = 128;
+    other.options.tile_cells = 128;
     testing::ExpectErrorAt([&] { dem::ReadPlan(out / "plan.json", other, out / "bins"); }, "plan.json", "tile_cells");
     // A tile file cut short:
     const fs::path bin_file = bins[0] / (read.tiles[0].Id() + ".bin");

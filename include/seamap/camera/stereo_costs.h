@@ -7,11 +7,14 @@
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/autodiff_manifold.h>
 #include <ceres/loss_function.h>
+#include <ceres/problem.h>
 #include <ceres/rotation.h>
 
 #include <string>
 
 #include <Eigen/Core>
+
+#include "seamap/geometry/rigid3.h"
 
 namespace seamap {
 
@@ -34,6 +37,30 @@ struct LeftRotationPlus {
   }
 };
 using LeftRotationManifold = ceres::AutoDiffManifold<LeftRotationPlus, 4, 3>;
+
+// A motion to refine: Ceres' two parameter blocks q [w, x, y, z] (on the
+// LeftRotationManifold) and t, in a problem that owns its manifolds.
+struct MotionProblem {
+  MotionProblem(const Eigen::Quaterniond& rotation, const Eigen::Vector3d& translation)
+      : q{rotation.w(), rotation.x(), rotation.y(), rotation.z()},
+        t{translation.x(), translation.y(), translation.z()},
+        problem(OwningManifolds()) {
+    problem.AddParameterBlock(q, 4, new LeftRotationManifold);
+    problem.AddParameterBlock(t, 3);
+  }
+  MotionProblem(const MotionProblem&) = delete;
+  MotionProblem& operator=(const MotionProblem&) = delete;
+  Rigid3 Motion() const { return Rigid3(Eigen::Quaterniond(q[0], q[1], q[2], q[3]), Eigen::Vector3d(t[0], t[1], t[2])); }
+  static ceres::Problem::Options OwningManifolds() {
+    ceres::Problem::Options options;
+    options.manifold_ownership = ceres::TAKE_OWNERSHIP;
+    return options;
+  }
+
+  double q[4];
+  double t[3];
+  ceres::Problem problem;
+};
 
 // Mahon's ML 3D registration, with the point covariances evaluated at the
 // current estimate: W (p_from - (R p_to + t)), W the inverse Cholesky factor

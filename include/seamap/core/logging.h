@@ -8,7 +8,4 @@ namespace seamap {
 // Sets the process-wide log level: 0 = info, 1 = debug, 2+ = trace; quiet = warnings only.
 void InitLogging(int verbosity, bool quiet = false);
 
-// A heading line for a stage ("== ingest ==").
-void LogStageHeading(const std::string& stage);
-
 }  // namespace seamap

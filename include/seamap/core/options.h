@@ -13,7 +13,7 @@
 #include <variant>
 #include <vector>
 
-#include <nlohmann/json.hpp>
+#include <nlohmann/json_fwd.hpp>
 
 #include "seamap/core/error.h"
 
@@ -173,9 +173,10 @@ class OptionTable {
     RequireOwner(typeid(T));
     return CheckOf(&options, why);
   }
-  // {key: value}; a null nullable number (NaN) is null.
-  template <typename T>
-  nlohmann::json Values(const T& options) const {
+  // {key: value}; a null nullable number (NaN) is null. (Json is a template
+  // parameter only so that this header needs no more than json_fwd.hpp.)
+  template <typename T, typename Json = nlohmann::json>
+  Json Values(const T& options) const {
     RequireOwner(typeid(T));
     return ValuesOf(&options);
   }
@@ -220,7 +221,7 @@ class BoundOptions {
   // Applies the section of a YAML file (absent: nothing); unknown keys and
   // bad values are errors that name the file, line and key path.
   void ApplyYamlFile(const std::string& path) const;
-  nlohmann::json Values() const { return table_->ValuesOf(options_); }
+  nlohmann::json Values() const;
   bool Check(std::string* why) const { return table_->CheckOf(options_, why); }
 
  private:

@@ -8,6 +8,16 @@
 #include "seamap/core/options.h"
 
 namespace seamap {
+namespace sim {
+
+// The USBL's quality (the rows usbl_* of SimulateOptions' table): 1-sigma
+// per horizontal axis, mean interval between fixes and the fraction of
+// gross outliers.
+struct UsblSpec {
+  double sigma_h_m, period_s, outlier_rate;
+};
+
+}  // namespace sim
 
 // Options: the table in stages/tools/simulate/simulate.cc (`seamap simulate --help`)
 // holds the tunables; the output folder, the seed and --no-images are
@@ -19,7 +29,7 @@ struct SimulateOptions {
   uint64_t seed = 1;           // same seed -> same files
   int threads;
   bool render_images = true;   // false: navigation and ground truth only (fast)
-  double usbl_sigma_h_m, usbl_period_s, usbl_outlier_rate;
+  sim::UsblSpec usbl;
   int ring_cameras;
 
   SimulateOptions();

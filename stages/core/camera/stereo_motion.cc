@@ -32,12 +32,12 @@ Eigen::Matrix3d Whitening(const Correspondence& c, const Eigen::Matrix3d& r) {
 bool Refine(const std::vector<Correspondence>& c, const std::vector<int>& best, const Rigid3& best_t,
             const RectifiedCamera& camera, const MotionOptions& o, MotionEstimate* result) {
   MotionEstimate& out = *result;
+  // Not a MotionProblem: Ceres orders the blocks of an elimination group by
+  // address, and these stack blocks' order fixes the last bits of the result.
   const Eigen::Quaterniond q0 = best_t.rotation;
   double q[4] = {q0.w(), q0.x(), q0.y(), q0.z()};
   double t[3] = {best_t.translation.x(), best_t.translation.y(), best_t.translation.z()};
-  ceres::Problem::Options problem_options;
-  problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
+  ceres::Problem problem(MotionProblem::OwningManifolds());
   problem.AddParameterBlock(q, 4, new LeftRotationManifold);
   problem.AddParameterBlock(t, 3);
   std::vector<std::array<double, 3>> points;

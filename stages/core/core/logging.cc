@@ -1,5 +1,7 @@
 #include "seamap/core/logging.h"
 
+#include "seamap/core/stage.h"
+
 #include <spdlog/sinks/stdout_color_sinks.h>
 
 namespace seamap {
@@ -18,6 +20,6 @@ void InitLogging(int verbosity, bool quiet) {
   spdlog::set_level(level);
 }
 
-void LogStageHeading(const std::string& stage) { spdlog::info("== {} ==", stage); }
+void LogStageHeading(const std::string& heading) { spdlog::info("== {} ==", heading); }
 
 }  // namespace seamap

@@ -6,6 +6,7 @@
 #include <cstdlib>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
 #include "core/yaml_file.h"
@@ -405,6 +406,8 @@ std::string OptionTable::DefaultsYaml() const {
   }
   return out;
 }
+
+nlohmann::json BoundOptions::Values() const { return table_->ValuesOf(options_); }
 
 void BoundOptions::Set(const std::string& key, const std::string& text, const std::string& where) const {
   const std::string& section = table_->section();

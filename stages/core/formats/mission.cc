@@ -416,26 +416,47 @@ void WriteFixesCsv(const std::vector<FixRecord>& fixes, const fs::path& path) {
   out.Commit();
 }
 
-std::vector<IndexRecord> ReadImageIndex(const fs::path& path) {
+namespace {
+
+// The rows of an image index: strictly increasing time_s and an image name in
+// each of `columns`, none empty and none listed twice; at least one row
+// (`rows` says what a row is, for the message).
+std::vector<RingIndexRecord> ReadImageRows(const fs::path& path, const std::vector<std::string>& columns,
+                                           const std::string& rows) {
   CsvReader csv(path.string());
-  const int ct = csv.RequireColumn("time_s"), cl = csv.RequireColumn("left"), cr = csv.RequireColumn("right");
-  std::vector<IndexRecord> out;
+  const int ct = csv.RequireColumn("time_s");
+  std::vector<int> cs;
+  for (const std::string& c : columns) cs.push_back(csv.RequireColumn(c));
+  std::vector<RingIndexRecord> out;
   std::set<std::string> names;
   while (csv.Next()) {
-    IndexRecord r;
+    RingIndexRecord r;
     r.time_s = csv.Double(ct);
     CheckIncreasing(csv, out.empty() ? 0 : out.back().time_s, r.time_s, out.empty());
-    r.left = csv.String(cl);
-    r.right = csv.String(cr);
     r.line = csv.line();
-    if (r.left.empty() || r.right.empty()) csv.Fail("expected left and right image file names");
-    if (r.left == r.right) csv.Fail("left and right name the same file '" + r.left + "'");
-    for (const std::string& n : {r.left, r.right}) {
-      if (!names.insert(n).second) csv.Fail("image '" + n + "' is listed twice");
+    for (size_t k = 0; k < cs.size(); ++k) {
+      const std::string name = csv.String(cs[k]);
+      if (name.empty()) csv.Fail("expected an image file name in column '" + columns[k] + "'");
+      const auto same = std::find(r.images.begin(), r.images.end(), name);
+      if (same != r.images.end()) {
+        csv.Fail(columns[same - r.images.begin()] + " and " + columns[k] + " name the same file '" + name + "'");
+      }
+      if (!names.insert(name).second) csv.Fail("image '" + name + "' is listed twice");
+      r.images.push_back(name);
     }
     out.push_back(r);
   }
-  if (out.empty()) throw InputError(path.string(), csv.line(), "expected at least one image pair");
+  if (out.empty()) throw InputError(path.string(), csv.line(), "expected at least one " + rows);
+  return out;
+}
+
+}  // namespace
+
+std::vector<IndexRecord> ReadImageIndex(const fs::path& path) {
+  std::vector<IndexRecord> out;
+  for (RingIndexRecord& r : ReadImageRows(path, {"left", "right"}, "image pair")) {
+    out.push_back({r.time_s, std::move(r.images[0]), std::move(r.images[1]), r.line});
+  }
   return out;
 }
 
@@ -448,26 +469,9 @@ void WriteImageIndex(const std::vector<IndexRecord>& records, const fs::path& pa
 }
 
 std::vector<RingIndexRecord> ReadRingIndex(const fs::path& path, int cameras) {
-  CsvReader csv(path.string());
-  const int ct = csv.RequireColumn("time_s");
-  std::vector<int> columns;
-  for (int i = 0; i < cameras; ++i) columns.push_back(csv.RequireColumn("cam" + std::to_string(i)));
-  std::vector<RingIndexRecord> out;
-  std::set<std::string> names;
-  while (csv.Next()) {
-    RingIndexRecord r;
-    r.time_s = csv.Double(ct);
-    CheckIncreasing(csv, out.empty() ? 0 : out.back().time_s, r.time_s, out.empty());
-    r.line = csv.line();
-    for (int c : columns) {
-      r.images.push_back(csv.String(c));
-      if (r.images.back().empty()) csv.Fail("expected an image file name in every cam column");
-      if (!names.insert(r.images.back()).second) csv.Fail("image '" + r.images.back() + "' is listed twice");
-    }
-    out.push_back(r);
-  }
-  if (out.empty()) throw InputError(path.string(), csv.line(), "expected at least one row of ring images");
-  return out;
+  std::vector<std::string> columns;
+  for (int i = 0; i < cameras; ++i) columns.push_back("cam" + std::to_string(i));
+  return ReadImageRows(path, columns, "row of ring images");
 }
 
 void WriteRingIndex(const std::vector<RingIndexRecord>& records, const fs::path& path) {

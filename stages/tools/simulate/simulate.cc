@@ -18,6 +18,7 @@
 #include "seamap/core/logging.h"
 #include "seamap/core/progress.h"
 #include "seamap/core/timer.h"
+#include "seamap/core/stage.h"
 #include "seamap/formats/acfr.h"
 #include "seamap/formats/mission.h"
 #include "seamap/formats/trajectory.h"
@@ -203,15 +204,6 @@ sim::TerrainSpec TerrainAround(const sim::SurveyPath& path, uint64_t seed) {
   spec.east_max_m = hi.y() + margin;
   spec.seed = seed;
   return spec;
-}
-
-// The USBL's quality as the options give it.
-sim::UsblSpec UsblOf(const SimulateOptions& options) {
-  sim::UsblSpec usbl;
-  usbl.sigma_h_m = options.usbl_sigma_h_m;
-  usbl.period_s = options.usbl_period_s;
-  usbl.outlier_rate = options.usbl_outlier_rate;
-  return usbl;
 }
 
 // The vehicle's imaging payload: the stereo rig and its mounting (vehicle
@@ -498,11 +490,11 @@ const OptionTable& SimulateOptions::Table() {
       {"preset", &SimulateOptions::preset, "", Choices{"tiny", "small", "medium"}, "small",
        "survey size: about 30 (tiny), 200 (small) or 1000 (medium) stereo pairs"},
       {"threads", &SimulateOptions::threads, "", Range::AtLeast(0), 0, "render threads (0: all cores)"},
-      {"usbl_sigma_h_m", &SimulateOptions::usbl_sigma_h_m, "m", Range::Above(0), 1.5,
+      {"usbl_sigma_h_m", Member(&SimulateOptions::usbl, &sim::UsblSpec::sigma_h_m), "m", Range::Above(0), 1.5,
        "USBL fix 1-sigma per horizontal axis"},
-      {"usbl_period_s", &SimulateOptions::usbl_period_s, "s", Range::Above(0), 15.0,
+      {"usbl_period_s", Member(&SimulateOptions::usbl, &sim::UsblSpec::period_s), "s", Range::Above(0), 15.0,
        "mean interval between USBL fixes (each uniform in [2/3, 4/3] of it)"},
-      {"usbl_outlier_rate", &SimulateOptions::usbl_outlier_rate, "", Range::Closed(0, 0.5), 1.0 / 12.0,
+      {"usbl_outlier_rate", Member(&SimulateOptions::usbl, &sim::UsblSpec::outlier_rate), "", Range::Closed(0, 0.5), 1.0 / 12.0,
        "fraction of USBL fixes with a gross 8-20 m error"},
       {"ring_cameras", &SimulateOptions::ring_cameras, "", Range::Closed(3, 12).OrZero("none"), 0,
        "also a ring of this many monocular cameras looking outwards and down (Ladybug-style), synchronised with "
@@ -519,9 +511,7 @@ bool SimulateOptions::Check(std::string* why) const {
 }
 
 SimulateSummary RunSimulate(const SimulateOptions& options) {
-  CheckOptionsOrThrow(options);
-  LogStageHeading("simulate");
-  Timer timer;
+  Timer timer = StartStage("simulate", options);
   const fs::path out = NormalizedPath(options.out);
   if (fs::exists(out) && !fs::is_empty(out) && !fs::exists(GroundTruthFiles{out / "gt"}.Info())) {
     throw IoError(out.string(), "exists and is not a simulated survey (no gt/simulation.yaml): refusing to replace it");
@@ -540,7 +530,7 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
                spec.north_max_m - spec.north_min_m, spec.east_max_m - spec.east_min_m, terrain.MinDepth(),
                terrain.MaxDepth(), terrain.MaxDepth() - terrain.MinDepth(), terrain.MaxSlope());
   const sim::TrueTrajectory truth(path, terrain, preset, kStartTimeS);
-  const sim::NavSimulation nav = sim::SimulateNavigation(truth, terrain, options.seed, UsblOf(options));
+  const sim::NavSimulation nav = sim::SimulateNavigation(truth, terrain, options.seed, options.usbl);
   const Payload payload = MakePayload(preset, options.ring_cameras);
   const LocalNedFrame frame(kOrigin);
   const std::vector<double> image_times = ImageTimes(preset, lead_in_m, truth);

@@ -9,6 +9,7 @@
 
 #include "seamap/formats/mission.h"
 #include "seamap/nav/navigation.h"
+#include "seamap/simulate/simulate.h"
 #include "terrain.h"
 
 namespace seamap::sim {
@@ -98,15 +99,7 @@ struct NavSimulation {
   double final_drift_m = 0, max_drift_m = 0;  // DR horizontal error growth (without the initial offset)
 };
 
-// The USBL's quality: 1-sigma per horizontal axis, mean interval between
-// fixes (uniform in [2/3, 4/3] of it) and the fraction of gross outliers.
-struct UsblSpec {
-  double sigma_h_m = 1.5;
-  double period_s = 15.0;
-  double outlier_rate = 1.0 / 12.0;
-};
-
 NavSimulation SimulateNavigation(const TrueTrajectory& truth, const Terrain& terrain, uint64_t seed,
-                                 const UsblSpec& usbl = UsblSpec());
+                                 const UsblSpec& usbl);
 
 }  // namespace seamap::sim
