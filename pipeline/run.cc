@@ -6,7 +6,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <regex>
 #include <thread>
 
@@ -101,8 +103,15 @@ fs::path PipelineDir() {
 class RunLock {
  public:
   explicit RunLock(const fs::path& path) : fd_(open(path.c_str(), O_CREAT | O_RDWR, 0644)) {
-    if (fd_ < 0 || flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      throw IoError(path.parent_path().string(), "another seamap run is using this output folder");
+    if (fd_ < 0) {
+      // Not another run: the folder refuses the lock file (read-only, full, not ours).
+      throw IoError(path.string(), std::string("cannot open the run's lock file for writing: ") + std::strerror(errno));
+    }
+    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int e = errno;
+      close(fd_);
+      throw IoError(path.parent_path().string(), e == EWOULDBLOCK ? "another seamap run is using this output folder"
+                                                                  : std::string("cannot lock: ") + std::strerror(e));
     }
   }
   ~RunLock() {
@@ -200,7 +209,13 @@ bool RunOptions::Check(std::string* why) const {
   if (out.empty()) return *why = "--out: an output folder is required", false;
   if (cores < 0) return *why = "--cores: expected 0 (all) or a positive count", false;
   {
-    const std::string m = NormalizedPath(mission).string() + "/", o = NormalizedPath(out).string() + "/";
+    // Through symlinks too: the folders as they resolve (OUT need not exist yet).
+    auto resolved = [](const std::string& path) {
+      std::error_code ec;
+      const fs::path r = fs::weakly_canonical(NormalizedPath(path), ec);
+      return (ec ? NormalizedPath(path) : r).string() + "/";
+    };
+    const std::string m = resolved(mission), o = resolved(out);
     if (o.rfind(m, 0) == 0) return *why = "--out: the output folder must not be inside the mission folder", false;
   }
   if (profile != "local" && profile != "slurm") return *why = "--profile '" + profile + "': expected local or slurm", false;

@@ -42,6 +42,7 @@ seamap_add_library(seamap_core
     core/graph/mission_graph_points.cc
     core/graph/mission_graph_poses.cc
     core/graph/pose_graph.cc
+    core/nav/limits.cc
     core/nav/navigation.cc
     core/nav/nmea.cc
     core/nav/pd0.cc

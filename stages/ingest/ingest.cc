@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <fmt/format.h>
+
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
 #include "seamap/core/logging.h"
@@ -82,6 +84,26 @@ std::vector<TrajectoryRow> TrajectoryFromPriors(const ingest::Survey& survey) {
   return rows;
 }
 
+// The last guard against a wrong product: a navigation sample or pose prior
+// that is not finite (a damaged record that no check caught) stops ingest,
+// naming where the navigation came from and the time, before anything is written.
+void CheckFinite(const ingest::Survey& survey) {
+  auto finite = [](const PosePrior& p) {
+    return std::isfinite(p.time_s) && p.position_ned_m.allFinite() && p.rpy_rad.allFinite() &&
+           p.covariance.allFinite() && !std::isinf(p.altitude_m);  // altitude: NaN is "unknown"
+  };
+  for (const auto* list : {&survey.navigation, &survey.priors}) {
+    for (const PosePrior& p : *list) {
+      if (!p.has_prior || finite(p)) continue;
+      const bool prior = list == &survey.priors;
+      throw InputError(survey.inputs.empty() ? "" : survey.inputs.front().string(), 0,
+                       fmt::format("the navigation solution is not finite at time {:.3f} s ({} {}): a damaged "
+                                   "navigation record that the checks did not catch; please report it",
+                                   p.time_s, prior ? "pose prior of pair" : "sample", p.index));
+    }
+  }
+}
+
 ingest::Survey LoadAndValidate(const IngestOptions& options) {
   CheckOptionsOrThrow(options);
   const fs::path folder = NormalizedPath(options.mission);
@@ -90,6 +112,7 @@ ingest::Survey LoadAndValidate(const IngestOptions& options) {
   ingest::Survey survey = source == MissionSource::kMission ? ingest::LoadMission(folder, options)
                           : source == MissionSource::kAcfr  ? ingest::LoadAcfr(folder, options)
                                                             : ingest::LoadKitti(folder, options);
+  CheckFinite(survey);
   if (options.check_images) {
     ingest::CheckImages(survey);
   } else {

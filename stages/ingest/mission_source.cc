@@ -40,9 +40,11 @@ nlohmann::json Diagnostics(const FusionResult& nav, const std::vector<SensorRepo
   j["navigation"] = mode;
   nlohmann::json list = nlohmann::json::array();
   for (const SensorReport& s : sensors) {
+    nlohmann::json skipped = nlohmann::json::array();
+    for (const SensorReport::Skip& k : s.skipped) skipped.push_back({{"where", k.where}, {"why", k.why}});
     list.push_back({{"file", s.file}, {"type", s.type}, {"format", s.format}, {"records", s.records}, {"used", s.used},
-                    {"bad", s.bad}, {"backwards", s.backwards}, {"no_time", s.no_time}, {"gaps", s.gaps},
-                    {"max_gap_s", s.max_gap_s}});
+                    {"bad", s.bad}, {"backwards", s.backwards}, {"no_time", s.no_time}, {"implausible", s.implausible},
+                    {"gaps", s.gaps}, {"max_gap_s", s.max_gap_s}, {"skipped", skipped}});
   }
   j["sensors"] = list;
   const int n = nav.num_accepted + nav.num_rejected;

@@ -12,6 +12,7 @@
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
 #include "seamap/geometry/rotation.h"
+#include "seamap/nav/limits.h"
 #include "seamap/nav/nmea.h"
 #include "seamap/nav/pd0.h"
 
@@ -41,14 +42,19 @@ class Stream {
     ++report_->records;
     if (std::isnan(log_time_s)) {
       ++report_->no_time;
-      Warn(where, "no UNIX time (no date before this record): skipped");
+      Skip(where, "no UNIX time (no date before this record)");
       return;
     }
     const double t = log_time_s + sensor_.time_offset_s;
     if (!samples_.empty() && t <= samples_.back().time_s) {
       ++report_->backwards;
-      Warn(where, fmt::format("time {:.3f} s is not after the previous record's {:.3f} s: skipped", t,
-                              samples_.back().time_s));
+      Skip(where, fmt::format("time {:.3f} s is not after the previous record's {:.3f} s", t, samples_.back().time_s));
+      return;
+    }
+    const std::string implausible = Implausible(value, extra);
+    if (!implausible.empty()) {
+      ++report_->implausible;
+      Skip(where, implausible);
       return;
     }
     samples_.push_back({t, value, extra, where, world});
@@ -56,15 +62,27 @@ class Stream {
   void Bad(const std::string& where, const std::string& what) {
     ++report_->records;
     ++report_->bad;
-    Warn(where, what);
+    Skip(where, what);
   }
-  // Records the parser already skipped (and warned about).
-  void CountBad(int64_t n) {
+  // Records the reader already skipped, `n` of them, with its warnings (the
+  // first of them, each "FILE:LINE: why" or "FILE: byte N: why"), which are
+  // logged and listed.
+  void CountBad(int64_t n, const std::vector<std::string>& warnings) {
     report_->records += n;
     report_->bad += n;
+    const std::string path = sensor_.path.string();
+    for (const std::string& w : warnings) {
+      spdlog::warn("{}", w);
+      const size_t colon = w.find(": ", std::min(w.size(), path.size() + 1));
+      if (report_->skipped.size() >= SensorReport::kMaxListedSkips) continue;
+      if (colon == std::string::npos) report_->skipped.push_back({path, w});
+      else report_->skipped.push_back({w.substr(0, colon), w.substr(colon + 2)});
+    }
   }
-  void Warn(const std::string& where, const std::string& what) {
-    if (warnings_++ < kMaxWarnings) spdlog::warn("{}: {}", where, what);
+  // A record left out: warned about (the first kMaxWarnings) and listed.
+  void Skip(const std::string& where, const std::string& why) {
+    if (warnings_++ < kMaxWarnings) spdlog::warn("{}: {}: skipped", where, why);
+    if (report_->skipped.size() < SensorReport::kMaxListedSkips) report_->skipped.push_back({where, why});
   }
   // Counts gaps; requires samples over [t0, t1].
   std::vector<Timed> Finish(double max_gap_s, double t0, double t1) {
@@ -80,16 +98,53 @@ class Stream {
     report_->used = static_cast<int64_t>(samples_.size());
     const bool covers = !samples_.empty() && samples_.front().time_s <= t0 && samples_.back().time_s >= t1;
     if (sensor_.type != NavSensorType::kFix && !covers) {
+      // The first skipped record says why when the log could not carry the solution.
+      const std::string first =
+          report_->skipped.empty() ? ""
+                                   : fmt::format(" ({} of {} records skipped; the first, {}: {})",
+                                                 report_->records - report_->used, report_->records,
+                                                 report_->skipped.front().where, report_->skipped.front().why);
       throw InputError(sensor_.path.string(), 0,
                        samples_.empty()
-                           ? fmt::format("{} log has no usable samples", report_->type)
-                           : fmt::format("{} samples span [{:.3f}, {:.3f}] s but the images need [{:.3f}, {:.3f}] s",
-                                         report_->type, samples_.front().time_s, samples_.back().time_s, t0, t1));
+                           ? fmt::format("{} log has no usable samples{}", report_->type, first)
+                           : fmt::format("{} samples span [{:.3f}, {:.3f}] s but the images need [{:.3f}, {:.3f}] s{}",
+                                         report_->type, samples_.front().time_s, samples_.back().time_s, t0, t1,
+                                         first));
     }
     return std::move(samples_);
   }
 
  private:
+  // What makes a sample implausible for this sensor (nav/limits.h), "" when nothing does.
+  std::string Implausible(const Eigen::Vector3d& value, double extra) const {
+    using namespace nav_limits;
+    std::string why;
+    auto check = [&](const NavLimit& limit, double v) {
+      if (why.empty()) why = limit.Violation(v);
+    };
+    const double deg = 180.0 / M_PI;
+    switch (sensor_.type) {
+      case NavSensorType::kDvl:
+        for (int k = 0; k < 3; ++k) check(kVelocity, value[k]);
+        if (!std::isnan(extra)) check(kAltitude, extra);  // no bottom lock: no altitude
+        break;
+      case NavSensorType::kAttitude:
+        check(kRoll, value.x() * deg);
+        check(kPitch, value.y() * deg);
+        check(kHeading, value.z() * deg);
+        break;
+      case NavSensorType::kDepth:
+        check(kDepth, value.x());
+        break;
+      case NavSensorType::kFix:
+        check(kLatitude, value.x());
+        check(kLongitude, value.y());
+        check(kFixSigma, extra);
+        break;
+    }
+    return why;
+  }
+
   const NavSensor& sensor_;
   SensorReport* report_;
   std::vector<Timed> samples_;
@@ -155,8 +210,7 @@ void ReadPd0(const NavSensor& s, Stream* stream) {
     const double altitude = beams > 0 ? range / beams * std::cos(kBeamAngle[e.fixed.BeamAngleCode()] * M_PI / 180) : NAN;
     stream->Add(t, velocity, altitude, where, frame == Pd0Frame::kEarth);
   }
-  for (const std::string& w : reader.warnings()) spdlog::warn("{}", w);
-  stream->CountBad(reader.num_bad());
+  stream->CountBad(reader.num_bad(), reader.warnings());
 }
 
 void ReadNmea(const NavSensor& s, Stream* stream, bool* heading_only) {
@@ -187,9 +241,7 @@ void ReadNmea(const NavSensor& s, Stream* stream, bool* heading_only) {
     *heading_only = true;
     for (const auto& [rec, where] : hdt) stream->Add(rec.time_s, Eigen::Vector3d(0, 0, rec.heading_deg * M_PI / 180.0), NAN, where);
   }
-  const int64_t bad = reader.num_bad_checksum() + reader.num_malformed();
-  for (const std::string& w : reader.warnings()) spdlog::warn("{}", w);
-  stream->CountBad(bad);
+  stream->CountBad(reader.num_bad_checksum() + reader.num_malformed(), reader.warnings());
 }
 
 void ReadCsv(const NavSensor& s, Stream* stream) {
@@ -223,9 +275,6 @@ void ReadCsv(const NavSensor& s, Stream* stream) {
     if (s.type == NavSensorType::kFix) {
       if (!std::isnan(s.sigma_h_m)) x = s.sigma_h_m;
       if (!(x > 0)) csv.Fail("sigma_h_m: expected a positive 1-sigma in metres");
-    }
-    if (s.type == NavSensorType::kAttitude && std::abs(v.y()) > M_PI_2 + 1e-9) {
-      csv.Fail(fmt::format("pitch_rad {} outside [-pi/2, pi/2] (degrees given by mistake?)", v.y()));
     }
     stream->Add(csv.Double(ct), v, x, Where(s.path, csv.line()));
   }

@@ -21,8 +21,16 @@ struct SensorReport {
   int64_t bad = 0;        // bad checksum, truncated, malformed or invalid measurement
   int64_t backwards = 0;  // time not after the previous record's
   int64_t no_time = 0;    // no UNIX time (NMEA before any date)
+  int64_t implausible = 0;  // a value missing or outside its physical range (nav/limits.h)
   int64_t gaps = 0;       // gaps longer than max_gap_s
   double max_gap_s = 0.0;
+  // The skipped records that can be named (file:line or file: byte offset)
+  // with the reason, the first kMaxListedSkips of them.
+  struct Skip {
+    std::string where, why;
+  };
+  std::vector<Skip> skipped;
+  static constexpr size_t kMaxListedSkips = 200;
 };
 
 struct RawNavigation {

@@ -125,15 +125,25 @@ std::string NavigationSection(const std::vector<PosePrior>& nav, const std::vect
   html += "</table>\n";
   if (d.contains("sensors") && !d["sensors"].empty()) {
     html += "<table>\n<tr><th>sensor</th><th>format</th><th>records</th><th>used</th><th>bad</th><th>time "
-            "backwards</th><th>no date</th><th>gaps</th><th>longest gap</th><th>file</th></tr>\n";
+            "backwards</th><th>no date</th><th>implausible</th><th>gaps</th><th>longest gap</th><th>file</th></tr>\n";
+    std::string skipped;
     for (const auto& s : d["sensors"]) {
       html += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>"
-                          "<td>{:.2f} s</td><td>{}</td></tr>\n",
+                          "<td>{}</td><td>{:.2f} s</td><td>{}</td></tr>\n",
                           Escape(s["type"]), Escape(s["format"]), s["records"].get<int64_t>(), s["used"].get<int64_t>(),
                           s["bad"].get<int64_t>(), s["backwards"].get<int64_t>(), s["no_time"].get<int64_t>(),
-                          s["gaps"].get<int64_t>(), s["max_gap_s"].get<double>(), Escape(s["file"]));
+                          s.value("implausible", int64_t{0}), s["gaps"].get<int64_t>(), s["max_gap_s"].get<double>(),
+                          Escape(s["file"]));
+      for (const auto& k : s.value("skipped", nlohmann::json::array())) {
+        skipped += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td></tr>\n", Escape(s["type"]), Escape(k["where"]),
+                               Escape(k["why"]));
+      }
     }
     html += "</table>\n";
+    if (!skipped.empty()) {
+      html += "<h3>Skipped navigation records</h3>\n<p>Left out of the solution (the first 200 of each log).</p>\n"
+              "<table>\n<tr><th>sensor</th><th>record</th><th>why</th></tr>\n" + skipped + "</table>\n";
+    }
   }
   if (fixes.empty()) return html;
   // Position vs fixes, north and east over time, with the solution's 2-sigma band.

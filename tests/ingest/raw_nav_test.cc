@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -174,6 +175,79 @@ TEST(RawNav, DamagedLogsAreCountedNotFatal) {
   EXPECT_EQ(SensorReport(d, "depth")["backwards"], 1);
   EXPECT_EQ(ReadPosePriors(Workspace(out).Ingest().PosePriors().string()).size(),
             ReadTrajectoryCsv((TinySurvey() / "gt" / "trajectory.csv").string()).size());
+}
+
+// Line `k` of an NMEA log with field `field` replaced by `value` and the checksum made right again.
+void SetNmeaField(std::vector<std::string>* lines, size_t k, size_t field, const std::string& value) {
+  std::string& line = (*lines)[k];
+  std::vector<std::string> fields;
+  std::stringstream body(line.substr(0, line.rfind('*')));
+  for (std::string f; std::getline(body, f, ',');) fields.push_back(f);
+  fields.at(field) = value;
+  std::string joined;
+  for (size_t i = 0; i < fields.size(); ++i) joined += (i ? "," : "") + fields[i];
+  line = NmeaWithChecksum(joined);
+}
+
+// Values that parse but cannot be (an empty, NaN or absurd field with a valid
+// checksum, an absurd depth) are skipped, counted, listed with their file,
+// line and reason; the solution stays finite and close to the clean one's.
+TEST(RawNav, ImplausibleRecordsAreSkippedAndListed) {
+  const fs::path m = CopyTinyMission("RawNav.Implausible");
+  std::vector<std::string> att = ReadLines(m / "nav" / "raw" / "attitude.nmea");
+  ASSERT_EQ(att[20].rfind("$PASHR", 0), 0u);
+  SetNmeaField(&att, 20, 2, "");        // no heading
+  SetNmeaField(&att, 30, 4, "nan");     // roll: not a finite number (malformed)
+  SetNmeaField(&att, 40, 2, "999.99");  // heading out of range
+  SetNmeaField(&att, 50, 4, "+1e308");  // roll out of range
+  WriteLines(m / "nav" / "raw" / "attitude.nmea", att);
+  std::vector<std::string> depth = ReadLines(m / "nav" / "raw" / "depth.csv");
+  depth[60] = depth[60].substr(0, depth[60].find(',')) + ",1e30";
+  WriteLines(m / "nav" / "raw" / "depth.csv", depth);
+  const fs::path dir = m.parent_path();
+  Ingest(m, dir / "damaged");
+  Ingest(TinySurvey(), dir / "clean");
+
+  const nlohmann::json d = Diagnostics(dir / "damaged");
+  const nlohmann::json a = SensorReport(d, "attitude"), z = SensorReport(d, "depth");
+  EXPECT_EQ(a["implausible"], 3);
+  EXPECT_EQ(a["bad"], 1);
+  EXPECT_EQ(z["implausible"], 1);
+  auto listed = [](const nlohmann::json& s, const std::string& where, const std::string& why) {
+    for (const auto& k : s["skipped"]) {
+      if (k["where"].get<std::string>().find(where) != std::string::npos &&
+          k["why"].get<std::string>().find(why) != std::string::npos) {
+        return true;
+      }
+    }
+    return false;
+  };
+  EXPECT_TRUE(listed(a, "attitude.nmea:21", "no heading")) << a["skipped"].dump();
+  EXPECT_TRUE(listed(a, "attitude.nmea:31", "not a finite number")) << a["skipped"].dump();
+  EXPECT_TRUE(listed(a, "attitude.nmea:41", "heading 999.99 deg outside [-360, 360]")) << a["skipped"].dump();
+  EXPECT_TRUE(listed(a, "attitude.nmea:51", "roll 1e+308 deg outside")) << a["skipped"].dump();
+  EXPECT_TRUE(listed(z, "depth.csv:61", "depth 1e+30 m outside")) << z["skipped"].dump();
+
+  const auto damaged = ReadPosePriors(Workspace(dir / "damaged").Ingest().PosePriors().string());
+  const auto clean = ReadPosePriors(Workspace(dir / "clean").Ingest().PosePriors().string());
+  ASSERT_EQ(damaged.size(), clean.size());
+  for (size_t i = 0; i < damaged.size(); ++i) {
+    ASSERT_TRUE(damaged[i].position_ned_m.allFinite() && damaged[i].rpy_rad.allFinite()) << i;
+    EXPECT_LT((damaged[i].position_ned_m - clean[i].position_ned_m).norm(), 0.02) << i;
+    EXPECT_LT((damaged[i].rpy_rad - clean[i].rpy_rad).norm(), 0.005) << i;
+  }
+}
+
+// A log whose every record is implausible (an attitude CSV in degrees) cannot
+// carry the solution: the error names the file, the first skipped record and why.
+TEST(RawNav, ALogWithNothingPlausibleIsAnErrorThatSaysWhy) {
+  const fs::path m = CopyTinyMission("RawNav.AllImplausible");
+  std::vector<std::string> depth = ReadLines(m / "nav" / "raw" / "depth.csv");
+  for (size_t k = 1; k < depth.size(); ++k) depth[k] = depth[k].substr(0, depth[k].find(',')) + ",-20000";
+  WriteLines(m / "nav" / "raw" / "depth.csv", depth);
+  testing::ExpectErrorAt([&] { Ingest(m, m.parent_path() / "out"); }, "depth.csv",
+                         "depth.csv:2: depth -20000 m outside [-9000, 11500]");
+  EXPECT_FALSE(fs::exists(m.parent_path() / "out" / "work" / "ingest"));
 }
 
 TEST(RawNav, AGapIsReportedAndWidensTheCovariance) {

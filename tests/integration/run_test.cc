@@ -164,6 +164,11 @@ TEST(SeamapRun, RejectsUnknownKeysAndBadValuesWithTheirPath) {
   // The output folder may not sit inside the mission (its files would become inputs).
   EXPECT_EQ(SeamapRun(TinySurvey(), TinySurvey() / "run", "", &log), 2) << log;
   EXPECT_NE(log.find("must not be inside the mission folder"), std::string::npos) << log;
+  // Nor through a symlink to (a folder in) the mission.
+  fs::create_directory_symlink(TinySurvey(), dir / "link");
+  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "link" / "run", "", &log), 2) << log;
+  EXPECT_NE(log.find("must not be inside the mission folder"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(TinySurvey() / "run"));
 }
 
 TEST(SeamapRun, InvalidMissionStopsBeforeAnyJob) {
@@ -243,6 +248,11 @@ TEST(SeamapRun, OneRunPerOutputFolder) {
   EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "", &log), 1);
   EXPECT_NE(log.find("another seamap run is using this output folder"), std::string::npos) << log;
   close(fd);
+  // A lock file that cannot be opened is not another run: the message says what happened.
+  fs::create_directories(dir / "other" / ".seamap-run.lock");
+  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "other", "", &log), 1);
+  EXPECT_EQ(log.find("another seamap run"), std::string::npos) << log;
+  EXPECT_NE(log.find("cannot open the run's lock file for writing: Is a directory"), std::string::npos) << log;
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <array>
 #include <charconv>
+#include <cmath>
 #include <cstring>
 
 #include <fmt/format.h>
@@ -53,6 +54,7 @@ class FieldParser {
     if (*first == '+') ++first;  // from_chars does not take a leading '+' (PASHR writes one)
     const auto [end, ec] = std::from_chars(first, s.data() + s.size(), v);
     if (ec != std::errc() || end != s.data() + s.size()) return Fail(i, "a number");
+    if (!std::isfinite(v)) return Fail(i, "a finite number");  // from_chars reads "nan" and "inf"
     return v;
   }
   int Integer(size_t i) {
