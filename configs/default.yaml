@@ -7,8 +7,14 @@
 ingest:                       # reading a survey: pose priors, image list, rig and origin
   use_fixes: true             # use the USBL/GPS fixes to correct dead reckoning (false: pure
                               # dead-reckoned priors)
-  check_images: true          # open every image to check it exists, reads and has the calibrated
-                              # size
+  check_images: true          # decode every image whole: it exists, is not truncated or corrupted,
+                              # has 8- or 16-bit pixels of the calibrated size, and a pair's right
+                              # image is not its left one
+  threads: 0                  # images decoded in parallel (0: all cores) (>= 0)
+  outside_root: ""            # mission folder layout: a folder outside the mission whose files
+                              # mission.yaml and the image index may also name (images on another
+                              # disk, say); empty: only files inside the mission folder, symlinks
+                              # resolved
   navigation: auto            # the navigation of a mission folder: auto (the raw sensors when
                               # mission.yaml lists them, else the logged solution nav.csv), sensors
                               # or solution (auto, sensors or solution)
@@ -300,9 +306,9 @@ report:                       # the QA report (products/report.html) and manifes
 
 resources:                    # per job; threads locally, the request on a cluster
   ingest:
-    cores: 1                  # cores of each ingest job (>= 1)
-    mem_mb: 2000              # memory of each ingest job: the survey's navigation and image list
-                              # (MB; >= 100)
+    cores: 2                  # cores of each ingest job (>= 1)
+    mem_mb: 4000              # memory of each ingest job: the survey's navigation and image list
+                              # (its images decoded on the cores) (MB; >= 100)
     time_min: 30              # wall-time limit of each ingest job (minutes; >= 1)
   odometry:
     cores: 2                  # cores of each odometry job (>= 1)

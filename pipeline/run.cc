@@ -1,12 +1,14 @@
 #include "seamap/pipeline/run.h"
 
 #include <fcntl.h>
+#include <sys/prctl.h>
 #include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <regex>
@@ -99,6 +101,79 @@ fs::path PipelineDir() {
   if (const char* d = std::getenv("SEAMAP_PIPELINE_DIR")) return d;
   return SEAMAP_PIPELINE_DIR;
 }
+
+// The workflow as a child whose output this process reads: `/bin/sh -c
+// "exec COMMAND 2>&1"`, so that the child is the command itself, which the
+// kernel sends SIGINT when this process dies (even by SIGKILL): Snakemake
+// then kills its jobs (local ones, and Slurm's through the profile's
+// cluster-cancel) and exits, freeing the output folder's lock, instead of
+// living on as an orphan. (On SIGTERM Snakemake 7 waits for its jobs.)
+class Workflow {
+ public:
+  explicit Workflow(const std::string& command) {
+    const std::string script = "exec " + command + " 2>&1";
+    int fds[2];
+    if (pipe(fds) != 0) throw IoError("snakemake", std::string("cannot make a pipe: ") + std::strerror(errno));
+    const pid_t parent = getpid();
+    pid_ = fork();
+    if (pid_ < 0) {
+      const int e = errno;
+      close(fds[0]);
+      close(fds[1]);
+      throw IoError("snakemake", std::string("cannot start: ") + std::strerror(e));
+    }
+    if (pid_ == 0) {
+      prctl(PR_SET_PDEATHSIG, SIGINT);
+      if (getppid() != parent) _exit(1);  // the run died before prctl
+      dup2(fds[1], 1);
+      dup2(fds[1], 2);
+      close(fds[0]);
+      close(fds[1]);
+      execl("/bin/sh", "sh", "-c", script.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    close(fds[1]);
+    out_ = fdopen(fds[0], "r");
+    if (!out_) {
+      close(fds[0]);
+      Stop();
+      throw IoError("snakemake", "cannot read its output");
+    }
+  }
+  // An exception while reading: the workflow is stopped as if the run had died.
+  ~Workflow() {
+    if (out_) {
+      std::fclose(out_);
+      Stop();
+    }
+  }
+  Workflow(const Workflow&) = delete;
+  Workflow& operator=(const Workflow&) = delete;
+
+  FILE* output() const { return out_; }
+  // Waits for the workflow; its exit code (1 when it did not exit normally,
+  // 127 when it could not start).
+  int Wait() {
+    std::fclose(out_);
+    out_ = nullptr;
+    return Reap();
+  }
+
+ private:
+  void Stop() {
+    kill(pid_, SIGINT);
+    Reap();
+  }
+  int Reap() {
+    int status = 0;
+    while (waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
+    }
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+  }
+
+  pid_t pid_ = -1;
+  FILE* out_ = nullptr;
+};
 
 class RunLock {
  public:
@@ -281,8 +356,9 @@ void RunPipeline(const RunOptions& options) {
   if (!options.dry_run) workspace.CreateDirectories();
   // One run per output folder. The kernel drops this lock when seamap run and
   // its Snakemake (which inherits the descriptor) are gone, even after
-  // SIGKILL; holding it means no other run drives this folder, so Snakemake's
-  // own lock (which a killed run leaves behind) is skipped with --nolock.
+  // SIGKILL; Snakemake goes when seamap run does (Workflow). Holding it means
+  // no other run drives this folder, so Snakemake's own lock (which a killed
+  // run leaves behind) is skipped with --nolock.
   // Jobs do not hold it (Snakemake closes descriptors; Slurm jobs run
   // elsewhere): a job orphaned by a killed run may still be finishing.
   const RunLock lock(directory / ".seamap-run.lock");
@@ -341,8 +417,8 @@ void RunPipeline(const RunOptions& options) {
 
   // Stream the workflow: stage log lines pass through; Snakemake's own lines
   // become short progress reports (stages done/total, running job, failures).
-  FILE* pipe = popen((cmd + " 2>&1").c_str(), "r");
-  if (!pipe) throw IoError("snakemake", "cannot start (is Debian's snakemake installed?)");
+  Workflow workflow(cmd);
+  FILE* pipe = workflow.output();
   const std::regex steps(R"((\d+) of (\d+) steps \(([\d.]+)%\) done)");
   const std::regex rule(R"(^(local)?(rule|checkpoint) (\w+):)");
   const std::regex error_rule(R"(^Error in rule (\w+):)");
@@ -386,8 +462,8 @@ void RunPipeline(const RunOptions& options) {
       std::fprintf(stderr, "%s\n", line.c_str());  // a workflow error (or everything, with -v)
     }
   }
-  const int status = pclose(pipe);
-  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+  const int code = workflow.Wait();
+  if (code == 127) throw IoError("snakemake", "cannot start (is Debian's snakemake installed?)");
   if (code != 0) {
     throw Error("seamap run: the workflow failed (exit " + std::to_string(code) + ")" +
                 (failed_rule.empty() ? "" : " in job '" + failed_rule + "'") +

@@ -15,12 +15,28 @@
 
 namespace seamap {
 
+namespace {
+
+// outside_root is compared with resolved paths: relative to what would be unclear.
+bool CheckOutsideRoot(const IngestOptions& o, std::string* why) {
+  if (o.outside_root.empty() || fs::path(o.outside_root).is_absolute()) return true;
+  *why = "outside_root: expected an absolute folder, found '" + o.outside_root + "'";
+  return false;
+}
+
+}  // namespace
+
 const OptionTable& IngestOptions::Table() {
   static const OptionTable table = OptionTable("ingest", "reading a survey: pose priors, image list, rig and origin", {
       {"use_fixes", &IngestOptions::use_fixes, "", Range(), true,
        "use the USBL/GPS fixes to correct dead reckoning (false: pure dead-reckoned priors)"},
       {"check_images", &IngestOptions::check_images, "", Range(), true,
-       "open every image to check it exists, reads and has the calibrated size"},
+       "decode every image whole: it exists, is not truncated or corrupted, has 8- or 16-bit pixels of the "
+       "calibrated size, and a pair's right image is not its left one"},
+      {"threads", &IngestOptions::threads, "", Range::AtLeast(0), 0, "images decoded in parallel (0: all cores)"},
+      {"outside_root", &IngestOptions::outside_root, "", Choices{}, "",
+       "mission folder layout: a folder outside the mission whose files mission.yaml and the image index may also "
+       "name (images on another disk, say); empty: only files inside the mission folder, symlinks resolved"},
       {"navigation", &IngestOptions::navigation, "", Choices{"auto", "sensors", "solution"}, "auto",
        "the navigation of a mission folder: auto (the raw sensors when mission.yaml lists them, else the logged "
        "solution nav.csv), sensors or solution"},
@@ -38,7 +54,7 @@ const OptionTable& IngestOptions::Table() {
        "ACFR layout: 1-sigma of the imported SLAM depths"},
       {"acfr_sigma_angle_rad", &IngestOptions::acfr_sigma_angle_rad, "rad", Range::Above(0), 0.01,
        "ACFR layout: 1-sigma of the imported SLAM angles"},
-  });
+  }).CrossCheck(CheckOutsideRoot);
   return table;
 }
 
@@ -104,7 +120,9 @@ void CheckFinite(const ingest::Survey& survey) {
   }
 }
 
-ingest::Survey LoadAndValidate(const IngestOptions& options) {
+// The survey, validated: its images' headers only (`decode` false: the run's
+// pre-check) or decoded whole.
+ingest::Survey LoadAndValidate(const IngestOptions& options, bool decode) {
   CheckOptionsOrThrow(options);
   const fs::path folder = NormalizedPath(options.mission);
   const MissionSource source = ingest::DetectSource(folder);
@@ -114,7 +132,7 @@ ingest::Survey LoadAndValidate(const IngestOptions& options) {
                                                             : ingest::LoadKitti(folder, options);
   CheckFinite(survey);
   if (options.check_images) {
-    ingest::CheckImages(survey);
+    ingest::CheckImages(survey, options.threads, decode);
   } else {
     spdlog::warn("image checks skipped (check_images: false)");
   }
@@ -124,12 +142,12 @@ ingest::Survey LoadAndValidate(const IngestOptions& options) {
 }  // namespace
 
 int CheckIngestInput(const IngestOptions& options) {
-  return static_cast<int>(LoadAndValidate(options).pairs.size());
+  return static_cast<int>(LoadAndValidate(options, /*decode=*/false).pairs.size());
 }
 
 IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace) {
   Timer timer = StartStage("ingest", options);
-  ingest::Survey survey = LoadAndValidate(options);
+  ingest::Survey survey = LoadAndValidate(options, /*decode=*/true);
   const fs::path folder = NormalizedPath(options.mission);
   const MissionSource source = survey.info.source;
 

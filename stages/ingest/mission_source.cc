@@ -9,6 +9,7 @@
 #include "nav_sensors.h"
 #include "seamap/core/csv.h"
 #include "seamap/core/error.h"
+#include "seamap/core/fs.h"
 #include "seamap/core/logging.h"
 #include "seamap/formats/mission.h"
 #include "seamap/nav/navigation.h"
@@ -102,11 +103,76 @@ std::vector<Rigid3> PanTiltMounts(const PanTiltMount& unit, const std::vector<In
   return mounts;
 }
 
+// Where the mission may read: its folder and the options' outside_root, as
+// they resolve (symlinks included).
+class Containment {
+ public:
+  Containment(const fs::path& folder, const std::string& outside_root) : outside_root_(outside_root) {
+    roots_.push_back(Resolved(folder));
+    if (!outside_root.empty()) roots_.push_back(Resolved(outside_root));
+  }
+  // InputError (at `file`:`line`, which names `path`) when `path` resolves outside every root.
+  void Check(const fs::path& path, const fs::path& file, long line) const {
+    const std::string p = Resolved(path);
+    for (const std::string& root : roots_) {
+      if (p.rfind(root, 0) == 0) return;
+    }
+    throw InputError(file.string(), line,
+                     fmt::format("'{}' resolves to {}, outside the mission folder {}{} (a '..', an absolute path or a "
+                                 "symlink leaving it): set ingest.outside_root to a folder that holds it to read it",
+                                 path.string(), p, roots_.front(),
+                                 outside_root_.empty() ? "" : " and ingest.outside_root " + roots_.back()));
+  }
+
+ private:
+  // The path resolved, ending in '/' (so that /a/m2 is not inside /a/m).
+  static std::string Resolved(const fs::path& path) {
+    std::error_code ec;
+    const fs::path r = fs::weakly_canonical(fs::absolute(path), ec);
+    std::string s = (ec ? NormalizedPath(path) : r).string();
+    if (s.empty() || s.back() != '/') s += '/';
+    return s;
+  }
+  std::string outside_root_;
+  std::vector<std::string> roots_;
+};
+
+// Every file mission.yaml names, inside the mission (or the outside root).
+void CheckContained(const MissionDescription& m, const Containment& inside, const fs::path& yaml) {
+  inside.Check(m.calibration, yaml, 0);
+  inside.Check(m.index, yaml, 0);
+  if (!m.nav_solution.empty()) inside.Check(m.nav_solution, yaml, 0);
+  if (m.fixes) inside.Check(*m.fixes, yaml, 0);
+  for (const NavSensor& s : m.sensors) inside.Check(s.path, yaml, s.line);
+  if (m.pan_tilt) inside.Check(m.pan_tilt->log, yaml, 0);
+  if (m.ring) {
+    inside.Check(m.ring->calibration, yaml, 0);
+    inside.Check(m.ring->index, yaml, 0);
+  }
+}
+
+// The fixes of a fix CSV (navigation.fixes), merged into `fixes` in time order.
+void AddFixCsv(const fs::path& path, const LocalNedFrame& frame, std::vector<NavFix>* fixes) {
+  const std::vector<FixRecord> records = ReadFixesCsv(path);
+  for (size_t i = 0; i < records.size(); ++i) {
+    NavFix f;
+    f.time_s = records[i].time_s;
+    f.position_ne_m = frame.ToNed({records[i].latitude_deg, records[i].longitude_deg, 0.0}).head<2>();
+    f.depth_m = records[i].depth_m;
+    f.sigma_h_m = records[i].sigma_h_m;
+    f.where = fmt::format("{}:{}", path.string(), i + 2);
+    fixes->push_back(f);
+  }
+  std::stable_sort(fixes->begin(), fixes->end(), [](const NavFix& a, const NavFix& b) { return a.time_s < b.time_s; });
+}
+
 }  // namespace
 
 Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
   const fs::path yaml = folder / "mission.yaml";
   const MissionDescription m = ReadMissionYaml(yaml);
+  const Containment inside(folder, options.outside_root);
+  CheckContained(m, inside, yaml);
   Survey survey;
   survey.info = GeoreferencedInfo(m.name, MissionSource::kMission, folder, m.origin, yaml);
   survey.rig.stereo = ReadStereoRigYaml(m.calibration.string());
@@ -114,6 +180,11 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
   survey.inputs = {yaml, m.calibration, m.index};
   const LocalNedFrame frame(m.origin);
   const std::vector<IndexRecord> index = ReadImageIndex(m.index);
+  for (const IndexRecord& r : index) {
+    for (const std::string& image : {r.left, r.right}) {
+      inside.Check(m.index.parent_path() / image, m.index, r.line);
+    }
+  }
   const double t0 = index.front().time_s, t1 = index.back().time_s;
 
   bool raw = !m.sensors.empty();
@@ -161,17 +232,7 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
   }
   if (m.fixes) {  // navigation.fixes: a fix CSV besides (or instead of) fix sensors
     survey.inputs.push_back(*m.fixes);
-    const std::vector<FixRecord> records = ReadFixesCsv(*m.fixes);
-    for (size_t i = 0; i < records.size(); ++i) {
-      NavFix f;
-      f.time_s = records[i].time_s;
-      f.position_ne_m = frame.ToNed({records[i].latitude_deg, records[i].longitude_deg, 0.0}).head<2>();
-      f.depth_m = records[i].depth_m;
-      f.sigma_h_m = records[i].sigma_h_m;
-      f.where = fmt::format("{}:{}", m.fixes->string(), i + 2);
-      fixes.push_back(f);
-    }
-    std::stable_sort(fixes.begin(), fixes.end(), [](const NavFix& a, const NavFix& b) { return a.time_s < b.time_s; });
+    AddFixCsv(*m.fixes, frame, &fixes);
   }
   for (const IndexRecord& r : index) {
     if (r.time_s < dr.time_s.front() || r.time_s > dr.time_s.back()) {
@@ -239,7 +300,10 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
       RingFrame f;
       f.index = static_cast<int>(i);
       f.time_s = index[i].time_s;
-      for (const std::string& image : rows[k].images) f.images.push_back((ring_dir / image).string());
+      for (const std::string& image : rows[k].images) {
+        inside.Check(ring_dir / image, m.ring->index, rows[k].line);
+        f.images.push_back((ring_dir / image).string());
+      }
       survey.ring_frames.push_back(f);
       survey.ring_lines.push_back(rows[k].line);
     }

@@ -9,8 +9,8 @@
 #include <gdal_priv.h>
 
 #include "seamap/core/error.h"
+#include "seamap/core/fs.h"
 #include "seamap/core/logging.h"
-#include "seamap/core/progress.h"
 #include "seamap/formats/acfr.h"
 #include "seamap/geometry/rotation.h"
 #include "sources.h"
@@ -123,7 +123,7 @@ Survey LoadKitti(const fs::path& folder, const IngestOptions& options) {
   fs::path calib = folder / "calib.txt";
   if (!fs::exists(calib)) calib = folder / "calib_P0_P1.txt";
   if (!fs::exists(calib)) throw InputError(folder.string(), 0, "KITTI layout: expected calib.txt (P0:, P1: lines)");
-  std::ifstream in(calib);
+  std::ifstream in = OpenInput(calib);
   std::vector<std::vector<double>> rows;
   std::string text;
   long line = 0;
@@ -177,7 +177,7 @@ Survey LoadKitti(const fs::path& folder, const IngestOptions& options) {
   std::vector<double> times;
   const fs::path times_file = folder / "times.txt";
   if (fs::exists(times_file)) {
-    std::ifstream tin(times_file);
+    std::ifstream tin = OpenInput(times_file);
     long tl = 0;
     while (std::getline(tin, text)) {
       ++tl;
@@ -210,39 +210,6 @@ Survey LoadKitti(const fs::path& folder, const IngestOptions& options) {
   survey.navigation = survey.priors;
   survey.nav_diagnostics = {{"navigation", MissionSourceName(survey.info.source)}};
   return survey;
-}
-
-void CheckImages(const Survey& survey) {
-  GDALAllRegister();
-  CPLPushErrorHandler(CPLQuietErrorHandler);
-  struct PopHandler {
-    ~PopHandler() { CPLPopErrorHandler(); }
-  } pop;
-  // Exists, reads and has the calibrated size.
-  auto check = [](const std::string& path, const PinholeCamera& cam, const std::string& camera, const std::string& where) {
-    if (!fs::exists(path)) throw InputError(path, 0, "image missing" + where);
-    GDALDataset* ds = static_cast<GDALDataset*>(GDALOpen(path.c_str(), GA_ReadOnly));
-    if (!ds) throw InputError(path, 0, "unreadable image (not a PNG/TIFF/JPEG that GDAL can open)" + where);
-    const int w = ds->GetRasterXSize(), h = ds->GetRasterYSize();
-    GDALClose(ds);
-    if (w != cam.width || h != cam.height) {
-      throw InputError(path, 0, fmt::format("image is {}x{}, the calibration expects {}x{} for the {} camera{}", w, h,
-                                            cam.width, cam.height, camera, where));
-    }
-  };
-  Progress progress("check images", std::max<int64_t>(1, static_cast<int64_t>(survey.pairs.size())));
-  for (size_t i = 0; i < survey.pairs.size(); ++i) {
-    progress.Tick();
-    const std::string where =
-        survey.pair_lines[i] > 0 ? fmt::format(" (listed at {}:{})", survey.pair_source, survey.pair_lines[i]) : "";
-    check(survey.pairs[i].left, survey.rig.stereo.left, "left", where);
-    check(survey.pairs[i].right, survey.rig.stereo.right, "right", where);
-    if (i >= survey.ring_frames.size()) continue;
-    const std::string ring_where = fmt::format(" (listed at {}:{})", survey.ring_source, survey.ring_lines[i]);
-    for (size_t c = 0; c < survey.ring.size(); ++c) {
-      check(survey.ring_frames[i].images[c], survey.ring[c].camera, "ring " + std::to_string(c), ring_where);
-    }
-  }
 }
 
 }  // namespace seamap::ingest

@@ -50,7 +50,13 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options);
 Survey LoadAcfr(const fs::path& folder, const IngestOptions& options);
 Survey LoadKitti(const fs::path& folder, const IngestOptions& options);
 
-// Every image exists, opens (header only) and has the calibrated size.
-void CheckImages(const Survey& survey);
+// Every image is a regular PNG, JPEG or TIFF of 8- or 16-bit pixels and the
+// calibrated size. `decode`: each is also decoded whole (a truncated or
+// corrupted file fails) and no pair's right image is the same picture as its
+// left (unless both are uniform); else only the headers are read (the
+// `seamap run` pre-check: ingest, its first job, decodes). On `threads`
+// threads (0: all cores); the first bad image in index order is an
+// InputError naming it, its index line and why.
+void CheckImages(const Survey& survey, int threads, bool decode);
 
 }  // namespace seamap::ingest

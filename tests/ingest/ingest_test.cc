@@ -1,5 +1,7 @@
 // `seamap ingest` on the tiny simulated survey: priors against the navigation
 // and ground truth, every validation error path, and atomic output.
+#include <sys/stat.h>
+
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -119,6 +121,56 @@ TEST(Ingest, RerunReplacesAndFailureKeepsThePreviousOutput) {
   }
 }
 
+// Every file the mission names resolves inside the mission folder (symlinks
+// included) unless ingest.outside_root allows a folder; only regular files are
+// read, so a FIFO or a device named as a log is refused instead of hanging.
+TEST(Ingest, PathsStayInsideTheMissionAndAreRegularFiles) {
+  auto ingest = [](const fs::path& m, const std::string& outside_root = "") {
+    IngestOptions o;
+    o.mission = m.string();
+    o.outside_root = outside_root;
+    return RunIngest(o, Workspace(m.parent_path() / "out"));
+  };
+  auto replace = [](const fs::path& file, const std::string& from, const std::string& to) {
+    std::string text = ReadTextFile(file);
+    const size_t at = text.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    text.replace(at, from.size(), to);
+    std::ofstream(file) << text;
+  };
+  {
+    // An index row with '..': outside, unless its folder is the outside root.
+    const fs::path m = CopyMission("Ingest.DotDot");
+    fs::copy_file(m / "images" / "pair00003_left.png", m.parent_path() / "elsewhere.png");
+    replace(m / "images" / "index.csv", "pair00003_left.png", "../../elsewhere.png");
+    testing::ExpectErrorAt([&] { ingest(m); }, (m / "images" / "index.csv").string() + ":5",
+                           "outside the mission folder");
+    EXPECT_FALSE(fs::exists(m.parent_path() / "out"));
+    EXPECT_NO_THROW(ingest(m, m.parent_path().string()));
+  }
+  {
+    // A symlink inside the mission that leaves it.
+    const fs::path m = CopyMission("Ingest.Symlink");
+    fs::rename(m / "nav" / "raw" / "depth.csv", m.parent_path() / "depth.csv");
+    fs::create_symlink(m.parent_path() / "depth.csv", m / "nav" / "raw" / "depth.csv");
+    testing::ExpectErrorAt([&] { ingest(m); }, (m / "mission.yaml").string() + ":14", "symlink leaving it");
+  }
+  {
+    // A FIFO named as a log: refused at once (reading it would block forever).
+    const fs::path m = CopyMission("Ingest.Fifo");
+    fs::remove(m / "nav" / "raw" / "depth.csv");
+    ASSERT_EQ(mkfifo((m / "nav" / "raw" / "depth.csv").c_str(), 0644), 0);
+    testing::ExpectErrorAt([&] { ingest(m); }, (m / "nav" / "raw" / "depth.csv").string(), "not a regular file");
+  }
+  {
+    // /dev/zero: outside the mission; allowed as a root, still not a regular file.
+    const fs::path m = CopyMission("Ingest.DevZero");
+    replace(m / "mission.yaml", "path: nav/raw/depth.csv", "path: /dev/zero");
+    testing::ExpectErrorAt([&] { ingest(m); }, (m / "mission.yaml").string() + ":14", "outside the mission folder");
+    testing::ExpectErrorAt([&] { ingest(m, "/dev"); }, "/dev/zero", "not a regular file");
+  }
+}
+
 TEST(Ingest, RejectsMissingUnreadableAndWrongSizeImages) {
   {
     const fs::path m = CopyMission("Ingest.MissingImage");
@@ -137,6 +189,35 @@ TEST(Ingest, RejectsMissingUnreadableAndWrongSizeImages) {
     fs::remove(m / "images" / "pair00001_left.png");
     cv::imwrite((m / "images" / "pair00001_left.png").string(), cv::Mat(100, 120, CV_8UC1, cv::Scalar(9)));
     ExpectRejected(m, m / "images" / "pair00001_left.png", 0, "image is 120x100, the calibration expects 320x240");
+  }
+  // Decoded whole: a PNG cut to half, or with 8 bytes overwritten mid-file,
+  // has a valid header but does not decode.
+  for (const bool cut : {true, false}) {
+    const fs::path m = CopyMission(cut ? "Ingest.Truncated" : "Ingest.Corrupted");
+    const fs::path p = m / "images" / "pair00003_right.png";
+    std::string bytes = ReadTextFile(p);
+    if (cut) bytes.resize(bytes.size() / 2);
+    else bytes.replace(bytes.size() / 2, 8, std::string(8, '\xa5'));
+    std::ofstream(p, std::ios::binary) << bytes;
+    ExpectRejected(m, p, 0, "the image does not decode (truncated or corrupted)");
+  }
+  {
+    const fs::path m = CopyMission("Ingest.Float");
+    const fs::path p = m / "images" / "pair00002_left.png";
+    const cv::Mat grey = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
+    cv::Mat f;
+    grey.convertTo(f, CV_32F);
+    fs::remove(p);
+    const fs::path tif = m / "images" / "pair00002_left.tif";
+    cv::imwrite(tif.string(), f);
+    fs::rename(tif, p);  // a float TIFF under the listed name
+    ExpectRejected(m, p, 0, "Float32 pixels: expected 8- or 16-bit unsigned integers");
+  }
+  {
+    const fs::path m = CopyMission("Ingest.SamePicture");
+    fs::copy_file(m / "images" / "pair00005_left.png", m / "images" / "pair00005_right.png",
+                  fs::copy_options::overwrite_existing);
+    ExpectRejected(m, m / "images" / "pair00005_right.png", 0, "the right image is the same picture as the left");
   }
   {
     // Calibration for another camera: every image then has the wrong size.

@@ -11,6 +11,7 @@
 
 #include <fstream>
 #include <thread>
+#include <vector>
 
 #include "seamap/pipeline/run.h"
 #include "support/test_support.h"
@@ -188,9 +189,29 @@ TEST(SeamapRun, InvalidMissionStopsBeforeAnyJob) {
 namespace seamap {
 namespace {
 
+// The process `pid`'s children (from /proc).
+std::vector<pid_t> Children(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/task/" + std::to_string(pid) + "/children");
+  std::vector<pid_t> children;
+  for (pid_t c; in >> c;) children.push_back(c);
+  return children;
+}
+
+// Whether `pid` has exited (gone, or a zombie that nobody reaped yet).
+bool Exited(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat;
+  if (!std::getline(in, stat)) return true;
+  const size_t paren = stat.rfind(')');
+  return paren == std::string::npos || stat.compare(paren + 2, 1, "Z") == 0;
+}
+
 // Starts `command` in its own process group; reads its output until a line
-// contains `marker`, then SIGKILLs the whole group. Returns the output read.
-std::string KillWhen(const std::string& command, const std::string& marker) {
+// contains `marker`, then SIGKILLs the whole group (or, `group` false, the
+// command's process alone; its children then are in *orphans*). Returns the
+// output read.
+std::string KillWhen(const std::string& command, const std::string& marker, bool group = true,
+                     std::vector<pid_t>* orphans = nullptr) {
   int fds[2];
   EXPECT_EQ(pipe(fds), 0);
   const pid_t pid = fork();
@@ -199,7 +220,8 @@ std::string KillWhen(const std::string& command, const std::string& marker) {
     dup2(fds[1], 1);
     dup2(fds[1], 2);
     close(fds[0]);
-    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    close(fds[1]);
+    execl("/bin/sh", "sh", "-c", ("exec " + command).c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
   close(fds[1]);
@@ -211,7 +233,8 @@ std::string KillWhen(const std::string& command, const std::string& marker) {
     if (n <= 0) break;
     out.append(buf, n);
     if (!killed && out.find(marker) != std::string::npos) {
-      kill(-pid, SIGKILL);
+      if (orphans) *orphans = Children(pid);
+      kill(group ? -pid : pid, SIGKILL);
       killed = true;
     }
   }
@@ -236,6 +259,39 @@ TEST(SeamapRun, SigkillMidRunThenRerunCompletesWithIdenticalProducts) {
   EXPECT_EQ(fs::last_write_time(manifest), ingest_time) << "the finished ingest job was redone:\n" << log;
   for (const char* f : {"trajectory.csv", "trajectory.geojson", "loops.csv", "graph.g2o", "report.html", "manifest.json"}) {
     EXPECT_EQ(ReadTextFile(dir / "clean" / "products" / f), ReadTextFile(dir / "crashed" / "products" / f)) << f;
+  }
+}
+
+// SIGKILL of `seamap run` alone (not its group): its Snakemake stops with it
+// and frees the folder's lock, so the same command then completes, with the
+// products of a clean run.
+TEST(SeamapRun, SigkillOfTheRunAloneLeavesNoOrphanAndTheRerunCompletes) {
+  const fs::path dir = testing::FreshDir("SeamapRun.KillAlone");
+  std::string log;
+  ASSERT_EQ(SeamapRun(TinySurvey(), dir / "clean", "", &log), 0) << log;
+  std::vector<pid_t> snakemake;
+  KillWhen(SeamapBinary() + " run " + TinySurvey().string() + " --out " + (dir / "killed").string() + " --cores 2",
+           "running dense", /*group=*/false, &snakemake);
+  ASSERT_EQ(snakemake.size(), 1u) << "seamap run had one child, its Snakemake";
+  // Snakemake stops at once (not when its jobs happen to end), then the lock is free.
+  bool gone = false;
+  for (int i = 0; i < 100 && !gone; ++i) {
+    gone = Exited(snakemake[0]);
+    if (!gone) usleep(100000);
+  }
+  EXPECT_TRUE(gone) << "Snakemake (pid " << snakemake[0] << ") outlived seamap run by 10 s";
+  const fs::path lock = dir / "killed" / ".seamap-run.lock";
+  bool free = false;
+  for (int i = 0; i < 600 && !free; ++i) {
+    const int fd = open(lock.c_str(), O_RDWR);
+    free = fd >= 0 && flock(fd, LOCK_EX | LOCK_NB) == 0;
+    if (fd >= 0) close(fd);
+    if (!free) usleep(100000);
+  }
+  ASSERT_TRUE(free) << "an orphaned Snakemake still holds " << lock;
+  ASSERT_EQ(SeamapRun(TinySurvey(), dir / "killed", "", &log), 0) << log;
+  for (const char* f : {"trajectory.csv", "loops.csv", "graph.g2o", "dem.tif", "mesh.ply", "report.html", "manifest.json"}) {
+    EXPECT_EQ(ReadTextFile(dir / "clean" / "products" / f), ReadTextFile(dir / "killed" / "products" / f)) << f;
   }
 }
 

@@ -64,17 +64,11 @@ std::string At(const fs::path& file, long line) { return file.string() + ":" + s
 
 fs::path CopyTinyMission(const std::string& name) {
   const fs::path dir = FreshDir(name) / "mission";
-  fs::create_directories(dir / "images");
-  fs::copy(TinySurvey() / "calib", dir / "calib", fs::copy_options::recursive);
-  fs::copy(TinySurvey() / "nav", dir / "nav", fs::copy_options::recursive);
+  // Copies, not symlinks: ingest refuses files that resolve outside the
+  // mission, and a test that damages an image must not reach the shared survey.
+  fs::create_directories(dir);
+  for (const char* part : {"calib", "nav", "images"}) fs::copy(TinySurvey() / part, dir / part, fs::copy_options::recursive);
   fs::copy(TinySurvey() / "mission.yaml", dir / "mission.yaml");
-  for (const auto& e : fs::directory_iterator(TinySurvey() / "images")) {
-    if (e.path().extension() == ".png") {
-      fs::create_symlink(e.path(), dir / "images" / e.path().filename());
-    } else {
-      fs::copy(e.path(), dir / "images" / e.path().filename());
-    }
-  }
   return dir;
 }
 

@@ -69,4 +69,9 @@ std::string FileChecksum(const fs::path& path);
 // Reads a whole text file; throws IoError.
 std::string ReadTextFile(const fs::path& path);
 
+// `path` opened for reading (`mode` adds to std::ios::in). IoError when it
+// cannot be opened or is not a regular file: a FIFO would block the open and a
+// device such as /dev/zero never ends, so inputs are regular files only.
+std::ifstream OpenInput(const fs::path& path, std::ios::openmode mode = std::ios::in);
+
 }  // namespace seamap

@@ -19,8 +19,9 @@ struct IngestOptions {
   // the command line's MISSION, not a config key (no row).
   std::string mission;
   bool use_fixes, check_images;
-  std::string navigation;
+  std::string navigation, outside_root;
   double fix_gate_chi2, max_gap_s, initial_sigma_h_m, acfr_sigma_h_m, acfr_sigma_depth_m, acfr_sigma_angle_rad;
+  int threads;
 
   IngestOptions();
   bool Check(std::string* why) const;
@@ -40,7 +41,8 @@ struct IngestSummary {
 // Throws InputError/IoError on bad input; on error nothing is left in OUT.
 IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace);
 
-// Reads and validates the survey exactly as RunIngest does, writes nothing
+// Reads and validates the survey as RunIngest does but reads only the
+// images' headers (ingest, the run's first job, decodes them), writes nothing
 // (for `seamap run` to stop before starting any job). Returns the pair count.
 int CheckIngestInput(const IngestOptions& options);
 

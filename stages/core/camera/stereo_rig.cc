@@ -77,6 +77,7 @@ PinholeCamera MakeCamera(const cv::Mat& K, const cv::Mat& D, int width, int heig
 
 StereoRig ReadStereoRigYaml(const std::string& path) {
   if (!fs::exists(path)) throw IoError(path, "calibration file does not exist");
+  OpenInput(path);  // a regular file (OpenCV would block on a FIFO)
   cv::FileStorage fs;
   try {
     if (!fs.open(path, cv::FileStorage::READ)) throw IoError(path, "cannot open as OpenCV FileStorage");
@@ -136,6 +137,7 @@ void WriteStereoRigKeys(const StereoRig& rig, cv::FileStorage* storage) {
 }
 
 std::vector<RingCamera> ReadCameraRingYaml(const std::string& path) {
+  OpenInput(path);  // a regular file (OpenCV would block on a FIFO)
   cv::FileStorage fs;
   try {
     if (!fs.open(path, cv::FileStorage::READ)) throw IoError(path, "cannot open as OpenCV FileStorage");

@@ -1,3 +1,4 @@
+#include "seamap/core/fs.h"
 #include "seamap/core/csv.h"
 
 #include <cerrno>
@@ -31,8 +32,7 @@ std::vector<std::string> SplitCsvLine(const std::string& line) {
   return fields;
 }
 
-CsvReader::CsvReader(const std::string& path) : path_(path), in_(path) {
-  if (!in_) throw IoError(path, "cannot open for reading");
+CsvReader::CsvReader(const std::string& path) : path_(path), in_(OpenInput(path)) {
   std::string text;
   while (std::getline(in_, text)) {
     ++line_;

@@ -105,8 +105,7 @@ void WriteFileAtomic(const fs::path& path, const std::string& content) {
 }
 
 std::string FileChecksum(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(path.string(), "cannot open for hashing");
+  std::ifstream in = OpenInput(path, std::ios::binary);
   uint64_t h = 14695981039346656037ull;
   char buf[1 << 16];
   while (in) {
@@ -121,9 +120,20 @@ std::string FileChecksum(const fs::path& path) {
   return out;
 }
 
-std::string ReadTextFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
+std::ifstream OpenInput(const fs::path& path, std::ios::openmode mode) {
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (fs::exists(status) && !fs::is_regular_file(status)) {
+    throw IoError(path.string(), fs::is_directory(status) ? "is a folder, not a file"
+                                                          : "not a regular file (a FIFO, socket or device): not read");
+  }
+  std::ifstream in(path, mode | std::ios::in);
   if (!in) throw IoError(path.string(), "cannot open for reading");
+  return in;
+}
+
+std::string ReadTextFile(const fs::path& path) {
+  std::ifstream in = OpenInput(path, std::ios::binary);
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();

@@ -29,8 +29,7 @@ const char* kFields[] = {"pose id",      "timestamp",       "latitude",        "
 }  // namespace
 
 AcfrStereoPoseFile ReadAcfrStereoPoses(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError(path, "cannot open for reading");
+  std::ifstream in = OpenInput(path);
   AcfrStereoPoseFile file;
   bool have_lat = false, have_lon = false;
   std::string text;
@@ -108,8 +107,7 @@ void WriteAcfrStereoPoses(const AcfrStereoPoseFile& file, const std::string& pat
 }
 
 StereoRig ReadAcfrCalib(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError(path, "cannot open for reading");
+  std::ifstream in = OpenInput(path);
   std::vector<double> v;
   std::vector<long> v_line;
   std::string text;

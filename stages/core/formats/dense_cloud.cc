@@ -149,6 +149,7 @@ std::vector<Eigen::Vector3d> ReadPointFile(const std::string& path) {
   std::vector<Eigen::Vector3d> points;
   const std::string ext = fs::path(path).extension().string();
   if (ext == ".ply" || ext == ".PLY") {
+    OpenInput(path);  // a regular file
     pcl::PCLPointCloud2 blob;
     pcl::PLYReader reader;
     if (reader.read(path, blob) != 0) throw IoError(path, "PCL cannot read it as a PLY");
@@ -175,8 +176,7 @@ std::vector<Eigen::Vector3d> ReadPointFile(const std::string& path) {
     }
     return points;
   }
-  std::ifstream in(path);
-  if (!in) throw IoError(path, "cannot open");
+  std::ifstream in = OpenInput(path);
   std::string line;
   for (long number = 1; std::getline(in, line); ++number) {
     for (char& c : line) {

@@ -24,8 +24,7 @@ double PlanarAngle(const Rigid3& pose) {
 }  // namespace
 
 PoseGraph ReadG2o(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError(path, "cannot open pose graph");
+  std::ifstream in = OpenInput(path);
   PoseGraph graph;
   int dimension = 0;  // not known until the first pose record
   std::string line;

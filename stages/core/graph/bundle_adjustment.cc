@@ -8,6 +8,7 @@
 #include <ceres/rotation.h>
 #include <fmt/format.h>
 
+#include "seamap/core/fs.h"
 #include "seamap/core/error.h"
 #include "seamap/core/timer.h"
 
@@ -36,8 +37,7 @@ BundleAdjustmentOptions::BundleAdjustmentOptions() { Table().SetDefaults(this); 
 bool BundleAdjustmentOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 BalProblem ReadBal(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError(path, "cannot open BAL problem");
+  std::ifstream in = OpenInput(path);
   long line = 0;
   std::string text;
   // The next line that is not blank (BAL is whitespace-separated: some

@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "seamap/core/fs.h"
 #include "seamap/core/error.h"
 #include "seamap/nav/clock.h"
 
@@ -270,8 +271,7 @@ bool ParseNmeaSentence(std::string_view s, NmeaRecord* r, std::string* why) {
   return p.ok();
 }
 
-NmeaReader::NmeaReader(const fs::path& path) : path_(path), in_(path, std::ios::binary) {
-  if (!in_) throw IoError(path.string(), "cannot open for reading");
+NmeaReader::NmeaReader(const fs::path& path) : path_(path), in_(OpenInput(path, std::ios::binary)) {
   buffer_.resize(kChunk);
 }
 

@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "seamap/core/fs.h"
 #include "seamap/core/error.h"
 #include "seamap/nav/clock.h"
 
@@ -160,8 +161,7 @@ double Pd0Ensemble::TimeS() const {
   return UtcToUnix(year, v.rtc[1], v.rtc[2], v.rtc[3], v.rtc[4], v.rtc[5] + 0.01 * v.rtc[6]);
 }
 
-Pd0Reader::Pd0Reader(const fs::path& path) : path_(path), in_(path, std::ios::binary) {
-  if (!in_) throw IoError(path.string(), "cannot open for reading");
+Pd0Reader::Pd0Reader(const fs::path& path) : path_(path), in_(OpenInput(path, std::ios::binary)) {
   buffer_.resize(2 * kChunk);
 }
 
