@@ -2,8 +2,11 @@
 // before any job starts, naming the image and its index line.
 #include <atomic>
 #include <cstdint>
+#include <cstring>
+#include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <cpl_conv.h>
@@ -41,20 +44,20 @@ class QuietGdal {
   }
 };
 
-// An image's pixels: their hash (FNV-1a 64, to tell two identical pictures)
-// and whether they are all the same (a blank frame, which a pair may have twice).
+// An image's pixels: their hash (to tell two identical pictures) and whether
+// they are all the same (a blank frame, which a pair may have twice).
 struct Pixels {
-  uint64_t hash = 0;
+  size_t hash = 0;
   bool uniform = false;
 };
 // `bytes`: band after band (`plane` bytes each), samples of `sample` bytes.
 Pixels Summarise(const std::vector<unsigned char>& bytes, size_t plane, size_t sample) {
   Pixels p;
-  p.hash = 1469598103934665603ull;
+  p.hash = std::hash<std::string_view>()(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
   p.uniform = true;
-  for (size_t i = 0; i < bytes.size(); ++i) {
-    p.hash = (p.hash ^ bytes[i]) * 1099511628211ull;
-    p.uniform = p.uniform && bytes[i] == bytes[i / plane * plane + i % sample];  // as the band's first sample
+  for (size_t band = 0; band + plane <= bytes.size() && p.uniform; band += plane) {
+    // Uniform: each sample equals the next one.
+    p.uniform = std::memcmp(bytes.data() + band, bytes.data() + band + sample, plane - sample) == 0;
   }
   return p;
 }
