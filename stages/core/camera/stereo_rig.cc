@@ -73,17 +73,22 @@ PinholeCamera MakeCamera(const cv::Mat& K, const cv::Mat& D, int width, int heig
 }
 
 
+// Opens `path` (a regular file: OpenCV would block on a FIFO) for reading into *fs.
+void OpenFileStorage(const std::string& path, cv::FileStorage* fs) {
+  OpenInput(path);
+  try {
+    if (!fs->open(path, cv::FileStorage::READ)) throw IoError(path, "cannot open as OpenCV FileStorage");
+  } catch (const cv::Exception& e) {
+    throw InputError(path, 0, "not a readable OpenCV FileStorage file: " + e.msg);
+  }
+}
+
 }  // namespace
 
 StereoRig ReadStereoRigYaml(const std::string& path) {
   if (!fs::exists(path)) throw IoError(path, "calibration file does not exist");
-  OpenInput(path);  // a regular file (OpenCV would block on a FIFO)
   cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ)) throw IoError(path, "cannot open as OpenCV FileStorage");
-  } catch (const cv::Exception& e) {
-    throw InputError(path, 0, "not a readable OpenCV FileStorage file: " + e.msg);
-  }
+  OpenFileStorage(path, &fs);
   return ReadStereoRigKeys(fs, path);
 }
 
@@ -137,13 +142,8 @@ void WriteStereoRigKeys(const StereoRig& rig, cv::FileStorage* storage) {
 }
 
 std::vector<RingCamera> ReadCameraRingYaml(const std::string& path) {
-  OpenInput(path);  // a regular file (OpenCV would block on a FIFO)
   cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ)) throw IoError(path, "cannot open as OpenCV FileStorage");
-  } catch (const cv::Exception& e) {
-    throw InputError(path, 0, "not a readable OpenCV FileStorage file: " + e.msg);
-  }
+  OpenFileStorage(path, &fs);
   const cv::FileNode n = fs["camera_count"];
   if (n.empty() || !n.isInt() || static_cast<int>(n) < 0) {
     throw InputError(path, 0, "missing or bad key 'camera_count' (expected an integer >= 0)");
