@@ -10,6 +10,30 @@ ingest:                       # reading a survey: pose priors, image list, rig a
   check_images: true          # decode every image whole: it exists, is not truncated or corrupted,
                               # has 8- or 16-bit pixels of the calibrated size, and a pair's right
                               # image is not its left one
+  on_bad_image: skip          # a pair with a bad image (missing, unreadable, truncated, of the
+                              # wrong size, blank, saturated, or not matching its partner): skip the
+                              # pair (listed in work/ingest/skipped_images.json and the report,
+                              # bridged by the navigation) or stop ingest (`seamap ingest --strict`)
+                              # (skip or fail)
+  max_skipped_images: 0.1     # on_bad_image skip: more pairs skipped than this fraction stops
+                              # ingest (damage that widespread is a wrong calibration, index or
+                              # camera, not a damaged dive) (in [0, 1])
+  blank_contrast: 0.02        # an image whose 1st to 99th percentile spread is below this fraction
+                              # of full scale is blank (a failed strobe, a lens cap) (in [0, 1])
+  saturated_fraction: 0.5     # an image with more than this fraction of its pixels at full scale is
+                              # saturated (in [0, 1])
+  min_epipolar_fraction: 0.3  # a pair whose corners, tracked from the left image into the right,
+                              # lie on their epipolar lines less often than this does not match (0:
+                              # no epipolar check) (in [0, 1])
+  epipolar_tolerance_px: 3.0  # distance from its epipolar line (rectified rows) within which a
+                              # tracked corner matches (px; > 0)
+  on_bad_record: skip         # a damaged navigation record (unparseable, not finite, outside its
+                              # physical range, time not after the previous one's, a position jump):
+                              # skip it (listed in nav_diagnostics.json and the report; a log left
+                              # unable to carry the solution is still an error) or stop ingest
+                              # (`seamap ingest --strict`) (skip or fail)
+  max_speed_mps: 20.0         # logged solution (nav.csv): a position further from the last good one
+                              # than this speed allows is a jump (m/s; > 0)
   threads: 0                  # images decoded in parallel (0: all cores) (>= 0)
   outside_root: ""            # mission folder layout: a folder outside the mission whose files
                               # mission.yaml and the image index may also name (images on another

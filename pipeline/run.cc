@@ -2,7 +2,6 @@
 
 #include <fcntl.h>
 #include <sys/prctl.h>
-#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -21,6 +20,7 @@
 #include "seamap/core/logging.h"
 #include "seamap/core/version.h"
 #include "seamap/formats/workspace.h"
+#include "seamap/pipeline/lock.h"
 
 namespace seamap {
 
@@ -33,8 +33,8 @@ const OptionTable& ResourceOptions::Table() {
         return MemberPath<ResourceOptions, int>{[name, f](ResourceOptions* r) { return &(r->jobs[name].*f); }};
       };
       if (s.resources.cores > 0) {
-        rows.push_back({name + ".cores", field(&JobResources::cores), "", Range::AtLeast(1), s.resources.cores,
-                        "cores" + job});
+        rows.push_back(
+            {name + ".cores", field(&JobResources::cores), "", Range::AtLeast(1), s.resources.cores, "cores" + job});
       }
       rows.push_back({name + ".mem_mb", field(&JobResources::mem_mb), "MB", Range::AtLeast(100), s.resources.mem_mb,
                       "memory" + job + ": " + s.resources_doc});
@@ -50,13 +50,15 @@ ResourceOptions::ResourceOptions() { Table().SetDefaults(this); }
 bool ResourceOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 const OptionTable& ClusterOptions::Table() {
-  static const OptionTable table = OptionTable("cluster", "job submission of the workflow", {
-      {"retries", &ClusterOptions::retries, "", Range::Closed(0, 10), 2,
-       "resubmissions of a failed job before the run fails"},
-      {"latency_wait_s", &ClusterOptions::latency_wait_s, "s", Range::Closed(0, 600), 10,
-       "wait for outputs to appear on a shared file system"},
-      {"max_jobs", &ClusterOptions::max_jobs, "", Range::AtLeast(1), 50, "jobs submitted at once"},
-  });
+  static const OptionTable table =
+      OptionTable("cluster", "job submission of the workflow",
+                  {
+                      {"retries", &ClusterOptions::retries, "", Range::Closed(0, 10), 2,
+                       "resubmissions of a failed job before the run fails"},
+                      {"latency_wait_s", &ClusterOptions::latency_wait_s, "s", Range::Closed(0, 600), 10,
+                       "wait for outputs to appear on a shared file system"},
+                      {"max_jobs", &ClusterOptions::max_jobs, "", Range::AtLeast(1), 50, "jobs submitted at once"},
+                  });
   return table;
 }
 
@@ -175,30 +177,6 @@ class Workflow {
   FILE* out_ = nullptr;
 };
 
-class RunLock {
- public:
-  explicit RunLock(const fs::path& path) : fd_(open(path.c_str(), O_CREAT | O_RDWR, 0644)) {
-    if (fd_ < 0) {
-      // Not another run: the folder refuses the lock file (read-only, full, not ours).
-      throw IoError(path.string(), std::string("cannot open the run's lock file for writing: ") + std::strerror(errno));
-    }
-    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      const int e = errno;
-      close(fd_);
-      throw IoError(path.parent_path().string(), e == EWOULDBLOCK ? "another seamap run is using this output folder"
-                                                                  : std::string("cannot lock: ") + std::strerror(e));
-    }
-  }
-  ~RunLock() {
-    if (fd_ >= 0) close(fd_);
-  }
-  RunLock(const RunLock&) = delete;
-  RunLock& operator=(const RunLock&) = delete;
-
- private:
-  int fd_;
-};
-
 // A dry run's temporary file or folder, removed when the run returns or throws.
 struct RemoveOnExit {
   fs::path path;
@@ -293,7 +271,8 @@ bool RunOptions::Check(std::string* why) const {
     const std::string m = resolved(mission), o = resolved(out);
     if (o.rfind(m, 0) == 0) return *why = "--out: the output folder must not be inside the mission folder", false;
   }
-  if (profile != "local" && profile != "slurm") return *why = "--profile '" + profile + "': expected local or slurm", false;
+  if (profile != "local" && profile != "slurm")
+    return *why = "--profile '" + profile + "': expected local or slurm", false;
   if (!until.empty() && !FindStage(until)) {
     std::vector<std::string> names;
     for (const StageSpec& s : Stages()) names.push_back(s.name);
@@ -349,8 +328,8 @@ void RunPipeline(const RunOptions& options) {
   // A dry run creates nothing: an output folder that does not exist yet is
   // planned in an empty temporary one.
   const bool planned_elsewhere = options.dry_run && !fs::exists(workspace.root());
-  const fs::path directory = planned_elsewhere ? fs::temp_directory_path() / ("seamap-dry-run-" + std::to_string(getpid()))
-                                               : workspace.root();
+  const fs::path directory =
+      planned_elsewhere ? fs::temp_directory_path() / ("seamap-dry-run-" + std::to_string(getpid())) : workspace.root();
   const RemoveOnExit remove_dry_run_dir{planned_elsewhere ? directory : fs::path()};
   if (planned_elsewhere) fs::create_directories(directory);
   if (!options.dry_run) workspace.CreateDirectories();
@@ -360,8 +339,10 @@ void RunPipeline(const RunOptions& options) {
   // no other run drives this folder, so Snakemake's own lock (which a killed
   // run leaves behind) is skipped with --nolock.
   // Jobs do not hold it (Snakemake closes descriptors; Slurm jobs run
-  // elsewhere): a job orphaned by a killed run may still be finishing.
-  const RunLock lock(directory / ".seamap-run.lock");
+  // elsewhere) but carry its token, so that a stage command typed by hand is
+  // refused while they may run; a job orphaned by a killed run may still be
+  // finishing.
+  const OutputLock lock = OutputLock::ForRun(directory);
   nlohmann::json effective = config.Values();
   const int dense_chunks = DenseChunkCount(pairs, config.dense);
   // The DEM's bins (one job each) and the files each reads, relative to OUT
@@ -375,12 +356,8 @@ void RunPipeline(const RunOptions& options) {
     }
     dem_bins[id] = inputs;
   }
-  effective["run"] = {{"mission", ingest.mission},
-                      {"seamap", SelfPath()},
-                      {"seamap_version", SeamapVersion()},
-                      {"profile", options.profile},
-                      {"dense_chunks", dense_chunks},
-                      {"dem_bins", dem_bins}};
+  effective["run"] = {{"mission", ingest.mission},  {"seamap", SelfPath()},         {"seamap_version", SeamapVersion()},
+                      {"profile", options.profile}, {"dense_chunks", dense_chunks}, {"dem_bins", dem_bins}};
   YAML::Emitter yaml;
   yaml.SetDoublePrecision(17);
   EmitYaml(effective, &yaml);
@@ -395,8 +372,8 @@ void RunPipeline(const RunOptions& options) {
   const fs::path pipeline = PipelineDir();
   const int cores = options.cores > 0 ? options.cores : static_cast<int>(std::thread::hardware_concurrency());
   std::string cmd = "snakemake --snakefile " + Quote((pipeline / "Snakefile").string()) + " --directory " +
-                    Quote(directory.string()) + " --configfile " + Quote(config_path.string()) +
-                    " --profile " + Quote((pipeline / "profiles" / options.profile).string()) + " --latency-wait " +
+                    Quote(directory.string()) + " --configfile " + Quote(config_path.string()) + " --profile " +
+                    Quote((pipeline / "profiles" / options.profile).string()) + " --latency-wait " +
                     std::to_string(config.cluster.latency_wait_s) + " --retries " +
                     std::to_string(config.cluster.retries) + " --nolock";
   if (options.profile == "slurm") {
@@ -406,7 +383,9 @@ void RunPipeline(const RunOptions& options) {
   } else {
     cmd += " --cores " + std::to_string(cores);
   }
-  if (!options.until.empty()) cmd += " --until " + options.until;
+  // The stage as the target (its rule and what it needs): `--until` fails in
+  // Snakemake 7.21 when nothing is left to do ("min() arg is an empty sequence").
+  if (!options.until.empty()) cmd += " " + options.until;
   if (options.dry_run) cmd += " --dry-run";
   spdlog::info("seamap run: {} ({} pairs) -> {}, profile {}{}{}", ingest.mission, pairs, workspace.root().string(),
                options.profile,
@@ -457,8 +436,8 @@ void RunPipeline(const RunOptions& options) {
       // A job's own log line, shown at the run's verbosity (-q: warnings and errors).
       const bool detail = m[1] == "I" || m[1] == "D" || m[1] == "T";
       if (!detail || spdlog::get_level() <= spdlog::level::info) std::fprintf(stderr, "%s\n", line.c_str());
-    } else if (line.find("Error") != std::string::npos ||
-               line.find("error") != std::string::npos || spdlog::get_level() <= spdlog::level::debug) {
+    } else if (line.find("Error") != std::string::npos || line.find("error") != std::string::npos ||
+               spdlog::get_level() <= spdlog::level::debug) {
       std::fprintf(stderr, "%s\n", line.c_str());  // a workflow error (or everything, with -v)
     }
   }

@@ -6,11 +6,12 @@
 #include "seamap/dem/dem.h"
 #include "seamap/dense/dense.h"
 #include "seamap/ingest/ingest.h"
+#include "seamap/loops/loops.h"
 #include "seamap/mesh/mesh.h"
 #include "seamap/odometry/odometry.h"
-#include "seamap/loops/loops.h"
 #include "seamap/optimize/optimize.h"
 #include "seamap/ortho/ortho.h"
+#include "seamap/pipeline/lock.h"
 #include "seamap/pipeline/run.h"
 #include "seamap/report/report.h"
 
@@ -43,7 +44,7 @@ void RequireInputs(const StageSpec& spec, const Workspace& workspace) {
 // the steps (mutually exclusive), then the stage or one step.
 template <typename O, typename R>
 std::function<void(CLI::App*, const StageSpec&)> Command(R (*run)(const O&, const Workspace&),
-                                                       std::vector<Step<O>> steps = {}, Extra<O> extra = nullptr) {
+                                                         std::vector<Step<O>> steps = {}, Extra<O> extra = nullptr) {
   return [run, steps, extra](CLI::App* app, const StageSpec& spec) {
     struct State {
       O options;
@@ -60,9 +61,9 @@ std::function<void(CLI::App*, const StageSpec&)> Command(R (*run)(const O&, cons
     if (extra) s->before = extra(sub, &s->options);
     s->values.resize(steps.size());
     for (size_t i = 0; i < steps.size(); ++i) {
-      CLI::Option* o = steps[i].value.empty() ? sub->add_flag(steps[i].flag, steps[i].help)
-                                              : sub->add_option(steps[i].flag, s->values[i], steps[i].help)
-                                                    ->type_name(steps[i].value);
+      CLI::Option* o = steps[i].value.empty()
+                           ? sub->add_flag(steps[i].flag, steps[i].help)
+                           : sub->add_option(steps[i].flag, s->values[i], steps[i].help)->type_name(steps[i].value);
       for (CLI::Option* earlier : s->step_options) o->excludes(earlier);
       s->step_options.push_back(o);
     }
@@ -72,10 +73,14 @@ std::function<void(CLI::App*, const StageSpec&)> Command(R (*run)(const O&, cons
       s->flags->Apply();
       CheckOptionsOrThrow(s->options);
       const Workspace workspace(s->out);
+      int step = -1;
       for (size_t i = 0; i < steps.size(); ++i) {
-        if (s->step_options[i]->count() > 0) return steps[i].run(s->options, workspace, s->values[i]);
+        if (s->step_options[i]->count() > 0) step = static_cast<int>(i);
       }
-      if (!spec.partial_inputs) RequireInputs(spec, workspace);
+      // A stage refused for its inputs writes nothing, not even the lock file.
+      if (step < 0 && !spec.partial_inputs) RequireInputs(spec, workspace);
+      const OutputLock lock = OutputLock::ForStage(workspace.root());
+      if (step >= 0) return steps[step].run(s->options, workspace, s->values[step]);
       run(s->options, workspace);
     });
   };
@@ -83,13 +88,21 @@ std::function<void(CLI::App*, const StageSpec&)> Command(R (*run)(const O&, cons
 
 StageSpec Ingest() {
   Extra<IngestOptions> extra = [](CLI::App* sub, IngestOptions* o) {
-    auto no_fixes = std::make_shared<bool>(false), no_check = std::make_shared<bool>(false);
+    auto no_fixes = std::make_shared<bool>(false), no_check = std::make_shared<bool>(false),
+         strict = std::make_shared<bool>(false);
     sub->add_option("MISSION", o->mission, "Mission folder, ACFR folder or KITTI odometry sequence folder")->required();
     sub->add_flag("--no-fixes", *no_fixes, "Same as --use-fixes false");
     sub->add_flag("--no-check-images", *no_check, "Same as --check-images false");
-    return [no_fixes, no_check](IngestOptions*, TableFlags* flags) {
+    sub->add_flag("--strict", *strict,
+                  "Stop at the first bad image or navigation record (same as --on-bad-image fail "
+                  "--on-bad-record fail)");
+    return [no_fixes, no_check, strict](IngestOptions*, TableFlags* flags) {
       if (*no_fixes) flags->Force("use_fixes", "false");
       if (*no_check) flags->Force("check_images", "false");
+      if (*strict) {
+        flags->Force("on_bad_image", "fail");
+        flags->Force("on_bad_record", "fail");
+      }
     };
   };
   return {"ingest",

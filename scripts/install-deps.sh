@@ -20,6 +20,7 @@ PACKAGES=(
   snakemake             # the workflow engine behind `seamap run`
   slurm-wlm munge       # the test suite's single-node Slurm cluster (tests/slurm)
   chromium              # the test suite renders the QA report headless
+  procps python3        # the benchmarks: pgrep (bench-recovery), damage-survey.py (bench-damage)
 )
 
 missing=()

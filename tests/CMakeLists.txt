@@ -63,7 +63,8 @@ seamap_add_test(bundle_adjustment_test LABEL unit SRCS graph/bundle_adjustment_t
 seamap_add_test(bundle_adjustment_realdata_test LABEL realdata SRCS graph/bundle_adjustment_realdata_test.cc
   DEPS seamap_core)
 seamap_add_test(mission_format_test LABEL unit SRCS core/mission_format_test.cc DEPS seamap_core)
-seamap_add_test(ingest_test LABEL stage FIXTURES tiny SRCS ingest/ingest_test.cc DEPS seamap_test_stages)
+seamap_add_test(ingest_test LABEL stage FIXTURES tiny SRCS ingest/ingest_test.cc DEPS seamap_test_stages seamap_report)
+seamap_add_test(ingest_corpus_test LABEL stage FIXTURES tiny SRCS ingest/corpus_test.cc DEPS seamap_test_stages)
 seamap_add_test(nav_fusion_test LABEL unit SRCS ingest/nav_fusion_test.cc DEPS seamap_ingest)
 target_include_directories(nav_fusion_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/ingest)
 seamap_add_test(raw_nav_test RUNS_BINARY LABEL stage FIXTURES tiny SRCS ingest/raw_nav_test.cc DEPS seamap_test_stages yaml-cpp)

@@ -4,11 +4,11 @@
 #include <cmath>
 
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/point_types.h>
 #include <spdlog/spdlog.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "seamap/camera/stereo_rig.h"
 #include "seamap/core/error.h"
@@ -16,8 +16,8 @@
 #include "seamap/core/options.h"
 #include "seamap/core/parallel.h"
 #include "seamap/core/progress.h"
-#include "seamap/core/timer.h"
 #include "seamap/core/stage.h"
+#include "seamap/core/timer.h"
 #include "seamap/formats/dense_cloud.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/manifest.h"
@@ -41,29 +41,37 @@ bool CheckRanges(const DenseOptions& o, std::string* why) {
 }  // namespace
 
 const OptionTable& DenseOptions::Table() {
-  static const OptionTable table = OptionTable("dense", "dense stereo of every pair (after optimize)", {
-      {"min_range_m", &DenseOptions::min_range_m, "m", Range::Above(0), 0.3,
-       "points nearer the left camera are dropped"},
-      {"max_range_m", &DenseOptions::max_range_m, "m", Range::Above(0), 30.0,
-       "points farther from the left camera are dropped; above min_range_m"},
-      {"disparity_sigma_floor_px", &DenseOptions::disparity_sigma_floor_px, "px", Range::Above(0), 0.05,
-       "added in quadrature to the subpixel refinement's disparity 1-sigma (its window's residual over its "
-       "gradient energy)"},
-      {"disparity_sigma_px", &DenseOptions::disparity_sigma_px, "px", Range::Above(0), 0.25,
-       "disparity 1-sigma without subpixel refinement"},
-      {"border_px", &DenseOptions::border_px, "px", Range::AtLeast(0), 4, "rectified image margin without points"},
-      {"voxel_gsd", &DenseOptions::voxel_gsd, "", Range::AtLeast(0), 2.0,
-       "PCL thinning: one point per voxel of this many ground sampling distances of the pair (median range / focal "
-       "length; 0: off, every matched pixel)"},
-      {"outlier_neighbours", &DenseOptions::outlier_neighbours, "", Range::AtLeast(2).OrZero("off"), 0,
-       "PCL statistical outlier removal: neighbours (small survey: 8 costs 3x the time for 2 % lower DEM RMS)"},
-      {"outlier_sigma", &DenseOptions::outlier_sigma, "", Range::Above(0), 3.0,
-       "statistical outlier removal: a point whose mean neighbour distance exceeds the cloud's mean by this many "
-       "standard deviations is removed"},
-      {"chunk_pairs", &DenseOptions::chunk_pairs, "", Range::AtLeast(1), 50,
-       "pairs per chunk: one cloud file and one workflow job each"},
-      {"threads", &DenseOptions::threads, "", Range::AtLeast(0), 0, "pairs matched in parallel (0: all cores)"},
-  }).Include("", &DenseOptions::disparity, DisparityOptions::Table()).CrossCheck(CheckRanges);
+  static const OptionTable table =
+      OptionTable(
+          "dense", "dense stereo of every pair (after optimize)",
+          {
+              {"min_range_m", &DenseOptions::min_range_m, "m", Range::Above(0), 0.3,
+               "points nearer the left camera are dropped"},
+              {"max_range_m", &DenseOptions::max_range_m, "m", Range::Above(0), 30.0,
+               "points farther from the left camera are dropped; above min_range_m"},
+              {"disparity_sigma_floor_px", &DenseOptions::disparity_sigma_floor_px, "px", Range::Above(0), 0.05,
+               "added in quadrature to the subpixel refinement's disparity 1-sigma (its window's residual over its "
+               "gradient energy)"},
+              {"disparity_sigma_px", &DenseOptions::disparity_sigma_px, "px", Range::Above(0), 0.25,
+               "disparity 1-sigma without subpixel refinement"},
+              {"border_px", &DenseOptions::border_px, "px", Range::AtLeast(0), 4,
+               "rectified image margin without points"},
+              {"voxel_gsd", &DenseOptions::voxel_gsd, "", Range::AtLeast(0), 2.0,
+               "PCL thinning: one point per voxel of this many ground sampling distances of the pair (median range / "
+               "focal "
+               "length; 0: off, every matched pixel)"},
+              {"outlier_neighbours", &DenseOptions::outlier_neighbours, "", Range::AtLeast(2).OrZero("off"), 0,
+               "PCL statistical outlier removal: neighbours (small survey: 8 costs 3x the time for 2 % lower DEM RMS)"},
+              {"outlier_sigma", &DenseOptions::outlier_sigma, "", Range::Above(0), 3.0,
+               "statistical outlier removal: a point whose mean neighbour distance exceeds the cloud's mean by this "
+               "many "
+               "standard deviations is removed"},
+              {"chunk_pairs", &DenseOptions::chunk_pairs, "", Range::AtLeast(1), 50,
+               "pairs per chunk: one cloud file and one workflow job each"},
+              {"threads", &DenseOptions::threads, "", Range::AtLeast(0), 0, "pairs matched in parallel (0: all cores)"},
+          })
+          .Include("", &DenseOptions::disparity, DisparityOptions::Table())
+          .CrossCheck(CheckRanges);
   return table;
 }
 
@@ -97,9 +105,9 @@ DenseInputs LoadInputs(const Workspace& workspace) {
   in.pairs = ReadImageList(ingest.Images().string());
   in.poses = ReadPosePriors(optimize.Poses().string());
   if (in.poses.size() != in.pairs.size()) {
-    throw InputError(optimize.Poses().string(), 0,
-                     fmt::format("{} poses for the {} pairs of {}", in.poses.size(), in.pairs.size(),
-                                 ingest.Images().string()));
+    throw InputError(
+        optimize.Poses().string(), 0,
+        fmt::format("{} poses for the {} pairs of {}", in.poses.size(), in.pairs.size(), ingest.Images().string()));
   }
   in.rect = ComputeRectification(in.rig.stereo);
   in.maps = ComputeRectificationMaps(in.rig.stereo, in.rect);
@@ -124,9 +132,8 @@ PairResult DensePair(const DenseOptions& o, const DenseInputs& in, int k) {
   if (l.empty()) throw IoError(pair.left, "cannot read the image");
   if (r.empty()) throw IoError(pair.right, "cannot read the image");
   if (l.cols != in.rig.stereo.left.width || l.rows != in.rig.stereo.left.height) {
-    throw InputError(pair.left, 0,
-                     fmt::format("{}x{} image, the rig is calibrated for {}x{}", l.cols, l.rows,
-                                 in.rig.stereo.left.width, in.rig.stereo.left.height));
+    throw InputError(pair.left, 0, fmt::format("{}x{} image, the rig is calibrated for {}x{}", l.cols, l.rows,
+                                               in.rig.stereo.left.width, in.rig.stereo.left.height));
   }
   cv::Mat lr, rr, lg, rg;
   RectifyPair(in.maps, l, r, &lr, &rr);
@@ -216,7 +223,8 @@ PairResult DensePair(const DenseOptions& o, const DenseInputs& in, int k) {
     f0 = NedToUtm(*in.frame, in.info.utm, centre);
     for (int a = 0; a < 3; ++a) {
       const Eigen::Vector3d step = Eigen::Vector3d::Unit(a);
-      jacobian.col(a) = (NedToUtm(*in.frame, in.info.utm, centre + step) - NedToUtm(*in.frame, in.info.utm, centre - step)) / 2.0;
+      jacobian.col(a) =
+          (NedToUtm(*in.frame, in.info.utm, centre + step) - NedToUtm(*in.frame, in.info.utm, centre - step)) / 2.0;
     }
   }
   pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
@@ -295,15 +303,21 @@ ChunkResult WriteChunk(const DenseOptions& o, const DenseInputs& in, const Works
     summary.pixels += r.pixels;
   }
   summary.points = static_cast<long>(cloud.size());
-  nlohmann::json info = {{"chunk", chunk},
-                         {"first_pair", first},
-                         {"last_pair", last - 1},
-                         {"crs", in.info.georeferenced ? fmt::format("EPSG:{}", in.info.utm.Epsg()) : "none"},
-                         {"epsg", in.info.georeferenced ? in.info.utm.Epsg() : 0},
-                         {"axes", in.info.georeferenced
-                                      ? "x easting, y northing, z ellipsoidal height (m, up); add offset_m for the CRS"
-                                      : "the world frame (the first left camera's, m); add offset_m"},
-                         {"pairs", pairs}};
+  if (cloud.size() == 0) {
+    throw Error(
+        fmt::format("dense chunk {}: stereo matching found no 3D point in pairs {}..{} ({} pixels tried): "
+                    "their images are blank, textureless or do not match, or the calibration is not the rig's",
+                    chunk, first, last - 1, summary.pixels));
+  }
+  nlohmann::json info = {
+      {"chunk", chunk},
+      {"first_pair", first},
+      {"last_pair", last - 1},
+      {"crs", in.info.georeferenced ? fmt::format("EPSG:{}", in.info.utm.Epsg()) : "none"},
+      {"epsg", in.info.georeferenced ? in.info.utm.Epsg() : 0},
+      {"axes", in.info.georeferenced ? "x easting, y northing, z ellipsoidal height (m, up); add offset_m for the CRS"
+                                     : "the world frame (the first left camera's, m); add offset_m"},
+      {"pairs", pairs}};
   workspace.CreateDirectories();
   fs::create_directories(workspace.Dense().dir);
   WriteDenseCloud(cloud, info, workspace.Dense().Cloud(chunk).string(), workspace.Dense().CloudInfo(chunk).string());
@@ -344,8 +358,9 @@ DenseSummary RunDense(const DenseOptions& options, const Workspace& workspace, i
   s.mean_density = pixels ? static_cast<double>(valid) / pixels : 0.0;
   s.wall_time_s = timer.ElapsedSeconds();
   if (chunk < 0) WriteDenseManifest(options, workspace, s);
-  spdlog::info("dense: {} pairs, {} points, {:.2f} pairs/s", chunk < 0 ? s.pairs : std::min(options.chunk_pairs, s.pairs),
-               s.points, (chunk < 0 ? s.pairs : options.chunk_pairs) / std::max(1e-9, s.wall_time_s));
+  spdlog::info("dense: {} pairs, {} points, {:.2f} pairs/s",
+               chunk < 0 ? s.pairs : std::min(options.chunk_pairs, s.pairs), s.points,
+               (chunk < 0 ? s.pairs : options.chunk_pairs) / std::max(1e-9, s.wall_time_s));
   return s;
 }
 

@@ -1,19 +1,23 @@
-// The images checked at ingest, decoded whole: a bad mission stops the run
-// before any job starts, naming the image and its index line.
+// The images checked at ingest, decoded whole: a bad image is named with its
+// index line and why (the policy, skip its pair or stop, is ingest's).
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <functional>
 #include <optional>
 #include <string>
-#include <string_view>
 #include <vector>
 
 #include <cpl_conv.h>
 #include <cpl_error.h>
 #include <fmt/format.h>
 #include <gdal_priv.h>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
+#include "seamap/camera/stereo_rig.h"
 #include "seamap/core/error.h"
 #include "seamap/core/parallel.h"
 #include "seamap/core/progress.h"
@@ -44,23 +48,13 @@ class QuietGdal {
   }
 };
 
-// An image's pixels: their hash (to tell two identical pictures) and whether
-// they are all the same (a blank frame, which a pair may have twice).
-struct Pixels {
-  size_t hash = 0;
-  bool uniform = false;
+// An image's pixels, band after band, as decoded.
+struct Decoded {
+  std::vector<unsigned char> bytes;
+  int width = 0, height = 0, bands = 0;
+  int sample = 1;        // bytes per sample: 1 or 2
+  int full_scale = 255;  // the largest value a sample can take
 };
-// `bytes`: band after band (`plane` bytes each), samples of `sample` bytes.
-Pixels Summarise(const std::vector<unsigned char>& bytes, size_t plane, size_t sample) {
-  Pixels p;
-  p.hash = std::hash<std::string_view>()(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
-  p.uniform = true;
-  for (size_t band = 0; band + plane <= bytes.size() && p.uniform; band += plane) {
-    // Uniform: each sample equals the next one.
-    p.uniform = std::memcmp(bytes.data() + band, bytes.data() + band + sample, plane - sample) == 0;
-  }
-  return p;
-}
 
 // libjpeg reports a file cut short only as a warning (and fills grey rows);
 // other warnings (extraneous bytes before a marker) are harmless.
@@ -68,11 +62,24 @@ bool Truncated(const std::string& message) {
   return message.find("Premature end") != std::string::npos || message.find("truncated") != std::string::npos;
 }
 
-// The image at `path`: "" when it is good (with its pixels' summary when
-// `decode`), else why not. Only the PNG, JPEG and GeoTIFF drivers may open it
-// (a VRT or a network path in disguise is not an image).
-std::string Check(const std::string& path, const PinholeCamera& cam, const std::string& camera, bool decode,
-                  Pixels* pixels) {
+// The full scale of 16-bit samples: the sensor's bit depth when the file
+// says it (NBITS), else 12 bits when no sample exceeds 4095 (a 12-bit camera
+// in a 16-bit container), else 16.
+int FullScale16(GDALRasterBand* band, const Decoded& d) {
+  if (const char* nbits = band->GetMetadataItem("NBITS", "IMAGE_STRUCTURE")) {
+    const int bits = std::atoi(nbits);
+    if (bits >= 8 && bits <= 16) return (1 << bits) - 1;
+  }
+  const auto* s = reinterpret_cast<const uint16_t*>(d.bytes.data());
+  const uint16_t max = *std::max_element(s, s + d.bytes.size() / 2);
+  return max <= 4095 ? 4095 : 65535;
+}
+
+// The image at `path`: "" when it is good (decoded into `out` when `decode`),
+// else why not. Only the PNG, JPEG and GeoTIFF drivers may open it (a VRT or
+// a network path in disguise is not an image).
+std::string Read(const std::string& path, const PinholeCamera& cam, const std::string& camera, bool decode,
+                 Decoded* out) {
   std::error_code ec;
   if (!fs::exists(path, ec)) return "image missing";
   if (!fs::is_regular_file(path, ec)) return "not a regular file (a FIFO, socket or device): not read";
@@ -96,45 +103,192 @@ std::string Check(const std::string& path, const PinholeCamera& cam, const std::
     return fmt::format("{} pixels: expected 8- or 16-bit unsigned integers", GDALGetDataTypeName(type));
   }
   if (!decode) return "";
-  const int bytes = GDALGetDataTypeSizeBytes(type);
-  std::vector<unsigned char> data(static_cast<size_t>(w) * h * bands * bytes);
-  const CPLErr read = ds->RasterIO(GF_Read, 0, 0, w, h, data.data(), w, h, type, bands, nullptr, 0, 0, 0, nullptr);
+  out->width = w;
+  out->height = h;
+  out->bands = bands;
+  out->sample = GDALGetDataTypeSizeBytes(type);
+  out->bytes.resize(static_cast<size_t>(w) * h * bands * out->sample);
+  const CPLErr read =
+      ds->RasterIO(GF_Read, 0, 0, w, h, out->bytes.data(), w, h, type, bands, nullptr, 0, 0, 0, nullptr);
   if (read != CE_None || CPLGetLastErrorType() >= CE_Failure ||
       (CPLGetLastErrorType() == CE_Warning && Truncated(CPLGetLastErrorMsg()))) {
     return "the image does not decode (truncated or corrupted)" + QuietGdal::Last();
   }
-  *pixels = Summarise(data, static_cast<size_t>(w) * h * bytes, bytes);
+  out->full_scale = out->sample == 1 ? 255 : FullScale16(ds->GetRasterBand(1), *out);
+  return "";
+}
+
+template <typename T>
+uint32_t SampleAt(const Decoded& d, size_t k) {
+  return reinterpret_cast<const T*>(d.bytes.data())[k];
+}
+
+// "" or why the image carries no picture: blank (its 1st to 99th percentile
+// spread below `blank_contrast` of full scale: a failed strobe, a lens cap)
+// or saturated (more than `saturated_fraction` of its samples at full scale).
+// Every 7th sample is counted (all bands, as 7 is prime to their sizes).
+std::string Content(const Decoded& d, const ImageLimits& limits) {
+  std::vector<uint32_t> histogram(static_cast<size_t>(d.full_scale) + 1, 0);
+  const size_t samples = d.bytes.size() / d.sample;
+  size_t counted = 0;
+  for (size_t k = 0; k < samples; k += 7, ++counted) {
+    const uint32_t v =
+        d.sample == 1 ? SampleAt<uint8_t>(d, k) : std::min<uint32_t>(SampleAt<uint16_t>(d, k), d.full_scale);
+    ++histogram[v];
+  }
+  auto percentile = [&](double q) {
+    const double target = q * counted;
+    double cumulative = 0;
+    for (size_t v = 0; v < histogram.size(); ++v) {
+      cumulative += histogram[v];
+      if (cumulative > target) return static_cast<int>(v);
+    }
+    return d.full_scale;
+  };
+  const int lo = percentile(0.01), hi = percentile(0.99);
+  const double saturated = static_cast<double>(histogram.back()) / counted;
+  if (saturated > limits.saturated_fraction) {
+    return fmt::format(
+        "saturated frame: {:.0f} % of its pixels at full scale (more than ingest.saturated_fraction "
+        "{:.0f} %)",
+        100 * saturated, 100 * limits.saturated_fraction);
+  }
+  if (hi - lo < limits.blank_contrast * d.full_scale) {
+    return fmt::format(
+        "blank frame: 98 % of its pixels within {} of {} levels, {} to {} (ingest.blank_contrast "
+        "{:.1f} % of full scale)",
+        hi - lo, d.full_scale + 1, lo, hi, 100 * limits.blank_contrast);
+  }
+  return "";
+}
+
+// An 8-bit picture of a decoded image at half size for the sparse epipolar
+// check: its only band, or the green one of a colour image (the sharpest
+// underwater, and the one a Bayer sensor samples most).
+cv::Mat Grey(const Decoded& d) {
+  const int band = d.bands >= 3 ? 1 : 0;
+  const size_t plane = static_cast<size_t>(d.width) * d.height * d.sample;
+  const cv::Mat full(d.height, d.width, d.sample == 1 ? CV_8U : CV_16U,
+                     const_cast<unsigned char*>(d.bytes.data()) + band * plane);
+  cv::Mat half, grey;
+  cv::resize(full, half, cv::Size(d.width / 2, d.height / 2), 0, 0, cv::INTER_AREA);
+  if (d.sample == 1) return half;
+  half.convertTo(grey, CV_8U, 255.0 / d.full_scale);
+  return grey;
+}
+
+// The rig's rectification, for the epipolar check: a raw pixel's rectified
+// coordinates.
+struct Epipolar {
+  const StereoRig& rig;
+  StereoRectification rect;
+  Eigen::Matrix3d r1, r2;
+
+  explicit Epipolar(const StereoRig& r) : rig(r), rect(ComputeRectification(r)) {
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        r1(i, j) = rect.R1.at<double>(i, j);
+        r2(i, j) = rect.R2.at<double>(i, j);
+      }
+    }
+  }
+  std::vector<Eigen::Vector2d> Rectified(const PinholeCamera& cam, const Eigen::Matrix3d& r,
+                                         const std::vector<Eigen::Vector2d>& raw) const {
+    std::vector<Eigen::Vector2d> out = cam.UndistortMany(raw);
+    for (Eigen::Vector2d& p : out) {
+      const Eigen::Vector3d q = r * Eigen::Vector3d(p.x(), p.y(), 1.0);
+      p = Eigen::Vector2d(rect.rectified.fx * q.x() / q.z() + rect.rectified.cx,
+                          rect.rectified.fy * q.y() / q.z() + rect.rectified.cy);
+    }
+    return out;
+  }
+};
+
+// "" or why the two images of a pair do not show the same scene from the
+// rig's two cameras: corners of the left image (at half size) tracked into
+// the right (KLT) should land on their epipolar lines, in front of the rig.
+// Too few corners (a featureless seafloor) is no verdict.
+// The fraction counts every corner found: one that does not track (into
+// noise, say) counts against the match.
+std::string EpipolarMismatch(const Decoded& left, const Decoded& right, const Epipolar& epipolar,
+                             const ImageLimits& limits) {
+  const cv::Mat l = Grey(left), r = Grey(right);
+  std::vector<cv::KeyPoint> keys;
+  cv::FAST(l, keys, 20, true);
+  constexpr size_t kCorners = 150, kMinCorners = 20;
+  if (keys.size() < kMinCorners) return "";
+  cv::KeyPointsFilter::retainBest(keys, kCorners);
+  std::vector<cv::Point2f> from, to;
+  cv::KeyPoint::convert(keys, from);
+  std::vector<unsigned char> status;
+  std::vector<float> error;
+  cv::calcOpticalFlowPyrLK(l, r, from, to, status, error, cv::Size(15, 15), 4);
+  std::vector<Eigen::Vector2d> raw_l, raw_r;
+  for (size_t k = 0; k < from.size(); ++k) {
+    if (!status[k]) continue;
+    raw_l.emplace_back(2.0 * from[k].x + 0.5, 2.0 * from[k].y + 0.5);  // half size to full
+    raw_r.emplace_back(2.0 * to[k].x + 0.5, 2.0 * to[k].y + 0.5);
+  }
+  const std::vector<Eigen::Vector2d> rl = epipolar.Rectified(epipolar.rig.left, epipolar.r1, raw_l);
+  const std::vector<Eigen::Vector2d> rr = epipolar.Rectified(epipolar.rig.right, epipolar.r2, raw_r);
+  size_t on_line = 0, behind = 0;
+  for (size_t k = 0; k < rl.size(); ++k) {
+    if (std::abs(rl[k].y() - rr[k].y()) > limits.epipolar_tolerance_px) continue;
+    ++on_line;
+    if (rl[k].x() - rr[k].x() < -limits.epipolar_tolerance_px) ++behind;
+  }
+  // Of the corners found: one that does not track is no match either.
+  const double fraction = static_cast<double>(on_line) / from.size();
+  if (fraction < limits.min_epipolar_fraction) {
+    return fmt::format(
+        "the pair does not match: {} of {} corners of the left image tracked into the right onto "
+        "their epipolar lines, within {} px (ingest.min_epipolar_fraction {:.0f} %): the right image "
+        "is of another moment or camera, or the calibration is not the rig's",
+        on_line, from.size(), limits.epipolar_tolerance_px, 100 * limits.min_epipolar_fraction);
+  }
+  if (behind > on_line / 2) {
+    return fmt::format(
+        "the pair is swapped: {} of {} matched corners have negative disparity (left and right "
+        "images exchanged?)",
+        behind, on_line);
+  }
   return "";
 }
 
 }  // namespace
 
-void CheckImages(const Survey& survey, int threads, bool decode) {
+std::vector<BadPair> CheckImages(const Survey& survey, int threads, const ImageLimits& limits) {
   GDALAllRegister();
   const size_t n = survey.pairs.size();
-  struct Problem {
-    std::string path, why;
-    bool ring = false;  // an image of the camera ring's row, not of the pair
-  };
-  std::vector<std::optional<Problem>> problems(n);  // per pair, its first
-  std::atomic<size_t> first_bad{n};                 // no need to look past it
-  Progress progress(decode ? "decode images" : "check images", std::max<int64_t>(1, static_cast<int64_t>(n)));
+  std::vector<std::optional<BadPair>> problems(n);  // per pair, its first
+  std::atomic<size_t> first_bad{n};                 // with stop_at_first, no need to look past it
+  const std::optional<Epipolar> epipolar = limits.decode && limits.min_epipolar_fraction > 0
+                                               ? std::make_optional<Epipolar>(survey.rig.stereo)
+                                               : std::nullopt;
+  Progress progress(limits.decode ? "decode images" : "check images", std::max<int64_t>(1, static_cast<int64_t>(n)));
   ParallelFor(static_cast<int>(n), ThreadCount(threads), [&](int i, int) {
     progress.Tick();
-    if (static_cast<size_t>(i) > first_bad) return;
+    if (limits.stop_at_first && static_cast<size_t>(i) > first_bad) return;
     const ImagePair& pair = survey.pairs[i];
-    std::optional<Problem>& problem = problems[i];
+    std::optional<BadPair>& problem = problems[i];
     auto check = [&](const std::string& path, const PinholeCamera& cam, const std::string& camera, bool ring,
-                     Pixels* pixels) {
+                     Decoded* pixels) {
       if (problem) return;
-      std::string why = Check(path, cam, camera, decode, pixels);
-      if (!why.empty()) problem = Problem{path, std::move(why), ring};
+      std::string why = Read(path, cam, camera, limits.decode, pixels);
+      if (why.empty() && limits.decode) why = Content(*pixels, limits);
+      if (!why.empty()) problem = BadPair{static_cast<size_t>(i), path, std::move(why), ring};
     };
-    Pixels left, right, ring;
+    Decoded left, right, ring;
     check(pair.left, survey.rig.stereo.left, "left", false, &left);
     check(pair.right, survey.rig.stereo.right, "right", false, &right);
-    if (decode && !problem && left.hash == right.hash && !(left.uniform && right.uniform)) {
-      problem = Problem{pair.right, "the right image is the same picture as the left, " + pair.left, false};
+    if (limits.decode && !problem) {
+      if (left.bytes == right.bytes) {
+        problem = BadPair{static_cast<size_t>(i), pair.right,
+                          "the right image is the same picture as the left, " + pair.left, false};
+      } else if (epipolar) {
+        std::string why = EpipolarMismatch(left, right, *epipolar, limits);
+        if (!why.empty()) problem = BadPair{static_cast<size_t>(i), pair.right, std::move(why), false};
+      }
     }
     if (static_cast<size_t>(i) < survey.ring_frames.size()) {
       for (size_t c = 0; c < survey.ring.size(); ++c) {
@@ -147,13 +301,15 @@ void CheckImages(const Survey& survey, int threads, bool decode) {
       }
     }
   });
-  for (size_t i = 0; i < n; ++i) {
-    if (!problems[i]) continue;
-    const Problem& p = *problems[i];
-    const std::string& source = p.ring ? survey.ring_source : survey.pair_source;
-    const long line = p.ring ? survey.ring_lines[i] : survey.pair_lines[i];
-    throw InputError(p.path, 0, p.why + (line > 0 ? fmt::format(" (listed at {}:{})", source, line) : ""));
+  std::vector<BadPair> bad;
+  for (std::optional<BadPair>& p : problems) {
+    if (!p) continue;
+    const std::string& source = p->ring ? survey.ring_source : survey.pair_source;
+    const long line = p->ring ? survey.ring_lines[p->pair] : survey.pair_lines[p->pair];
+    if (line > 0) p->why += fmt::format(" (listed at {}:{})", source, line);
+    bad.push_back(std::move(*p));
   }
+  return bad;
 }
 
 }  // namespace seamap::ingest

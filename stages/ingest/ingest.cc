@@ -7,8 +7,8 @@
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
 #include "seamap/core/logging.h"
-#include "seamap/core/timer.h"
 #include "seamap/core/stage.h"
+#include "seamap/core/timer.h"
 #include "seamap/formats/manifest.h"
 #include "seamap/formats/trajectory.h"
 #include "sources.h"
@@ -27,34 +27,68 @@ bool CheckOutsideRoot(const IngestOptions& o, std::string* why) {
 }  // namespace
 
 const OptionTable& IngestOptions::Table() {
-  static const OptionTable table = OptionTable("ingest", "reading a survey: pose priors, image list, rig and origin", {
-      {"use_fixes", &IngestOptions::use_fixes, "", Range(), true,
-       "use the USBL/GPS fixes to correct dead reckoning (false: pure dead-reckoned priors)"},
-      {"check_images", &IngestOptions::check_images, "", Range(), true,
-       "decode every image whole: it exists, is not truncated or corrupted, has 8- or 16-bit pixels of the "
-       "calibrated size, and a pair's right image is not its left one"},
-      {"threads", &IngestOptions::threads, "", Range::AtLeast(0), 0, "images decoded in parallel (0: all cores)"},
-      {"outside_root", &IngestOptions::outside_root, "", Choices{}, "",
-       "mission folder layout: a folder outside the mission whose files mission.yaml and the image index may also "
-       "name (images on another disk, say); empty: only files inside the mission folder, symlinks resolved"},
-      {"navigation", &IngestOptions::navigation, "", Choices{"auto", "sensors", "solution"}, "auto",
-       "the navigation of a mission folder: auto (the raw sensors when mission.yaml lists them, else the logged "
-       "solution nav.csv), sensors or solution"},
-      {"fix_gate_chi2", &IngestOptions::fix_gate_chi2, "", Range::Above(0), 11.83,
-       "reject a fix whose squared Mahalanobis distance from the filter's prediction exceeds this (chi-square, "
-       "2 dof; 11.83 = 0.9973, \"3 sigma\")"},
-      {"max_gap_s", &IngestOptions::max_gap_s, "s", Range::Above(0), 5.0,
-       "raw sensors: report gaps between samples longer than this"},
-      {"initial_sigma_h_m", &IngestOptions::initial_sigma_h_m, "m", Range::Above(0), 1.0,
-       "1-sigma horizontal error of the start of a logged dead-reckoned solution or of "
-       "navigation.initial_position"},
-      {"acfr_sigma_h_m", &IngestOptions::acfr_sigma_h_m, "m", Range::Above(0), 1.0,
-       "ACFR layout: 1-sigma of the imported SLAM positions"},
-      {"acfr_sigma_depth_m", &IngestOptions::acfr_sigma_depth_m, "m", Range::Above(0), 0.1,
-       "ACFR layout: 1-sigma of the imported SLAM depths"},
-      {"acfr_sigma_angle_rad", &IngestOptions::acfr_sigma_angle_rad, "rad", Range::Above(0), 0.01,
-       "ACFR layout: 1-sigma of the imported SLAM angles"},
-  }).CrossCheck(CheckOutsideRoot);
+  static const OptionTable table =
+      OptionTable(
+          "ingest", "reading a survey: pose priors, image list, rig and origin",
+          {
+              {"use_fixes", &IngestOptions::use_fixes, "", Range(), true,
+               "use the USBL/GPS fixes to correct dead reckoning (false: pure dead-reckoned priors)"},
+              {"check_images", &IngestOptions::check_images, "", Range(), true,
+               "decode every image whole: it exists, is not truncated or corrupted, has 8- or 16-bit pixels of the "
+               "calibrated size, and a pair's right image is not its left one"},
+              {"on_bad_image", &IngestOptions::on_bad_image, "", Choices{"skip", "fail"}, "skip",
+               "a pair with a bad image (missing, unreadable, truncated, of the wrong size, blank, saturated, or not "
+               "matching its partner): skip the pair (listed in work/ingest/skipped_images.json and the report, "
+               "bridged by "
+               "the navigation) or stop ingest (`seamap ingest --strict`)"},
+              {"max_skipped_images", &IngestOptions::max_skipped_images, "", Range::Closed(0, 1), 0.1,
+               "on_bad_image skip: more pairs skipped than this fraction stops ingest (damage that widespread is a "
+               "wrong "
+               "calibration, index or camera, not a damaged dive)"},
+              {"blank_contrast", &IngestOptions::blank_contrast, "", Range::Closed(0, 1), 0.02,
+               "an image whose 1st to 99th percentile spread is below this fraction of full scale is blank (a failed "
+               "strobe, a lens cap)"},
+              {"saturated_fraction", &IngestOptions::saturated_fraction, "", Range::Closed(0, 1), 0.5,
+               "an image with more than this fraction of its pixels at full scale is saturated"},
+              {"min_epipolar_fraction", &IngestOptions::min_epipolar_fraction, "", Range::Closed(0, 1), 0.3,
+               "a pair whose corners, tracked from the left image into the right, lie on their epipolar lines less "
+               "often "
+               "than this does not match (0: no epipolar check)"},
+              {"epipolar_tolerance_px", &IngestOptions::epipolar_tolerance_px, "px", Range::Above(0), 3.0,
+               "distance from its epipolar line (rectified rows) within which a tracked corner matches"},
+              {"on_bad_record", &IngestOptions::on_bad_record, "", Choices{"skip", "fail"}, "skip",
+               "a damaged navigation record (unparseable, not finite, outside its physical range, time not after the "
+               "previous one's, a position jump): skip it (listed in nav_diagnostics.json and the report; a log left "
+               "unable "
+               "to carry the solution is still an error) or stop ingest (`seamap ingest --strict`)"},
+              {"max_speed_mps", &IngestOptions::max_speed_mps, "m/s", Range::Above(0), 20.0,
+               "logged solution (nav.csv): a position further from the last good one than this speed allows is a jump"},
+              {"threads", &IngestOptions::threads, "", Range::AtLeast(0), 0,
+               "images decoded in parallel (0: all cores)"},
+              {"outside_root", &IngestOptions::outside_root, "", Choices{}, "",
+               "mission folder layout: a folder outside the mission whose files mission.yaml and the image index may "
+               "also "
+               "name (images on another disk, say); empty: only files inside the mission folder, symlinks resolved"},
+              {"navigation", &IngestOptions::navigation, "", Choices{"auto", "sensors", "solution"}, "auto",
+               "the navigation of a mission folder: auto (the raw sensors when mission.yaml lists them, else the "
+               "logged "
+               "solution nav.csv), sensors or solution"},
+              {"fix_gate_chi2", &IngestOptions::fix_gate_chi2, "", Range::Above(0), 11.83,
+               "reject a fix whose squared Mahalanobis distance from the filter's prediction exceeds this (chi-square, "
+               "2 dof; 11.83 = 0.9973, \"3 sigma\")"},
+              {"max_gap_s", &IngestOptions::max_gap_s, "s", Range::Above(0), 5.0,
+               "raw sensors: report gaps between samples longer than this"},
+              {"initial_sigma_h_m", &IngestOptions::initial_sigma_h_m, "m", Range::Above(0), 1.0,
+               "1-sigma horizontal error of the start of a logged dead-reckoned solution or of "
+               "navigation.initial_position"},
+              {"acfr_sigma_h_m", &IngestOptions::acfr_sigma_h_m, "m", Range::Above(0), 1.0,
+               "ACFR layout: 1-sigma of the imported SLAM positions"},
+              {"acfr_sigma_depth_m", &IngestOptions::acfr_sigma_depth_m, "m", Range::Above(0), 0.1,
+               "ACFR layout: 1-sigma of the imported SLAM depths"},
+              {"acfr_sigma_angle_rad", &IngestOptions::acfr_sigma_angle_rad, "rad", Range::Above(0), 0.01,
+               "ACFR layout: 1-sigma of the imported SLAM angles"},
+          })
+          .CrossCheck(CheckOutsideRoot);
   return table;
 }
 
@@ -120,9 +154,64 @@ void CheckFinite(const ingest::Survey& survey) {
   }
 }
 
+// The pairs of `bad` out of the survey (ingest.on_bad_image skip), each
+// logged and listed with the navigation's position at its time; or, when the
+// policy is to fail or the damage is too widespread, an InputError naming
+// the first bad image.
+std::vector<SkippedPair> SkipBadPairs(const std::vector<ingest::BadPair>& bad, const IngestOptions& options,
+                                      ingest::Survey* survey) {
+  if (bad.empty()) return {};
+  const size_t n = survey->pairs.size();
+  const ingest::BadPair& first = bad.front();
+  if (options.on_bad_image == "fail") throw InputError(first.path, 0, first.why + " (ingest.on_bad_image: fail)");
+  if (bad.size() == n || static_cast<double>(bad.size()) > options.max_skipped_images * n) {
+    throw InputError(first.path, 0,
+                     fmt::format("{} ({} of {} pairs have a bad image, more than ingest.max_skipped_images {:.0f} % "
+                                 "allows: is the calibration, the index or the camera wrong?)",
+                                 first.why, bad.size(), n, 100 * options.max_skipped_images));
+  }
+  std::vector<SkippedPair> skipped;
+  std::vector<bool> drop(n, false);
+  for (const ingest::BadPair& b : bad) {
+    spdlog::warn("{}: {}; pair skipped", b.path, b.why);
+    const PosePrior& prior = survey->priors[b.pair];
+    SkippedPair s{b.ring ? survey->ring_source : survey->pair_source,
+                  b.ring ? survey->ring_lines[b.pair] : survey->pair_lines[b.pair],
+                  survey->pairs[b.pair].time_s,
+                  b.path,
+                  b.why,
+                  std::nullopt};
+    if (prior.has_prior) s.north_east_m = prior.position_ned_m.head<2>();
+    skipped.push_back(std::move(s));
+    drop[b.pair] = true;
+  }
+  // Keep the rest, renumbered.
+  auto keep = [&](auto* list) {
+    if (list->size() != n) return;
+    size_t k = 0;
+    for (size_t i = 0; i < n; ++i) {
+      if (drop[i]) continue;
+      if (k != i) (*list)[k] = std::move((*list)[i]);  // not onto itself: that empties a string
+      ++k;
+    }
+    list->resize(k);
+  };
+  keep(&survey->pairs);
+  keep(&survey->priors);
+  keep(&survey->pair_lines);
+  keep(&survey->ring_frames);
+  keep(&survey->ring_lines);
+  for (size_t i = 0; i < survey->pairs.size(); ++i)
+    survey->pairs[i].index = survey->priors[i].index = static_cast<int>(i);
+  for (size_t i = 0; i < survey->ring_frames.size(); ++i) survey->ring_frames[i].index = static_cast<int>(i);
+  spdlog::warn("{} of {} pairs skipped for a bad image (listed in skipped_images.json and the report)", bad.size(), n);
+  return skipped;
+}
+
 // The survey, validated: its images' headers only (`decode` false: the run's
-// pre-check) or decoded whole.
-ingest::Survey LoadAndValidate(const IngestOptions& options, bool decode) {
+// pre-check) or decoded whole; the pairs with a bad image skipped (listed in
+// `skipped`) or an error, as ingest.on_bad_image says.
+ingest::Survey LoadAndValidate(const IngestOptions& options, bool decode, std::vector<SkippedPair>* skipped) {
   CheckOptionsOrThrow(options);
   const fs::path folder = NormalizedPath(options.mission);
   const MissionSource source = ingest::DetectSource(folder);
@@ -132,7 +221,13 @@ ingest::Survey LoadAndValidate(const IngestOptions& options, bool decode) {
                                                             : ingest::LoadKitti(folder, options);
   CheckFinite(survey);
   if (options.check_images) {
-    ingest::CheckImages(survey, options.threads, decode);
+    const ingest::ImageLimits limits{decode,
+                                     options.on_bad_image == "fail",
+                                     options.blank_contrast,
+                                     options.saturated_fraction,
+                                     options.epipolar_tolerance_px,
+                                     options.min_epipolar_fraction};
+    *skipped = SkipBadPairs(ingest::CheckImages(survey, options.threads, limits), options, &survey);
   } else {
     spdlog::warn("image checks skipped (check_images: false)");
   }
@@ -142,12 +237,14 @@ ingest::Survey LoadAndValidate(const IngestOptions& options, bool decode) {
 }  // namespace
 
 int CheckIngestInput(const IngestOptions& options) {
-  return static_cast<int>(LoadAndValidate(options, /*decode=*/false).pairs.size());
+  std::vector<SkippedPair> skipped;
+  return static_cast<int>(LoadAndValidate(options, /*decode=*/false, &skipped).pairs.size());
 }
 
 IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace) {
   Timer timer = StartStage("ingest", options);
-  ingest::Survey survey = LoadAndValidate(options, /*decode=*/true);
+  std::vector<SkippedPair> skipped;
+  ingest::Survey survey = LoadAndValidate(options, /*decode=*/true, &skipped);
   const fs::path folder = NormalizedPath(options.mission);
   const MissionSource source = survey.info.source;
 
@@ -177,6 +274,7 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   WriteFixes(survey.fixes, files.Fixes().string());
   WritePosePriors(survey.navigation, files.Navigation().string());
   WriteFileAtomic(files.NavDiagnostics(), survey.nav_diagnostics.dump(2) + "\n");
+  WriteSkippedPairs(skipped, files.SkippedImages().string());
   const ProductFiles products = workspace.Products();
   AtomicFile product_csv(products.TrajectoryNavigationCsv()), product_geojson(products.TrajectoryNavigationGeojson());
   WriteTrajectoryCsv(trajectory, product_csv.temp_path().string());
@@ -185,10 +283,15 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   summary.wall_time_s = timer.ElapsedSeconds();
   StageManifest manifest("ingest", survey.inputs, workspace.IngestOutputs(), IngestOptions::Table().Values(options));
   manifest.options["mission"] = folder.string();
-  manifest.summary = {{"source", MissionSourceName(source)},      {"pairs", summary.num_pairs},
-                      {"fixes_used", survey.num_fixes_used},     {"fixes_rejected", survey.num_fixes_rejected},
-                      {"distance_m", summary.distance_m},        {"mean_sigma_h_m", summary.mean_sigma_h_m},
-                      {"max_sigma_h_m", summary.max_sigma_h_m},  {"pose_priors_format_version", kPosePriorsFormatVersion},
+  manifest.summary = {{"source", MissionSourceName(source)},
+                      {"pairs", summary.num_pairs},
+                      {"fixes_used", survey.num_fixes_used},
+                      {"fixes_rejected", survey.num_fixes_rejected},
+                      {"distance_m", summary.distance_m},
+                      {"mean_sigma_h_m", summary.mean_sigma_h_m},
+                      {"max_sigma_h_m", summary.max_sigma_h_m},
+                      {"skipped_pairs", skipped.size()},
+                      {"pose_priors_format_version", kPosePriorsFormatVersion},
                       {"trajectory_format_version", kTrajectoryFormatVersion}};
   manifest.wall_time_s = summary.wall_time_s;
   WriteStageManifest(manifest, files.Manifest());
@@ -197,9 +300,10 @@ IngestSummary RunIngest(const IngestOptions& options, const Workspace& workspace
   product_geojson.Commit();
   const IngestFiles committed = workspace.Ingest();
 
-  spdlog::info("{} pairs, {:.1f} m dead-reckoned, {} fixes used ({} rejected); prior sigma_h mean {:.2f} m, max {:.2f} m",
-               summary.num_pairs, summary.distance_m, survey.num_fixes_used, survey.num_fixes_rejected,
-               summary.mean_sigma_h_m, summary.max_sigma_h_m);
+  spdlog::info(
+      "{} pairs, {:.1f} m dead-reckoned, {} fixes used ({} rejected); prior sigma_h mean {:.2f} m, max {:.2f} m",
+      summary.num_pairs, summary.distance_m, survey.num_fixes_used, survey.num_fixes_rejected, summary.mean_sigma_h_m,
+      summary.max_sigma_h_m);
   spdlog::info("wrote {} and {}", committed.dir.string(), products.TrajectoryNavigationCsv().string());
   return summary;
 }

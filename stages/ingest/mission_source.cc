@@ -43,9 +43,18 @@ nlohmann::json Diagnostics(const FusionResult& nav, const std::vector<SensorRepo
   for (const SensorReport& s : sensors) {
     nlohmann::json skipped = nlohmann::json::array();
     for (const SensorReport::Skip& k : s.skipped) skipped.push_back({{"where", k.where}, {"why", k.why}});
-    list.push_back({{"file", s.file}, {"type", s.type}, {"format", s.format}, {"records", s.records}, {"used", s.used},
-                    {"bad", s.bad}, {"backwards", s.backwards}, {"no_time", s.no_time}, {"implausible", s.implausible},
-                    {"gaps", s.gaps}, {"max_gap_s", s.max_gap_s}, {"skipped", skipped}});
+    list.push_back({{"file", s.file},
+                    {"type", s.type},
+                    {"format", s.format},
+                    {"records", s.records},
+                    {"used", s.used},
+                    {"bad", s.bad},
+                    {"backwards", s.backwards},
+                    {"no_time", s.no_time},
+                    {"implausible", s.implausible},
+                    {"gaps", s.gaps},
+                    {"max_gap_s", s.max_gap_s},
+                    {"skipped", skipped}});
   }
   j["sensors"] = list;
   const int n = nav.num_accepted + nav.num_rejected;
@@ -66,7 +75,7 @@ nlohmann::json Diagnostics(const FusionResult& nav, const std::vector<SensorRepo
                 {"dr_drift_percent", nav.distance_m > 0 ? 100.0 * final_d / nav.distance_m : 0.0}};
   const Eigen::Vector4d& e = nav.error_model;
   const Eigen::Vector4d& s = nav.error_model_sigma;
-  j["error_model"] = {{"heading_bias_rad", e[0]}, {"heading_bias_sigma_rad", s[0]},
+  j["error_model"] = {{"heading_bias_rad", e[0]},  {"heading_bias_sigma_rad", s[0]},
                       {"deviation_cos_rad", e[1]}, {"deviation_cos_sigma_rad", s[1]},
                       {"deviation_sin_rad", e[2]}, {"deviation_sin_sigma_rad", s[2]},
                       {"dvl_scale", e[3]},         {"dvl_scale_sigma", s[3]}};
@@ -151,19 +160,98 @@ void CheckContained(const MissionDescription& m, const Containment& inside, cons
   }
 }
 
-// The fixes of a fix CSV (navigation.fixes), merged into `fixes` in time order.
-void AddFixCsv(const fs::path& path, const LocalNedFrame& frame, std::vector<NavFix>* fixes) {
-  const std::vector<FixRecord> records = ReadFixesCsv(path);
-  for (size_t i = 0; i < records.size(); ++i) {
+// The report of a CSV log that ReadNavCsv or ReadFixesCsv read, `used`
+// records kept: its skipped records logged (the first few) and listed.
+SensorReport CsvLogReport(const fs::path& path, const char* type, size_t used, std::vector<SkippedRecord> skipped) {
+  SensorReport r;
+  r.file = path.string();
+  r.type = type;
+  r.format = "csv";
+  r.used = static_cast<int64_t>(used);
+  r.bad = static_cast<int64_t>(skipped.size());
+  r.records = r.used + r.bad;
+  constexpr size_t kWarnings = 10;
+  for (size_t k = 0; k < skipped.size() && k < kWarnings; ++k) {
+    spdlog::warn("{}: {}: skipped", skipped[k].where, skipped[k].why);
+  }
+  if (skipped.size() > kWarnings) spdlog::warn("{}: {} more records skipped", r.file, skipped.size() - kWarnings);
+  if (skipped.size() > SensorReport::kMaxListedSkips) skipped.resize(SensorReport::kMaxListedSkips);
+  r.skipped = std::move(skipped);
+  return r;
+}
+
+// The fixes of a fix CSV (navigation.fixes), merged into `fixes` in time
+// order; its bad records skipped (listed in its report) unless `strict`.
+SensorReport AddFixCsv(const fs::path& path, const LocalNedFrame& frame, bool strict, std::vector<NavFix>* fixes) {
+  std::vector<SkippedRecord> skipped;
+  const std::vector<FixRecord> records = ReadFixesCsv(path, strict ? nullptr : &skipped);
+  for (const FixRecord& r : records) {
     NavFix f;
-    f.time_s = records[i].time_s;
-    f.position_ne_m = frame.ToNed({records[i].latitude_deg, records[i].longitude_deg, 0.0}).head<2>();
-    f.depth_m = records[i].depth_m;
-    f.sigma_h_m = records[i].sigma_h_m;
-    f.where = fmt::format("{}:{}", path.string(), i + 2);
+    f.time_s = r.time_s;
+    f.position_ne_m = frame.ToNed({r.latitude_deg, r.longitude_deg, 0.0}).head<2>();
+    f.depth_m = r.depth_m;
+    f.sigma_h_m = r.sigma_h_m;
+    f.where = fmt::format("{}:{}", path.string(), r.line);
     fixes->push_back(f);
   }
   std::stable_sort(fixes->begin(), fixes->end(), [](const NavFix& a, const NavFix& b) { return a.time_s < b.time_s; });
+  return CsvLogReport(path, "fix", records.size(), std::move(skipped));
+}
+
+// A logged solution's samples, its position jumps removed: a sample whose
+// position is further from the last good one than `max_speed_mps` allows in
+// the time between them is skipped (a glitch; `skipped` lists it), or with
+// `strict` stops ingest. A jump that does not come back within a few samples
+// is a step, which no skip mends (which side is wrong?): an error.
+std::vector<NavSample> WithoutJumps(const std::vector<NavSample>& samples, const std::vector<NavRecord>& records,
+                                    const fs::path& path, double max_speed_mps, bool strict,
+                                    std::vector<SkippedRecord>* skipped) {
+  constexpr size_t kMaxRun = 10;  // consecutive jumped samples that make a step
+  std::vector<NavSample> good;
+  size_t run = 0;
+  for (size_t k = 0; k < samples.size(); ++k) {
+    if (!good.empty()) {
+      const double d = (samples[k].position_ned_m - good.back().position_ned_m).norm();
+      const double dt = samples[k].time_s - good.back().time_s;
+      if (d > max_speed_mps * dt) {
+        const std::string why = fmt::format(
+            "position jumps {:.1f} m in {:.3f} s since the last good record ({:.3g} m/s, "
+            "more than ingest.max_speed_mps {} m/s)",
+            d, dt, d / dt, max_speed_mps);
+        if (strict) throw InputError(path.string(), records[k].line, why + " (ingest.on_bad_record: fail)");
+        if (++run >= kMaxRun) {
+          throw InputError(path.string(), records[k - run + 1].line,
+                           why + fmt::format(", and the next {} records stay there: a step in the logged position, "
+                                             "not a glitch that skipping mends",
+                                             run - 1));
+        }
+        skipped->push_back({fmt::format("{}:{}", path.string(), records[k].line), why});
+        continue;
+      }
+    }
+    run = 0;
+    good.push_back(samples[k]);
+  }
+  return good;
+}
+
+// The samples of a logged solution (nav.csv) in the local frame, its bad
+// records and jumps skipped (listed in `report`) unless `strict`.
+std::vector<NavSample> ReadSolution(const fs::path& path, const LocalNedFrame& frame, double max_speed_mps, bool strict,
+                                    SensorReport* report) {
+  std::vector<SkippedRecord> skipped;
+  const std::vector<NavRecord> nav = ReadNavCsv(path, strict ? nullptr : &skipped);
+  std::vector<NavSample> samples(nav.size());
+  for (size_t k = 0; k < nav.size(); ++k) {
+    samples[k].time_s = nav[k].time_s;
+    samples[k].position_ned_m = frame.ToNed({nav[k].latitude_deg, nav[k].longitude_deg, 0.0});
+    samples[k].position_ned_m.z() = nav[k].depth_m;
+    samples[k].rpy_rad = nav[k].rpy_rad;
+    samples[k].altitude_m = nav[k].altitude_m;
+  }
+  samples = WithoutJumps(samples, nav, path, max_speed_mps, strict, &skipped);
+  *report = CsvLogReport(path, "solution", samples.size(), std::move(skipped));
+  return samples;
 }
 
 }  // namespace
@@ -189,11 +277,14 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
 
   bool raw = !m.sensors.empty();
   if (options.navigation == "solution") {
-    if (m.nav_solution.empty()) throw InputError(yaml.string(), 0, "navigation: solution asked, but mission.yaml has no navigation.solution");
+    if (m.nav_solution.empty())
+      throw InputError(yaml.string(), 0, "navigation: solution asked, but mission.yaml has no navigation.solution");
     raw = false;
   } else if (options.navigation == "sensors") {
-    if (!raw) throw InputError(yaml.string(), 0, "navigation: sensors asked, but mission.yaml has no navigation.sensors");
+    if (!raw)
+      throw InputError(yaml.string(), 0, "navigation: sensors asked, but mission.yaml has no navigation.sensors");
   }
+  const bool strict = options.on_bad_record == "fail";
   FusionOptions fo;
   fo.sigma = m.sigma;
   fo.use_fixes = options.use_fixes;
@@ -206,6 +297,7 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
   if (raw) {
     RawNavOptions ro;
     ro.max_gap_s = options.max_gap_s;
+    ro.strict = strict;
     RawNavigation r = LoadRawNavigation(m, frame, ro, t0, t1);
     dr = std::move(r.dr);
     fixes = std::move(r.fixes);
@@ -218,27 +310,20 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
     source = yaml.string();
   } else {
     survey.inputs.push_back(m.nav_solution);
-    const std::vector<NavRecord> nav = ReadNavCsv(m.nav_solution);
-    std::vector<NavSample> samples(nav.size());
-    for (size_t k = 0; k < nav.size(); ++k) {
-      samples[k].time_s = nav[k].time_s;
-      samples[k].position_ned_m = frame.ToNed({nav[k].latitude_deg, nav[k].longitude_deg, 0.0});
-      samples[k].position_ned_m.z() = nav[k].depth_m;
-      samples[k].rpy_rad = nav[k].rpy_rad;
-      samples[k].altitude_m = nav[k].altitude_m;
-    }
-    dr = DeadReckoningFromSolution(samples, m.sigma.velocity_mps);
+    reports.emplace_back();
+    dr = DeadReckoningFromSolution(ReadSolution(m.nav_solution, frame, options.max_speed_mps, strict, &reports.back()),
+                                   m.sigma.velocity_mps);
     source = m.nav_solution.string();
   }
   if (m.fixes) {  // navigation.fixes: a fix CSV besides (or instead of) fix sensors
     survey.inputs.push_back(*m.fixes);
-    AddFixCsv(*m.fixes, frame, &fixes);
+    reports.push_back(AddFixCsv(*m.fixes, frame, strict, &fixes));
   }
   for (const IndexRecord& r : index) {
     if (r.time_s < dr.time_s.front() || r.time_s > dr.time_s.back()) {
       throw InputError(m.index.string(), r.line,
-                       fmt::format("image time {:.6f} is outside the navigation span [{:.6f}, {:.6f}] of {}",
-                                   r.time_s, dr.time_s.front(), dr.time_s.back(), source));
+                       fmt::format("image time {:.6f} is outside the navigation span [{:.6f}, {:.6f}] of {}", r.time_s,
+                                   dr.time_s.front(), dr.time_s.back(), source));
     }
   }
   const FusionResult nav = FuseNavigation(dr, fixes, fo, source);

@@ -5,8 +5,8 @@
 #include <functional>
 #include <optional>
 
-#include <Eigen/Geometry>
 #include <fmt/format.h>
+#include <Eigen/Geometry>
 
 #include "seamap/core/csv.h"
 #include "seamap/core/error.h"
@@ -26,13 +26,15 @@ struct Timed {
   Eigen::Vector3d value = Eigen::Vector3d::Zero();  // velocity (m/s, vehicle axes), rpy, or (depth, 0, 0)
   double extra = NAN;                               // altitude (DVL), sigma (fix)
   std::string where;
-  bool world = false;                               // DVL velocity already in NED (PD0 earth coordinates)
+  bool world = false;  // DVL velocity already in NED (PD0 earth coordinates)
 };
 
 // Collects one sensor's samples in time order, dropping and counting the rest.
 class Stream {
  public:
-  Stream(const NavSensor& sensor, SensorReport* report) : sensor_(sensor), report_(report) {
+  // `strict`: a bad record stops ingest (ingest.on_bad_record: fail) instead of being skipped.
+  Stream(const NavSensor& sensor, SensorReport* report, bool strict)
+      : sensor_(sensor), report_(report), strict_(strict) {
     report->file = sensor.path.string();
     report->type = NavSensorTypeName(sensor.type);
     report->format = sensor.format;
@@ -72,15 +74,19 @@ class Stream {
     report_->bad += n;
     const std::string path = sensor_.path.string();
     for (const std::string& w : warnings) {
-      spdlog::warn("{}", w);
       const size_t colon = w.find(": ", std::min(w.size(), path.size() + 1));
-      if (report_->skipped.size() >= SensorReport::kMaxListedSkips) continue;
-      if (colon == std::string::npos) report_->skipped.push_back({path, w});
-      else report_->skipped.push_back({w.substr(0, colon), w.substr(colon + 2)});
+      const SensorReport::Skip skip = colon == std::string::npos
+                                          ? SensorReport::Skip{path, w}
+                                          : SensorReport::Skip{w.substr(0, colon), w.substr(colon + 2)};
+      if (strict_) Fail(skip.where, skip.why);
+      spdlog::warn("{}", w);
+      if (report_->skipped.size() < SensorReport::kMaxListedSkips) report_->skipped.push_back(skip);
     }
+    if (strict_ && n > 0) Fail(path, fmt::format("{} bad records", n));
   }
   // A record left out: warned about (the first kMaxWarnings) and listed.
   void Skip(const std::string& where, const std::string& why) {
+    if (strict_) Fail(where, why);
     if (warnings_++ < kMaxWarnings) spdlog::warn("{}: {}: skipped", where, why);
     if (report_->skipped.size() < SensorReport::kMaxListedSkips) report_->skipped.push_back({where, why});
   }
@@ -100,21 +106,24 @@ class Stream {
     if (sensor_.type != NavSensorType::kFix && !covers) {
       // The first skipped record says why when the log could not carry the solution.
       const std::string first =
-          report_->skipped.empty() ? ""
-                                   : fmt::format(" ({} of {} records skipped; the first, {}: {})",
-                                                 report_->records - report_->used, report_->records,
-                                                 report_->skipped.front().where, report_->skipped.front().why);
-      throw InputError(sensor_.path.string(), 0,
-                       samples_.empty()
-                           ? fmt::format("{} log has no usable samples{}", report_->type, first)
-                           : fmt::format("{} samples span [{:.3f}, {:.3f}] s but the images need [{:.3f}, {:.3f}] s{}",
-                                         report_->type, samples_.front().time_s, samples_.back().time_s, t0, t1,
-                                         first));
+          report_->skipped.empty()
+              ? ""
+              : fmt::format(" ({} of {} records skipped; the first, {}: {})", report_->records - report_->used,
+                            report_->records, report_->skipped.front().where, report_->skipped.front().why);
+      throw InputError(
+          sensor_.path.string(), 0,
+          samples_.empty()
+              ? fmt::format("{} log has no usable samples{}", report_->type, first)
+              : fmt::format("{} samples span [{:.3f}, {:.3f}] s but the images need [{:.3f}, {:.3f}] s{}",
+                            report_->type, samples_.front().time_s, samples_.back().time_s, t0, t1, first));
     }
     return std::move(samples_);
   }
 
  private:
+  [[noreturn]] static void Fail(const std::string& where, const std::string& why) {
+    throw InputError(where, -1, why + " (ingest.on_bad_record: fail)");
+  }
   // What makes a sample implausible for this sensor (nav/limits.h), "" when nothing does.
   std::string Implausible(const Eigen::Vector3d& value, double extra) const {
     using namespace nav_limits;
@@ -147,12 +156,15 @@ class Stream {
 
   const NavSensor& sensor_;
   SensorReport* report_;
+  bool strict_;
   std::vector<Timed> samples_;
   int warnings_ = 0;
 };
 
 std::string Where(const fs::path& path, long line) { return fmt::format("{}:{}", path.string(), line); }
-std::string WhereByte(const fs::path& path, int64_t offset) { return fmt::format("{}: byte {}", path.string(), offset); }
+std::string WhereByte(const fs::path& path, int64_t offset) {
+  return fmt::format("{}: byte {}", path.string(), offset);
+}
 
 void ReadPd0(const NavSensor& s, Stream* stream) {
   Pd0Reader reader(s.path);
@@ -185,7 +197,8 @@ void ReadPd0(const NavSensor& s, Stream* stream) {
       continue;
     }
     // RDI reports the seabed's velocity relative to the instrument: the vehicle's is its negative.
-    const Eigen::Vector3d bottom(bt.velocity_mmps[0] / 1000.0, bt.velocity_mmps[1] / 1000.0, bt.velocity_mmps[2] / 1000.0);
+    const Eigen::Vector3d bottom(bt.velocity_mmps[0] / 1000.0, bt.velocity_mmps[1] / 1000.0,
+                                 bt.velocity_mmps[2] / 1000.0);
     Eigen::Vector3d velocity;
     switch (frame) {
       case Pd0Frame::kShip:  // x starboard, y forward, z up -> forward, starboard, down
@@ -207,7 +220,8 @@ void ReadPd0(const NavSensor& s, Stream* stream) {
       }
     }
     static const double kBeamAngle[4] = {15, 20, 30, 30};
-    const double altitude = beams > 0 ? range / beams * std::cos(kBeamAngle[e.fixed.BeamAngleCode()] * M_PI / 180) : NAN;
+    const double altitude =
+        beams > 0 ? range / beams * std::cos(kBeamAngle[e.fixed.BeamAngleCode()] * M_PI / 180) : NAN;
     stream->Add(t, velocity, altitude, where, frame == Pd0Frame::kEarth);
   }
   stream->CountBad(reader.num_bad(), reader.warnings());
@@ -239,7 +253,8 @@ void ReadNmea(const NavSensor& s, Stream* stream, bool* heading_only) {
   // A heading-only compass (HDT): roll and pitch unknown, taken as zero.
   if (s.type == NavSensorType::kAttitude && !pashr) {
     *heading_only = true;
-    for (const auto& [rec, where] : hdt) stream->Add(rec.time_s, Eigen::Vector3d(0, 0, rec.heading_deg * M_PI / 180.0), NAN, where);
+    for (const auto& [rec, where] : hdt)
+      stream->Add(rec.time_s, Eigen::Vector3d(0, 0, rec.heading_deg * M_PI / 180.0), NAN, where);
   }
   stream->CountBad(reader.num_bad_checksum() + reader.num_malformed(), reader.warnings());
 }
@@ -268,7 +283,9 @@ void ReadCsv(const NavSensor& s, Stream* stream) {
       }
       break;
   }
-  while (csv.Next()) {
+  // A record that does not parse is skipped like an implausible one (or stops ingest with --strict).
+  auto bad = [&](const InputError& e) { stream->Bad(Where(e.file(), e.line()), e.detail()); };
+  ForEachRecord(csv, bad, [&] {
     Eigen::Vector3d v(NAN, NAN, NAN);
     for (size_t i = 0; i < cols.size(); ++i) v[i] = csv.Double(cols[i]);
     double x = extra >= 0 ? csv.OptionalDouble(extra).value_or(NAN) : NAN;
@@ -277,15 +294,15 @@ void ReadCsv(const NavSensor& s, Stream* stream) {
       if (!(x > 0)) csv.Fail("sigma_h_m: expected a positive 1-sigma in metres");
     }
     stream->Add(csv.Double(ct), v, x, Where(s.path, csv.line()));
-  }
+  });
 }
 
 // Linear interpolation of a time series at t (inside its span); attitude angles via quaternion slerp.
 struct Series {
   std::vector<Timed> s;
   size_t Locate(double t) const {
-    const size_t k = std::upper_bound(s.begin(), s.end(), t, [](double v, const Timed& a) { return v < a.time_s; }) -
-                     s.begin();
+    const size_t k =
+        std::upper_bound(s.begin(), s.end(), t, [](double v, const Timed& a) { return v < a.time_s; }) - s.begin();
     return std::clamp<size_t>(k, 1, s.size() - 1);
   }
   double Gap(double t) const {
@@ -302,7 +319,8 @@ struct Series {
     if (s.size() == 1) return RotationFromRollPitchHeading(s[0].value);
     const size_t k = Locate(t);
     const double u = std::clamp((t - s[k - 1].time_s) / (s[k].time_s - s[k - 1].time_s), 0.0, 1.0);
-    const Eigen::Quaterniond a(RotationFromRollPitchHeading(s[k - 1].value)), b(RotationFromRollPitchHeading(s[k].value));
+    const Eigen::Quaterniond a(RotationFromRollPitchHeading(s[k - 1].value)),
+        b(RotationFromRollPitchHeading(s[k].value));
     return a.slerp(u, b).toRotationMatrix();
   }
 };
@@ -321,8 +339,9 @@ RawNavigation LoadRawNavigation(const MissionDescription& m, const LocalNedFrame
                              : s.type == NavSensorType::kDepth    ? &depth
                                                                   : nullptr;
     if (slot != nullptr && *slot != nullptr) {
-      throw InputError(s.path.string(), 0, fmt::format("a second {} sensor: one of each is supported (mission.yaml line {})",
-                                                       NavSensorTypeName(s.type), s.line));
+      throw InputError(s.path.string(), 0,
+                       fmt::format("a second {} sensor: one of each is supported (mission.yaml line {})",
+                                   NavSensorTypeName(s.type), s.line));
     }
     if (slot != nullptr) *slot = &s;
   }
@@ -332,7 +351,7 @@ RawNavigation LoadRawNavigation(const MissionDescription& m, const LocalNedFrame
   for (size_t i = 0; i < m.sensors.size(); ++i) {
     const NavSensor& s = m.sensors[i];
     out.sensors.emplace_back();
-    Stream stream(s, &out.sensors.back());
+    Stream stream(s, &out.sensors.back(), o.strict);
     if (s.format == "pd0") {
       ReadPd0(s, &stream);
     } else if (s.format == "nmea") {
@@ -342,13 +361,16 @@ RawNavigation LoadRawNavigation(const MissionDescription& m, const LocalNedFrame
     }
     series[i] = stream.Finish(o.max_gap_s, t0, t1);
   }
-  if (heading_only) spdlog::warn("{}: heading-only attitude (HDT): roll and pitch taken as zero", attitude->path.string());
+  if (heading_only)
+    spdlog::warn("{}: heading-only attitude (HDT): roll and pitch taken as zero", attitude->path.string());
   auto of = [&](const NavSensor* s) { return Series{series[s - m.sensors.data()]}; };
   const Series att = of(attitude), vel = of(dvl);
   const std::optional<Series> dep = depth ? std::optional<Series>(of(depth)) : std::nullopt;
   const Eigen::Matrix3d vehicle_from_attitude = RotationFromRollPitchHeading(attitude->rpy_rad);
   const Eigen::Matrix3d vehicle_from_dvl = RotationFromRollPitchHeading(dvl->rpy_rad);
-  auto world_from_vehicle = [&](double t) { return Eigen::Matrix3d(att.Rotation(t) * vehicle_from_attitude.transpose()); };
+  auto world_from_vehicle = [&](double t) {
+    return Eigen::Matrix3d(att.Rotation(t) * vehicle_from_attitude.transpose());
+  };
   const double att_span0 = att.s.front().time_s, att_span1 = att.s.back().time_s;
 
   // The DR grid: DVL samples inside the attitude span.
@@ -358,7 +380,8 @@ RawNavigation LoadRawNavigation(const MissionDescription& m, const LocalNedFrame
     if (v.time_s < att_span0 || v.time_s > att_span1) continue;
     const Eigen::Matrix3d r = world_from_vehicle(v.time_s);
     // Earth-frame velocities are rotated back with the attitude sensor, so that one compass is modelled.
-    Eigen::Vector3d v_vehicle = v.world ? Eigen::Vector3d(r.transpose() * v.value) : Eigen::Vector3d(vehicle_from_dvl * v.value);
+    Eigen::Vector3d v_vehicle =
+        v.world ? Eigen::Vector3d(r.transpose() * v.value) : Eigen::Vector3d(vehicle_from_dvl * v.value);
     const double altitude = v.extra;
     // Lever arm: the DVL sees v + w x r; w from the attitude rate.
     const double h = 0.05;

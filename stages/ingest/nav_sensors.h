@@ -16,19 +16,17 @@ namespace seamap::ingest {
 // What happened to each log, for the diagnostics.
 struct SensorReport {
   std::string file, type, format;
-  int64_t records = 0;    // decoded
-  int64_t used = 0;       // kept after the checks
-  int64_t bad = 0;        // bad checksum, truncated, malformed or invalid measurement
-  int64_t backwards = 0;  // time not after the previous record's
-  int64_t no_time = 0;    // no UNIX time (NMEA before any date)
+  int64_t records = 0;      // decoded
+  int64_t used = 0;         // kept after the checks
+  int64_t bad = 0;          // bad checksum, truncated, malformed or invalid measurement
+  int64_t backwards = 0;    // time not after the previous record's
+  int64_t no_time = 0;      // no UNIX time (NMEA before any date)
   int64_t implausible = 0;  // a value missing or outside its physical range (nav/limits.h)
-  int64_t gaps = 0;       // gaps longer than max_gap_s
+  int64_t gaps = 0;         // gaps longer than max_gap_s
   double max_gap_s = 0.0;
   // The skipped records that can be named (file:line or file: byte offset)
   // with the reason, the first kMaxListedSkips of them.
-  struct Skip {
-    std::string where, why;
-  };
+  using Skip = SkippedRecord;
   std::vector<Skip> skipped;
   static constexpr size_t kMaxListedSkips = 200;
 };
@@ -43,6 +41,7 @@ struct RawNavOptions {
   double max_gap_s = 5.0;            // longer gaps are reported; DR crosses them with extra noise
   double gap_speed_sigma_mps = 0.5;  // 1-sigma of the unknown velocity across a DVL gap
   double fix_sigma_h_m = 1.0;        // default for CSV fixes without sigma (never used when the column exists)
+  bool strict = false;               // a bad record stops ingest (ingest.on_bad_record: fail) instead of being skipped
 };
 
 // Reads every sensor of `mission`. Fatal (InputError naming the file): an

@@ -26,11 +26,11 @@ struct Survey {
   std::vector<RingFrame> ring_frames;
   std::vector<long> ring_lines;
   std::string ring_source;
-  std::vector<PosePrior> priors;  // one per pair
-  std::vector<long> pair_lines;   // line of each pair in `pair_source` (0 when not from a file)
-  std::string pair_source;        // the file that listed the pairs (for messages)
-  std::vector<fs::path> inputs;   // for the manifest
-  std::vector<PositionFix> fixes;  // every absolute fix, with the gate's decision
+  std::vector<PosePrior> priors;      // one per pair
+  std::vector<long> pair_lines;       // line of each pair in `pair_source` (0 when not from a file)
+  std::string pair_source;            // the file that listed the pairs (for messages)
+  std::vector<fs::path> inputs;       // for the manifest
+  std::vector<PositionFix> fixes;     // every absolute fix, with the gate's decision
   std::vector<PosePrior> navigation;  // the navigation solution at its own rate (work/ingest/navigation.csv)
   nlohmann::json nav_diagnostics = nlohmann::json::object();
   int num_fixes_used = 0;
@@ -50,13 +50,26 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options);
 Survey LoadAcfr(const fs::path& folder, const IngestOptions& options);
 Survey LoadKitti(const fs::path& folder, const IngestOptions& options);
 
+// What the image checks look for (ingest's options, docs in its table).
+struct ImageLimits {
+  bool decode = true;          // false: the headers only (the `seamap run` pre-check)
+  bool stop_at_first = false;  // the policy is to fail: no need to look past the first bad pair
+  double blank_contrast = 0, saturated_fraction = 1, epipolar_tolerance_px = 0, min_epipolar_fraction = 0;
+};
+// A pair with a bad image: the image, and why (its index line included).
+struct BadPair {
+  size_t pair = 0;  // in survey.pairs
+  std::string path, why;
+  bool ring = false;  // an image of the camera ring's row, not of the pair
+};
+
 // Every image is a regular PNG, JPEG or TIFF of 8- or 16-bit pixels and the
-// calibrated size. `decode`: each is also decoded whole (a truncated or
-// corrupted file fails) and no pair's right image is the same picture as its
-// left (unless both are uniform); else only the headers are read (the
-// `seamap run` pre-check: ingest, its first job, decodes). On `threads`
-// threads (0: all cores); the first bad image in index order is an
-// InputError naming it, its index line and why.
-void CheckImages(const Survey& survey, int threads, bool decode);
+// calibrated size. With `decode`, each is also decoded whole (a truncated or
+// corrupted file is bad), carries a picture (not blank or saturated), a
+// pair's right image is not its left one, and the pair matches epipolarly
+// (a sparse check: corners tracked from left to right on their epipolar
+// lines). On `threads` threads (0: all cores). Returns the bad pairs in
+// index order, each with its first problem.
+std::vector<BadPair> CheckImages(const Survey& survey, int threads, const ImageLimits& limits);
 
 }  // namespace seamap::ingest

@@ -5,27 +5,27 @@
 #include <cmath>
 #include <ctime>
 
-#include <Eigen/Eigenvalues>
 #include <fmt/format.h>
+#include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "dem_section.h"
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
 #include "seamap/core/logging.h"
+#include "seamap/core/options.h"
+#include "seamap/core/stage.h"
 #include "seamap/core/timer.h"
 #include "seamap/core/version.h"
 #include "seamap/formats/fixes.h"
-#include "seamap/formats/odometry.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/loops.h"
 #include "seamap/formats/mission_info.h"
+#include "seamap/formats/odometry.h"
 #include "seamap/formats/pose_priors.h"
 #include "seamap/formats/rig.h"
 #include "seamap/formats/trajectory.h"
-#include "dem_section.h"
-#include "seamap/core/options.h"
-#include "seamap/core/stage.h"
 #include "seamap/geo/raster.h"
 #include "svg_plot.h"
 
@@ -106,11 +106,10 @@ std::string NavigationSection(const std::vector<PosePrior>& nav, const std::vect
   }
   if (d.contains("drift")) {
     const nlohmann::json& r = d["drift"];
-    html += Row("dead reckoning vs solution", fmt::format("{:.2f} m at the end ({:.2f} % of {:.1f} m), {:.2f} m at most",
-                                                          r["dr_minus_smoothed_final_m"].get<double>(),
-                                                          r["dr_drift_percent"].get<double>(),
-                                                          r["distance_m"].get<double>(),
-                                                          r["dr_minus_smoothed_max_m"].get<double>()));
+    html += Row("dead reckoning vs solution",
+                fmt::format("{:.2f} m at the end ({:.2f} % of {:.1f} m), {:.2f} m at most",
+                            r["dr_minus_smoothed_final_m"].get<double>(), r["dr_drift_percent"].get<double>(),
+                            r["distance_m"].get<double>(), r["dr_minus_smoothed_max_m"].get<double>()));
   }
   if (d.contains("error_model")) {
     const nlohmann::json& e = d["error_model"];
@@ -118,22 +117,25 @@ std::string NavigationSection(const std::vector<PosePrior>& nav, const std::vect
       return fmt::format("{:.3f} ± {:.3f} {}", e[k].get<double>() * scale, e[s].get<double>() * scale, unit);
     };
     html += Row("compass bias", pm("heading_bias_rad", "heading_bias_sigma_rad", 180 / M_PI, "deg"));
-    html += Row("compass deviation (cos, sin)", pm("deviation_cos_rad", "deviation_cos_sigma_rad", 180 / M_PI, "deg") +
-                                                    ", " + pm("deviation_sin_rad", "deviation_sin_sigma_rad", 180 / M_PI, "deg"));
+    html += Row("compass deviation (cos, sin)",
+                pm("deviation_cos_rad", "deviation_cos_sigma_rad", 180 / M_PI, "deg") + ", " +
+                    pm("deviation_sin_rad", "deviation_sin_sigma_rad", 180 / M_PI, "deg"));
     html += Row("DVL scale error", pm("dvl_scale", "dvl_scale_sigma", 100, "%"));
   }
   html += "</table>\n";
   if (d.contains("sensors") && !d["sensors"].empty()) {
-    html += "<table>\n<tr><th>sensor</th><th>format</th><th>records</th><th>used</th><th>bad</th><th>time "
-            "backwards</th><th>no date</th><th>implausible</th><th>gaps</th><th>longest gap</th><th>file</th></tr>\n";
+    html +=
+        "<table>\n<tr><th>sensor</th><th>format</th><th>records</th><th>used</th><th>bad</th><th>time "
+        "backwards</th><th>no date</th><th>implausible</th><th>gaps</th><th>longest gap</th><th>file</th></tr>\n";
     std::string skipped;
     for (const auto& s : d["sensors"]) {
-      html += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>"
-                          "<td>{}</td><td>{:.2f} s</td><td>{}</td></tr>\n",
-                          Escape(s["type"]), Escape(s["format"]), s["records"].get<int64_t>(), s["used"].get<int64_t>(),
-                          s["bad"].get<int64_t>(), s["backwards"].get<int64_t>(), s["no_time"].get<int64_t>(),
-                          s.value("implausible", int64_t{0}), s["gaps"].get<int64_t>(), s["max_gap_s"].get<double>(),
-                          Escape(s["file"]));
+      html += fmt::format(
+          "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>"
+          "<td>{}</td><td>{:.2f} s</td><td>{}</td></tr>\n",
+          Escape(s["type"]), Escape(s["format"]), s["records"].get<int64_t>(), s["used"].get<int64_t>(),
+          s["bad"].get<int64_t>(), s["backwards"].get<int64_t>(), s["no_time"].get<int64_t>(),
+          s.value("implausible", int64_t{0}), s["gaps"].get<int64_t>(), s["max_gap_s"].get<double>(),
+          Escape(s["file"]));
       for (const auto& k : s.value("skipped", nlohmann::json::array())) {
         skipped += fmt::format("<tr><td>{}</td><td>{}</td><td>{}</td></tr>\n", Escape(s["type"]), Escape(k["where"]),
                                Escape(k["why"]));
@@ -141,8 +143,10 @@ std::string NavigationSection(const std::vector<PosePrior>& nav, const std::vect
     }
     html += "</table>\n";
     if (!skipped.empty()) {
-      html += "<h3>Skipped navigation records</h3>\n<p>Left out of the solution (the first 200 of each log).</p>\n"
-              "<table>\n<tr><th>sensor</th><th>record</th><th>why</th></tr>\n" + skipped + "</table>\n";
+      html +=
+          "<h3>Skipped navigation records</h3>\n<p>Left out of the solution (the first 200 of each log).</p>\n"
+          "<table>\n<tr><th>sensor</th><th>record</th><th>why</th></tr>\n" +
+          skipped + "</table>\n";
     }
   }
   if (fixes.empty()) return html;
@@ -164,7 +168,8 @@ std::string NavigationSection(const std::vector<PosePrior>& nav, const std::vect
       (f.accepted ? ta : tr).push_back(f.time_s - t0);
       (f.accepted ? va : vr).push_back(f.position_ned_m[axis]);
     }
-    SvgPlot plot(fmt::format("Solution vs fixes: {}", name), "time since the first pair (s)", fmt::format("{} (m)", name));
+    SvgPlot plot(fmt::format("Solution vs fixes: {}", name), "time since the first pair (s)",
+                 fmt::format("{} (m)", name));
     plot.AddLine(t, v, "#1f77b4", "smoothed solution");
     plot.AddLine(t, lo, "#aec7e8", "2 sigma", /*dashed=*/true);
     plot.AddLine(t, hi, "#aec7e8", "", /*dashed=*/true);
@@ -237,7 +242,8 @@ std::string MissionSection(const MissionInfo& info, const RigFile& rig, const st
   summary += Row("layout", MissionSourceName(info.source));
   summary += Row("input", info.input_path);
   if (info.georeferenced) {
-    summary += Row("origin (WGS84)", fmt::format("{:.7f}, {:.7f}", info.origin.latitude_deg, info.origin.longitude_deg));
+    summary +=
+        Row("origin (WGS84)", fmt::format("{:.7f}, {:.7f}", info.origin.latitude_deg, info.origin.longitude_deg));
     summary += Row("output CRS", fmt::format("WGS 84 / UTM zone {} (EPSG:{})", info.utm.Name(), info.utm.Epsg()));
   } else {
     summary += Row("georeferencing", "none: camera-only survey, world = first left camera");
@@ -246,16 +252,40 @@ std::string MissionSection(const MissionInfo& info, const RigFile& rig, const st
   summary += Row("images", fmt::format("{}x{} px, focal {:.1f} px, baseline {:.3f} m", rig.stereo.left.width,
                                        rig.stereo.left.height, rig.stereo.left.fx, rig.stereo.BaselineM()));
   if (!info.georeferenced || t0 > 1e8) {
-    summary += Row("time span", info.georeferenced ? UtcTime(t0) + " to " + UtcTime(t1) : fmt::format("{:.1f} s", t1 - t0));
+    summary +=
+        Row("time span", info.georeferenced ? UtcTime(t0) + " to " + UtcTime(t1) : fmt::format("{:.1f} s", t1 - t0));
   }
   summary += Row("duration", fmt::format("{:.1f} min", (t1 - t0) / 60.0));
   summary += Row("track length (left camera)", fmt::format("{:.1f} m", track_m));
   summary += Row("area (convex hull of the camera track)", fmt::format("{:.0f} m²", hull_area_m2));
-  summary += Row("absolute fixes", fmt::format("{} ({} accepted)", fixes.size(),
-                                               std::count_if(fixes.begin(), fixes.end(),
-                                                             [](const PositionFix& f) { return f.accepted; })));
+  summary +=
+      Row("absolute fixes",
+          fmt::format("{} ({} accepted)", fixes.size(),
+                      std::count_if(fixes.begin(), fixes.end(), [](const PositionFix& f) { return f.accepted; })));
   summary += "</table>\n";
   return summary;
+}
+
+// The pairs ingest skipped for a bad image: a table, and marks on the plan view.
+std::string SkippedImagesSection(const std::vector<SkippedPair>& skipped, SvgPlot* plan) {
+  if (skipped.empty()) return "";
+  std::vector<double> n, e;
+  std::string rows;
+  for (const SkippedPair& p : skipped) {
+    if (p.north_east_m) {
+      n.push_back(p.north_east_m->x());
+      e.push_back(p.north_east_m->y());
+    }
+    rows += fmt::format("<tr><td>{}</td><td>{:.3f}</td><td>{}</td><td>{}</td></tr>\n",
+                        Escape(p.line > 0 ? fmt::format("{}:{}", p.source, p.line) : p.source), p.time_s,
+                        Escape(p.image), Escape(p.why));
+  }
+  if (!n.empty()) plan->AddPoints(e, n, "#9467bd", "skipped pairs (bad image)");
+  return fmt::format(
+      "<h3>Skipped image pairs</h3>\n<p>{} pairs left out of every stage for a bad image; the "
+      "navigation bridges them.</p>\n<table>\n<tr><th>listed at</th><th>time (s)</th><th>image</th>"
+      "<th>why</th></tr>\n{}</table>\n",
+      skipped.size(), rows);
 }
 
 // Trajectory plots: the plan view (navigation prior vs the current trajectory
@@ -446,11 +476,12 @@ std::string StagesSection(const Workspace& workspace, const nlohmann::json& inge
   }
   if (has_loops) manifests.emplace_back("loops", nlohmann::json::parse(ReadTextFile(workspace.Loops().Manifest())));
   for (const fs::path& m : {workspace.Dense().Manifest(), workspace.Dem().Manifest(), workspace.Ortho().Manifest()}) {
-    if (optimized && fs::exists(m)) manifests.emplace_back(m.parent_path().filename().string(), nlohmann::json::parse(ReadTextFile(m)));
+    if (optimized && fs::exists(m))
+      manifests.emplace_back(m.parent_path().filename().string(), nlohmann::json::parse(ReadTextFile(m)));
   }
   if (optimized) {
     nlohmann::json m = nlohmann::json::parse(ReadTextFile(workspace.Optimize().Manifest()));
-    m["summary"].erase("factors");  // its own table
+    m["summary"].erase("factors");                    // its own table
     m["summary"].erase("reprojection_histogram_px");  // its own plot
     manifests.emplace_back("optimize", m);
   }
@@ -493,7 +524,8 @@ int WriteProductManifest(const ProductFiles& products, const MissionInfo& info) 
   std::vector<fs::path> files;
   for (const auto& e : fs::recursive_directory_iterator(products.dir)) {
     const std::string rel = fs::relative(e.path(), products.dir).generic_string();
-    if (e.is_regular_file() && e.path() != products.Manifest() && rel[0] != '.' && rel.find("/.") == std::string::npos) {
+    if (e.is_regular_file() && e.path() != products.Manifest() && rel[0] != '.' &&
+        rel.find("/.") == std::string::npos) {
       files.push_back(e.path());
     }
   }
@@ -504,8 +536,10 @@ int WriteProductManifest(const ProductFiles& products, const MissionInfo& info) 
                     {"fnv1a64", FileChecksum(p)},
                     {"crs", ProductCrs(p, info)}});
   }
-  const nlohmann::json manifest = {{"seamap_format", "product_manifest"}, {"format_version", 1},
-                                   {"seamap_version", SeamapVersion()},   {"mission", info.name},
+  const nlohmann::json manifest = {{"seamap_format", "product_manifest"},
+                                   {"format_version", 1},
+                                   {"seamap_version", SeamapVersion()},
+                                   {"mission", info.name},
                                    {"products", list}};
   WriteFileAtomic(products.Manifest(), manifest.dump(2) + "\n");
   return static_cast<int>(list.size());
@@ -514,11 +548,14 @@ int WriteProductManifest(const ProductFiles& products, const MissionInfo& info) 
 }  // namespace
 
 const OptionTable& ReportOptions::Table() {
-  static const OptionTable table = OptionTable("report", "the QA report (products/report.html) and manifest", {
-      {"reference_dem", &ReportOptions::reference_dem, "", Choices{}, "",
-       "reference elevation (GeoTIFF, any CRS; empty: none): the report maps the DEM's difference to it and gives "
-       "its statistics (e.g. a multibeam survey of the same site)"},
-  }).CrossCheck(CheckReferenceDem);
+  static const OptionTable table = OptionTable("report", "the QA report (products/report.html) and manifest",
+                                               {
+                                                   {"reference_dem", &ReportOptions::reference_dem, "", Choices{}, "",
+                                                    "reference elevation (GeoTIFF, any CRS; empty: none): the report "
+                                                    "maps the DEM's difference to it and gives "
+                                                    "its statistics (e.g. a multibeam survey of the same site)"},
+                                               })
+                                       .CrossCheck(CheckReferenceDem);
   return table;
 }
 
@@ -536,8 +573,8 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   const std::vector<PositionFix> fixes = ReadFixes(ingest.Fixes().string());
   // The optimised trajectory once `seamap optimize` has run, else the navigation's.
   const bool optimized = fs::exists(workspace.Optimize().Manifest()) && fs::exists(products.TrajectoryCsv());
-  const std::vector<TrajectoryRow> trajectory = ReadTrajectoryCsv(
-      (optimized ? products.TrajectoryCsv() : products.TrajectoryNavigationCsv()).string());
+  const std::vector<TrajectoryRow> trajectory =
+      ReadTrajectoryCsv((optimized ? products.TrajectoryCsv() : products.TrajectoryNavigationCsv()).string());
   const nlohmann::json ingest_manifest = nlohmann::json::parse(ReadTextFile(ingest.Manifest()));
   const std::vector<PosePrior> navigation = ReadPosePriors(ingest.Navigation().string());
   const nlohmann::json nav_diagnostics = nlohmann::json::parse(ReadTextFile(ingest.NavDiagnostics()));
@@ -553,6 +590,7 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
   std::string loops_html = has_loops ? LoopsSection(products, trajectory, &plots.plan) : "";
   if (optimized) loops_html += PoseGraphSection(workspace.Optimize());
   AddFixes(fixes, &plots.plan);
+  const std::string skipped_html = SkippedImagesSection(ReadSkippedPairs(ingest.SkippedImages().string()), &plots.plan);
 
   const std::string nav_section = NavigationSection(navigation, fixes, nav_diagnostics, t0);
   const std::string stages = StagesSection(workspace, ingest_manifest, has_odometry, has_loops, optimized);
@@ -560,19 +598,25 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
 
   std::string html = R"(<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
-<title>seamap report: )" + Escape(info.name) + R"(</title>
+<title>seamap report: )" +
+                     Escape(info.name) + R"(</title>
 <style>
 body { font-family: sans-serif; max-width: 1000px; margin: 2em auto; color: #222; }
 h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; padding-bottom: 0.2em; }
 table { border-collapse: collapse; margin: 0.5em 0; } th, td { text-align: left; padding: 2px 12px 2px 0; vertical-align: top; }
 th { font-weight: normal; color: #555; } .plots svg { margin: 0.5em 0; border: 1px solid #eee; }
 </style></head><body>
-<h1>seamap report: )" + Escape(info.name) + R"(</h1>
+<h1>seamap report: )" +
+                     Escape(info.name) + R"(</h1>
 <h2>Mission</h2>
-)" + summary + R"(<h2>Trajectory</h2>
+)" + summary + skipped_html +
+                     R"(<h2>Trajectory</h2>
 <div class="plots">
-)" + plots.plan.Render(900, 640) + plots.sigma.Render(900, 300) + plots.depth.Render(900, 300) + R"(</div>
-)" + nav_section + odometry_html + loops_html + DemSection(workspace, options.reference_dem) + MeshSection(workspace) + R"(<h2>Stages</h2>
+)" + plots.plan.Render(900, 640) +
+                     plots.sigma.Render(900, 300) + plots.depth.Render(900, 300) + R"(</div>
+)" + nav_section + odometry_html +
+                     loops_html + DemSection(workspace, options.reference_dem) + MeshSection(workspace) +
+                     R"(<h2>Stages</h2>
 )" + stages + R"(<h2>Provenance</h2>
 )" + provenance + R"(</body></html>
 )";
@@ -581,7 +625,8 @@ th { font-weight: normal; color: #555; } .plots svg { margin: 0.5em 0; border: 1
   ReportSummary s;
   s.num_products = WriteProductManifest(products, info);
   s.wall_time_s = timer.ElapsedSeconds();
-  spdlog::info("wrote {} and {} ({} products)", products.Report().string(), products.Manifest().string(), s.num_products);
+  spdlog::info("wrote {} and {} ({} products)", products.Report().string(), products.Manifest().string(),
+               s.num_products);
   return s;
 }
 

@@ -88,17 +88,38 @@ TEST(StereoRig, RejectsMissingAndMalformedKeys) {
     EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos);
     EXPECT_NE(std::string(e.what()).find("'D1'"), std::string::npos) << e.what();
   }
-  {
-    cv::FileStorage fs(path.string(), cv::FileStorage::WRITE);
-    fs << "image_width" << 640 << "image_height" << 480 << "K1" << cv::Mat::eye(3, 3, CV_64F) << "D1"
-       << cv::Mat::zeros(1, 5, CV_64F) << "K2" << cv::Mat::eye(3, 3, CV_64F) << "D2" << cv::Mat::zeros(1, 5, CV_64F)
-       << "R" << cv::Mat::eye(3, 3, CV_64F) * 2.0 << "T" << cv::Mat(cv::Vec3d(-0.1, 0, 0));
-  }
-  try {
-    ReadStereoRigYaml(path.string());
-    FAIL() << "accepted a non-rotation R";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("'R'"), std::string::npos) << e.what();
+  // Values that parse but cannot be a rig's: each names its key and why.
+  const cv::Mat k = (cv::Mat_<double>(3, 3) << 800, 0, 320, 0, 800, 240, 0, 0, 1);
+  struct Case {
+    double width, fx, fy, cx, rscale, tx;
+    const char* fragment;
+  };
+  for (const Case& c : std::vector<Case>{
+           {640, 800, 800, 320, 2.0, -0.1, "key 'R': expected a rotation matrix"},
+           {640, 800, 800, 320, 1.0, -100, "key 'T': a baseline of 100 m, expected 0.005 to 10 m (T is in metres"},
+           {640, 800, 800, 320, 1.0, 0, "key 'T': a baseline of 0 m"},
+           {640.5, 800, 800, 320, 1.0, -0.1,
+            "key 'image_width': expected a positive integer number of pixels, found 640.5"},
+           {640, 1, 1, 320, 1.0, -0.1, "key 'K1': fx 1 px for an image 640 px wide"},
+           {640, 800, 80, 320, 1.0, -0.1, "key 'K1': fx 800 and fy 80 px differ"},
+           {640, 800, 800, 3200, 1.0, -0.1, "key 'K1': principal point (3200, 240) outside the 640x480 image"},
+       }) {
+    {
+      cv::Mat k1 = k.clone();
+      k1.at<double>(0, 0) = c.fx;
+      k1.at<double>(1, 1) = c.fy;
+      k1.at<double>(0, 2) = c.cx;
+      cv::FileStorage fs(path.string(), cv::FileStorage::WRITE);
+      fs << "image_width" << c.width << "image_height" << 480 << "K1" << k1 << "D1" << cv::Mat::zeros(1, 5, CV_64F)
+         << "K2" << k << "D2" << cv::Mat::zeros(1, 5, CV_64F) << "R" << cv::Mat::eye(3, 3, CV_64F) * c.rscale << "T"
+         << cv::Mat(cv::Vec3d(c.tx, 0, 0));
+    }
+    try {
+      ReadStereoRigYaml(path.string());
+      ADD_FAILURE() << "accepted: " << c.fragment;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(c.fragment), std::string::npos) << e.what();
+    }
   }
   EXPECT_THROW(ReadStereoRigYaml((dir / "absent.yaml").string()), IoError);
 }
@@ -120,7 +141,8 @@ TEST(StereoRig, RectificationPutsCorrespondencesOnOneRow) {
     const Eigen::Vector3d pl = r1 * p;
     const Eigen::Vector3d pr = r2 * (rig.right_from_left * p);
     const PinholeCamera& c = rect.rectified;
-    const Eigen::Vector2d ul = c.Project(pl), ur(c.fx * pr.x() / pr.z() + rect.P2.at<double>(0, 2), c.fy * pr.y() / pr.z() + c.cy);
+    const Eigen::Vector2d ul = c.Project(pl),
+                          ur(c.fx * pr.x() / pr.z() + rect.P2.at<double>(0, 2), c.fy * pr.y() / pr.z() + c.cy);
     EXPECT_NEAR(ul.y(), ur.y(), 1e-6);
     EXPECT_NEAR(c.fx * rect.baseline_m / (ul.x() - ur.x()), pl.z(), 1e-6);
   }

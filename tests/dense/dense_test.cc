@@ -3,9 +3,13 @@
 // tests/integration/products_test.cc).
 #include <gtest/gtest.h>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include "seamap/core/error.h"
 #include "seamap/dense/dense.h"
 #include "seamap/formats/dense_cloud.h"
+#include "seamap/formats/image_list.h"
 #include "seamap/ingest/ingest.h"
 #include "support/test_support.h"
 #include "support/tiny_stages.h"
@@ -36,6 +40,24 @@ TEST(Dense, ChunkedRunsWriteTheSameCloudsAsOneRun) {
   EXPECT_THROW(RunDense(o, Workspace(out), 2), OptionError);
 }
 
+// A chunk whose pairs give no point at all (black frames that reached dense
+// with ingest's checks bypassed) says so in words, not as an I/O failure.
+TEST(Dense, AChunkWithoutAPointSaysWhy) {
+  const fs::path out = testing::TinyThrough("Dense.NoPoint", "optimize");
+  const Workspace w(out);
+  std::vector<ImagePair> pairs = ReadImageList(w.Ingest().Images().string());
+  const cv::Mat like = cv::imread(pairs[0].left, cv::IMREAD_UNCHANGED);
+  const fs::path black = out.parent_path() / "black.png";
+  ASSERT_TRUE(cv::imwrite(black.string(), cv::Mat(like.size(), like.type(), cv::Scalar::all(0))));
+  for (size_t i = 20; i < pairs.size(); ++i) pairs[i].left = pairs[i].right = black.string();
+  WriteImageList(pairs, w.Ingest().Images().string());
+  DenseOptions o;
+  o.chunk_pairs = 20;
+  testing::ExpectErrorAt([&] { RunDense(o, w, 1); }, "dense chunk 1",
+                         "stereo matching found no 3D point in pairs 20..34");
+  EXPECT_FALSE(fs::exists(w.Dense().Cloud(1)));
+}
+
 TEST(Dense, NeedsTheOptimisedPosesAndReadableImages) {
   const fs::path out = testing::FreshDir("Dense.Missing") / "out";
   IngestOptions ingest;
@@ -45,21 +67,21 @@ TEST(Dense, NeedsTheOptimisedPosesAndReadableImages) {
 }
 
 TEST(DenseOptions, DefaultsPassAndEachConstraintFails) {
-  testing::ExpectDefaultsPassAndEachBreakFails<DenseOptions>({
-      {[](DenseOptions* o) { o->min_range_m = 0; }, "min_range_m"},
-      {[](DenseOptions* o) { o->max_range_m = 0.1; }, "max_range_m"},
-      {[](DenseOptions* o) { o->disparity_sigma_floor_px = 0; }, "disparity_sigma_floor_px"},
-      {[](DenseOptions* o) { o->disparity_sigma_px = 0; }, "disparity_sigma_px"},
-      {[](DenseOptions* o) { o->border_px = -1; }, "border_px"},
-      {[](DenseOptions* o) { o->voxel_gsd = -1; }, "voxel_gsd"},
-      {[](DenseOptions* o) { o->outlier_neighbours = 1; }, "outlier_neighbours"},
-      {[](DenseOptions* o) { o->outlier_sigma = 0; }, "outlier_sigma"},
-      {[](DenseOptions* o) { o->chunk_pairs = 0; }, "chunk_pairs"},
-      {[](DenseOptions* o) { o->threads = -1; }, "threads"},
-      {[](DenseOptions* o) { o->disparity.subpixel_window = 4; }, "subpixel_window"},
-      {[](DenseOptions* o) { o->disparity.lr_check = "both"; }, "lr_check"},
-      {[](DenseOptions* o) { o->disparity.lr_max_diff_px = 0; }, "lr_max_diff_px"},
-      {[](DenseOptions* o) { o->disparity.mode = "hh4"; }, "mode"}});
+  testing::ExpectDefaultsPassAndEachBreakFails<DenseOptions>(
+      {{[](DenseOptions* o) { o->min_range_m = 0; }, "min_range_m"},
+       {[](DenseOptions* o) { o->max_range_m = 0.1; }, "max_range_m"},
+       {[](DenseOptions* o) { o->disparity_sigma_floor_px = 0; }, "disparity_sigma_floor_px"},
+       {[](DenseOptions* o) { o->disparity_sigma_px = 0; }, "disparity_sigma_px"},
+       {[](DenseOptions* o) { o->border_px = -1; }, "border_px"},
+       {[](DenseOptions* o) { o->voxel_gsd = -1; }, "voxel_gsd"},
+       {[](DenseOptions* o) { o->outlier_neighbours = 1; }, "outlier_neighbours"},
+       {[](DenseOptions* o) { o->outlier_sigma = 0; }, "outlier_sigma"},
+       {[](DenseOptions* o) { o->chunk_pairs = 0; }, "chunk_pairs"},
+       {[](DenseOptions* o) { o->threads = -1; }, "threads"},
+       {[](DenseOptions* o) { o->disparity.subpixel_window = 4; }, "subpixel_window"},
+       {[](DenseOptions* o) { o->disparity.lr_check = "both"; }, "lr_check"},
+       {[](DenseOptions* o) { o->disparity.lr_max_diff_px = 0; }, "lr_max_diff_px"},
+       {[](DenseOptions* o) { o->disparity.mode = "hh4"; }, "mode"}});
 }
 
 }  // namespace

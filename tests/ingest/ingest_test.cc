@@ -7,8 +7,13 @@
 #include <fstream>
 #include <sstream>
 
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "seamap/core/csv.h"
 #include "seamap/core/error.h"
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/mission_info.h"
@@ -16,6 +21,7 @@
 #include "seamap/formats/rig.h"
 #include "seamap/formats/trajectory.h"
 #include "seamap/ingest/ingest.h"
+#include "seamap/report/report.h"
 #include "support/test_support.h"
 #include "support/tiny_stages.h"
 
@@ -42,11 +48,11 @@ std::string SetField(const std::string& line, size_t index, const std::string& v
   return out;
 }
 
-// Ingest must fail naming `file` (and `line` when > 0) with `fragment`, and leave OUT absent.
+// Ingest --strict must fail naming `file` (and `line` when > 0) with `fragment`, and leave OUT absent.
 void ExpectRejected(const fs::path& mission, const fs::path& file, long line, const std::string& fragment,
                     const std::string& navigation = "auto") {
   const fs::path out = mission.parent_path() / "out";
-  testing::ExpectErrorAt([&] { Ingest(mission, out, true, navigation); },
+  testing::ExpectErrorAt([&] { Ingest(mission, out, true, navigation, true, /*strict=*/true); },
                          line > 0 ? testing::At(file, line) : file.string(), fragment);
   EXPECT_FALSE(fs::exists(out)) << "partial output left behind";
 }
@@ -114,7 +120,7 @@ TEST(Ingest, RerunReplacesAndFailureKeepsThePreviousOutput) {
   Ingest(mission, out);  // a rerun replaces cleanly
   EXPECT_EQ(ReadTextFile(Workspace(out).Ingest().PosePriors()), before);
   fs::remove(mission / "images" / "pair00003_right.png");
-  EXPECT_THROW(Ingest(mission, out), InputError);
+  EXPECT_THROW(Ingest(mission, out, true, "auto", true, /*strict=*/true), InputError);
   EXPECT_EQ(ReadTextFile(Workspace(out).Ingest().PosePriors()), before);
   for (const auto& e : fs::directory_iterator(Workspace(out).WorkDir())) {
     EXPECT_EQ(e.path().filename().string().find(".partial"), std::string::npos) << e.path();
@@ -176,7 +182,8 @@ TEST(Ingest, RejectsMissingUnreadableAndWrongSizeImages) {
     const fs::path m = CopyMission("Ingest.MissingImage");
     fs::remove(m / "images" / "pair00004_left.png");
     // index.csv: header on line 1, pair 4 on line 6.
-    ExpectRejected(m, m / "images" / "pair00004_left.png", 0, "image missing (listed at " + (m / "images" / "index.csv").string() + ":6)");
+    ExpectRejected(m, m / "images" / "pair00004_left.png", 0,
+                   "image missing (listed at " + (m / "images" / "index.csv").string() + ":6)");
   }
   {
     const fs::path m = CopyMission("Ingest.Unreadable");
@@ -196,8 +203,10 @@ TEST(Ingest, RejectsMissingUnreadableAndWrongSizeImages) {
     const fs::path m = CopyMission(cut ? "Ingest.Truncated" : "Ingest.Corrupted");
     const fs::path p = m / "images" / "pair00003_right.png";
     std::string bytes = ReadTextFile(p);
-    if (cut) bytes.resize(bytes.size() / 2);
-    else bytes.replace(bytes.size() / 2, 8, std::string(8, '\xa5'));
+    if (cut)
+      bytes.resize(bytes.size() / 2);
+    else
+      bytes.replace(bytes.size() / 2, 8, std::string(8, '\xa5'));
     std::ofstream(p, std::ios::binary) << bytes;
     ExpectRejected(m, p, 0, "the image does not decode (truncated or corrupted)");
   }
@@ -229,6 +238,110 @@ TEST(Ingest, RejectsMissingUnreadableAndWrongSizeImages) {
     WriteLines(m / "calib" / "stereo.yaml", lines);
     ExpectRejected(m, m / "images" / "pair00000_left.png", 0, "the calibration expects 640x240");
   }
+}
+
+// Damaged but usable data completes ingest: the pairs with a bad image are
+// left out (listed with why, the rest renumbered), bad records of the logged
+// solution are skipped and listed, and the priors of the pairs kept are those
+// of the undamaged survey. --strict stops at the first; damage that touches
+// more pairs than ingest.max_skipped_images allows stops ingest.
+TEST(Ingest, DamagedButUsableDataIsSkippedListedAndTheRestIsAsClean) {
+  const fs::path m = CopyMission("Ingest.Damaged");
+  const fs::path images = m / "images";
+  {
+    std::string bytes = ReadTextFile(images / "pair00003_right.png");  // truncated
+    bytes.resize(bytes.size() / 2);
+    std::ofstream(images / "pair00003_right.png", std::ios::binary) << bytes;
+  }
+  const cv::Mat like = cv::imread((images / "pair00010_left.png").string(), cv::IMREAD_UNCHANGED);
+  cv::imwrite((images / "pair00010_left.png").string(),
+              cv::Mat(like.size(), like.type(), cv::Scalar::all(3)));  // black
+  cv::Mat noise(like.size(), like.type());
+  cv::randu(noise, cv::Scalar::all(0), cv::Scalar::all(255));
+  cv::imwrite((images / "pair00020_right.png").string(), noise);  // not the left's scene
+  std::vector<std::string> nav = Lines(m / "nav" / "nav.csv");
+  nav[40] = SetField(nav[40], 7, "");  // no heading
+  // A one-record position jump of one degree of latitude (111 km).
+  nav[80] = SetField(nav[80], 1, fmt::format("{:.10f}", std::stod(SplitCsvLine(nav[80])[1]) + 1.0));
+  WriteLines(m / "nav" / "nav.csv", nav);
+
+  const fs::path dir = m.parent_path();
+  const IngestSummary damaged = Ingest(m, dir / "damaged", true, "solution");
+  Ingest(TinySurvey(), dir / "clean", true, "solution");
+  const Workspace dw(dir / "damaged"), cw(dir / "clean");
+  const std::vector<ImagePair> clean_pairs = ReadImageList(cw.Ingest().Images().string());
+  const std::vector<ImagePair> kept = ReadImageList(dw.Ingest().Images().string());
+  ASSERT_EQ(damaged.num_pairs, static_cast<int>(clean_pairs.size()) - 3);
+  ASSERT_EQ(kept.size(), clean_pairs.size() - 3);
+  for (size_t i = 0; i < kept.size(); ++i) {
+    EXPECT_EQ(kept[i].index, static_cast<int>(i));
+    for (const char* gone : {"pair00003_", "pair00010_", "pair00020_"}) {
+      EXPECT_EQ(kept[i].left.find(gone), std::string::npos) << kept[i].left;
+    }
+  }
+  const std::vector<SkippedPair> skipped = ReadSkippedPairs(dw.Ingest().SkippedImages().string());
+  ASSERT_EQ(skipped.size(), 3u);
+  const std::string index = (images / "index.csv").string();
+  EXPECT_EQ(skipped[0].source, index);
+  EXPECT_EQ(skipped[0].line, 5);
+  EXPECT_NE(skipped[0].why.find("does not decode"), std::string::npos) << skipped[0].why;
+  EXPECT_NE(skipped[1].why.find("blank frame"), std::string::npos) << skipped[1].why;
+  EXPECT_EQ(skipped[1].image, (images / "pair00010_left.png").string());
+  EXPECT_NE(skipped[2].why.find("the pair does not match"), std::string::npos) << skipped[2].why;
+  EXPECT_TRUE(skipped[2].north_east_m.has_value());
+
+  // The navigation records: skipped and listed, with why.
+  const nlohmann::json d = nlohmann::json::parse(ReadTextFile(dw.Ingest().NavDiagnostics()));
+  std::string listed;
+  for (const auto& s : d["sensors"]) {
+    for (const auto& k : s["skipped"])
+      listed += k["where"].get<std::string>() + ": " + k["why"].get<std::string>() + "\n";
+  }
+  const std::string navcsv = (m / "nav" / "nav.csv").string();
+  EXPECT_NE(listed.find(navcsv + ":41: column 'heading_rad'"), std::string::npos) << listed;
+  EXPECT_NE(listed.find(navcsv + ":81: position jumps"), std::string::npos) << listed;
+
+  // The pairs kept have the undamaged survey's priors.
+  const auto priors = ReadPosePriors(dw.Ingest().PosePriors().string());
+  const auto clean_priors = ReadPosePriors(cw.Ingest().PosePriors().string());
+  size_t c = 0;
+  for (size_t i = 0; i < kept.size(); ++i) {
+    while (c < clean_pairs.size() && fs::path(clean_pairs[c].left).filename() != fs::path(kept[i].left).filename()) ++c;
+    ASSERT_LT(c, clean_pairs.size()) << kept[i].left;
+    EXPECT_LT((priors[i].position_ned_m - clean_priors[c].position_ned_m).norm(), 0.05) << kept[i].left;
+    EXPECT_LT((priors[i].rpy_rad - clean_priors[c].rpy_rad).norm(), 0.01) << kept[i].left;
+  }
+
+  // The report lists both, and marks the skipped pairs on the plan view.
+  RunReport(ReportOptions{}, dw);
+  const std::string html = ReadTextFile(dw.Products().Report());
+  EXPECT_NE(html.find("<h3>Skipped image pairs</h3>"), std::string::npos);
+  EXPECT_NE(html.find(index + ":12</td><td>1714521613.037</td><td>" + (images / "pair00010_left.png").string()),
+            std::string::npos);
+  EXPECT_NE(html.find("skipped pairs (bad image)"), std::string::npos);
+  EXPECT_NE(html.find(navcsv + ":81</td><td>position jumps"), std::string::npos);
+
+  // --strict: the first bad image stops ingest; too much damage does too.
+  testing::ExpectErrorAt([&] { Ingest(m, dir / "strict", true, "solution", true, /*strict=*/true); }, navcsv + ":41",
+                         "column 'heading_rad': expected a number, found an empty field");
+  testing::ExpectErrorAt([&] { Ingest(m, dir / "strict", true, "auto", true, /*strict=*/true); },
+                         (images / "pair00003_right.png").string(), "(ingest.on_bad_image: fail)");
+  EXPECT_FALSE(fs::exists(dir / "strict"));
+  fs::copy_file(images / "pair00005_left.png", images / "pair00005_right.png", fs::copy_options::overwrite_existing);
+  testing::ExpectErrorAt([&] { Ingest(m, dir / "widespread", true, "solution"); },
+                         (images / "pair00003_right.png").string(),
+                         "(4 of 35 pairs have a bad image, more than ingest.max_skipped_images 10 % allows");
+  EXPECT_FALSE(fs::exists(dir / "widespread"));
+}
+
+// A pair whose left and right images are exchanged: its disparities are negative.
+TEST(Ingest, ASwappedPairIsNamed) {
+  const fs::path m = CopyMission("Ingest.Swapped");
+  const fs::path images = m / "images";
+  fs::rename(images / "pair00007_left.png", images / "tmp.png");
+  fs::rename(images / "pair00007_right.png", images / "pair00007_left.png");
+  fs::rename(images / "tmp.png", images / "pair00007_right.png");
+  ExpectRejected(m, images / "pair00007_right.png", 0, "the pair is swapped");
 }
 
 TEST(Ingest, RejectsBadNavigationAndTimes) {

@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "seamap/core/error.h"
 #include "seamap/formats/acfr.h"
@@ -30,8 +31,16 @@ fs::path MakeKitti(const std::string& name, int frames = 3) {
   fs::create_directories(dir / "image_1");
   for (int i = 0; i < frames; ++i) {
     const std::string f = "00000" + std::to_string(i) + ".png";
-    cv::imwrite((dir / "image_0" / f).string(), cv::Mat(32, 64, CV_8UC1, cv::Scalar(i)));
-    cv::imwrite((dir / "image_1" / f).string(), cv::Mat(32, 64, CV_8UC1, cv::Scalar(i)));
+    // A textured picture, and the right camera's view of it 4 px to the left.
+    cv::Mat left(32, 64, CV_8UC1);
+    cv::RNG rng(i);
+    rng.fill(left, cv::RNG::UNIFORM, 0, 256);
+    cv::GaussianBlur(left, left, cv::Size(0, 0), 1.5);  // blobs a tracker can follow
+    cv::normalize(left, left, 0, 255, cv::NORM_MINMAX);
+    cv::Mat right = cv::Mat::zeros(left.size(), left.type());
+    left.colRange(4, 64).copyTo(right.colRange(0, 60));
+    cv::imwrite((dir / "image_0" / f).string(), left);
+    cv::imwrite((dir / "image_1" / f).string(), right);
   }
   std::ofstream(dir / "calib.txt") << "P0: 50 0 32 0 0 50 16 0 0 0 1 0\nP1: 50 0 32 -25 0 50 16 0 0 0 1 0\n"
                                       "P2: 50 0 32 0 0 50 16 0 0 0 1 0\n";
@@ -83,14 +92,15 @@ fs::path MakeAcfr(const std::string& name, const std::string& pose_lines) {
   std::ofstream(dir / "stereo_pose_est.data") << "\n% STEREO_POSE_FILE VERSION 2\n%\nORIGIN_LATITUDE  37.54\n"
                                                  "ORIGIN_LONGITUDE 137.9383\n"
                                               << pose_lines;
-  std::ofstream(dir / "rig.calib")
-      << "2\n\n64 32 50 0 32 0 50 16 0 0 1 0 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0\n"
-         "64 32 50 0 32 0 50 16 0 0 1 0 0 0 0 1 0 0 0 1 0 0 0 1 -0.07 0 0\n";
+  std::ofstream(dir / "rig.calib") << "2\n\n64 32 50 0 32 0 50 16 0 0 1 0 0 0 0 1 0 0 0 1 0 0 0 1 0 0 0\n"
+                                      "64 32 50 0 32 0 50 16 0 0 1 0 0 0 0 1 0 0 0 1 0 0 0 1 -0.07 0 0\n";
   return dir;
 }
 
-const std::string kPose1 = "8 \t100.5 \t37.5 \t137.9 \t-1.0 \t2.0 \t900.0 \t-0.1 \t0.0 \t-3.1 \tl1.png \tr1.png \t5.0 \t2.0 \t0\n";
-const std::string kPose2 = "9 \t101.5 \t37.5 \t137.9 \t-1.5 \t2.5 \t900.1 \t-0.1 \t0.0 \t-3.1 \tl2.png \tr2.png \t5.0 \t2.0 \t1\n";
+const std::string kPose1 =
+    "8 \t100.5 \t37.5 \t137.9 \t-1.0 \t2.0 \t900.0 \t-0.1 \t0.0 \t-3.1 \tl1.png \tr1.png \t5.0 \t2.0 \t0\n";
+const std::string kPose2 =
+    "9 \t101.5 \t37.5 \t137.9 \t-1.5 \t2.5 \t900.1 \t-0.1 \t0.0 \t-3.1 \tl2.png \tr2.png \t5.0 \t2.0 \t1\n";
 
 TEST(AcfrLayout, ReadsAndRejectsMalformedParts) {
   {
@@ -102,26 +112,34 @@ TEST(AcfrLayout, ReadsAndRejectsMalformedParts) {
   }
   {
     const fs::path d = MakeAcfr("Acfr.Images", kPose1 + kPose2);
-    ExpectErrorAt([&] { Ingest(d); }, (d / "l1.png").string(), "image missing (listed at " + (d / "stereo_pose_est.data").string() + ":6)");
+    ExpectErrorAt([&] { Ingest(d); }, (d / "l1.png").string(),
+                  "image missing (listed at " + (d / "stereo_pose_est.data").string() + ":6)");
   }
   {
-    const fs::path d = MakeAcfr("Acfr.BadNumber", kPose1 + "9 \t101.5 \t37.5 \t137.9 \tx \t2.5 \t900.1 \t-0.1 \t0.0 \t-3.1 \tl2.png \tr2.png \t5.0 \t2.0 \t1\n");
-    ExpectErrorAt([&] { Ingest(d, false); }, (d / "stereo_pose_est.data").string() + ":7:", "field X (north): expected a finite number, found 'x'");
+    const fs::path d = MakeAcfr(
+        "Acfr.BadNumber",
+        kPose1 + "9 \t101.5 \t37.5 \t137.9 \tx \t2.5 \t900.1 \t-0.1 \t0.0 \t-3.1 \tl2.png \tr2.png \t5.0 \t2.0 \t1\n");
+    ExpectErrorAt([&] { Ingest(d, false); }, (d / "stereo_pose_est.data").string() + ":7:",
+                  "field X (north): expected a finite number, found 'x'");
   }
   {
     const fs::path d = MakeAcfr("Acfr.Backwards", kPose2 + kPose1);
-    ExpectErrorAt([&] { Ingest(d, false); }, (d / "stereo_pose_est.data").string() + ":7:", "is not after the previous pose");
+    ExpectErrorAt([&] { Ingest(d, false); },
+                  (d / "stereo_pose_est.data").string() + ":7:", "is not after the previous pose");
   }
   {
-    const fs::path d = MakeAcfr("Acfr.Flag", "8 \t100.5 \t37.5 \t137.9 \t-1.0 \t2.0 \t900.0 \t-0.1 \t0.0 \t-3.1 \tl1.png \tr1.png \t5.0 \t2.0 \t7\n");
-    ExpectErrorAt([&] { Ingest(d, false); }, (d / "stereo_pose_est.data").string() + ":6:", "cross-over flag: expected 0 or 1");
+    const fs::path d = MakeAcfr(
+        "Acfr.Flag",
+        "8 \t100.5 \t37.5 \t137.9 \t-1.0 \t2.0 \t900.0 \t-0.1 \t0.0 \t-3.1 \tl1.png \tr1.png \t5.0 \t2.0 \t7\n");
+    ExpectErrorAt([&] { Ingest(d, false); },
+                  (d / "stereo_pose_est.data").string() + ":6:", "cross-over flag: expected 0 or 1");
   }
   {
     const fs::path d = testing::FreshDir("Acfr.NoOrigin") / "acfr";
     fs::create_directories(d);
     std::ofstream(d / "stereo_pose_est.data") << "% header\n" << kPose1;
     ExpectErrorAt([&] { ReadAcfrStereoPoses((d / "stereo_pose_est.data").string()); },
-                (d / "stereo_pose_est.data").string() + ":2:", "pose line before ORIGIN_LATITUDE");
+                  (d / "stereo_pose_est.data").string() + ":2:", "pose line before ORIGIN_LATITUDE");
   }
   {
     const fs::path d = MakeAcfr("Acfr.ShortCalib", kPose1);
@@ -131,7 +149,8 @@ TEST(AcfrLayout, ReadsAndRejectsMalformedParts) {
   {
     const fs::path d = MakeAcfr("Acfr.NoCalib", kPose1);
     fs::remove(d / "rig.calib");
-    ExpectErrorAt([&] { Ingest(d, false); }, d.string(), "expected calib/stereo.yaml, stereo.yaml or exactly one .calib");
+    ExpectErrorAt([&] { Ingest(d, false); }, d.string(),
+                  "expected calib/stereo.yaml, stereo.yaml or exactly one .calib");
   }
   {
     const fs::path d = MakeAcfr("Acfr.Polar", kPose1);

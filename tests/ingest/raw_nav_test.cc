@@ -9,8 +9,8 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
 
 #include "seamap/core/csv.h"
 #include "seamap/core/error.h"
@@ -99,8 +99,12 @@ TEST(RawNav, TinySurveyFromRawLogsIsAccurateAndHonest) {
 TEST(RawNav, InjectedUsblOutliersAreRejected) {
   const fs::path dir = FreshDir("RawNav.Outliers");
   std::string log;
-  ASSERT_EQ(testing::RunCommand(testing::SeamapBinary() + " -q simulate --preset tiny --seed 3 --no-images "
-                                "--usbl-period-s 3 --usbl-outlier-rate 0.3 --out " + (dir / "m").string(), &log), 0)
+  ASSERT_EQ(testing::RunCommand(testing::SeamapBinary() +
+                                    " -q simulate --preset tiny --seed 3 --no-images "
+                                    "--usbl-period-s 3 --usbl-outlier-rate 0.3 --out " +
+                                    (dir / "m").string(),
+                                &log),
+            0)
       << log;
   Ingest(dir / "m", dir / "out");
   const auto outliers =
@@ -109,7 +113,8 @@ TEST(RawNav, InjectedUsblOutliersAreRejected) {
   const auto fixes = ReadFixes(Workspace(dir / "out").Ingest().Fixes().string());
   int rejected = 0;
   for (const PositionFix& f : fixes) {
-    const bool outlier = std::any_of(outliers.begin(), outliers.end(), [&](double t) { return std::abs(t - f.time_s) < 1e-3; });
+    const bool outlier =
+        std::any_of(outliers.begin(), outliers.end(), [&](double t) { return std::abs(t - f.time_s) < 1e-3; });
     EXPECT_EQ(f.accepted, !outlier) << f.time_s;
     EXPECT_TRUE(std::isfinite(f.mahalanobis2));
     rejected += !f.accepted;
@@ -158,14 +163,14 @@ TEST(RawNav, DamagedLogsAreCountedNotFatal) {
   const fs::path m = CopyTinyMission("RawNav.Damaged");
   const fs::path pd0 = m / "nav" / "raw" / "dvl.pd0";
   std::vector<char> bytes = ReadBytes(pd0);
-  bytes[bytes.size() / 2] ^= 0x5A;                 // one corrupted ensemble
-  bytes.resize(bytes.size() - 40);                 // a truncated last ensemble
+  bytes[bytes.size() / 2] ^= 0x5A;  // one corrupted ensemble
+  bytes.resize(bytes.size() - 40);  // a truncated last ensemble
   WriteBytes(pd0, bytes);
   std::vector<std::string> att = ReadLines(m / "nav" / "raw" / "attitude.nmea");
-  att[10][12] = att[10][12] == '1' ? '2' : '1';    // bad checksum
+  att[10][12] = att[10][12] == '1' ? '2' : '1';  // bad checksum
   WriteLines(m / "nav" / "raw" / "attitude.nmea", att);
   std::vector<std::string> depth = ReadLines(m / "nav" / "raw" / "depth.csv");
-  std::swap(depth[20], depth[21]);                 // time going backwards
+  std::swap(depth[20], depth[21]);  // time going backwards
   WriteLines(m / "nav" / "raw" / "depth.csv", depth);
   const fs::path out = m.parent_path() / "out";
   Ingest(m, out);
@@ -236,6 +241,11 @@ TEST(RawNav, ImplausibleRecordsAreSkippedAndListed) {
     EXPECT_LT((damaged[i].position_ned_m - clean[i].position_ned_m).norm(), 0.02) << i;
     EXPECT_LT((damaged[i].rpy_rad - clean[i].rpy_rad).norm(), 0.005) << i;
   }
+  // ingest --strict stops at the first, naming it and the policy.
+  testing::ExpectErrorAt([&] { testing::Ingest(m, dir / "strict", true, "auto", false, /*strict=*/true); },
+                         (m / "nav" / "raw" / "attitude.nmea").string() + ":21",
+                         "no heading (empty or NaN field) (ingest.on_bad_record: fail)");
+  EXPECT_FALSE(fs::exists(dir / "strict" / "work" / "ingest"));
 }
 
 // A log whose every record is implausible (an attitude CSV in degrees) cannot
@@ -318,8 +328,8 @@ namespace {
 
 // The tiny mission with its camera on a pan/tilt unit whose zero pose is the
 // fixed mount, and a joint log `pan(t), tilt(t)` over the navigation span.
-fs::path PanTiltMission(const std::string& name, const std::function<Eigen::Vector2d(double)>& angles,
-                        double log_t0, double log_t1) {
+fs::path PanTiltMission(const std::string& name, const std::function<Eigen::Vector2d(double)>& angles, double log_t0,
+                        double log_t1) {
   const fs::path m = CopyTinyMission(name);
   std::vector<std::string> lines = ReadLines(m / "mission.yaml");
   for (std::string& l : lines) {
@@ -347,7 +357,8 @@ TEST(PanTilt, TheMountChainMovesTheCameraWithTheJoints) {
   Ingest(TinySurvey(), dir / "fixed", false);
   const auto fixed = ReadTrajectoryCsv(Workspace(dir / "fixed").Products().TrajectoryNavigationCsv().string());
   // Zero joint angles: the chain is the fixed mount.
-  const fs::path zero = PanTiltMission("PanTilt.Zero", [](double) { return Eigen::Vector2d::Zero(); }, t0, t1);
+  const fs::path zero = PanTiltMission(
+      "PanTilt.Zero", [](double) { return Eigen::Vector2d::Zero(); }, t0, t1);
   Ingest(zero, dir / "zero", false);
   const auto a = ReadTrajectoryCsv(Workspace(dir / "zero").Products().TrajectoryNavigationCsv().string());
   ASSERT_EQ(a.size(), fixed.size());
@@ -376,8 +387,8 @@ TEST(PanTilt, TheMountChainMovesTheCameraWithTheJoints) {
     EXPECT_GT(RotationAngleBetween(b[i].world_from_camera.rotation, fixed[i].world_from_camera.rotation), 0.29) << i;
   }
   // A log that ends before the last image is an error naming the image.
-  const fs::path short_log =
-      PanTiltMission("PanTilt.Short", [](double) { return Eigen::Vector2d::Zero(); }, t0, t1 - 2.5);
+  const fs::path short_log = PanTiltMission(
+      "PanTilt.Short", [](double) { return Eigen::Vector2d::Zero(); }, t0, t1 - 2.5);
   testing::ExpectErrorAt([&] { Ingest(short_log, short_log.parent_path() / "out", false); },
                          testing::At(short_log / "images" / "index.csv", static_cast<long>(index.size())),
                          "outside the pan/tilt log's span");
@@ -425,8 +436,8 @@ TEST(RawNav, CsvAndNmeaFormsAndTimeOffsetsGiveTheSameSolution) {
     auto hms = [](double t) {
       const double tod = std::fmod(t, 86400.0);
       char buf[16];
-      std::snprintf(buf, sizeof buf, "%02d%02d%06.3f", static_cast<int>(tod / 3600), static_cast<int>(std::fmod(tod, 3600) / 60),
-                    std::fmod(tod, 60.0));
+      std::snprintf(buf, sizeof buf, "%02d%02d%06.3f", static_cast<int>(tod / 3600),
+                    static_cast<int>(std::fmod(tod, 3600) / 60), std::fmod(tod, 60.0));
       return std::string(buf);
     };
     line("$GPZDA," + hms(fixes.front().time_s - 1) + ",01,05,2024,00,00");
@@ -447,7 +458,8 @@ TEST(RawNav, CsvAndNmeaFormsAndTimeOffsetsGiveTheSameSolution) {
   for (const std::string& l : lines) {
     if (l.find("fixes: nav/usbl.csv") != std::string::npos) continue;
     if (l.find("type: dvl") != std::string::npos) {
-      edited.push_back("    - {type: dvl, format: csv, path: nav/raw/dvl.csv, xyz_m: [0.3, 0, 0.4], time_offset_s: -2}");
+      edited.push_back(
+          "    - {type: dvl, format: csv, path: nav/raw/dvl.csv, xyz_m: [0.3, 0, 0.4], time_offset_s: -2}");
     } else if (l.find("type: attitude") != std::string::npos) {
       edited.push_back("    - {type: attitude, format: csv, path: nav/raw/attitude.csv}");
       edited.push_back("    - {type: fix, format: nmea, path: nav/usbl.nmea, sigma_h_m: 1.5}");

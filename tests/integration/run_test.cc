@@ -26,7 +26,8 @@ using testing::TinySurvey;
 fs::file_time_type Mtime(const fs::path& p) { return fs::last_write_time(p); }
 
 int SeamapRun(const fs::path& mission, const fs::path& out, const std::string& extra, std::string* log) {
-  return RunCommand(SeamapBinary() + " run " + mission.string() + " --out " + out.string() + " --cores 2 " + extra, log);
+  return RunCommand(SeamapBinary() + " run " + mission.string() + " --out " + out.string() + " --cores 2 " + extra,
+                    log);
 }
 
 TEST(SeamapRun, RerunsExactlyWhatChanged) {
@@ -39,7 +40,9 @@ TEST(SeamapRun, RerunsExactlyWhatChanged) {
   const fs::path manifest = Workspace(out).Ingest().Manifest();
   const fs::path product = Workspace(out).Products().TrajectoryNavigationCsv();
   // The workflow's product equals a direct `seamap ingest`.
-  ASSERT_EQ(RunCommand(SeamapBinary() + " -q ingest " + TinySurvey().string() + " --out " + (dir / "direct").string(), &log), 0);
+  ASSERT_EQ(
+      RunCommand(SeamapBinary() + " -q ingest " + TinySurvey().string() + " --out " + (dir / "direct").string(), &log),
+      0);
   EXPECT_EQ(ReadTextFile(product), ReadTextFile(Workspace(dir / "direct").Products().TrajectoryNavigationCsv()));
   EXPECT_TRUE(fs::exists(out / "run_config.yaml"));
 
@@ -64,7 +67,8 @@ TEST(SeamapRun, RerunsExactlyWhatChanged) {
   ASSERT_EQ(SeamapRun(TinySurvey(), out, "--config " + (dir / "run.yaml").string(), &log), 0) << log;
   EXPECT_NE(log.find("nothing to run"), std::string::npos) << log;
   // A loop-closure option reruns loops and what follows it, not the stages before.
-  ASSERT_EQ(SeamapRun(TinySurvey(), out, "--config " + (dir / "run.yaml").string() + " --set loops.min_inliers=30", &log), 0)
+  ASSERT_EQ(
+      SeamapRun(TinySurvey(), out, "--config " + (dir / "run.yaml").string() + " --set loops.min_inliers=30", &log), 0)
       << log;
   for (const char* stage : {"loops", "optimize", "report"}) {
     EXPECT_NE(log.find(std::string("running ") + stage), std::string::npos) << stage << "\n" << log;
@@ -73,10 +77,12 @@ TEST(SeamapRun, RerunsExactlyWhatChanged) {
     EXPECT_EQ(log.find(std::string("running ") + stage), std::string::npos) << stage << "\n" << log;
   }
   // The DEM by tile: smaller tiles rebin the points and make a job per tile;
-  const std::string same = "--config " + (dir / "run.yaml").string() + " --set loops.min_inliers=30 --set dem.tile_cells=128";
+  const std::string same =
+      "--config " + (dir / "run.yaml").string() + " --set loops.min_inliers=30 --set dem.tile_cells=128";
   ASSERT_EQ(SeamapRun(TinySurvey(), out, same, &log), 0) << log;
   size_t tile_jobs = 0;
-  for (size_t at = log.find("running dem_tile"); at != std::string::npos; at = log.find("running dem_tile", at + 1)) ++tile_jobs;
+  for (size_t at = log.find("running dem_tile"); at != std::string::npos; at = log.find("running dem_tile", at + 1))
+    ++tile_jobs;
   EXPECT_GE(tile_jobs, 4u) << log;
   for (const char* job : {"dem_bin", "dem_plan", "dem\n", "ortho", "mesh", "report"}) {
     EXPECT_NE(log.find(std::string("running ") + job), std::string::npos) << job << "\n" << log;
@@ -178,8 +184,21 @@ TEST(SeamapRun, InvalidMissionStopsBeforeAnyJob) {
   fs::copy(TinySurvey(), mission, fs::copy_options::recursive);
   fs::remove(mission / "images" / "pair00002_left.png");
   std::string log;
+  // A missing image stops the run when bad images are not to be skipped...
+  EXPECT_EQ(SeamapRun(mission, dir / "out", "--set ingest.on_bad_image=fail", &log), 1) << log;
+  EXPECT_NE(log.find((mission / "images" / "pair00002_left.png").string() + ": image missing"), std::string::npos)
+      << log;
+  EXPECT_FALSE(fs::exists(dir / "out")) << "the workflow must not start";
+  // ... and, skipped by default, when every pair is bad (a calibration of another camera).
+  std::string calib = ReadTextFile(mission / "calib" / "stereo.yaml");
+  const size_t at = calib.find("image_width: ");
+  ASSERT_NE(at, std::string::npos);
+  calib.replace(at, calib.find('\n', at) - at, "image_width: 640");
+  std::ofstream(mission / "calib" / "stereo.yaml") << calib;
   EXPECT_EQ(SeamapRun(mission, dir / "out", "", &log), 1) << log;
-  EXPECT_NE(log.find((mission / "images" / "pair00002_left.png").string() + ": image missing"), std::string::npos) << log;
+  EXPECT_NE(log.find("(35 of 35 pairs have a bad image, more than ingest.max_skipped_images 10 % allows"),
+            std::string::npos)
+      << log;
   EXPECT_FALSE(fs::exists(dir / "out")) << "the workflow must not start";
 }
 
@@ -257,7 +276,8 @@ TEST(SeamapRun, SigkillMidRunThenRerunCompletesWithIdenticalProducts) {
   const auto ingest_time = fs::last_write_time(manifest);
   ASSERT_EQ(SeamapRun(TinySurvey(), dir / "crashed", "", &log), 0) << log;
   EXPECT_EQ(fs::last_write_time(manifest), ingest_time) << "the finished ingest job was redone:\n" << log;
-  for (const char* f : {"trajectory.csv", "trajectory.geojson", "loops.csv", "graph.g2o", "report.html", "manifest.json"}) {
+  for (const char* f :
+       {"trajectory.csv", "trajectory.geojson", "loops.csv", "graph.g2o", "report.html", "manifest.json"}) {
     EXPECT_EQ(ReadTextFile(dir / "clean" / "products" / f), ReadTextFile(dir / "crashed" / "products" / f)) << f;
   }
 }
@@ -290,7 +310,8 @@ TEST(SeamapRun, SigkillOfTheRunAloneLeavesNoOrphanAndTheRerunCompletes) {
   }
   ASSERT_TRUE(free) << "an orphaned Snakemake still holds " << lock;
   ASSERT_EQ(SeamapRun(TinySurvey(), dir / "killed", "", &log), 0) << log;
-  for (const char* f : {"trajectory.csv", "loops.csv", "graph.g2o", "dem.tif", "mesh.ply", "report.html", "manifest.json"}) {
+  for (const char* f :
+       {"trajectory.csv", "loops.csv", "graph.g2o", "dem.tif", "mesh.ply", "report.html", "manifest.json"}) {
     EXPECT_EQ(ReadTextFile(dir / "clean" / "products" / f), ReadTextFile(dir / "killed" / "products" / f)) << f;
   }
 }
@@ -309,6 +330,40 @@ TEST(SeamapRun, OneRunPerOutputFolder) {
   EXPECT_EQ(SeamapRun(TinySurvey(), dir / "other", "", &log), 1);
   EXPECT_EQ(log.find("another seamap run"), std::string::npos) << log;
   EXPECT_NE(log.find("cannot open the run's lock file for writing: Is a directory"), std::string::npos) << log;
+}
+
+// A stage command typed by hand takes the folder's lock shared: refused while
+// a run holds it, unless it is one of that run's jobs (its token); stage
+// commands may run side by side, and a run waits for none of them.
+TEST(SeamapRun, StageCommandsTakeTheOutputFoldersLock) {
+  const fs::path dir = testing::FreshDir("SeamapRun.StageLock");
+  const fs::path out = dir / "out";
+  fs::create_directories(out);
+  const fs::path lock = out / ".seamap-run.lock";
+  const std::string ingest = SeamapBinary() + " ingest " + TinySurvey().string() + " --out " + out.string() + " -q";
+  std::string log;
+  {
+    // A live run: exclusive, with its token in the file.
+    const int fd = open(lock.c_str(), O_CREAT | O_RDWR, 0644);
+    ASSERT_EQ(flock(fd, LOCK_EX | LOCK_NB), 0);
+    ASSERT_EQ(write(fd, "run-token-1", 11), 11);
+    EXPECT_EQ(RunCommand(ingest, &log), 1);
+    EXPECT_NE(log.find("a seamap run is using this output folder"), std::string::npos) << log;
+    EXPECT_FALSE(fs::exists(out / "work" / "ingest")) << "the refused stage wrote";
+    EXPECT_EQ(RunCommand("SEAMAP_RUN_TOKEN=another-run " + ingest, &log), 1) << "a stale token is no pass";
+    EXPECT_EQ(RunCommand("SEAMAP_RUN_TOKEN=run-token-1 " + ingest, &log), 0) << "the run's own job: " << log;
+    close(fd);
+  }
+  {
+    // A stage by hand: shared; another stage may run beside it, a run may not.
+    const int fd = open(lock.c_str(), O_RDWR);
+    ASSERT_EQ(flock(fd, LOCK_SH | LOCK_NB), 0);
+    EXPECT_EQ(RunCommand(ingest, &log), 0) << log;
+    EXPECT_EQ(SeamapRun(TinySurvey(), out, "--until ingest", &log), 1);
+    EXPECT_NE(log.find("another seamap run is using this output folder"), std::string::npos) << log;
+    close(fd);
+  }
+  EXPECT_EQ(SeamapRun(TinySurvey(), out, "--until ingest", &log), 0) << log;
 }
 
 }  // namespace

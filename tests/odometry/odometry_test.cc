@@ -19,10 +19,12 @@
 namespace seamap {
 namespace {
 
-fs::path Ingested(const fs::path& mission, const std::string& name) {
+// `check_images` false: the images as they are (ingest would skip a bad pair).
+fs::path Ingested(const fs::path& mission, const std::string& name, bool check_images = true) {
   const fs::path out = testing::FreshDir(name) / "out";
   IngestOptions o;
   o.mission = mission.string();
+  o.check_images = check_images;
   RunIngest(o, Workspace(out));
   return out;
 }
@@ -167,14 +169,15 @@ TEST(Odometry, MultiCameraWithoutARingIsAClearError) {
   EXPECT_FALSE(fs::exists(Workspace(out).Odometry().Edges()));
 }
 
+// Ingest skips a blank frame's pair; odometry given one anyway (ingest's
+// checks off) fails its edges rather than corrupting them.
 TEST(Odometry, ABlankImageFailsItsEdgesInsteadOfCorruptingThem) {
   const fs::path m = testing::CopyTinyMission("Odometry.Blank");
   const fs::path image = m / "images" / "pair00010_left.png";
   const cv::Mat original = cv::imread(image.string(), cv::IMREAD_UNCHANGED);
   ASSERT_FALSE(original.empty());
-  fs::remove(image);  // a symlink to the shared fixture: replace it, do not write through it
   ASSERT_TRUE(cv::imwrite(image.string(), cv::Mat(original.size(), original.type(), cv::Scalar::all(0))));
-  const fs::path out = Ingested(m, "Odometry.BlankRun");
+  const fs::path out = Ingested(m, "Odometry.BlankRun", /*check_images=*/false);
   RunOdometry(OdometryOptions{}, Workspace(out));
   const auto edges = ReadOdometryEdges(Workspace(out).Odometry().Edges().string());
   for (const OdometryEdge& e : edges) {

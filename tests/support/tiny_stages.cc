@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include "seamap/ingest/ingest.h"
-#include "seamap/odometry/odometry.h"
 #include "seamap/loops/loops.h"
+#include "seamap/odometry/odometry.h"
 #include "seamap/optimize/optimize.h"
 #include "support/test_support.h"
 
@@ -25,8 +25,9 @@ fs::path TinyThrough(const std::string& name, const std::string& last) {
 }
 
 IngestSummary Ingest(const fs::path& mission, const fs::path& out, bool use_fixes, const std::string& navigation,
-                     bool check_images) {
+                     bool check_images, bool strict) {
   IngestOptions o;
+  if (strict) o.on_bad_image = o.on_bad_record = "fail";
   o.mission = mission.string();
   o.use_fixes = use_fixes;
   o.navigation = navigation;

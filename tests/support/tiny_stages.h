@@ -16,8 +16,9 @@ namespace seamap::testing {
 fs::path TinyThrough(const std::string& name, const std::string& last);
 
 // Ingests `mission` into OUT with the default options but these;
-// `navigation`: auto (the simulator's raw logs) or solution (its nav.csv).
+// `navigation`: auto (the simulator's raw logs) or solution (its nav.csv);
+// `strict`: a bad image or navigation record stops ingest (`--strict`).
 IngestSummary Ingest(const fs::path& mission, const fs::path& out, bool use_fixes = true,
-                     const std::string& navigation = "auto", bool check_images = true);
+                     const std::string& navigation = "auto", bool check_images = true, bool strict = false);
 
 }  // namespace seamap::testing

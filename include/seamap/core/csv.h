@@ -3,9 +3,12 @@
 #pragma once
 
 #include <fstream>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "seamap/core/error.h"
 
 namespace seamap {
 
@@ -49,6 +52,23 @@ class CsvReader {
   std::vector<std::string> header_;
   std::vector<std::string> fields_;
 };
+
+// Each record of `csv` through `parse`, which throws InputError on a bad one
+// (a wrong field count included). With `on_bad`, a bad record goes to it
+// and the read goes on; without (empty), the error stops the read. Errors
+// that are not a record's (line <= 0) always stop it.
+template <typename Parse>
+void ForEachRecord(CsvReader& csv, const std::function<void(const InputError&)>& on_bad, Parse parse) {
+  for (;;) {
+    try {
+      if (!csv.Next()) return;
+      parse();
+    } catch (const InputError& e) {
+      if (!on_bad || e.line() <= 0) throw;
+      on_bad(e);
+    }
+  }
+}
 
 // Work files start with the preamble line "# seamap KIND vVERSION". Throws
 // FormatError naming the file when the kind or version differs.

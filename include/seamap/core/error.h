@@ -20,10 +20,12 @@ class InputError : public Error {
   InputError(const std::string& file, long line, const std::string& what);
   const std::string& file() const { return file_; }
   long line() const { return line_; }
+  const std::string& detail() const { return detail_; }  // WHAT alone
 
  private:
   std::string file_;
   long line_;
+  std::string detail_;
 };
 
 // A file that cannot be opened, read or written.
@@ -47,9 +49,9 @@ class OptionError : public Error {
 }  // namespace seamap
 
 // Internal invariant: aborts with file:line on a bug (never for bad input).
-#define SEAMAP_CHECK(cond)                                                    \
-  do {                                                                        \
-    if (!(cond)) ::seamap::internal::CheckFailed(__FILE__, __LINE__, #cond);  \
+#define SEAMAP_CHECK(cond)                                                   \
+  do {                                                                       \
+    if (!(cond)) ::seamap::internal::CheckFailed(__FILE__, __LINE__, #cond); \
   } while (0)
 
 namespace seamap::internal {

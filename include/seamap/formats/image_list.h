@@ -16,8 +16,8 @@ namespace seamap {
 struct ImagePair {
   int index = 0;
   double time_s = 0.0;
-  std::string left;   // absolute path
-  std::string right;  // absolute path
+  std::string left;                           // absolute path
+  std::string right;                          // absolute path
   std::optional<Rigid3> vehicle_from_camera;  // per-pair mount (pan/tilt); nullopt = the rig's
 
   // This pair's left camera in the vehicle frame.
@@ -41,5 +41,21 @@ struct RingFrame {
 constexpr int kRingImageListFormatVersion = 1;
 void WriteRingImageList(const std::vector<RingFrame>& frames, const std::string& path);
 std::vector<RingFrame> ReadRingImageList(const std::string& path);
+
+// work/ingest/skipped_images.json: the pairs ingest left out because an image
+// was bad (ingest.on_bad_image: skip), in time order: {"format": "seamap
+// skipped_images v1", "skipped": [{"source", "line", "time_s", "image",
+// "why", "north_m", "east_m"}]}, the position being the navigation's at the
+// pair's time (null without navigation), for the report's plan view.
+struct SkippedPair {
+  std::string source;  // the file that listed the pair (the image index)
+  long line = 0;       // its line there (0: not from a file)
+  double time_s = 0.0;
+  std::string image, why;  // the bad image, and what is wrong with it
+  std::optional<Eigen::Vector2d> north_east_m;
+};
+constexpr int kSkippedImagesFormatVersion = 1;
+void WriteSkippedPairs(const std::vector<SkippedPair>& skipped, const std::string& path);
+std::vector<SkippedPair> ReadSkippedPairs(const std::string& path);
 
 }  // namespace seamap

@@ -18,15 +18,15 @@ namespace seamap {
 
 // 1-sigma noise of the navigation sensors (mission.yaml navigation.sigma).
 struct NavSigma {
-  double velocity_mps = 0.01;    // DVL velocity white noise, per axis
+  double velocity_mps = 0.01;  // DVL velocity white noise, per axis
   // Compass error model: heading error = b0 + bc cos(h) + bs sin(h) (a bias and
   // the one-cycle deviation); the 1-sigma of each coefficient (drives the
   // dead-reckoning drift per metre travelled).
   double heading_rad = 0.005;
   double heading_noise_rad = 0.002;  // white compass noise per sample
-  double roll_pitch_rad = 0.002; // attitude error
-  double depth_m = 0.02;         // pressure depth error
-  double dvl_scale = 0.005;      // 1-sigma of the DVL's velocity scale-factor error (dimensionless)
+  double roll_pitch_rad = 0.002;     // attitude error
+  double depth_m = 0.02;             // pressure depth error
+  double dvl_scale = 0.005;          // 1-sigma of the DVL's velocity scale-factor error (dimensionless)
 };
 
 // A raw navigation sensor log named in mission.yaml (navigation.sensors).
@@ -45,7 +45,7 @@ struct NavSensor {
   // 1-sigma horizontal error of the fixes (m); required for NMEA fixes,
   // overrides the CSV's sigma_h_m column when given. NaN = not given.
   double sigma_h_m = NAN;
-  long line = 0;               // of the entry in mission.yaml (for messages)
+  long line = 0;  // of the entry in mission.yaml (for messages)
 };
 
 // A camera on a pan/tilt unit: vehicle_from_camera(t) = vehicle_T_pan *
@@ -72,9 +72,9 @@ struct MissionDescription {
   static constexpr int kFormatVersion = 1;
   std::string name;
   GeodeticPoint origin;
-  fs::path calibration;  // absolute (resolved against the mission.yaml folder)
-  fs::path index;        // absolute
-  Eigen::Vector3d camera_xyz_m = Eigen::Vector3d::Zero();   // left camera in the vehicle frame
+  fs::path calibration;                                    // absolute (resolved against the mission.yaml folder)
+  fs::path index;                                          // absolute
+  Eigen::Vector3d camera_xyz_m = Eigen::Vector3d::Zero();  // left camera in the vehicle frame
   Eigen::Vector3d camera_rpy_rad = Eigen::Vector3d::Zero();
   std::optional<PanTiltMount> pan_tilt;  // replaces vehicle_T_camera when the camera moves
   std::optional<CameraRingDescription> ring;
@@ -94,6 +94,11 @@ MissionDescription ReadMissionYaml(const fs::path& path);
 // Writes mission.yaml with paths relative to its folder.
 void WriteMissionYaml(const MissionDescription& mission, const fs::path& path);
 
+// A record a reader left out: where ("FILE:LINE") and why.
+struct SkippedRecord {
+  std::string where, why;
+};
+
 struct NavRecord {
   double time_s = 0.0;
   double latitude_deg = 0.0, longitude_deg = 0.0;
@@ -101,10 +106,14 @@ struct NavRecord {
   double altitude_m = 0.0;  // NaN when the column is absent or the field empty
   Eigen::Vector3d rpy_rad = Eigen::Vector3d::Zero();
   std::optional<Eigen::Vector3d> velocity_body_mps;  // DVL bottom track, when present
+  long line = 0;                                     // in the file read (0: not read from one)
 };
-// Requires time_s, latitude_deg, longitude_deg, depth_m, roll_rad, pitch_rad,
-// heading_rad; strictly increasing, finite times; at least two records.
-std::vector<NavRecord> ReadNavCsv(const fs::path& path);
+// Requires the columns time_s, latitude_deg, longitude_deg, depth_m,
+// roll_rad, pitch_rad, heading_rad. A record is bad when a field is not a
+// number, out of its range (nav/limits.h; radians for the angles) or its time
+// is not after the previous record's: an InputError, or with `skipped` the
+// record is left out and listed there. At least two good records.
+std::vector<NavRecord> ReadNavCsv(const fs::path& path, std::vector<SkippedRecord>* skipped = nullptr);
 void WriteNavCsv(const std::vector<NavRecord>& records, const fs::path& path);
 
 struct FixRecord {
@@ -112,8 +121,11 @@ struct FixRecord {
   double latitude_deg = 0.0, longitude_deg = 0.0;
   double depth_m = 0.0;  // NaN when empty
   double sigma_h_m = 0.0;
+  long line = 0;  // in the file read (0: not read from one)
 };
-std::vector<FixRecord> ReadFixesCsv(const fs::path& path);
+// Columns time_s, latitude_deg, longitude_deg, sigma_h_m (depth_m optional);
+// bad records as in ReadNavCsv.
+std::vector<FixRecord> ReadFixesCsv(const fs::path& path, std::vector<SkippedRecord>* skipped = nullptr);
 void WriteFixesCsv(const std::vector<FixRecord>& fixes, const fs::path& path);
 
 struct IndexRecord {

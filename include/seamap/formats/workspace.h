@@ -17,22 +17,23 @@ struct IngestFiles {
   fs::path Rig() const { return dir / "rig.yaml"; }                   // formats/rig.h
   fs::path Images() const { return dir / "images.csv"; }              // formats/image_list.h
   // The camera ring (no cameras and no rows when the mission has none).
-  fs::path Ring() const { return dir / "ring.yaml"; }                 // camera/stereo_rig.h (vehicle frame)
-  fs::path RingImages() const { return dir / "ring_images.csv"; }     // formats/image_list.h
-  fs::path PosePriors() const { return dir / "pose_priors.csv"; }     // formats/pose_priors.h
-  fs::path Fixes() const { return dir / "fixes.csv"; }                // formats/fixes.h
+  fs::path Ring() const { return dir / "ring.yaml"; }              // camera/stereo_rig.h (vehicle frame)
+  fs::path RingImages() const { return dir / "ring_images.csv"; }  // formats/image_list.h
+  fs::path PosePriors() const { return dir / "pose_priors.csv"; }  // formats/pose_priors.h
+  fs::path Fixes() const { return dir / "fixes.csv"; }             // formats/fixes.h
   // The fused navigation at the sensor rate (pose_priors format, one row per sample).
-  fs::path Navigation() const { return dir / "navigation.csv"; }      // formats/pose_priors.h
+  fs::path Navigation() const { return dir / "navigation.csv"; }            // formats/pose_priors.h
   fs::path NavDiagnostics() const { return dir / "nav_diagnostics.json"; }  // sensors, fixes, drift (JSON)
-  fs::path Manifest() const { return dir / "manifest.json"; }         // formats/manifest.h
+  fs::path SkippedImages() const { return dir / "skipped_images.json"; }    // formats/image_list.h
+  fs::path Manifest() const { return dir / "manifest.json"; }               // formats/manifest.h
 };
 
 // Files of `seamap odometry` (OUT/work/odometry).
 struct OdometryFiles {
   fs::path dir;
-  fs::path Edges() const { return dir / "edges.csv"; }        // formats/odometry.h
-  fs::path Tracks() const { return dir / "tracks.csv"; }      // formats/odometry.h
-  fs::path Manifest() const { return dir / "manifest.json"; } // formats/manifest.h
+  fs::path Edges() const { return dir / "edges.csv"; }         // formats/odometry.h
+  fs::path Tracks() const { return dir / "tracks.csv"; }       // formats/odometry.h
+  fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
 };
 
 // Files of `seamap loops` (OUT/work/loops; the table is a product).
@@ -48,11 +49,11 @@ struct LoopsFiles {
 struct OptimizeFiles {
   fs::path dir;
   // Per pair: the vehicle pose's full 6x6 covariance (pose_priors format).
-  fs::path Poses() const { return dir / "poses.csv"; }          // formats/pose_priors.h
+  fs::path Poses() const { return dir / "poses.csv"; }  // formats/pose_priors.h
   // The rig as the bundle adjustment left it (refined with ba_refine_rig,
   // else ingest's), for the stages after optimize.
-  fs::path Rig() const { return dir / "rig.yaml"; }             // formats/rig.h
-  fs::path Manifest() const { return dir / "manifest.json"; }   // formats/manifest.h
+  fs::path Rig() const { return dir / "rig.yaml"; }            // formats/rig.h
+  fs::path Manifest() const { return dir / "manifest.json"; }  // formats/manifest.h
 };
 
 // Files of `seamap dense` (OUT/work/dense): one cloud per chunk of pairs.
@@ -111,8 +112,10 @@ struct MeshFiles {
 struct ProductFiles {
   fs::path dir;
   // The navigation's trajectory (seamap ingest), and the optimised one (seamap optimize).
-  fs::path TrajectoryNavigationCsv() const { return dir / "trajectory_navigation.csv"; }          // formats/trajectory.h
-  fs::path TrajectoryNavigationGeojson() const { return dir / "trajectory_navigation.geojson"; }  // formats/trajectory.h
+  fs::path TrajectoryNavigationCsv() const { return dir / "trajectory_navigation.csv"; }  // formats/trajectory.h
+  fs::path TrajectoryNavigationGeojson() const {
+    return dir / "trajectory_navigation.geojson";
+  }                                                                          // formats/trajectory.h
   fs::path TrajectoryCsv() const { return dir / "trajectory.csv"; }          // formats/trajectory.h
   fs::path TrajectoryGeojson() const { return dir / "trajectory.geojson"; }  // formats/trajectory.h
   fs::path Loops() const { return dir / "loops.csv"; }                       // formats/loops.h
@@ -144,8 +147,8 @@ struct ProductFiles {
   // Levels of detail: tiles/L<level>/<i>_<j>.obj (+ .mtl, .png) listed in tiles/index.json.
   fs::path Tiles() const { return dir / "tiles"; }
   fs::path TilesIndex() const { return dir / "tiles" / "index.json"; }
-  fs::path Report() const { return dir / "report.html"; }                    // the QA report (seamap report)
-  fs::path Manifest() const { return dir / "manifest.json"; }                // every product: CRS, size, checksum
+  fs::path Report() const { return dir / "report.html"; }      // the QA report (seamap report)
+  fs::path Manifest() const { return dir / "manifest.json"; }  // every product: CRS, size, checksum
 };
 
 // Ground truth written by `seamap simulate` (DIR/gt).
@@ -232,13 +235,14 @@ class Workspace {
   }
   std::vector<fs::path> OrthoInputs() const;
   // Every file `seamap ortho` writes.
-  std::vector<fs::path> OrthoOutputs() const { return {Ortho().Manifest(), Products().Ortho(), Products().OrthoPreview()}; }
+  std::vector<fs::path> OrthoOutputs() const {
+    return {Ortho().Manifest(), Products().Ortho(), Products().OrthoPreview()};
+  }
   std::vector<fs::path> MeshInputs() const;
   // Every file `seamap mesh` writes.
   std::vector<fs::path> MeshOutputs() const {
-    return {Mesh().Manifest(),      Products().Mesh(),    Products().MeshGeoref(),  Products().MeshPrj(),
-            Products().MeshObj(),   Products().MeshMtl(), Products().MeshPreview(),
-            Products().TilesIndex()};
+    return {Mesh().Manifest(),    Products().Mesh(),    Products().MeshGeoref(),  Products().MeshPrj(),
+            Products().MeshObj(), Products().MeshMtl(), Products().MeshPreview(), Products().TilesIndex()};
   }
   // Every other stage's outputs (it checksums every product).
   std::vector<fs::path> ReportInputs() const;

@@ -19,7 +19,9 @@ struct IngestOptions {
   // the command line's MISSION, not a config key (no row).
   std::string mission;
   bool use_fixes, check_images;
-  std::string navigation, outside_root;
+  std::string navigation, outside_root, on_bad_image, on_bad_record;
+  double max_speed_mps, max_skipped_images, blank_contrast, saturated_fraction, min_epipolar_fraction,
+      epipolar_tolerance_px;
   double fix_gate_chi2, max_gap_s, initial_sigma_h_m, acfr_sigma_h_m, acfr_sigma_depth_m, acfr_sigma_angle_rad;
   int threads;
 
@@ -32,8 +34,8 @@ struct IngestSummary {
   MissionSource source = MissionSource::kMission;
   int num_pairs = 0;
   int num_fixes_used = 0;
-  double distance_m = 0.0;         // dead-reckoned path length over the image span
-  double mean_sigma_h_m = 0.0;     // mean horizontal 1-sigma of the priors
+  double distance_m = 0.0;      // dead-reckoned path length over the image span
+  double mean_sigma_h_m = 0.0;  // mean horizontal 1-sigma of the priors
   double max_sigma_h_m = 0.0;
   double wall_time_s = 0.0;
 };

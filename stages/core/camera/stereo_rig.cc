@@ -1,5 +1,9 @@
 #include "seamap/camera/stereo_rig.h"
 
+#include <cmath>
+
+#include <fmt/format.h>
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
@@ -33,8 +37,9 @@ cv::Mat ReadMatrix(const cv::FileStorage& fs, const std::string& path, const std
   } else if (m.rows * m.cols == rows * cols) {
     m = m.reshape(1, rows);
   } else {
-    throw InputError(path, 0, "key '" + key + "': expected a " + std::to_string(rows) + "x" + std::to_string(cols) +
-                                  " matrix, found " + std::to_string(m.rows) + "x" + std::to_string(m.cols));
+    throw InputError(path, 0,
+                     "key '" + key + "': expected a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                         " matrix, found " + std::to_string(m.rows) + "x" + std::to_string(m.cols));
   }
   for (int r = 0; r < m.rows; ++r) {
     for (int c = 0; c < m.cols; ++c) {
@@ -49,9 +54,11 @@ int ReadInt(const cv::FileStorage& fs, const std::string& path, const std::strin
   if (node.empty() || !(node.isInt() || node.isReal())) {
     throw InputError(path, 0, "missing or non-numeric key '" + key + "' (expected a positive integer)");
   }
-  const int v = static_cast<int>(node);
-  if (v <= 0) throw InputError(path, 0, "key '" + key + "': expected a positive integer, found " + std::to_string(v));
-  return v;
+  const double d = static_cast<double>(node);
+  if (!(d > 0) || d != std::floor(d) || d > 1e6) {
+    throw InputError(path, 0, fmt::format("key '{}': expected a positive integer number of pixels, found {}", key, d));
+  }
+  return static_cast<int>(d);
 }
 
 PinholeCamera MakeCamera(const cv::Mat& K, const cv::Mat& D, int width, int height, const std::string& path,
@@ -64,14 +71,31 @@ PinholeCamera MakeCamera(const cv::Mat& K, const cv::Mat& D, int width, int heig
   c.cx = K.at<double>(0, 2);
   c.cy = K.at<double>(1, 2);
   if (!(c.fx > 0 && c.fy > 0)) throw InputError(path, 0, "key '" + key + "': focal lengths must be positive");
-  if (K.at<double>(2, 2) != 1.0 || K.at<double>(1, 0) != 0.0 || K.at<double>(2, 0) != 0.0 || K.at<double>(2, 1) != 0.0) {
+  if (K.at<double>(2, 2) != 1.0 || K.at<double>(1, 0) != 0.0 || K.at<double>(2, 0) != 0.0 ||
+      K.at<double>(2, 1) != 0.0) {
     throw InputError(path, 0, "key '" + key + "': expected a camera matrix [fx 0 cx; 0 fy cy; 0 0 1]");
   }
   if (K.at<double>(0, 1) != 0.0) throw InputError(path, 0, "key '" + key + "': a non-zero skew is not supported");
+  // Plausible for a pinhole camera: a field of view of 3 to 157 degrees
+  // across the width, near-square pixels, the principal point in the image.
+  if (c.fx < 0.1 * width || c.fx > 20.0 * width) {
+    throw InputError(path, 0,
+                     fmt::format("key '{}': fx {} px for an image {} px wide (a field of view of {:.1f} deg): "
+                                 "expected 0.1 to 20 times the width (157 to 3 deg)",
+                                 key, c.fx, width, 2 * std::atan(width / (2 * c.fx)) * 180 / M_PI));
+  }
+  if (c.fy < 0.5 * c.fx || c.fy > 2.0 * c.fx) {
+    throw InputError(path, 0,
+                     fmt::format("key '{}': fx {} and fy {} px differ by more than a factor of 2", key, c.fx, c.fy));
+  }
+  if (c.cx < 0 || c.cx > width || c.cy < 0 || c.cy > height) {
+    throw InputError(
+        path, 0,
+        fmt::format("key '{}': principal point ({}, {}) outside the {}x{} image", key, c.cx, c.cy, width, height));
+  }
   for (int i = 0; i < std::min(5, D.cols); ++i) c.distortion[i] = D.at<double>(0, i);
   return c;
 }
-
 
 // Opens `path` (a regular file: OpenCV would block on a FIFO) for reading into *fs.
 void OpenFileStorage(const std::string& path, cv::FileStorage* fs) {
@@ -111,7 +135,13 @@ StereoRig ReadStereoRigKeys(const cv::FileStorage& fs, const std::string& path) 
   if ((r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-6 || r.determinant() < 0) {
     throw InputError(path, 0, "key 'R': expected a rotation matrix (orthonormal, det +1)");
   }
-  if (t.norm() <= 0.0) throw InputError(path, 0, "key 'T': the baseline must be non-zero (metres)");
+  constexpr double kMinBaselineM = 0.005, kMaxBaselineM = 10.0;
+  if (!(t.norm() >= kMinBaselineM && t.norm() <= kMaxBaselineM)) {
+    throw InputError(path, 0,
+                     fmt::format("key 'T': a baseline of {} m, expected {} to {} m (T is in metres: "
+                                 "millimetres given?)",
+                                 t.norm(), kMinBaselineM, kMaxBaselineM));
+  }
   rig.right_from_left = Rigid3(r, t);
   return rig;
 }
@@ -136,7 +166,8 @@ void WriteStereoRigKeys(const StereoRig& rig, cv::FileStorage* storage) {
     cv::Mat R, T;
     cv::eigen2cv(rig.right_from_left.RotationMatrix(), R);
     cv::eigen2cv(rig.right_from_left.translation, T);
-    fs << "K1" << CameraMatrixCv(rig.left) << "D1" << DistortionCv(rig.left) << "K2" << CameraMatrixCv(rig.right) << "D2" << DistortionCv(rig.right);
+    fs << "K1" << CameraMatrixCv(rig.left) << "D1" << DistortionCv(rig.left) << "K2" << CameraMatrixCv(rig.right)
+       << "D2" << DistortionCv(rig.right);
     fs << "R" << R << "T" << T;
   }
 }
@@ -161,8 +192,10 @@ std::vector<RingCamera> ReadCameraRingYaml(const std::string& path) {
     const Eigen::Matrix3d r = t.topLeftCorner<3, 3>();
     if (t.row(3) != Eigen::RowVector4d(0, 0, 0, 1) || (r * r.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
         r.determinant() < 0) {
-      throw InputError(path, 0, "key '" + key + "rig_T_camera': expected a rigid transform (orthonormal rotation, "
-                                "last row 0 0 0 1)");
+      throw InputError(path, 0,
+                       "key '" + key +
+                           "rig_T_camera': expected a rigid transform (orthonormal rotation, "
+                           "last row 0 0 0 1)");
     }
     c.rig_from_camera = Rigid3(r, Eigen::Vector3d(t.topRightCorner<3, 1>()));
     ring.push_back(c);
@@ -199,8 +232,9 @@ StereoRectification ComputeRectification(const StereoRig& rig, double alpha) {
                 std::to_string(rig.right.width) + "x" + std::to_string(rig.right.height) + ")");
   }
   const cv::Size size(rig.left.width, rig.left.height);
-  cv::stereoRectify(CameraMatrixCv(rig.left), DistortionCv(rig.left), CameraMatrixCv(rig.right), DistortionCv(rig.right), size, R, T, r.R1, r.R2, r.P1, r.P2,
-                    r.Q, cv::CALIB_ZERO_DISPARITY, alpha, size);
+  cv::stereoRectify(CameraMatrixCv(rig.left), DistortionCv(rig.left), CameraMatrixCv(rig.right),
+                    DistortionCv(rig.right), size, R, T, r.R1, r.R2, r.P1, r.P2, r.Q, cv::CALIB_ZERO_DISPARITY, alpha,
+                    size);
   r.rectified.width = size.width;
   r.rectified.height = size.height;
   r.rectified.fx = r.P1.at<double>(0, 0);

@@ -12,7 +12,7 @@ std::string Located(const std::string& file, long line, const std::string& what)
 }  // namespace
 
 InputError::InputError(const std::string& file, long line, const std::string& what)
-    : Error(Located(file, line, what)), file_(file), line_(line) {}
+    : Error(Located(file, line, what)), file_(file), line_(line), detail_(what) {}
 
 IoError::IoError(const std::string& file, const std::string& what) : Error(file + ": " + what) {}
 

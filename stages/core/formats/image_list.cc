@@ -4,6 +4,9 @@
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
 
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
 namespace seamap {
 
 void WriteImageList(const std::vector<ImagePair>& pairs, const std::string& path) {
@@ -93,6 +96,48 @@ std::vector<RingFrame> ReadRingImageList(const std::string& path) {
     frames.push_back(f);
   }
   return frames;
+}
+
+namespace {
+std::string SkippedMagic() { return fmt::format("seamap skipped_images v{}", kSkippedImagesFormatVersion); }
+}  // namespace
+
+void WriteSkippedPairs(const std::vector<SkippedPair>& skipped, const std::string& path) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const SkippedPair& p : skipped) {
+    nlohmann::json j = {{"source", p.source}, {"line", p.line},     {"time_s", p.time_s}, {"image", p.image},
+                        {"why", p.why},       {"north_m", nullptr}, {"east_m", nullptr}};
+    if (p.north_east_m) {
+      j["north_m"] = p.north_east_m->x();
+      j["east_m"] = p.north_east_m->y();
+    }
+    list.push_back(std::move(j));
+  }
+  WriteFileAtomic(path, nlohmann::json{{"format", SkippedMagic()}, {"skipped", list}}.dump(2) + "\n");
+}
+
+std::vector<SkippedPair> ReadSkippedPairs(const std::string& path) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(ReadTextFile(path));
+    if (j.value("format", "") != SkippedMagic())
+      throw InputError(path, 0, "expected \"format\": \"" + SkippedMagic() + "\"");
+    std::vector<SkippedPair> out;
+    for (const nlohmann::json& k : j.at("skipped")) {
+      SkippedPair p;
+      p.source = k.at("source").get<std::string>();
+      p.line = k.at("line").get<long>();
+      p.time_s = k.at("time_s").get<double>();
+      p.image = k.at("image").get<std::string>();
+      p.why = k.at("why").get<std::string>();
+      if (!k.at("north_m").is_null())
+        p.north_east_m = Eigen::Vector2d(k.at("north_m").get<double>(), k.at("east_m").get<double>());
+      out.push_back(std::move(p));
+    }
+    return out;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, 0, std::string("not a skipped-images file: ") + e.what());
+  }
 }
 
 }  // namespace seamap

@@ -1,19 +1,20 @@
 #include "seamap/formats/mission.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
-#include <algorithm>
 #include <set>
 
-#include <Eigen/Geometry>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <yaml-cpp/yaml.h>
+#include <Eigen/Geometry>
 
+#include "core/yaml_file.h"
 #include "seamap/core/csv.h"
 #include "seamap/core/error.h"
 #include "seamap/geometry/rotation.h"
-#include "core/yaml_file.h"
+#include "seamap/nav/limits.h"
 
 namespace seamap {
 namespace {
@@ -30,8 +31,11 @@ class YamlDoc {
 
   YAML::Node Require(const YAML::Node& parent, const std::string& key, const std::string& key_path) const {
     if (!parent.IsMap()) {
-      const std::string where = key_path.find('.') == std::string::npos ? "the top level" : "'" + key_path.substr(0, key_path.rfind('.')) + "'";
-      throw InputError(path_, parent.Mark().line + 1, "expected a mapping at " + where + " (for key '" + key_path + "')");
+      const std::string where = key_path.find('.') == std::string::npos
+                                    ? "the top level"
+                                    : "'" + key_path.substr(0, key_path.rfind('.')) + "'";
+      throw InputError(path_, parent.Mark().line + 1,
+                       "expected a mapping at " + where + " (for key '" + key_path + "')");
     }
     const YAML::Node n = parent[key];
     if (!n) throw InputError(path_, parent.Mark().line + 1, "missing required key '" + key_path + "'");
@@ -64,8 +68,8 @@ class YamlDoc {
     for (const auto& kv : n) {
       const std::string key = kv.first.as<std::string>();
       if (!known.count(key)) {
-        Fail(kv.first, fmt::format("unknown key '{}{}' (expected one of: {})", key_path.empty() ? "" : key_path + ".", key,
-                                   fmt::join(known, ", ")));
+        Fail(kv.first, fmt::format("unknown key '{}{}' (expected one of: {})", key_path.empty() ? "" : key_path + ".",
+                                   key, fmt::join(known, ", ")));
       }
     }
   }
@@ -115,7 +119,8 @@ NavSensor ReadSensor(const YamlDoc& doc, const YAML::Node& n, const fs::path& ba
     doc.Fail(n["type"], fmt::format("{}.type '{}': expected dvl, attitude, depth or fix", at, type));
   }
   if (std::find(formats.begin(), formats.end(), s.format) == formats.end()) {
-    doc.Fail(n["format"], fmt::format("{}.format '{}': a {} sensor reads {}", at, s.format, type, fmt::join(formats, ", ")));
+    doc.Fail(n["format"],
+             fmt::format("{}.format '{}': a {} sensor reads {}", at, s.format, type, fmt::join(formats, ", ")));
   }
   if (n["xyz_m"]) s.xyz_m = doc.Vector3(n["xyz_m"], at + ".xyz_m");
   if (n["rpy_rad"]) s.rpy_rad = doc.Vector3(n["rpy_rad"], at + ".rpy_rad");
@@ -129,7 +134,8 @@ NavSensor ReadSensor(const YamlDoc& doc, const YAML::Node& n, const fs::path& ba
   }
   for (const auto& kv : n) {
     const std::string key = kv.first.as<std::string>();
-    static const std::set<std::string> kKnown = {"type", "format", "path", "xyz_m", "rpy_rad", "time_offset_s", "sigma_h_m"};
+    static const std::set<std::string> kKnown = {"type",    "format",        "path",     "xyz_m",
+                                                 "rpy_rad", "time_offset_s", "sigma_h_m"};
     if (!kKnown.count(key)) doc.Fail(kv.first, fmt::format("{}: unknown key '{}'", at, key));
   }
   return s;
@@ -139,10 +145,14 @@ NavSensor ReadSensor(const YamlDoc& doc, const YAML::Node& n, const fs::path& ba
 
 const char* NavSensorTypeName(NavSensorType type) {
   switch (type) {
-    case NavSensorType::kDvl: return "dvl";
-    case NavSensorType::kAttitude: return "attitude";
-    case NavSensorType::kDepth: return "depth";
-    case NavSensorType::kFix: return "fix";
+    case NavSensorType::kDvl:
+      return "dvl";
+    case NavSensorType::kAttitude:
+      return "attitude";
+    case NavSensorType::kDepth:
+      return "depth";
+    case NavSensorType::kFix:
+      return "fix";
   }
   return "?";
 }
@@ -198,14 +208,17 @@ MissionDescription ReadMissionYaml(const fs::path& path) {
     const Rigid3 zero = p.VehicleFromCamera(0.0, 0.0);
     m.camera_xyz_m = zero.translation;
     m.camera_rpy_rad = RollPitchHeadingFromRotation(zero.RotationMatrix());
-    if (camera["vehicle_T_camera"]) doc.Fail(camera["vehicle_T_camera"], "camera: give vehicle_T_camera or pan_tilt, not both");
+    if (camera["vehicle_T_camera"])
+      doc.Fail(camera["vehicle_T_camera"], "camera: give vehicle_T_camera or pan_tilt, not both");
   } else if (const YAML::Node mount = camera["vehicle_T_camera"]) {
-    m.camera_xyz_m = doc.Vector3(doc.Require(mount, "xyz_m", "camera.vehicle_T_camera.xyz_m"), "camera.vehicle_T_camera.xyz_m");
-    m.camera_rpy_rad =
-        doc.Vector3(doc.Require(mount, "rpy_rad", "camera.vehicle_T_camera.rpy_rad"), "camera.vehicle_T_camera.rpy_rad");
+    m.camera_xyz_m =
+        doc.Vector3(doc.Require(mount, "xyz_m", "camera.vehicle_T_camera.xyz_m"), "camera.vehicle_T_camera.xyz_m");
+    m.camera_rpy_rad = doc.Vector3(doc.Require(mount, "rpy_rad", "camera.vehicle_T_camera.rpy_rad"),
+                                   "camera.vehicle_T_camera.rpy_rad");
   } else {
-    doc.Fail(camera, "missing required key 'camera.vehicle_T_camera' (pose of the left camera in the vehicle frame) "
-                     "or 'camera.pan_tilt'");
+    doc.Fail(camera,
+             "missing required key 'camera.vehicle_T_camera' (pose of the left camera in the vehicle frame) "
+             "or 'camera.pan_tilt'");
   }
   if (const YAML::Node ring = root["camera_ring"]) {
     doc.CheckKeys(ring, "camera_ring", {"calibration", "index", "vehicle_T_ring"});
@@ -219,7 +232,8 @@ MissionDescription ReadMissionYaml(const fs::path& path) {
   const YAML::Node nav = doc.Require(root, "navigation", "navigation");
   doc.CheckKeys(nav, "navigation", {"solution", "fixes", "sensors", "initial_position", "sigma"});
   if (const YAML::Node sensors = nav["sensors"]) {
-    if (!sensors.IsSequence() || sensors.size() == 0) doc.Fail(sensors, "navigation.sensors: expected a non-empty list");
+    if (!sensors.IsSequence() || sensors.size() == 0)
+      doc.Fail(sensors, "navigation.sensors: expected a non-empty list");
     for (size_t i = 0; i < sensors.size(); ++i) m.sensors.push_back(ReadSensor(doc, sensors[i], base, i));
     bool dvl = false, attitude = false;
     for (const NavSensor& s : m.sensors) {
@@ -227,7 +241,8 @@ MissionDescription ReadMissionYaml(const fs::path& path) {
       attitude = attitude || s.type == NavSensorType::kAttitude;
     }
     if (!dvl || !attitude) {
-      doc.Fail(sensors, "navigation.sensors: expected at least a dvl and an attitude sensor (dead reckoning needs both)");
+      doc.Fail(sensors,
+               "navigation.sensors: expected at least a dvl and an attitude sensor (dead reckoning needs both)");
     }
   }
   if (nav["solution"]) {
@@ -311,7 +326,8 @@ void WriteMissionYaml(const MissionDescription& m, const fs::path& path) {
     for (const NavSensor& s : m.sensors) {
       out << YAML::Flow << YAML::BeginMap << YAML::Key << "type" << YAML::Value << NavSensorTypeName(s.type)
           << YAML::Key << "format" << YAML::Value << s.format << YAML::Key << "path" << YAML::Value << rel(s.path);
-      out << YAML::Key << "xyz_m" << YAML::Value << YAML::Flow << std::vector<double>{s.xyz_m.x(), s.xyz_m.y(), s.xyz_m.z()};
+      out << YAML::Key << "xyz_m" << YAML::Value << YAML::Flow
+          << std::vector<double>{s.xyz_m.x(), s.xyz_m.y(), s.xyz_m.z()};
       out << YAML::Key << "rpy_rad" << YAML::Value << YAML::Flow
           << std::vector<double>{s.rpy_rad.x(), s.rpy_rad.y(), s.rpy_rad.z()};
       if (s.time_offset_s != 0) out << YAML::Key << "time_offset_s" << YAML::Value << s.time_offset_s;
@@ -321,9 +337,9 @@ void WriteMissionYaml(const MissionDescription& m, const fs::path& path) {
     out << YAML::EndSeq;
   }
   if (m.initial_position) {
-    out << YAML::Key << "initial_position" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key
-        << "latitude_deg" << YAML::Value << m.initial_position->latitude_deg << YAML::Key << "longitude_deg"
-        << YAML::Value << m.initial_position->longitude_deg << YAML::EndMap;
+    out << YAML::Key << "initial_position" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "latitude_deg"
+        << YAML::Value << m.initial_position->latitude_deg << YAML::Key << "longitude_deg" << YAML::Value
+        << m.initial_position->longitude_deg << YAML::EndMap;
   }
   out << YAML::Key << "sigma" << YAML::Value << YAML::Flow << YAML::BeginMap;
   out << YAML::Key << "velocity_mps" << YAML::Value << m.sigma.velocity_mps;
@@ -336,7 +352,22 @@ void WriteMissionYaml(const MissionDescription& m, const fs::path& path) {
   WriteFileAtomic(path, std::string(out.c_str()) + "\n");
 }
 
-std::vector<NavRecord> ReadNavCsv(const fs::path& path) {
+namespace {
+
+// A reader's `on_bad`: with `skipped`, the record is listed there.
+std::function<void(const InputError&)> SkipInto(std::vector<SkippedRecord>* skipped) {
+  if (!skipped) return nullptr;
+  return [skipped](const InputError& e) { skipped->push_back({fmt::format("{}:{}", e.file(), e.line()), e.detail()}); };
+}
+
+void CheckLimit(const CsvReader& csv, const NavLimit& limit, double value) {
+  const std::string why = limit.Violation(value);
+  if (!why.empty()) csv.Fail(why);
+}
+
+}  // namespace
+
+std::vector<NavRecord> ReadNavCsv(const fs::path& path, std::vector<SkippedRecord>* skipped) {
   CsvReader csv(path.string());
   const int ct = csv.RequireColumn("time_s"), clat = csv.RequireColumn("latitude_deg"),
             clon = csv.RequireColumn("longitude_deg"), cd = csv.RequireColumn("depth_m"),
@@ -345,28 +376,43 @@ std::vector<NavRecord> ReadNavCsv(const fs::path& path) {
   const int ca = csv.Column("altitude_m"), cvx = csv.Column("vx_mps"), cvy = csv.Column("vy_mps"),
             cvz = csv.Column("vz_mps");
   std::vector<NavRecord> out;
-  while (csv.Next()) {
+  ForEachRecord(csv, SkipInto(skipped), [&] {
     NavRecord r;
+    r.line = csv.line();
     r.time_s = csv.Double(ct);
     CheckIncreasing(csv, out.empty() ? 0 : out.back().time_s, r.time_s, out.empty());
     r.latitude_deg = csv.Double(clat);
     r.longitude_deg = csv.Double(clon);
     CheckLatLon(csv, r.latitude_deg, r.longitude_deg);
     r.depth_m = csv.Double(cd);
+    CheckLimit(csv, nav_limits::kDepth, r.depth_m);
     r.rpy_rad = {csv.Double(cr), csv.Double(cp), csv.Double(ch)};
-    if (std::abs(r.rpy_rad.x()) > 2 * M_PI || std::abs(r.rpy_rad.y()) > M_PI_2 + 1e-9 || std::abs(r.rpy_rad.z()) > 4 * M_PI) {
-      csv.Fail(fmt::format("attitude ({}, {}, {}) rad out of range: expected radians with |pitch| <= pi/2 "
-                           "(degrees given by mistake?)",
-                           r.rpy_rad.x(), r.rpy_rad.y(), r.rpy_rad.z()));
+    if (std::abs(r.rpy_rad.x()) > 2 * M_PI || std::abs(r.rpy_rad.y()) > M_PI_2 + 1e-9 ||
+        std::abs(r.rpy_rad.z()) > 4 * M_PI) {
+      csv.Fail(
+          fmt::format("attitude ({}, {}, {}) rad out of range: expected radians with |pitch| <= pi/2 "
+                      "(degrees given by mistake?)",
+                      r.rpy_rad.x(), r.rpy_rad.y(), r.rpy_rad.z()));
     }
     r.altitude_m = ca >= 0 ? csv.OptionalDouble(ca).value_or(kNaN) : kNaN;
+    if (!std::isnan(r.altitude_m)) CheckLimit(csv, nav_limits::kAltitude, r.altitude_m);
     if (cvx >= 0 && cvy >= 0 && cvz >= 0) {
       const auto vx = csv.OptionalDouble(cvx), vy = csv.OptionalDouble(cvy), vz = csv.OptionalDouble(cvz);
-      if (vx && vy && vz) r.velocity_body_mps = Eigen::Vector3d(*vx, *vy, *vz);
+      if (vx && vy && vz) {
+        r.velocity_body_mps = Eigen::Vector3d(*vx, *vy, *vz);
+        for (int k = 0; k < 3; ++k) CheckLimit(csv, nav_limits::kVelocity, (*r.velocity_body_mps)[k]);
+      }
     }
     out.push_back(r);
+  });
+  if (out.size() < 2) {
+    throw InputError(
+        path.string(), csv.line(),
+        fmt::format("expected at least 2 navigation records, found {} good ones{}", out.size(),
+                    skipped && !skipped->empty() ? fmt::format(" ({} skipped; the first, {}: {})", skipped->size(),
+                                                               skipped->front().where, skipped->front().why)
+                                                 : std::string()));
   }
-  if (out.size() < 2) throw InputError(path.string(), csv.line(), "expected at least 2 navigation records");
   return out;
 }
 
@@ -384,24 +430,27 @@ void WriteNavCsv(const std::vector<NavRecord>& records, const fs::path& path) {
   out.Commit();
 }
 
-std::vector<FixRecord> ReadFixesCsv(const fs::path& path) {
+std::vector<FixRecord> ReadFixesCsv(const fs::path& path, std::vector<SkippedRecord>* skipped) {
   CsvReader csv(path.string());
   const int ct = csv.RequireColumn("time_s"), clat = csv.RequireColumn("latitude_deg"),
             clon = csv.RequireColumn("longitude_deg"), cs = csv.RequireColumn("sigma_h_m");
   const int cd = csv.Column("depth_m");
   std::vector<FixRecord> out;
-  while (csv.Next()) {
+  ForEachRecord(csv, SkipInto(skipped), [&] {
     FixRecord f;
+    f.line = csv.line();
     f.time_s = csv.Double(ct);
     CheckIncreasing(csv, out.empty() ? 0 : out.back().time_s, f.time_s, out.empty());
     f.latitude_deg = csv.Double(clat);
     f.longitude_deg = csv.Double(clon);
     CheckLatLon(csv, f.latitude_deg, f.longitude_deg);
     f.depth_m = cd >= 0 ? csv.OptionalDouble(cd).value_or(kNaN) : kNaN;
+    if (!std::isnan(f.depth_m)) CheckLimit(csv, nav_limits::kDepth, f.depth_m);
     f.sigma_h_m = csv.Double(cs);
     if (!(f.sigma_h_m > 0)) csv.Fail(fmt::format("sigma_h_m {}: expected a positive 1-sigma in metres", f.sigma_h_m));
+    CheckLimit(csv, nav_limits::kFixSigma, f.sigma_h_m);
     out.push_back(f);
-  }
+  });
   return out;
 }
 

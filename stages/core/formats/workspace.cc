@@ -13,9 +13,19 @@ Workspace::Workspace(fs::path root) : root_(NormalizedPath(root)) {}
 std::vector<fs::path> Workspace::IngestOutputs() const {
   const IngestFiles i = Ingest();
   const ProductFiles p = Products();
-  return {i.MissionInfo(), i.Rig(),        i.Images(),   i.Ring(),          i.RingImages(),
-          i.PosePriors(),  i.Fixes(),      i.Navigation(), i.NavDiagnostics(), i.Manifest(),
-          p.TrajectoryNavigationCsv(), p.TrajectoryNavigationGeojson()};
+  return {i.MissionInfo(),
+          i.Rig(),
+          i.Images(),
+          i.Ring(),
+          i.RingImages(),
+          i.PosePriors(),
+          i.Fixes(),
+          i.Navigation(),
+          i.NavDiagnostics(),
+          i.SkippedImages(),
+          i.Manifest(),
+          p.TrajectoryNavigationCsv(),
+          p.TrajectoryNavigationGeojson()};
 }
 
 std::vector<fs::path> Workspace::OdometryInputs() const {
@@ -25,7 +35,12 @@ std::vector<fs::path> Workspace::OdometryInputs() const {
 
 std::vector<fs::path> Workspace::LoopsInputs() const {
   const IngestFiles i = Ingest();
-  return {i.Images(), i.Rig(), i.PosePriors(), i.Fixes(), i.Navigation(), Odometry().Edges(),
+  return {i.Images(),
+          i.Rig(),
+          i.PosePriors(),
+          i.Fixes(),
+          i.Navigation(),
+          Odometry().Edges(),
           Products().TrajectoryOdometry()};
 }
 
@@ -48,8 +63,8 @@ std::vector<fs::path> Workspace::OrthoInputs() const {
 }
 
 std::vector<fs::path> Workspace::MeshInputs() const {
-  return {Ingest().MissionInfo(), Ingest().Images(), Optimize().Poses(), Optimize().Rig(), Dense().Manifest(),
-          Products().Dem(),       Products().Ortho(), Ortho().Manifest()};
+  return {Ingest().MissionInfo(), Ingest().Images(), Optimize().Poses(), Optimize().Rig(),
+          Dense().Manifest(),     Products().Dem(),  Products().Ortho(), Ortho().Manifest()};
 }
 
 std::vector<fs::path> Workspace::ReportInputs() const {

@@ -1,0 +1,38 @@
+// The output folder's lock, OUT/.seamap-run.lock (an flock, which the kernel
+// releases when its holders are gone, even after SIGKILL). `seamap run` holds
+// it exclusively for the whole run and writes a fresh token into it, which
+// its jobs inherit in SEAMAP_RUN_TOKEN. A stage command typed by hand holds
+// it shared: stage commands may run side by side (chunks of one stage), never
+// beside a run. A job whose token is the lock file's belongs to the run that
+// holds the lock and takes none.
+#pragma once
+
+#include "seamap/core/fs.h"
+
+namespace seamap {
+
+class OutputLock {
+ public:
+  // For `seamap run`: exclusive, or IoError ("another seamap run is using
+  // this output folder", or what refused the lock file). Sets SEAMAP_RUN_TOKEN.
+  static OutputLock ForRun(const fs::path& folder);
+  // For a stage command: nothing when it is a job of the run holding the
+  // lock or the folder does not exist yet, else shared, or IoError ("a
+  // seamap run is using this output folder").
+  static OutputLock ForStage(const fs::path& folder);
+
+  OutputLock(OutputLock&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }
+  OutputLock& operator=(OutputLock&&) = delete;
+  OutputLock(const OutputLock&) = delete;
+  OutputLock& operator=(const OutputLock&) = delete;
+  ~OutputLock();
+
+  static fs::path File(const fs::path& folder) { return folder / ".seamap-run.lock"; }
+  static constexpr const char* kTokenVariable = "SEAMAP_RUN_TOKEN";
+
+ private:
+  explicit OutputLock(int fd) : fd_(fd) {}
+  int fd_ = -1;
+};
+
+}  // namespace seamap

@@ -1,0 +1,83 @@
+#include "seamap/pipeline/lock.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "seamap/core/error.h"
+
+namespace seamap {
+namespace {
+
+// The lock file open for reading and writing, or IoError saying why not
+// (a read-only or full folder is not another run). `flags`: O_CLOEXEC or 0
+// (the run's Snakemake inherits the lock, so that the folder stays locked
+// until it has stopped its jobs).
+int OpenLockFile(const fs::path& path, int flags) {
+  const int fd = open(path.c_str(), O_CREAT | O_RDWR | flags, 0644);
+  if (fd < 0) {
+    throw IoError(path.string(), std::string("cannot open the run's lock file for writing: ") + std::strerror(errno));
+  }
+  return fd;
+}
+
+void Lock(int fd, int how, const fs::path& folder, const char* busy) {
+  if (flock(fd, how | LOCK_NB) == 0) return;
+  const int e = errno;
+  close(fd);
+  throw IoError(folder.string(),
+                e == EWOULDBLOCK ? std::string(busy) : std::string("cannot lock: ") + std::strerror(e));
+}
+
+std::string ReadToken(int fd) {
+  char buffer[64];
+  const ssize_t n = pread(fd, buffer, sizeof buffer, 0);
+  return n > 0 ? std::string(buffer, static_cast<size_t>(n)) : std::string();
+}
+
+}  // namespace
+
+OutputLock OutputLock::ForRun(const fs::path& folder) {
+  const int fd = OpenLockFile(File(folder), 0);
+  Lock(fd, LOCK_EX, folder, "another seamap run is using this output folder");
+  // Unique to this run: the process, the time and a random number.
+  const std::string token = fmt::format(
+      "{}-{}-{:x}", getpid(), std::chrono::steady_clock::now().time_since_epoch().count(), std::random_device()());
+  if (ftruncate(fd, 0) != 0 || pwrite(fd, token.data(), token.size(), 0) != static_cast<ssize_t>(token.size())) {
+    const int e = errno;
+    close(fd);
+    throw IoError(File(folder).string(), std::string("cannot write the run's lock file: ") + std::strerror(e));
+  }
+  setenv(kTokenVariable, token.c_str(), 1);
+  return OutputLock(fd);
+}
+
+OutputLock OutputLock::ForStage(const fs::path& folder) {
+  // No folder yet: no run drives it (and a refused command makes none).
+  if (!fs::exists(folder)) return OutputLock(-1);
+  const int fd = OpenLockFile(File(folder), O_CLOEXEC);
+  const char* token = std::getenv(kTokenVariable);
+  if (token && *token && ReadToken(fd) == token) {
+    close(fd);  // a job of the run that holds the lock
+    return OutputLock(-1);
+  }
+  Lock(fd, LOCK_SH, folder,
+       "a seamap run is using this output folder: wait for it, or stop it, before running a "
+       "stage by hand");
+  return OutputLock(fd);
+}
+
+OutputLock::~OutputLock() {
+  if (fd_ >= 0) close(fd_);
+}
+
+}  // namespace seamap
