@@ -32,6 +32,10 @@ ingest:                       # reading a survey: pose priors, image list, rig a
                               # skip it (listed in nav_diagnostics.json and the report; a log left
                               # unable to carry the solution is still an error) or stop ingest
                               # (`seamap ingest --strict`) (skip or fail)
+  max_bad_records: 0.1        # on_bad_record skip: a log with more damaged records than this
+                              # fraction stops ingest (it is of another format or unit, not damaged;
+                              # logs of 20 records or more; DVL dropouts and NMEA before the first
+                              # date do not count) (in [0, 1])
   max_speed_mps: 20.0         # logged solution (nav.csv): a position further from the last good one
                               # than this speed allows is a jump (m/s; > 0)
   threads: 0                  # images decoded in parallel (0: all cores) (>= 0)

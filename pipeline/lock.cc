@@ -48,11 +48,13 @@ std::string ReadToken(int fd) {
 
 OutputLock OutputLock::ForRun(const fs::path& folder) {
   const int fd = OpenLockFile(File(folder), 0);
-  Lock(fd, LOCK_EX, folder, "another seamap run is using this output folder");
+  Lock(fd, LOCK_EX, folder, "another seamap run, or a stage command, is using this output folder");
   // Unique to this run: the process, the time and a random number.
   const std::string token = fmt::format(
       "{}-{}-{:x}", getpid(), std::chrono::steady_clock::now().time_since_epoch().count(), std::random_device()());
-  if (ftruncate(fd, 0) != 0 || pwrite(fd, token.data(), token.size(), 0) != static_cast<ssize_t>(token.size())) {
+  // On disk before any job can read it (a job on another node of a shared file system).
+  if (ftruncate(fd, 0) != 0 || pwrite(fd, token.data(), token.size(), 0) != static_cast<ssize_t>(token.size()) ||
+      fsync(fd) != 0) {
     const int e = errno;
     close(fd);
     throw IoError(File(folder).string(), std::string("cannot write the run's lock file: ") + std::strerror(e));
@@ -66,10 +68,12 @@ OutputLock OutputLock::ForStage(const fs::path& folder) {
   if (!fs::exists(folder)) return OutputLock(-1);
   const int fd = OpenLockFile(File(folder), O_CLOEXEC);
   const char* token = std::getenv(kTokenVariable);
-  if (token && *token && ReadToken(fd) == token) {
-    close(fd);  // a job of the run that holds the lock
+  if (token && *token && ReadToken(fd) == token && flock(fd, LOCK_SH | LOCK_NB) != 0 && errno == EWOULDBLOCK) {
+    close(fd);  // a job of the live run that holds the lock
     return OutputLock(-1);
   }
+  // By hand, or a job whose run is gone (its token stays in the file): shared,
+  // so that no new run starts beside it.
   Lock(fd, LOCK_SH, folder,
        "a seamap run is using this output folder: wait for it, or stop it, before running a "
        "stage by hand");

@@ -172,6 +172,13 @@ StageSpec Optimize() {
 
 StageSpec Dense() {
   auto whole = [](const DenseOptions& o, const Workspace& w) { return RunDense(o, w); };
+  Extra<DenseOptions> extra = [](CLI::App* sub, DenseOptions* o) {
+    sub->add_option("--chunks", o->planned_chunks,
+                    "The run's planned chunk count: the pairs are spread over at least this many chunks (when ingest "
+                    "skipped pairs after the plan)")
+        ->check(CLI::NonNegativeNumber);
+    return std::function<void(DenseOptions*, TableFlags*)>();
+  };
   std::vector<Step<DenseOptions>> steps = {
       {"--chunk", "K", "Only chunk K (pairs K*chunk_pairs ..), for parallel jobs",
        [](const DenseOptions& o, const Workspace& w, const std::string& k) {
@@ -198,7 +205,7 @@ StageSpec Dense() {
           false,
           &DenseOptions::Table,
           [](RunConfig* c) { return DenseOptions::Table().Bind(&c->dense); },
-          Command<DenseOptions>(+whole, steps)};
+          Command<DenseOptions>(+whole, steps, extra)};
 }
 
 StageSpec Dem() {

@@ -79,7 +79,18 @@ DenseOptions::DenseOptions() { Table().SetDefaults(this); }
 bool DenseOptions::Check(std::string* why) const { return Table().Check(*this, why); }
 
 int DenseChunkCount(int pairs, const DenseOptions& options) {
-  return pairs <= 0 ? 0 : (pairs + options.chunk_pairs - 1) / options.chunk_pairs;
+  const int own = pairs <= 0 ? 0 : (pairs + options.chunk_pairs - 1) / options.chunk_pairs;
+  return std::max(own, options.planned_chunks);
+}
+
+std::pair<int, int> DenseChunkPairs(int pairs, const DenseOptions& options, int chunk) {
+  const int chunks = DenseChunkCount(pairs, options);
+  if (chunks == (pairs + options.chunk_pairs - 1) / options.chunk_pairs) {
+    const int first = chunk * options.chunk_pairs;
+    return {first, std::min(pairs, first + options.chunk_pairs)};
+  }
+  const auto at = [&](int k) { return static_cast<int>(static_cast<int64_t>(k) * pairs / chunks); };
+  return {at(chunk), at(chunk + 1)};
 }
 
 namespace {
@@ -283,7 +294,8 @@ struct ChunkResult {
 
 ChunkResult WriteChunk(const DenseOptions& o, const DenseInputs& in, const Workspace& workspace, int chunk) {
   const int n = static_cast<int>(in.pairs.size());
-  const int first = chunk * o.chunk_pairs, last = std::min(n, first + o.chunk_pairs);
+  const std::pair<int, int> range = DenseChunkPairs(n, o, chunk);
+  const int first = range.first, last = range.second;
   std::vector<PairResult> results(static_cast<size_t>(last - first));
   Progress progress(fmt::format("dense chunk {} pairs", chunk), last - first);
   ParallelFor(last - first, ThreadCount(o.threads), [&](int i, int) {

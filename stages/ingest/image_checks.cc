@@ -54,6 +54,11 @@ struct Decoded {
   int width = 0, height = 0, bands = 0;
   int sample = 1;        // bytes per sample: 1 or 2
   int full_scale = 255;  // the largest value a sample can take
+
+  // The bands that carry the picture: an alpha band (grey + alpha, RGBA) does not.
+  int PictureBands() const { return bands == 2 || bands == 4 ? bands - 1 : bands; }
+  // Samples of the picture bands (band-sequential: they come first).
+  size_t PictureSamples() const { return static_cast<size_t>(width) * height * PictureBands(); }
 };
 
 // libjpeg reports a file cut short only as a warning (and fills grey rows);
@@ -71,7 +76,7 @@ int FullScale16(GDALRasterBand* band, const Decoded& d) {
     if (bits >= 8 && bits <= 16) return (1 << bits) - 1;
   }
   const auto* s = reinterpret_cast<const uint16_t*>(d.bytes.data());
-  const uint16_t max = *std::max_element(s, s + d.bytes.size() / 2);
+  const uint16_t max = *std::max_element(s, s + d.PictureSamples());
   return max <= 4095 ? 4095 : 65535;
 }
 
@@ -129,7 +134,7 @@ uint32_t SampleAt(const Decoded& d, size_t k) {
 // Every 7th sample is counted (all bands, as 7 is prime to their sizes).
 std::string Content(const Decoded& d, const ImageLimits& limits) {
   std::vector<uint32_t> histogram(static_cast<size_t>(d.full_scale) + 1, 0);
-  const size_t samples = d.bytes.size() / d.sample;
+  const size_t samples = d.PictureSamples();
   size_t counted = 0;
   for (size_t k = 0; k < samples; k += 7, ++counted) {
     const uint32_t v =
@@ -146,10 +151,14 @@ std::string Content(const Decoded& d, const ImageLimits& limits) {
     return d.full_scale;
   };
   const int lo = percentile(0.01), hi = percentile(0.99);
-  const double saturated = static_cast<double>(histogram.back()) / counted;
+  // Saturated: at 98 % of full scale or more (a black-level offset, JPEG
+  // whites at 253, 12 bits in the top of 16 never reach full scale itself).
+  size_t at_top = 0;
+  for (size_t v = static_cast<size_t>(std::ceil(0.98 * d.full_scale)); v < histogram.size(); ++v) at_top += histogram[v];
+  const double saturated = static_cast<double>(at_top) / counted;
   if (saturated > limits.saturated_fraction) {
     return fmt::format(
-        "saturated frame: {:.0f} % of its pixels at full scale (more than ingest.saturated_fraction "
+        "saturated frame: {:.0f} % of its pixels at 98 % of full scale or more (more than ingest.saturated_fraction "
         "{:.0f} %)",
         100 * saturated, 100 * limits.saturated_fraction);
   }
@@ -212,7 +221,10 @@ struct Epipolar {
 // noise, say) counts against the match.
 std::string EpipolarMismatch(const Decoded& left, const Decoded& right, const Epipolar& epipolar,
                              const ImageLimits& limits) {
+  if (left.width < 64 || left.height < 64) return "";  // too small for a verdict
   const cv::Mat l = Grey(left), r = Grey(right);
+  // Half-size pixel centres to full size (the exact ratio: odd sizes round down).
+  const double sx = static_cast<double>(left.width) / l.cols, sy = static_cast<double>(left.height) / l.rows;
   std::vector<cv::KeyPoint> keys;
   cv::FAST(l, keys, 20, true);
   constexpr size_t kCorners = 150, kMinCorners = 20;
@@ -226,8 +238,8 @@ std::string EpipolarMismatch(const Decoded& left, const Decoded& right, const Ep
   std::vector<Eigen::Vector2d> raw_l, raw_r;
   for (size_t k = 0; k < from.size(); ++k) {
     if (!status[k]) continue;
-    raw_l.emplace_back(2.0 * from[k].x + 0.5, 2.0 * from[k].y + 0.5);  // half size to full
-    raw_r.emplace_back(2.0 * to[k].x + 0.5, 2.0 * to[k].y + 0.5);
+    raw_l.emplace_back(sx * (from[k].x + 0.5) - 0.5, sy * (from[k].y + 0.5) - 0.5);
+    raw_r.emplace_back(sx * (to[k].x + 0.5) - 0.5, sy * (to[k].y + 0.5) - 0.5);
   }
   const std::vector<Eigen::Vector2d> rl = epipolar.Rectified(epipolar.rig.left, epipolar.r1, raw_l);
   const std::vector<Eigen::Vector2d> rr = epipolar.Rectified(epipolar.rig.right, epipolar.r2, raw_r);

@@ -61,7 +61,11 @@ const OptionTable& IngestOptions::Table() {
                "previous one's, a position jump): skip it (listed in nav_diagnostics.json and the report; a log left "
                "unable "
                "to carry the solution is still an error) or stop ingest (`seamap ingest --strict`)"},
-              {"max_speed_mps", &IngestOptions::max_speed_mps, "m/s", Range::Above(0), 20.0,
+              {"max_bad_records", &IngestOptions::max_bad_records, "", Range::Closed(0, 1), 0.1,
+       "on_bad_record skip: a log with more damaged records than this fraction stops ingest (it is of another "
+       "format or unit, not damaged; logs of 20 records or more; DVL dropouts and NMEA before the first date do "
+       "not count)"},
+      {"max_speed_mps", &IngestOptions::max_speed_mps, "m/s", Range::Above(0), 20.0,
                "logged solution (nav.csv): a position further from the last good one than this speed allows is a jump"},
               {"threads", &IngestOptions::threads, "", Range::AtLeast(0), 0,
                "images decoded in parallel (0: all cores)"},
@@ -187,7 +191,8 @@ std::vector<SkippedPair> SkipBadPairs(const std::vector<ingest::BadPair>& bad, c
   }
   // Keep the rest, renumbered.
   auto keep = [&](auto* list) {
-    if (list->size() != n) return;
+    if (list->empty()) return;  // no camera ring
+    SEAMAP_CHECK(list->size() == n);
     size_t k = 0;
     for (size_t i = 0; i < n; ++i) {
       if (drop[i]) continue;

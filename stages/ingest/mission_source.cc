@@ -161,8 +161,11 @@ void CheckContained(const MissionDescription& m, const Containment& inside, cons
 }
 
 // The report of a CSV log that ReadNavCsv or ReadFixesCsv read, `used`
-// records kept: its skipped records logged (the first few) and listed.
-SensorReport CsvLogReport(const fs::path& path, const char* type, size_t used, std::vector<SkippedRecord> skipped) {
+// records kept: its skipped records logged (the first few) and listed; more
+// than `max_bad` of them make the log wrong rather than damaged (an error
+// naming the first).
+SensorReport CsvLogReport(const fs::path& path, const char* type, size_t used, std::vector<SkippedRecord> skipped,
+                          double max_bad) {
   SensorReport r;
   r.file = path.string();
   r.type = type;
@@ -170,6 +173,12 @@ SensorReport CsvLogReport(const fs::path& path, const char* type, size_t used, s
   r.used = static_cast<int64_t>(used);
   r.bad = static_cast<int64_t>(skipped.size());
   r.records = r.used + r.bad;
+  if (r.records >= kMinRecordsForTheBadCap && r.bad > max_bad * r.records) {
+    throw InputError(path.string(), 0,
+                     fmt::format("{} of its {} records are bad, more than ingest.max_bad_records {:.0f} % allows: the "
+                                 "log is of another format or unit rather than damaged; the first, {}: {}",
+                                 r.bad, r.records, 100 * max_bad, skipped.front().where, skipped.front().why));
+  }
   constexpr size_t kWarnings = 10;
   for (size_t k = 0; k < skipped.size() && k < kWarnings; ++k) {
     spdlog::warn("{}: {}: skipped", skipped[k].where, skipped[k].why);
@@ -182,7 +191,8 @@ SensorReport CsvLogReport(const fs::path& path, const char* type, size_t used, s
 
 // The fixes of a fix CSV (navigation.fixes), merged into `fixes` in time
 // order; its bad records skipped (listed in its report) unless `strict`.
-SensorReport AddFixCsv(const fs::path& path, const LocalNedFrame& frame, bool strict, std::vector<NavFix>* fixes) {
+SensorReport AddFixCsv(const fs::path& path, const LocalNedFrame& frame, bool strict, double max_bad,
+                       std::vector<NavFix>* fixes) {
   std::vector<SkippedRecord> skipped;
   const std::vector<FixRecord> records = ReadFixesCsv(path, strict ? nullptr : &skipped);
   for (const FixRecord& r : records) {
@@ -195,7 +205,7 @@ SensorReport AddFixCsv(const fs::path& path, const LocalNedFrame& frame, bool st
     fixes->push_back(f);
   }
   std::stable_sort(fixes->begin(), fixes->end(), [](const NavFix& a, const NavFix& b) { return a.time_s < b.time_s; });
-  return CsvLogReport(path, "fix", records.size(), std::move(skipped));
+  return CsvLogReport(path, "fix", records.size(), std::move(skipped), max_bad);
 }
 
 // A logged solution's samples, its position jumps removed: a sample whose
@@ -208,37 +218,52 @@ std::vector<NavSample> WithoutJumps(const std::vector<NavSample>& samples, const
                                     std::vector<SkippedRecord>* skipped) {
   constexpr size_t kMaxRun = 10;  // consecutive jumped samples that make a step
   std::vector<NavSample> good;
-  size_t run = 0;
+  size_t run = 0, first_good = 0;  // first_good: the record of good.front()
+  const size_t listed = skipped->size();
   for (size_t k = 0; k < samples.size(); ++k) {
-    if (!good.empty()) {
-      const double d = (samples[k].position_ned_m - good.back().position_ned_m).norm();
-      const double dt = samples[k].time_s - good.back().time_s;
-      if (d > max_speed_mps * dt) {
-        const std::string why = fmt::format(
-            "position jumps {:.1f} m in {:.3f} s since the last good record ({:.3g} m/s, "
-            "more than ingest.max_speed_mps {} m/s)",
-            d, dt, d / dt, max_speed_mps);
-        if (strict) throw InputError(path.string(), records[k].line, why + " (ingest.on_bad_record: fail)");
-        if (++run >= kMaxRun) {
-          throw InputError(path.string(), records[k - run + 1].line,
-                           why + fmt::format(", and the next {} records stay there: a step in the logged position, "
-                                             "not a glitch that skipping mends",
-                                             run - 1));
-        }
-        skipped->push_back({fmt::format("{}:{}", path.string(), records[k].line), why});
-        continue;
-      }
+    const double d = good.empty() ? 0 : (samples[k].position_ned_m - good.back().position_ned_m).norm();
+    const double dt = good.empty() ? 1 : samples[k].time_s - good.back().time_s;
+    if (d <= max_speed_mps * dt) {
+      run = 0;
+      if (good.empty()) first_good = k;
+      good.push_back(samples[k]);
+      continue;
     }
+    const std::string why = fmt::format(
+        "position jumps {:.1f} m in {:.3f} s since the last good record ({:.3g} m/s, more than ingest.max_speed_mps {} "
+        "m/s)",
+        d, dt, d / dt, max_speed_mps);
+    if (strict) throw InputError(path.string(), records[k].line, why + " (ingest.on_bad_record: fail)");
+    if (++run < kMaxRun) {
+      skipped->push_back({fmt::format("{}:{}", path.string(), records[k].line), why});
+      continue;
+    }
+    if (good.size() > 1) {
+      throw InputError(path.string(), records[k - run + 1].line,
+                       why + fmt::format(", and the next {} records stay there: a step in the logged position, not a "
+                                         "glitch that skipping mends (a solution reset by an aiding fix needs a "
+                                         "larger ingest.max_speed_mps)",
+                                         run - 1));
+    }
+    // Every record jumps from the first: the first is the glitch. Start again after it.
+    skipped->resize(listed);
+    skipped->push_back({fmt::format("{}:{}", path.string(), records[first_good].line),
+                        fmt::format("position {:.1f} m from the records after it: the first record is wrong", d)});
+    good.clear();
+    k = first_good;
     run = 0;
-    good.push_back(samples[k]);
+  }
+  if (good.size() < 2) {
+    throw InputError(path.string(), 0, "fewer than 2 records left once the position jumps are skipped");
   }
   return good;
 }
 
 // The samples of a logged solution (nav.csv) in the local frame, its bad
 // records and jumps skipped (listed in `report`) unless `strict`.
-std::vector<NavSample> ReadSolution(const fs::path& path, const LocalNedFrame& frame, double max_speed_mps, bool strict,
+std::vector<NavSample> ReadSolution(const fs::path& path, const LocalNedFrame& frame, const IngestOptions& options,
                                     SensorReport* report) {
+  const bool strict = options.on_bad_record == "fail";
   std::vector<SkippedRecord> skipped;
   const std::vector<NavRecord> nav = ReadNavCsv(path, strict ? nullptr : &skipped);
   std::vector<NavSample> samples(nav.size());
@@ -249,8 +274,8 @@ std::vector<NavSample> ReadSolution(const fs::path& path, const LocalNedFrame& f
     samples[k].rpy_rad = nav[k].rpy_rad;
     samples[k].altitude_m = nav[k].altitude_m;
   }
-  samples = WithoutJumps(samples, nav, path, max_speed_mps, strict, &skipped);
-  *report = CsvLogReport(path, "solution", samples.size(), std::move(skipped));
+  samples = WithoutJumps(samples, nav, path, options.max_speed_mps, strict, &skipped);
+  *report = CsvLogReport(path, "solution", samples.size(), std::move(skipped), options.max_bad_records);
   return samples;
 }
 
@@ -298,6 +323,7 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
     RawNavOptions ro;
     ro.max_gap_s = options.max_gap_s;
     ro.strict = strict;
+    ro.max_bad_fraction = options.max_bad_records;
     RawNavigation r = LoadRawNavigation(m, frame, ro, t0, t1);
     dr = std::move(r.dr);
     fixes = std::move(r.fixes);
@@ -311,13 +337,13 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
   } else {
     survey.inputs.push_back(m.nav_solution);
     reports.emplace_back();
-    dr = DeadReckoningFromSolution(ReadSolution(m.nav_solution, frame, options.max_speed_mps, strict, &reports.back()),
+    dr = DeadReckoningFromSolution(ReadSolution(m.nav_solution, frame, options, &reports.back()),
                                    m.sigma.velocity_mps);
     source = m.nav_solution.string();
   }
   if (m.fixes) {  // navigation.fixes: a fix CSV besides (or instead of) fix sensors
     survey.inputs.push_back(*m.fixes);
-    reports.push_back(AddFixCsv(*m.fixes, frame, strict, &fixes));
+    reports.push_back(AddFixCsv(*m.fixes, frame, strict, options.max_bad_records, &fixes));
   }
   for (const IndexRecord& r : index) {
     if (r.time_s < dr.time_s.front() || r.time_s > dr.time_s.back()) {

@@ -33,8 +33,10 @@ struct Timed {
 class Stream {
  public:
   // `strict`: a bad record stops ingest (ingest.on_bad_record: fail) instead of being skipped.
-  Stream(const NavSensor& sensor, SensorReport* report, bool strict)
-      : sensor_(sensor), report_(report), strict_(strict) {
+  // `max_bad`: the fraction of damaged records above which the log is not
+  // damaged but wrong (format, units): an error.
+  Stream(const NavSensor& sensor, SensorReport* report, bool strict, double max_bad)
+      : sensor_(sensor), report_(report), strict_(strict), max_bad_(max_bad) {
     report->file = sensor.path.string();
     report->type = NavSensorTypeName(sensor.type);
     report->format = sensor.format;
@@ -44,7 +46,7 @@ class Stream {
     ++report_->records;
     if (std::isnan(log_time_s)) {
       ++report_->no_time;
-      Skip(where, "no UNIX time (no date before this record)");
+      Skip(where, "no UNIX time (no date before this record)", /*damage=*/false);
       return;
     }
     const double t = log_time_s + sensor_.time_offset_s;
@@ -61,10 +63,12 @@ class Stream {
     }
     samples_.push_back({t, value, extra, where, world});
   }
-  void Bad(const std::string& where, const std::string& what) {
+  // A record without a usable measurement: damaged, or (`damage` false) one
+  // that a sound log has too (a DVL dropout, a GGA without a fix).
+  void Bad(const std::string& where, const std::string& what, bool damage = true) {
     ++report_->records;
     ++report_->bad;
-    Skip(where, what);
+    Skip(where, what, damage);
   }
   // Records the reader already skipped, `n` of them, with its warnings (the
   // first of them, each "FILE:LINE: why" or "FILE: byte N: why"), which are
@@ -79,19 +83,28 @@ class Stream {
                                           ? SensorReport::Skip{path, w}
                                           : SensorReport::Skip{w.substr(0, colon), w.substr(colon + 2)};
       if (strict_) Fail(skip.where, skip.why);
+      NoteDamage(skip);
       spdlog::warn("{}", w);
       if (report_->skipped.size() < SensorReport::kMaxListedSkips) report_->skipped.push_back(skip);
     }
     if (strict_ && n > 0) Fail(path, fmt::format("{} bad records", n));
+    damaged_ += std::max<int64_t>(0, n - static_cast<int64_t>(warnings.size()));
   }
   // A record left out: warned about (the first kMaxWarnings) and listed.
-  void Skip(const std::string& where, const std::string& why) {
-    if (strict_) Fail(where, why);
+  void Skip(const std::string& where, const std::string& why, bool damage = true) {
+    if (damage && strict_) Fail(where, why);
+    if (damage) NoteDamage({where, why});
     if (warnings_++ < kMaxWarnings) spdlog::warn("{}: {}: skipped", where, why);
     if (report_->skipped.size() < SensorReport::kMaxListedSkips) report_->skipped.push_back({where, why});
   }
-  // Counts gaps; requires samples over [t0, t1].
+  // Counts gaps; requires samples over [t0, t1] and damage below max_bad.
   std::vector<Timed> Finish(double max_gap_s, double t0, double t1) {
+    if (report_->records >= kMinRecordsForTheBadCap && damaged_ > max_bad_ * report_->records) {
+      throw InputError(sensor_.path.string(), 0,
+                       fmt::format("{} of its {} records are damaged, more than ingest.max_bad_records {:.0f} % "
+                                   "allows: the log is of another format or unit rather than damaged; the first, {}: {}",
+                                   damaged_, report_->records, 100 * max_bad_, first_damage_.where, first_damage_.why));
+    }
     if (warnings_ > kMaxWarnings) spdlog::warn("{}: {} more warnings", sensor_.path.string(), warnings_ - kMaxWarnings);
     for (size_t k = 1; k < samples_.size(); ++k) {
       const double gap = samples_[k].time_s - samples_[k - 1].time_s;
@@ -121,6 +134,9 @@ class Stream {
   }
 
  private:
+  void NoteDamage(const SensorReport::Skip& skip) {
+    if (damaged_++ == 0) first_damage_ = skip;
+  }
   [[noreturn]] static void Fail(const std::string& where, const std::string& why) {
     throw InputError(where, -1, why + " (ingest.on_bad_record: fail)");
   }
@@ -157,6 +173,9 @@ class Stream {
   const NavSensor& sensor_;
   SensorReport* report_;
   bool strict_;
+  double max_bad_;
+  int64_t damaged_ = 0;
+  SensorReport::Skip first_damage_;
   std::vector<Timed> samples_;
   int warnings_ = 0;
 };
@@ -193,7 +212,8 @@ void ReadPd0(const NavSensor& s, Stream* stream) {
     }
     if (!bt.present || bt.velocity_mmps[0] == -32768 || bt.velocity_mmps[1] == -32768 ||
         bt.velocity_mmps[2] == -32768) {
-      stream->Bad(where, bt.present ? "no valid bottom-track velocity (dropout)" : "no bottom-track data");
+      stream->Bad(where, bt.present ? "no valid bottom-track velocity (dropout)" : "no bottom-track data",
+                  /*damage=*/false);
       continue;
     }
     // RDI reports the seabed's velocity relative to the instrument: the vehicle's is its negative.
@@ -244,7 +264,7 @@ void ReadNmea(const NavSensor& s, Stream* stream, bool* heading_only) {
       }
     } else if (s.type == NavSensorType::kFix && r.sentence == NmeaSentence::kGga) {
       if (!r.valid || std::isnan(r.latitude_deg)) {
-        stream->Bad(where, "GGA without a valid fix");
+        stream->Bad(where, "GGA without a valid fix", /*damage=*/false);
         continue;
       }
       stream->Add(r.time_s, Eigen::Vector3d(r.latitude_deg, r.longitude_deg, NAN), s.sigma_h_m, where);
@@ -351,7 +371,7 @@ RawNavigation LoadRawNavigation(const MissionDescription& m, const LocalNedFrame
   for (size_t i = 0; i < m.sensors.size(); ++i) {
     const NavSensor& s = m.sensors[i];
     out.sensors.emplace_back();
-    Stream stream(s, &out.sensors.back(), o.strict);
+    Stream stream(s, &out.sensors.back(), o.strict, o.max_bad_fraction);
     if (s.format == "pd0") {
       ReadPd0(s, &stream);
     } else if (s.format == "nmea") {

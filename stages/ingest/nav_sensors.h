@@ -37,11 +37,16 @@ struct RawNavigation {
   std::vector<SensorReport> sensors;
 };
 
+// ingest.max_bad_records applies to logs of at least this many records (a
+// fix log may hold a handful, one of them bad).
+constexpr int64_t kMinRecordsForTheBadCap = 20;
+
 struct RawNavOptions {
   double max_gap_s = 5.0;            // longer gaps are reported; DR crosses them with extra noise
   double gap_speed_sigma_mps = 0.5;  // 1-sigma of the unknown velocity across a DVL gap
   double fix_sigma_h_m = 1.0;        // default for CSV fixes without sigma (never used when the column exists)
   bool strict = false;               // a bad record stops ingest (ingest.on_bad_record: fail) instead of being skipped
+  double max_bad_fraction = 0.1;     // more damaged records than this fraction of a log: an error (ingest.max_bad_records)
 };
 
 // Reads every sensor of `mission`. Fatal (InputError naming the file): an

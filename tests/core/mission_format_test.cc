@@ -41,7 +41,7 @@ TEST(MissionFormat, NavCsvErrors) {
               d / "f.csv", 3, "degrees given by mistake");
   ExpectError([&] { ReadNavCsv(Write(d, "g.csv", std::string(kNavHeader) + ok1 + "10.1,-93.0,147.9,30,2,0,0,0\n")); },
               d / "g.csv", 3, "latitude_deg -93 outside");
-  ExpectError([&] { ReadNavCsv(Write(d, "h.csv", std::string(kNavHeader) + ok1)); }, d / "h.csv", 2,
+  ExpectError([&] { ReadNavCsv(Write(d, "h.csv", std::string(kNavHeader) + ok1)); }, d / "h.csv", 0,
               "at least 2 navigation records");
   ExpectError([&] { ReadNavCsv(Write(d, "i.csv", std::string(kNavHeader) + ok1 + "10.1,-43.0,147.9\n")); }, d / "i.csv",
               3, "expected 8 fields");

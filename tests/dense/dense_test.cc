@@ -40,6 +40,23 @@ TEST(Dense, ChunkedRunsWriteTheSameCloudsAsOneRun) {
   EXPECT_THROW(RunDense(o, Workspace(out), 2), OptionError);
 }
 
+// `seamap run` plans the chunks before ingest, which may skip pairs: the
+// pairs left are spread over the planned chunks, none empty.
+TEST(Dense, ThePairsLeftAreSpreadOverThePlannedChunks) {
+  DenseOptions o;
+  o.chunk_pairs = 20;
+  EXPECT_EQ(DenseChunkCount(35, o), 2);
+  EXPECT_EQ(DenseChunkPairs(35, o, 1), std::make_pair(20, 35));
+  o.planned_chunks = 2;  // as planned: unchanged
+  EXPECT_EQ(DenseChunkPairs(35, o, 0), std::make_pair(0, 20));
+  // 41 pairs planned (3 chunks), 38 left after ingest.
+  o.planned_chunks = 3;
+  EXPECT_EQ(DenseChunkCount(38, o), 3);
+  EXPECT_EQ(DenseChunkPairs(38, o, 0), std::make_pair(0, 12));
+  EXPECT_EQ(DenseChunkPairs(38, o, 1), std::make_pair(12, 25));
+  EXPECT_EQ(DenseChunkPairs(38, o, 2), std::make_pair(25, 38));
+}
+
 // A chunk whose pairs give no point at all (black frames that reached dense
 // with ingest's checks bypassed) says so in words, not as an I/O failure.
 TEST(Dense, AChunkWithoutAPointSaysWhy) {

@@ -99,7 +99,10 @@ struct Mutation {
   std::string navigation = "auto";  // auto: the raw sensor logs; solution: nav.csv
 };
 
-std::string PathIn(const fs::path& m, const std::string& where) { return where.empty() ? "" : (m / where).string(); }
+// `where` in mission `m` as messages and skip lists begin: "PATH[:LINE]:".
+std::string PathIn(const fs::path& m, const std::string& where) {
+  return where.empty() ? "" : (m / where).string() + ":";
+}
 
 // Every skip ingest listed: "WHERE: WHY" lines.
 std::string SkipLists(const Workspace& w) {
@@ -352,6 +355,12 @@ std::vector<Mutation> Corpus() {
          SetCsvField(m / nav, 80, 1, fmt::format("{:.10f}", lat + 1.0));
        },
        M::kSkipped, nav + ":81", "position jumps", "solution"},
+      {"nav.csv: the first record one degree off",
+       [=](const fs::path& m) {
+         const double lat = std::stod(SplitCsvLine(ReadLines(m / nav)[1])[1]);
+         SetCsvField(m / nav, 1, 1, fmt::format("{:.10f}", lat + 1.0));
+       },
+       M::kSkipped, nav + ":2", "the first record is wrong", "solution"},
       {"nav.csv: time backwards", [=](const fs::path& m) { SetCsvField(m / nav, 90, 0, "1714521600.05"); }, M::kSkipped,
        nav + ":91", "is before the previous record", "solution"},
       {"nav.csv: a step in the position",
@@ -383,7 +392,7 @@ std::vector<Mutation> Corpus() {
       // The fixes.
       {"fix: one degree off (the gate rejects it)",
        [=](const fs::path& m) { SetCsvField(m / fixes, 1, 1, "-42.0722883453"); }, M::kSkipped, "",
-       "rejected by the gate"},
+       "fix at 1714521613.100 s: rejected by the gate"},
       {"fix: zero sigma", [=](const fs::path& m) { SetCsvField(m / fixes, 2, 4, "0"); }, M::kSkipped, fixes + ":3",
        "expected a positive 1-sigma"},
       {"fix: NaN latitude", [=](const fs::path& m) { SetCsvField(m / fixes, 1, 1, "nan"); }, M::kSkipped, fixes + ":2",

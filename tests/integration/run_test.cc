@@ -13,6 +13,10 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include "seamap/pipeline/run.h"
 #include "support/test_support.h"
 
@@ -264,6 +268,61 @@ std::string KillWhen(const std::string& command, const std::string& marker, bool
   return out;
 }
 
+// A damaged but usable survey (two bad frames, bad records in three raw
+// logs): the run completes, names every damaged item in the report, and
+// its trajectory and DEM are as accurate as the undamaged survey's
+// (trajectory RMS within 1.2x, DEM RMS within 1.1x).
+TEST(SeamapRun, ADamagedButUsableSurveyCompletesAsAccurateAsTheCleanOne) {
+  const fs::path dir = testing::FreshDir("SeamapRun.Damaged");
+  const fs::path mission = dir / "mission";
+  fs::copy(TinySurvey(), mission, fs::copy_options::recursive);
+  const fs::path images = mission / "images";
+  {
+    std::string bytes = ReadTextFile(images / "pair00005_right.png");
+    std::ofstream(images / "pair00005_right.png", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+    const cv::Mat like = cv::imread((images / "pair00017_left.png").string(), cv::IMREAD_UNCHANGED);
+    cv::imwrite((images / "pair00017_left.png").string(), cv::Mat(like.size(), like.type(), cv::Scalar::all(0)));
+  }
+  const fs::path raw = mission / "nav" / "raw";
+  std::vector<std::string> att = testing::ReadLines(raw / "attitude.nmea");
+  att[30][12] = att[30][12] == '1' ? '2' : '1';  // a bad checksum
+  testing::WriteLines(raw / "attitude.nmea", att);
+  std::vector<std::string> depth = testing::ReadLines(raw / "depth.csv");
+  depth[60] = depth[60].substr(0, depth[60].find(',')) + ",1e30";
+  testing::WriteLines(raw / "depth.csv", depth);
+  std::string pd0 = ReadTextFile(raw / "dvl.pd0");
+  pd0[pd0.size() / 3] = static_cast<char>(pd0[pd0.size() / 3] ^ 0x5a);
+  std::ofstream(raw / "dvl.pd0", std::ios::binary) << pd0;
+
+  // Dense chunks of 17: the run plans 3 for the 35 pairs it sees before
+  // ingest, which then skips two (found only by decoding): 33 pairs over 3.
+  const std::string chunks = "--set dense.chunk_pairs=17";
+  std::string log;
+  ASSERT_EQ(SeamapRun(TinySurvey(), dir / "clean", chunks, &log), 0) << log;
+  ASSERT_EQ(SeamapRun(mission, dir / "damaged", chunks, &log), 0) << log;
+  EXPECT_EQ(nlohmann::json::parse(ReadTextFile(dir / "damaged" / "work" / "dense" / "manifest.json"))["summary"]["chunks"],
+            3);
+  const std::string report = ReadTextFile(dir / "damaged" / "products" / "report.html");
+  for (const std::string& named : {(images / "index.csv").string() + ":7", (images / "index.csv").string() + ":19",
+                                   (raw / "attitude.nmea").string() + ":31", (raw / "depth.csv").string() + ":61",
+                                   (raw / "dvl.pd0").string() + ": byte"}) {
+    EXPECT_NE(report.find(named), std::string::npos) << named << " is not in the report";
+  }
+  auto evaluate = [&](const fs::path& m, const fs::path& out) {
+    EXPECT_EQ(RunCommand(SeamapBinary() + " -q evaluate --gt " + (m / "gt").string() + " --products " +
+                             (out / "products").string() + " --output " + (out / "eval.json").string(),
+                         &log),
+              0)
+        << log;
+    return nlohmann::json::parse(ReadTextFile(out / "eval.json"));
+  };
+  const nlohmann::json clean = evaluate(TinySurvey(), dir / "clean"), damaged = evaluate(mission, dir / "damaged");
+  EXPECT_EQ(damaged["trajectory"]["pairs"].get<int>(), clean["trajectory"]["pairs"].get<int>() - 2);
+  EXPECT_LE(damaged["trajectory"]["ate"]["rms_m"].get<double>(), 1.2 * clean["trajectory"]["ate"]["rms_m"].get<double>());
+  EXPECT_LE(damaged["dem"]["raw"]["rms_m"].get<double>(), 1.1 * clean["dem"]["raw"]["rms_m"].get<double>());
+  EXPECT_LE(damaged["dem"]["aligned"]["rms_m"].get<double>(), 1.1 * clean["dem"]["aligned"]["rms_m"].get<double>());
+}
+
 TEST(SeamapRun, SigkillMidRunThenRerunCompletesWithIdenticalProducts) {
   const fs::path dir = testing::FreshDir("SeamapRun.Crash");
   std::string log;
@@ -360,7 +419,7 @@ TEST(SeamapRun, StageCommandsTakeTheOutputFoldersLock) {
     ASSERT_EQ(flock(fd, LOCK_SH | LOCK_NB), 0);
     EXPECT_EQ(RunCommand(ingest, &log), 0) << log;
     EXPECT_EQ(SeamapRun(TinySurvey(), out, "--until ingest", &log), 1);
-    EXPECT_NE(log.find("another seamap run is using this output folder"), std::string::npos) << log;
+    EXPECT_NE(log.find("another seamap run, or a stage command, is using this output folder"), std::string::npos) << log;
     close(fd);
   }
   EXPECT_EQ(SeamapRun(TinySurvey(), out, "--until ingest", &log), 0) << log;

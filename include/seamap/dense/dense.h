@@ -6,6 +6,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 
 #include "seamap/core/options.h"
 #include "seamap/dense/disparity.h"
@@ -22,6 +23,11 @@ struct DenseOptions {
   int outlier_neighbours;
   double outlier_sigma;
   int chunk_pairs, threads;
+  // The run's plan (`--chunks N`, not a config key): at least this many
+  // chunks. `seamap run` plans them from the survey's pairs before ingest,
+  // which may then skip pairs with a bad image: the pairs are then spread
+  // evenly over the planned chunks. 0: the pairs' own count.
+  int planned_chunks = 0;
 
   DenseOptions();
   bool Check(std::string* why) const;
@@ -35,8 +41,12 @@ struct DenseSummary {
   double wall_time_s = 0;
 };
 
-// Chunks of a survey of `pairs` pairs.
+// Chunks of a survey of `pairs` pairs: ceil(pairs / chunk_pairs), or
+// planned_chunks when that is more.
 int DenseChunkCount(int pairs, const DenseOptions& options);
+// The pairs [first, last) of chunk `chunk`: chunk_pairs each (the last one
+// less), or, with more chunks planned than that makes, spread evenly.
+std::pair<int, int> DenseChunkPairs(int pairs, const DenseOptions& options, int chunk);
 
 // Reads the ingest and optimize files of the workspace and writes the cloud
 // of chunk `chunk` (-1: every chunk, then the stage manifest). Throws

@@ -13,7 +13,7 @@ namespace seamap {
 
 class OutputLock {
  public:
-  // For `seamap run`: exclusive, or IoError ("another seamap run is using
+  // For `seamap run`: exclusive, or IoError ("another seamap run, or a stage command, is using
   // this output folder", or what refused the lock file). Sets SEAMAP_RUN_TOKEN.
   static OutputLock ForRun(const fs::path& folder);
   // For a stage command: nothing when it is a job of the run holding the

@@ -407,7 +407,7 @@ std::vector<NavRecord> ReadNavCsv(const fs::path& path, std::vector<SkippedRecor
   });
   if (out.size() < 2) {
     throw InputError(
-        path.string(), csv.line(),
+        path.string(), 0,
         fmt::format("expected at least 2 navigation records, found {} good ones{}", out.size(),
                     skipped && !skipped->empty() ? fmt::format(" ({} skipped; the first, {}: {})", skipped->size(),
                                                                skipped->front().where, skipped->front().why)
