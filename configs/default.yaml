@@ -382,3 +382,6 @@ cluster:                      # job submission of the workflow
   retries: 2                  # resubmissions of a failed job before the run fails (0..10)
   latency_wait_s: 10          # wait for outputs to appear on a shared file system (s; 0..600)
   max_jobs: 50                # jobs submitted at once (>= 1)
+  lock_wait_s: 60             # wait this long for the output folder's lock before refusing the run
+                              # (the workflow of a run that was killed may still be stopping its
+                              # jobs) (s; 0..3600)

@@ -10,10 +10,12 @@
 #include <cstring>
 #include <random>
 #include <string>
+#include <thread>
 
 #include <fmt/format.h>
 
 #include "seamap/core/error.h"
+#include "seamap/core/logging.h"
 
 namespace seamap {
 namespace {
@@ -46,8 +48,18 @@ std::string ReadToken(int fd) {
 
 }  // namespace
 
-OutputLock OutputLock::ForRun(const fs::path& folder) {
+OutputLock OutputLock::ForRun(const fs::path& folder, int wait_s) {
   const int fd = OpenLockFile(File(folder), 0);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(wait_s);
+  bool said = false;
+  while (flock(fd, LOCK_EX | LOCK_NB) != 0 && errno == EWOULDBLOCK && std::chrono::steady_clock::now() < until) {
+    if (!said) {
+      spdlog::info("{}: in use by another seamap run or a stage command; waiting up to {} s for it to end "
+                   "(cluster.lock_wait_s)", folder.string(), wait_s);
+      said = true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
   Lock(fd, LOCK_EX, folder, "another seamap run, or a stage command, is using this output folder");
   // Unique to this run: the process, the time and a random number.
   const std::string token = fmt::format(

@@ -58,6 +58,9 @@ const OptionTable& ClusterOptions::Table() {
                       {"latency_wait_s", &ClusterOptions::latency_wait_s, "s", Range::Closed(0, 600), 10,
                        "wait for outputs to appear on a shared file system"},
                       {"max_jobs", &ClusterOptions::max_jobs, "", Range::AtLeast(1), 50, "jobs submitted at once"},
+                      {"lock_wait_s", &ClusterOptions::lock_wait_s, "s", Range::Closed(0, 3600), 60,
+                       "wait this long for the output folder's lock before refusing the run (the workflow of a run "
+                       "that was killed may still be stopping its jobs)"},
                   });
   return table;
 }
@@ -342,7 +345,7 @@ void RunPipeline(const RunOptions& options) {
   // elsewhere) but carry its token, so that a stage command typed by hand is
   // refused while they may run; a job orphaned by a killed run may still be
   // finishing.
-  const OutputLock lock = OutputLock::ForRun(directory);
+  const OutputLock lock = OutputLock::ForRun(directory, config.cluster.lock_wait_s);
   nlohmann::json effective = config.Values();
   const int dense_chunks = DenseChunkCount(pairs, config.dense);
   // The DEM's bins (one job each) and the files each reads, relative to OUT

@@ -381,8 +381,9 @@ TEST(SeamapRun, OneRunPerOutputFolder) {
   const int fd = open((dir / "out" / ".seamap-run.lock").c_str(), O_CREAT | O_RDWR, 0644);
   ASSERT_EQ(flock(fd, LOCK_EX | LOCK_NB), 0);
   std::string log;
-  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "", &log), 1);
-  EXPECT_NE(log.find("another seamap run is using this output folder"), std::string::npos) << log;
+  EXPECT_EQ(SeamapRun(TinySurvey(), dir / "out", "--set cluster.lock_wait_s=1", &log), 1);
+  EXPECT_NE(log.find("waiting up to 1 s for it to end"), std::string::npos) << log;
+  EXPECT_NE(log.find("another seamap run, or a stage command, is using this output folder"), std::string::npos) << log;
   close(fd);
   // A lock file that cannot be opened is not another run: the message says what happened.
   fs::create_directories(dir / "other" / ".seamap-run.lock");
@@ -418,7 +419,7 @@ TEST(SeamapRun, StageCommandsTakeTheOutputFoldersLock) {
     const int fd = open(lock.c_str(), O_RDWR);
     ASSERT_EQ(flock(fd, LOCK_SH | LOCK_NB), 0);
     EXPECT_EQ(RunCommand(ingest, &log), 0) << log;
-    EXPECT_EQ(SeamapRun(TinySurvey(), out, "--until ingest", &log), 1);
+    EXPECT_EQ(SeamapRun(TinySurvey(), out, "--until ingest --set cluster.lock_wait_s=0", &log), 1);
     EXPECT_NE(log.find("another seamap run, or a stage command, is using this output folder"), std::string::npos) << log;
     close(fd);
   }

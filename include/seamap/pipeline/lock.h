@@ -15,7 +15,9 @@ class OutputLock {
  public:
   // For `seamap run`: exclusive, or IoError ("another seamap run, or a stage command, is using
   // this output folder", or what refused the lock file). Sets SEAMAP_RUN_TOKEN.
-  static OutputLock ForRun(const fs::path& folder);
+  // Busy, it waits up to `wait_s` for the lock (a killed run's workflow may
+  // still be stopping its jobs), saying so.
+  static OutputLock ForRun(const fs::path& folder, int wait_s = 0);
   // For a stage command: nothing when it is a job of the run holding the
   // lock or the folder does not exist yet, else shared, or IoError ("a
   // seamap run is using this output folder").

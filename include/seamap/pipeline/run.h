@@ -39,7 +39,7 @@ struct ResourceOptions {
 
 // Job submission behaviour of the workflow.
 struct ClusterOptions {
-  int retries, latency_wait_s, max_jobs;
+  int retries, latency_wait_s, max_jobs, lock_wait_s;
 
   ClusterOptions();
   bool Check(std::string* why) const;
