@@ -5,7 +5,9 @@
 # command must complete, with no manual clean-up, and give products
 # byte-identical (cmp of every file under products/) to an uninterrupted run.
 # Prints one line per trial and a summary. Not part of ctest.
-# Usage: scripts/bench-recovery.sh [WORK_DIR] [TRIALS=10] [SEED=1]
+# Note: the runs are started in the background of this script, where a
+# shell starts them ignoring SIGINT (POSIX, for asynchronous lists).
+# Usage: scripts/bench-recovery.sh [WORK_DIR] [TRIALS=10] [SEED=1]; env TARGETS (default "run snakemake job").
 . "$(dirname "$0")/bench-common.sh" bench-recovery "${1:-}"
 trials="${2:-10}" seed="${3:-1}"
 RANDOM="$seed"
@@ -31,14 +33,14 @@ target_pid() {
 }
 
 ok=0 bad=0
-for what in run snakemake job; do
+for what in ${TARGETS:-run snakemake job}; do
   for trial in $(seq "$trials"); do
     out="$work/killed"
     rm -rf "$out"
     # A moment in the run's span (tenths of a second).
     moment=$(awk -v r="$RANDOM" -v l="$length" 'BEGIN {printf "%.1f", (r % (l * 10)) / 10}')
-    run "$out" > "$work/killed.log" 2>&1 &
-    pid=$!
+    "$seamap" -q run "$survey" --out "$out" --cores 2 > "$work/killed.log" 2>&1 &
+    pid=$!  # seamap run itself (not a subshell)
     sleep "$moment"
     victim=""
     for _ in $(seq 50); do  # a job may be between stages: wait for one (up to 5 s)
