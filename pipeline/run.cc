@@ -113,6 +113,8 @@ fs::path PipelineDir() {
 // then kills its jobs (local ones, and Slurm's through the profile's
 // cluster-cancel) and exits, freeing the output folder's lock, instead of
 // living on as an orphan. (On SIGTERM Snakemake 7 waits for its jobs.)
+// SIGINT is reset to its default first: a run started in the background of
+// a script inherits it ignored, and Python then never installs its handler.
 class Workflow {
  public:
   explicit Workflow(const std::string& command) {
@@ -130,6 +132,11 @@ class Workflow {
     if (pid_ == 0) {
       prctl(PR_SET_PDEATHSIG, SIGINT);
       if (getppid() != parent) _exit(1);  // the run died before prctl
+      signal(SIGINT, SIG_DFL);
+      signal(SIGQUIT, SIG_DFL);
+      sigset_t none;
+      sigemptyset(&none);
+      sigprocmask(SIG_SETMASK, &none, nullptr);
       dup2(fds[1], 1);
       dup2(fds[1], 2);
       close(fds[0]);

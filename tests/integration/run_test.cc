@@ -231,8 +231,9 @@ bool Exited(pid_t pid) {
 
 // Starts `command` in its own process group; reads its output until a line
 // contains `marker`, then SIGKILLs the whole group (or, `group` false, the
-// command's process alone; its children then are in *orphans*). Returns the
-// output read.
+// command's process alone; its children then are in *orphans*). The
+// command starts with SIGINT ignored, as a shell starts a command in the
+// background of a script. Returns the output read.
 std::string KillWhen(const std::string& command, const std::string& marker, bool group = true,
                      std::vector<pid_t>* orphans = nullptr) {
   int fds[2];
@@ -240,6 +241,7 @@ std::string KillWhen(const std::string& command, const std::string& marker, bool
   const pid_t pid = fork();
   if (pid == 0) {
     setpgid(0, 0);
+    signal(SIGINT, SIG_IGN);
     dup2(fds[1], 1);
     dup2(fds[1], 2);
     close(fds[0]);
