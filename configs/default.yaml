@@ -27,6 +27,11 @@ ingest:                       # reading a survey: pose priors, image list, rig a
                               # no epipolar check) (in [0, 1])
   epipolar_tolerance_px: 3.0  # distance from its epipolar line (rectified rows) within which a
                               # tracked corner matches (px; > 0)
+  max_range_ratio: 1.5        # the stereo ranges of the epipolar check's corners (median over the
+                              # survey) against the ranges that the navigation's altitude predicts
+                              # for a flat seafloor: a ratio beyond this factor either way stops
+                              # ingest (a baseline or focal length in another unit); no verdict
+                              # without altitude (>= 1)
   on_bad_record: skip         # a damaged navigation record (unparseable, not finite, outside its
                               # physical range, time not after the previous one's, a position jump):
                               # skip it (listed in nav_diagnostics.json and the report; a log left

@@ -71,8 +71,7 @@ OutputLock OutputLock::ForRun(const fs::path& folder, int wait_s) {
     close(fd);
     throw IoError(File(folder).string(), std::string("cannot write the run's lock file: ") + std::strerror(e));
   }
-  setenv(kTokenVariable, token.c_str(), 1);
-  return OutputLock(fd);
+  return OutputLock(fd, token);
 }
 
 OutputLock OutputLock::ForStage(const fs::path& folder) {

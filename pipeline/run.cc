@@ -271,15 +271,9 @@ bool RunOptions::Check(std::string* why) const {
   if (mission.empty()) return *why = "MISSION: a mission, ACFR or KITTI folder is required", false;
   if (out.empty()) return *why = "--out: an output folder is required", false;
   if (cores < 0) return *why = "--cores: expected 0 (all) or a positive count", false;
-  {
-    // Through symlinks too: the folders as they resolve (OUT need not exist yet).
-    auto resolved = [](const std::string& path) {
-      std::error_code ec;
-      const fs::path r = fs::weakly_canonical(NormalizedPath(path), ec);
-      return (ec ? NormalizedPath(path) : r).string() + "/";
-    };
-    const std::string m = resolved(mission), o = resolved(out);
-    if (o.rfind(m, 0) == 0) return *why = "--out: the output folder must not be inside the mission folder", false;
+  // Through symlinks too: the folders as they resolve (OUT need not exist yet).
+  if (ResolvedFolder(out).rfind(ResolvedFolder(mission), 0) == 0) {
+    return *why = "--out: the output folder must not be inside the mission folder", false;
   }
   if (profile != "local" && profile != "slurm")
     return *why = "--profile '" + profile + "': expected local or slurm", false;
@@ -349,7 +343,8 @@ void RunPipeline(const RunOptions& options) {
   // no other run drives this folder, so Snakemake's own lock (which a killed
   // run leaves behind) is skipped with --nolock.
   // Jobs do not hold it (Snakemake closes descriptors; Slurm jobs run
-  // elsewhere) but carry its token, so that a stage command typed by hand is
+  // elsewhere) but carry its token (--config seamap_run_token, which
+  // Snakemake passes on to cluster jobs), so that a stage command typed by hand is
   // refused while they may run; a job orphaned by a killed run may still be
   // finishing.
   const OutputLock lock = OutputLock::ForRun(directory, config.cluster.lock_wait_s);
@@ -385,7 +380,8 @@ void RunPipeline(const RunOptions& options) {
                     Quote(directory.string()) + " --configfile " + Quote(config_path.string()) + " --profile " +
                     Quote((pipeline / "profiles" / options.profile).string()) + " --latency-wait " +
                     std::to_string(config.cluster.latency_wait_s) + " --retries " +
-                    std::to_string(config.cluster.retries) + " --nolock";
+                    std::to_string(config.cluster.retries) + " --nolock --config seamap_run_token=" +
+                    Quote(lock.token());
   if (options.profile == "slurm") {
     if (!options.dry_run) fs::create_directories(workspace.root() / "logs" / "slurm");
     cmd += " --jobs " + std::to_string(config.cluster.max_jobs) + " --cluster-status " +

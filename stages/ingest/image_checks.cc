@@ -16,6 +16,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
+#include <spdlog/spdlog.h>
 
 #include "seamap/camera/stereo_rig.h"
 #include "seamap/core/error.h"
@@ -87,7 +88,7 @@ std::string Read(const std::string& path, const PinholeCamera& cam, const std::s
                  Decoded* out) {
   std::error_code ec;
   if (!fs::exists(path, ec)) return "image missing";
-  if (!fs::is_regular_file(path, ec)) return "not a regular file (a FIFO, socket or device): not read";
+  if (const std::string why = NotAnInputFile(path); !why.empty()) return why;
   const QuietGdal quiet;
   static const char* const kDrivers[] = {"PNG", "JPEG", "GTiff", nullptr};
   GDALDataset* ds = static_cast<GDALDataset*>(
@@ -218,9 +219,11 @@ struct Epipolar {
 // the right (KLT) should land on their epipolar lines, in front of the rig.
 // Too few corners (a featureless seafloor) is no verdict.
 // The fraction counts every corner found: one that does not track (into
-// noise, say) counts against the match.
+// noise, say) counts against the match. `range_m`: the median range of the
+// matched corners in front of the rig (along the rectified left camera's
+// axis), left NaN without a verdict.
 std::string EpipolarMismatch(const Decoded& left, const Decoded& right, const Epipolar& epipolar,
-                             const ImageLimits& limits) {
+                             const ImageLimits& limits, double* range_m) {
   if (left.width < 64 || left.height < 64) return "";  // too small for a verdict
   const cv::Mat l = Grey(left), r = Grey(right);
   // Half-size pixel centres to full size (the exact ratio: odd sizes round down).
@@ -244,10 +247,14 @@ std::string EpipolarMismatch(const Decoded& left, const Decoded& right, const Ep
   const std::vector<Eigen::Vector2d> rl = epipolar.Rectified(epipolar.rig.left, epipolar.r1, raw_l);
   const std::vector<Eigen::Vector2d> rr = epipolar.Rectified(epipolar.rig.right, epipolar.r2, raw_r);
   size_t on_line = 0, behind = 0;
+  std::vector<double> ranges;
+  const double fb = epipolar.rect.rectified.fx * epipolar.rig.BaselineM();
   for (size_t k = 0; k < rl.size(); ++k) {
     if (std::abs(rl[k].y() - rr[k].y()) > limits.epipolar_tolerance_px) continue;
     ++on_line;
-    if (rl[k].x() - rr[k].x() < -limits.epipolar_tolerance_px) ++behind;
+    const double disparity = rl[k].x() - rr[k].x();
+    if (disparity < -limits.epipolar_tolerance_px) ++behind;
+    if (disparity > 1.0) ranges.push_back(fb / disparity);
   }
   // Of the corners found: one that does not track is no match either.
   const double fraction = static_cast<double>(on_line) / from.size();
@@ -264,7 +271,51 @@ std::string EpipolarMismatch(const Decoded& left, const Decoded& right, const Ep
         "images exchanged?)",
         behind, on_line);
   }
+  if (ranges.size() >= kMinCorners) {
+    std::nth_element(ranges.begin(), ranges.begin() + ranges.size() / 2, ranges.end());
+    *range_m = ranges[ranges.size() / 2];
+  }
   return "";
+}
+
+// InputError naming the calibration when the pairs' stereo ranges (`range_m`,
+// NaN where unknown) disagree with the ranges their navigation's altitude
+// predicts: the camera's axis meeting a flat seafloor at the vehicle's
+// depth plus its altitude. The median ratio over the pairs that have both
+// (at least five, looking down by more than 30 degrees) must be within
+// `max_ratio` of 1 either way.
+void CheckStereoScale(const Survey& survey, const std::vector<double>& range_m, double max_ratio) {
+  struct Ratio {
+    double ratio;
+    size_t pair;
+    double stereo, predicted;
+  };
+  std::vector<Ratio> ratios;
+  for (size_t i = 0; i < survey.pairs.size() && i < survey.priors.size(); ++i) {
+    const PosePrior& p = survey.priors[i];
+    if (!std::isfinite(range_m[i]) || !p.has_prior || !(p.altitude_m > 0)) continue;
+    const Rigid3 vehicle = p.WorldFromVehicle();
+    const Rigid3 camera = vehicle * survey.pairs[i].VehicleFromCamera(survey.rig.vehicle_from_camera);
+    const double down = (camera.rotation * Eigen::Vector3d::UnitZ()).z();
+    const double predicted = (vehicle.translation.z() + p.altitude_m - camera.translation.z()) / down;
+    if (down < 0.5 || !(predicted > 0)) continue;
+    ratios.push_back({range_m[i] / predicted, i, range_m[i], predicted});
+  }
+  constexpr size_t kMinPairs = 5;
+  if (max_ratio <= 0 || ratios.size() < kMinPairs) return;
+  const auto mid = ratios.begin() + ratios.size() / 2;
+  std::nth_element(ratios.begin(), mid, ratios.end(), [](const Ratio& a, const Ratio& b) { return a.ratio < b.ratio; });
+  spdlog::info("stereo ranges are {:.2f} times the navigation's altitude predicts (median of {} pairs)", mid->ratio,
+               ratios.size());
+  if (mid->ratio <= max_ratio && mid->ratio >= 1 / max_ratio) return;
+  const long line = mid->pair < survey.pair_lines.size() ? survey.pair_lines[mid->pair] : 0;
+  throw InputError(
+      survey.rig_source.string(), 0,
+      fmt::format("the stereo ranges are {:.3g} times what the navigation's altitude predicts (the median of {} "
+                  "pairs, beyond ingest.max_range_ratio {:g}; for example {}{}: {:.3g} m by stereo, {:.3g} m by "
+                  "altitude): is the baseline (T) or the focal length in another unit, or the altitude?",
+                  mid->ratio, ratios.size(), max_ratio, survey.pairs[mid->pair].left,
+                  line > 0 ? fmt::format(" ({}:{})", survey.pair_source, line) : "", mid->stereo, mid->predicted));
 }
 
 }  // namespace
@@ -277,6 +328,7 @@ std::vector<BadPair> CheckImages(const Survey& survey, int threads, const ImageL
   const std::optional<Epipolar> epipolar = limits.decode && limits.min_epipolar_fraction > 0
                                                ? std::make_optional<Epipolar>(survey.rig.stereo)
                                                : std::nullopt;
+  std::vector<double> range_m(n, NAN);
   Progress progress(limits.decode ? "decode images" : "check images", std::max<int64_t>(1, static_cast<int64_t>(n)));
   ParallelFor(static_cast<int>(n), ThreadCount(threads), [&](int i, int) {
     progress.Tick();
@@ -298,7 +350,7 @@ std::vector<BadPair> CheckImages(const Survey& survey, int threads, const ImageL
         problem = BadPair{static_cast<size_t>(i), pair.right,
                           "the right image is the same picture as the left, " + pair.left, false};
       } else if (epipolar) {
-        std::string why = EpipolarMismatch(left, right, *epipolar, limits);
+        std::string why = EpipolarMismatch(left, right, *epipolar, limits, &range_m[i]);
         if (!why.empty()) problem = BadPair{static_cast<size_t>(i), pair.right, std::move(why), false};
       }
     }
@@ -313,6 +365,7 @@ std::vector<BadPair> CheckImages(const Survey& survey, int threads, const ImageL
       }
     }
   });
+  if (epipolar) CheckStereoScale(survey, range_m, limits.max_range_ratio);
   std::vector<BadPair> bad;
   for (std::optional<BadPair>& p : problems) {
     if (!p) continue;

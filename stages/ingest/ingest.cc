@@ -56,6 +56,10 @@ const OptionTable& IngestOptions::Table() {
                "than this does not match (0: no epipolar check)"},
               {"epipolar_tolerance_px", &IngestOptions::epipolar_tolerance_px, "px", Range::Above(0), 3.0,
                "distance from its epipolar line (rectified rows) within which a tracked corner matches"},
+              {"max_range_ratio", &IngestOptions::max_range_ratio, "", Range::AtLeast(1), 1.5,
+               "the stereo ranges of the epipolar check's corners (median over the survey) against the ranges that "
+               "the navigation's altitude predicts for a flat seafloor: a ratio beyond this factor either way stops "
+               "ingest (a baseline or focal length in another unit); no verdict without altitude"},
               {"on_bad_record", &IngestOptions::on_bad_record, "", Choices{"skip", "fail"}, "skip",
                "a damaged navigation record (unparseable, not finite, outside its physical range, time not after the "
                "previous one's, a position jump): skip it (listed in nav_diagnostics.json and the report; a log left "
@@ -231,7 +235,8 @@ ingest::Survey LoadAndValidate(const IngestOptions& options, bool decode, std::v
                                      options.blank_contrast,
                                      options.saturated_fraction,
                                      options.epipolar_tolerance_px,
-                                     options.min_epipolar_fraction};
+                                     options.min_epipolar_fraction,
+                                     options.max_range_ratio};
     *skipped = SkipBadPairs(ingest::CheckImages(survey, options.threads, limits), options, &survey);
   } else {
     spdlog::warn("image checks skipped (check_images: false)");

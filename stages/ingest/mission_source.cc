@@ -117,12 +117,12 @@ std::vector<Rigid3> PanTiltMounts(const PanTiltMount& unit, const std::vector<In
 class Containment {
  public:
   Containment(const fs::path& folder, const std::string& outside_root) : outside_root_(outside_root) {
-    roots_.push_back(Resolved(folder));
-    if (!outside_root.empty()) roots_.push_back(Resolved(outside_root));
+    roots_.push_back(ResolvedFolder(folder));
+    if (!outside_root.empty()) roots_.push_back(ResolvedFolder(outside_root));
   }
   // InputError (at `file`:`line`, which names `path`) when `path` resolves outside every root.
   void Check(const fs::path& path, const fs::path& file, long line) const {
-    const std::string p = Resolved(path);
+    const std::string p = ResolvedFolder(path);
     for (const std::string& root : roots_) {
       if (p.rfind(root, 0) == 0) return;
     }
@@ -134,14 +134,6 @@ class Containment {
   }
 
  private:
-  // The path resolved, ending in '/' (so that /a/m2 is not inside /a/m).
-  static std::string Resolved(const fs::path& path) {
-    std::error_code ec;
-    const fs::path r = fs::weakly_canonical(fs::absolute(path), ec);
-    std::string s = (ec ? NormalizedPath(path) : r).string();
-    if (s.empty() || s.back() != '/') s += '/';
-    return s;
-  }
   std::string outside_root_;
   std::vector<std::string> roots_;
 };
@@ -164,8 +156,8 @@ void CheckContained(const MissionDescription& m, const Containment& inside, cons
 // records kept: its skipped records logged (the first few) and listed; more
 // than `max_bad` of them make the log wrong rather than damaged (an error
 // naming the first).
-SensorReport CsvLogReport(const fs::path& path, const char* type, size_t used, std::vector<SkippedRecord> skipped,
-                          double max_bad) {
+SensorReport CsvLogReport(const fs::path& path, const char* type, size_t used,
+                          const std::vector<SkippedRecord>& skipped, double max_bad) {
   SensorReport r;
   r.file = path.string();
   r.type = type;
@@ -173,19 +165,9 @@ SensorReport CsvLogReport(const fs::path& path, const char* type, size_t used, s
   r.used = static_cast<int64_t>(used);
   r.bad = static_cast<int64_t>(skipped.size());
   r.records = r.used + r.bad;
-  if (r.records >= kMinRecordsForTheBadCap && r.bad > max_bad * r.records) {
-    throw InputError(path.string(), 0,
-                     fmt::format("{} of its {} records are bad, more than ingest.max_bad_records {:.0f} % allows: the "
-                                 "log is of another format or unit rather than damaged; the first, {}: {}",
-                                 r.bad, r.records, 100 * max_bad, skipped.front().where, skipped.front().why));
-  }
-  constexpr size_t kWarnings = 10;
-  for (size_t k = 0; k < skipped.size() && k < kWarnings; ++k) {
-    spdlog::warn("{}: {}: skipped", skipped[k].where, skipped[k].why);
-  }
-  if (skipped.size() > kWarnings) spdlog::warn("{}: {} more records skipped", r.file, skipped.size() - kWarnings);
-  if (skipped.size() > SensorReport::kMaxListedSkips) skipped.resize(SensorReport::kMaxListedSkips);
-  r.skipped = std::move(skipped);
+  SkipLog log(&r, max_bad);
+  for (const SkippedRecord& s : skipped) log.Add(s);
+  log.Finish();
   return r;
 }
 
@@ -205,7 +187,7 @@ SensorReport AddFixCsv(const fs::path& path, const LocalNedFrame& frame, bool st
     fixes->push_back(f);
   }
   std::stable_sort(fixes->begin(), fixes->end(), [](const NavFix& a, const NavFix& b) { return a.time_s < b.time_s; });
-  return CsvLogReport(path, "fix", records.size(), std::move(skipped), max_bad);
+  return CsvLogReport(path, "fix", records.size(), skipped, max_bad);
 }
 
 // A logged solution's samples, its position jumps removed: a sample whose
@@ -275,7 +257,7 @@ std::vector<NavSample> ReadSolution(const fs::path& path, const LocalNedFrame& f
     samples[k].altitude_m = nav[k].altitude_m;
   }
   samples = WithoutJumps(samples, nav, path, options.max_speed_mps, strict, &skipped);
-  *report = CsvLogReport(path, "solution", samples.size(), std::move(skipped), options.max_bad_records);
+  *report = CsvLogReport(path, "solution", samples.size(), skipped, options.max_bad_records);
   return samples;
 }
 
@@ -289,6 +271,7 @@ Survey LoadMission(const fs::path& folder, const IngestOptions& options) {
   Survey survey;
   survey.info = GeoreferencedInfo(m.name, MissionSource::kMission, folder, m.origin, yaml);
   survey.rig.stereo = ReadStereoRigYaml(m.calibration.string());
+  survey.rig_source = m.calibration;
   survey.rig.vehicle_from_camera = m.VehicleFromCamera();
   survey.inputs = {yaml, m.calibration, m.index};
   const LocalNedFrame frame(m.origin);

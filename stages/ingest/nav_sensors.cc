@@ -19,8 +19,6 @@
 namespace seamap::ingest {
 namespace {
 
-constexpr int kMaxWarnings = 10;
-
 struct Timed {
   double time_s = 0.0;
   Eigen::Vector3d value = Eigen::Vector3d::Zero();  // velocity (m/s, vehicle axes), rpy, or (depth, 0, 0)
@@ -36,7 +34,7 @@ class Stream {
   // `max_bad`: the fraction of damaged records above which the log is not
   // damaged but wrong (format, units): an error.
   Stream(const NavSensor& sensor, SensorReport* report, bool strict, double max_bad)
-      : sensor_(sensor), report_(report), strict_(strict), max_bad_(max_bad) {
+      : sensor_(sensor), report_(report), strict_(strict), skips_(report, max_bad) {
     report->file = sensor.path.string();
     report->type = NavSensorTypeName(sensor.type);
     report->format = sensor.format;
@@ -83,29 +81,19 @@ class Stream {
                                           ? SensorReport::Skip{path, w}
                                           : SensorReport::Skip{w.substr(0, colon), w.substr(colon + 2)};
       if (strict_) Fail(skip.where, skip.why);
-      NoteDamage(skip);
-      spdlog::warn("{}", w);
-      if (report_->skipped.size() < SensorReport::kMaxListedSkips) report_->skipped.push_back(skip);
+      skips_.Add(skip);
     }
     if (strict_ && n > 0) Fail(path, fmt::format("{} bad records", n));
-    damaged_ += std::max<int64_t>(0, n - static_cast<int64_t>(warnings.size()));
+    skips_.AddUnnamed(std::max<int64_t>(0, n - static_cast<int64_t>(warnings.size())));
   }
-  // A record left out: warned about (the first kMaxWarnings) and listed.
+  // A record left out: warned about and listed.
   void Skip(const std::string& where, const std::string& why, bool damage = true) {
     if (damage && strict_) Fail(where, why);
-    if (damage) NoteDamage({where, why});
-    if (warnings_++ < kMaxWarnings) spdlog::warn("{}: {}: skipped", where, why);
-    if (report_->skipped.size() < SensorReport::kMaxListedSkips) report_->skipped.push_back({where, why});
+    skips_.Add({where, why}, damage);
   }
   // Counts gaps; requires samples over [t0, t1] and damage below max_bad.
   std::vector<Timed> Finish(double max_gap_s, double t0, double t1) {
-    if (report_->records >= kMinRecordsForTheBadCap && damaged_ > max_bad_ * report_->records) {
-      throw InputError(sensor_.path.string(), 0,
-                       fmt::format("{} of its {} records are damaged, more than ingest.max_bad_records {:.0f} % "
-                                   "allows: the log is of another format or unit rather than damaged; the first, {}: {}",
-                                   damaged_, report_->records, 100 * max_bad_, first_damage_.where, first_damage_.why));
-    }
-    if (warnings_ > kMaxWarnings) spdlog::warn("{}: {} more warnings", sensor_.path.string(), warnings_ - kMaxWarnings);
+    skips_.Finish();
     for (size_t k = 1; k < samples_.size(); ++k) {
       const double gap = samples_[k].time_s - samples_[k - 1].time_s;
       report_->max_gap_s = std::max(report_->max_gap_s, gap);
@@ -134,9 +122,6 @@ class Stream {
   }
 
  private:
-  void NoteDamage(const SensorReport::Skip& skip) {
-    if (damaged_++ == 0) first_damage_ = skip;
-  }
   [[noreturn]] static void Fail(const std::string& where, const std::string& why) {
     throw InputError(where, -1, why + " (ingest.on_bad_record: fail)");
   }
@@ -173,11 +158,8 @@ class Stream {
   const NavSensor& sensor_;
   SensorReport* report_;
   bool strict_;
-  double max_bad_;
-  int64_t damaged_ = 0;
-  SensorReport::Skip first_damage_;
+  SkipLog skips_;
   std::vector<Timed> samples_;
-  int warnings_ = 0;
 };
 
 std::string Where(const fs::path& path, long line) { return fmt::format("{}:{}", path.string(), line); }
@@ -346,6 +328,22 @@ struct Series {
 };
 
 }  // namespace
+
+void SkipLog::Add(const SkippedRecord& skip, bool damage) {
+  if (damage && damaged_++ == 0) first_damage_ = skip;
+  if (warnings_++ < kMaxWarnings) spdlog::warn("{}: {}: skipped", skip.where, skip.why);
+  if (report_->skipped.size() < SensorReport::kMaxListedSkips) report_->skipped.push_back(skip);
+}
+
+void SkipLog::Finish() const {
+  if (warnings_ > kMaxWarnings) spdlog::warn("{}: {} more records skipped", report_->file, warnings_ - kMaxWarnings);
+  if (report_->records >= kMinRecordsForTheBadCap && damaged_ > max_bad_ * report_->records) {
+    throw InputError(report_->file, 0,
+                     fmt::format("{} of its {} records are damaged, more than ingest.max_bad_records {:.0f} % allows: "
+                                 "the log is of another format or unit rather than damaged; the first, {}: {}",
+                                 damaged_, report_->records, 100 * max_bad_, first_damage_.where, first_damage_.why));
+  }
+}
 
 RawNavigation LoadRawNavigation(const MissionDescription& m, const LocalNedFrame& frame, const RawNavOptions& o,
                                 double t0, double t1) {

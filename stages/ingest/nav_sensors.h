@@ -41,6 +41,31 @@ struct RawNavigation {
 // fix log may hold a handful, one of them bad).
 constexpr int64_t kMinRecordsForTheBadCap = 20;
 
+// The skipped records of one log, into its report: each listed (the first
+// kMaxListedSkips) and warned about (the first ten); the damaged ones
+// counted, since more than `max_bad` of a log make it wrong rather than
+// damaged (ingest.max_bad_records).
+class SkipLog {
+ public:
+  SkipLog(SensorReport* report, double max_bad) : report_(report), max_bad_(max_bad) {}
+  // `damage` false: a record that a sound log has too (a DVL dropout).
+  void Add(const SkippedRecord& skip, bool damage = true);
+  // `n` more damaged records that cannot be named.
+  void AddUnnamed(int64_t n) { damaged_ += n; }
+  // After the last record: says how many warnings were not shown. InputError
+  // naming the first damaged record when more than `max_bad` of the report's
+  // records (at least kMinRecordsForTheBadCap) are damaged.
+  void Finish() const;
+
+ private:
+  static constexpr int kMaxWarnings = 10;
+  SensorReport* report_;
+  double max_bad_;
+  int64_t damaged_ = 0;
+  SkippedRecord first_damage_;
+  int warnings_ = 0;
+};
+
 struct RawNavOptions {
   double max_gap_s = 5.0;            // longer gaps are reported; DR crosses them with extra noise
   double gap_speed_sigma_mps = 0.5;  // 1-sigma of the unknown velocity across a DVL gap

@@ -86,6 +86,7 @@ Survey LoadAcfr(const fs::path& folder, const IngestOptions& options) {
     calib = calibs[0];
     survey.rig.stereo = ReadAcfrCalib(calib.string());
   }
+  survey.rig_source = calib;
   survey.rig.vehicle_from_camera = Rigid3(RotationFromRollPitchHeading(kAcfrCameraRpy), Eigen::Vector3d::Zero());
   const fs::path image_dir = fs::is_directory(folder / "images") ? folder / "images" : folder;
   survey.inputs = {data, calib};
@@ -159,6 +160,7 @@ Survey LoadKitti(const fs::path& folder, const IngestOptions& options) {
   const std::vector<double>& P1 = rows[1];
   survey.rig.stereo.right_from_left = Rigid3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(P1[3] / P1[0], P1[7] / P1[5], P1[11]));
   if (!(survey.rig.stereo.BaselineM() > 0)) throw InputError(calib.string(), 0, "P1 has no baseline (P1[0][3] = 0)");
+  survey.rig_source = calib;
 
   const std::vector<fs::path> left = FilesWithExtension(folder / "image_0", ".png");
   if (left.empty()) throw InputError((folder / "image_0").string(), 0, "no .png images");

@@ -29,6 +29,7 @@ struct Survey {
   std::vector<PosePrior> priors;      // one per pair
   std::vector<long> pair_lines;       // line of each pair in `pair_source` (0 when not from a file)
   std::string pair_source;            // the file that listed the pairs (for messages)
+  fs::path rig_source;                // the stereo calibration file (for messages)
   std::vector<fs::path> inputs;       // for the manifest
   std::vector<PositionFix> fixes;     // every absolute fix, with the gate's decision
   std::vector<PosePrior> navigation;  // the navigation solution at its own rate (work/ingest/navigation.csv)
@@ -55,6 +56,7 @@ struct ImageLimits {
   bool decode = true;          // false: the headers only (the `seamap run` pre-check)
   bool stop_at_first = false;  // the policy is to fail: no need to look past the first bad pair
   double blank_contrast = 0, saturated_fraction = 1, epipolar_tolerance_px = 0, min_epipolar_fraction = 0;
+  double max_range_ratio = 0;  // stereo against altitude ranges (ingest.max_range_ratio); 0: no check
 };
 // A pair with a bad image: the image, and why (its index line included).
 struct BadPair {
@@ -68,8 +70,10 @@ struct BadPair {
 // corrupted file is bad), carries a picture (not blank or saturated), a
 // pair's right image is not its left one, and the pair matches epipolarly
 // (a sparse check: corners tracked from left to right on their epipolar
-// lines). On `threads` threads (0: all cores). Returns the bad pairs in
-// index order, each with its first problem.
+// lines), and the stereo ranges of those corners agree with the ones the
+// navigation's altitude predicts (an InputError naming the calibration file
+// when they do not). On `threads` threads (0: all cores). Returns the bad
+// pairs in index order, each with its first problem.
 std::vector<BadPair> CheckImages(const Survey& survey, int threads, const ImageLimits& limits);
 
 }  // namespace seamap::ingest

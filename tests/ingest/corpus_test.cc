@@ -14,7 +14,6 @@
 #include <fstream>
 #include <functional>
 #include <map>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -42,25 +41,14 @@ using testing::WriteLines;
 // Line `k` of `file` (0 = the header) with CSV field `field` set to `value`.
 void SetCsvField(const fs::path& file, size_t k, size_t field, const std::string& value) {
   std::vector<std::string> lines = ReadLines(file);
-  std::vector<std::string> fields = SplitCsvLine(lines.at(k));
-  fields.at(field) = value;
-  std::string joined;
-  for (size_t i = 0; i < fields.size(); ++i) joined += (i ? "," : "") + fields[i];
-  lines[k] = joined;
+  lines.at(k) = testing::WithCsvField(lines.at(k), field, value);
   WriteLines(file, lines);
 }
 
 // Line `k` of an NMEA log with field `field` set to `value`, its checksum right.
 void SetNmeaField(const fs::path& file, size_t k, size_t field, const std::string& value) {
   std::vector<std::string> lines = ReadLines(file);
-  std::string& line = lines.at(k);
-  std::vector<std::string> fields;
-  std::stringstream body(line.substr(0, line.rfind('*')));
-  for (std::string f; std::getline(body, f, ',');) fields.push_back(f);
-  fields.at(field) = value;
-  std::string joined;
-  for (size_t i = 0; i < fields.size(); ++i) joined += (i ? "," : "") + fields[i];
-  line = NmeaWithChecksum(joined);
+  lines.at(k) = testing::WithNmeaField(lines.at(k), field, value);
   WriteLines(file, lines);
 }
 
@@ -79,6 +67,20 @@ void Replace(const fs::path& file, const std::string& from, const std::string& t
 }
 
 void WriteBytes(const fs::path& file, const std::string& bytes) { std::ofstream(file, std::ios::binary) << bytes; }
+
+// The calibration file's baseline (T) times `factor`.
+void ScaleBaseline(const fs::path& calib, double factor) {
+  std::string c = ReadTextFile(calib);
+  size_t d = c.find("data: [", c.find("T: !!opencv-matrix")) + 7;
+  for (int k = 0; k < 3; ++k) {
+    const size_t e = c.find_first_of(",]", d);
+    // Trailing blanks and line breaks stay where they were.
+    const size_t start = c.find_first_not_of(" \n", d);
+    c.replace(start, e - start, fmt::format("{}", std::stod(c.substr(start, e - start)) * factor));
+    d = c.find_first_of(",]", start) + 1;
+  }
+  WriteBytes(calib, c);
+}
 
 cv::Mat Picture(const fs::path& file) { return cv::imread(file.string(), cv::IMREAD_UNCHANGED); }
 
@@ -210,7 +212,7 @@ std::vector<Mutation> Corpus() {
          fs::remove(image(m, "pair00008_left.png"));
          fs::create_directory(image(m, "pair00008_left.png"));
        },
-       M::kSkipped, index + ":10", "not a regular file"},
+       M::kSkipped, index + ":10", "is a folder, not a file"},
       {"a FIFO as an image",
        [=](const fs::path& m) {
          fs::remove(image(m, "pair00009_right.png"));
@@ -398,16 +400,13 @@ std::vector<Mutation> Corpus() {
       {"fix: NaN latitude", [=](const fs::path& m) { SetCsvField(m / fixes, 1, 1, "nan"); }, M::kSkipped, fixes + ":2",
        "expected a finite number"},
       // The calibration: errors naming the key.
-      {"calibration: baseline in millimetres",
-       [=](const fs::path& m) {
-         std::string c = ReadTextFile(m / calib);
-         const size_t t = c.find("T: !!opencv-matrix");
-         const size_t d = c.find("data: [", t) + 7;
-         const size_t e = c.find(',', d);
-         c.replace(d, e - d, fmt::format("{}", std::stod(c.substr(d, e - d)) * 1000));
-         WriteBytes(m / calib, c);
-       },
+      {"calibration: baseline in millimetres", [=](const fs::path& m) { ScaleBaseline(m / calib, 1000); },
        M::kError, calib, "T is in metres"},
+      // A baseline plausible for a rig but not this one's: the stereo ranges disagree with the altitude's.
+      {"calibration: baseline ten times too long", [=](const fs::path& m) { ScaleBaseline(m / calib, 10); },
+       M::kError, calib, "times what the navigation's altitude predicts"},
+      {"calibration: baseline in decimetres", [=](const fs::path& m) { ScaleBaseline(m / calib, 0.1); }, M::kError,
+       calib, "times what the navigation's altitude predicts"},
       {"calibration: a fractional image width",
        [=](const fs::path& m) { Replace(m / calib, "image_width: 320", "image_width: 320.5"); }, M::kError, calib,
        "expected a positive integer number of pixels, found 320.5"},

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-#include <sstream>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -36,17 +35,6 @@ fs::path CopyMission(const std::string& name) { return testing::CopyTinyMission(
 using testing::ReadLines;
 using testing::WriteLines;
 std::vector<std::string> Lines(const fs::path& p) { return ReadLines(p); }
-
-// The line with comma-separated field `index` replaced by `value`.
-std::string SetField(const std::string& line, size_t index, const std::string& value) {
-  std::vector<std::string> fields;
-  std::stringstream ss(line);
-  for (std::string f; std::getline(ss, f, ',');) fields.push_back(f);
-  fields.at(index) = value;
-  std::string out;
-  for (size_t i = 0; i < fields.size(); ++i) out += (i ? "," : "") + fields[i];
-  return out;
-}
 
 // Ingest --strict must fail naming `file` (and `line` when > 0) with `fragment`, and leave OUT absent.
 void ExpectRejected(const fs::path& mission, const fs::path& file, long line, const std::string& fragment,
@@ -260,9 +248,9 @@ TEST(Ingest, DamagedButUsableDataIsSkippedListedAndTheRestIsAsClean) {
   cv::randu(noise, cv::Scalar::all(0), cv::Scalar::all(255));
   cv::imwrite((images / "pair00020_right.png").string(), noise);  // not the left's scene
   std::vector<std::string> nav = Lines(m / "nav" / "nav.csv");
-  nav[40] = SetField(nav[40], 7, "");  // no heading
+  nav[40] = testing::WithCsvField(nav[40], 7, "");  // no heading
   // A one-record position jump of one degree of latitude (111 km).
-  nav[80] = SetField(nav[80], 1, fmt::format("{:.10f}", std::stod(SplitCsvLine(nav[80])[1]) + 1.0));
+  nav[80] = testing::WithCsvField(nav[80], 1, fmt::format("{:.10f}", std::stod(SplitCsvLine(nav[80])[1]) + 1.0));
   WriteLines(m / "nav" / "nav.csv", nav);
 
   const fs::path dir = m.parent_path();
@@ -355,7 +343,7 @@ TEST(Ingest, RejectsBadNavigationAndTimes) {
   {
     const fs::path m = CopyMission("Ingest.NaN");
     auto lines = Lines(m / "nav" / "nav.csv");
-    lines[20] = SetField(lines[20], 1, "nan");
+    lines[20] = testing::WithCsvField(lines[20], 1, "nan");
     WriteLines(m / "nav" / "nav.csv", lines);
     ExpectRejected(m, m / "nav" / "nav.csv", 21, "latitude_deg': expected a finite number", "solution");
   }

@@ -6,7 +6,6 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
-#include <sstream>
 
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
@@ -182,18 +181,6 @@ TEST(RawNav, DamagedLogsAreCountedNotFatal) {
             ReadTrajectoryCsv((TinySurvey() / "gt" / "trajectory.csv").string()).size());
 }
 
-// Line `k` of an NMEA log with field `field` replaced by `value` and the checksum made right again.
-void SetNmeaField(std::vector<std::string>* lines, size_t k, size_t field, const std::string& value) {
-  std::string& line = (*lines)[k];
-  std::vector<std::string> fields;
-  std::stringstream body(line.substr(0, line.rfind('*')));
-  for (std::string f; std::getline(body, f, ',');) fields.push_back(f);
-  fields.at(field) = value;
-  std::string joined;
-  for (size_t i = 0; i < fields.size(); ++i) joined += (i ? "," : "") + fields[i];
-  line = NmeaWithChecksum(joined);
-}
-
 // Values that parse but cannot be (an empty, NaN or absurd field with a valid
 // checksum, an absurd depth) are skipped, counted, listed with their file,
 // line and reason; the solution stays finite and close to the clean one's.
@@ -201,10 +188,10 @@ TEST(RawNav, ImplausibleRecordsAreSkippedAndListed) {
   const fs::path m = CopyTinyMission("RawNav.Implausible");
   std::vector<std::string> att = ReadLines(m / "nav" / "raw" / "attitude.nmea");
   ASSERT_EQ(att[20].rfind("$PASHR", 0), 0u);
-  SetNmeaField(&att, 20, 2, "");        // no heading
-  SetNmeaField(&att, 30, 4, "nan");     // roll: not a finite number (malformed)
-  SetNmeaField(&att, 40, 2, "999.99");  // heading out of range
-  SetNmeaField(&att, 50, 4, "+1e308");  // roll out of range
+  att[20] = testing::WithNmeaField(att[20], 2, "");        // no heading
+  att[30] = testing::WithNmeaField(att[30], 4, "nan");     // roll: not a finite number (malformed)
+  att[40] = testing::WithNmeaField(att[40], 2, "999.99");  // heading out of range
+  att[50] = testing::WithNmeaField(att[50], 4, "+1e308");  // roll out of range
   WriteLines(m / "nav" / "raw" / "attitude.nmea", att);
   std::vector<std::string> depth = ReadLines(m / "nav" / "raw" / "depth.csv");
   depth[60] = depth[60].substr(0, depth[60].find(',')) + ",1e30";

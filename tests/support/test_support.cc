@@ -9,7 +9,9 @@
 
 #include <gtest/gtest.h>
 
+#include "seamap/core/csv.h"
 #include "seamap/core/error.h"
+#include "seamap/nav/nmea.h"
 
 namespace seamap::testing {
 
@@ -82,6 +84,26 @@ std::vector<std::string> ReadLines(const fs::path& path) {
 void WriteLines(const fs::path& path, const std::vector<std::string>& lines) {
   std::ofstream out(path);
   for (const auto& l : lines) out << l << '\n';
+}
+
+namespace {
+std::string Joined(const std::vector<std::string>& fields) {
+  std::string out;
+  for (size_t i = 0; i < fields.size(); ++i) out += (i ? "," : "") + fields[i];
+  return out;
+}
+}  // namespace
+
+std::string WithCsvField(const std::string& line, size_t field, const std::string& value) {
+  std::vector<std::string> fields = SplitCsvLine(line);
+  fields.at(field) = value;
+  return Joined(fields);
+}
+
+std::string WithNmeaField(const std::string& sentence, size_t field, const std::string& value) {
+  std::vector<std::string> fields = SplitCsvLine(sentence.substr(0, sentence.rfind('*')));
+  fields.at(field) = value;
+  return NmeaWithChecksum(Joined(fields));
 }
 
 }  // namespace seamap::testing

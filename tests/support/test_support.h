@@ -34,6 +34,10 @@ fs::path CopyTinyMission(const std::string& name);
 // The lines of a text file (without terminators); writes lines back with '\n'.
 std::vector<std::string> ReadLines(const fs::path& path);
 void WriteLines(const fs::path& path, const std::vector<std::string>& lines);
+// `line` with its comma-separated field `field` set to `value`.
+std::string WithCsvField(const std::string& line, size_t field, const std::string& value);
+// An NMEA sentence with field `field` set to `value`, its checksum made right again.
+std::string WithNmeaField(const std::string& sentence, size_t field, const std::string& value);
 
 // Writes `text` to dir/name and returns the path.
 fs::path WriteText(const fs::path& dir, const std::string& name, const std::string& text);

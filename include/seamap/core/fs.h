@@ -55,6 +55,11 @@ class StagingDir {
 // Absolute, lexically normal, without a trailing separator ("out/" -> "/abs/out").
 fs::path NormalizedPath(const fs::path& path);
 
+// `path` as it resolves (symlinks included; the part that does not exist yet
+// kept as written), absolute and ending in '/', so that a prefix test tells
+// what is inside it (/a/m2 is not inside /a/m).
+std::string ResolvedFolder(const fs::path& path);
+
 // Removes what an earlier run left in `dir` and no longer needs: every
 // entry whose name is not in `keep`, and the half-written folders and files
 // (StagingDir, AtomicFile) of jobs that were killed. Dot entries otherwise stay.
@@ -68,6 +73,10 @@ std::string FileChecksum(const fs::path& path);
 
 // Reads a whole text file; throws IoError.
 std::string ReadTextFile(const fs::path& path);
+
+// Why `path` cannot be read as an input: "" for a regular file or a path that
+// does not exist (opening it says so), else what it is.
+std::string NotAnInputFile(const fs::path& path);
 
 // `path` opened for reading (`mode` adds to std::ios::in). IoError when it
 // cannot be opened or is not a regular file: a FIFO would block the open and a

@@ -21,7 +21,7 @@ struct IngestOptions {
   bool use_fixes, check_images;
   std::string navigation, outside_root, on_bad_image, on_bad_record;
   double max_speed_mps, max_bad_records, max_skipped_images, blank_contrast, saturated_fraction, min_epipolar_fraction,
-      epipolar_tolerance_px;
+      epipolar_tolerance_px, max_range_ratio;
   double fix_gate_chi2, max_gap_s, initial_sigma_h_m, acfr_sigma_h_m, acfr_sigma_depth_m, acfr_sigma_angle_rad;
   int threads;
 

@@ -25,6 +25,14 @@ fs::path NormalizedPath(const fs::path& path) {
   return p;
 }
 
+std::string ResolvedFolder(const fs::path& path) {
+  std::error_code ec;
+  const fs::path r = fs::weakly_canonical(fs::absolute(path), ec);
+  std::string s = (ec ? NormalizedPath(path) : r).string();
+  if (s.empty() || s.back() != '/') s += '/';
+  return s;
+}
+
 AtomicFile::AtomicFile(fs::path final_path) : final_(NormalizedPath(final_path)), temp_(TempSibling(final_)) {}
 
 AtomicFile::~AtomicFile() {
@@ -120,13 +128,15 @@ std::string FileChecksum(const fs::path& path) {
   return out;
 }
 
-std::ifstream OpenInput(const fs::path& path, std::ios::openmode mode) {
+std::string NotAnInputFile(const fs::path& path) {
   std::error_code ec;
   const fs::file_status status = fs::status(path, ec);
-  if (fs::exists(status) && !fs::is_regular_file(status)) {
-    throw IoError(path.string(), fs::is_directory(status) ? "is a folder, not a file"
-                                                          : "not a regular file (a FIFO, socket or device): not read");
-  }
+  if (!fs::exists(status) || fs::is_regular_file(status)) return "";
+  return fs::is_directory(status) ? "is a folder, not a file" : "not a regular file (a FIFO, socket or device): not read";
+}
+
+std::ifstream OpenInput(const fs::path& path, std::ios::openmode mode) {
+  if (const std::string why = NotAnInputFile(path); !why.empty()) throw IoError(path.string(), why);
   std::ifstream in(path, mode | std::ios::in);
   if (!in) throw IoError(path.string(), "cannot open for reading");
   return in;
