@@ -4,6 +4,7 @@
 # `seamap <stage>` process), TRIALS times each. After each kill the same
 # command must complete, with no manual clean-up, and give products
 # byte-identical (cmp of every file under products/) to an uninterrupted run.
+# A moment at which the run had already ended is drawn again, earlier.
 # Prints one line per trial and a summary. Not part of ctest.
 # Note: the runs are started in the background of this script, where a
 # shell starts them ignoring SIGINT (POSIX, for asynchronous lists).
@@ -32,25 +33,31 @@ target_pid() {
   esac
 }
 
-ok=0 bad=0
+ok=0 bad=0 kills=0
 for what in ${TARGETS:-run snakemake job}; do
   for trial in $(seq "$trials"); do
     out="$work/killed"
-    rm -rf "$out"
-    # A moment in the run's span (tenths of a second).
-    moment=$(awk -v r="$RANDOM" -v l="$length" 'BEGIN {printf "%.1f", (r % (l * 10)) / 10}')
-    "$seamap" -q run "$survey" --out "$out" --cores 2 > "$work/killed.log" 2>&1 &
-    pid=$!  # seamap run itself (not a subshell)
-    sleep "$moment"
-    victim=""
-    for _ in $(seq 50); do  # a job may be between stages: wait for one (up to 5 s)
-      victim=$(target_pid "$pid" "$what")
+    span="$length"
+    for draw in 1 2 3 4 5; do
+      rm -rf "$out"
+      # A moment in the span (tenths of a second).
+      moment=$(awk -v r="$RANDOM" -v l="$span" 'BEGIN {printf "%.1f", (r % int(l * 10 + 1)) / 10}')
+      "$seamap" -q run "$survey" --out "$out" --cores 2 > "$work/killed.log" 2>&1 &
+      pid=$!  # seamap run itself (not a subshell)
+      sleep "$moment"
+      victim=""
+      for _ in $(seq 50); do  # a job may be between stages: wait for one (up to 5 s)
+        victim=$(target_pid "$pid" "$what")
+        [ -n "$victim" ] && break
+        kill -0 "$pid" 2>/dev/null || break
+        sleep 0.1
+      done
+      if [ -n "$victim" ]; then kill -9 "$victim" 2>/dev/null || true; fi
+      wait "$pid" 2>/dev/null || true
       [ -n "$victim" ] && break
-      kill -0 "$pid" 2>/dev/null || break
-      sleep 0.1
+      span="$moment"  # the run had ended by then: draw an earlier moment
     done
-    if [ -n "$victim" ]; then kill -9 "$victim" 2>/dev/null || true; fi
-    wait "$pid" 2>/dev/null || true
+    [ -z "$victim" ] || kills=$((kills + 1))
     # The same command again, nothing cleaned by hand.
     if ! run "$out" > "$work/rerun.log" 2>&1; then
       echo "  $what #$trial at ${moment} s: the rerun FAILED: $(tail -1 "$work/rerun.log")"
@@ -67,5 +74,5 @@ for what in ${TARGETS:-run snakemake job}; do
     fi
   done
 done
-echo "  $ok of $((ok + bad)) trials: the rerun completed with byte-identical products"
+echo "  $ok of $((ok + bad)) trials ($kills of them killed their target): the rerun completed with byte-identical products"
 [ "$bad" -eq 0 ]
