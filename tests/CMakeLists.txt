@@ -5,7 +5,7 @@ set(SEAMAP_TINY_DIR ${PROJECT_BINARY_DIR}/tests/test_data/tiny)
 set(SEAMAP_TINY_RING_DIR ${PROJECT_BINARY_DIR}/tests/test_data/tiny_ring)
 add_library(seamap_test_support STATIC support/test_support.cc)
 target_include_directories(seamap_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(seamap_test_support PUBLIC seamap_core GTest::gtest)
+target_link_libraries(seamap_test_support PUBLIC seamap_core GTest::gtest PRIVATE GDAL::GDAL)
 # The tiny survey through the first stages (support/tiny_stages.h).
 add_library(seamap_test_stages STATIC support/tiny_stages.cc)
 target_link_libraries(seamap_test_stages PUBLIC seamap_test_support seamap_ingest seamap_odometry seamap_loops seamap_optimize)

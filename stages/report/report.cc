@@ -330,7 +330,8 @@ void AddFixes(const std::vector<PositionFix>& fixes, SvgPlot* plan) {
     (f.accepted ? fa_e : fr_e).push_back(f.position_ned_m.y());
   }
   if (!fa_n.empty()) plan->AddPoints(fa_e, fa_n, "#2ca02c", "fixes (accepted)");
-  if (!fr_n.empty()) plan->AddPoints(fr_e, fr_n, "#d62728", "fixes (rejected)");
+  // A rejected fix may be far off (that is why it was rejected): it does not set the view.
+  if (!fr_n.empty()) plan->AddPoints(fr_e, fr_n, "#d62728", "fixes (rejected)", /*extent=*/false);
 }
 
 // Visual odometry: its trajectory in the plan view, inliers per edge, and its
@@ -603,7 +604,7 @@ ReportSummary RunReport(const ReportOptions& options, const Workspace& workspace
 <style>
 body { font-family: sans-serif; max-width: 1000px; margin: 2em auto; color: #222; }
 h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; padding-bottom: 0.2em; }
-table { border-collapse: collapse; margin: 0.5em 0; } th, td { text-align: left; padding: 2px 12px 2px 0; vertical-align: top; }
+table { border-collapse: collapse; margin: 0.5em 0; } th, td { text-align: left; padding: 2px 12px 2px 0; vertical-align: top; overflow-wrap: anywhere; }
 th { font-weight: normal; color: #555; } .plots svg { margin: 0.5em 0; border: 1px solid #eee; }
 </style></head><body>
 <h1>seamap report: )" +

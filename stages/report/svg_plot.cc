@@ -40,14 +40,14 @@ void SvgPlot::AddLine(const std::vector<double>& x, const std::vector<double>& y
 }
 
 void SvgPlot::AddPoints(const std::vector<double>& x, const std::vector<double>& y, const std::string& colour,
-                        const std::string& label) {
-  series_.push_back({x, y, colour, label, true, false});
+                        const std::string& label, bool extent) {
+  series_.push_back({x, y, colour, label, true, false, extent});
 }
 
 std::string SvgPlot::Render(int width, int height) const {
   double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
   for (const Series& s : series_) {
-    for (size_t i = 0; i < s.x.size(); ++i) {
+    for (size_t i = 0; i < s.x.size() && s.extent; ++i) {
       if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
       x0 = std::min(x0, s.x[i]);
       x1 = std::max(x1, s.x[i]);
@@ -102,9 +102,14 @@ std::string SvgPlot::Render(int width, int height) const {
   // Data.
   int legend_row = 0;
   for (const Series& s : series_) {
+    int outside = 0;
     if (s.points) {
       for (size_t i = 0; i < s.x.size(); ++i) {
         if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+        if (s.x[i] < x0 || s.x[i] > x1 || s.y[i] < y0 || s.y[i] > y1) {
+          ++outside;
+          continue;
+        }
         const double px = X(s.x[i]), py = Y(s.y[i]);
         svg += fmt::format("<path d=\"M{:.1f} {:.1f}l6 6m0 -6l-6 6\" stroke=\"{}\" stroke-width=\"1.5\"/>", px - 3,
                            py - 3, s.colour);
@@ -128,7 +133,8 @@ std::string SvgPlot::Render(int width, int height) const {
     const double ly = top + 14 + 16 * legend_row++;
     svg += fmt::format("<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"14\" height=\"3\" fill=\"{}\"/>"
                        "<text x=\"{:.1f}\" y=\"{:.1f}\">{}</text>\n",
-                       left + 10, ly - 4, s.colour, left + 30, ly, Escape(s.label));
+                       left + 10, ly - 4, s.colour, left + 30, ly,
+                       Escape(outside > 0 ? fmt::format("{} ({} outside the view)", s.label, outside) : s.label));
   }
   svg += "</svg>\n";
   return svg;

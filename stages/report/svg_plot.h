@@ -14,8 +14,10 @@ class SvgPlot {
 
   void AddLine(const std::vector<double>& x, const std::vector<double>& y, const std::string& colour,
                const std::string& label, bool dashed = false);
+  // `extent` false: the points do not widen the view (outliers such as
+  // rejected fixes); those outside it are left out and counted in the legend.
   void AddPoints(const std::vector<double>& x, const std::vector<double>& y, const std::string& colour,
-                 const std::string& label);
+                 const std::string& label, bool extent = true);
   // Series with an empty label are drawn without a legend entry.
   // An <svg> element; "" when there is nothing to plot.
   std::string Render(int width = 640, int height = 420) const;
@@ -24,7 +26,7 @@ class SvgPlot {
   struct Series {
     std::vector<double> x, y;
     std::string colour, label;
-    bool points = false, dashed = false;
+    bool points = false, dashed = false, extent = true;
   };
   std::string title_, x_label_, y_label_;
   bool equal_;

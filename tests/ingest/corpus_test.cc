@@ -7,10 +7,12 @@
 // on a survey damaged in many ways at once: tests/integration/run_test.cc.
 #include <sys/stat.h>
 
+#include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 
 #include <cctype>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -121,36 +123,6 @@ std::string SkipLists(const Workspace& w) {
     if (!f.accepted) listed += fmt::format("fix at {:.3f} s: rejected by the gate\n", f.time_s);
   }
   return listed;
-}
-
-// The property: no file ingest wrote holds a NaN or an infinity as text (CSV
-// fields and JSON numbers; "no value" is an empty field or null).
-void ExpectNoNonFinite(const fs::path& out) {
-  auto non_finite = [](std::string token) {
-    if (!token.empty() && (token[0] == '-' || token[0] == '+')) token.erase(0, 1);
-    for (char& ch : token) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    return token == "nan" || token == "inf" || token == "infinity";
-  };
-  for (const auto& e : fs::recursive_directory_iterator(out)) {
-    if (!e.is_regular_file()) continue;
-    const std::string ext = e.path().extension().string();
-    if (ext != ".csv" && ext != ".json" && ext != ".geojson" && ext != ".yaml") continue;
-    const std::string text = ReadTextFile(e.path());
-    std::string token;
-    long line = 1;
-    bool quoted = false;  // inside a JSON string: words, not numbers
-    for (const char ch : text + "\n") {
-      if (ch == '"') quoted = !quoted;
-      if (quoted || std::string(",:[]{}\" \t\r\n").find(ch) == std::string::npos) {
-        if (!quoted) token += ch;
-        line += ch == '\n';
-        continue;
-      }
-      EXPECT_FALSE(non_finite(token)) << e.path() << ":" << line << ": '" << token << "'";
-      token.clear();
-      line += ch == '\n';
-    }
-  }
 }
 
 // The kept pairs' priors against the undamaged survey's, within 3 sigma of
@@ -484,10 +456,46 @@ TEST(DamagedInputCorpus, EveryClassIsAClearErrorOrSkippedAndListedWithTheRestAsC
     }
     EXPECT_TRUE(found) << "expected '" << c.fragment << "' at " << where << " among the skips:\n" << listed;
     ExpectWithinSigmaOfClean(w, Workspace(clean[c.navigation]));
-    ExpectNoNonFinite(out);
+    testing::ExpectNoNonFinite(out);
   }
   EXPECT_GE(errors, 15);
   EXPECT_GE(completed, 25);
+}
+
+// The property itself sees a NaN: as a CSV field, in a binary PLY's
+// vertices, in a float TIFF without nodata; and passes the finite ones.
+TEST(DamagedInputCorpus, TheNoNonFinitePropertySeesNaNInTextPlyAndTiff) {
+  const fs::path dir = testing::FreshDir("Corpus.Property");
+  auto ply = [](const fs::path& path, float value) {
+    std::ofstream out(path, std::ios::binary);
+    out << "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+           "property uchar red\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n";
+    const float xy[4] = {1.0f, 2.0f, 3.0f, value};
+    for (int v = 0; v < 2; ++v) {
+      out.write(reinterpret_cast<const char*>(&xy[2 * v]), 8);
+      out.put(static_cast<char>(7));
+    }
+  };
+  const cv::Mat finite(4, 4, CV_32F, cv::Scalar(1.5f));
+  cv::Mat with_nan = finite.clone();
+  with_nan.at<float>(2, 1) = NAN;
+  for (const std::string& kind : {"csv", "ply", "tif"}) {
+    const fs::path good = dir / ("good_" + kind), bad = dir / ("bad_" + kind);
+    fs::create_directories(good);
+    fs::create_directories(bad);
+    if (kind == "csv") {
+      testing::WriteText(good, "a.csv", "t,x\n1,2.5\n2,\n");
+      testing::WriteText(bad, "a.csv", "t,x\n1,2.5\n2,nan\n");
+    } else if (kind == "ply") {
+      ply(good / "a.ply", 4.0f);
+      ply(bad / "a.ply", NAN);
+    } else {
+      ASSERT_TRUE(cv::imwrite((good / "a.tif").string(), finite));
+      ASSERT_TRUE(cv::imwrite((bad / "a.tif").string(), with_nan));
+    }
+    testing::ExpectNoNonFinite(good);
+    EXPECT_NONFATAL_FAILURE(testing::ExpectNoNonFinite(bad), "");
+  }
 }
 
 }  // namespace

@@ -273,7 +273,8 @@ std::string KillWhen(const std::string& command, const std::string& marker, bool
 // A damaged but usable survey (two bad frames, bad records in three raw
 // logs): the run completes, names every damaged item in the report, and
 // its trajectory and DEM are as accurate as the undamaged survey's
-// (trajectory RMS within 1.2x, DEM RMS within 1.1x).
+// (trajectory RMS within 1.2x, DEM RMS within 1.1x), and no file it wrote
+// holds a NaN where its format forbids one.
 TEST(SeamapRun, ADamagedButUsableSurveyCompletesAsAccurateAsTheCleanOne) {
   const fs::path dir = testing::FreshDir("SeamapRun.Damaged");
   const fs::path mission = dir / "mission";
@@ -323,6 +324,8 @@ TEST(SeamapRun, ADamagedButUsableSurveyCompletesAsAccurateAsTheCleanOne) {
   EXPECT_LE(damaged["trajectory"]["ate"]["rms_m"].get<double>(), 1.2 * clean["trajectory"]["ate"]["rms_m"].get<double>());
   EXPECT_LE(damaged["dem"]["raw"]["rms_m"].get<double>(), 1.1 * clean["dem"]["raw"]["rms_m"].get<double>());
   EXPECT_LE(damaged["dem"]["aligned"]["rms_m"].get<double>(), 1.1 * clean["dem"]["aligned"]["rms_m"].get<double>());
+  // Nothing non-finite where the formats forbid it, in products and work files.
+  testing::ExpectNoNonFinite(dir / "damaged");
 }
 
 TEST(SeamapRun, SigkillMidRunThenRerunCompletesWithIdenticalProducts) {

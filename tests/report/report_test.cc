@@ -2,6 +2,9 @@
 // summary, plots, stages and provenance; a product manifest whose sizes and
 // checksums are those of the files; a screenshot in headless Chromium.
 #include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -39,6 +42,30 @@ TEST(Report, SelfContainedPageWithSummaryPlotsAndProvenance) {
   EXPECT_GE(std::regex_search(html, std::regex("<svg[^>]*>")), true);
   // Self-contained: no external scripts, styles or images.
   EXPECT_FALSE(std::regex_search(html, std::regex(R"((src|href)\s*=\s*"(https?:)?//)"))) << "external resource";
+}
+
+// A fix far off (rejected by the gate) does not set the plan view's extent:
+// the view stays on the survey, and the legend counts the fix outside it.
+TEST(Report, AFarRejectedFixDoesNotShrinkThePlanView) {
+  const fs::path mission = testing::CopyTinyMission("Report.FarFix");
+  std::vector<std::string> fixes = testing::ReadLines(mission / "nav" / "usbl.csv");
+  fixes[1] = testing::WithCsvField(fixes[1], 1, "-43.0672883453");  // 556 m north
+  testing::WriteLines(mission / "nav" / "usbl.csv", fixes);
+  const fs::path out = mission.parent_path() / "out";
+  testing::Ingest(mission, out);
+  RunReport(ReportOptions{}, Workspace(out));
+  const std::string html = ReadTextFile(Workspace(out).Products().Report());
+  EXPECT_NE(html.find("fixes (rejected) (1 outside the view)"), std::string::npos);
+  // The plan view's north ticks (its first plot) stay within the survey's 30 m or so.
+  const size_t plan = html.find("Plan view"), end = html.find("</svg>", plan);
+  ASSERT_NE(plan, std::string::npos);
+  const std::string svg = html.substr(plan, end - plan);
+  const std::regex tick(R"(text-anchor="end">(-?[\d.]+)<)");
+  int ticks = 0;
+  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), tick); it != std::sregex_iterator(); ++it, ++ticks) {
+    EXPECT_LT(std::abs(std::stod((*it)[1].str())), 100.0) << "a north tick of the plan view";
+  }
+  EXPECT_GT(ticks, 2);
 }
 
 TEST(Report, ProductManifestMatchesTheFiles) {

@@ -3,9 +3,16 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
+#include <sstream>
+
+#include <gdal_priv.h>
 
 #include <gtest/gtest.h>
 
@@ -59,6 +66,130 @@ void ExpectErrorAt(const std::function<void()>& f, const std::string& where, con
     const std::string what = e.what();
     EXPECT_NE(what.find(where), std::string::npos) << what << "\n(expected at " << where << ")";
     EXPECT_NE(what.find(fragment), std::string::npos) << what;
+  }
+}
+
+namespace {
+
+// Text: tokens between separators; a JSON string's words are not numbers.
+void ExpectFiniteText(const fs::path& path) {
+  auto non_finite = [](std::string token) {
+    if (!token.empty() && (token[0] == '-' || token[0] == '+')) token.erase(0, 1);
+    for (char& ch : token) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    return token == "nan" || token == "inf" || token == "infinity";
+  };
+  const std::string text = ReadTextFile(path);
+  std::string token;
+  long line = 1;
+  bool quoted = false;
+  for (const char ch : text + "\n") {
+    if (ch == '"') quoted = !quoted;
+    if (quoted || std::string(",:[]{}\" \t\r\n").find(ch) == std::string::npos) {
+      if (!quoted) token += ch;
+      line += ch == '\n';
+      continue;
+    }
+    EXPECT_FALSE(non_finite(token)) << path << ":" << line << ": '" << token << "'";
+    token.clear();
+    line += ch == '\n';
+  }
+}
+
+// A PLY's first element (the vertices): every float and double finite.
+// Binary little endian or ASCII; scalar properties only (as vertices have).
+void ExpectFinitePly(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line, format;
+  long count = -1;  // of the first element
+  int elements = 0;
+  std::vector<std::string> types;  // of its properties
+  while (std::getline(in, line) && line.rfind("end_header", 0) != 0) {
+    std::istringstream words(line);
+    std::string key, type;
+    words >> key;
+    if (key == "format") words >> format;
+    if (key == "element" && elements++ == 0) words >> type >> count;
+    if (key == "property" && elements == 1) {
+      words >> type;
+      ASSERT_NE(type, "list") << path << ": a list property in the first element";
+      types.push_back(type);
+    }
+  }
+  ASSERT_TRUE(in) << path << ": no end_header";
+  ASSERT_GE(count, 0) << path << ": no element";
+  auto size = [](const std::string& t) -> size_t {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "double" || t == "float64") return 8;
+    return 4;
+  };
+  long bad = 0;
+  for (long v = 0; v < count && in; ++v) {
+    for (const std::string& t : types) {
+      double value = 0;
+      if (format == "ascii") {
+        std::string word;
+        in >> word;
+        value = std::strtod(word.c_str(), nullptr);
+      } else {
+        ASSERT_EQ(format, "binary_little_endian") << path;
+        char bytes[8];
+        in.read(bytes, static_cast<std::streamsize>(size(t)));
+        if (t == "float" || t == "float32") {
+          float f;
+          std::memcpy(&f, bytes, 4);
+          value = f;
+        } else if (t == "double" || t == "float64") {
+          std::memcpy(&value, bytes, 8);
+        }
+      }
+      bad += !std::isfinite(value);
+    }
+  }
+  EXPECT_TRUE(in) << path << ": fewer vertices than its header says";
+  EXPECT_EQ(bad, 0) << path << ": " << bad << " non-finite vertex values";
+}
+
+// A GeoTIFF: every sample finite or its band's nodata value.
+void ExpectFiniteRaster(const fs::path& path) {
+  GDALAllRegister();
+  GDALDataset* ds = static_cast<GDALDataset*>(GDALOpen(path.c_str(), GA_ReadOnly));
+  ASSERT_NE(ds, nullptr) << path;
+  for (int b = 1; b <= ds->GetRasterCount(); ++b) {
+    GDALRasterBand* band = ds->GetRasterBand(b);
+    int has_nodata = 0;
+    const double nodata = band->GetNoDataValue(&has_nodata);
+    std::vector<double> row(ds->GetRasterXSize());
+    long bad = 0;
+    for (int y = 0; y < ds->GetRasterYSize(); ++y) {
+      ASSERT_EQ(band->RasterIO(GF_Read, 0, y, ds->GetRasterXSize(), 1, row.data(), ds->GetRasterXSize(), 1,
+                               GDT_Float64, 0, 0),
+                CE_None)
+          << path;
+      for (const double v : row) {
+        const bool is_nodata = has_nodata && (v == nodata || (std::isnan(v) && std::isnan(nodata)));
+        bad += !std::isfinite(v) && !is_nodata;
+      }
+    }
+    EXPECT_EQ(bad, 0) << path << " band " << b << ": " << bad << " non-finite samples that are not its nodata";
+  }
+  GDALClose(ds);
+}
+
+}  // namespace
+
+void ExpectNoNonFinite(const fs::path& dir) {
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string ext = e.path().extension().string();
+    if (ext == ".csv" || ext == ".json" || ext == ".geojson" || ext == ".yaml" || ext == ".obj" || ext == ".g2o" ||
+        ext == ".txt") {
+      ExpectFiniteText(e.path());
+    } else if (ext == ".ply") {
+      ExpectFinitePly(e.path());
+    } else if (ext == ".tif") {
+      ExpectFiniteRaster(e.path());
+    }
   }
 }
 

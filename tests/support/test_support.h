@@ -44,6 +44,11 @@ fs::path WriteText(const fs::path& dir, const std::string& name, const std::stri
 // Expects `f` to throw a seamap::Error whose message contains `where` (the
 // file, and ":LINE:" when a line is expected) and `fragment`.
 void ExpectErrorAt(const std::function<void()>& f, const std::string& where, const std::string& fragment);
+// The property: no file under `dir` holds a NaN or an infinity where its
+// format forbids one: as text (CSV fields, JSON and YAML numbers, OBJ, g2o;
+// "no value" is an empty field or null), in a PLY's vertex properties, or in a
+// GeoTIFF other than as its nodata value.
+void ExpectNoNonFinite(const fs::path& dir);
 // "FILE:LINE:" as error messages print it.
 std::string At(const fs::path& file, long line);
 
