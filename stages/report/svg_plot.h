@@ -14,8 +14,9 @@ class SvgPlot {
 
   void AddLine(const std::vector<double>& x, const std::vector<double>& y, const std::string& colour,
                const std::string& label, bool dashed = false);
-  // `extent` false: the points do not widen the view (outliers such as
-  // rejected fixes); those outside it are left out and counted in the legend.
+  // `extent` false: outliers (rejected fixes): only the points within one
+  // span of the other series' view widen it; those outside it are left out
+  // and counted in the legend.
   void AddPoints(const std::vector<double>& x, const std::vector<double>& y, const std::string& colour,
                  const std::string& label, bool extent = true);
   // Series with an empty label are drawn without a legend entry.
