@@ -188,7 +188,8 @@ std::vector<SkippedPair> SkipBadPairs(const std::vector<ingest::BadPair>& bad, c
                   survey->pairs[b.pair].time_s,
                   b.path,
                   b.why,
-                  std::nullopt};
+                  std::nullopt,
+                  survey->pairs[b.pair].left};
     if (prior.has_prior) s.north_east_m = prior.position_ned_m.head<2>();
     skipped.push_back(std::move(s));
     drop[b.pair] = true;

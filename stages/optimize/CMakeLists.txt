@@ -1,1 +1,1 @@
-seamap_add_stage(optimize SRCS optimize.cc PRIVATE_DEPS opencv_imgcodecs)
+seamap_add_stage(optimize SRCS optimize.cc bridge.cc PRIVATE_DEPS opencv_imgcodecs)

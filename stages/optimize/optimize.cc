@@ -12,6 +12,7 @@
 #include <spdlog/spdlog.h>
 #include <Eigen/LU>
 
+#include "bridge.h"
 #include "seamap/core/error.h"
 #include "seamap/core/fs.h"
 #include "seamap/core/logging.h"
@@ -278,6 +279,7 @@ StageManifest OptimizeManifest(const OptimizeOptions& options, const Workspace& 
                       {"reprojection_rms_px", g.reprojection_rms_px},
                       {"loops", summary.loops},
                       {"loops_downweighted", summary.loops_downweighted},
+                      {"bridged_pairs", summary.bridged},
                       {"loops_in_bundle", g.loops_in_bundle},
                       {"rig_refined", options.bundle.refine_rig && options.bundle.enabled && !input.tracks.empty()},
                       {"rig_rotation_change_deg", rig_change.rotation_deg},
@@ -349,8 +351,13 @@ OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& wor
   RigFile rig = ReadRigFile(ingest.Rig().string());
   rig.stereo.right_from_left = g.right_from_left;
   WriteRigFile(rig, staged.Rig().string());
-  WriteTrajectoryCsv(trajectory.rows, csv.temp_path().string());
-  WriteTrajectoryGeojson(trajectory.rows, info.name, geojson.temp_path().string());
+  // The product also has a row for each pair ingest skipped, bridged by the navigation.
+  const std::vector<TrajectoryRow> product_rows =
+      WithBridgedPairs(trajectory.rows, navigation ? ReadPosePriors(ingest.Navigation().string()) : std::vector<PosePrior>{},
+                       ReadSkippedPairs(ingest.SkippedImages().string()), options, rig.vehicle_from_camera, frame.get());
+  summary.bridged = static_cast<int>(product_rows.size() - trajectory.rows.size());
+  WriteTrajectoryCsv(product_rows, csv.temp_path().string());
+  WriteTrajectoryGeojson(product_rows, info.name, geojson.temp_path().string());
   WriteG2o(graph, g2o.temp_path().string());
   WriteColmapText(model, products.SparseDir());
   WriteSparsePly(model, frame.get(), info.utm, offset, products.SparsePly(), products.SparseGeoref());

@@ -479,7 +479,7 @@ TEST(DamagedInputCorpus, TheNoNonFinitePropertySeesNaNInTextPlyAndTiff) {
   const cv::Mat finite(4, 4, CV_32F, cv::Scalar(1.5f));
   cv::Mat with_nan = finite.clone();
   with_nan.at<float>(2, 1) = NAN;
-  for (const std::string& kind : {"csv", "ply", "tif"}) {
+  for (const std::string kind : {"csv", "ply", "tif"}) {
     const fs::path good = dir / ("good_" + kind), bad = dir / ("bad_" + kind);
     fs::create_directories(good);
     fs::create_directories(bad);

@@ -9,7 +9,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <fstream>
+#include <map>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -18,6 +21,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "seamap/pipeline/run.h"
+#include "seamap/formats/trajectory.h"
 #include "support/test_support.h"
 
 namespace seamap {
@@ -324,6 +328,25 @@ TEST(SeamapRun, ADamagedButUsableSurveyCompletesAsAccurateAsTheCleanOne) {
   EXPECT_LE(damaged["trajectory"]["ate"]["rms_m"].get<double>(), 1.2 * clean["trajectory"]["ate"]["rms_m"].get<double>());
   EXPECT_LE(damaged["dem"]["raw"]["rms_m"].get<double>(), 1.1 * clean["dem"]["raw"]["rms_m"].get<double>());
   EXPECT_LE(damaged["dem"]["aligned"]["rms_m"].get<double>(), 1.1 * clean["dem"]["aligned"]["rms_m"].get<double>());
+  // The two skipped pairs are in the trajectory product, bridged by the
+  // navigation: within 3 sigma of the ground truth, with sigmas at least
+  // their neighbours'.
+  const std::vector<TrajectoryRow> rows = ReadTrajectoryCsv(Workspace(dir / "damaged").Products().TrajectoryCsv().string());
+  std::map<std::string, TrajectoryRow> truth;
+  for (const TrajectoryRow& r : ReadTrajectoryCsv((mission / "gt" / "trajectory.csv").string())) truth[r.left] = r;
+  ASSERT_EQ(rows.size(), truth.size());
+  int bridged = 0;
+  for (size_t k = 1; k + 1 < rows.size(); ++k) {
+    if (!rows[k].bridged) continue;
+    ++bridged;
+    const TrajectoryRow& t = truth.at(rows[k].left);
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_LE(std::abs(rows[k].position_ned_m[j] - t.position_ned_m[j]), 3 * rows[k].sigma[j]) << rows[k].left;
+      EXPECT_GE(rows[k].sigma[j], std::min(rows[k - 1].sigma[j], rows[k + 1].sigma[j])) << rows[k].left;
+    }
+  }
+  EXPECT_EQ(bridged, 2);
+  EXPECT_EQ(damaged["trajectory"]["bridged"]["count"].get<int>(), 2);
   // Nothing non-finite where the formats forbid it, in products and work files.
   testing::ExpectNoNonFinite(dir / "damaged");
 }

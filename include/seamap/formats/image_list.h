@@ -53,8 +53,9 @@ struct SkippedPair {
   double time_s = 0.0;
   std::string image, why;  // the bad image, and what is wrong with it
   std::optional<Eigen::Vector2d> north_east_m;
+  std::string left;  // the pair's left image (its name in the trajectory product)
 };
-constexpr int kSkippedImagesFormatVersion = 1;
+constexpr int kSkippedImagesFormatVersion = 2;
 void WriteSkippedPairs(const std::vector<SkippedPair>& skipped, const std::string& path);
 std::vector<SkippedPair> ReadSkippedPairs(const std::string& path);
 

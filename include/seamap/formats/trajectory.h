@@ -3,7 +3,10 @@
 // Columns: time_s,left,latitude_deg,longitude_deg,north_m,east_m,depth_m,
 // roll_rad,pitch_rad,heading_rad,cam_x_m,cam_y_m,cam_z_m,cam_qw,cam_qx,cam_qy,
 // cam_qz,sigma_north_m,sigma_east_m,sigma_depth_m,sigma_roll_rad,
-// sigma_pitch_rad,sigma_heading_rad. Empty fields mean "unknown".
+// sigma_pitch_rad,sigma_heading_rad,bridged. Empty fields mean "unknown".
+// bridged (0 or 1; absent in version 1 files: 0) marks a pair that ingest
+// skipped for a bad image: its pose is the navigation's at its time,
+// corrected as its neighbours were, with sigmas that include the gap.
 #pragma once
 
 #include <string>
@@ -29,9 +32,10 @@ struct TrajectoryRow {
   Rigid3 world_from_camera;                                  // world = local NED, or first camera
   // 1-sigma of (north, east, depth, roll, pitch, heading); NaN when unknown.
   Eigen::Matrix<double, 6, 1> sigma = Eigen::Matrix<double, 6, 1>::Constant(std::numeric_limits<double>::quiet_NaN());
+  bool bridged = false;  // a skipped pair, bridged by the navigation (not from its images)
 };
 
-constexpr int kTrajectoryFormatVersion = 1;
+constexpr int kTrajectoryFormatVersion = 2;
 void WriteTrajectoryCsv(const std::vector<TrajectoryRow>& rows, const std::string& path);
 std::vector<TrajectoryRow> ReadTrajectoryCsv(const std::string& path);
 // WGS84 LineString of the vehicle track plus one Point per pair with its

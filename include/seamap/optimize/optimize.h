@@ -13,6 +13,7 @@ namespace seamap {
 
 struct OptimizeSummary {
   int poses = 0, loops = 0, loops_downweighted = 0, iterations = 0;
+  int bridged = 0;  // rows of the trajectory product for pairs ingest skipped
   double solve_s = 0, covariance_s = 0, wall_time_s = 0;
 };
 

@@ -106,7 +106,7 @@ void WriteSkippedPairs(const std::vector<SkippedPair>& skipped, const std::strin
   nlohmann::json list = nlohmann::json::array();
   for (const SkippedPair& p : skipped) {
     nlohmann::json j = {{"source", p.source}, {"line", p.line},     {"time_s", p.time_s}, {"image", p.image},
-                        {"why", p.why},       {"north_m", nullptr}, {"east_m", nullptr}};
+                        {"why", p.why},       {"north_m", nullptr}, {"east_m", nullptr}, {"left", p.left}};
     if (p.north_east_m) {
       j["north_m"] = p.north_east_m->x();
       j["east_m"] = p.north_east_m->y();
@@ -130,6 +130,7 @@ std::vector<SkippedPair> ReadSkippedPairs(const std::string& path) {
       p.time_s = k.at("time_s").get<double>();
       p.image = k.at("image").get<std::string>();
       p.why = k.at("why").get<std::string>();
+      p.left = k.at("left").get<std::string>();
       if (!k.at("north_m").is_null())
         p.north_east_m = Eigen::Vector2d(k.at("north_m").get<double>(), k.at("east_m").get<double>());
       out.push_back(std::move(p));

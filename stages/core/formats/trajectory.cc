@@ -14,7 +14,9 @@ const std::vector<std::string> kColumns = {
     "time_s",         "left",          "latitude_deg",  "longitude_deg",   "north_m",        "east_m",
     "depth_m",        "roll_rad",      "pitch_rad",     "heading_rad",     "cam_x_m",        "cam_y_m",
     "cam_z_m",        "cam_qw",        "cam_qx",        "cam_qy",          "cam_qz",         "sigma_north_m",
-    "sigma_east_m",   "sigma_depth_m", "sigma_roll_rad", "sigma_pitch_rad", "sigma_heading_rad"};
+    "sigma_east_m",   "sigma_depth_m", "sigma_roll_rad", "sigma_pitch_rad", "sigma_heading_rad", "bridged"};
+// Columns that files of an earlier version lack.
+constexpr size_t kRequiredColumns = 23;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 }  // namespace
 
@@ -35,7 +37,7 @@ void WriteTrajectoryCsv(const std::vector<TrajectoryRow>& rows, const std::strin
     for (int k = 0; k < 3; ++k) s << ',' << (r.has_camera ? FormatFixed(t[k], 6) : "");
     for (double v : {q.w(), q.x(), q.y(), q.z()}) s << ',' << (r.has_camera ? FormatFixed(v, 12) : "");
     for (int k = 0; k < 6; ++k) s << ',' << FormatNumber(r.sigma[k], 6);
-    s << '\n';
+    s << ',' << (r.bridged ? 1 : 0) << '\n';
   }
   out.Commit();
 }
@@ -43,7 +45,9 @@ void WriteTrajectoryCsv(const std::vector<TrajectoryRow>& rows, const std::strin
 std::vector<TrajectoryRow> ReadTrajectoryCsv(const std::string& path) {
   CsvReader csv(path);
   std::vector<int> c(kColumns.size());
-  for (size_t i = 0; i < kColumns.size(); ++i) c[i] = csv.RequireColumn(kColumns[i]);
+  for (size_t i = 0; i < kColumns.size(); ++i) {
+    c[i] = i < kRequiredColumns ? csv.RequireColumn(kColumns[i]) : csv.Column(kColumns[i]);
+  }
   std::vector<TrajectoryRow> rows;
   auto opt = [&](int k) { return csv.OptionalDouble(c[k]); };
   while (csv.Next()) {
@@ -69,6 +73,11 @@ std::vector<TrajectoryRow> ReadTrajectoryCsv(const std::string& path) {
       r.world_from_camera = Rigid3(q, t);
     }
     for (int k = 0; k < 6; ++k) r.sigma[k] = opt(17 + k).value_or(kNaN);
+    if (c[23] >= 0) {
+      const long bridged = csv.Integer(c[23]);
+      if (bridged != 0 && bridged != 1) csv.Fail("bridged: expected 0 or 1");
+      r.bridged = bridged == 1;
+    }
     rows.push_back(r);
   }
   return rows;
@@ -85,6 +94,7 @@ void WriteTrajectoryGeojson(const std::vector<TrajectoryRow>& rows, const std::s
     if (std::isfinite(depth)) coords.push_back(-depth);
     line.push_back(coords);
     json props = {{"time_s", r.time_s}, {"left", r.left}};
+    if (r.bridged) props["bridged"] = true;
     if (std::isfinite(depth)) props["depth_m"] = depth;
     if (r.has_vehicle) props["heading_rad"] = r.rpy_rad.z();
     const char* names[] = {"sigma_north_m", "sigma_east_m", "sigma_depth_m", "sigma_roll_rad", "sigma_pitch_rad",

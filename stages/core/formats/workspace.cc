@@ -46,7 +46,8 @@ std::vector<fs::path> Workspace::LoopsInputs() const {
 
 std::vector<fs::path> Workspace::OptimizeInputs() const {
   std::vector<fs::path> in = LoopsInputs();
-  for (const fs::path& p : {Ingest().MissionInfo(), Odometry().Tracks(), Loops().Tracks(), Products().Loops()}) {
+  for (const fs::path& p : {Ingest().MissionInfo(), Ingest().SkippedImages(), Odometry().Tracks(), Loops().Tracks(),
+                            Products().Loops()}) {
     in.push_back(p);
   }
   return in;

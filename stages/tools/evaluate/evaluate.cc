@@ -75,16 +75,29 @@ nlohmann::json TrajectoryMetrics(const std::vector<TrajectoryRow>& gt, const std
   for (const TrajectoryRow& r : est) by_name[r.left] = &r;
   std::vector<const TrajectoryRow*> g, e;
   int unmatched = 0;
+  // The pairs skipped for a bad image, bridged by the navigation: scored apart.
+  Stats bridged;
+  double bridged_nees = 0;
   for (const TrajectoryRow& r : gt) {
     auto it = by_name.find(r.left);
     if (it == by_name.end() || !it->second->has_camera || !r.has_camera) {
       ++unmatched;
       continue;
     }
+    if (it->second->bridged) {
+      const Eigen::Vector3d d = it->second->position_ned_m - r.position_ned_m;
+      bridged.Add(d.norm());
+      bridged_nees += std::pow(d.x() / it->second->sigma[0], 2) + std::pow(d.y() / it->second->sigma[1], 2);
+      continue;
+    }
     g.push_back(&r);
     e.push_back(it->second);
   }
   nlohmann::json out = {{"pairs", g.size()}, {"pairs_without_estimate", unmatched}};
+  if (bridged.n > 0) {
+    out["bridged"] = bridged.Json();
+    out["bridged"]["mean_nees_per_dof"] = bridged_nees / bridged.n / 2.0;
+  }
   if (g.size() < 3) return out;
 
   // Absolute error of the left-camera positions, raw and after the best rigid alignment.
