@@ -347,6 +347,10 @@ TEST(SeamapRun, ADamagedButUsableSurveyCompletesAsAccurateAsTheCleanOne) {
   }
   EXPECT_EQ(bridged, 2);
   EXPECT_EQ(damaged["trajectory"]["bridged"]["count"].get<int>(), 2);
+  // evaluate matches the edges and loops (which index the pairs kept) to the truth by image.
+  EXPECT_LE(damaged["odometry_edges"]["translation_rms_m"].get<double>(),
+            2 * clean["odometry_edges"]["translation_rms_m"].get<double>());
+  EXPECT_EQ(damaged["loops"]["false_accepted"].get<int>(), clean["loops"]["false_accepted"].get<int>());
   // Nothing non-finite where the formats forbid it, in products and work files.
   testing::ExpectNoNonFinite(dir / "damaged");
 }

@@ -17,6 +17,7 @@
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
 #include "seamap/camera/footprint.h"
+#include "seamap/formats/image_list.h"
 #include "seamap/formats/loops.h"
 #include "seamap/formats/odometry.h"
 #include "seamap/formats/pose_priors.h"
@@ -330,6 +331,25 @@ nlohmann::json LoopMetrics(const std::vector<TrajectoryRow>& gt, const std::vect
 
 // The optimised vehicle poses' full covariances against their true errors
 // over (north, east, depth, roll, pitch, heading).
+// The ground-truth rows in the order of the workspace's pairs (ingest's
+// images.csv, matched by left image name), which the odometry edges, loops
+// and poses index: the pairs ingest skipped leave gaps in the truth's order.
+// An error naming images.csv when a pair has no truth.
+std::vector<TrajectoryRow> TruthPerPair(const std::vector<TrajectoryRow>& gt, const fs::path& images) {
+  if (!fs::exists(images)) return gt;
+  std::map<std::string, const TrajectoryRow*> by_name;
+  for (const TrajectoryRow& r : gt) by_name[r.left] = &r;
+  std::vector<TrajectoryRow> out;
+  for (const ImagePair& p : ReadImageList(images.string())) {
+    const auto it = by_name.find(fs::path(p.left).filename().string());
+    if (it == by_name.end()) {
+      throw InputError(images.string(), 0, "pair " + p.left + " has no ground-truth row");
+    }
+    out.push_back(*it->second);
+  }
+  return out;
+}
+
 nlohmann::json PoseConsistency(const std::vector<TrajectoryRow>& gt, const std::vector<PosePrior>& poses) {
   double nees = 0;
   int count = 0;
@@ -395,6 +415,7 @@ nlohmann::json RunEvaluate(const EvaluateOptions& options) {
   }
   result["trajectory_file"] = trajectory.filename().string();
   const Workspace workspace(products.dir.parent_path());
+  if (!gt_rows.empty()) gt_rows = TruthPerPair(gt_rows, workspace.Ingest().Images());
   const OdometryFiles odometry = workspace.Odometry();
   if (fs::exists(odometry.Edges())) {
     result["odometry_edges"] = EdgeMetrics(gt_rows, gt_kitti, ReadOdometryEdges(odometry.Edges().string()));
