@@ -5,7 +5,8 @@
 # scripts/damage-survey.py. `seamap run` on it and on the clean survey; prints
 # whether the run completed, whether every damaged item is listed in the
 # report, and the trajectory and DEM errors against the truth, damaged over
-# clean (targets: completes, all listed, trajectory RMS <= 1.2x, DEM RMS <= 1.1x).
+# clean (targets: completes, all listed, trajectory RMS <= 1.2x, DEM RMS <= 1.1x;
+# the DEM raw, after the best shift, and after the best shift and yaw).
 # Not part of ctest.
 # Usage: scripts/bench-damage.sh [WORK_DIR] [SEED=1] [FRAMES=0.01] [RECORDS=0.005]
 . "$(dirname "$0")/bench-common.sh" bench-damage "${1:-}"
@@ -55,6 +56,10 @@ line("trajectory RMS (ATE)", c["trajectory"]["ate"]["rms_m"], d["trajectory"]["a
 line("trajectory RMS (ATE after alignment)", c["trajectory"]["ate_aligned"]["rms_m"], d["trajectory"]["ate_aligned"]["rms_m"], 1.2)
 line("DEM RMS (raw)", c["dem"]["raw"]["rms_m"], d["dem"]["raw"]["rms_m"], 1.1)
 line("DEM RMS (after the best horizontal shift)", c["dem"]["aligned"]["rms_m"], d["dem"]["aligned"]["rms_m"], 1.1)
+line("DEM RMS (after the best horizontal shift and yaw)", c["dem"]["rigid_horizontal"]["errors"]["rms_m"],
+     d["dem"]["rigid_horizontal"]["errors"]["rms_m"], 1.1)
+print("  DEM best yaw: clean %.3f deg, damaged %.3f deg" % (c["dem"]["rigid_horizontal"]["yaw_deg"],
+      d["dem"]["rigid_horizontal"]["yaw_deg"]))
 print("  pairs scored: clean %d, damaged %d (%d without an estimate)" % (
     c["trajectory"]["pairs"], d["trajectory"]["pairs"], d["trajectory"]["pairs_without_estimate"]))
 EOF

@@ -27,6 +27,14 @@ Rigid3 NavigationAt(const std::vector<PosePrior>& nav, double time_s) {
 
 }  // namespace
 
+void SetGeodetic(const LocalNedFrame* frame, TrajectoryRow* row) {
+  if (!frame) return;
+  const GeodeticPoint geo = frame->ToGeodetic({row->position_ned_m.x(), row->position_ned_m.y(), 0.0});
+  row->has_geodetic = true;
+  row->latitude_deg = geo.latitude_deg;
+  row->longitude_deg = geo.longitude_deg;
+}
+
 std::vector<TrajectoryRow> WithBridgedPairs(const std::vector<TrajectoryRow>& rows,
                                             const std::vector<PosePrior>& navigation,
                                             const std::vector<SkippedPair>& skipped, const OptimizeOptions& options,
@@ -76,12 +84,7 @@ std::vector<TrajectoryRow> WithBridgedPairs(const std::vector<TrajectoryRow>& ro
       }
       b.sigma[k] = std::sqrt(var + 1.0 / bridge_inverse);
     }
-    if (frame) {
-      const GeodeticPoint geo = frame->ToGeodetic({vehicle.translation.x(), vehicle.translation.y(), 0.0});
-      b.has_geodetic = true;
-      b.latitude_deg = geo.latitude_deg;
-      b.longitude_deg = geo.longitude_deg;
-    }
+    SetGeodetic(frame, &b);
     out.push_back(b);
   }
   std::stable_sort(out.begin(), out.end(), [](const TrajectoryRow& a, const TrajectoryRow& b) { return a.time_s < b.time_s; });

@@ -12,6 +12,10 @@
 
 namespace seamap {
 
+// Sets `row`'s geodetic columns from its vehicle position with a `frame`
+// (may be null: nothing set).
+void SetGeodetic(const LocalNedFrame* frame, TrajectoryRow* row);
+
 // `rows` (the optimised pairs, in time order, with vehicle poses) with a row
 // for each of `skipped` merged in by time. A bridged pose is the
 // navigation's at its time (`navigation`: the solution at the sensor rate)

@@ -126,12 +126,7 @@ TrajectoryProduct TrajectoryOf(const MissionGraphInput& input, const MissionGrap
     r.position_ned_m = v.translation;
     r.rpy_rad = p.rpy_rad;
     r.sigma = p.covariance.diagonal().cwiseMax(0).cwiseSqrt();
-    if (frame) {
-      const GeodeticPoint geo = frame->ToGeodetic({v.translation.x(), v.translation.y(), 0.0});
-      r.has_geodetic = true;
-      r.latitude_deg = geo.latitude_deg;
-      r.longitude_deg = geo.longitude_deg;
-    }
+    SetGeodetic(frame, &r);
   }
   return product;
 }
@@ -352,9 +347,12 @@ OptimizeSummary RunOptimize(const OptimizeOptions& options, const Workspace& wor
   rig.stereo.right_from_left = g.right_from_left;
   WriteRigFile(rig, staged.Rig().string());
   // The product also has a row for each pair ingest skipped, bridged by the navigation.
-  const std::vector<TrajectoryRow> product_rows =
-      WithBridgedPairs(trajectory.rows, navigation ? ReadPosePriors(ingest.Navigation().string()) : std::vector<PosePrior>{},
-                       ReadSkippedPairs(ingest.SkippedImages().string()), options, rig.vehicle_from_camera, frame.get());
+  // (The navigation at the sensor rate is read only when there is something to bridge.)
+  const std::vector<SkippedPair> skipped = ReadSkippedPairs(ingest.SkippedImages().string());
+  const std::vector<TrajectoryRow> product_rows = WithBridgedPairs(
+      trajectory.rows,
+      navigation && !skipped.empty() ? ReadPosePriors(ingest.Navigation().string()) : std::vector<PosePrior>{},
+      skipped, options, rig.vehicle_from_camera, frame.get());
   summary.bridged = static_cast<int>(product_rows.size() - trajectory.rows.size());
   WriteTrajectoryCsv(product_rows, csv.temp_path().string());
   WriteTrajectoryGeojson(product_rows, info.name, geojson.temp_path().string());

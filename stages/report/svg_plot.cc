@@ -46,28 +46,24 @@ void SvgPlot::AddPoints(const std::vector<double>& x, const std::vector<double>&
 
 std::string SvgPlot::Render(int width, int height) const {
   double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-  for (const Series& s : series_) {
-    for (size_t i = 0; i < s.x.size() && s.extent; ++i) {
-      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
-      x0 = std::min(x0, s.x[i]);
-      x1 = std::max(x1, s.x[i]);
-      y0 = std::min(y0, s.y[i]);
-      y1 = std::max(y1, s.y[i]);
+  // The view over the points of the series with (or without) `extent` that `keep`.
+  const auto widen = [&](bool extent, const auto& keep) {
+    for (const Series& s : series_) {
+      for (size_t i = 0; i < s.x.size() && s.extent == extent; ++i) {
+        if (!keep(s.x[i], s.y[i])) continue;
+        x0 = std::min(x0, s.x[i]);
+        x1 = std::max(x1, s.x[i]);
+        y0 = std::min(y0, s.y[i]);
+        y1 = std::max(y1, s.y[i]);
+      }
     }
-  }
+  };
+  widen(true, [](double x, double y) { return std::isfinite(x) && std::isfinite(y); });
   if (x0 > x1) return "";
   // Outlier series widen the view only with their points near it (within
   // one span of it either way).
   const double near_x0 = 2 * x0 - x1, near_x1 = 2 * x1 - x0, near_y0 = 2 * y0 - y1, near_y1 = 2 * y1 - y0;
-  for (const Series& s : series_) {
-    for (size_t i = 0; i < s.x.size() && !s.extent; ++i) {
-      if (!(s.x[i] >= near_x0 && s.x[i] <= near_x1 && s.y[i] >= near_y0 && s.y[i] <= near_y1)) continue;
-      x0 = std::min(x0, s.x[i]);
-      x1 = std::max(x1, s.x[i]);
-      y0 = std::min(y0, s.y[i]);
-      y1 = std::max(y1, s.y[i]);
-    }
-  }
+  widen(false, [&](double x, double y) { return x >= near_x0 && x <= near_x1 && y >= near_y0 && y <= near_y1; });
   if (x1 - x0 < 1e-9) x0 -= 0.5, x1 += 0.5;
   if (y1 - y0 < 1e-9) y0 -= 0.5, y1 += 0.5;
   const double pad_x = 0.04 * (x1 - x0), pad_y = 0.06 * (y1 - y0);

@@ -46,6 +46,38 @@ TEST(TinyProducts, DemOrthoMeshAndReportMatchTheTrueSeafloor) {
   EXPECT_GT(ratio, 0.5) << m.dump(1);
   EXPECT_LT(ratio, 2.5) << m.dump(1);
   EXPECT_GT(m["completeness"]["fraction"].get<double>(), 0.95) << m.dump(1);
+  // The rigid alignment sees a rotation about the vertical: against the truth
+  // turned by 2 degrees (counter-clockwise, about its centre), its yaw is
+  // 2 degrees more and its errors as before, while the shift alone is worse.
+  const nlohmann::json& rigid = m["rigid_horizontal"];
+  EXPECT_LE(rigid["errors"]["rms_m"].get<double>(), m["aligned"]["rms_m"].get<double>()) << m.dump(1);
+  {
+    const fs::path turned_gt = out / "turned_gt";
+    fs::create_directories(turned_gt);
+    for (const char* name : {"simulation.yaml", "trajectory.csv"}) {
+      fs::copy_file(testing::TinySurvey() / "gt" / name, turned_gt / name, fs::copy_options::overwrite_existing);
+    }
+    const GeoRaster truth = ReadGeoTiff((testing::TinySurvey() / "gt" / "dem.tif").string());
+    GeoRaster turned = truth;
+    turned.bands[0] = truth.bands[0].clone();  // (cv::Mat copies share their pixels)
+    const double angle = 2 * M_PI / 180, cx = truth.CellX(truth.Width() / 2), cy = truth.CellY(truth.Height() / 2);
+    for (int r = 0; r < truth.Height(); ++r) {
+      for (int c = 0; c < truth.Width(); ++c) {
+        const double x = truth.CellX(c) - cx, y = truth.CellY(r) - cy;
+        turned.bands[0].at<float>(r, c) = static_cast<float>(truth.Sample(
+            0, cx + std::cos(angle) * x + std::sin(angle) * y, cy - std::sin(angle) * x + std::cos(angle) * y));
+      }
+    }
+    WriteGeoTiff(turned, (turned_gt / "dem.tif").string());
+    EvaluateOptions t = e;
+    t.gt = turned_gt.string();
+    const nlohmann::json tm = RunEvaluate(t)["dem"];
+    EXPECT_NEAR(tm["rigid_horizontal"]["yaw_deg"].get<double>(), rigid["yaw_deg"].get<double>() + 2, 0.05)
+        << tm.dump(1);
+    EXPECT_LT(tm["rigid_horizontal"]["errors"]["rms_m"].get<double>(), 1.1 * rigid["errors"]["rms_m"].get<double>())
+        << tm.dump(1);
+    EXPECT_GT(tm["aligned"]["rms_m"].get<double>(), 1.5 * m["aligned"]["rms_m"].get<double>()) << tm.dump(1);
+  }
 
   // The report's difference to a reference DEM: against the truth, the
   // unaligned error evaluate measures (at the overview's cells); against the

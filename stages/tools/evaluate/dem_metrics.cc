@@ -29,13 +29,22 @@ struct ErrorStats {
   }
 };
 
-// Errors of the cells against the truth shifted by (dx, dy): DEM(x) - truth(x + d).
-ErrorStats Errors(const std::vector<Cell>& cells, const GeoRaster& truth, double dx, double dy, bool full) {
+// Where a DEM cell is compared with the truth: its position rotated by `yaw`
+// (radians, counter-clockwise in the CRS) about (cx, cy), then shifted by (dx, dy).
+struct Placement {
+  double dx = 0, dy = 0, yaw = 0, cx = 0, cy = 0;
+  // (Written so that yaw 0 is exactly the shift.)
+  double X(double x, double y) const { return x + dx + ((std::cos(yaw) - 1) * (x - cx) - std::sin(yaw) * (y - cy)); }
+  double Y(double x, double y) const { return y + dy + (std::sin(yaw) * (x - cx) + (std::cos(yaw) - 1) * (y - cy)); }
+};
+
+// Errors of the cells against the truth through `at`: DEM(x) - truth(at(x)).
+ErrorStats Errors(const std::vector<Cell>& cells, const GeoRaster& truth, const Placement& at, bool full) {
   ErrorStats s;
   std::vector<double> abs_errors;
   double sum = 0, sum2 = 0, ratio2 = 0;
   for (const Cell& c : cells) {
-    const double t = truth.Sample(0, c.x + dx, c.y + dy);
+    const double t = truth.Sample(0, at.X(c.x, c.y), at.Y(c.x, c.y));
     if (std::isnan(t)) continue;
     const double e = c.z - t;
     sum += e;
@@ -152,6 +161,44 @@ nlohmann::json Completeness(const GeoRaster& dem, const GeoRaster& truth, double
           {"fraction", footprint ? static_cast<double>(covered) / footprint : 0.0}};
 }
 
+// The rigid horizontal placement (shift and yaw about the cells' centroid)
+// of least RMS, by Gauss-Newton from the best shift `start` (the truth's
+// slopes by central differences over one of its cells). A survey that is
+// right but for a small rotation about the vertical (within the compass's
+// sigma) is far off by the shift alone at its edges.
+Placement BestRigid(const std::vector<Cell>& cells, const GeoRaster& truth, Placement start) {
+  for (const Cell& c : cells) start.cx += c.x / cells.size(), start.cy += c.y / cells.size();
+  Placement best = start;
+  double best_rms = Errors(cells, truth, best, false).rms;
+  const double h = truth.cell_size_m;
+  for (int iteration = 0; iteration < 20; ++iteration) {
+    Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+    for (const Cell& c : cells) {
+      const double x = best.X(c.x, c.y), y = best.Y(c.x, c.y);
+      const double t = truth.Sample(0, x, y);
+      const double gx = (truth.Sample(0, x + h, y) - truth.Sample(0, x - h, y)) / (2 * h);
+      const double gy = (truth.Sample(0, x, y + h) - truth.Sample(0, x, y - h)) / (2 * h);
+      if (!std::isfinite(t) || !std::isfinite(gx) || !std::isfinite(gy)) continue;
+      // d(at)/d(yaw) is the placed point's offset from the centre, turned by 90 degrees.
+      const Eigen::Vector3d jacobian(gx, gy, -gx * (y - best.dy - best.cy) + gy * (x - best.dx - best.cx));
+      normal += jacobian * jacobian.transpose();
+      rhs += jacobian * (c.z - t);
+    }
+    if (normal.determinant() <= 0) break;
+    const Eigen::Vector3d step = normal.ldlt().solve(rhs);
+    Placement next = best;
+    next.dx += step.x(), next.dy += step.y(), next.yaw += step.z();
+    const ErrorStats s = Errors(cells, truth, next, false);
+    if (s.count < static_cast<long>(cells.size() * 9 / 10) || s.rms >= best_rms) break;
+    const bool converged = best_rms - s.rms < 1e-6 * best_rms;
+    best = next;
+    best_rms = s.rms;
+    if (converged) break;
+  }
+  return best;
+}
+
 }  // namespace
 
 nlohmann::json DemMetrics(const fs::path& dem_path, const fs::path& truth_path, const Workspace& workspace) {
@@ -180,7 +227,7 @@ nlohmann::json DemMetrics(const fs::path& dem_path, const fs::path& truth_path, 
     const double cx = bx, cy = by;
     for (double dx = cx - span; dx <= cx + span + 1e-9; dx += step) {
       for (double dy = cy - span; dy <= cy + span + 1e-9; dy += step) {
-        const ErrorStats s = Errors(sample, truth, dx, dy, false);
+        const ErrorStats s = Errors(sample, truth, {dx, dy}, false);
         // Most of the cells must overlap the truth.
         if (s.count < static_cast<long>(sample.size() * 9 / 10) || s.rms >= best) continue;
         best = s.rms;
@@ -189,11 +236,17 @@ nlohmann::json DemMetrics(const fs::path& dem_path, const fs::path& truth_path, 
       }
     }
   }
+  const Placement rigid = BestRigid(sample, truth, {bx, by});
   nlohmann::json j = {{"cells", cells.size()},
                       {"cell_size_m", dem.cell_size_m},
-                      {"raw", Errors(cells, truth, 0, 0, true).Json()},
+                      {"raw", Errors(cells, truth, {}, true).Json()},
                       {"horizontal_shift_m", {bx, by}},
-                      {"aligned", Errors(cells, truth, bx, by, true).Json()}};
+                      {"aligned", Errors(cells, truth, {bx, by}, true).Json()},
+                      {"rigid_horizontal",
+                       {{"shift_m", {rigid.dx, rigid.dy}},
+                        {"yaw_deg", rigid.yaw * 180 / M_PI},
+                        {"about_m", {rigid.cx, rigid.cy}},
+                        {"errors", Errors(cells, truth, rigid, true).Json()}}}};
   const nlohmann::json completeness = Completeness(dem, truth, bx, by, workspace);
   if (!completeness.is_null()) j["completeness"] = completeness;
   return j;
