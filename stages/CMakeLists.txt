@@ -38,6 +38,7 @@ seamap_add_library(seamap_core
     core/geometry/rotation.cc
     core/geometry/thinning.cc
     core/graph/bundle_adjustment.cc
+    core/graph/marginals.cc
     core/graph/mission_graph.cc
     core/graph/mission_graph_points.cc
     core/graph/mission_graph_poses.cc
@@ -50,7 +51,7 @@ seamap_add_library(seamap_core
     Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
     nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads
   PRIVATE_DEPS
-    yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES} OpenMeshCore pcl_common pcl_io pcl_filters)
+    yaml-cpp GDAL::GDAL ${GeographicLib_LIBRARIES} OpenMeshCore pcl_common pcl_io pcl_filters SuiteSparse::CHOLMOD)
 # stages/core/ mirrors include/seamap/ module by module; its private headers
 # are included as "core/<name>.h".
 target_include_directories(seamap_core PRIVATE ${GeographicLib_INCLUDE_DIRS} ${CMAKE_CURRENT_SOURCE_DIR}/core)

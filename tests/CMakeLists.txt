@@ -41,6 +41,7 @@ seamap_add_test(odometry_realdata_test LABEL realdata SRCS odometry/odometry_rea
   DEPS seamap_odometry seamap_ingest seamap_evaluate)
 seamap_add_test(pose_graph_test LABEL unit SRCS graph/pose_graph_test.cc DEPS seamap_core)
 seamap_add_test(pose_graph_costs_test LABEL unit SRCS graph/pose_graph_costs_test.cc DEPS seamap_core)
+seamap_add_test(marginals_test LABEL unit SRCS graph/marginals_test.cc DEPS seamap_core Ceres::ceres)
 target_include_directories(pose_graph_costs_test PRIVATE ${PROJECT_SOURCE_DIR}/stages/core)
 seamap_add_test(mission_graph_test LABEL unit SRCS graph/mission_graph_test.cc DEPS seamap_loops)
 seamap_add_test(loops_test LABEL stage FIXTURES tiny SRCS loops/loops_test.cc

@@ -21,6 +21,7 @@
 #include "seamap/formats/image_list.h"
 #include "seamap/formats/rig.h"
 #include "seamap/formats/trajectory.h"
+#include "seamap/graph/marginals.h"
 
 namespace seamap {
 
@@ -273,7 +274,7 @@ class MissionGraph {
     for (int k = 0; k < n_; ++k) result->world_from_vehicle[k] = LoadPose(PoseOf(k));
   }
 
-  // Covariances (Ceres on SuiteSparse QR): every pose's, then the cross
+  // Covariances (MarginalCovariances): every pose's, then the cross
   // covariances of the pairs `cross_pairs_of` names (may be empty); the
   // gauge pose's are zero. Sets result's covariances, cross_pairs and
   // covariance_s; throws Error when a pose is not constrained.
@@ -585,27 +586,21 @@ class MissionGraph {
   bool IsFree(int k) const { return navigation_ || k != 0; }
 
   // The covariances of the pose blocks (i, j) into *out, in order (zero
-  // where a pose is the gauge), over (r, t): Ceres' quaternion tangent turns
-  // by twice its norm, so the rotation vector is 2 delta.
+  // where a pose is the gauge), over (r, t): the points Schur-complemented
+  // out, the rest inverted on its sparse factor's pattern; Ceres'
+  // quaternion tangent turns by twice its norm, so the rotation vector is 2 delta.
   void ComputeCovariances(const std::vector<std::pair<int, int>>& blocks, std::vector<Matrix6d>* out) {
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::SPARSE_QR;
-    co.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-    co.num_threads = options_.threads;
     Matrix6d scale = Matrix6d::Identity();
     scale.topLeftCorner<3, 3>() *= 2.0;
-    ceres::Covariance covariance(co);
     std::vector<std::pair<const double*, const double*>> wanted;
-    for (const auto& [i, j] : blocks) {
-      if (IsFree(i) && IsFree(j)) wanted.emplace_back(PoseOf(i), PoseOf(j));
-    }
-    if (!covariance.Compute(wanted, &problem_)) {
-      throw Error(source_ + ": the pose covariances cannot be computed (a pose is not constrained)");
-    }
-    for (const auto& [i, j] : blocks) {
-      Eigen::Matrix<double, 6, 6, Eigen::RowMajor> tangent = Eigen::Matrix<double, 6, 6, Eigen::RowMajor>::Zero();
-      if (IsFree(i) && IsFree(j)) covariance.GetCovarianceBlockInTangentSpace(PoseOf(i), PoseOf(j), tangent.data());
-      out->push_back(scale * tangent * scale);
+    for (const auto& [i, j] : blocks) wanted.emplace_back(PoseOf(i), PoseOf(j));
+    const double* points = parameters_.data() + FirstPoint(n_);
+    const double* end = parameters_.data() + parameters_.size();
+    const std::vector<Eigen::MatrixXd> tangent = MarginalCovariances(
+        problem_, [&](const double* block) { return block >= points && block < end; }, wanted, source_);
+    for (size_t k = 0; k < blocks.size(); ++k) {
+      const bool free = IsFree(blocks[k].first) && IsFree(blocks[k].second);
+      out->push_back(free ? Matrix6d(scale * tangent[k] * scale) : Matrix6d::Zero());
     }
   }
 

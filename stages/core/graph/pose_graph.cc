@@ -17,6 +17,7 @@
 #include "seamap/core/error.h"
 #include "seamap/core/logging.h"
 #include "seamap/core/timer.h"
+#include "seamap/graph/marginals.h"
 #include "graph/pose_graph_costs.h"
 
 namespace seamap {
@@ -525,11 +526,6 @@ void Refinement::Solve(const PoseGraph& g, PoseGraphSummary* summary) {
 void Refinement::Covariances(const std::vector<int>& anchors, const std::string& source, PoseGraphSummary* summary) {
   const int d = d_;
   const size_t n = n_;
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::SPARSE_QR;
-  co.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-  co.num_threads = options_.threads;
-  ceres::Covariance covariance(co);
   std::vector<std::pair<const double*, const double*>> wanted;
   std::vector<bool> free(n, true);
   for (int a : anchors) free[static_cast<size_t>(a)] = false;
@@ -544,32 +540,23 @@ void Refinement::Covariances(const std::vector<int>& anchors, const std::string&
       wanted.emplace_back(TranslationBlock(i), TranslationBlock(i));
     }
   }
-  if (!covariance.Compute(wanted, &problem_)) {
-    throw Error(source + ": the covariance cannot be computed (the information matrix is rank deficient)");
-  }
+  const std::vector<Eigen::MatrixXd> blocks =
+      MarginalCovariances(problem_, [](const double*) { return false; }, wanted, source);
   summary->covariances.assign(n, Eigen::MatrixXd::Zero(d == 3 ? 6 : 3, d == 3 ? 6 : 3));
+  auto next = blocks.begin();
   for (size_t k = 0; k < n; ++k) {
     if (!free[k]) continue;
-    const int i = static_cast<int>(k);
     Eigen::MatrixXd& c = summary->covariances[k];
     if (d == 3) {
-      Eigen::Matrix<double, 6, 6, Eigen::RowMajor> tangent;
-      covariance.GetCovarianceBlockInTangentSpace(PoseBlock(i), PoseBlock(i), tangent.data());
       // Ceres' quaternion tangent turns by twice its norm: the rotation vector is 2 delta.
       Eigen::Matrix<double, 6, 6> scale = Eigen::Matrix<double, 6, 6>::Identity();
       scale.topLeftCorner<3, 3>() *= 2.0;
-      c = scale * tangent * scale;
+      c = scale * *next++ * scale;
     } else {
-      double rr = 0;
-      Eigen::Matrix<double, 1, 2> rt;
-      Eigen::Matrix<double, 2, 2, Eigen::RowMajor> tt;
-      covariance.GetCovarianceBlock(AngleBlock(i), AngleBlock(i), &rr);
-      covariance.GetCovarianceBlock(AngleBlock(i), TranslationBlock(i), rt.data());
-      covariance.GetCovarianceBlock(TranslationBlock(i), TranslationBlock(i), tt.data());
-      c(0, 0) = rr;
-      c.block<1, 2>(0, 1) = rt;
-      c.block<2, 1>(1, 0) = rt.transpose();
-      c.block<2, 2>(1, 1) = tt;
+      c(0, 0) = (*next++)(0, 0);
+      c.block<1, 2>(0, 1) = *next;
+      c.block<2, 1>(1, 0) = next++->transpose();
+      c.block<2, 2>(1, 1) = *next++;
     }
   }
 }
