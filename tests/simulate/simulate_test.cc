@@ -270,8 +270,16 @@ TEST(Simulate, OptionsCheck) {
   EXPECT_TRUE(o.Check(&why));
   o.preset = "huge";
   EXPECT_FALSE(o.Check(&why));
-  EXPECT_NE(why.find("tiny, small or medium"), std::string::npos);
+  EXPECT_NE(why.find("tiny, small, medium or large"), std::string::npos) << why;
   o.preset = "tiny";
+  o.lines = 1;  // a lawnmower has at least two strips
+  EXPECT_FALSE(o.Check(&why));
+  EXPECT_NE(why.find("lines"), std::string::npos) << why;
+  o.lines = 0;
+  o.line_length_m = 1;
+  EXPECT_FALSE(o.Check(&why));
+  o.line_length_m = 0;
+  EXPECT_TRUE(o.Check(&why)) << why;
   o.threads = -1;
   EXPECT_FALSE(o.Check(&why));
 }

@@ -26,6 +26,8 @@ struct SimulateOptions {
   std::string out;             // mission folder to create; an earlier simulated survey there is replaced
                                // (any other non-empty folder is refused)
   std::string preset;
+  int lines;                   // 0: the preset's
+  double line_length_m;        // 0: the preset's
   uint64_t seed = 1;           // same seed -> same files
   int threads;
   bool render_images = true;   // false: navigation and ground truth only (fast)

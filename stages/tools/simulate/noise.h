@@ -23,15 +23,39 @@ inline double LatticeValue(uint64_t seed, int64_t ix, int64_t iy, uint64_t chann
   return static_cast<double>(h >> 11) * (2.0 / 9007199254740992.0) - 1.0;
 }
 
+// The lattice values at the corners of cell (ix, iy) of a channel. Each
+// thread remembers the last cell asked of each channel: neighbouring samples
+// (pixels millimetres apart, against wavelengths of centimetres to metres)
+// mostly fall in the same cell, and the values are the same either way.
+struct LatticeCell {
+  uint64_t seed = 0, channel = ~0ull;
+  int64_t ix = 0, iy = 0;
+  double v00 = 0, v10 = 0, v01 = 0, v11 = 0;
+};
+inline const LatticeCell& CellOf(uint64_t seed, int64_t ix, int64_t iy, uint64_t channel) {
+  thread_local LatticeCell cache[256];
+  LatticeCell& cell = cache[channel & 255];
+  if (cell.channel != channel || cell.ix != ix || cell.iy != iy || cell.seed != seed) {
+    cell = {seed,
+            channel,
+            ix,
+            iy,
+            LatticeValue(seed, ix, iy, channel),
+            LatticeValue(seed, ix + 1, iy, channel),
+            LatticeValue(seed, ix, iy + 1, channel),
+            LatticeValue(seed, ix + 1, iy + 1, channel)};
+  }
+  return cell;
+}
+
 // Smooth (quintic-faded) value noise in [-1, 1] with unit lattice spacing.
 inline double ValueNoise(uint64_t seed, double x, double y, uint64_t channel) {
   const double fx = std::floor(x), fy = std::floor(y);
   const int64_t ix = static_cast<int64_t>(fx), iy = static_cast<int64_t>(fy);
   const double tx = x - fx, ty = y - fy;
   const double ux = tx * tx * tx * (tx * (tx * 6 - 15) + 10), uy = ty * ty * ty * (ty * (ty * 6 - 15) + 10);
-  const double v00 = LatticeValue(seed, ix, iy, channel), v10 = LatticeValue(seed, ix + 1, iy, channel);
-  const double v01 = LatticeValue(seed, ix, iy + 1, channel), v11 = LatticeValue(seed, ix + 1, iy + 1, channel);
-  return (1 - uy) * ((1 - ux) * v00 + ux * v10) + uy * ((1 - ux) * v01 + ux * v11);
+  const LatticeCell& v = CellOf(seed, ix, iy, channel);
+  return (1 - uy) * ((1 - ux) * v.v00 + ux * v.v10) + uy * ((1 - ux) * v.v01 + ux * v.v11);
 }
 
 // Fractal sum of `octaves` octaves from wavelength `wavelength_m` down, each

@@ -466,7 +466,9 @@ void WriteSimulationInfo(const SimulateOptions& options, const sim::SurveyPreset
                          const UtmZone& zone, const fs::path& path) {
   YAML::Emitter info;
   info << YAML::BeginMap << YAML::Key << "preset" << YAML::Value << preset.name << YAML::Key << "seed" << YAML::Value
-       << options.seed << YAML::Key << "pairs" << YAML::Value << summary.num_pairs << YAML::Key << "path_length_m"
+       << options.seed << YAML::Key << "lines" << YAML::Value << preset.lines << YAML::Key << "line_length_m"
+       << YAML::Value << preset.line_length_m << YAML::Key << "pairs" << YAML::Value << summary.num_pairs << YAML::Key
+       << "path_length_m"
        << YAML::Value << summary.path_length_m << YAML::Key << "dr_final_drift_m" << YAML::Value << summary.final_drift_m
        << YAML::Key << "dr_max_drift_m" << YAML::Value << summary.max_drift_m << YAML::Key << "dr_drift_fraction"
        << YAML::Value << summary.drift_fraction << YAML::Key << "usbl_fixes" << YAML::Value << summary.num_fixes
@@ -487,8 +489,13 @@ void WriteSimulationInfo(const SimulateOptions& options, const sim::SurveyPreset
 
 const OptionTable& SimulateOptions::Table() {
   static const OptionTable table = OptionTable("simulate", "the seafloor survey simulator", {
-      {"preset", &SimulateOptions::preset, "", Choices{"tiny", "small", "medium"}, "small",
-       "survey size: about 30 (tiny), 200 (small) or 1000 (medium) stereo pairs"},
+      {"preset", &SimulateOptions::preset, "", Choices{"tiny", "small", "medium", "large"}, "small",
+       "survey size: about 30 (tiny), 200 (small), 1000 (medium) or 5000 (large) stereo pairs"},
+      {"lines", &SimulateOptions::lines, "", Range::AtLeast(2).OrZero("the preset's"), 0,
+       "lawnmower strips (north-south, 1.5 m apart): with line_length_m, any survey size (about 2 pairs per metre "
+       "of track)"},
+      {"line_length_m", &SimulateOptions::line_length_m, "m", Range::Closed(2, 10000).OrZero("the preset's"), 0.0,
+       "length of each strip"},
       {"threads", &SimulateOptions::threads, "", Range::AtLeast(0), 0, "render threads (0: all cores)"},
       {"usbl_sigma_h_m", Member(&SimulateOptions::usbl, &sim::UsblSpec::sigma_h_m), "m", Range::Above(0), 1.5,
        "USBL fix 1-sigma per horizontal axis"},
@@ -517,7 +524,9 @@ SimulateSummary RunSimulate(const SimulateOptions& options) {
     throw IoError(out.string(), "exists and is not a simulated survey (no gt/simulation.yaml): refusing to replace it");
   }
 
-  const sim::SurveyPreset preset = sim::GetPreset(options.preset);
+  sim::SurveyPreset preset = sim::GetPreset(options.preset);
+  if (options.lines > 0) preset.lines = options.lines;
+  if (options.line_length_m > 0) preset.line_length_m = options.line_length_m;
   if (options.threads > 0) cv::setNumThreads(options.threads);
 
   // Terrain, true trajectory, navigation sensors (the true trajectory keeps

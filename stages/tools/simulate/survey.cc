@@ -29,8 +29,13 @@ SurveyPreset GetPreset(const std::string& name) {
     p.lines = 10;
     p.line_length_m = 42.0;
     p.cross_lines = 2;
+  } else if (name == "large") {
+    // ~5000 pairs: a dive-sized survey for the scale benchmarks.
+    p.lines = 24;
+    p.line_length_m = 100.0;
+    p.cross_lines = 3;
   } else {
-    throw OptionError("unknown preset '" + name + "' (expected tiny, small or medium)");
+    throw OptionError("unknown preset '" + name + "' (expected tiny, small, medium or large)");
   }
   return p;
 }

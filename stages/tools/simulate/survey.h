@@ -27,7 +27,7 @@ struct SurveyPreset {
   double altitude_m = 2.2;     // vehicle above the (smoothed) seafloor; camera ~2 m
 };
 
-// tiny | small | medium; throws OptionError for another name.
+// tiny | small | medium | large; throws OptionError for another name.
 SurveyPreset GetPreset(const std::string& name);
 
 // A 2-D path (x = north, y = east) of straight segments joined by circular
