@@ -53,7 +53,7 @@ PY
 
 # Marginal covariances of every pose (target: 10 000 poses in under a minute).
 echo
-echo "marginal covariances, city10000 (10 000 poses, full objective; Ceres covariance, SuiteSparse QR, $(nproc) threads)"
+echo "marginal covariances, city10000 (10 000 poses, full objective; CHOLMOD LDL' inverted on its pattern, $(nproc) threads)"
 "$seamap" -q optimize-graph "$data/city10000.g2o" --output "$work/city10000.cov.g2o" --objective full --threads "$(nproc)" \
   --covariances "$work/city10000.cov.csv" >"$work/city10000.cov.json"
 /usr/bin/python3 - "$work/city10000.cov.json" <<'PY'

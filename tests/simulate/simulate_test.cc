@@ -230,6 +230,25 @@ TEST(Simulate, NavigationDriftsOneToTwoPercentAndFixesAreSparse) {
   }
 }
 
+TEST(Simulate, StripsSetTheSurveySize) {
+  // A pair a second at 0.5 m/s from the end of the 1.5 m lead-in: two pairs
+  // per metre of track, however many strips of whatever length.
+  for (const auto& [lines, length] : {std::pair{3, 6.0}, {6, 12.0}}) {
+    SimulateOptions o;
+    o.out = (testing::FreshDir("Simulate.Strips") / "m").string();
+    o.preset = "tiny";
+    o.lines = lines;
+    o.line_length_m = length;
+    o.render_images = false;
+    const SimulateSummary s = RunSimulate(o);
+    EXPECT_GT(s.path_length_m, lines * length) << lines;
+    EXPECT_NEAR(s.num_pairs, 2 * (s.path_length_m - 1.5), 2.0) << lines;
+    const YAML::Node info = YAML::LoadFile((fs::path(o.out) / "gt" / "simulation.yaml").string());
+    EXPECT_EQ(info["lines"].as<int>(), lines);
+    EXPECT_EQ(info["line_length_m"].as<double>(), length);
+  }
+}
+
 TEST(Simulate, SameSeedSameSurvey) {
   const fs::path dir = testing::FreshDir("Simulate.Determinism");
   SimulateOptions o;
