@@ -8,13 +8,8 @@ namespace seamap::sim {
 bool IntersectTerrain(const Terrain& terrain, const Eigen::Vector3d& o, const Eigen::Vector3d& d, Eigen::Vector3d* hit) {
   if (d.z() <= 1e-6) return false;  // looking up or along the horizon
   // A step of g / (d_z + L |d_xy|) cannot cross the surface when the gap is g
-  // and the slope is at most L along it, so the march never skips the first
-  // hit. L is the terrain's bound near the ray when the step cannot leave that
-  // neighbourhood (it travels at most g |d_xy| / d_z horizontally), else the
-  // global one.
-  const double horizontal = d.head<2>().norm();
-  const double global_rate = d.z() + terrain.MaxSlope() * horizontal;
-  const double local_gap = terrain.SlopeRadius() * d.z() / std::max(horizontal, 1e-12);
+  // and the slope is at most L, so the march never skips the first hit.
+  const double rate = d.z() + terrain.MaxSlope() * d.head<2>().norm();
   double s = std::max(0.0, (terrain.MinDepth() - o.z()) / d.z());
   for (int it = 0; it < 2000; ++it) {
     const Eigen::Vector3d p = o + s * d;
@@ -25,7 +20,7 @@ bool IntersectTerrain(const Terrain& terrain, const Eigen::Vector3d& o, const Ei
       *hit = p;
       return gap > -1e-4;
     }
-    s += gap / (gap <= local_gap ? d.z() + terrain.SlopeNear(p.x(), p.y()) * horizontal : global_rate);
+    s += gap / rate;
   }
   return false;
 }

@@ -94,45 +94,11 @@ Terrain::Terrain(const TerrainSpec& spec) : spec_(spec) {
     }
   }
   max_slope_ = 1.01 * std::hypot(max_dn, max_de) / spec.cell_m;
-  BoundSlopesByBlock();
 
   cv::Mat coarse;
   const double scale = spec.cell_m / smooth_cell_m_;
   cv::resize(depth_, coarse, cv::Size(), scale, scale, cv::INTER_AREA);
   cv::GaussianBlur(coarse, smooth_, cv::Size(0, 0), 1.5 / smooth_cell_m_, 0, cv::BORDER_REPLICATE);
-}
-
-void Terrain::BoundSlopesByBlock() {
-  // A cell's bilinear gradient is bounded by its own edges' differences: the
-  // north ones on its two east-west sides, the east ones on its two
-  // north-south sides.
-  const int rows = depth_.rows, cols = depth_.cols;
-  cells_per_block_ = std::max(1, static_cast<int>(std::lround(slope_block_m_ / spec_.cell_m)));
-  slope_block_m_ = cells_per_block_ * spec_.cell_m;
-  const int block_rows = (rows + cells_per_block_ - 1) / cells_per_block_;
-  const int block_cols = (cols + cells_per_block_ - 1) / cells_per_block_;
-  cv::Mat block = cv::Mat::zeros(block_rows, block_cols, CV_64F);
-  for (int r = 0; r + 1 < rows; ++r) {
-    const double* d0 = depth_.ptr<double>(r);
-    const double* d1 = depth_.ptr<double>(r + 1);
-    double* out = block.ptr<double>(r / cells_per_block_);
-    for (int c = 0; c + 1 < cols; ++c) {
-      const double dn = std::max(std::abs(d1[c] - d0[c]), std::abs(d1[c + 1] - d0[c + 1]));
-      const double de = std::max(std::abs(d0[c + 1] - d0[c]), std::abs(d1[c + 1] - d1[c]));
-      double& b = out[c / cells_per_block_];
-      b = std::max(b, 1.01 * std::hypot(dn, de) / spec_.cell_m);
-    }
-  }
-  // Any point within one block of a point is in that point's block or one of its 8 neighbours.
-  cv::dilate(block, slope_near_, cv::Mat::ones(3, 3, CV_8U), cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
-}
-
-double Terrain::SlopeNear(double n, double e) const {
-  const double fr = (n - spec_.north_min_m) / spec_.cell_m, fc = (e - spec_.east_min_m) / spec_.cell_m;
-  if (!(fr >= 0 && fc >= 0)) return max_slope_;
-  const int r = static_cast<int>(fr) / cells_per_block_, c = static_cast<int>(fc) / cells_per_block_;
-  if (r >= slope_near_.rows || c >= slope_near_.cols) return max_slope_;
-  return slope_near_.at<double>(r, c);
 }
 
 bool Terrain::Contains(double n, double e) const {

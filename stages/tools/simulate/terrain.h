@@ -35,25 +35,15 @@ class Terrain {
   double MaxDepth() const { return max_depth_; }
   // Upper bound of |gradient| (for safe ray marching).
   double MaxSlope() const { return max_slope_; }
-  // Upper bound of |gradient| within SlopeRadius() (horizontally) of (north,
-  // east): the steepest cell of the blocks of that size around it. Over
-  // sand it is a fraction of MaxSlope(), which the rocks' flanks set.
-  double SlopeNear(double north_m, double east_m) const;
-  double SlopeRadius() const { return slope_block_m_; }
   const TerrainSpec& spec() const { return spec_; }
 
  private:
-  void BoundSlopesByBlock();  // slope_near_
-
   TerrainSpec spec_;
   cv::Mat depth_;   // CV_64F, row = north index, col = east index
   cv::Mat rock_;    // CV_32F in [0, 1]: rock cover (albedo)
   cv::Mat smooth_;  // CV_64F at coarse spacing
   double smooth_cell_m_ = 0.1;
   double min_depth_ = 0, max_depth_ = 0, max_slope_ = 0;
-  cv::Mat slope_near_;  // CV_64F per block: the largest cell slope in it and its 8 neighbours
-  double slope_block_m_ = 0.5;
-  int cells_per_block_ = 1;
 };
 
 }  // namespace seamap::sim
